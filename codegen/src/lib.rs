@@ -12,3 +12,18 @@ pub mod linalg;
 pub mod lp;
 pub mod poly;
 pub mod spec;
+pub mod error;
+
+pub use error::DesignError;
+
+/// Design the spec at `spec_path`, verify it and write every output into `out`.
+/// Returns a one-paragraph summary for the terminal.
+pub fn run_design(
+    spec_path: &std::path::Path,
+    out: &std::path::Path,
+    plots: bool,
+    progress: bool,
+) -> Result<String, DesignError> {
+    let _ = (spec_path, out, plots, progress);
+    Err(DesignError::Io("design pipeline under construction".into()))
+}
