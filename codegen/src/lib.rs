@@ -8,11 +8,12 @@
 
 extern crate openblas_src;
 
+pub mod design;
+pub mod error;
 pub mod linalg;
 pub mod lp;
 pub mod poly;
 pub mod spec;
-pub mod error;
 
 pub use error::DesignError;
 

@@ -1,0 +1,160 @@
+//! The DSwMPC design, per subsystem and local mode, in the order of the paper and
+//! of the design notes: gains and weights ([`gains`]), deviation sets
+//! ([`deviation`]), disturbance sets and tubes ([`tube`]), tightened sets, terminal
+//! and switch-RCI sets ([`terminal`]), and the two baselines ([`baselines`]).
+//!
+//! A *local mode* of subsystem i is one neighbour set N_i that some topology gives
+//! it; the topologies that give it that set are the mode's topologies. Local mode
+//! transitions come from the topology graph; a local mode lasts at least as long as
+//! a topology, so the dwell time d carries over.
+
+pub mod baselines;
+pub mod deviation;
+pub mod gains;
+pub mod modes;
+pub mod terminal;
+pub mod tube;
+
+use crate::error::DesignError;
+use crate::poly::Polytope;
+use crate::spec::Spec;
+use nalgebra::DMatrix;
+
+/// Everything designed for one local mode of one subsystem.
+#[derive(Debug, Clone)]
+pub struct ModeDesign {
+    pub name: String,
+    /// Topology indices in which this mode is in force.
+    pub topologies: Vec<usize>,
+    /// The neighbours actually coupled in this mode (the nominal model, Eq. 32).
+    pub active: Vec<usize>,
+    /// The neighbours the disturbance set covers: `active` if the next topology is
+    /// known, every possible neighbour otherwise.
+    pub cover: Vec<usize>,
+    /// W_i^m: disturbance set (Eq. 31).
+    pub w: Polytope,
+    /// Z_i^m: RPI tube (outer epsilon-approximation of the minimal RPI set).
+    pub z: Polytope,
+    /// Number of terms s and contraction alpha of the RPI approximation.
+    pub z_terms: usize,
+    pub z_alpha: f64,
+    /// dE_i^m, dU_i^m: consistency sets (Eqs. 35d, 35e).
+    pub de: Polytope,
+    pub du: Polytope,
+    /// Tightened constraint sets (Eqs. 33, 34).
+    pub xhat: Polytope,
+    pub uhat: Polytope,
+    /// Terminal set, invariant for the coupled nominal system.
+    pub xf: Polytope,
+    /// Switch-RCI terminal set (paper Fig. 1 started from Xf), Eq. 35g.
+    pub t: Polytope,
+}
+
+/// Everything designed for one subsystem.
+#[derive(Debug, Clone)]
+pub struct SubsystemDesign {
+    pub k: DMatrix<f64>,
+    pub p: DMatrix<f64>,
+    pub e: Polytope,
+    pub eu: Polytope,
+    pub modes: Vec<ModeDesign>,
+    /// Local mode of each topology (index into `modes`).
+    pub mode_of_topology: Vec<usize>,
+    /// Allowed local mode transitions (from, to).
+    pub transitions: Vec<(usize, usize)>,
+    /// Iterations the switch-RCI algorithm took.
+    pub rci_iterations: usize,
+    /// The chains R_0 = T_j, R_{k+1} = Pre_j(R_k) used for each transition (m, j),
+    /// so the checks can verify T_m inside Pre_j^d(T_j) step by step.
+    pub reach_chains: Vec<((usize, usize), Vec<Polytope>)>,
+}
+
+/// The design of the whole plant.
+#[derive(Debug, Clone)]
+pub struct Design {
+    pub spec: Spec,
+    pub subsystems: Vec<SubsystemDesign>,
+    /// Spectral radius of each collective F^m = A^m + B^m K (Assumption 1 ii).
+    pub collective_radius: Vec<f64>,
+    /// Largest eigenvalue of F'PF - P + Q + K'RK over all topologies (<= 0).
+    pub lyapunov_margin: f64,
+    pub centralized: Result<baselines::Centralized, DesignError>,
+    pub decentralized: Result<baselines::Decentralized, DesignError>,
+}
+
+/// Progress reporting, so long steps can show a bar without the design knowing
+/// about terminals.
+pub trait Progress {
+    fn step(&self, name: &str, total: u64);
+    fn tick(&self);
+    fn done(&self);
+}
+
+pub struct NoProgress;
+impl Progress for NoProgress {
+    fn step(&self, _: &str, _: u64) {}
+    fn tick(&self) {}
+    fn done(&self) {}
+}
+
+/// Support function of a fixed polytope: by its vertices in low dimension (fast,
+/// exact), by LP otherwise.
+#[derive(Debug, Clone)]
+pub struct Support {
+    poly: Polytope,
+    verts: Option<Vec<Vec<f64>>>,
+}
+
+impl Support {
+    pub fn new(p: &Polytope) -> Self {
+        let verts = if p.dim() <= 3 {
+            let v = crate::poly::vertices_of(&p.minimal());
+            (!v.is_empty()).then_some(v)
+        } else {
+            None
+        };
+        Support {
+            poly: p.clone(),
+            verts,
+        }
+    }
+    pub fn eval(&self, a: &[f64]) -> f64 {
+        match &self.verts {
+            Some(v) => v
+                .iter()
+                .map(|x| x.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
+                .fold(f64::NEG_INFINITY, f64::max),
+            None => self.poly.support(a),
+        }
+    }
+}
+
+/// h_{M P}(a) = h_P(M' a).
+pub fn mt_a(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {
+    (0..m.ncols())
+        .map(|c| (0..m.nrows()).map(|r| m[(r, c)] * a[r]).sum())
+        .collect()
+}
+
+/// Run the whole design.
+pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignError> {
+    let g = gains::design_gains(spec, progress)?;
+    let local = modes::local_modes(spec);
+    let (e, eu) = deviation::choose_deviation_sets(spec, &g, &local)?;
+    let tubes = tube::design_tubes(spec, &g, &local, &e, &eu, progress)?;
+    let mut subsystems = terminal::design_terminal(spec, &g, &local, &e, &eu, tubes, progress)?;
+    for (i, s) in subsystems.iter_mut().enumerate() {
+        s.k = g.k[i].clone();
+        s.p = g.p[i].clone();
+    }
+    let centralized = baselines::centralized(spec, &g, progress);
+    let decentralized = baselines::decentralized(spec, &g, &local, progress);
+    Ok(Design {
+        spec: spec.clone(),
+        subsystems,
+        collective_radius: g.collective_radius,
+        lyapunov_margin: g.lyapunov_margin,
+        centralized,
+        decentralized,
+    })
+}

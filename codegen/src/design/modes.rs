@@ -1,0 +1,75 @@
+//! Local modes: the distinct neighbour sets each subsystem takes over the
+//! topologies, and the local mode graph induced by the topology graph.
+
+use crate::spec::{Spec, Transitions};
+
+#[derive(Debug, Clone)]
+pub struct LocalModes {
+    /// Per subsystem: the distinct neighbour sets, in order of first appearance.
+    pub sets: Vec<Vec<Vec<usize>>>,
+    /// Per subsystem: the local mode of each topology.
+    pub of_topology: Vec<Vec<usize>>,
+    /// Per subsystem: local transitions (from, to), from != to.
+    pub transitions: Vec<Vec<(usize, usize)>>,
+}
+
+/// Name of a local mode: its neighbour set, 1-based, as `{2,3}`.
+pub fn mode_name(set: &[usize]) -> String {
+    format!(
+        "{{{}}}",
+        set.iter()
+            .map(|j| (j + 1).to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    )
+}
+
+pub fn local_modes(spec: &Spec) -> LocalModes {
+    let m = spec.subsystems.len();
+    let mut sets = vec![Vec::<Vec<usize>>::new(); m];
+    let mut of_topology = vec![Vec::new(); m];
+    for t in &spec.topologies {
+        for i in 0..m {
+            let n = &t.neighbors[i];
+            let k = match sets[i].iter().position(|s| s == n) {
+                Some(k) => k,
+                None => {
+                    sets[i].push(n.clone());
+                    sets[i].len() - 1
+                }
+            };
+            of_topology[i].push(k);
+        }
+    }
+    let mut transitions = vec![Vec::new(); m];
+    for i in 0..m {
+        let nm = sets[i].len();
+        match &spec.transitions {
+            // any topology may follow any other: every pair of local modes is reachable
+            // when the topology set is a full product (unknown next topology)
+            Transitions::Any => {
+                for a in 0..nm {
+                    for b in 0..nm {
+                        if a != b {
+                            transitions[i].push((a, b));
+                        }
+                    }
+                }
+            }
+            Transitions::Edges(edges) => {
+                for &(s, t) in edges {
+                    let (a, b) = (of_topology[i][s], of_topology[i][t]);
+                    if a != b && !transitions[i].contains(&(a, b)) {
+                        transitions[i].push((a, b));
+                    }
+                }
+            }
+        }
+        transitions[i].sort();
+    }
+    LocalModes {
+        sets,
+        of_topology,
+        transitions,
+    }
+}
