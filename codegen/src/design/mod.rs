@@ -12,6 +12,7 @@ pub mod baselines;
 pub mod deviation;
 pub mod gains;
 pub mod modes;
+pub mod qp;
 pub mod terminal;
 pub mod tube;
 

@@ -1,0 +1,83 @@
+//! The condensed QP of Eq. 35 for one subsystem: decision z = (x^(0), u^(0..N-1)),
+//! predictions x^(k) = Phi_k z + (reference terms), and the Hessian of
+//! sum_{k<N} (|x^(k)|_Q^2 + |u^(k)|_R^2) + |x^(N)|_P^2 written as 0.5 z' H z + f' z.
+//! H depends on the tables only, so it and its Cholesky factor are computed here.
+
+use crate::error::DesignError;
+use nalgebra::DMatrix;
+
+pub struct CondensedQp {
+    pub nz: usize,
+    /// Phi_0 .. Phi_N (each nx x nz).
+    pub prediction: Vec<DMatrix<f64>>,
+    pub hessian: DMatrix<f64>,
+    /// Lower factor L, H = L L'.
+    pub chol: DMatrix<f64>,
+}
+
+pub fn condensed(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    horizon: usize,
+    subsystem: usize,
+) -> Result<CondensedQp, DesignError> {
+    let (n, m) = (a.nrows(), b.ncols());
+    let nz = n + horizon * m;
+    let mut phi = Vec::with_capacity(horizon + 1);
+    let mut cur = DMatrix::zeros(n, nz);
+    cur.view_mut((0, 0), (n, n)).copy_from(&DMatrix::identity(n, n));
+    phi.push(cur.clone());
+    for k in 0..horizon {
+        let mut next = a * &cur;
+        let mut blk = next.view_mut((0, n + k * m), (n, m));
+        blk += b;
+        cur = next;
+        phi.push(cur.clone());
+    }
+    let mut h = DMatrix::zeros(nz, nz);
+    for (k, ph) in phi.iter().enumerate() {
+        let w = if k < horizon { q } else { p };
+        h += ph.transpose() * w * ph;
+    }
+    for k in 0..horizon {
+        let mut blk = h.view_mut((n + k * m, n + k * m), (m, m));
+        blk += r;
+    }
+    let h = (&h + h.transpose()) * 1.0; // 2 x (symmetrized half-sum): 0.5 z'Hz = cost
+    let Some(ch) = h.clone().cholesky() else {
+        return Err(DesignError::at(Some(subsystem), None, "QP", "the condensed Hessian is not positive definite (check Q, R)"));
+    };
+    Ok(CondensedQp { nz, prediction: phi, hessian: h, chol: ch.l() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hessian_matches_cost() {
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.5, 1.0]);
+        let q = DMatrix::identity(2, 2);
+        let r = DMatrix::identity(1, 1) * 0.5;
+        let p = DMatrix::identity(2, 2) * 3.0;
+        let qp = condensed(&a, &b, &q, &r, &p, 3, 0).unwrap();
+        let z = nalgebra::DVector::from_vec(vec![0.3, -0.2, 0.1, -0.4, 0.25]);
+        // simulate the cost directly
+        let mut x = z.rows(0, 2).into_owned();
+        let mut cost = 0.0;
+        for k in 0..3 {
+            let u = z.rows(2 + k, 1).into_owned();
+            cost += (x.transpose() * &q * &x)[(0, 0)] + (u.transpose() * &r * &u)[(0, 0)];
+            x = &a * &x + &b * &u;
+        }
+        cost += (x.transpose() * &p * &x)[(0, 0)];
+        let quad = 0.5 * (z.transpose() * &qp.hessian * &z)[(0, 0)];
+        assert!((cost - quad).abs() < 1e-12, "{cost} {quad}");
+        let l = &qp.chol;
+        assert!((l * l.transpose() - &qp.hessian).abs().max() < 1e-12);
+    }
+}

@@ -1,0 +1,163 @@
+//! design.json: every matrix and set of the design (schema: docs/design-json.md).
+
+use crate::design::qp::condensed;
+use crate::design::Design;
+use crate::error::DesignError;
+use crate::poly::Polytope;
+use crate::spec::Transitions;
+use crate::verify::Check;
+use nalgebra::DMatrix;
+use serde_json::{json, Map, Value};
+
+pub fn matrix(m: &DMatrix<f64>) -> Value {
+    Value::Array((0..m.nrows()).map(|r| json!((0..m.ncols()).map(|c| clean(m[(r, c)])).collect::<Vec<_>>())).collect())
+}
+
+/// -0.0 and tiny round-off noise printed as 0 keeps the file stable and readable.
+fn clean(v: f64) -> f64 {
+    if v.abs() < 1e-15 {
+        0.0
+    } else {
+        v
+    }
+}
+
+pub fn set(p: &Polytope) -> Value {
+    json!({"H": matrix(&p.hm), "h": p.h.iter().map(|v| clean(*v)).collect::<Vec<_>>()})
+}
+
+fn names(d: &Design, idx: &[usize]) -> Vec<String> {
+    idx.iter().map(|&t| d.spec.topologies[t].name.clone()).collect()
+}
+
+fn one_based(v: &[usize]) -> Vec<usize> {
+    v.iter().map(|j| j + 1).collect()
+}
+
+pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
+    let spec = &d.spec;
+    let topologies: Vec<Value> = spec
+        .topologies
+        .iter()
+        .map(|t| {
+            let mut nb = Map::new();
+            for (i, n) in t.neighbors.iter().enumerate() {
+                nb.insert((i + 1).to_string(), json!(one_based(n)));
+            }
+            json!({"name": t.name, "neighbors": nb})
+        })
+        .collect();
+    let transitions = match &spec.transitions {
+        Transitions::Any => json!("any"),
+        Transitions::Edges(e) => json!(e
+            .iter()
+            .map(|(a, b)| vec![spec.topologies[*a].name.clone(), spec.topologies[*b].name.clone()])
+            .collect::<Vec<_>>()),
+    };
+    let couplings: Vec<Value> = spec
+        .couplings
+        .iter()
+        .map(|c| json!({"to": c.to + 1, "from": c.from + 1, "A": matrix(&c.a), "B": matrix(&c.b)}))
+        .collect();
+    let mut subsystems = Vec::new();
+    for (i, (s, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
+        let qp = condensed(&s.a, &s.b, &s.q, &s.r, &sd.p, spec.horizon, i)?;
+        let modes: Vec<Value> = sd
+            .modes
+            .iter()
+            .map(|m| {
+                json!({
+                    "name": m.name,
+                    "topologies": names(d, &m.topologies),
+                    "neighbors": one_based(&m.cover),
+                    "active_neighbors": one_based(&m.active),
+                    "W": set(&m.w), "Z": set(&m.z), "dE": set(&m.de), "dU": set(&m.du),
+                    "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
+                    "rpi_terms": m.z_terms, "rpi_alpha": m.z_alpha,
+                })
+            })
+            .collect();
+        let trans: Vec<Value> =
+            sd.transitions.iter().map(|(a, b)| json!([sd.modes[*a].name, sd.modes[*b].name])).collect();
+        subsystems.push(json!({
+            "index": i + 1,
+            "name": s.name,
+            "A": matrix(&s.a), "B": matrix(&s.b), "K": matrix(&sd.k), "P": matrix(&sd.p),
+            "Q": matrix(&s.q), "R": matrix(&s.r), "X": set(&s.x), "U": set(&s.u),
+            "E": set(&sd.e), "Eu": set(&sd.eu),
+            "x0": s.x0.as_ref().map(|x| x.iter().copied().collect::<Vec<_>>()),
+            "potential_neighbors": one_based(&spec.possible_neighbors[i]),
+            "modes": modes,
+            "mode_transitions": trans,
+            "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
+            "switch_rci_iterations": sd.rci_iterations,
+            "qp": {
+                "nz": qp.nz,
+                "variables": "z = (xhat(0), uhat(0), ..., uhat(N-1)); cost 0.5 z' H z + f' z",
+                "prediction": qp.prediction.iter().map(matrix).collect::<Vec<_>>(),
+                "hessian": matrix(&qp.hessian),
+                "hessian_chol": matrix(&qp.chol),
+            },
+        }));
+    }
+    let centralized = match &d.centralized {
+        Ok(c) => json!({
+            "feasible": true,
+            "K": matrix(&c.k), "P": matrix(&c.p), "Q": matrix(&c.q), "R": matrix(&c.r),
+            "A": c.a.iter().map(matrix).collect::<Vec<_>>(),
+            "B": c.b.iter().map(matrix).collect::<Vec<_>>(),
+            "X": set(&c.x), "U": set(&c.u), "T": set(&c.terminal),
+            "iterations": c.iterations,
+        }),
+        Err(e) => json!({"feasible": false, "error": e.to_string()}),
+    };
+    let decentralized = match &d.decentralized {
+        Ok(dec) => json!({
+            "feasible": true,
+            "subsystems": dec.modes.iter().enumerate().map(|(i, ms)| json!({
+                "index": i + 1,
+                "modes": ms.iter().map(|m| json!({
+                    "name": m.name, "neighbors": one_based(&m.cover),
+                    "W": set(&m.w), "Z": set(&m.z), "Xhat": set(&m.xhat), "Uhat": set(&m.uhat),
+                    "Xf": set(&m.xf), "T": set(&m.t),
+                })).collect::<Vec<_>>(),
+                "mode_transitions": dec.transitions[i].iter().map(|(a, b)| json!([ms[*a].name, ms[*b].name])).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        }),
+        Err(e) => json!({"feasible": false, "error": e.to_string()}),
+    };
+    let checks: Vec<Value> = checks
+        .iter()
+        .map(|c| {
+            json!({
+                "subsystem": c.subsystem.map(|i| i + 1),
+                "mode": c.mode,
+                "check": c.name,
+                "margin": c.margin,
+                "passed": c.passed(),
+            })
+        })
+        .collect();
+    let p = &spec.design;
+    Ok(json!({
+        "schema": "dswmpc-design/1",
+        "name": spec.name,
+        "horizon": spec.horizon,
+        "dwell_time": spec.dwell_time,
+        "next_topology": if spec.next_known { "known" } else { "unknown" },
+        "topologies": topologies,
+        "transitions": transitions,
+        "couplings": couplings,
+        "subsystems": subsystems,
+        "design_parameters": {
+            "deviation_margin": p.deviation_margin,
+            "max_state_tightening": p.max_state_tightening,
+            "max_input_tightening": p.max_input_tightening,
+            "rpi_epsilon": p.rpi_epsilon,
+        },
+        "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
+        "lyapunov_margin": d.lyapunov_margin,
+        "baselines": {"cswmpc": centralized, "deswmpc": decentralized},
+        "checks": checks,
+    }))
+}

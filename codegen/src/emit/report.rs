@@ -1,0 +1,110 @@
+//! report.md: a short human report of a design (sizes, Chebyshev radii, every
+//! check with its margin). Deterministic: no timings in it.
+
+use crate::design::Design;
+use crate::poly::Polytope;
+use crate::verify::Check;
+use std::fmt::Write;
+
+fn radius(p: &Polytope) -> String {
+    match p.chebyshev() {
+        Some((_, r)) => format!("{r:.4}"),
+        None => "-".into(),
+    }
+}
+
+fn mat(m: &nalgebra::DMatrix<f64>) -> String {
+    let rows: Vec<String> = (0..m.nrows())
+        .map(|r| (0..m.ncols()).map(|c| format!("{:.4}", m[(r, c)])).collect::<Vec<_>>().join(", "))
+        .collect();
+    format!("[{}]", rows.join("; "))
+}
+
+pub fn report_md(d: &Design, checks: &[Check]) -> String {
+    let spec = &d.spec;
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "# Design report: {}\n", spec.name);
+    let _ = writeln!(
+        w,
+        "{} subsystems, {} topologies ({}), N = {}, d = {}. Largest spectral radius of a collective closed loop: {:.4}. Lyapunov inequality margin (largest eigenvalue of F'PF - P + Q + K'RK): {:.3e}.\n",
+        spec.subsystems.len(),
+        spec.topologies.len(),
+        if spec.next_known { "next topology known" } else { "next topology unknown" },
+        spec.horizon,
+        spec.dwell_time,
+        d.collective_radius.iter().copied().fold(0.0, f64::max),
+        d.lyapunov_margin
+    );
+    let passed = checks.iter().filter(|c| c.passed()).count();
+    let worst = checks.iter().map(|c| c.margin).fold(f64::INFINITY, f64::min);
+    let _ = writeln!(w, "Verification: {passed} of {} checks passed; smallest margin {worst:.3e}.\n", checks.len());
+    let _ = writeln!(w, "## Subsystems\n");
+    for (i, (sub, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
+        let _ = writeln!(w, "### Subsystem {} ({})\n", i + 1, sub.name);
+        let _ = writeln!(w, "K = {}, P = {}.\n", mat(&sd.k), mat(&sd.p));
+        let _ = writeln!(
+            w,
+            "E: {} facets, Chebyshev radius {}; Eu: {} facets, radius {}. Switch-RCI iterations: {}.\n",
+            sd.e.len(),
+            radius(&sd.e),
+            sd.eu.len(),
+            radius(&sd.eu),
+            sd.rci_iterations
+        );
+        let _ = writeln!(w, "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | Xf | T |");
+        let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
+        for m in &sd.modes {
+            let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
+            let _ = writeln!(
+                w,
+                "| {} | {} | {} | {} ({}, {:.1e}) | {} | {} | {} | {} | {} | {} |",
+                m.name,
+                m.topologies.len(),
+                cell(&m.w),
+                cell(&m.z),
+                m.z_terms,
+                m.z_alpha,
+                cell(&m.de),
+                cell(&m.du),
+                cell(&m.xhat),
+                cell(&m.uhat),
+                cell(&m.xf),
+                cell(&m.t)
+            );
+        }
+        let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
+    }
+    let _ = writeln!(w, "## Baselines\n");
+    match &d.centralized {
+        Ok(c) => {
+            let _ = writeln!(w, "- CSwMPC: designed; terminal set {} facets in dimension {} ({} iterations).", c.terminal.len(), c.terminal.dim(), c.iterations);
+        }
+        Err(e) => {
+            let _ = writeln!(w, "- CSwMPC: not designable: {e}");
+        }
+    }
+    match &d.decentralized {
+        Ok(_) => {
+            let _ = writeln!(w, "- DeSwMPC: designed (coupling as disturbance over the neighbours' whole constraint sets).");
+        }
+        Err(e) => {
+            let _ = writeln!(w, "- DeSwMPC: infeasible: {e}");
+        }
+    }
+    let _ = writeln!(w, "\n## Checks\n");
+    let _ = writeln!(w, "| subsystem | mode | check | margin | result |");
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    for c in checks {
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {:.3e} | {} |",
+            c.subsystem.map(|i| (i + 1).to_string()).unwrap_or_else(|| "-".into()),
+            c.mode.clone().unwrap_or_else(|| "-".into()),
+            c.name,
+            c.margin,
+            if c.passed() { "pass" } else { "FAIL" }
+        );
+    }
+    s
+}
