@@ -47,6 +47,37 @@ fn main() {
                     );
                 }
             }
+            let t1 = std::time::Instant::now();
+            let checks = dswmpc_codegen::verify::verify(&d);
+            println!(
+                "verify: {} checks in {:?}, failed {}",
+                checks.len(),
+                t1.elapsed(),
+                checks.iter().filter(|c| !c.passed()).count()
+            );
+            for c in checks.iter().filter(|c| !c.passed()) {
+                println!(
+                    "  FAIL {:?} {:?} {} margin {:.3e}",
+                    c.subsystem, c.mode, c.name, c.margin
+                );
+            }
+            if let Some(m) = d
+                .subsystems
+                .get(2)
+                .and_then(|s| s.modes.iter().find(|m| m.name == "{2,4}"))
+            {
+                println!("S3 {{2,4}} W = {:?} bbox {:?}", m.w, m.w.bounding_box());
+                println!(
+                    "E2 {:?}  E4 {:?}",
+                    d.subsystems[1].e.bounding_box(),
+                    d.subsystems[3].e.bounding_box()
+                );
+            }
+            let minm = checks
+                .iter()
+                .map(|c| c.margin)
+                .fold(f64::INFINITY, f64::min);
+            println!("min margin {minm:.3e}");
             match &d.centralized {
                 Ok(c) => println!(
                     "central: terminal {} rows, it {}",
@@ -68,3 +99,5 @@ fn main() {
         }
     }
 }
+#[allow(dead_code)]
+fn unused() {}

@@ -21,7 +21,12 @@ pub enum DesignError {
 }
 
 impl DesignError {
-    pub fn at(subsystem: Option<usize>, mode: Option<&str>, set: &str, message: impl Into<String>) -> Self {
+    pub fn at(
+        subsystem: Option<usize>,
+        mode: Option<&str>,
+        set: &str,
+        message: impl Into<String>,
+    ) -> Self {
         DesignError::Infeasible {
             subsystem: subsystem.map(|i| i + 1),
             mode: mode.map(str::to_string),
@@ -43,7 +48,12 @@ impl std::fmt::Display for DesignError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             DesignError::Spec(e) => write!(f, "{e}"),
-            DesignError::Infeasible { subsystem, mode, set, message } => {
+            DesignError::Infeasible {
+                subsystem,
+                mode,
+                set,
+                message,
+            } => {
                 write!(f, "design infeasible:")?;
                 if let Some(i) = subsystem {
                     write!(f, " subsystem {i},")?;

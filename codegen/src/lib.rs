@@ -26,7 +26,9 @@ pub struct Bars {
 
 impl Bars {
     pub fn new() -> Self {
-        Bars { bar: std::cell::RefCell::new(None) }
+        Bars {
+            bar: std::cell::RefCell::new(None),
+        }
     }
 }
 

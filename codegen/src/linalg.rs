@@ -8,7 +8,10 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     if m.nrows() == 0 {
         return 0.0;
     }
-    m.complex_eigenvalues().iter().map(|c| c.norm()).fold(0.0, f64::max)
+    m.complex_eigenvalues()
+        .iter()
+        .map(|c| c.norm())
+        .fold(0.0, f64::max)
 }
 
 pub fn is_schur(m: &DMatrix<f64>) -> bool {
@@ -93,7 +96,8 @@ mod tests {
         let f = &a + &b * &k;
         assert!(spectral_radius(&f) < 1.0);
         // Riccati residual
-        let res = DMatrix::<f64>::identity(2, 2) + k.transpose() * &k + f.transpose() * &p * &f - &p;
+        let res =
+            DMatrix::<f64>::identity(2, 2) + k.transpose() * &k + f.transpose() * &p * &f - &p;
         assert!(res.abs().max() < 1e-9, "{res}");
     }
 

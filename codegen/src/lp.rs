@@ -82,7 +82,11 @@ pub fn maximize(
     let p = CscMatrix::zeros((n, n));
     let q: Vec<f64> = c.iter().map(|v| -v).collect();
     let amat = csc(&stacked);
-    let failed = LpResult { status: LpStatus::Failed, x: Vec::new(), value: f64::NAN };
+    let failed = LpResult {
+        status: LpStatus::Failed,
+        x: Vec::new(),
+        value: f64::NAN,
+    };
     let Ok(mut solver) = DefaultSolver::new(&p, &q, &amat, &rhs, &cones, quiet_settings()) else {
         return failed;
     };
@@ -91,7 +95,11 @@ pub fn maximize(
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
             let x = solver.solution.x.clone();
             let value = c.iter().zip(&x).map(|(a, b)| a * b).sum();
-            LpResult { status: LpStatus::Optimal, x, value }
+            LpResult {
+                status: LpStatus::Optimal,
+                x,
+                value,
+            }
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => LpResult {
             status: LpStatus::Infeasible,

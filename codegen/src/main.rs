@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "dswmpc-codegen", version, about = "Offline design of distributed switched MPC")]
+#[command(
+    name = "dswmpc-codegen",
+    version,
+    about = "Offline design of distributed switched MPC"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -52,17 +56,20 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Design { spec, out, no_plots, quiet } => {
-            match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet) {
-                Ok(summary) => {
-                    println!("{summary}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(e.exit_code())
-                }
+        Command::Design {
+            spec,
+            out,
+            no_plots,
+            quiet,
+        } => match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet) {
+            Ok(summary) => {
+                println!("{summary}");
+                ExitCode::SUCCESS
             }
-        }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(e.exit_code())
+            }
+        },
     }
 }

@@ -39,7 +39,11 @@ fn sum_inside(outer: &Polytope, parts: &[(&DMatrix<f64>, &Polytope)]) -> f64 {
     (0..o.len())
         .map(|r| {
             let a = o.row(r);
-            o.h[r] - parts.iter().map(|(m, p)| p.support(&mt_a(m, &a))).sum::<f64>()
+            o.h[r]
+                - parts
+                    .iter()
+                    .map(|(m, p)| p.support(&mt_a(m, &a)))
+                    .sum::<f64>()
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -94,10 +98,16 @@ fn steer_margin(
 }
 
 fn push(out: &mut Vec<Check>, i: Option<usize>, mode: Option<&str>, name: &str, margin: f64) {
-    out.push(Check { subsystem: i, mode: mode.map(str::to_string), name: name.to_string(), margin });
+    out.push(Check {
+        subsystem: i,
+        mode: mode.map(str::to_string),
+        name: name.to_string(),
+        margin,
+    });
 }
 
 /// Run every check on a design.
+#[allow(clippy::needless_range_loop)]
 pub fn verify(d: &Design) -> Vec<Check> {
     let spec = &d.spec;
     let msub = spec.subsystems.len();
@@ -108,13 +118,35 @@ pub fn verify(d: &Design) -> Vec<Check> {
     let kbig = block_diag(&k);
     let pbig = block_diag(&d.subsystems.iter().map(|s| s.p.clone()).collect::<Vec<_>>());
     let qbar = block_diag(
-        &spec.subsystems.iter().zip(&k).map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki).collect::<Vec<_>>(),
+        &spec
+            .subsystems
+            .iter()
+            .zip(&k)
+            .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
+            .collect::<Vec<_>>(),
     );
     for (i, s) in spec.subsystems.iter().enumerate() {
         let rho = spectral_radius(&(&s.a + &s.b * &k[i]));
-        push(&mut out, Some(i), None, "F_ii = A_ii + B_ii K_i is Schur (1 - spectral radius)", 1.0 - rho);
-        let pmin = d.subsystems[i].p.clone().symmetric_eigen().eigenvalues.min();
-        push(&mut out, Some(i), None, "P_i is positive definite (smallest eigenvalue)", pmin);
+        push(
+            &mut out,
+            Some(i),
+            None,
+            "F_ii = A_ii + B_ii K_i is Schur (1 - spectral radius)",
+            1.0 - rho,
+        );
+        let pmin = d.subsystems[i]
+            .p
+            .clone()
+            .symmetric_eigen()
+            .eigenvalues
+            .min();
+        push(
+            &mut out,
+            Some(i),
+            None,
+            "P_i is positive definite (smallest eigenvalue)",
+            pmin,
+        );
     }
     let mut worst_rho: f64 = 0.0;
     let mut worst_lyap = f64::NEG_INFINITY;
@@ -123,17 +155,36 @@ pub fn verify(d: &Design) -> Vec<Check> {
         let f = &a + &b * &kbig;
         worst_rho = worst_rho.max(spectral_radius(&f));
         let m = f.transpose() * &pbig * &f - &pbig + &qbar;
-        worst_lyap = worst_lyap.max(((&m + m.transpose()) * 0.5).symmetric_eigen().eigenvalues.max());
+        worst_lyap = worst_lyap.max(
+            ((&m + m.transpose()) * 0.5)
+                .symmetric_eigen()
+                .eigenvalues
+                .max(),
+        );
     }
-    push(&mut out, None, None, "every collective F^m is Schur (1 - largest spectral radius)", 1.0 - worst_rho);
-    push(&mut out, None, None, "F'PF - P + Q + K'RK <= 0 in every topology (minus largest eigenvalue)", -worst_lyap);
+    push(
+        &mut out,
+        None,
+        None,
+        "every collective F^m is Schur (1 - largest spectral radius)",
+        1.0 - worst_rho,
+    );
+    push(
+        &mut out,
+        None,
+        None,
+        "F'PF - P + Q + K'RK <= 0 in every topology (minus largest eigenvalue)",
+        -worst_lyap,
+    );
 
     // support of every terminal set in a direction, cached: used by the invariance
     // and the reference-bound checks
     let mut xf_cache: HashMap<(usize, usize, Vec<u64>), f64> = HashMap::new();
     let mut h_xf = |j: usize, mode: usize, a: &[f64]| -> f64 {
         let key = (j, mode, a.iter().map(|v| v.to_bits()).collect());
-        *xf_cache.entry(key).or_insert_with(|| d.subsystems[j].modes[mode].xf.support(a))
+        *xf_cache
+            .entry(key)
+            .or_insert_with(|| d.subsystems[j].modes[mode].xf.support(a))
     };
     let coupled = |i: usize, j: usize| -> DMatrix<f64> {
         match spec.coupling(i, j) {
@@ -157,13 +208,53 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 }
             }
             let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
-            let w_margin = if md.cover.is_empty() { 0.0 } else { sum_inside(&md.w, &pr) };
-            push(&mut out, Some(i), mode, "W covers the coupling: sum_j A_ij E_j + B_ij Eu_j inside W", w_margin);
-            push(&mut out, Some(i), mode, "Z is RPI: F Z + W inside Z", sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]));
-            push(&mut out, Some(i), mode, "dE + Z inside E", sum_inside(&sd.e, &[(&id(n), &md.de), (&id(n), &md.z)]));
-            push(&mut out, Some(i), mode, "dU + K Z inside Eu", sum_inside(&sd.eu, &[(&id(mu), &md.du), (&k[i], &md.z)]));
-            push(&mut out, Some(i), mode, "X^ + Z inside X", sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]));
-            push(&mut out, Some(i), mode, "U^ + K Z inside U", sum_inside(&s.u, &[(&id(mu), &md.uhat), (&k[i], &md.z)]));
+            let w_margin = if md.cover.is_empty() {
+                0.0
+            } else {
+                sum_inside(&md.w, &pr)
+            };
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "W covers the coupling: sum_j A_ij E_j + B_ij Eu_j inside W",
+                w_margin,
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "Z is RPI: F Z + W inside Z",
+                sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "dE + Z inside E",
+                sum_inside(&sd.e, &[(&id(n), &md.de), (&id(n), &md.z)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "dU + K Z inside Eu",
+                sum_inside(&sd.eu, &[(&id(mu), &md.du), (&k[i], &md.z)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "X^ + Z inside X",
+                sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "U^ + K Z inside U",
+                sum_inside(&s.u, &[(&id(mu), &md.uhat), (&k[i], &md.z)]),
+            );
             for (set, name) in [
                 (&md.de, "dE"),
                 (&md.du, "dU"),
@@ -172,11 +263,35 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 (&md.xf, "Xf"),
                 (&md.t, "T"),
             ] {
-                push(&mut out, Some(i), mode, &format!("{name} keeps the origin in its interior"), origin_margin(set));
+                push(
+                    &mut out,
+                    Some(i),
+                    mode,
+                    &format!("{name} keeps the origin in its interior"),
+                    origin_margin(set),
+                );
             }
-            push(&mut out, Some(i), mode, "Xf inside X^", sum_inside(&md.xhat, &[(&id(n), &md.xf)]));
-            push(&mut out, Some(i), mode, "K Xf inside U^", sum_inside(&md.uhat, &[(&k[i], &md.xf)]));
-            push(&mut out, Some(i), mode, "T inside Xf", sum_inside(&md.xf, &[(&id(n), &md.t)]));
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "Xf inside X^",
+                sum_inside(&md.xhat, &[(&id(n), &md.xf)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "K Xf inside U^",
+                sum_inside(&md.uhat, &[(&k[i], &md.xf)]),
+            );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "T inside Xf",
+                sum_inside(&md.xf, &[(&id(n), &md.t)]),
+            );
             // Xf invariant for the coupled nominal system in each topology of this mode
             // (the neighbours' terminal sets in force in that topology)
             let xfn = md.xf.normalized();
@@ -200,24 +315,35 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 }
                 seen.push(cfg);
             }
-            push(&mut out, Some(i), mode, "Xf invariant: F Xf_i + sum_j (A_ij + B_ij K_j) Xf_j inside Xf_i", inv);
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "Xf invariant: F Xf_i + sum_j (A_ij + B_ij K_j) Xf_j inside Xf_i",
+                inv,
+            );
         }
         // switch-RCI conditions of Definition 1, with the reference bound D
         let nm = sd.modes.len();
-        let hd_mode = |mi: usize, a: &[f64], h_xf: &mut dyn FnMut(usize, usize, &[f64]) -> f64| -> f64 {
-            sd.modes[mi]
-                .active
-                .iter()
-                .map(|&j| {
-                    let aj = mt_a(&coupled(i, j), a);
-                    (0..d.subsystems[j].modes.len()).map(|mj| h_xf(j, mj, &aj)).fold(f64::NEG_INFINITY, f64::max)
-                })
-                .sum()
-        };
+        let hd_mode =
+            |mi: usize, a: &[f64], h_xf: &mut dyn FnMut(usize, usize, &[f64]) -> f64| -> f64 {
+                sd.modes[mi]
+                    .active
+                    .iter()
+                    .map(|&j| {
+                        let aj = mt_a(&coupled(i, j), a);
+                        (0..d.subsystems[j].modes.len())
+                            .map(|mj| h_xf(j, mj, &aj))
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
+                    .sum()
+            };
         for mi in 0..nm {
             let md = &sd.modes[mi];
             let tn = md.t.normalized();
-            let hd_rows: Vec<f64> = (0..tn.len()).map(|r| hd_mode(mi, &tn.row(r), &mut h_xf)).collect();
+            let hd_rows: Vec<f64> = (0..tn.len())
+                .map(|r| hd_mode(mi, &tn.row(r), &mut h_xf))
+                .collect();
             let lookup = |a: &[f64]| -> f64 {
                 (0..tn.len())
                     .find(|&r| tn.row(r).iter().zip(a).all(|(p, q)| (p - q).abs() < 1e-12))
@@ -228,27 +354,45 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 .iter()
                 .map(|v| steer_margin(&s.a, &s.b, v, &md.t, &lookup, &md.uhat))
                 .fold(f64::INFINITY, f64::min);
-            push(&mut out, Some(i), Some(&md.name), "T control invariant: T inside Pre(T) with the reference bound D", margin);
+            push(
+                &mut out,
+                Some(i),
+                Some(&md.name),
+                "T control invariant: T inside Pre(T) with the reference bound D",
+                margin,
+            );
         }
         let mut chain_done: Vec<usize> = Vec::new();
         for ((from, to), chain) in &sd.reach_chains {
             let mt = &sd.modes[*to];
-            let mut margin = sum_inside(&chain[0], &[(&id(n), &mt.t)]).min(sum_inside(&mt.t, &[(&id(n), &chain[0])]));
+            let mut margin = sum_inside(&chain[0], &[(&id(n), &mt.t)])
+                .min(sum_inside(&mt.t, &[(&id(n), &chain[0])]));
             if !chain_done.contains(to) {
                 for step in 1..chain.len() {
                     let target = chain[step - 1].normalized();
-                    let hd_rows: Vec<f64> = (0..target.len()).map(|r| hd_mode(*to, &target.row(r), &mut h_xf)).collect();
+                    let hd_rows: Vec<f64> = (0..target.len())
+                        .map(|r| hd_mode(*to, &target.row(r), &mut h_xf))
+                        .collect();
                     let lookup = |a: &[f64]| -> f64 {
                         (0..target.len())
-                            .find(|&r| target.row(r).iter().zip(a).all(|(p, q)| (p - q).abs() < 1e-12))
+                            .find(|&r| {
+                                target
+                                    .row(r)
+                                    .iter()
+                                    .zip(a)
+                                    .all(|(p, q)| (p - q).abs() < 1e-12)
+                            })
                             .map(|r| hd_rows[r])
                             .unwrap_or(f64::INFINITY)
                     };
                     for v in vertices_of(&chain[step]) {
-                        margin = margin.min(steer_margin(&s.a, &s.b, &v, &target, &lookup, &mt.uhat));
+                        margin =
+                            margin.min(steer_margin(&s.a, &s.b, &v, &target, &lookup, &mt.uhat));
                         let xh = mt.xhat.normalized();
                         for r in 0..xh.len() {
-                            margin = margin.min(xh.h[r] - xh.row(r).iter().zip(&v).map(|(p, q)| p * q).sum::<f64>());
+                            margin = margin.min(
+                                xh.h[r] - xh.row(r).iter().zip(&v).map(|(p, q)| p * q).sum::<f64>(),
+                            );
                         }
                     }
                 }
@@ -260,7 +404,10 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 &mut out,
                 Some(i),
                 Some(&sd.modes[*from].name),
-                &format!("T reaches T of mode {} within d steps: T inside Pre^d(T_next)", mt.name),
+                &format!(
+                    "T reaches T of mode {} within d steps: T inside Pre^d(T_next)",
+                    mt.name
+                ),
                 margin,
             );
         }
@@ -272,9 +419,27 @@ pub fn verify(d: &Design) -> Vec<Check> {
             let f = a + b * &c.k;
             m = m.min(sum_inside(&c.terminal, &[(&f, &c.terminal)]));
         }
-        push(&mut out, None, Some("CSwMPC"), "terminal set invariant under every F^m", m);
-        push(&mut out, None, Some("CSwMPC"), "terminal set inside X", sum_inside(&c.x, &[(&id(c.x.dim()), &c.terminal)]));
-        push(&mut out, None, Some("CSwMPC"), "K terminal set inside U", sum_inside(&c.u, &[(&c.k, &c.terminal)]));
+        push(
+            &mut out,
+            None,
+            Some("CSwMPC"),
+            "terminal set invariant under every F^m",
+            m,
+        );
+        push(
+            &mut out,
+            None,
+            Some("CSwMPC"),
+            "terminal set inside X",
+            sum_inside(&c.x, &[(&id(c.x.dim()), &c.terminal)]),
+        );
+        push(
+            &mut out,
+            None,
+            Some("CSwMPC"),
+            "K terminal set inside U",
+            sum_inside(&c.u, &[(&c.k, &c.terminal)]),
+        );
     }
     if let Ok(dec) = &d.decentralized {
         for (i, modes) in dec.modes.iter().enumerate() {
@@ -283,10 +448,34 @@ pub fn verify(d: &Design) -> Vec<Check> {
             let n = s.nx();
             for md in modes {
                 let mode = format!("DeSwMPC {}", md.name);
-                push(&mut out, Some(i), Some(&mode), "Z is RPI: F Z + W inside Z", sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]));
-                push(&mut out, Some(i), Some(&mode), "X^ + Z inside X", sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]));
-                push(&mut out, Some(i), Some(&mode), "Xf invariant under F", sum_inside(&md.xf, &[(&f, &md.xf)]));
-                push(&mut out, Some(i), Some(&mode), "T inside Xf", sum_inside(&md.xf, &[(&id(n), &md.t)]));
+                push(
+                    &mut out,
+                    Some(i),
+                    Some(&mode),
+                    "Z is RPI: F Z + W inside Z",
+                    sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]),
+                );
+                push(
+                    &mut out,
+                    Some(i),
+                    Some(&mode),
+                    "X^ + Z inside X",
+                    sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]),
+                );
+                push(
+                    &mut out,
+                    Some(i),
+                    Some(&mode),
+                    "Xf invariant under F",
+                    sum_inside(&md.xf, &[(&f, &md.xf)]),
+                );
+                push(
+                    &mut out,
+                    Some(i),
+                    Some(&mode),
+                    "T inside Xf",
+                    sum_inside(&md.xf, &[(&id(n), &md.t)]),
+                );
             }
         }
     }

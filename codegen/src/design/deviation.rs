@@ -148,9 +148,8 @@ pub fn choose_deviation_sets(
             for r in 0..e_shape.len() {
                 let a = e_shape.row(r);
                 let (mut coef, cst) = hz(&a);
-                match alpha_var[i] {
-                    Some(v) => coef[v] -= (1.0 - prm.deviation_margin) * e_shape.h[r],
-                    None => {}
+                if let Some(v) = alpha_var[i] {
+                    coef[v] -= (1.0 - prm.deviation_margin) * e_shape.h[r];
                 }
                 let b = if alpha_var[i].is_some() {
                     -cst

@@ -96,17 +96,13 @@ pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, Desig
             .collect::<Vec<_>>(),
     );
     progress.step("terminal weights P (SDP)", 1);
-    let p = common_block_lyapunov(spec, &fs, &qbar)?;
+    let p = lyapunov_cutting_planes(spec, &fs, &qbar)?;
     progress.tick();
     progress.done();
     let pbig = block_diag(&p);
     let margin = fs
         .iter()
-        .map(|f| {
-            let m = f.transpose() * &pbig * f - &pbig + &qbar;
-            let m = (&m + m.transpose()) * 0.5;
-            m.symmetric_eigen().eigenvalues.max()
-        })
+        .map(|f| lyapunov_residual(f, &pbig, &qbar))
         .fold(f64::NEG_INFINITY, f64::max);
     let (x_off, u_off) = offsets(spec);
     Ok(Gains {
@@ -117,6 +113,65 @@ pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, Desig
         collective_radius: radius,
         lyapunov_margin: margin,
     })
+}
+
+/// Largest eigenvalue of F'PF - P + Qbar (<= 0 when the inequality holds).
+fn lyapunov_residual(f: &DMatrix<f64>, p: &DMatrix<f64>, qbar: &DMatrix<f64>) -> f64 {
+    let m = f.transpose() * p * f - p + qbar;
+    ((&m + m.transpose()) * 0.5)
+        .symmetric_eigen()
+        .eigenvalues
+        .max()
+}
+
+/// The SDP with one LMI per topology grows with the topology count (2401 for
+/// Example 3). Most LMIs are inactive at the optimum, so solve it on a working
+/// set, add the topologies whose inequality the solution violates, and repeat:
+/// the result satisfies every LMI (checked by eigenvalues) and is the optimum of
+/// the full problem, since the full problem's optimum is feasible for each
+/// relaxation and the last relaxation's optimum is feasible for the full one.
+fn lyapunov_cutting_planes(
+    spec: &Spec,
+    fs: &[DMatrix<f64>],
+    qbar: &DMatrix<f64>,
+) -> Result<Vec<DMatrix<f64>>, DesignError> {
+    // start from the most and the least coupled topologies
+    let coupling_count: Vec<usize> = spec
+        .topologies
+        .iter()
+        .map(|t| t.neighbors.iter().map(|n| n.len()).sum())
+        .collect();
+    let mut work: Vec<usize> = Vec::new();
+    if let Some(t) = (0..fs.len()).max_by_key(|&t| (coupling_count[t], usize::MAX - t)) {
+        work.push(t);
+    }
+    if let Some(t) = (0..fs.len()).min_by_key(|&t| (coupling_count[t], t)) {
+        if !work.contains(&t) {
+            work.push(t);
+        }
+    }
+    let tol = 1e-9 * (1.0 + qbar.abs().max());
+    for _round in 0..200 {
+        let sub: Vec<DMatrix<f64>> = work.iter().map(|&t| fs[t].clone()).collect();
+        let p = common_block_lyapunov(spec, &sub, qbar)?;
+        let pbig = block_diag(&p);
+        let mut violated: Vec<(f64, usize)> = (0..fs.len())
+            .filter(|t| !work.contains(t))
+            .map(|t| (lyapunov_residual(&fs[t], &pbig, qbar), t))
+            .filter(|(r, _)| *r > tol)
+            .collect();
+        if violated.is_empty() {
+            return Ok(p);
+        }
+        violated.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        work.extend(violated.iter().take(8).map(|(_, t)| *t));
+    }
+    Err(DesignError::at(
+        None,
+        None,
+        "P",
+        "the cutting-plane SDP for P did not settle in 200 rounds",
+    ))
 }
 
 /// Index of (r, c), r <= c, in Clarabel's packed upper triangle (column-wise).

@@ -28,7 +28,8 @@ pub fn condensed(
     let nz = n + horizon * m;
     let mut phi = Vec::with_capacity(horizon + 1);
     let mut cur = DMatrix::zeros(n, nz);
-    cur.view_mut((0, 0), (n, n)).copy_from(&DMatrix::identity(n, n));
+    cur.view_mut((0, 0), (n, n))
+        .copy_from(&DMatrix::identity(n, n));
     phi.push(cur.clone());
     for k in 0..horizon {
         let mut next = a * &cur;
@@ -48,9 +49,19 @@ pub fn condensed(
     }
     let h = (&h + h.transpose()) * 1.0; // 2 x (symmetrized half-sum): 0.5 z'Hz = cost
     let Some(ch) = h.clone().cholesky() else {
-        return Err(DesignError::at(Some(subsystem), None, "QP", "the condensed Hessian is not positive definite (check Q, R)"));
+        return Err(DesignError::at(
+            Some(subsystem),
+            None,
+            "QP",
+            "the condensed Hessian is not positive definite (check Q, R)",
+        ));
     };
-    Ok(CondensedQp { nz, prediction: phi, hessian: h, chol: ch.l() })
+    Ok(CondensedQp {
+        nz,
+        prediction: phi,
+        hessian: h,
+        chol: ch.l(),
+    })
 }
 
 #[cfg(test)]

@@ -297,14 +297,19 @@ pub fn design_terminal(
             ));
         }
         // the chains that certify T_k inside Pre_j^d(T_j) for each transition (k, j)
+        // (one chain per target mode, shared by every transition into it)
+        let mut by_target: Vec<Option<Vec<Polytope>>> = vec![None; nmodes];
         let mut reach_chains = Vec::new();
         for &(from, to) in &local.transitions[i] {
-            let mut chain = vec![omega[to].clone()];
-            for _ in 0..d {
-                let next = pre_mode(to, chain.last().unwrap_or(&omega[to]));
-                chain.push(next);
-            }
-            reach_chains.push(((from, to), chain));
+            let chain = by_target[to].get_or_insert_with(|| {
+                let mut chain = vec![omega[to].clone()];
+                for _ in 0..d {
+                    let next = pre_mode(to, chain.last().unwrap_or(&omega[to]));
+                    chain.push(next);
+                }
+                chain
+            });
+            reach_chains.push(((from, to), chain.clone()));
         }
         let modes = (0..nmodes)
             .map(|k| {

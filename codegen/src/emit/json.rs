@@ -10,7 +10,11 @@ use nalgebra::DMatrix;
 use serde_json::{json, Map, Value};
 
 pub fn matrix(m: &DMatrix<f64>) -> Value {
-    Value::Array((0..m.nrows()).map(|r| json!((0..m.ncols()).map(|c| clean(m[(r, c)])).collect::<Vec<_>>())).collect())
+    Value::Array(
+        (0..m.nrows())
+            .map(|r| json!((0..m.ncols()).map(|c| clean(m[(r, c)])).collect::<Vec<_>>()))
+            .collect(),
+    )
 }
 
 /// -0.0 and tiny round-off noise printed as 0 keeps the file stable and readable.
@@ -27,7 +31,9 @@ pub fn set(p: &Polytope) -> Value {
 }
 
 fn names(d: &Design, idx: &[usize]) -> Vec<String> {
-    idx.iter().map(|&t| d.spec.topologies[t].name.clone()).collect()
+    idx.iter()
+        .map(|&t| d.spec.topologies[t].name.clone())
+        .collect()
 }
 
 fn one_based(v: &[usize]) -> Vec<usize> {
@@ -51,7 +57,10 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
         Transitions::Any => json!("any"),
         Transitions::Edges(e) => json!(e
             .iter()
-            .map(|(a, b)| vec![spec.topologies[*a].name.clone(), spec.topologies[*b].name.clone()])
+            .map(|(a, b)| vec![
+                spec.topologies[*a].name.clone(),
+                spec.topologies[*b].name.clone()
+            ])
             .collect::<Vec<_>>()),
     };
     let couplings: Vec<Value> = spec
@@ -77,8 +86,11 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
                 })
             })
             .collect();
-        let trans: Vec<Value> =
-            sd.transitions.iter().map(|(a, b)| json!([sd.modes[*a].name, sd.modes[*b].name])).collect();
+        let trans: Vec<Value> = sd
+            .transitions
+            .iter()
+            .map(|(a, b)| json!([sd.modes[*a].name, sd.modes[*b].name]))
+            .collect();
         subsystems.push(json!({
             "index": i + 1,
             "name": s.name,

@@ -44,19 +44,32 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
             .collect();
         let path = dir.join(format!("sets_subsystem{}.png", i + 1));
         let cols = panels.len().clamp(1, 4);
-        plot::plot_panels(&path, &format!("{}: sets of subsystem {}", d.spec.name, i + 1), cols, &panels)
-            .map_err(DesignError::Io)?;
+        plot::plot_panels(
+            &path,
+            &format!("{}: sets of subsystem {}", d.spec.name, i + 1),
+            cols,
+            &panels,
+        )
+        .map_err(DesignError::Io)?;
         out.push(path);
     }
     Ok(out)
 }
 
 /// Write every output of a verified design into `out` (atomically).
-pub fn write_outputs(d: &Design, checks: &[Check], out: &Path, with_plots: bool) -> Result<(), DesignError> {
+pub fn write_outputs(
+    d: &Design,
+    checks: &[Check],
+    out: &Path,
+    with_plots: bool,
+) -> Result<(), DesignError> {
     let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
     if out.exists() {
         let marker = out.join("design.json");
-        let empty = std::fs::read_dir(out).map_err(|e| io(e, out))?.next().is_none();
+        let empty = std::fs::read_dir(out)
+            .map_err(|e| io(e, out))?
+            .next()
+            .is_none();
         if !marker.exists() && !empty {
             return Err(DesignError::Io(format!(
                 "{} exists and is not a design output directory (no design.json); refusing to replace it",
@@ -64,18 +77,26 @@ pub fn write_outputs(d: &Design, checks: &[Check], out: &Path, with_plots: bool)
             )));
         }
     }
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| io(e, parent))?;
-    let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
     let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| io(e, &tmp))?;
     let result = (|| {
         let json = json::design_json(d, checks)?;
-        let text = serde_json::to_string_pretty(&json).map_err(|e| DesignError::Io(e.to_string()))? + "\n";
+        let text =
+            serde_json::to_string_pretty(&json).map_err(|e| DesignError::Io(e.to_string()))? + "\n";
         std::fs::write(tmp.join("design.json"), text).map_err(|e| io(e, &tmp))?;
         std::fs::write(tmp.join("tables.rs"), tables::tables_rs(d)?).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("report.md"), report::report_md(d, checks)).map_err(|e| io(e, &tmp))?;
+        std::fs::write(tmp.join("report.md"), report::report_md(d, checks))
+            .map_err(|e| io(e, &tmp))?;
         if with_plots {
             plots(d, &tmp)?;
         }

@@ -15,7 +15,12 @@ fn radius(p: &Polytope) -> String {
 
 fn mat(m: &nalgebra::DMatrix<f64>) -> String {
     let rows: Vec<String> = (0..m.nrows())
-        .map(|r| (0..m.ncols()).map(|c| format!("{:.4}", m[(r, c)])).collect::<Vec<_>>().join(", "))
+        .map(|r| {
+            (0..m.ncols())
+                .map(|c| format!("{:.4}", m[(r, c)]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
         .collect();
     format!("[{}]", rows.join("; "))
 }
@@ -37,8 +42,15 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
         d.lyapunov_margin
     );
     let passed = checks.iter().filter(|c| c.passed()).count();
-    let worst = checks.iter().map(|c| c.margin).fold(f64::INFINITY, f64::min);
-    let _ = writeln!(w, "Verification: {passed} of {} checks passed; smallest margin {worst:.3e}.\n", checks.len());
+    let worst = checks
+        .iter()
+        .map(|c| c.margin)
+        .fold(f64::INFINITY, f64::min);
+    let _ = writeln!(
+        w,
+        "Verification: {passed} of {} checks passed; smallest margin {worst:.3e}.\n",
+        checks.len()
+    );
     let _ = writeln!(w, "## Subsystems\n");
     for (i, (sub, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
         let _ = writeln!(w, "### Subsystem {} ({})\n", i + 1, sub.name);
@@ -52,7 +64,10 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
             radius(&sd.eu),
             sd.rci_iterations
         );
-        let _ = writeln!(w, "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | Xf | T |");
+        let _ = writeln!(
+            w,
+            "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | Xf | T |"
+        );
         let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
         for m in &sd.modes {
             let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
@@ -78,7 +93,13 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
     let _ = writeln!(w, "## Baselines\n");
     match &d.centralized {
         Ok(c) => {
-            let _ = writeln!(w, "- CSwMPC: designed; terminal set {} facets in dimension {} ({} iterations).", c.terminal.len(), c.terminal.dim(), c.iterations);
+            let _ = writeln!(
+                w,
+                "- CSwMPC: designed; terminal set {} facets in dimension {} ({} iterations).",
+                c.terminal.len(),
+                c.terminal.dim(),
+                c.iterations
+            );
         }
         Err(e) => {
             let _ = writeln!(w, "- CSwMPC: not designable: {e}");
@@ -99,7 +120,9 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
         let _ = writeln!(
             w,
             "| {} | {} | {} | {:.3e} | {} |",
-            c.subsystem.map(|i| (i + 1).to_string()).unwrap_or_else(|| "-".into()),
+            c.subsystem
+                .map(|i| (i + 1).to_string())
+                .unwrap_or_else(|| "-".into()),
             c.mode.clone().unwrap_or_else(|| "-".into()),
             c.name,
             c.margin,

@@ -61,7 +61,13 @@ impl Polytope {
 
     pub fn is_empty(&self) -> bool {
         match self.chebyshev() {
-            None => true,
+            // `None` also means "no rows" (R^n) or "unbounded radius" (a half-space, a
+            // cone): neither is empty, so settle it with a plain feasibility LP (an LP
+            // failure still counts as empty, as before).
+            None => {
+                let p = self.normalized();
+                p.len() > 0 && !p.support(&vec![0.0; p.dim()]).is_finite()
+            }
             Some((_, r)) => r < -TOL,
         }
     }
@@ -139,7 +145,8 @@ impl Polytope {
         let n = self.dim();
         let mut hm = DMatrix::zeros(self.len() + other.len(), n);
         hm.view_mut((0, 0), (self.len(), n)).copy_from(&self.hm);
-        hm.view_mut((self.len(), 0), (other.len(), n)).copy_from(&other.hm);
+        hm.view_mut((self.len(), 0), (other.len(), n))
+            .copy_from(&other.hm);
         let h = DVector::from_iterator(
             self.len() + other.len(),
             self.h.iter().chain(other.h.iter()).copied(),
@@ -150,7 +157,10 @@ impl Polytope {
     /// {x : H x <= h - s(H_i)} for a support function s: the Pontryagin difference
     /// self (-) S when s = h_S.
     pub fn tighten(&self, s: impl Fn(&[f64]) -> f64) -> Polytope {
-        let h = DVector::from_iterator(self.len(), (0..self.len()).map(|i| self.h[i] - s(&self.row(i))));
+        let h = DVector::from_iterator(
+            self.len(),
+            (0..self.len()).map(|i| self.h[i] - s(&self.row(i))),
+        );
         Polytope::new(self.hm.clone(), h)
     }
 
@@ -161,6 +171,10 @@ impl Polytope {
 
     /// theta * P.
     pub fn scale(&self, theta: f64) -> Polytope {
+        if theta < 0.0 {
+            // theta P = {x : H x / theta <= h} = {x : -H x <= |theta| h}: the rows flip
+            return Polytope::new(-&self.hm, &self.h * -theta);
+        }
         Polytope::new(self.hm.clone(), &self.h * theta)
     }
 
@@ -181,7 +195,12 @@ impl Polytope {
         assert_eq!(c, self.dim(), "image: M has the wrong number of columns");
         if r == c {
             if let Some(inv) = m.clone().try_inverse() {
-                if (m * &inv - DMatrix::<f64>::identity(r, r)).abs().max() < 1e-9 {
+                // The residual alone does not catch a numerically singular M (a rank-1
+                // 2x2 can invert to ~1e17 entries with M inv == I exactly), which would
+                // give garbage rows H inv: also require a sane condition number.
+                if (m * &inv - DMatrix::<f64>::identity(r, r)).abs().max() < 1e-9
+                    && m.norm() * inv.norm() < 1e8
+                {
                     return Polytope::new(&self.hm * inv, self.h.clone()).minimal();
                 }
             }
@@ -303,8 +322,10 @@ fn minkowski_2d(p: &Polytope, q: &Polytope) -> Polytope {
     let (p, q) = (p.normalized(), q.normalized());
     let vp = vertices_of(&p);
     let vq = vertices_of(&q);
-    if vp.is_empty() || vq.is_empty() {
-        // empty summand (or unbounded one without vertices): fall back to the lift
+    // An unbounded summand may still have vertices (a cone, a quadrant): the vertex
+    // supports below would then make the sum wrongly bounded, so it takes the lift too.
+    if vp.is_empty() || vq.is_empty() || !p.is_bounded() || !q.is_bounded() {
+        // empty or unbounded summand: fall back to the lift
         let mut hm = DMatrix::zeros(p.len() + q.len(), 4);
         let mut h = DVector::zeros(p.len() + q.len());
         hm.view_mut((0, 0), (p.len(), 2)).copy_from(&p.hm);
@@ -315,7 +336,9 @@ fn minkowski_2d(p: &Polytope, q: &Polytope) -> Polytope {
         return fourier_motzkin(&Polytope::new(hm, h), 2);
     }
     let sup = |v: &Vec<Vec<f64>>, a: &[f64]| {
-        v.iter().map(|x| a[0] * x[0] + a[1] * x[1]).fold(f64::NEG_INFINITY, f64::max)
+        v.iter()
+            .map(|x| a[0] * x[0] + a[1] * x[1])
+            .fold(f64::NEG_INFINITY, f64::max)
     };
     let mut rows = Vec::new();
     let mut h = Vec::new();

@@ -72,7 +72,10 @@ pub fn remove_redundant(p: &Polytope) -> Polytope {
     let mut active = vec![true; keep.len()];
     for t in 0..keep.len() {
         let i = keep[t];
-        let others: Vec<usize> = (0..keep.len()).filter(|&s| s != t && active[s]).map(|s| keep[s]).collect();
+        let others: Vec<usize> = (0..keep.len())
+            .filter(|&s| s != t && active[s])
+            .map(|s| keep[s])
+            .collect();
         let m = others.len() + 1;
         let mut a = DMatrix::zeros(m, n);
         let mut b = vec![0.0; m];
@@ -85,17 +88,21 @@ pub fn remove_redundant(p: &Polytope) -> Polytope {
         let c: Vec<f64> = p.hm.row(i).iter().copied().collect();
         let r = maximize(&c, &a, &b, None);
         match r.status {
-            LpStatus::Optimal => {
-                if r.value <= p.h[i] + TOL * (1.0 + p.h[i].abs()) {
-                    active[t] = false;
-                }
+            LpStatus::Optimal if r.value <= p.h[i] + TOL * (1.0 + p.h[i].abs()) => {
+                active[t] = false;
             }
             LpStatus::Infeasible => return p.clone(),
             _ => {}
         }
     }
-    let rows: Vec<RowDVector<f64>> = (0..keep.len()).filter(|&t| active[t]).map(|t| p.hm.row(keep[t]).into_owned()).collect();
-    let h: Vec<f64> = (0..keep.len()).filter(|&t| active[t]).map(|t| p.h[keep[t]]).collect();
+    let rows: Vec<RowDVector<f64>> = (0..keep.len())
+        .filter(|&t| active[t])
+        .map(|t| p.hm.row(keep[t]).into_owned())
+        .collect();
+    let h: Vec<f64> = (0..keep.len())
+        .filter(|&t| active[t])
+        .map(|t| p.h[keep[t]])
+        .collect();
     if rows.is_empty() {
         return Polytope::new(DMatrix::zeros(0, n), DVector::zeros(0));
     }

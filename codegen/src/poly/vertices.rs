@@ -24,7 +24,10 @@ pub fn vertices_of(p: &Polytope) -> Vec<Vec<f64>> {
             let ok = (&a * &x - &b).amax() < 1e-9 * scale && x.iter().all(|v| v.is_finite());
             if ok && p.contains_point(x.as_slice(), 1e-9) {
                 let v: Vec<f64> = x.iter().copied().collect();
-                if !out.iter().any(|w| w.iter().zip(&v).all(|(a, b)| (a - b).abs() < 1e-9 * scale)) {
+                if !out
+                    .iter()
+                    .any(|w| w.iter().zip(&v).all(|(a, b)| (a - b).abs() < 1e-9 * scale))
+                {
                     out.push(v);
                 }
             }

@@ -8,7 +8,10 @@ use std::collections::BTreeMap;
 
 /// A matrix, or a scalar meaning that scalar times the identity of the right size.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "a number or a matrix (a list of rows of numbers)"
+)]
 pub enum MatrixOrScalar {
     Scalar(f64),
     Matrix(Vec<Vec<f64>>),
@@ -70,7 +73,10 @@ pub struct RawTopology {
 }
 
 #[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "\"any\" or a list of [from, to] pairs of topology names"
+)]
 pub enum RawTransitions {
     Keyword(String),
     Edges(Vec<Vec<String>>),

@@ -43,7 +43,16 @@ impl Checker<'_> {
 
     fn finite(&self, field: &str, v: &[f64]) -> R<()> {
         if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-            return self.err(field, format!("entry {} is {} (numbers must be finite)", k + 1, v[k]));
+            // a scalar (Q = nan, E.scale = inf) has no "entry 1"
+            let which = if v.len() == 1 {
+                String::new()
+            } else {
+                format!("entry {} ", k + 1)
+            };
+            return self.err(
+                field,
+                format!("{which}is {} (numbers must be finite)", v[k]),
+            );
         }
         Ok(())
     }
@@ -108,7 +117,16 @@ impl Checker<'_> {
     /// sets are convex neighbourhoods of the origin).
     fn set(&self, field: &str, raw: &RawSet, n: usize, allow_scale: bool) -> R<Polytope> {
         let p = match (raw, allow_scale) {
-            (RawSet { min: Some(lo), max: Some(hi), h_mat: None, h: None, scale: None }, _) => {
+            (
+                RawSet {
+                    min: Some(lo),
+                    max: Some(hi),
+                    h_mat: None,
+                    h: None,
+                    scale: None,
+                },
+                _,
+            ) => {
                 let lo = self.vector(&format!("{field}.min"), lo, n)?;
                 let hi = self.vector(&format!("{field}.max"), hi, n)?;
                 for k in 0..n {
@@ -118,10 +136,25 @@ impl Checker<'_> {
                             format!("min[{0}] = {1} is not below max[{0}] = {2}: the set is empty or flat", k + 1, lo[k], hi[k]),
                         );
                     }
+                    if !(lo[k] < 0.0 && 0.0 < hi[k]) {
+                        return self.err(
+                            field,
+                            format!("the origin must be in the interior of the set, but min[{0}] = {1}, max[{0}] = {2}", k + 1, lo[k] + 0.0, hi[k] + 0.0),
+                        );
+                    }
                 }
                 Polytope::from_box(lo.as_slice(), hi.as_slice())
             }
-            (RawSet { min: None, max: None, h_mat: Some(hm), h: Some(h), scale: None }, _) => {
+            (
+                RawSet {
+                    min: None,
+                    max: None,
+                    h_mat: Some(hm),
+                    h: Some(h),
+                    scale: None,
+                },
+                _,
+            ) => {
                 let hm = self.matrix(&format!("{field}.H"), hm)?;
                 if hm.ncols() != n {
                     return self.err(
@@ -150,7 +183,11 @@ impl Checker<'_> {
         if let Some(k) = p.h.iter().position(|&v| v <= 0.0) {
             return self.err(
                 field,
-                format!("the origin must be in the interior of the set, but row {} has h = {}", k + 1, p.h[k]),
+                format!(
+                    "the origin must be in the interior of the set, but row {} has h = {}",
+                    k + 1,
+                    p.h[k] + 0.0
+                ),
             );
         }
         Ok(p)
@@ -159,10 +196,19 @@ impl Checker<'_> {
     fn deviation(&self, field: &str, raw: &Option<RawSet>, n: usize) -> R<DeviationChoice> {
         match raw {
             None => Ok(DeviationChoice::Auto),
-            Some(RawSet { scale: Some(s), min: None, max: None, h_mat: None, h: None }) => {
+            Some(RawSet {
+                scale: Some(s),
+                min: None,
+                max: None,
+                h_mat: None,
+                h: None,
+            }) => {
                 self.finite(&format!("{field}.scale"), &[*s])?;
                 if !(*s > 0.0 && *s <= 1.0) {
-                    return self.err(format!("{field}.scale"), format!("must be in (0, 1], is {s}"));
+                    return self.err(
+                        format!("{field}.scale"),
+                        format!("must be in (0, 1], is {s}"),
+                    );
                 }
                 Ok(DeviationChoice::Scale(*s))
             }
@@ -170,7 +216,13 @@ impl Checker<'_> {
         }
     }
 
-    fn weight(&self, field: &str, v: &Option<MatrixOrScalar>, n: usize, definite: bool) -> R<DMatrix<f64>> {
+    fn weight(
+        &self,
+        field: &str,
+        v: &Option<MatrixOrScalar>,
+        n: usize,
+        definite: bool,
+    ) -> R<DMatrix<f64>> {
         let m = match v {
             None => DMatrix::identity(n, n),
             Some(v) => self.matrix_or_scalar(field, v, n, n)?,
@@ -180,10 +232,16 @@ impl Checker<'_> {
         }
         let min_eig = m.clone().symmetric_eigen().eigenvalues.min();
         if definite && min_eig <= 0.0 {
-            return self.err(field, format!("must be positive definite (smallest eigenvalue {min_eig:.3e})"));
+            return self.err(
+                field,
+                format!("must be positive definite (smallest eigenvalue {min_eig:.3e})"),
+            );
         }
         if !definite && min_eig < -1e-12 {
-            return self.err(field, format!("must be positive semidefinite (smallest eigenvalue {min_eig:.3e})"));
+            return self.err(
+                field,
+                format!("must be positive semidefinite (smallest eigenvalue {min_eig:.3e})"),
+            );
         }
         Ok(m)
     }
@@ -195,7 +253,10 @@ impl Checker<'_> {
             None => return self.err(format!("{f}.A"), "missing"),
         };
         if a.nrows() != a.ncols() {
-            return self.err(format!("{f}.A"), format!("must be square, is {}x{}", a.nrows(), a.ncols()));
+            return self.err(
+                format!("{f}.A"),
+                format!("must be square, is {}x{}", a.nrows(), a.ncols()),
+            );
         }
         let n = a.nrows();
         let b = match &s.b {
@@ -203,7 +264,10 @@ impl Checker<'_> {
             None => return self.err(format!("{f}.B"), "missing"),
         };
         if b.nrows() != n {
-            return self.err(format!("{f}.B"), format!("must have {n} rows (as A), has {}", b.nrows()));
+            return self.err(
+                format!("{f}.B"),
+                format!("must have {n} rows (as A), has {}", b.nrows()),
+            );
         }
         let m = b.ncols();
         let x = match &s.x {
@@ -248,7 +312,10 @@ impl Checker<'_> {
 
     fn index(&self, field: &str, v: i64, m: usize) -> R<usize> {
         if v < 1 || v as usize > m {
-            return self.err(field, format!("subsystem index {v} is out of range 1..={m}"));
+            return self.err(
+                field,
+                format!("subsystem index {v} is out of range 1..={m}"),
+            );
         }
         Ok(v as usize - 1)
     }
@@ -262,17 +329,35 @@ impl Checker<'_> {
     ) -> R<Vec<Vec<usize>>> {
         let m = subs.len();
         let mut out = vec![Vec::new(); m];
+        let mut keys: Vec<Option<&str>> = vec![None; m];
         for (key, list) in map {
             let i = match key.trim().parse::<i64>() {
                 Ok(i) => self.index(&format!("{field}.{key}"), i, m)?,
-                Err(_) => return self.err(format!("{field}.{key}"), "keys must be subsystem indices (1, 2, ...)"),
+                Err(_) => {
+                    return self.err(
+                        format!("{field}.{key}"),
+                        "keys must be subsystem indices (1, 2, ...)",
+                    )
+                }
             };
+            if let Some(other) = keys[i].replace(key) {
+                return self.err(
+                    format!("{field}.{key}"),
+                    format!(
+                        "subsystem {} is given twice (keys {other:?} and {key:?})",
+                        i + 1
+                    ),
+                );
+            }
             let mut set = BTreeSet::new();
             for &j in list {
                 let fj = format!("{field}.{key}");
                 let j = self.index(&fj, j, m)?;
                 if j == i {
-                    return self.err(fj, format!("subsystem {} cannot be its own neighbour", i + 1));
+                    return self.err(
+                        fj,
+                        format!("subsystem {} cannot be its own neighbour", i + 1),
+                    );
                 }
                 if !couplings.iter().any(|c| c.to == i && c.from == j) {
                     return self.err(
@@ -303,13 +388,20 @@ impl Checker<'_> {
         if horizon < dwell_time {
             return self.err(
                 "horizon",
-                format!("the long-horizon SwMPC needs N >= d, but N = {horizon} < d = {dwell_time}"),
+                format!(
+                    "the long-horizon SwMPC needs N >= d, but N = {horizon} < d = {dwell_time}"
+                ),
             );
         }
         let next_known = match raw.next_topology.as_deref() {
             Some("known") => true,
             Some("unknown") => false,
-            Some(other) => return self.err("next_topology", format!("must be \"known\" or \"unknown\", is {other:?}")),
+            Some(other) => {
+                return self.err(
+                    "next_topology",
+                    format!("must be \"known\" or \"unknown\", is {other:?}"),
+                )
+            }
             None => return self.err("next_topology", "missing (\"known\" or \"unknown\")"),
         };
         if raw.subsystem.is_empty() {
@@ -338,9 +430,20 @@ impl Checker<'_> {
                 return self.err(f, "a coupling joins two different subsystems (to != from)");
             }
             if couplings.iter().any(|d| d.to == to && d.from == from) {
-                return self.err(f, format!("coupling to = {}, from = {} is given twice", to + 1, from + 1));
+                return self.err(
+                    f,
+                    format!(
+                        "coupling to = {}, from = {} is given twice",
+                        to + 1,
+                        from + 1
+                    ),
+                );
             }
-            let (ni, nj, mj) = (subsystems[to].nx(), subsystems[from].nx(), subsystems[from].nu());
+            let (ni, nj, mj) = (
+                subsystems[to].nx(),
+                subsystems[from].nx(),
+                subsystems[from].nu(),
+            );
             let a = match &c.a {
                 Some(a) => self.matrix_or_scalar(&format!("{f}.A"), a, ni, nj)?,
                 None => DMatrix::zeros(ni, nj),
@@ -357,7 +460,10 @@ impl Checker<'_> {
 
         let (topologies, transitions) = if next_known {
             if raw.possible_neighbors.is_some() {
-                return self.err("possible_neighbors", "only for next_topology = \"unknown\"; list [[topology]] instead");
+                return self.err(
+                    "possible_neighbors",
+                    "only for next_topology = \"unknown\"; list [[topology]] instead",
+                );
             }
             self.known_topologies(&raw, &subsystems, &couplings)?
         } else {
@@ -366,16 +472,31 @@ impl Checker<'_> {
             }
             let possible = match &raw.possible_neighbors {
                 Some(p) => self.neighbour_map("possible_neighbors", p, &subsystems, &couplings)?,
-                None => return self.err("possible_neighbors", "missing (needed for next_topology = \"unknown\")"),
+                None => {
+                    return self.err(
+                        "possible_neighbors",
+                        "missing (needed for next_topology = \"unknown\")",
+                    )
+                }
             };
-            let tops = enumerate_topologies(&possible);
-            if tops.len() > 1_000_000 {
-                return self.err("possible_neighbors", format!("{} topologies: too many to design", tops.len()));
+            // count before listing: the count grows as a product of powers of 2
+            let count = topology_count(&possible);
+            if count > 1_000_000 {
+                return self.err(
+                    "possible_neighbors",
+                    format!("{count} topologies: too many to design (at most 1000000)"),
+                );
             }
+            let tops = enumerate_topologies(&possible);
             let tr = match &raw.transitions {
                 None => Transitions::Any,
                 Some(RawTransitions::Keyword(k)) if k == "any" => Transitions::Any,
-                Some(_) => return self.err("transitions", "with an unknown next topology the mode graph must be \"any\""),
+                Some(_) => {
+                    return self.err(
+                        "transitions",
+                        "with an unknown next topology the mode graph must be \"any\"",
+                    )
+                }
             };
             (tops, tr)
         };
@@ -394,7 +515,10 @@ impl Checker<'_> {
             subsystems,
             couplings,
             topologies,
-            possible_neighbors: possible_neighbors.into_iter().map(|s| s.into_iter().collect()).collect(),
+            possible_neighbors: possible_neighbors
+                .into_iter()
+                .map(|s| s.into_iter().collect())
+                .collect(),
             transitions,
             design: self.design(raw.design.unwrap_or_default())?,
         })
@@ -414,31 +538,52 @@ impl Checker<'_> {
             let f = format!("topology[{}]", k + 1);
             let name = match &t.name {
                 Some(n) if valid_name(n) => n.clone(),
-                Some(n) => return self.err(format!("{f}.name"), format!("{n:?} is not a valid name (letters, digits, and _-.:+/ only)")),
+                Some(n) => {
+                    return self.err(
+                        format!("{f}.name"),
+                        format!("{n:?} is not a valid name (letters, digits, and _-.:+/ only)"),
+                    )
+                }
                 None => return self.err(format!("{f}.name"), "missing"),
             };
             if tops.iter().any(|o| o.name == name) {
-                return self.err(format!("{f}.name"), format!("topology {name:?} is defined twice"));
+                return self.err(
+                    format!("{f}.name"),
+                    format!("topology {name:?} is defined twice"),
+                );
             }
             let neighbors = match &t.neighbors {
                 Some(map) => self.neighbour_map(&format!("{f}.neighbors"), map, subs, couplings)?,
                 None => return self.err(format!("{f}.neighbors"), "missing"),
             };
             if let Some(o) = tops.iter().find(|o| o.neighbors == neighbors) {
-                return self.err(format!("{f}.neighbors"), format!("same neighbour sets as topology {:?}", o.name));
+                return self.err(
+                    format!("{f}.neighbors"),
+                    format!("same neighbour sets as topology {:?}", o.name),
+                );
             }
             tops.push(Topology { name, neighbors });
         }
         let tr = match &raw.transitions {
-            None => return self.err("transitions", "missing (a list of [from, to] topology names, or \"any\")"),
+            None => {
+                return self.err(
+                    "transitions",
+                    "missing (a list of [from, to] topology names, or \"any\")",
+                )
+            }
             Some(RawTransitions::Keyword(k)) if k == "any" => Transitions::Any,
-            Some(RawTransitions::Keyword(k)) => return self.err("transitions", format!("{k:?}: the only keyword is \"any\"")),
+            Some(RawTransitions::Keyword(k)) => {
+                return self.err("transitions", format!("{k:?}: the only keyword is \"any\""))
+            }
             Some(RawTransitions::Edges(edges)) => {
                 let mut out = Vec::new();
                 for (k, e) in edges.iter().enumerate() {
                     let f = format!("transitions[{}]", k + 1);
                     if e.len() != 2 {
-                        return self.err(f, format!("an edge is [from, to], this one has {} names", e.len()));
+                        return self.err(
+                            f,
+                            format!("an edge is [from, to], this one has {} names", e.len()),
+                        );
                     }
                     let idx = |n: &String| tops.iter().position(|t| &t.name == n);
                     let (Some(a), Some(b)) = (idx(&e[0]), idx(&e[1])) else {
@@ -465,23 +610,41 @@ impl Checker<'_> {
             match v {
                 None => Ok(dflt),
                 Some(x) if x.is_finite() && x > 0.0 && x < 1.0 => Ok(x),
-                Some(x) => self.err(format!("design.{field}"), format!("must be in (0, 1), is {x}")),
+                Some(x) => self.err(
+                    format!("design.{field}"),
+                    format!("must be in (0, 1), is {x}"),
+                ),
             }
         };
         let count = |field: &str, v: Option<i64>, dflt: usize| -> R<usize> {
             match v {
                 None => Ok(dflt),
                 Some(x) if (1..=100_000).contains(&x) => Ok(x as usize),
-                Some(x) => self.err(format!("design.{field}"), format!("must be in 1..=100000, is {x}")),
+                Some(x) => self.err(
+                    format!("design.{field}"),
+                    format!("must be in 1..=100000, is {x}"),
+                ),
             }
         };
         Ok(DesignParams {
             deviation_margin: frac("deviation_margin", d.deviation_margin, def.deviation_margin)?,
-            max_state_tightening: frac("max_state_tightening", d.max_state_tightening, def.max_state_tightening)?,
-            max_input_tightening: frac("max_input_tightening", d.max_input_tightening, def.max_input_tightening)?,
+            max_state_tightening: frac(
+                "max_state_tightening",
+                d.max_state_tightening,
+                def.max_state_tightening,
+            )?,
+            max_input_tightening: frac(
+                "max_input_tightening",
+                d.max_input_tightening,
+                def.max_input_tightening,
+            )?,
             rpi_epsilon: frac("rpi_epsilon", d.rpi_epsilon, def.rpi_epsilon)?,
             rpi_max_terms: count("rpi_max_terms", d.rpi_max_terms, def.rpi_max_terms)?,
-            rci_max_iterations: count("rci_max_iterations", d.rci_max_iterations, def.rci_max_iterations)?,
+            rci_max_iterations: count(
+                "rci_max_iterations",
+                d.rci_max_iterations,
+                def.rci_max_iterations,
+            )?,
             centralized_max_iterations: count(
                 "centralized_max_iterations",
                 d.centralized_max_iterations,
@@ -492,7 +655,17 @@ impl Checker<'_> {
 }
 
 fn valid_name(n: &str) -> bool {
-    !n.is_empty() && n.chars().all(|c| c.is_ascii_alphanumeric() || "_-.:+/".contains(c))
+    !n.is_empty()
+        && n.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-.:+/".contains(c))
+}
+
+/// How many topologies [`enumerate_topologies`] gives (saturating), without listing them.
+pub fn topology_count(possible: &[Vec<usize>]) -> u128 {
+    possible
+        .iter()
+        .map(|p| (1u128 << p.len().min(127)) - 1)
+        .fold(1, |acc, k| acc.saturating_mul(k.max(1)))
 }
 
 /// Every topology that the possible neighbour sets allow: for each subsystem with
@@ -508,15 +681,27 @@ pub fn enumerate_topologies(possible: &[Vec<usize>]) -> Vec<Topology> {
         }
         let mut subsets = Vec::new();
         for mask in 1u64..(1u64 << p.len()) {
-            subsets.push((0..p.len()).filter(|k| mask >> k & 1 == 1).map(|k| p[k]).collect());
+            subsets.push(
+                (0..p.len())
+                    .filter(|k| mask >> k & 1 == 1)
+                    .map(|k| p[k])
+                    .collect(),
+            );
         }
         choices.push(subsets);
     }
     let mut out = Vec::new();
     let mut idx = vec![0usize; possible.len()];
     loop {
-        let neighbors: Vec<Vec<usize>> = idx.iter().enumerate().map(|(i, &k)| choices[i][k].clone()).collect();
-        out.push(Topology { name: topology_name(&neighbors), neighbors });
+        let neighbors: Vec<Vec<usize>> = idx
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| choices[i][k].clone())
+            .collect();
+        out.push(Topology {
+            name: topology_name(&neighbors),
+            neighbors,
+        });
         // odometer over the choices, last subsystem fastest
         let mut i = possible.len();
         loop {
@@ -542,7 +727,10 @@ pub fn topology_name(neighbors: &[Vec<usize>]) -> String {
             let list = if n.is_empty() {
                 "-".to_string()
             } else {
-                n.iter().map(|j| (j + 1).to_string()).collect::<Vec<_>>().join("+")
+                n.iter()
+                    .map(|j| (j + 1).to_string())
+                    .collect::<Vec<_>>()
+                    .join("+")
             };
             format!("{}:{}", i + 1, list)
         })

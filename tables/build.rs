@@ -1,0 +1,65 @@
+//! Regenerate the static tables from the plant spec: design, verify, emit
+//! `$OUT_DIR/tables.rs`. Cargo reruns this when the spec or DSWMPC_SPEC changes.
+
+use std::path::{Path, PathBuf};
+
+fn spec_path() -> Result<PathBuf, String> {
+    let manifest_dir =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").map_err(|e| e.to_string())?);
+    println!("cargo:rerun-if-env-changed=DSWMPC_SPEC");
+    if let Ok(p) = std::env::var("DSWMPC_SPEC") {
+        let p = PathBuf::from(p);
+        return Ok(if p.is_absolute() {
+            p
+        } else {
+            manifest_dir.join("..").join(p)
+        });
+    }
+    let manifest = manifest_dir.join("Cargo.toml");
+    println!("cargo:rerun-if-changed={}", manifest.display());
+    let text =
+        std::fs::read_to_string(&manifest).map_err(|e| format!("{}: {e}", manifest.display()))?;
+    let value: toml::Value =
+        toml::from_str(&text).map_err(|e| format!("{}: {e}", manifest.display()))?;
+    let rel = value
+        .get("package")
+        .and_then(|p| p.get("metadata"))
+        .and_then(|m| m.get("dswmpc"))
+        .and_then(|d| d.get("spec"))
+        .and_then(|s| s.as_str())
+        .ok_or_else(|| {
+            format!(
+                "{}: no package.metadata.dswmpc.spec and no DSWMPC_SPEC",
+                manifest.display()
+            )
+        })?;
+    Ok(manifest_dir.join(rel))
+}
+
+fn run() -> Result<(), String> {
+    let spec_path = spec_path()?;
+    println!("cargo:rerun-if-changed={}", spec_path.display());
+    let spec = dswmpc_codegen::spec::read_spec(&spec_path).map_err(|e| e.to_string())?;
+    let (design, _checks) =
+        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
+            .map_err(|e| e.to_string())?;
+    let text = dswmpc_codegen::emit::tables::tables_rs(&design).map_err(|e| e.to_string())?;
+    let out = PathBuf::from(std::env::var("OUT_DIR").map_err(|e| e.to_string())?);
+    write_if_changed(&out.join("tables.rs"), &text)?;
+    Ok(())
+}
+
+/// Leave the file alone when the bytes are the same, so nothing downstream rebuilds.
+fn write_if_changed(path: &Path, text: &str) -> Result<(), String> {
+    if std::fs::read_to_string(path).ok().as_deref() == Some(text) {
+        return Ok(());
+    }
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("dswmpc-tables: cannot generate the tables: {e}");
+        std::process::exit(1);
+    }
+}
