@@ -98,6 +98,15 @@ pub fn centralized(
             "the centralized switched MPC needs the next topology known in advance (paper Section 6.2); this spec has next_topology = \"unknown\"",
         ));
     }
+    let nx: usize = spec.subsystems.iter().map(|s| s.nx()).sum();
+    if nx > spec.design.centralized_max_states {
+        return Err(DesignError::at(
+            None,
+            None,
+            name,
+            format!("not designed: the plant has {nx} states, above design.centralized_max_states = {}", spec.design.centralized_max_states),
+        ));
+    }
     progress.step("CSwMPC terminal set", 1);
     let k = block_diag(&g.k);
     let (a, b): (Vec<_>, Vec<_>) = (0..spec.topologies.len())

@@ -2,6 +2,7 @@
 //! and its controller parameters. Indices are 0-based here and 1-based in every
 //! file a user reads or writes, as in the paper.
 
+pub mod generate;
 mod raw;
 mod validate;
 
@@ -115,6 +116,9 @@ pub struct DesignParams {
     pub rci_max_iterations: usize,
     /// Bound on the iterations of the centralized invariant-set computation.
     pub centralized_max_iterations: usize,
+    /// The centralized baseline is designed only up to this many states in all
+    /// (its terminal set lives in the collective state space).
+    pub centralized_max_states: usize,
 }
 
 impl Default for DesignParams {
@@ -127,6 +131,7 @@ impl Default for DesignParams {
             rpi_max_terms: 200,
             rci_max_iterations: 50,
             centralized_max_iterations: 200,
+            centralized_max_states: 16,
         }
     }
 }

@@ -92,6 +92,7 @@ pub struct RawDesign {
     pub rpi_max_terms: Option<i64>,
     pub rci_max_iterations: Option<i64>,
     pub centralized_max_iterations: Option<i64>,
+    pub centralized_max_states: Option<i64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

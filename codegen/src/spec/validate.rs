@@ -650,6 +650,7 @@ impl Checker<'_> {
                 d.centralized_max_iterations,
                 def.centralized_max_iterations,
             )?,
+            centralized_max_states: count("centralized_max_states", d.centralized_max_states, def.centralized_max_states)?,
         })
     }
 }
