@@ -31,12 +31,21 @@ fn run(label: &str, spec: dswmpc_codegen::spec::Spec) {
     let t0 = Instant::now();
     let result = dswmpc_codegen::design_and_verify(&spec, &timer);
     let total = t0.elapsed();
-    println!("{label}: {} subsystems, {} topologies", spec.subsystems.len(), spec.topologies.len());
+    println!(
+        "{label}: {} subsystems, {} topologies",
+        spec.subsystems.len(),
+        spec.topologies.len()
+    );
     for (name, d) in timer.steps.borrow().iter() {
         println!("  {name:45} {:8.3} s", d.as_secs_f64());
     }
     match result {
-        Ok((_, checks)) => println!("  {:45} {:8.3} s  ({} checks passed)", "total (design + verification)", total.as_secs_f64(), checks.len()),
+        Ok((_, checks)) => println!(
+            "  {:45} {:8.3} s  ({} checks passed)",
+            "total (design + verification)",
+            total.as_secs_f64(),
+            checks.len()
+        ),
         Err(e) => println!("  FAILED after {:.3} s: {e}", total.as_secs_f64()),
     }
 }

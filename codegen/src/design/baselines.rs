@@ -104,7 +104,10 @@ pub fn centralized(
             None,
             None,
             name,
-            format!("not designed: the plant has {nx} states, above design.centralized_max_states = {}", spec.design.centralized_max_states),
+            format!(
+                "not designed: the plant has {nx} states, above design.centralized_max_states = {}",
+                spec.design.centralized_max_states
+            ),
         ));
     }
     progress.step("CSwMPC terminal set", 1);

@@ -650,7 +650,11 @@ impl Checker<'_> {
                 d.centralized_max_iterations,
                 def.centralized_max_iterations,
             )?,
-            centralized_max_states: count("centralized_max_states", d.centralized_max_states, def.centralized_max_states)?,
+            centralized_max_states: count(
+                "centralized_max_states",
+                d.centralized_max_states,
+                def.centralized_max_states,
+            )?,
         })
     }
 }

@@ -1,0 +1,995 @@
+//! The whole offline pipeline on the paper's examples and on generated plants:
+//!
+//! 1. Examples 1-3 design and verify, with the local-mode structure and the
+//!    baseline outcomes of the paper (Section 6).
+//! 2. Independent re-checks of every designed set, computed here from the spec
+//!    (own collective matrices, nalgebra eigenvalues, `Polytope::support` and
+//!    vertices, an exact per-vertex input search) without calling `verify`.
+//! 3. Mutation tests: `verify` catches one corrupted set, weight or gain at a time.
+//! 4. Determinism of the emitted tables and design.json.
+//! 5. Infeasible plants fail with a `DesignError` naming the set at fault.
+//! 6. Generated ring plants (4, 8 and 16 subsystems) and the CSwMPC size limit.
+
+use dswmpc_codegen::design::{self, Design, NoProgress};
+use dswmpc_codegen::emit;
+use dswmpc_codegen::poly::Polytope;
+use dswmpc_codegen::spec::generate::ring_spec;
+use dswmpc_codegen::spec::{parse_spec, Spec};
+use dswmpc_codegen::verify::{verify, Check};
+use dswmpc_codegen::{design_and_verify, DesignError};
+use nalgebra::{DMatrix, DVector};
+use std::sync::OnceLock;
+
+const EXAMPLES: [&str; 3] = [
+    include_str!("../../examples/paper/example1.toml"),
+    include_str!("../../examples/paper/example2.toml"),
+    include_str!("../../examples/paper/example3.toml"),
+];
+
+/// Tolerance of the independent checks (on unit-norm facet rows), as in `verify`.
+const TOL: f64 = 1e-7;
+
+fn example_spec(n: usize) -> Spec {
+    parse_spec(EXAMPLES[n - 1], &format!("example{n}.toml")).expect("paper spec parses")
+}
+
+type Designed = (Design, Vec<Check>);
+
+/// Design and verify a spec, panicking with the error if it fails.
+fn design_ok(spec: &Spec) -> Designed {
+    match design_and_verify(spec, &NoProgress) {
+        Ok(r) => r,
+        Err(e) => panic!("{}: design failed: {e}", spec.name),
+    }
+}
+
+/// Examples 1-3, designed once per test run and shared by the tests below.
+fn example(n: usize) -> &'static Designed {
+    static CACHE: [OnceLock<Designed>; 3] = [const { OnceLock::new() }; 3];
+    CACHE[n - 1].get_or_init(|| design_ok(&example_spec(n)))
+}
+
+fn assert_all_passed(name: &str, checks: &[Check]) {
+    assert!(!checks.is_empty(), "{name}: no checks were run");
+    let failed: Vec<&Check> = checks.iter().filter(|c| !c.passed()).collect();
+    assert!(failed.is_empty(), "{name}: failed checks: {failed:#?}");
+}
+
+fn mode_name(set: &[usize]) -> String {
+    let v: Vec<String> = set.iter().map(|j| (j + 1).to_string()).collect();
+    format!("{{{}}}", v.join(","))
+}
+
+/// Non-empty subsets of `of` (sorted lists), in no particular order.
+fn nonempty_subsets(of: &[usize]) -> Vec<Vec<usize>> {
+    (1..1u32 << of.len())
+        .map(|mask| {
+            of.iter()
+                .enumerate()
+                .filter(|(k, _)| mask & (1 << k) != 0)
+                .map(|(_, &j)| j)
+                .collect()
+        })
+        .collect()
+}
+
+/// The local modes are exactly the neighbour sets in `expected` (0-based, any
+/// order), each in force in exactly the topologies that give that set, with the
+/// given cover, and `mode_of_topology` agrees.
+fn assert_modes(
+    d: &Design,
+    i: usize,
+    expected: &[Vec<usize>],
+    cover: impl Fn(&[usize]) -> Vec<usize>,
+) {
+    let sd = &d.subsystems[i];
+    let mut got: Vec<Vec<usize>> = sd.modes.iter().map(|m| m.active.clone()).collect();
+    let mut want = expected.to_vec();
+    got.sort();
+    want.sort();
+    assert_eq!(got, want, "subsystem {}: local modes", i + 1);
+    for (k, m) in sd.modes.iter().enumerate() {
+        assert_eq!(
+            m.name,
+            mode_name(&m.active),
+            "subsystem {}: mode name",
+            i + 1
+        );
+        assert_eq!(
+            m.cover,
+            cover(&m.active),
+            "subsystem {}, mode {}: cover",
+            i + 1,
+            m.name
+        );
+        let tops: Vec<usize> = (0..d.spec.topologies.len())
+            .filter(|&t| d.spec.topologies[t].neighbors[i] == m.active)
+            .collect();
+        assert!(
+            !tops.is_empty(),
+            "subsystem {}, mode {}: in no topology",
+            i + 1,
+            m.name
+        );
+        assert_eq!(
+            m.topologies,
+            tops,
+            "subsystem {}, mode {}: topologies",
+            i + 1,
+            m.name
+        );
+        for &t in &tops {
+            assert_eq!(
+                sd.mode_of_topology[t],
+                k,
+                "subsystem {}: mode of topology {t}",
+                i + 1
+            );
+        }
+    }
+    assert_eq!(sd.mode_of_topology.len(), d.spec.topologies.len());
+}
+
+fn infeasible_parts(e: &DesignError) -> (Option<usize>, String) {
+    match e {
+        DesignError::Infeasible { subsystem, set, .. } => (*subsystem, set.clone()),
+        other => panic!("expected DesignError::Infeasible, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// 1. The paper's examples
+// ---------------------------------------------------------------------------
+
+#[test]
+fn example1_designs_with_one_mode_per_neighbour_set() {
+    let (d, checks) = example(1);
+    assert_all_passed("example 1", checks);
+    assert_eq!(d.spec.topologies.len(), 3);
+    // Table 1 (N3 of T2 read as {2,4}): subsystem -> its neighbour sets in T1, T2, T3
+    let table: [[&[usize]; 3]; 4] = [
+        [&[2], &[2, 3], &[4]],
+        [&[1], &[3, 4], &[4]],
+        [&[4], &[2, 4], &[2]],
+        [&[3], &[1, 3], &[1]],
+    ];
+    for (i, sets) in table.iter().enumerate() {
+        let expected: Vec<Vec<usize>> = sets
+            .iter()
+            .map(|s| s.iter().map(|j| j - 1).collect())
+            .collect();
+        assert_modes(d, i, &expected, |active| active.to_vec());
+        // in the order of first appearance, as the design names them
+        let names: Vec<&str> = d.subsystems[i]
+            .modes
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        let want: Vec<String> = expected.iter().map(|s| mode_name(s)).collect();
+        assert_eq!(names, want, "subsystem {}", i + 1);
+        // T1 -> T2 -> T3 -> T1 gives the local cycle 0 -> 1 -> 2 -> 0
+        assert_eq!(d.subsystems[i].transitions, vec![(0, 1), (1, 2), (2, 0)]);
+    }
+    assert_eq!(d.subsystems[0].modes[1].name, "{2,3}");
+    assert!(
+        d.centralized.is_ok(),
+        "CSwMPC: {:?}",
+        d.centralized.as_ref().err()
+    );
+    assert!(
+        d.decentralized.is_ok(),
+        "DeSwMPC: {:?}",
+        d.decentralized.as_ref().err()
+    );
+}
+
+#[test]
+fn example2_designs_with_every_subset_of_the_possible_neighbours() {
+    let (d, checks) = example(2);
+    assert_all_passed("example 2", checks);
+    let possible = [vec![1, 2], vec![0, 2, 3], vec![0, 1], vec![0, 2]];
+    assert_eq!(d.spec.possible_neighbors, possible);
+    assert_eq!(d.spec.topologies.len(), 3 * 7 * 3 * 3);
+    for (i, p) in possible.iter().enumerate() {
+        assert_modes(d, i, &nonempty_subsets(p), |_| p.clone());
+    }
+    assert_eq!(d.subsystems[1].modes.len(), 7);
+    let c = d
+        .centralized
+        .as_ref()
+        .expect_err("CSwMPC needs the next topology known");
+    assert!(c.to_string().contains("next topology"), "{c}");
+    assert!(
+        d.decentralized.is_ok(),
+        "DeSwMPC: {:?}",
+        d.decentralized.as_ref().err()
+    );
+}
+
+#[test]
+fn example3_designs_and_deswmpc_is_infeasible() {
+    let (d, checks) = example(3);
+    assert_all_passed("example 3", checks);
+    assert_eq!(d.spec.topologies.len(), 7usize.pow(4));
+    for i in 0..4 {
+        let p: Vec<usize> = (0..4).filter(|&j| j != i).collect();
+        assert_eq!(d.spec.possible_neighbors[i], p);
+        assert_eq!(d.subsystems[i].modes.len(), 7);
+        assert_modes(d, i, &nonempty_subsets(&p), |_| p.clone());
+    }
+    let c = d
+        .centralized
+        .as_ref()
+        .expect_err("CSwMPC needs the next topology known");
+    assert!(c.to_string().contains("next topology"), "{c}");
+    // the paper: DeSwMPC "can not find any feasible control actions on Example 3"
+    let e = d
+        .decentralized
+        .as_ref()
+        .expect_err("DeSwMPC must be infeasible on Example 3");
+    let (sub, set) = infeasible_parts(e);
+    assert!(sub.is_some_and(|s| (1..=4).contains(&s)), "{e}");
+    assert!(!set.is_empty(), "{e:?}");
+    let text = e.to_string();
+    assert!(
+        text.contains(&format!("subsystem {}", sub.unwrap_or(0)))
+            && text.contains(&format!("set {set}:")),
+        "{text}"
+    );
+}
+
+// ---------------------------------------------------------------------------
+// 2. Independent re-checks
+// ---------------------------------------------------------------------------
+
+fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .map(|c| c.norm())
+        .fold(0.0, f64::max)
+}
+
+fn block_diag(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
+    let (r, c) = blocks
+        .iter()
+        .fold((0, 0), |(r, c), b| (r + b.nrows(), c + b.ncols()));
+    let mut m = DMatrix::zeros(r, c);
+    let (mut r0, mut c0) = (0, 0);
+    for b in blocks {
+        m.view_mut((r0, c0), b.shape()).copy_from(b);
+        r0 += b.nrows();
+        c0 += b.ncols();
+    }
+    m
+}
+
+/// Collective A^m, B^m of topology t, from the spec's local models, its couplings
+/// and the topology's neighbour lists (paper Eq. 9).
+fn collective(spec: &Spec, t: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+    let subs = &spec.subsystems;
+    let xo: Vec<usize> = subs
+        .iter()
+        .scan(0, |o, s| {
+            let v = *o;
+            *o += s.nx();
+            Some(v)
+        })
+        .collect();
+    let uo: Vec<usize> = subs
+        .iter()
+        .scan(0, |o, s| {
+            let v = *o;
+            *o += s.nu();
+            Some(v)
+        })
+        .collect();
+    let nx: usize = subs.iter().map(|s| s.nx()).sum();
+    let nu: usize = subs.iter().map(|s| s.nu()).sum();
+    let mut a = DMatrix::zeros(nx, nx);
+    let mut b = DMatrix::zeros(nx, nu);
+    for (i, s) in subs.iter().enumerate() {
+        a.view_mut((xo[i], xo[i]), (s.nx(), s.nx())).copy_from(&s.a);
+        b.view_mut((xo[i], uo[i]), (s.nx(), s.nu())).copy_from(&s.b);
+        for &j in &spec.topologies[t].neighbors[i] {
+            for c in spec.couplings.iter().filter(|c| c.to == i && c.from == j) {
+                a.view_mut((xo[i], xo[j]), c.a.shape()).copy_from(&c.a);
+                b.view_mut((xo[i], uo[j]), c.b.shape()).copy_from(&c.b);
+            }
+        }
+    }
+    (a, b)
+}
+
+/// h_{M P}(a) = h_P(M' a).
+fn mta(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {
+    (m.transpose() * DVector::from_column_slice(a))
+        .iter()
+        .copied()
+        .collect()
+}
+
+/// (unit row, offset) of every facet.
+fn facets(p: &Polytope) -> Vec<(Vec<f64>, f64)> {
+    (0..p.len())
+        .filter_map(|r| {
+            let n = p.hm.row(r).norm();
+            (n > 1e-14).then(|| (p.hm.row(r).iter().map(|v| v / n).collect(), p.h[r] / n))
+        })
+        .collect()
+}
+
+/// Records every failed condition with its margin, and counts the conditions.
+struct Failures(Vec<String>, usize);
+
+impl Failures {
+    fn require(&mut self, what: impl FnOnce() -> String, margin: f64) {
+        self.1 += 1;
+        // NaN (a failed LP) counts as a failure
+        if !(margin >= -TOL) {
+            self.0.push(format!("{} (margin {margin:.3e})", what()));
+        }
+    }
+    /// sum_k M_k P_k inside outer, by supports over outer's facets.
+    fn sum_inside(&mut self, what: &str, outer: &Polytope, parts: &[(&DMatrix<f64>, &Polytope)]) {
+        if facets(outer).len() <= outer.dim() {
+            // no (or too few) facets: the outer set is unbounded, not a polytope
+            self.1 += 1;
+            self.0
+                .push(format!("{what}: the outer set has {} facets", outer.len()));
+            return;
+        }
+        let margin = facets(outer)
+            .iter()
+            .map(|(a, b)| {
+                b - parts
+                    .iter()
+                    .map(|(m, p)| p.support(&mta(m, a)))
+                    .sum::<f64>()
+            })
+            .fold(
+                f64::INFINITY,
+                |x, y| if y.is_nan() { f64::NAN } else { x.min(y) },
+            );
+        self.require(|| what.to_string(), margin);
+    }
+}
+
+fn id(n: usize) -> DMatrix<f64> {
+    DMatrix::identity(n, n)
+}
+
+/// Some u with H_r (A v + B u) <= g_r for every r and u in `uset`: the largest
+/// slack. For one input the feasible inputs form an interval (exact); otherwise an
+/// LP.
+fn steer_slack(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    v: &[f64],
+    target: &[(Vec<f64>, f64)],
+    uset: &Polytope,
+) -> f64 {
+    let av = a * DVector::from_column_slice(v);
+    // rows c' u <= g: from the target (c = B' H_r, g = g_r - H_r A v) and from uset
+    let mut rows: Vec<(Vec<f64>, f64)> = target
+        .iter()
+        .map(|(hr, g)| {
+            let hv = DVector::from_column_slice(hr);
+            (mta(b, hr), g - hv.dot(&av))
+        })
+        .collect();
+    rows.extend(facets(uset));
+    if b.ncols() == 1 {
+        // the largest s with c u + s <= g for all rows: maximize over u of min (g - c u)
+        // = a concave piecewise-linear function; its maximum is at a breakpoint or
+        // where the row set bounds it. Scan the candidate points exactly.
+        let mut cands: Vec<f64> = Vec::new();
+        for (k, (c1, g1)) in rows.iter().enumerate() {
+            for (c2, g2) in &rows[k + 1..] {
+                if (c1[0] - c2[0]).abs() > 1e-14 {
+                    cands.push((g1 - g2) / (c1[0] - c2[0]));
+                }
+            }
+        }
+        return cands
+            .iter()
+            .map(|&u| {
+                rows.iter()
+                    .map(|(c, g)| g - c[0] * u)
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+    }
+    let m = b.ncols();
+    let mut g = DMatrix::zeros(rows.len() + 1, m + 1);
+    let mut h = vec![0.0; rows.len() + 1];
+    for (r, (c, rhs)) in rows.iter().enumerate() {
+        for k in 0..m {
+            g[(r, k)] = c[k];
+        }
+        g[(r, m)] = 1.0;
+        h[r] = *rhs;
+    }
+    g[(rows.len(), m)] = 1.0;
+    h[rows.len()] = 1.0;
+    let mut obj = vec![0.0; m + 1];
+    obj[m] = 1.0;
+    let res = dswmpc_codegen::lp::maximize(&obj, &g, &h, None);
+    if res.status == dswmpc_codegen::lp::LpStatus::Optimal {
+        res.value
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Every condition of the design, re-derived here; returns the failures.
+fn independent_checks(d: &Design) -> Vec<String> {
+    let spec = &d.spec;
+    let m = spec.subsystems.len();
+    let mut f = Failures(Vec::new(), 0);
+    let k: Vec<DMatrix<f64>> = d.subsystems.iter().map(|s| s.k.clone()).collect();
+    // Assumption 1 (i), P_i > 0
+    for (i, s) in spec.subsystems.iter().enumerate() {
+        let rho = spectral_radius(&(&s.a + &s.b * &k[i]));
+        f.require(
+            || format!("F_{} Schur (rho {rho})", i + 1),
+            1.0 - 1e-9 - rho,
+        );
+        let p = &d.subsystems[i].p;
+        f.require(
+            || format!("P_{} symmetric", i + 1),
+            1e-9 - (p - p.transpose()).abs().max(),
+        );
+        let pmin = p.clone().symmetric_eigen().eigenvalues.min();
+        f.require(
+            || format!("P_{} positive definite (min eig {pmin})", i + 1),
+            pmin - 1e-12,
+        );
+    }
+    // Assumption 1 (ii) and the Lyapunov inequality in every topology
+    let kbig = block_diag(&k);
+    let pbig = block_diag(&d.subsystems.iter().map(|s| s.p.clone()).collect::<Vec<_>>());
+    let qbar = block_diag(
+        &spec
+            .subsystems
+            .iter()
+            .zip(&k)
+            .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
+            .collect::<Vec<_>>(),
+    );
+    for t in 0..spec.topologies.len() {
+        let (a, b) = collective(spec, t);
+        let fm = &a + &b * &kbig;
+        let rho = spectral_radius(&fm);
+        f.require(
+            || {
+                format!(
+                    "collective F of topology {} Schur (rho {rho})",
+                    spec.topologies[t].name
+                )
+            },
+            1.0 - 1e-9 - rho,
+        );
+        let l = fm.transpose() * &pbig * &fm - &pbig + &qbar;
+        let lmax = ((&l + l.transpose()) * 0.5)
+            .symmetric_eigen()
+            .eigenvalues
+            .max();
+        f.require(
+            || {
+                format!(
+                    "F'PF - P + Q + K'RK <= 0 in topology {} (max eig {lmax})",
+                    spec.topologies[t].name
+                )
+            },
+            -lmax,
+        );
+    }
+    // deviation sets inside the constraint sets
+    for i in 0..m {
+        let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
+        f.sum_inside(
+            &format!("E_{} inside X", i + 1),
+            &s.x,
+            &[(&id(s.nx()), &sd.e)],
+        );
+        f.sum_inside(
+            &format!("Eu_{} inside U", i + 1),
+            &s.u,
+            &[(&id(s.nu()), &sd.eu)],
+        );
+    }
+    // vertices of every terminal set, for the reference bound D (union over modes)
+    let xf_verts: Vec<Vec<Vec<Vec<f64>>>> = d
+        .subsystems
+        .iter()
+        .map(|sd| sd.modes.iter().map(|md| md.xf.vertices()).collect())
+        .collect();
+    for (i, sd) in d.subsystems.iter().enumerate() {
+        for (mi, v) in xf_verts[i].iter().enumerate() {
+            if v.is_empty() {
+                f.0.push(format!(
+                    "subsystem {}, mode {}: Xf has no vertices",
+                    i + 1,
+                    sd.modes[mi].name
+                ));
+            }
+        }
+    }
+    let h_union_xf = |j: usize, a: &[f64]| -> f64 {
+        xf_verts[j]
+            .iter()
+            .flatten()
+            .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    for i in 0..m {
+        let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
+        let (n, nu) = (s.nx(), s.nu());
+        let fi = &s.a + &s.b * &k[i];
+        for md in &sd.modes {
+            let at = |what: &str| format!("subsystem {}, mode {}: {what}", i + 1, md.name);
+            // W covers the coupling over the cover set
+            let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
+            for c in spec
+                .couplings
+                .iter()
+                .filter(|c| c.to == i && md.cover.contains(&c.from))
+            {
+                parts.push((c.a.clone(), &d.subsystems[c.from].e));
+                parts.push((c.b.clone(), &d.subsystems[c.from].eu));
+            }
+            let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
+            f.sum_inside(&at("sum_j A_ij E_j + B_ij Eu_j inside W"), &md.w, &pr);
+            f.sum_inside(
+                &at("Z RPI: F Z + W inside Z"),
+                &md.z,
+                &[(&fi, &md.z), (&id(n), &md.w)],
+            );
+            f.sum_inside(
+                &at("Z + dE inside E"),
+                &sd.e,
+                &[(&id(n), &md.z), (&id(n), &md.de)],
+            );
+            f.sum_inside(
+                &at("K Z + dU inside Eu"),
+                &sd.eu,
+                &[(&k[i], &md.z), (&id(nu), &md.du)],
+            );
+            f.sum_inside(
+                &at("X^ + Z inside X"),
+                &s.x,
+                &[(&id(n), &md.xhat), (&id(n), &md.z)],
+            );
+            f.sum_inside(
+                &at("U^ + K Z inside U"),
+                &s.u,
+                &[(&id(nu), &md.uhat), (&k[i], &md.z)],
+            );
+            f.sum_inside(&at("Xf inside X^"), &md.xhat, &[(&id(n), &md.xf)]);
+            f.sum_inside(&at("K Xf inside U^"), &md.uhat, &[(&k[i], &md.xf)]);
+            f.sum_inside(&at("T inside Xf"), &md.xf, &[(&id(n), &md.t)]);
+            let origin = facets(&md.t)
+                .iter()
+                .map(|(_, b)| *b)
+                .fold(f64::INFINITY, f64::min);
+            f.require(|| at("origin interior of T"), origin - 1e-9 - TOL);
+            // T control invariant at its vertices, against the reference bound
+            // D = sum_{j active} (A_ij + B_ij K_j) conv(union of Xf_j)
+            let coupled: Vec<DMatrix<f64>> = md
+                .active
+                .iter()
+                .map(
+                    |&j| match spec.couplings.iter().find(|c| c.to == i && c.from == j) {
+                        Some(c) => &c.a + &c.b * &k[j],
+                        None => DMatrix::zeros(n, spec.subsystems[j].nx()),
+                    },
+                )
+                .collect();
+            let target: Vec<(Vec<f64>, f64)> = facets(&md.t)
+                .into_iter()
+                .map(|(a, b)| {
+                    let hd: f64 = md
+                        .active
+                        .iter()
+                        .zip(&coupled)
+                        .map(|(&j, cj)| h_union_xf(j, &mta(cj, &a)))
+                        .sum();
+                    (a, b - hd)
+                })
+                .collect();
+            let verts = md.t.vertices();
+            if verts.len() < n + 1 {
+                f.0.push(at(&format!("T has only {} vertices", verts.len())));
+            }
+            let slack = verts
+                .iter()
+                .map(|v| steer_slack(&s.a, &s.b, v, &target, &md.uhat))
+                .fold(f64::INFINITY, f64::min);
+            f.require(
+                || at("T control invariant with the reference bound D"),
+                slack,
+            );
+        }
+    }
+    // every condition was evaluated: 5 per subsystem, 2 per topology, 11 per mode
+    let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
+    assert_eq!(
+        f.1,
+        5 * m + 2 * spec.topologies.len() + 11 * modes,
+        "conditions evaluated"
+    );
+    f.0
+}
+
+fn assert_independent(n: usize) {
+    let (d, _) = example(n);
+    let fails = independent_checks(d);
+    assert!(
+        fails.is_empty(),
+        "example {n}: {} independent checks failed:\n{}",
+        fails.len(),
+        fails.join("\n")
+    );
+}
+
+#[test]
+fn example1_sets_pass_independent_checks() {
+    assert_independent(1);
+}
+
+#[test]
+fn example2_sets_pass_independent_checks() {
+    assert_independent(2);
+}
+
+#[test]
+fn example3_sets_pass_independent_checks() {
+    assert_independent(3);
+}
+
+/// The independent checks themselves catch a corrupted set (so they can fail).
+#[test]
+fn independent_checks_catch_corruptions() {
+    let (d, _) = example(1);
+    let mut bad = d.clone();
+    bad.subsystems[0].modes[0].z = bad.subsystems[0].modes[0].z.scale(0.8);
+    let fails = independent_checks(&bad);
+    assert!(fails.iter().any(|s| s.contains("Z RPI")), "{fails:?}");
+    let mut bad = d.clone();
+    bad.subsystems[2].modes[1].t = bad.subsystems[2].modes[1].t.scale(1.5);
+    let fails = independent_checks(&bad);
+    assert!(
+        fails
+            .iter()
+            .any(|s| s.contains("subsystem 3") && s.contains("T ")),
+        "{fails:?}"
+    );
+    let mut bad = d.clone();
+    bad.subsystems[1].p *= 0.3;
+    let fails = independent_checks(&bad);
+    assert!(fails.iter().any(|s| s.contains("F'PF")), "{fails:?}");
+}
+
+// ---------------------------------------------------------------------------
+// 3. Mutations: verify() must catch each corruption
+// ---------------------------------------------------------------------------
+
+/// Corrupt a clone of the verified Example 1 design and require a failed check of
+/// `verify` on the given subsystem (0-based; `None`: a plant-wide check) and mode
+/// whose name contains every word.
+fn assert_caught(
+    what: &str,
+    sub: Option<usize>,
+    mode: Option<&str>,
+    words: &[&str],
+    corrupt: impl FnOnce(&mut Design),
+) {
+    let (d, _) = example(1);
+    let mut bad = d.clone();
+    corrupt(&mut bad);
+    let checks = verify(&bad);
+    let failed: Vec<&Check> = checks.iter().filter(|c| !c.passed()).collect();
+    let hits: Vec<&&Check> = failed
+        .iter()
+        .filter(|c| {
+            c.subsystem == sub
+                && (mode.is_none() || c.mode.as_deref() == mode)
+                && words.iter().all(|w| c.name.contains(w))
+        })
+        .collect();
+    eprintln!(
+        "{what}: caught by {:?}",
+        hits.iter().map(|c| (&c.name, c.margin)).collect::<Vec<_>>()
+    );
+    let hit = !hits.is_empty();
+    assert!(
+        hit,
+        "{what}: expected a failed check on subsystem {sub:?}, mode {mode:?} naming {words:?}; failed checks: {failed:#?}"
+    );
+}
+
+#[test]
+fn verify_catches_a_shrunk_tube() {
+    assert_caught("Z * 0.8", Some(0), Some("{2}"), &["Z is RPI"], |d| {
+        let m = &mut d.subsystems[0].modes[0];
+        m.z = m.z.scale(0.8);
+    });
+}
+
+#[test]
+fn verify_catches_a_grown_tightened_state_set() {
+    assert_caught(
+        "X^ * 1.2",
+        Some(1),
+        Some("{3,4}"),
+        &["X^ + Z inside X"],
+        |d| {
+            let m = &mut d.subsystems[1].modes[1];
+            m.xhat = m.xhat.scale(1.2);
+        },
+    );
+}
+
+#[test]
+fn verify_catches_a_grown_switch_rci_set() {
+    let (d, _) = example(1);
+    assert_eq!(d.subsystems[2].modes[1].name, "{2,4}");
+    // "T inside Xf", "T control invariant ..." or "T reaches ..."
+    assert_caught("T * 1.5", Some(2), Some("{2,4}"), &["T "], |d| {
+        let m = &mut d.subsystems[2].modes[1];
+        m.t = m.t.scale(1.5);
+    });
+}
+
+#[test]
+fn verify_catches_a_grown_terminal_set() {
+    assert_caught("Xf * 1.5", Some(3), Some("{3}"), &["Xf"], |d| {
+        let m = &mut d.subsystems[3].modes[0];
+        m.xf = m.xf.scale(1.5);
+    });
+    // and not only because T inside Xf: growing Xf keeps T inside it
+    let (d, _) = example(1);
+    let mut bad = d.clone();
+    let m = &mut bad.subsystems[3].modes[0];
+    m.xf = m.xf.scale(1.5);
+    let failed: Vec<Check> = verify(&bad).into_iter().filter(|c| !c.passed()).collect();
+    assert!(
+        failed
+            .iter()
+            .any(|c| c.name.contains("Xf") && !c.name.starts_with("T inside")),
+        "{failed:#?}"
+    );
+}
+
+#[test]
+fn verify_catches_a_shrunk_terminal_weight() {
+    assert_caught(
+        "P_1 * 0.3",
+        None,
+        None,
+        &["F'PF - P + Q + K'RK <= 0"],
+        |d| {
+            d.subsystems[0].p *= 0.3;
+        },
+    );
+}
+
+#[test]
+fn verify_catches_a_shrunk_disturbance_set() {
+    assert_caught("W * 0.7", Some(0), Some("{2,3}"), &["W covers"], |d| {
+        let m = &mut d.subsystems[0].modes[1];
+        m.w = m.w.scale(0.7);
+    });
+}
+
+#[test]
+fn verify_catches_a_grown_consistency_set() {
+    assert_caught(
+        "dE * 1.5",
+        Some(3),
+        Some("{1,3}"),
+        &["dE + Z inside E"],
+        |d| {
+            let m = &mut d.subsystems[3].modes[1];
+            m.de = m.de.scale(1.5);
+        },
+    );
+}
+
+#[test]
+fn verify_catches_an_unstable_local_gain() {
+    let (d, _) = example(1);
+    // K_2 = 0 leaves F_22 = A_22, which has the eigenvalue 1.2
+    assert!(spectral_radius(&d.spec.subsystems[1].a) > 1.1);
+    assert_caught("K_2 = 0", Some(1), None, &["F_ii", "Schur"], |d| {
+        d.subsystems[1].k.fill(0.0);
+    });
+}
+
+// ---------------------------------------------------------------------------
+// 4. Determinism
+// ---------------------------------------------------------------------------
+
+#[test]
+fn example1_outputs_are_deterministic() {
+    let (d1, c1) = example(1);
+    let (d2, c2) = design_ok(&example_spec(1));
+    let t1 = emit::tables::tables_rs(d1).expect("tables");
+    let t2 = emit::tables::tables_rs(&d2).expect("tables");
+    assert!(
+        t1.len() > 1000 && t1.contains("f32") && t1.contains("f64"),
+        "tables.rs too short"
+    );
+    assert!(
+        t1 == t2,
+        "tables.rs differs between two designs of Example 1"
+    );
+    let j1 = serde_json::to_string(&emit::json::design_json(d1, c1).expect("json")).unwrap();
+    let j2 = serde_json::to_string(&emit::json::design_json(&d2, &c2).expect("json")).unwrap();
+    assert!(j1.contains("\"subsystems\""));
+    assert!(
+        j1 == j2,
+        "design.json differs between two designs of Example 1"
+    );
+}
+
+// ---------------------------------------------------------------------------
+// 5. Infeasible designs name the set at fault
+// ---------------------------------------------------------------------------
+
+/// Example 1 with every coupling `A = a` replaced by `A = value`.
+fn example1_with_couplings(value: &str) -> String {
+    let mut count = 0;
+    let text: String = EXAMPLES[0]
+        .lines()
+        .map(|l| {
+            if l.starts_with("A = 0.") {
+                count += 1;
+                format!("A = {value}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert_eq!(count, 12, "the twelve couplings of Example 1");
+    text
+}
+
+fn design_err(text: &str, file: &str) -> DesignError {
+    let spec = parse_spec(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+    match design_and_verify(&spec, &NoProgress) {
+        Ok(_) => panic!("{file}: the design must fail"),
+        Err(e) => e,
+    }
+}
+
+fn assert_names_set(e: &DesignError) -> (Option<usize>, String) {
+    let (sub, set) = infeasible_parts(e);
+    assert!(!set.is_empty(), "{e:?}");
+    let text = e.to_string();
+    assert!(
+        text.starts_with("design infeasible:") && text.contains(&format!("set {set}: ")),
+        "{text}"
+    );
+    if let Some(s) = sub {
+        assert!(text.contains(&format!("subsystem {s},")), "{text}");
+    }
+    (sub, set)
+}
+
+#[test]
+fn strong_couplings_break_assumption_1() {
+    let text = example1_with_couplings("0.6");
+    let spec = parse_spec(&text, "strong.toml").unwrap();
+    // our own collective matrices say Assumption 1 (ii) fails for some topology
+    let kbig = block_diag(
+        &example(1)
+            .0
+            .subsystems
+            .iter()
+            .map(|s| s.k.clone())
+            .collect::<Vec<_>>(),
+    );
+    let worst = (0..spec.topologies.len())
+        .map(|t| {
+            let (a, b) = collective(&spec, t);
+            spectral_radius(&(&a + &b * &kbig))
+        })
+        .fold(0.0, f64::max);
+    assert!(worst > 1.0, "{worst}");
+    let e = design_err(&text, "strong.toml");
+    let (_, set) = assert_names_set(&e);
+    assert_eq!(set, "F", "{e}");
+    assert!(e.to_string().contains("Schur"), "{e}");
+}
+
+#[test]
+fn moderate_couplings_fail_a_later_design_step() {
+    // still Schur, but no common P (0.3) or no deviation sets (0.2)
+    for (value, want) in [("0.3", "P"), ("0.2", "E")] {
+        let e = design_err(
+            &example1_with_couplings(value),
+            &format!("couplings-{value}.toml"),
+        );
+        let (_, set) = assert_names_set(&e);
+        assert_eq!(set, want, "couplings {value}: {e}");
+    }
+}
+
+#[test]
+fn one_rpi_term_is_not_enough() {
+    let text = format!("{}\n[design]\nrpi_max_terms = 1\n", EXAMPLES[0]);
+    let spec = parse_spec(&text, "rpi1.toml").unwrap();
+    assert_eq!(spec.design.rpi_max_terms, 1);
+    let e = design_err(&text, "rpi1.toml");
+    let (sub, set) = assert_names_set(&e);
+    assert_eq!(set, "Z", "{e}");
+    assert!(sub.is_some(), "{e}");
+    assert!(e.to_string().contains("rpi_max_terms"), "{e}");
+}
+
+#[test]
+fn a_tube_larger_than_the_inputs_fails_the_tightening() {
+    // deviation sets fixed to the whole constraint sets (so Z_1 covers the
+    // neighbours' X_j), and subsystem 1's inputs far narrower than K_1 Z_1
+    let fixed = EXAMPLES[0].replace(
+        "Q = 1.0\nR = 1.0\n",
+        "Q = 1.0\nR = 1.0\nE = { scale = 1.0 }\nEu = { scale = 1.0 }\n",
+    );
+    assert_eq!(fixed.matches("E = { scale = 1.0 }").count(), 4);
+    let old = "U = { min = [-0.5], max = [0.5] }";
+    assert_eq!(fixed.matches(old).count(), 1);
+    let text = fixed.replace(old, "U = { min = [-0.02], max = [0.02] }");
+    let e = design_err(&text, "narrow-u.toml");
+    let (sub, set) = assert_names_set(&e);
+    assert_eq!(sub, Some(1), "{e}");
+    assert!(["dE", "dU", "Xhat", "Uhat"].contains(&set.as_str()), "{e}");
+    assert!(e.to_string().contains("origin"), "{e}");
+}
+
+// ---------------------------------------------------------------------------
+// 6. Generated ring plants
+// ---------------------------------------------------------------------------
+
+fn ring(m: usize) -> Spec {
+    parse_spec(&ring_spec(m), &format!("ring-{m}.toml")).expect("ring spec parses")
+}
+
+#[test]
+fn ring4_designs_and_verifies() {
+    let spec = ring(4);
+    let (d, checks) = design_ok(&spec);
+    assert_all_passed("ring 4", &checks);
+    assert!(d.subsystems.iter().all(|s| s.modes.len() == 2));
+    let fails = independent_checks(&d);
+    assert!(fails.is_empty(), "ring 4:\n{}", fails.join("\n"));
+    assert!(d.centralized.is_ok(), "{:?}", d.centralized.as_ref().err());
+}
+
+#[test]
+fn ring8_designs_and_verifies_with_cswmpc() {
+    let spec = ring(8);
+    assert_eq!(spec.subsystems.iter().map(|s| s.nx()).sum::<usize>(), 16);
+    let (d, checks) = design_ok(&spec);
+    assert_all_passed("ring 8", &checks);
+    assert_eq!(d.subsystems.len(), 8);
+    let c = d.centralized.as_ref().expect("CSwMPC for 16 states");
+    assert_eq!(c.terminal.dim(), 16);
+    // verify() checked the CSwMPC terminal set too
+    assert!(checks.iter().any(|c| c.mode.as_deref() == Some("CSwMPC")));
+}
+
+#[test]
+fn ring16_has_no_cswmpc() {
+    let spec = ring(16);
+    assert_eq!(spec.subsystems.iter().map(|s| s.nx()).sum::<usize>(), 32);
+    // the size limit comes before any set is computed: the gains suffice
+    let g = design::gains::design_gains(&spec, &NoProgress).expect("ring 16 gains");
+    let e = design::baselines::centralized(&spec, &g, &NoProgress)
+        .expect_err("CSwMPC above the size limit");
+    assert!(
+        e.to_string()
+            .contains("above design.centralized_max_states"),
+        "{e}"
+    );
+}

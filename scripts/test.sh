@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Every test of dswmpc: formatting and lints, the Rust test suite (release), the
+# firmware cross-build, the build.rs regeneration check, and the design of the
+# three paper examples through the CLI.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy -D warnings"
+cargo clippy -q --workspace --all-targets -- -D warnings
+echo "== cargo test (release)"
+cargo test --workspace --release
+echo "== firmware cross-build (thumbv7em-none-eabihf)"
+cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
+echo "== build.rs regeneration"
+scripts/check-regeneration.sh
+echo "== paper examples through the CLI"
+cargo build -q --release -p dswmpc-codegen
+for e in 1 2 3; do
+  ./target/release/dswmpc-codegen design "examples/paper/example$e.toml" --out "target/ci-designs/example$e" -q
+done
+echo "all tests passed"
