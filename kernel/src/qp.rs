@@ -1,0 +1,413 @@
+//! Dense strictly convex QP by the dual active-set method of Goldfarb and Idnani
+//! (1983): minimize 0.5 z'Hz + f'z subject to a_i'z <= b_i, i < m.
+//!
+//! H enters only through its Cholesky factor L (H = L L'), computed offline and
+//! stored in the tables; online the solver starts from the unconstrained minimum
+//! and adds the most violated constraint, dropping active ones whose multiplier
+//! would turn negative. Every iterate is dual feasible; the iteration count is
+//! capped, so a solve always ends. The constraint rows are read through
+//! [`Constraints`], so the MPC can generate them from the set tables on the fly
+//! instead of storing the whole constraint matrix.
+//!
+//! Sizes are const generic: `NZ` is the largest number of decision variables;
+//! the actual `n <= NZ` is set at construction. Nothing allocates; no index can
+//! leave its array (every loop bound is clamped to `NZ`).
+
+use crate::real::Real;
+
+/// Read access to the rows of A z <= b.
+pub trait Constraints<T: Real, const NZ: usize> {
+    /// Number of rows m.
+    fn count(&self) -> usize;
+    /// Write row i of A into `row` (first n entries) and return b_i. Rows out of
+    /// range must return a trivially satisfied row (zero row, b = 0).
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T;
+}
+
+/// Outcome of a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum QpStatus {
+    /// Every constraint holds to the tolerance; z is the minimizer.
+    Optimal = 0,
+    /// The iteration cap was hit; z is the last (dual feasible) iterate.
+    IterationCap = 1,
+    /// No z satisfies the constraints (or they are numerically inconsistent).
+    Infeasible = 2,
+    /// Non-finite data (NaN or infinity in f or a row).
+    BadInput = 3,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QpResult {
+    pub status: QpStatus,
+    /// Active-set changes made (additions plus deletions).
+    pub iterations: u16,
+    /// Number of active constraints at the end.
+    pub active: u8,
+}
+
+/// Errors of the setup (never of a solve).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpSetupError {
+    /// n is zero or larger than NZ.
+    Dimension,
+    /// The factor has the wrong length.
+    FactorLength,
+    /// The factor has a zero, negative or non-finite diagonal entry.
+    NotPositiveDefinite,
+}
+
+/// Workspace of the solver for one Hessian.
+#[derive(Debug, Clone)]
+pub struct QpSolver<T: Real, const NZ: usize> {
+    n: usize,
+    /// L^-T, the initial J (J J' = H^-1).
+    jinv: [[T; NZ]; NZ],
+    /// J = L^-T Q, updated by Givens rotations.
+    j: [[T; NZ]; NZ],
+    /// R, upper triangular, q x q: J' N = [R; 0] for the active normals N.
+    r: [[T; NZ]; NZ],
+    act: [usize; NZ],
+    u: [T; NZ],
+    q: usize,
+}
+
+/// Zero row for out-of-range reads.
+#[inline]
+fn zero<T: Real, const NZ: usize>() -> [T; NZ] {
+    [T::ZERO; NZ]
+}
+
+impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
+    /// Set up from the lower Cholesky factor L of H (n x n, row-major).
+    pub fn new(n: usize, chol: &[T]) -> Result<Self, QpSetupError> {
+        if n == 0 || n > NZ {
+            return Err(QpSetupError::Dimension);
+        }
+        if chol.len() != n * n {
+            return Err(QpSetupError::FactorLength);
+        }
+        let l = |r: usize, c: usize| chol.get(r * n + c).copied().unwrap_or(T::ZERO);
+        for k in 0..n {
+            let d = l(k, k);
+            if !(d > T::ZERO) || !d.is_finite() {
+                return Err(QpSetupError::NotPositiveDefinite);
+            }
+        }
+        // jinv = L^-T: solve L' X = I column by column (X upper triangular)
+        let mut jinv = [[T::ZERO; NZ]; NZ];
+        for c in 0..n.min(NZ) {
+            // column c of X: L' x = e_c, back substitution
+            for r in (0..=c).rev() {
+                let mut s = if r == c { T::ONE } else { T::ZERO };
+                for k in r + 1..=c {
+                    s -= l(k, r) * jinv[k][c];
+                }
+                jinv[r][c] = s / l(r, r);
+            }
+        }
+        Ok(QpSolver {
+            n,
+            jinv,
+            j: jinv,
+            r: [[T::ZERO; NZ]; NZ],
+            act: [0; NZ],
+            u: [T::ZERO; NZ],
+            q: 0,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Indices of the active constraints after the last solve.
+    pub fn active_set(&self) -> &[usize] {
+        &self.act[..self.q.min(NZ)]
+    }
+
+    /// Multipliers of the active constraints after the last solve.
+    pub fn multipliers(&self) -> &[T] {
+        &self.u[..self.q.min(NZ)]
+    }
+
+    fn givens(a: T, b: T) -> (T, T, T) {
+        let h = (a * a + b * b).sqrt();
+        if h == T::ZERO {
+            (T::ONE, T::ZERO, T::ZERO)
+        } else {
+            (a / h, b / h, h)
+        }
+    }
+
+    /// Rotate columns k-1, k of J by (c, s).
+    fn rotate_j(&mut self, k0: usize, k1: usize, c: T, s: T) {
+        let n = self.n.min(NZ);
+        if k0 >= NZ || k1 >= NZ {
+            return;
+        }
+        for row in self.j.iter_mut().take(n) {
+            let (a, b) = (row[k0], row[k1]);
+            row[k0] = c * a + s * b;
+            row[k1] = c * b - s * a;
+        }
+    }
+
+    /// Add the constraint with J'n = d (d overwritten) to the active set.
+    fn add(&mut self, d: &mut [T; NZ], index: usize, mult: T) -> bool {
+        let n = self.n.min(NZ);
+        let q = self.q;
+        if q >= n {
+            return false;
+        }
+        let mut k = n - 1;
+        while k > q {
+            let (c, s, h) = Self::givens(d[k - 1], d[k]);
+            d[k - 1] = h;
+            d[k] = T::ZERO;
+            self.rotate_j(k - 1, k, c, s);
+            k -= 1;
+        }
+        if d[q].abs() <= T::TOL * T::TOL {
+            return false; // linearly dependent on the active set
+        }
+        for (i, row) in self.r.iter_mut().enumerate().take(q + 1) {
+            row[q] = d[i];
+        }
+        self.act[q] = index;
+        self.u[q] = mult;
+        self.q = q + 1;
+        true
+    }
+
+    /// Drop active constraint number k (0-based in the active set).
+    fn drop(&mut self, k: usize) {
+        let q = self.q.min(NZ);
+        if k >= q {
+            return;
+        }
+        // shift columns of R, the indices and the multipliers left
+        for c in k..q - 1 {
+            for row in self.r.iter_mut().take(q) {
+                row[c] = row[c + 1];
+            }
+            self.act[c] = self.act[c + 1];
+            self.u[c] = self.u[c + 1];
+        }
+        for row in self.r.iter_mut().take(q) {
+            row[q - 1] = T::ZERO;
+        }
+        // R is now upper Hessenberg in columns k..q-2: restore it with rotations
+        for i in k..q - 1 {
+            let (c, s, h) = Self::givens(self.r[i][i], self.r[i + 1][i]);
+            self.r[i][i] = h;
+            self.r[i + 1][i] = T::ZERO;
+            for col in i + 1..q - 1 {
+                let (a, b) = (self.r[i][col], self.r[i + 1][col]);
+                self.r[i][col] = c * a + s * b;
+                self.r[i + 1][col] = c * b - s * a;
+            }
+            self.rotate_j(i, i + 1, c, s);
+        }
+        self.q = q - 1;
+    }
+
+    /// Solve; `z` receives the solution (or the last iterate). `max_iter` caps the
+    /// active-set changes. Never panics, never loops unbounded.
+    pub fn solve<C: Constraints<T, NZ>>(
+        &mut self,
+        f: &[T; NZ],
+        cons: &C,
+        max_iter: u16,
+        z: &mut [T; NZ],
+    ) -> QpResult {
+        let n = self.n.min(NZ);
+        let m = cons.count();
+        self.j = self.jinv;
+        self.q = 0;
+        let mut iterations: u16 = 0;
+        let done = |status, iterations, q: usize| QpResult {
+            status,
+            iterations,
+            active: q.min(255) as u8,
+        };
+        if f.iter().take(n).any(|v| !v.is_finite()) {
+            *z = zero();
+            return done(QpStatus::BadInput, 0, 0);
+        }
+        // unconstrained minimum z = -J J' f
+        let mut jtf: [T; NZ] = zero();
+        for (c, out) in jtf.iter_mut().enumerate().take(n) {
+            let mut s = T::ZERO;
+            for r in 0..n {
+                s += self.j[r][c] * f[r];
+            }
+            *out = s;
+        }
+        for (r, zr) in z.iter_mut().enumerate().take(n) {
+            let mut s = T::ZERO;
+            for c in 0..n {
+                s += self.j[r][c] * jtf[c];
+            }
+            *zr = -s;
+        }
+        for zr in z.iter_mut().skip(n) {
+            *zr = T::ZERO;
+        }
+        let mut row: [T; NZ] = zero();
+        loop {
+            // most violated constraint, with the slack b - a'z scaled by |a|
+            let mut worst = T::ZERO;
+            let mut p = usize::MAX;
+            for i in 0..m {
+                let b = cons.row(i, &mut row);
+                let mut az = T::ZERO;
+                let mut norm = T::ZERO;
+                for k in 0..n {
+                    az += row[k] * z[k];
+                    norm += row[k] * row[k];
+                }
+                if !b.is_finite() || !az.is_finite() {
+                    return done(QpStatus::BadInput, iterations, self.q);
+                }
+                let norm = norm.sqrt();
+                if norm == T::ZERO {
+                    if b < -T::TOL {
+                        return done(QpStatus::Infeasible, iterations, self.q);
+                    }
+                    continue;
+                }
+                let viol = (az - b) / norm;
+                if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > worst {
+                    worst = viol;
+                    p = i;
+                }
+            }
+            if p == usize::MAX {
+                return done(QpStatus::Optimal, iterations, self.q);
+            }
+            // constraint p in >= form: np'z >= beta with np = -a_p, beta = -b_p
+            let b = cons.row(p, &mut row);
+            let mut np: [T; NZ] = zero();
+            for k in 0..n {
+                np[k] = -row[k];
+            }
+            let beta = -b;
+            let mut u_plus = T::ZERO;
+            loop {
+                if iterations >= max_iter {
+                    return done(QpStatus::IterationCap, iterations, self.q);
+                }
+                let q = self.q.min(n);
+                // d = J' np
+                let mut d: [T; NZ] = zero();
+                for (c, dc) in d.iter_mut().enumerate().take(n) {
+                    let mut s = T::ZERO;
+                    for r in 0..n {
+                        s += self.j[r][c] * np[r];
+                    }
+                    *dc = s;
+                }
+                // primal direction zd = J2 d2, dual direction rr = R^-1 d1
+                let mut zd: [T; NZ] = zero();
+                for (r, out) in zd.iter_mut().enumerate().take(n) {
+                    let mut s = T::ZERO;
+                    for c in q..n {
+                        s += self.j[r][c] * d[c];
+                    }
+                    *out = s;
+                }
+                let mut rr: [T; NZ] = zero();
+                for i in (0..q).rev() {
+                    let mut s = d[i];
+                    for k in i + 1..q {
+                        s -= self.r[i][k] * rr[k];
+                    }
+                    rr[i] = s / self.r[i][i];
+                }
+                // step lengths: dual (partial) t1, primal (full) t2
+                let mut t1 = T::INFINITY;
+                let mut kdrop = usize::MAX;
+                for i in 0..q {
+                    if rr[i] > T::TOL * T::TOL {
+                        let t = self.u[i] / rr[i];
+                        if t < t1 {
+                            t1 = t;
+                            kdrop = i;
+                        }
+                    }
+                }
+                let mut zn = T::ZERO;
+                let mut slack = -beta;
+                let mut zdn = T::ZERO;
+                for k in 0..n {
+                    zn += zd[k] * np[k];
+                    slack += np[k] * z[k];
+                    zdn += zd[k] * zd[k];
+                }
+                let t2 = if zdn.sqrt() > T::TOL * T::TOL && zn > T::ZERO {
+                    -slack / zn
+                } else {
+                    T::INFINITY
+                };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    return done(QpStatus::Infeasible, iterations, self.q);
+                }
+                iterations = iterations.saturating_add(1);
+                if !t2.is_finite() {
+                    // dual step only: drop a constraint and retry
+                    for i in 0..q {
+                        self.u[i] -= t * rr[i];
+                    }
+                    u_plus += t;
+                    self.drop(kdrop);
+                    continue;
+                }
+                for k in 0..n {
+                    z[k] += t * zd[k];
+                }
+                for i in 0..q {
+                    self.u[i] -= t * rr[i];
+                }
+                u_plus += t;
+                if t2 <= t1 {
+                    if !self.add(&mut d, p, u_plus) {
+                        return done(QpStatus::Infeasible, iterations, self.q);
+                    }
+                    break;
+                }
+                self.drop(kdrop);
+            }
+        }
+    }
+}
+
+/// Constraints held as a dense row-major matrix (for tests and tools).
+pub struct DenseConstraints<'a, T> {
+    pub a: &'a [T],
+    pub b: &'a [T],
+    pub n: usize,
+}
+
+impl<T: Real, const NZ: usize> Constraints<T, NZ> for DenseConstraints<'_, T> {
+    fn count(&self) -> usize {
+        self.b.len()
+    }
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
+        let n = self.n.min(NZ);
+        match (self.a.get(i * self.n..i * self.n + n), self.b.get(i)) {
+            (Some(r), Some(b)) => {
+                for (dst, src) in row.iter_mut().zip(r) {
+                    *dst = *src;
+                }
+                *b
+            }
+            _ => {
+                *row = [T::ZERO; NZ];
+                T::ZERO
+            }
+        }
+    }
+}
