@@ -6,6 +6,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod controller;
 pub mod qp;
 pub mod real;
 pub mod tables;

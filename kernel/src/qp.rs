@@ -13,6 +13,9 @@
 //! the actual `n <= NZ` is set at construction. Nothing allocates; no index can
 //! leave its array (every loop bound is clamped to `NZ`).
 
+// Index loops mirror the linear algebra of the method; bounds are clamped to NZ.
+#![allow(clippy::needless_range_loop)]
+
 use crate::real::Real;
 
 /// Read access to the rows of A z <= b.
@@ -91,7 +94,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         let l = |r: usize, c: usize| chol.get(r * n + c).copied().unwrap_or(T::ZERO);
         for k in 0..n {
             let d = l(k, k);
-            if !(d > T::ZERO) || !d.is_finite() {
+            if d <= T::ZERO || !d.is_finite() {
                 return Err(QpSetupError::NotPositiveDefinite);
             }
         }

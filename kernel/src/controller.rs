@@ -1,0 +1,682 @@
+//! The local robust switched MPC of one subsystem (the paper's Eq. 35) as a
+//! sans-IO state machine: references and measurements in, an input and the new
+//! reference entry out. Time (the tick) and the topology come from the caller;
+//! the controller owns no clock and no socket.
+//!
+//! Reference bookkeeping (Farina and Scattolini, with the terminal law): after the
+//! solve at time t the node publishes x~_i(t+N) := x^_i(N|t) and
+//! u~_i(t+N) := K_i x^_i(N|t); earlier entries are never changed. Each node keeps
+//! windows x~_j(t..t+N-1), u~_j(t..t+N-1) for every potential neighbour j and
+//! x~_i(t..t+N), u~_i(t..t+N) for itself.
+
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays, clamped to the capacities
+
+use crate::qp::{Constraints, QpResult, QpSetupError, QpSolver, QpStatus};
+use crate::real::Real;
+use crate::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
+
+/// Settings of a controller (plain data, with defaults).
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Cap on the QP's active-set changes.
+    pub max_iterations: u16,
+    /// Remaining dwell time assumed at start-up (Eq. 24); d means "the mode has
+    /// just begun".
+    pub initial_dwell: Option<usize>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_iterations: 200,
+            initial_dwell: None,
+        }
+    }
+}
+
+/// Setup errors (a small `Copy` enum; the step itself never fails).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetupError {
+    /// Subsystem index not in the tables.
+    NoSuchSubsystem,
+    /// The tables exceed the const-generic capacities (NX, NU, NB, NZ, NK).
+    Capacity,
+    /// The tables are inconsistent (lengths that do not match the dimensions).
+    Tables,
+    Qp(QpSetupError),
+}
+
+/// What a step did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum StepStatus {
+    /// The QP of Eq. 35 was solved.
+    Optimal = 0,
+    /// The QP hit its iteration cap or was infeasible: the shifted previous plan
+    /// with the terminal law was applied instead.
+    FallbackQp = 1,
+    /// A neighbour's reference (or the own) was missing: shifted plan applied.
+    FallbackReference = 2,
+    /// No plan to fall back on (first step failed, or a bad measurement): the
+    /// input is the terminal law u = K x clipped to nothing else; alarm.
+    NoPlan = 3,
+    /// Unknown topology index or non-finite measurement: u = 0.
+    BadInput = 4,
+}
+
+/// Outputs of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct StepOutput<T: Real, const NX: usize, const NU: usize> {
+    pub status: StepStatus,
+    /// The input to apply, u_i(t) = u^(0) + K (x - x^(0)) (Eq. 16).
+    pub u: [T; NU],
+    /// The new reference entry x~_i(t+N) and u~_i(t+N), to send to the neighbours.
+    pub x_ref: [T; NX],
+    pub u_ref: [T; NU],
+    /// Its time index t + N.
+    pub ref_tick: u32,
+    /// The nominal initial state x^(0|t).
+    pub x_nominal: [T; NX],
+    pub qp: QpResult,
+    /// Local mode in force and remaining dwell time after this step's update.
+    pub mode: u8,
+    pub dwell: u8,
+}
+
+/// A window of reference entries indexed by absolute time (ring of NK slots).
+#[derive(Debug, Clone, Copy)]
+struct Window<T: Real, const NX: usize, const NU: usize, const NK: usize> {
+    tick: [u32; NK],
+    valid: [bool; NK],
+    x: [[T; NX]; NK],
+    u: [[T; NU]; NK],
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, NU, NK> {
+    fn new() -> Self {
+        Window {
+            tick: [0; NK],
+            valid: [false; NK],
+            x: [[T::ZERO; NX]; NK],
+            u: [[T::ZERO; NU]; NK],
+        }
+    }
+    fn set(&mut self, tick: u32, x: &[T], u: &[T]) {
+        if NK == 0 {
+            return;
+        }
+        let s = (tick as usize) % NK;
+        if let (Some(t), Some(v), Some(xs), Some(us)) = (
+            self.tick.get_mut(s),
+            self.valid.get_mut(s),
+            self.x.get_mut(s),
+            self.u.get_mut(s),
+        ) {
+            *t = tick;
+            *v = true;
+            *xs = [T::ZERO; NX];
+            *us = [T::ZERO; NU];
+            for (d, v) in xs.iter_mut().zip(x) {
+                *d = *v;
+            }
+            for (d, v) in us.iter_mut().zip(u) {
+                *d = *v;
+            }
+        }
+    }
+    fn get(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
+        if NK == 0 {
+            return None;
+        }
+        let s = (tick as usize) % NK;
+        match (
+            self.tick.get(s),
+            self.valid.get(s),
+            self.x.get(s),
+            self.u.get(s),
+        ) {
+            (Some(&t), Some(true), Some(x), Some(u)) if t == tick => Some((x, u)),
+            _ => None,
+        }
+    }
+}
+
+/// Row-major matrix-vector product y = M v (M rows x cols) into the first rows of y.
+fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    for (r, yr) in y.iter_mut().enumerate().take(rows) {
+        let mut s = T::ZERO;
+        for (c, vc) in v.iter().enumerate().take(cols) {
+            s += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
+        }
+        *yr = s;
+    }
+}
+
+/// The constraint rows of Eq. 35c-g, generated from the set tables on the fly.
+struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
+    sub: &'a SubsystemTable<T>,
+    mode: &'a ModeTable<T>,
+    horizon: usize,
+    delta: usize,
+    x: &'a [T; NX],
+    /// psi_k: the reference part of the predicted state, k = 0..N.
+    psi: &'a [[T; NX]; NK],
+    /// x~_i(t+k), u~_i(t+k), k = 0..N-1.
+    xref: &'a [[T; NX]; NK],
+    uref: &'a [[T; NU]; NK],
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX, NU, NK> {
+    fn blocks(&self) -> [usize; 6] {
+        let n = self.horizon;
+        [
+            self.mode.z.rows,
+            n * self.mode.de.rows,
+            n * self.mode.du.rows,
+            n * self.mode.xhat.rows,
+            n * self.mode.uhat.rows,
+            (n + 1).saturating_sub(self.delta) * self.mode.t.rows,
+        ]
+    }
+
+    /// Row `r` of set S applied to the predicted state at step k: returns
+    /// (H_r Phi_k as a row, H_r psi_k), and writes h_r through `h`.
+    fn state_row<const NZ: usize>(
+        &self,
+        s: &SetTable<T>,
+        r: usize,
+        k: usize,
+        row: &mut [T; NZ],
+    ) -> (T, T) {
+        let nx = self.sub.nx;
+        let nz = self.sub.nz;
+        let mut hpsi = T::ZERO;
+        *row = [T::ZERO; NZ];
+        let base = k * nx * nz;
+        for i in 0..nx.min(NX) {
+            let hri = s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO);
+            if hri == T::ZERO {
+                continue;
+            }
+            hpsi += hri
+                * self
+                    .psi
+                    .get(k)
+                    .and_then(|p| p.get(i))
+                    .copied()
+                    .unwrap_or(T::ZERO);
+            for (c, out) in row.iter_mut().enumerate().take(nz) {
+                *out += hri
+                    * self
+                        .sub
+                        .prediction
+                        .get(base + i * nz + c)
+                        .copied()
+                        .unwrap_or(T::ZERO);
+            }
+        }
+        (s.h.get(r).copied().unwrap_or(T::ZERO), hpsi)
+    }
+
+    fn input_row<const NZ: usize>(
+        &self,
+        s: &SetTable<T>,
+        r: usize,
+        k: usize,
+        row: &mut [T; NZ],
+    ) -> T {
+        *row = [T::ZERO; NZ];
+        let (nx, nu) = (self.sub.nx, self.sub.nu);
+        for i in 0..nu {
+            if let Some(slot) = row.get_mut(nx + k * nu + i) {
+                *slot = s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO);
+            }
+        }
+        s.h.get(r).copied().unwrap_or(T::ZERO)
+    }
+
+    fn dot(s: &SetTable<T>, r: usize, v: &[T]) -> T {
+        let mut acc = T::ZERO;
+        for (i, vi) in v.iter().enumerate().take(s.cols) {
+            acc += s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO) * *vi;
+        }
+        acc
+    }
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize> Constraints<T, NZ>
+    for Eq35<'_, T, NX, NU, NK>
+{
+    fn count(&self) -> usize {
+        self.blocks().iter().sum()
+    }
+
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
+        let b = self.blocks();
+        let m = self.mode;
+        let mut i = i;
+        // (35c) x - x^(0) in Z:  -H_Z Phi_0 z <= h_Z - H_Z x
+        if i < b[0] {
+            let (h, _) = self.state_row(&m.z, i, 0, row);
+            for v in row.iter_mut() {
+                *v = -*v;
+            }
+            return h - Self::dot(&m.z, i, self.x);
+        }
+        i -= b[0];
+        // (35d) x^(k) - x~(t+k) in dE
+        if i < b[1] {
+            let (k, r) = (i / m.de.rows.max(1), i % m.de.rows.max(1));
+            let (h, hpsi) = self.state_row(&m.de, r, k, row);
+            let xr = self
+                .xref
+                .get(k)
+                .map(|v| Self::dot(&m.de, r, v))
+                .unwrap_or(T::ZERO);
+            return h + xr - hpsi;
+        }
+        i -= b[1];
+        // (35e) u^(k) - u~(t+k) in dU
+        if i < b[2] {
+            let (k, r) = (i / m.du.rows.max(1), i % m.du.rows.max(1));
+            let h = self.input_row(&m.du, r, k, row);
+            let ur = self
+                .uref
+                .get(k)
+                .map(|v| Self::dot(&m.du, r, v))
+                .unwrap_or(T::ZERO);
+            return h + ur;
+        }
+        i -= b[2];
+        // (35f) x^(k) in X^
+        if i < b[3] {
+            let (k, r) = (i / m.xhat.rows.max(1), i % m.xhat.rows.max(1));
+            let (h, hpsi) = self.state_row(&m.xhat, r, k, row);
+            return h - hpsi;
+        }
+        i -= b[3];
+        // (35f) u^(k) in U^
+        if i < b[4] {
+            let (k, r) = (i / m.uhat.rows.max(1), i % m.uhat.rows.max(1));
+            return self.input_row(&m.uhat, r, k, row);
+        }
+        i -= b[4];
+        // (35g) x^(k) in T for k >= delta
+        if i < b[5] {
+            let (k, r) = (self.delta + i / m.t.rows.max(1), i % m.t.rows.max(1));
+            let (h, hpsi) = self.state_row(&m.t, r, k, row);
+            return h - hpsi;
+        }
+        *row = [T::ZERO; NZ];
+        T::ZERO
+    }
+}
+
+/// The controller of one subsystem. Capacities: NX, NU (largest state and input
+/// dimension of any subsystem), NB (potential neighbours), NZ (decision
+/// variables nx + N nu), NK (window length, at least N + 1).
+#[derive(Debug, Clone)]
+pub struct Controller<
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const NB: usize,
+    const NZ: usize,
+    const NK: usize,
+> {
+    plant: &'static PlantTable<T>,
+    sub: &'static SubsystemTable<T>,
+    settings: Settings,
+    qp: QpSolver<T, NZ>,
+    own: Window<T, NX, NU, NK>,
+    nbr: [Window<T, NX, NU, NK>; NB],
+    nbr_index: [usize; NB],
+    nbr_count: usize,
+    mode: usize,
+    dwell: usize,
+    started: bool,
+    /// The last plan: x^(k|t'), k = 0..N, and u^(k|t'), k = 0..N-1, made at `plan_tick`.
+    plan_x: [[T; NX]; NK],
+    plan_u: [[T; NU]; NK],
+    plan_tick: Option<u32>,
+}
+
+impl<
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Controller<T, NX, NU, NB, NZ, NK>
+{
+    /// Set up the controller of subsystem `index` (0-based) from the tables.
+    pub fn new(
+        plant: &'static PlantTable<T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<Self, SetupError> {
+        let sub = plant
+            .subsystems
+            .get(index)
+            .ok_or(SetupError::NoSuchSubsystem)?;
+        let n = plant.horizon;
+        if sub.nx > NX
+            || sub.nu > NU
+            || sub.nz > NZ
+            || n + 1 > NK
+            || sub.potential_neighbors.len() > NB
+        {
+            return Err(SetupError::Capacity);
+        }
+        if plant.subsystems.iter().any(|s| s.nx > NX || s.nu > NU) {
+            return Err(SetupError::Capacity);
+        }
+        let tables_ok = sub.a.len() == sub.nx * sub.nx
+            && sub.b.len() == sub.nx * sub.nu
+            && sub.k.len() == sub.nu * sub.nx
+            && sub.nz == sub.nx + n * sub.nu
+            && sub.prediction.len() == (n + 1) * sub.nx * sub.nz
+            && sub.mode_of_topology.len() == plant.topologies.len()
+            && sub
+                .mode_of_topology
+                .iter()
+                .all(|&m| (m as usize) < sub.modes.len())
+            && sub.modes.iter().all(|m| {
+                [&m.z, &m.de, &m.xhat, &m.t].iter().all(|s| {
+                    s.cols == sub.nx && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
+                }) && [&m.du, &m.uhat].iter().all(|s| {
+                    s.cols == sub.nu && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
+                }) && m.neighbors.iter().all(|nb| {
+                    sub.potential_neighbors.contains(&(nb.index as u8))
+                        && nb.a.len() == sub.nx * nb.nx
+                        && nb.b.len() == sub.nx * nb.nu
+                })
+            });
+        if !tables_ok {
+            return Err(SetupError::Tables);
+        }
+        let qp = QpSolver::new(sub.nz, sub.hessian_chol).map_err(SetupError::Qp)?;
+        let mut nbr_index = [usize::MAX; NB];
+        for (slot, &j) in nbr_index.iter_mut().zip(sub.potential_neighbors) {
+            *slot = j as usize;
+        }
+        Ok(Controller {
+            plant,
+            sub,
+            settings,
+            qp,
+            own: Window::new(),
+            nbr: [Window::new(); NB],
+            nbr_index,
+            nbr_count: sub.potential_neighbors.len(),
+            mode: 0,
+            dwell: 0,
+            started: false,
+            plan_x: [[T::ZERO; NX]; NK],
+            plan_u: [[T::ZERO; NU]; NK],
+            plan_tick: None,
+        })
+    }
+
+    pub fn index(&self) -> usize {
+        self.sub.index
+    }
+
+    /// Store a reference entry x~_owner(tick), u~_owner(tick): the node's own
+    /// (owner = its index) or a potential neighbour's. Returns false (and stores
+    /// nothing) for any other owner or non-finite numbers.
+    pub fn set_reference(&mut self, owner: usize, tick: u32, x: &[T], u: &[T]) -> bool {
+        if x.iter().chain(u).any(|v| !v.is_finite()) {
+            return false;
+        }
+        if owner == self.sub.index {
+            self.own.set(tick, x, u);
+            return true;
+        }
+        let count = self.nbr_count.min(NB);
+        match self.nbr_index.iter().take(count).position(|&j| j == owner) {
+            Some(k) => {
+                if let Some(w) = self.nbr.get_mut(k) {
+                    w.set(tick, x, u);
+                }
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn neighbor_window(&self, j: usize) -> Option<&Window<T, NX, NU, NK>> {
+        let count = self.nbr_count.min(NB);
+        self.nbr_index
+            .iter()
+            .take(count)
+            .position(|&k| k == j)
+            .and_then(|k| self.nbr.get(k))
+    }
+
+    /// The coupling term sum_j A_ij x~_j(tick) + B_ij u~_j(tick) of `mode`;
+    /// None if a reference is missing.
+    fn coupling(&self, mode: &ModeTable<T>, tick: u32, out: &mut [T; NX]) -> Option<()> {
+        *out = [T::ZERO; NX];
+        let nx = self.sub.nx;
+        let mut tmp = [T::ZERO; NX];
+        for nb in mode.neighbors {
+            let (xj, uj) = self.neighbor_window(nb.index)?.get(tick)?;
+            matvec(nb.a, nx, nb.nx, xj, &mut tmp);
+            for (o, v) in out.iter_mut().zip(&tmp) {
+                *o += *v;
+            }
+            let mut tmpu = [T::ZERO; NX];
+            matvec(nb.b, nx, nb.nu, uj, &mut tmpu);
+            for (o, v) in out.iter_mut().zip(&tmpu) {
+                *o += *v;
+            }
+        }
+        Some(())
+    }
+
+    /// One control step at time `tick` with the topology in force and the
+    /// measured state. Never panics; always returns an input.
+    pub fn step(&mut self, tick: u32, topology: usize, x: &[T]) -> StepOutput<T, NX, NU> {
+        let sub = self.sub;
+        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        let mut out = StepOutput {
+            status: StepStatus::BadInput,
+            u: [T::ZERO; NU],
+            x_ref: [T::ZERO; NX],
+            u_ref: [T::ZERO; NU],
+            ref_tick: tick.wrapping_add(n as u32),
+            x_nominal: [T::ZERO; NX],
+            qp: QpResult {
+                status: QpStatus::BadInput,
+                iterations: 0,
+                active: 0,
+            },
+            mode: self.mode.min(255) as u8,
+            dwell: self.dwell.min(255) as u8,
+        };
+        let Some(&m) = sub.mode_of_topology.get(topology) else {
+            return out;
+        };
+        let m = m as usize;
+        let Some(mode) = sub.modes.get(m) else {
+            return out;
+        };
+        if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+            return out;
+        }
+        let mut xs = [T::ZERO; NX];
+        for (d, v) in xs.iter_mut().zip(x) {
+            *d = *v;
+        }
+        // remaining dwell time, Eq. 24
+        let d = self.plant.dwell_time;
+        if !self.started {
+            self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);
+            self.started = true;
+        } else if m != self.mode {
+            self.dwell = d;
+        } else {
+            self.dwell = self.dwell.saturating_sub(1);
+        }
+        self.mode = m;
+        out.mode = m.min(255) as u8;
+        out.dwell = self.dwell.min(255) as u8;
+
+        // references over the horizon and the reference part psi of the prediction
+        let mut psi = [[T::ZERO; NX]; NK];
+        let mut xref = [[T::ZERO; NX]; NK];
+        let mut uref = [[T::ZERO; NU]; NK];
+        let mut refs_ok = true;
+        let mut c = [T::ZERO; NX];
+        for k in 0..n.min(NK.saturating_sub(1)) {
+            let t = tick.wrapping_add(k as u32);
+            match self.own.get(t) {
+                Some((xr, ur)) => {
+                    xref[k] = *xr;
+                    uref[k] = *ur;
+                }
+                None => refs_ok = false,
+            }
+            if self.coupling(mode, t, &mut c).is_none() {
+                refs_ok = false;
+            }
+            let mut next = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &psi[k], &mut next);
+            for (p, (a, cc)) in psi[k + 1].iter_mut().zip(next.iter().zip(&c)) {
+                *p = *a + *cc;
+            }
+        }
+        if refs_ok {
+            // linear term f = 2 sum_k Phi_k' W_k psi_k
+            let nz = sub.nz.min(NZ);
+            let mut f = [T::ZERO; NZ];
+            let two = T::ONE + T::ONE;
+            for k in 1..=n.min(NK.saturating_sub(1)) {
+                let w = if k < n { sub.q } else { sub.p };
+                let mut wpsi = [T::ZERO; NX];
+                matvec(w, nx, nx, &psi[k], &mut wpsi);
+                let base = k * sub.nx * sub.nz;
+                for (col, fc) in f.iter_mut().enumerate().take(nz) {
+                    let mut s = T::ZERO;
+                    for (i, wp) in wpsi.iter().enumerate().take(nx) {
+                        s += sub
+                            .prediction
+                            .get(base + i * sub.nz + col)
+                            .copied()
+                            .unwrap_or(T::ZERO)
+                            * *wp;
+                    }
+                    *fc += two * s;
+                }
+            }
+            let cons = Eq35 {
+                sub,
+                mode,
+                horizon: n,
+                delta: self.dwell,
+                x: &xs,
+                psi: &psi,
+                xref: &xref,
+                uref: &uref,
+            };
+            let mut z = [T::ZERO; NZ];
+            let res = self
+                .qp
+                .solve(&f, &cons, self.settings.max_iterations, &mut z);
+            out.qp = res;
+            if res.status == QpStatus::Optimal {
+                // the plan: x^(k) = Phi_k z + psi_k, u^(k) = z[nx + k nu ..]
+                for k in 0..=n.min(NK.saturating_sub(1)) {
+                    let mut xk = [T::ZERO; NX];
+                    matvec(
+                        sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]),
+                        nx,
+                        sub.nz,
+                        &z,
+                        &mut xk,
+                    );
+                    for (p, (a, b)) in self.plan_x[k].iter_mut().zip(xk.iter().zip(&psi[k])) {
+                        *p = *a + *b;
+                    }
+                    if k < n {
+                        for i in 0..nu {
+                            self.plan_u[k][i] = z.get(nx + k * nu + i).copied().unwrap_or(T::ZERO);
+                        }
+                    }
+                }
+                self.plan_tick = Some(tick);
+                out.status = StepStatus::Optimal;
+                self.finish(tick, &xs, &mut out);
+                return out;
+            }
+        }
+        // fallback: the previous plan shifted by one step, closed with the terminal law
+        let status = if refs_ok {
+            StepStatus::FallbackQp
+        } else {
+            StepStatus::FallbackReference
+        };
+        if self.plan_tick == Some(tick.wrapping_sub(1)) && n < NK {
+            for k in 0..n {
+                self.plan_x[k] = self.plan_x[k + 1];
+            }
+            for k in 0..n.saturating_sub(1) {
+                self.plan_u[k] = self.plan_u[k + 1];
+            }
+            let xn = self.plan_x[n.saturating_sub(1)];
+            let mut ku = [T::ZERO; NU];
+            matvec(sub.k, nu, nx, &xn, &mut ku);
+            if n >= 1 {
+                self.plan_u[n - 1] = ku;
+            }
+            // x^(N|t) = A x + B K x + coupling at t + N - 1 (zero where missing)
+            let mut next = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &xn, &mut next);
+            let mut bu = [T::ZERO; NX];
+            matvec(sub.b, nx, nu, &ku, &mut bu);
+            let _ = self.coupling(mode, tick.wrapping_add(n as u32).wrapping_sub(1), &mut c);
+            for i in 0..nx {
+                self.plan_x[n][i] = next[i] + bu[i] + c[i];
+            }
+            self.plan_tick = Some(tick);
+            out.status = status;
+            self.finish(tick, &xs, &mut out);
+            return out;
+        }
+        // nothing to fall back on: terminal law on the measured state
+        let mut ku = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &xs, &mut ku);
+        out.u = ku;
+        out.status = StepStatus::NoPlan;
+        self.plan_tick = None;
+        out
+    }
+
+    /// Apply u = u^(0) + K (x - x^(0)) and publish x~(t+N) = x^(N), u~(t+N) = K x^(N).
+    fn finish(&mut self, tick: u32, x: &[T; NX], out: &mut StepOutput<T, NX, NU>) {
+        let sub = self.sub;
+        let (nx, nu, n) = (
+            sub.nx.min(NX),
+            sub.nu.min(NU),
+            self.plant.horizon.min(NK.saturating_sub(1)),
+        );
+        let x0 = self.plan_x[0];
+        let mut e = [T::ZERO; NX];
+        for i in 0..nx {
+            e[i] = x[i] - x0[i];
+        }
+        let mut ke = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &e, &mut ke);
+        for i in 0..nu {
+            out.u[i] = self.plan_u[0][i] + ke[i];
+        }
+        out.x_nominal = x0;
+        out.x_ref = self.plan_x[n];
+        matvec(sub.k, nu, nx, &self.plan_x[n], &mut out.u_ref);
+        out.ref_tick = tick.wrapping_add(n as u32);
+        let (xr, ur) = (out.x_ref, out.u_ref);
+        self.own.set(out.ref_tick, &xr[..nx], &ur[..nu]);
+    }
+}

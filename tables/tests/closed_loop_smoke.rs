@@ -1,0 +1,133 @@
+//! A first closed loop of the kernel controllers on the Example 1 tables, near
+//! the origin where the terminal-law references are a feasible start.
+
+#![allow(clippy::needless_range_loop)]
+
+use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
+use dswmpc_tables::PLANT_F64;
+
+type Ctl = Controller<f64, 2, 1, 3, 7, 8>;
+
+/// The paper's bounds (Eqs. 36-39): (x_lo, x_hi, u_max).
+const BOUNDS: [([f64; 2], [f64; 2], f64); 4] = [
+    ([-1.2, -1.2], [1.0, 1.0], 0.5),
+    ([-1.0, -1.0], [1.0, 1.0], 0.6),
+    ([-1.3, -1.3], [1.3, 1.3], 1.1),
+    ([-1.4, -1.4], [1.4, 1.4], 1.0),
+];
+
+#[test]
+fn example1_near_origin_converges_with_optimal_steps() {
+    run(0.1);
+}
+
+#[test]
+fn example1_from_the_paper_initial_state_converges_within_constraints() {
+    run(1.0);
+}
+
+fn run(scale: f64) {
+    let plant = &PLANT_F64;
+    let m = plant.subsystems.len();
+    let n = plant.horizon;
+    let x0s = [[-0.55, 0.9], [-0.8, -0.9], [-0.8, -0.6], [-0.7, 0.8]];
+    let mut x: Vec<[f64; 2]> = x0s.iter().map(|v| [v[0] * scale, v[1] * scale]).collect();
+    let topology_at = |t: u32| {
+        if t < 5 {
+            0
+        } else if t < 10 {
+            1
+        } else {
+            2
+        }
+    };
+    // couplings of each topology, from the tables' mode neighbour lists
+    let mut ctl: Vec<Ctl> = (0..m)
+        .map(|i| Ctl::new(plant, i, Settings::default()).unwrap())
+        .collect();
+    // initial references: the collective nominal system under the terminal law
+    let mut traj = vec![x.clone()];
+    for k in 0..n {
+        let cur = traj[k].clone();
+        let mut next = cur.clone();
+        for i in 0..m {
+            let s = &plant.subsystems[i];
+            let mode = &s.modes[s.mode_of_topology[topology_at(k as u32)] as usize];
+            let u = s.k[0] * cur[i][0] + s.k[1] * cur[i][1];
+            for r in 0..2 {
+                let mut v = s.a[r * 2] * cur[i][0] + s.a[r * 2 + 1] * cur[i][1] + s.b[r] * u;
+                for nb in mode.neighbors {
+                    v += nb.a[r * 2] * cur[nb.index][0] + nb.a[r * 2 + 1] * cur[nb.index][1];
+                }
+                next[i][r] = v;
+            }
+        }
+        traj.push(next);
+    }
+    for i in 0..m {
+        let s = &plant.subsystems[i];
+        for k in 0..n {
+            let xi = traj[k][i];
+            let u = [s.k[0] * xi[0] + s.k[1] * xi[1]];
+            for j in 0..m {
+                ctl[j].set_reference(i, k as u32, &xi, &u);
+            }
+        }
+    }
+    let mut worst = 0.0f64;
+    for t in 0..30u32 {
+        let top = topology_at(t);
+        let mut us = vec![0.0; m];
+        let mut refs = Vec::new();
+        for i in 0..m {
+            let out = ctl[i].step(t, top, &x[i]);
+            assert_eq!(
+                out.status,
+                StepStatus::Optimal,
+                "t = {t}, subsystem {}: {:?}",
+                i + 1,
+                out.qp
+            );
+            us[i] = out.u[0];
+            assert!(
+                out.u[0].abs() <= BOUNDS[i].2 + 1e-9,
+                "t = {t}: input of subsystem {} out of U",
+                i + 1
+            );
+            refs.push((out.ref_tick, out.x_ref, out.u_ref));
+        }
+        for i in 0..m {
+            for j in 0..m {
+                ctl[j].set_reference(i, refs[i].0, &refs[i].1[..2], &refs[i].2[..1]);
+            }
+        }
+        // the true coupled plant, Eqs. 10-11
+        let mut next = x.clone();
+        for i in 0..m {
+            let s = &plant.subsystems[i];
+            let mode = &s.modes[s.mode_of_topology[top] as usize];
+            for r in 0..2 {
+                let mut v = s.a[r * 2] * x[i][0] + s.a[r * 2 + 1] * x[i][1] + s.b[r] * us[i];
+                for nb in mode.neighbors {
+                    v += nb.a[r * 2] * x[nb.index][0] + nb.a[r * 2 + 1] * x[nb.index][1];
+                }
+                next[i][r] = v;
+            }
+        }
+        x = next;
+        for i in 0..m {
+            for r in 0..2 {
+                assert!(
+                    x[i][r] >= BOUNDS[i].0[r] - 1e-9 && x[i][r] <= BOUNDS[i].1[r] + 1e-9,
+                    "t = {t}: state of subsystem {} out of X",
+                    i + 1
+                );
+            }
+        }
+        worst = x
+            .iter()
+            .flat_map(|v| v.iter())
+            .fold(0.0, |a: f64, b| a.max(b.abs()));
+    }
+    assert!(worst < 1e-3, "did not converge: {worst}");
+}
