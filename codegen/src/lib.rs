@@ -92,6 +92,7 @@ pub fn run_design(
     progress: bool,
 ) -> Result<String, DesignError> {
     let spec = spec::read_spec(spec_path)?;
+    emit::check_output_dir(out)?;
     let t0 = std::time::Instant::now();
     let (d, checks) = if progress {
         design_and_verify(&spec, &Bars::new())?

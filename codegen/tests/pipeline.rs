@@ -325,7 +325,7 @@ impl Failures {
     fn require(&mut self, what: impl FnOnce() -> String, margin: f64) {
         self.1 += 1;
         // NaN (a failed LP) counts as a failure
-        if !(margin >= -TOL) {
+        if margin.is_nan() || margin < -TOL {
             self.0.push(format!("{} (margin {margin:.3e})", what()));
         }
     }
@@ -346,10 +346,14 @@ impl Failures {
                     .map(|(m, p)| p.support(&mta(m, a)))
                     .sum::<f64>()
             })
-            .fold(
-                f64::INFINITY,
-                |x, y| if y.is_nan() { f64::NAN } else { x.min(y) },
-            );
+            // f64::min drops a NaN: keep it, a failed LP must fail the check
+            .fold(f64::INFINITY, |x, y| {
+                if x.is_nan() || y.is_nan() {
+                    f64::NAN
+                } else {
+                    x.min(y)
+                }
+            });
         self.require(|| what.to_string(), margin);
     }
 }
@@ -358,9 +362,9 @@ fn id(n: usize) -> DMatrix<f64> {
     DMatrix::identity(n, n)
 }
 
-/// Some u with H_r (A v + B u) <= g_r for every r and u in `uset`: the largest
-/// slack. For one input the feasible inputs form an interval (exact); otherwise an
-/// LP.
+/// Is there a u in `uset` with H_r (A v + B u) <= g_r for every target row r? The
+/// largest common slack: >= 0 iff there is. For one input it is computed exactly
+/// (no LP); otherwise by an LP.
 fn steer_slack(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -379,9 +383,9 @@ fn steer_slack(
         .collect();
     rows.extend(facets(uset));
     if b.ncols() == 1 {
-        // the largest s with c u + s <= g for all rows: maximize over u of min (g - c u)
-        // = a concave piecewise-linear function; its maximum is at a breakpoint or
-        // where the row set bounds it. Scan the candidate points exactly.
+        // max over u of min_r (g_r - c_r u): a concave piecewise-linear function of u,
+        // bounded since `uset` bounds u on both sides, so its maximum is where two
+        // rows of different slopes cross. Evaluate it at every crossing.
         let mut cands: Vec<f64> = Vec::new();
         for (k, (c1, g1)) in rows.iter().enumerate() {
             for (c2, g2) in &rows[k + 1..] {
@@ -515,19 +519,43 @@ fn independent_checks(d: &Design) -> Vec<String> {
             }
         }
     }
+    let h_verts = |verts: &[Vec<f64>], a: &[f64]| -> f64 {
+        verts
+            .iter()
+            .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     let h_union_xf = |j: usize, a: &[f64]| -> f64 {
         xf_verts[j]
             .iter()
-            .flatten()
-            .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
+            .map(|v| h_verts(v, a))
             .fold(f64::NEG_INFINITY, f64::max)
+    };
+    // (A_ij + B_ij K_j): how j's nominal state enters i under the terminal law
+    let gain = |i: usize, j: usize| -> DMatrix<f64> {
+        match spec.couplings.iter().find(|c| c.to == i && c.from == j) {
+            Some(c) => &c.a + &c.b * &k[j],
+            None => DMatrix::zeros(spec.subsystems[i].nx(), spec.subsystems[j].nx()),
+        }
     };
     for i in 0..m {
         let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
         let (n, nu) = (s.nx(), s.nu());
         let fi = &s.a + &s.b * &k[i];
-        for md in &sd.modes {
+        for (mi, md) in sd.modes.iter().enumerate() {
             let at = |what: &str| format!("subsystem {}, mode {}: {what}", i + 1, md.name);
+            // the vertex supports of Xf used below are exact: every vertex is in Xf
+            // and every facet of Xf is touched by a vertex
+            let xfv = &xf_verts[i][mi];
+            let vmargin = facets(&md.xf)
+                .iter()
+                .map(|(a, b)| {
+                    let hv = h_verts(xfv, a);
+                    // hv <= b (inside) and hv >= b (touching): -|b - hv|
+                    -(b - hv).abs()
+                })
+                .fold(f64::INFINITY, f64::min);
+            f.require(|| at("the vertices of Xf span its facets"), vmargin);
             // W covers the coupling over the cover set
             let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
             for c in spec
@@ -568,6 +596,28 @@ fn independent_checks(d: &Design) -> Vec<String> {
             f.sum_inside(&at("Xf inside X^"), &md.xhat, &[(&id(n), &md.xf)]);
             f.sum_inside(&at("K Xf inside U^"), &md.uhat, &[(&k[i], &md.xf)]);
             f.sum_inside(&at("T inside Xf"), &md.xf, &[(&id(n), &md.t)]);
+            // Xf invariant for the coupled nominal system in every topology of the
+            // mode, each neighbour's terminal set being that of its mode there
+            let mut seen: Vec<Vec<(usize, usize)>> = Vec::new();
+            let mut inv = f64::INFINITY;
+            for &t in &md.topologies {
+                let cfg: Vec<(usize, usize)> = spec.topologies[t].neighbors[i]
+                    .iter()
+                    .map(|&j| (j, d.subsystems[j].mode_of_topology[t]))
+                    .collect();
+                if seen.contains(&cfg) {
+                    continue;
+                }
+                for (a, b) in facets(&md.xf) {
+                    let mut lhs = h_verts(xfv, &mta(&fi, &a));
+                    for &(j, mj) in &cfg {
+                        lhs += h_verts(&xf_verts[j][mj], &mta(&gain(i, j), &a));
+                    }
+                    inv = inv.min(b - lhs);
+                }
+                seen.push(cfg);
+            }
+            f.require(|| at("Xf invariant for the coupled nominal system"), inv);
             let origin = facets(&md.t)
                 .iter()
                 .map(|(_, b)| *b)
@@ -575,16 +625,7 @@ fn independent_checks(d: &Design) -> Vec<String> {
             f.require(|| at("origin interior of T"), origin - 1e-9 - TOL);
             // T control invariant at its vertices, against the reference bound
             // D = sum_{j active} (A_ij + B_ij K_j) conv(union of Xf_j)
-            let coupled: Vec<DMatrix<f64>> = md
-                .active
-                .iter()
-                .map(
-                    |&j| match spec.couplings.iter().find(|c| c.to == i && c.from == j) {
-                        Some(c) => &c.a + &c.b * &k[j],
-                        None => DMatrix::zeros(n, spec.subsystems[j].nx()),
-                    },
-                )
-                .collect();
+            let coupled: Vec<DMatrix<f64>> = md.active.iter().map(|&j| gain(i, j)).collect();
             let target: Vec<(Vec<f64>, f64)> = facets(&md.t)
                 .into_iter()
                 .map(|(a, b)| {
@@ -611,11 +652,11 @@ fn independent_checks(d: &Design) -> Vec<String> {
             );
         }
     }
-    // every condition was evaluated: 5 per subsystem, 2 per topology, 11 per mode
+    // every condition was evaluated: 5 per subsystem, 2 per topology, 13 per mode
     let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
     assert_eq!(
         f.1,
-        5 * m + 2 * spec.topologies.len() + 11 * modes,
+        5 * m + 2 * spec.topologies.len() + 13 * modes,
         "conditions evaluated"
     );
     f.0
@@ -668,6 +709,41 @@ fn independent_checks_catch_corruptions() {
     bad.subsystems[1].p *= 0.3;
     let fails = independent_checks(&bad);
     assert!(fails.iter().any(|s| s.contains("F'PF")), "{fails:?}");
+    // almost no input left: the vertices of T cannot be steered back into T
+    let mut bad = d.clone();
+    let m = &mut bad.subsystems[0].modes[2];
+    m.uhat = m.uhat.scale(0.01);
+    let fails = independent_checks(&bad);
+    assert!(
+        fails
+            .iter()
+            .any(|s| s.contains("mode {4}") && s.contains("T control invariant")),
+        "{fails:?}"
+    );
+    // a terminal set shrunk far below the neighbours' terms: no longer invariant for
+    // the coupled system (T shrunk with it, to stay inside)
+    let mut bad = d.clone();
+    let m = &mut bad.subsystems[2].modes[0];
+    m.xf = m.xf.scale(0.05);
+    m.t = m.t.scale(0.05);
+    let fails = independent_checks(&bad);
+    assert!(
+        fails
+            .iter()
+            .any(|s| s.contains("subsystem 3, mode {4}: Xf invariant")),
+        "{fails:?}"
+    );
+    // a shrunk disturbance set no longer covers the coupling
+    let mut bad = d.clone();
+    let m = &mut bad.subsystems[3].modes[1];
+    m.w = m.w.scale(0.7);
+    let fails = independent_checks(&bad);
+    assert!(
+        fails
+            .iter()
+            .any(|s| s.contains("subsystem 4, mode {1,3}") && s.contains("inside W")),
+        "{fails:?}"
+    );
 }
 
 // ---------------------------------------------------------------------------
@@ -792,6 +868,37 @@ fn verify_catches_a_grown_consistency_set() {
         |d| {
             let m = &mut d.subsystems[3].modes[1];
             m.de = m.de.scale(1.5);
+        },
+    );
+}
+
+#[test]
+fn verify_catches_a_switch_rci_set_without_inputs() {
+    // beyond the list above: U^ shrunk to 1 % leaves the vertices of T unsteerable
+    assert_caught(
+        "U^ * 0.01",
+        Some(0),
+        Some("{4}"),
+        &["T control invariant"],
+        |d| {
+            let m = &mut d.subsystems[0].modes[2];
+            m.uhat = m.uhat.scale(0.01);
+        },
+    );
+}
+
+#[test]
+fn verify_catches_a_terminal_set_that_is_not_invariant() {
+    // Xf (and T with it) shrunk far below the neighbours' terms
+    assert_caught(
+        "Xf, T * 0.05",
+        Some(2),
+        Some("{4}"),
+        &["Xf invariant"],
+        |d| {
+            let m = &mut d.subsystems[2].modes[0];
+            m.xf = m.xf.scale(0.05);
+            m.t = m.t.scale(0.05);
         },
     );
 }

@@ -170,7 +170,7 @@ pub fn decentralized(
             } else {
                 spec.possible_neighbors[i].clone()
             };
-            let label = format!("DeSwMPC, mode {}", mode_name(set));
+            let label = format!("{} (DeSwMPC)", mode_name(set));
             let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
             let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();
             let w = super::tube::disturbance_set(spec, i, &cover, &e, &eu);
@@ -234,7 +234,7 @@ pub fn decentralized(
                     }
                 }
                 let set = set.minimal();
-                check_interior(&set, i, &format!("DeSwMPC, mode {}", md.name), "T")?;
+                check_interior(&set, i, &format!("{} (DeSwMPC)", md.name), "T")?;
                 if set.containment_margin(&md.t) < -1e-9 {
                     changed = true;
                 }

@@ -277,7 +277,7 @@ fn common_block_lyapunov(
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
         s => {
             return Err(fail(format!(
-                "no block-diagonal P satisfies F'PF - P <= -(Q + K'RK) for all {} topologies (SDP status {s:?}): no common Lyapunov function of this structure",
+                "no block-diagonal P satisfies F'PF - P <= -(Q + K'RK) even for {} of the topologies (SDP status {s:?}): no common Lyapunov function of this structure",
                 fs.len()
             )))
         }

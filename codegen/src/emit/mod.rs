@@ -56,13 +56,9 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
     Ok(out)
 }
 
-/// Write every output of a verified design into `out` (atomically).
-pub fn write_outputs(
-    d: &Design,
-    checks: &[Check],
-    out: &Path,
-    with_plots: bool,
-) -> Result<(), DesignError> {
+/// Refuse an output directory that exists, is not empty and holds no design
+/// (checked before designing, and again before writing).
+pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
     let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
     if out.exists() {
         let marker = out.join("design.json");
@@ -77,6 +73,18 @@ pub fn write_outputs(
             )));
         }
     }
+    Ok(())
+}
+
+/// Write every output of a verified design into `out` (atomically).
+pub fn write_outputs(
+    d: &Design,
+    checks: &[Check],
+    out: &Path,
+    with_plots: bool,
+) -> Result<(), DesignError> {
+    let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
+    check_output_dir(out)?;
     let parent = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
