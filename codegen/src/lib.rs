@@ -14,6 +14,7 @@ pub mod error;
 pub mod linalg;
 pub mod lp;
 pub mod poly;
+pub mod qpdump;
 pub mod spec;
 pub mod verify;
 

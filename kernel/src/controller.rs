@@ -339,6 +339,47 @@ pub struct Controller<
     plan_x: [[T; NX]; NK],
     plan_u: [[T; NU]; NK],
     plan_tick: Option<u32>,
+    /// The data of the last QP (for export and checks; see [`Controller::last_qp`]).
+    last: LastQpData<T, NX, NU, NZ, NK>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct LastQpData<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> {
+    valid: bool,
+    mode: usize,
+    delta: usize,
+    x: [T; NX],
+    psi: [[T; NX]; NK],
+    xref: [[T; NX]; NK],
+    uref: [[T; NU]; NK],
+    f: [T; NZ],
+    z: [T; NZ],
+    result: QpResult,
+}
+
+/// The QP the controller solved last: minimize 0.5 z'Hz + f'z subject to the
+/// rows of Eq. 35 (read through [`Constraints`]), with the kernel's answer.
+pub struct LastQp<'a, T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> {
+    rows: Eq35<'a, T, NX, NU, NK>,
+    /// H, row-major nz x nz.
+    pub hessian: &'a [T],
+    pub nz: usize,
+    pub f: &'a [T; NZ],
+    pub z: &'a [T; NZ],
+    pub result: QpResult,
+    pub mode: usize,
+    pub delta: usize,
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> Constraints<T, NZ>
+    for LastQp<'_, T, NX, NU, NZ, NK>
+{
+    fn count(&self) -> usize {
+        Constraints::<T, NZ>::count(&self.rows)
+    }
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
+        self.rows.row(i, row)
+    }
 }
 
 impl<
@@ -350,6 +391,34 @@ impl<
         const NK: usize,
     > Controller<T, NX, NU, NB, NZ, NK>
 {
+    /// The last QP solved by [`Controller::step`], if the last step solved one.
+    pub fn last_qp(&self) -> Option<LastQp<'_, T, NX, NU, NZ, NK>> {
+        let l = &self.last;
+        if !l.valid {
+            return None;
+        }
+        let mode = self.sub.modes.get(l.mode)?;
+        Some(LastQp {
+            rows: Eq35 {
+                sub: self.sub,
+                mode,
+                horizon: self.plant.horizon,
+                delta: l.delta,
+                x: &l.x,
+                psi: &l.psi,
+                xref: &l.xref,
+                uref: &l.uref,
+            },
+            hessian: self.sub.hessian,
+            nz: self.sub.nz,
+            f: &l.f,
+            z: &l.z,
+            result: l.result,
+            mode: l.mode,
+            delta: l.delta,
+        })
+    }
+
     /// Set up the controller of subsystem `index` (0-based) from the tables.
     pub fn new(
         plant: &'static PlantTable<T>,
@@ -416,6 +485,22 @@ impl<
             plan_x: [[T::ZERO; NX]; NK],
             plan_u: [[T::ZERO; NU]; NK],
             plan_tick: None,
+            last: LastQpData {
+                valid: false,
+                mode: 0,
+                delta: 0,
+                x: [T::ZERO; NX],
+                psi: [[T::ZERO; NX]; NK],
+                xref: [[T::ZERO; NX]; NK],
+                uref: [[T::ZERO; NU]; NK],
+                f: [T::ZERO; NZ],
+                z: [T::ZERO; NZ],
+                result: QpResult {
+                    status: QpStatus::BadInput,
+                    iterations: 0,
+                    active: 0,
+                },
+            },
         })
     }
 
@@ -511,6 +596,7 @@ impl<
             *d = *v;
         }
         // remaining dwell time, Eq. 24
+        self.last.valid = false;
         let d = self.plant.dwell_time;
         if !self.started {
             self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);
@@ -586,6 +672,18 @@ impl<
                 .qp
                 .solve(&f, &cons, self.settings.max_iterations, &mut z);
             out.qp = res;
+            self.last = LastQpData {
+                valid: true,
+                mode: m,
+                delta: self.dwell,
+                x: xs,
+                psi,
+                xref,
+                uref,
+                f,
+                z,
+                result: res,
+            };
             if res.status == QpStatus::Optimal {
                 // the plan: x^(k) = Phi_k z + psi_k, u^(k) = z[nx + k nu ..]
                 for k in 0..=n.min(NK.saturating_sub(1)) {

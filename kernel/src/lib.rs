@@ -7,6 +7,7 @@
 #![forbid(unsafe_code)]
 
 pub mod controller;
+pub mod frames;
 pub mod qp;
 pub mod real;
 pub mod tables;

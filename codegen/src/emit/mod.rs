@@ -3,6 +3,7 @@
 //! leaves nothing half-written.
 
 pub mod json;
+pub mod plant;
 pub mod plot;
 pub mod report;
 pub mod tables;

@@ -1,0 +1,277 @@
+//! The kernel's view of a design (the content of `dswmpc_kernel::tables`) as
+//! owned data: written out as `tables.rs` by [`super::tables`], or turned into
+//! `'static` tables at run time by [`PlantData::leak`] (host tools and tests that
+//! run the kernel on any spec without a build step).
+
+use crate::design::qp::condensed;
+use crate::design::Design;
+use crate::error::DesignError;
+use crate::poly::Polytope;
+use dswmpc_kernel::real::Real;
+use dswmpc_kernel::tables::{ModeTable, NeighborTable, PlantTable, SetTable, SubsystemTable};
+use nalgebra::DMatrix;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetData {
+    pub rows: usize,
+    pub cols: usize,
+    pub h_mat: Vec<f64>,
+    pub h: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeighborData {
+    pub index: usize,
+    pub nx: usize,
+    pub nu: usize,
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeData {
+    pub name: String,
+    pub topologies: Vec<u16>,
+    pub neighbors: Vec<NeighborData>,
+    pub z: SetData,
+    pub de: SetData,
+    pub du: SetData,
+    pub xhat: SetData,
+    pub uhat: SetData,
+    pub t: SetData,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubsystemData {
+    pub index: usize,
+    pub nx: usize,
+    pub nu: usize,
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub k: Vec<f64>,
+    pub q: Vec<f64>,
+    pub r: Vec<f64>,
+    pub p: Vec<f64>,
+    pub modes: Vec<ModeData>,
+    pub mode_of_topology: Vec<u8>,
+    pub transitions: Vec<(u8, u8)>,
+    pub potential_neighbors: Vec<u8>,
+    pub nz: usize,
+    pub prediction: Vec<f64>,
+    pub hessian: Vec<f64>,
+    pub hessian_chol: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantData {
+    pub name: String,
+    pub horizon: usize,
+    pub dwell_time: usize,
+    pub next_known: bool,
+    pub topologies: Vec<String>,
+    pub subsystems: Vec<SubsystemData>,
+}
+
+/// Row-major entries of a matrix.
+pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
+        .collect()
+}
+
+fn set(p: &Polytope) -> SetData {
+    SetData {
+        rows: p.len(),
+        cols: p.dim(),
+        h_mat: row_major(&p.hm),
+        h: p.h.iter().copied().collect(),
+    }
+}
+
+fn small(v: usize, what: &str) -> Result<u8, DesignError> {
+    u8::try_from(v).map_err(|_| {
+        DesignError::at(
+            None,
+            None,
+            "tables",
+            format!("{what} = {v} does not fit the tables' u8"),
+        )
+    })
+}
+
+pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
+    let spec = &d.spec;
+    if spec.topologies.len() > u16::MAX as usize {
+        return Err(DesignError::at(
+            None,
+            None,
+            "tables",
+            "more than 65535 topologies",
+        ));
+    }
+    let mut subsystems = Vec::new();
+    for (i, (sub, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
+        let qp = condensed(&sub.a, &sub.b, &sub.q, &sub.r, &sd.p, spec.horizon, i)?;
+        let modes = sd
+            .modes
+            .iter()
+            .map(|m| ModeData {
+                name: m.name.clone(),
+                topologies: m.topologies.iter().map(|&t| t as u16).collect(),
+                neighbors: m
+                    .active
+                    .iter()
+                    .map(|&j| {
+                        let (nxj, nuj) = (spec.subsystems[j].nx(), spec.subsystems[j].nu());
+                        let c = spec.coupling(i, j);
+                        NeighborData {
+                            index: j,
+                            nx: nxj,
+                            nu: nuj,
+                            a: c.map(|c| row_major(&c.a))
+                                .unwrap_or_else(|| vec![0.0; sub.nx() * nxj]),
+                            b: c.map(|c| row_major(&c.b))
+                                .unwrap_or_else(|| vec![0.0; sub.nx() * nuj]),
+                        }
+                    })
+                    .collect(),
+                z: set(&m.z),
+                de: set(&m.de),
+                du: set(&m.du),
+                xhat: set(&m.xhat),
+                uhat: set(&m.uhat),
+                t: set(&m.t),
+            })
+            .collect();
+        subsystems.push(SubsystemData {
+            index: i,
+            nx: sub.nx(),
+            nu: sub.nu(),
+            a: row_major(&sub.a),
+            b: row_major(&sub.b),
+            k: row_major(&sd.k),
+            q: row_major(&sub.q),
+            r: row_major(&sub.r),
+            p: row_major(&sd.p),
+            modes,
+            mode_of_topology: sd
+                .mode_of_topology
+                .iter()
+                .map(|&k| small(k, "local mode index"))
+                .collect::<Result<_, _>>()?,
+            transitions: sd
+                .transitions
+                .iter()
+                .map(|&(a, b)| Ok((small(a, "local mode index")?, small(b, "local mode index")?)))
+                .collect::<Result<_, DesignError>>()?,
+            potential_neighbors: spec.possible_neighbors[i]
+                .iter()
+                .map(|&j| small(j, "subsystem index"))
+                .collect::<Result<_, _>>()?,
+            nz: qp.nz,
+            prediction: qp.prediction.iter().flat_map(row_major).collect(),
+            hessian: row_major(&qp.hessian),
+            hessian_chol: row_major(&qp.chol),
+        });
+    }
+    Ok(PlantData {
+        name: spec.name.clone(),
+        horizon: spec.horizon,
+        dwell_time: spec.dwell_time,
+        next_known: spec.next_known,
+        topologies: spec.topologies.iter().map(|t| t.name.clone()).collect(),
+        subsystems,
+    })
+}
+
+fn leak_slice<T: Real>(v: &[f64]) -> &'static [T] {
+    Box::leak(
+        v.iter()
+            .map(|x| T::from_f64(*x))
+            .collect::<Vec<T>>()
+            .into_boxed_slice(),
+    )
+}
+
+fn leak_set<T: Real>(s: &SetData) -> SetTable<T> {
+    SetTable {
+        rows: s.rows,
+        cols: s.cols,
+        h_mat: leak_slice(&s.h_mat),
+        h: leak_slice(&s.h),
+    }
+}
+
+impl PlantData {
+    /// `'static` tables of this design in the float type T. The memory is never
+    /// freed: meant for a process that designs once and runs (host-sim, tests).
+    pub fn leak<T: Real>(&self) -> &'static PlantTable<T> {
+        let subsystems: Vec<SubsystemTable<T>> = self
+            .subsystems
+            .iter()
+            .map(|s| {
+                let modes: Vec<ModeTable<T>> = s
+                    .modes
+                    .iter()
+                    .map(|m| ModeTable {
+                        name: Box::leak(m.name.clone().into_boxed_str()),
+                        topologies: Box::leak(m.topologies.clone().into_boxed_slice()),
+                        neighbors: Box::leak(
+                            m.neighbors
+                                .iter()
+                                .map(|n| NeighborTable {
+                                    index: n.index,
+                                    nx: n.nx,
+                                    nu: n.nu,
+                                    a: leak_slice(&n.a),
+                                    b: leak_slice(&n.b),
+                                })
+                                .collect::<Vec<_>>()
+                                .into_boxed_slice(),
+                        ),
+                        z: leak_set(&m.z),
+                        de: leak_set(&m.de),
+                        du: leak_set(&m.du),
+                        xhat: leak_set(&m.xhat),
+                        uhat: leak_set(&m.uhat),
+                        t: leak_set(&m.t),
+                    })
+                    .collect();
+                SubsystemTable {
+                    index: s.index,
+                    nx: s.nx,
+                    nu: s.nu,
+                    a: leak_slice(&s.a),
+                    b: leak_slice(&s.b),
+                    k: leak_slice(&s.k),
+                    q: leak_slice(&s.q),
+                    r: leak_slice(&s.r),
+                    p: leak_slice(&s.p),
+                    modes: Box::leak(modes.into_boxed_slice()),
+                    mode_of_topology: Box::leak(s.mode_of_topology.clone().into_boxed_slice()),
+                    transitions: Box::leak(s.transitions.clone().into_boxed_slice()),
+                    potential_neighbors: Box::leak(
+                        s.potential_neighbors.clone().into_boxed_slice(),
+                    ),
+                    nz: s.nz,
+                    prediction: leak_slice(&s.prediction),
+                    hessian: leak_slice(&s.hessian),
+                    hessian_chol: leak_slice(&s.hessian_chol),
+                }
+            })
+            .collect();
+        let topologies: Vec<&'static str> = self
+            .topologies
+            .iter()
+            .map(|t| &*Box::leak(t.clone().into_boxed_str()))
+            .collect();
+        Box::leak(Box::new(PlantTable {
+            name: Box::leak(self.name.clone().into_boxed_str()),
+            horizon: self.horizon,
+            dwell_time: self.dwell_time,
+            next_known: self.next_known,
+            topologies: Box::leak(topologies.into_boxed_slice()),
+            subsystems: Box::leak(subsystems.into_boxed_slice()),
+        }))
+    }
+}
