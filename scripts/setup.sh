@@ -5,7 +5,7 @@
 # everything is already there.
 set -euo pipefail
 
-debs=(libopenblas-dev libgfortran-12-dev fonts-dejavu-core pkg-config)
+debs=(libopenblas-dev libgfortran-12-dev fonts-dejavu-core pkg-config cmake)
 missing=()
 for p in "${debs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

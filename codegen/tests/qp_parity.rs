@@ -158,6 +158,14 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
         let (h, f, a, b) = dense(&qp);
         let reference = clarabel(&h, &f, &a, &b, qp.nz);
         tally.max_iter = tally.max_iter.max(o64.qp.iterations);
+        // no solve may exceed the bound stored in the tables (design::certify)
+        assert!(
+            o64.qp.iterations <= sub.max_iterations && o32.qp.iterations <= sub.max_iterations,
+            "{name} instance {inst}: {} / {} iterations exceed the table bound {}",
+            o64.qp.iterations,
+            o32.qp.iterations,
+            sub.max_iterations
+        );
         match (o64.qp.status, &reference) {
             (QpStatus::Optimal, Some(r)) => {
                 tally.optimal += 1;

@@ -16,22 +16,13 @@ use crate::real::Real;
 use crate::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
 
 /// Settings of a controller (plain data, with defaults).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Settings {
-    /// Cap on the QP's active-set changes.
-    pub max_iterations: u16,
+    /// Cap on the QP's active-set changes; `None`: the bound stored in the tables.
+    pub max_iterations: Option<u16>,
     /// Remaining dwell time assumed at start-up (Eq. 24); d means "the mode has
     /// just begun".
     pub initial_dwell: Option<usize>,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Settings {
-            max_iterations: 200,
-            initial_dwell: None,
-        }
-    }
 }
 
 /// Setup errors (a small `Copy` enum; the step itself never fails).
@@ -419,12 +410,18 @@ impl<
         })
     }
 
-    /// Set up the controller of subsystem `index` (0-based) from the tables.
-    pub fn new(
+    /// Check the tables against the capacities and each other.
+    ///
+    /// Kept out of line: with the early returns of these checks in the same
+    /// function as the large stack frame of the construction, LLVM's
+    /// shrink-wrapping placed a check before the prologue and the x86-64 inline
+    /// stack probe then clobbered a live register (r11), so `new` read past a
+    /// slice in optimized host builds (found with valgrind; see docs/notes.md).
+    #[inline(never)]
+    fn validate(
         plant: &'static PlantTable<T>,
         index: usize,
-        settings: Settings,
-    ) -> Result<Self, SetupError> {
+    ) -> Result<&'static SubsystemTable<T>, SetupError> {
         let sub = plant
             .subsystems
             .get(index)
@@ -465,12 +462,34 @@ impl<
         if !tables_ok {
             return Err(SetupError::Tables);
         }
+        Ok(sub)
+    }
+
+    /// Set up the controller of subsystem `index` (0-based) from the tables.
+    pub fn new(
+        plant: &'static PlantTable<T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<Self, SetupError> {
+        let sub = Self::validate(plant, index)?;
         let qp = QpSolver::new(sub.nz, sub.hessian_chol).map_err(SetupError::Qp)?;
+        Ok(Self::build(plant, sub, settings, qp))
+    }
+
+    /// The construction proper: no early exit, so nothing is live across the
+    /// stack probe of its large frame.
+    #[inline(never)]
+    fn build(
+        plant: &'static PlantTable<T>,
+        sub: &'static SubsystemTable<T>,
+        settings: Settings,
+        qp: QpSolver<T, NZ>,
+    ) -> Self {
         let mut nbr_index = [usize::MAX; NB];
         for (slot, &j) in nbr_index.iter_mut().zip(sub.potential_neighbors) {
             *slot = j as usize;
         }
-        Ok(Controller {
+        Controller {
             plant,
             sub,
             settings,
@@ -501,7 +520,7 @@ impl<
                     active: 0,
                 },
             },
-        })
+        }
     }
 
     pub fn index(&self) -> usize {
@@ -639,7 +658,7 @@ impl<
             let nz = sub.nz.min(NZ);
             let mut f = [T::ZERO; NZ];
             let two = T::ONE + T::ONE;
-            for k in 1..=n.min(NK.saturating_sub(1)) {
+            for k in 1..n.min(NK.saturating_sub(1)) + 1 {
                 let w = if k < n { sub.q } else { sub.p };
                 let mut wpsi = [T::ZERO; NX];
                 matvec(w, nx, nx, &psi[k], &mut wpsi);
@@ -668,9 +687,14 @@ impl<
                 uref: &uref,
             };
             let mut z = [T::ZERO; NZ];
-            let res = self
-                .qp
-                .solve(&f, &cons, self.settings.max_iterations, &mut z);
+            let res = self.qp.solve(
+                &f,
+                &cons,
+                self.settings
+                    .max_iterations
+                    .unwrap_or(self.sub.max_iterations),
+                &mut z,
+            );
             out.qp = res;
             self.last = LastQpData {
                 valid: true,
@@ -686,7 +710,7 @@ impl<
             };
             if res.status == QpStatus::Optimal {
                 // the plan: x^(k) = Phi_k z + psi_k, u^(k) = z[nx + k nu ..]
-                for k in 0..=n.min(NK.saturating_sub(1)) {
+                for k in 0..n.min(NK.saturating_sub(1)) + 1 {
                     let mut xk = [T::ZERO; NX];
                     matvec(
                         sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]),

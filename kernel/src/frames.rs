@@ -504,6 +504,14 @@ fn all_finite(v: &[f32]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// Copy `src` into `dst` (equal lengths here; `copy_from_slice` would keep a
+/// length-mismatch panic where the optimizer does not inline it).
+fn copy(dst: &mut [u8], src: &[u8]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
+}
+
 /// Zero `buf[layout.body..]`, then write the CRC of `id` and `buf[..len - crc]` at the end.
 fn seal(id: u16, buf: &mut [u8; MAX_PAYLOAD], layout: Layout) -> Result<usize, FrameError> {
     let crc_at = layout
@@ -514,9 +522,10 @@ fn seal(id: u16, buf: &mut [u8; MAX_PAYLOAD], layout: Layout) -> Result<usize, F
     let (data, rest) = buf.split_at_mut_checked(crc_at).ok_or(FrameError::Codec)?;
     let crc = layout.crc.compute(id, data);
     let n = layout.crc.size();
-    rest.get_mut(..n)
-        .ok_or(FrameError::Codec)?
-        .copy_from_slice(crc.get(..n).ok_or(FrameError::Codec)?);
+    copy(
+        rest.get_mut(..n).ok_or(FrameError::Codec)?,
+        crc.get(..n).ok_or(FrameError::Codec)?,
+    );
     Ok(layout.len)
 }
 
@@ -799,9 +808,7 @@ fn regroup(
 ) -> Result<usize, FrameError> {
     dst.fill(0);
     let e = FrameError::Codec;
-    dst.get_mut(..head)
-        .ok_or(e)?
-        .copy_from_slice(src.get(..head).ok_or(e)?);
+    copy(dst.get_mut(..head).ok_or(e)?, src.get(..head).ok_or(e)?);
     let (mut s, mut d) = (head, head);
     for &(n, from, to) in groups {
         if n > from || n > to {
@@ -810,9 +817,10 @@ fn regroup(
         let nb = n.checked_mul(4).ok_or(e)?;
         let src_end = s.checked_add(nb).ok_or(e)?;
         let dst_end = d.checked_add(nb).ok_or(e)?;
-        dst.get_mut(d..dst_end)
-            .ok_or(e)?
-            .copy_from_slice(src.get(s..src_end).ok_or(e)?);
+        copy(
+            dst.get_mut(d..dst_end).ok_or(e)?,
+            src.get(s..src_end).ok_or(e)?,
+        );
         s = s.checked_add(from.checked_mul(4).ok_or(e)?).ok_or(e)?;
         d = d.checked_add(to.checked_mul(4).ok_or(e)?).ok_or(e)?;
     }

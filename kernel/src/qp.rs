@@ -76,6 +76,19 @@ pub struct QpSolver<T: Real, const NZ: usize> {
     q: usize,
 }
 
+/// `v[c] = v[c + 1]` for `c` in `from..to`, in that order (indices past the end
+/// are skipped, so nothing can panic).
+#[inline]
+fn shift_left<U: Copy>(v: &mut [U], from: usize, to: usize) {
+    for c in from..to {
+        if let Some(next) = v.get(c + 1).copied() {
+            if let Some(slot) = v.get_mut(c) {
+                *slot = next;
+            }
+        }
+    }
+}
+
 /// Zero row for out-of-range reads.
 #[inline]
 fn zero<T: Real, const NZ: usize>() -> [T; NZ] {
@@ -102,10 +115,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         let mut jinv = [[T::ZERO; NZ]; NZ];
         for c in 0..n.min(NZ) {
             // column c of X: L' x = e_c, back substitution
-            for r in (0..=c).rev() {
+            for r in (0..c + 1).rev() {
                 let mut s = if r == c { T::ONE } else { T::ZERO };
-                for k in r + 1..=c {
-                    s -= l(k, r) * jinv[k][c];
+                for (k, row) in jinv.iter().enumerate().take(c + 1).skip(r + 1) {
+                    s -= l(k, r) * row[c];
                 }
                 jinv[r][c] = s / l(r, r);
             }
@@ -191,13 +204,11 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             return;
         }
         // shift columns of R, the indices and the multipliers left
-        for c in k..q - 1 {
-            for row in self.r.iter_mut().take(q) {
-                row[c] = row[c + 1];
-            }
-            self.act[c] = self.act[c + 1];
-            self.u[c] = self.u[c + 1];
+        for row in self.r.iter_mut().take(q) {
+            shift_left(row, k, q - 1);
         }
+        shift_left(&mut self.act, k, q - 1);
+        shift_left(&mut self.u, k, q - 1);
         for row in self.r.iter_mut().take(q) {
             row[q - 1] = T::ZERO;
         }
@@ -241,17 +252,15 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         }
         // unconstrained minimum z = -J J' f
         let mut jtf: [T; NZ] = zero();
-        for (c, out) in jtf.iter_mut().enumerate().take(n) {
-            let mut s = T::ZERO;
-            for r in 0..n {
-                s += self.j[r][c] * f[r];
+        for (jr, fr) in self.j.iter().zip(f).take(n) {
+            for (out, jrc) in jtf.iter_mut().zip(jr).take(n) {
+                *out += *jrc * *fr;
             }
-            *out = s;
         }
-        for (r, zr) in z.iter_mut().enumerate().take(n) {
+        for (jr, zr) in self.j.iter().zip(z.iter_mut()).take(n) {
             let mut s = T::ZERO;
-            for c in 0..n {
-                s += self.j[r][c] * jtf[c];
+            for (jrc, jc) in jr.iter().zip(&jtf).take(n) {
+                s += *jrc * *jc;
             }
             *zr = -s;
         }
@@ -305,19 +314,17 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 let q = self.q.min(n);
                 // d = J' np
                 let mut d: [T; NZ] = zero();
-                for (c, dc) in d.iter_mut().enumerate().take(n) {
-                    let mut s = T::ZERO;
-                    for r in 0..n {
-                        s += self.j[r][c] * np[r];
+                for (jr, npr) in self.j.iter().zip(&np).take(n) {
+                    for (dc, jrc) in d.iter_mut().zip(jr).take(n) {
+                        *dc += *jrc * *npr;
                     }
-                    *dc = s;
                 }
                 // primal direction zd = J2 d2, dual direction rr = R^-1 d1
                 let mut zd: [T; NZ] = zero();
-                for (r, out) in zd.iter_mut().enumerate().take(n) {
+                for (jr, out) in self.j.iter().zip(zd.iter_mut()).take(n) {
                     let mut s = T::ZERO;
-                    for c in q..n {
-                        s += self.j[r][c] * d[c];
+                    for (jrc, dc) in jr.iter().zip(&d).take(n).skip(q) {
+                        s += *jrc * *dc;
                     }
                     *out = s;
                 }

@@ -79,6 +79,9 @@ pub struct SubsystemTable<T: 'static> {
     pub hessian: &'static [T],
     /// Lower Cholesky factor L of the Hessian, H = L L' (nz x nz, row-major).
     pub hessian_chol: &'static [T],
+    /// Bound on the QP's active-set changes, from the offline sampling of
+    /// `dswmpc-codegen` (see its `design::certify`); the controller's default cap.
+    pub max_iterations: u16,
 }
 
 /// The whole plant as the kernel sees it.

@@ -834,6 +834,7 @@ fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<f32> {
         prediction: &EMPTY,
         hessian: &EMPTY,
         hessian_chol: &EMPTY,
+        max_iterations: 0,
     }
 }
 

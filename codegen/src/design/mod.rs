@@ -9,6 +9,7 @@
 //! a topology, so the dwell time d carries over.
 
 pub mod baselines;
+pub mod certify;
 pub mod deviation;
 pub mod gains;
 pub mod modes;
@@ -81,6 +82,8 @@ pub struct Design {
     pub lyapunov_margin: f64,
     pub centralized: Result<baselines::Centralized, DesignError>,
     pub decentralized: Result<baselines::Decentralized, DesignError>,
+    /// Bound on the kernel QP's iterations per subsystem ([`certify`]).
+    pub iteration_bounds: Vec<certify::IterationBound>,
 }
 
 /// Progress reporting, so long steps can show a bar without the design knowing
@@ -150,12 +153,18 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
     }
     let centralized = baselines::centralized(spec, &g, progress);
     let decentralized = baselines::decentralized(spec, &g, &local, progress);
-    Ok(Design {
+    let mut d = Design {
         spec: spec.clone(),
         subsystems,
         collective_radius: g.collective_radius,
         lyapunov_margin: g.lyapunov_margin,
         centralized,
         decentralized,
-    })
+        iteration_bounds: Vec::new(),
+    };
+    progress.step("QP iteration bounds (sampling)", 1);
+    d.iteration_bounds = certify::iteration_bounds(&d, 1)?;
+    progress.tick();
+    progress.done();
+    Ok(d)
 }

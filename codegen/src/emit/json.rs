@@ -103,6 +103,10 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
             "mode_transitions": trans,
             "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
             "switch_rci_iterations": sd.rci_iterations,
+            "qp_iteration_bound": d.iteration_bounds.get(i).map(|b| json!({
+                "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
+                "method": "sampled: kernel QP on random states and references over every mode and dwell time, f64 and f32; bound = 2 max_seen + 5",
+            })),
             "qp": {
                 "nz": qp.nz,
                 "variables": "z = (xhat(0), uhat(0), ..., uhat(N-1)); cost 0.5 z' H z + f' z",

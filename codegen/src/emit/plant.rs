@@ -60,6 +60,7 @@ pub struct SubsystemData {
     pub prediction: Vec<f64>,
     pub hessian: Vec<f64>,
     pub hessian_chol: Vec<f64>,
+    pub max_iterations: u16,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -172,6 +173,11 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
             prediction: qp.prediction.iter().flat_map(row_major).collect(),
             hessian: row_major(&qp.hessian),
             hessian_chol: row_major(&qp.chol),
+            max_iterations: d
+                .iteration_bounds
+                .get(i)
+                .map(|b| b.bound)
+                .unwrap_or(crate::design::certify::FALLBACK_BOUND),
         });
     }
     Ok(PlantData {
@@ -257,6 +263,7 @@ impl PlantData {
                     prediction: leak_slice(&s.prediction),
                     hessian: leak_slice(&s.hessian),
                     hessian_chol: leak_slice(&s.hessian_chol),
+                    max_iterations: s.max_iterations,
                 }
             })
             .collect();

@@ -89,6 +89,13 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
             );
         }
         let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
+        if let Some(b) = d.iteration_bounds.get(i) {
+            let _ = writeln!(
+                w,
+                "QP iteration bound: {} (largest of {} sampled solves in f64 and f32: {}; bound = 2 x largest + 5).\n",
+                b.bound, 2 * b.samples, b.max_seen
+            );
+        }
     }
     let _ = writeln!(w, "## Baselines\n");
     match &d.centralized {

@@ -139,6 +139,7 @@ fn plant(p: &PlantData, f: Float) -> String {
             "            hessian_chol: {},",
             f.slice(&sub.hessian_chol)
         );
+        let _ = writeln!(w, "            max_iterations: {},", sub.max_iterations);
         let _ = writeln!(w, "        }},");
     }
     let _ = writeln!(w, "    ],");

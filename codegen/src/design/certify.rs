@@ -1,0 +1,224 @@
+//! Offline bound on the kernel QP's iterations, by sampling.
+//!
+//! Method (stated, not an exact certification): for every subsystem, draw
+//! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
+//! 0..=d and every topology of the mode: own references in the own terminal set
+//! (scaled 0.3-1.4), each neighbour's references in one of its terminal sets,
+//! inputs near the terminal law, and the state at the first reference plus a
+//! point of 1.2 Z (one draw in six far away, in a corner of E, which is mostly
+//! infeasible). The kernel controller itself (the same code as the firmware) then
+//! builds and solves each QP in f64 and in f32, with a generous cap. The stored
+//! bound is twice the largest count seen plus 5; the tests check that no solve,
+//! in sampling with other seeds and in the closed loops, exceeds it.
+
+use super::Design;
+use crate::emit::plant::plant_data;
+use crate::error::DesignError;
+use dswmpc_kernel::controller::{Controller, Settings};
+use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::real::Real;
+use dswmpc_kernel::tables::PlantTable;
+
+/// Samples per subsystem.
+pub const SAMPLES: usize = 1500;
+/// Bound used when sampling is impossible (capacities exceeded).
+pub const FALLBACK_BOUND: u16 = 200;
+/// Cap during sampling.
+const SAMPLING_CAP: u16 = 1000;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationBound {
+    pub samples: usize,
+    pub max_seen: u16,
+    pub bound: u16,
+}
+
+/// Capacities of the sampling controller (host only; large).
+pub type HostController<T> = Controller<T, 6, 3, 12, 48, 24>;
+
+/// Deterministic generator of QP parameters (also used by the tests and the
+/// benchmark, so they all draw from the same distribution).
+pub struct Sampler {
+    state: u64,
+    xf: Vec<Vec<Vec<Vec<f64>>>>,
+    z: Vec<Vec<Vec<Vec<f64>>>>,
+    e: Vec<Vec<Vec<f64>>>,
+}
+
+/// One drawn parameter set for subsystem `subsystem`.
+#[derive(Debug, Clone)]
+pub struct Draw {
+    pub subsystem: usize,
+    pub topology: usize,
+    pub dwell: usize,
+    /// (owner, time k, x~, u~) for the own and every potential neighbour's window.
+    pub references: Vec<(usize, u32, Vec<f64>, Vec<f64>)>,
+    pub x: Vec<f64>,
+}
+
+impl Sampler {
+    pub fn new(d: &Design, seed: u64) -> Self {
+        Sampler {
+            state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1),
+            xf: d
+                .subsystems
+                .iter()
+                .map(|s| s.modes.iter().map(|m| m.xf.vertices()).collect())
+                .collect(),
+            z: d.subsystems
+                .iter()
+                .map(|s| s.modes.iter().map(|m| m.z.vertices()).collect())
+                .collect(),
+            e: d.subsystems.iter().map(|s| s.e.vertices()).collect(),
+        }
+    }
+
+    pub fn uniform(&mut self) -> f64 {
+        self.state = self
+            .state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    pub fn below(&mut self, n: usize) -> usize {
+        ((self.uniform() * n as f64) as usize).min(n.saturating_sub(1))
+    }
+
+    fn point(&mut self, verts: &[Vec<f64>], scale: f64) -> Vec<f64> {
+        let dim = verts.first().map_or(0, |v| v.len());
+        let w: Vec<f64> = verts.iter().map(|_| self.uniform().powi(3)).collect();
+        let s: f64 = w.iter().sum::<f64>().max(1e-12);
+        let mut p = vec![0.0; dim];
+        for (v, wi) in verts.iter().zip(&w) {
+            for (pk, vk) in p.iter_mut().zip(v) {
+                *pk += vk * wi / s * scale;
+            }
+        }
+        p
+    }
+
+    /// Draw a parameter set for `subsystem`; `inst` picks near (5 in 6) or far.
+    pub fn draw<T: Real>(&mut self, plant: &PlantTable<T>, subsystem: usize, inst: usize) -> Draw {
+        let sub = &plant.subsystems[subsystem];
+        let topology = self.below(plant.topologies.len());
+        let mode = sub.mode_of_topology[topology] as usize;
+        let dwell = self.below(plant.dwell_time + 1);
+        let scale = 0.3 + 1.1 * self.uniform();
+        let mut owners = vec![subsystem];
+        owners.extend(sub.potential_neighbors.iter().map(|&j| j as usize));
+        let mut references = Vec::new();
+        let mut x0 = Vec::new();
+        for &j in &owners {
+            let sj = &plant.subsystems[j];
+            let mj = if j == subsystem {
+                mode
+            } else {
+                self.below(sj.modes.len())
+            };
+            for k in 0..plant.horizon {
+                let x = self.point(&self.xf[j][mj].clone(), scale);
+                let u: Vec<f64> = (0..sj.nu)
+                    .map(|r| {
+                        (0..sj.nx)
+                            .map(|c| sj.k[r * sj.nx + c].to_f64() * x[c])
+                            .sum::<f64>()
+                            + 0.05 * (self.uniform() - 0.5)
+                    })
+                    .collect();
+                if j == subsystem && k == 0 {
+                    x0 = x.clone();
+                }
+                references.push((j, k as u32, x, u));
+            }
+        }
+        let e = if inst % 6 == 5 {
+            let n = self.e[subsystem].len();
+            let pick = self.below(n);
+            let v = self.e[subsystem][pick].clone();
+            let s = 0.8 + 0.4 * self.uniform();
+            v.iter().map(|c| c * s).collect()
+        } else {
+            let ez = 1.2 * self.uniform();
+            let zv = self.z[subsystem][mode].clone();
+            self.point(&zv, ez)
+        };
+        let x = x0.iter().zip(&e).map(|(a, b)| a + b).collect();
+        Draw {
+            subsystem,
+            topology,
+            dwell,
+            references,
+            x,
+        }
+    }
+}
+
+/// Load a draw into a fresh controller and step once; returns the QP's status and
+/// iteration count, or None if the plant exceeds the host capacities.
+pub fn solve_draw<T: Real>(
+    plant: &'static PlantTable<T>,
+    draw: &Draw,
+    cap: Option<u16>,
+) -> Option<(QpStatus, u16)> {
+    let settings = Settings {
+        initial_dwell: Some(draw.dwell),
+        max_iterations: cap,
+    };
+    let mut c = HostController::<T>::new(plant, draw.subsystem, settings).ok()?;
+    for (owner, k, x, u) in &draw.references {
+        let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
+        let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
+        c.set_reference(*owner, *k, &x, &u);
+    }
+    let x: Vec<T> = draw.x.iter().map(|v| T::from_f64(*v)).collect();
+    let out = c.step(0, draw.topology, &x);
+    Some((out.qp.status, out.qp.iterations))
+}
+
+/// The iteration bound of every subsystem of a design.
+pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, DesignError> {
+    let data = plant_data(d)?;
+    let p64: &'static PlantTable<f64> = data.leak();
+    let p32: &'static PlantTable<f32> = data.leak();
+    let mut sampler = Sampler::new(d, seed);
+    let mut out = Vec::new();
+    for i in 0..p64.subsystems.len() {
+        let mut max_seen = 0u16;
+        let mut ok = true;
+        for inst in 0..SAMPLES {
+            let draw = sampler.draw(p64, i, inst);
+            for r in [
+                solve_draw(p64, &draw, Some(SAMPLING_CAP)),
+                solve_draw(p32, &draw, Some(SAMPLING_CAP)),
+            ] {
+                match r {
+                    Some((QpStatus::IterationCap, _)) => {
+                        return Err(DesignError::at(
+                            Some(i),
+                            None,
+                            "QP",
+                            format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
+                        ));
+                    }
+                    Some((_, it)) => max_seen = max_seen.max(it),
+                    None => ok = false,
+                }
+            }
+            if !ok {
+                break;
+            }
+        }
+        let bound = if ok {
+            max_seen.saturating_mul(2).saturating_add(5)
+        } else {
+            FALLBACK_BOUND
+        };
+        out.push(IterationBound {
+            samples: if ok { SAMPLES } else { 0 },
+            max_seen,
+            bound,
+        });
+    }
+    Ok(out)
+}
