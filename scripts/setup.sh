@@ -5,7 +5,7 @@
 # everything is already there.
 set -euo pipefail
 
-debs=(libopenblas-dev libgfortran-12-dev fonts-dejavu-core pkg-config cmake)
+debs=(libopenblas-dev libgfortran-12-dev fonts-dejavu-core pkg-config cmake qemu-system-arm)
 missing=()
 for p in "${debs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -23,7 +23,7 @@ if command -v rustup >/dev/null 2>&1; then
     echo "setup: adding the thumbv7em-none-eabihf target"
     rustup target add thumbv7em-none-eabihf >/dev/null
   fi
-  for c in rustfmt clippy; do
+  for c in rustfmt clippy llvm-tools; do
     rustup component list --installed | grep -q "^$c" || rustup component add "$c" >/dev/null
   done
 fi

@@ -14,6 +14,8 @@ echo "== cargo test (release)"
 cargo test --workspace --release
 echo "== firmware cross-build (thumbv7em-none-eabihf)"
 cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
+echo "== firmware image: footprint, Cortex-M4 emulation, panic-free link"
+scripts/firmware.sh
 echo "== build.rs regeneration"
 scripts/check-regeneration.sh
 echo "== paper examples through the CLI"
