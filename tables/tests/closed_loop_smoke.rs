@@ -18,15 +18,49 @@ const BOUNDS: [([f64; 2], [f64; 2], f64); 4] = [
 
 #[test]
 fn example1_near_origin_converges_with_optimal_steps() {
-    run(0.1);
+    let st = run(0.1, None);
+    assert!(
+        st.iter().flatten().all(|s| *s == StepStatus::Optimal),
+        "{st:?}"
+    );
 }
 
 #[test]
 fn example1_from_the_paper_initial_state_converges_within_constraints() {
-    run(1.0);
+    let st = run(1.0, None);
+    assert!(
+        st.iter().flatten().all(|s| *s == StepStatus::Optimal),
+        "{st:?}"
+    );
 }
 
-fn run(scale: f64) {
+/// A lost reference frame: subsystem 1 never receives subsystem 2's reference
+/// of tick 7 (the entry x~_2(12)). Subsystem 1 falls back to its shifted plan
+/// while that entry is in its horizon, then solves again; constraints hold
+/// throughout and the loop still converges (asserted in `run`).
+#[test]
+fn a_lost_reference_frame_gives_fallback_steps_and_keeps_constraints() {
+    let st = run(1.0, Some((1, 0, 7)));
+    let s1: Vec<StepStatus> = st.iter().map(|row| row[0]).collect();
+    assert!(s1.contains(&StepStatus::FallbackReference), "{s1:?}");
+    assert!(
+        st.iter()
+            .flatten()
+            .all(|s| matches!(s, StepStatus::Optimal | StepStatus::FallbackReference)),
+        "{st:?}"
+    );
+    assert_eq!(*s1.last().unwrap(), StepStatus::Optimal);
+    // the others never miss anything
+    assert!(
+        st.iter()
+            .all(|row| row[1..].iter().all(|s| *s == StepStatus::Optimal)),
+        "{st:?}"
+    );
+}
+
+/// Runs 30 steps; `drop` = (sender, receiver, tick) of one reference frame that
+/// is lost. Returns the statuses per step and subsystem.
+fn run(scale: f64, drop: Option<(usize, usize, u32)>) -> Vec<Vec<StepStatus>> {
     let plant = &PLANT_F64;
     let m = plant.subsystems.len();
     let n = plant.horizon;
@@ -75,19 +109,15 @@ fn run(scale: f64) {
         }
     }
     let mut worst = 0.0f64;
+    let mut statuses = Vec::new();
     for t in 0..30u32 {
         let top = topology_at(t);
         let mut us = vec![0.0; m];
         let mut refs = Vec::new();
+        let mut row = Vec::new();
         for i in 0..m {
             let out = ctl[i].step(t, top, &x[i]);
-            assert_eq!(
-                out.status,
-                StepStatus::Optimal,
-                "t = {t}, subsystem {}: {:?}",
-                i + 1,
-                out.qp
-            );
+            row.push(out.status);
             us[i] = out.u[0];
             assert!(
                 out.u[0].abs() <= BOUNDS[i].2 + 1e-9,
@@ -98,6 +128,9 @@ fn run(scale: f64) {
         }
         for i in 0..m {
             for j in 0..m {
+                if drop == Some((i, j, t)) {
+                    continue;
+                }
                 ctl[j].set_reference(i, refs[i].0, &refs[i].1[..2], &refs[i].2[..1]);
             }
         }
@@ -115,6 +148,7 @@ fn run(scale: f64) {
             }
         }
         x = next;
+        statuses.push(row);
         for i in 0..m {
             for r in 0..2 {
                 assert!(
@@ -130,4 +164,5 @@ fn run(scale: f64) {
             .fold(0.0, |a: f64, b| a.max(b.abs()));
     }
     assert!(worst < 1e-3, "did not converge: {worst}");
+    statuses
 }
