@@ -5,60 +5,8 @@
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
-/// The `dswmpc-codegen` binary, built once per test run with the profile of this
-/// test and found next to it (as in `check_cli.rs`: `CARGO_BIN_EXE_*` is only set
-/// for the binary's own package).
-fn binary() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        let exe = std::env::current_exe().unwrap();
-        let profile_dir = exe
-            .parent()
-            .and_then(Path::parent)
-            .expect("target/<profile>/deps/<test>");
-        let target_dir = profile_dir.parent().expect("target/<profile>");
-        let profile = profile_dir.file_name().unwrap().to_str().unwrap();
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.current_dir(workspace())
-            .args([
-                "build",
-                "--quiet",
-                "-p",
-                "dswmpc-codegen",
-                "--bin",
-                "dswmpc-codegen",
-            ])
-            .arg("--target-dir")
-            .arg(target_dir);
-        match profile {
-            "debug" => {}
-            "release" => {
-                cmd.arg("--release");
-            }
-            other => {
-                cmd.args(["--profile", other]);
-            }
-        }
-        let status = cmd.status().expect("run cargo build");
-        assert!(
-            status.success(),
-            "cargo build of dswmpc-codegen failed: {status}"
-        );
-        let bin = profile_dir.join(format!("dswmpc-codegen{}", std::env::consts::EXE_SUFFIX));
-        assert!(bin.is_file(), "{} not found after the build", bin.display());
-        bin
-    })
-}
+use dswmpc_tests::{codegen_binary as binary, workspace};
 
 /// `dswmpc-codegen design SPEC --out OUT -q [extra]`, run from the workspace root
 /// so that SPEC may be relative.

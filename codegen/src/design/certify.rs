@@ -154,6 +154,41 @@ impl Sampler {
     }
 }
 
+impl Draw {
+    /// A fresh controller of the drawn subsystem with the drawn dwell time and
+    /// reference windows loaded, ready for `step(0, self.topology, &self.state())`;
+    /// None if the plant exceeds the capacities.
+    pub fn controller<
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    >(
+        &self,
+        plant: &'static PlantTable<T>,
+        cap: Option<u16>,
+    ) -> Option<Controller<T, NX, NU, NB, NZ, NK>> {
+        let settings = Settings {
+            initial_dwell: Some(self.dwell),
+            max_iterations: cap,
+        };
+        let mut c = Controller::new(plant, self.subsystem, settings).ok()?;
+        for (owner, k, x, u) in &self.references {
+            let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
+            let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
+            c.set_reference(*owner, *k, &x, &u);
+        }
+        Some(c)
+    }
+
+    /// The drawn state in the float type T.
+    pub fn state<T: Real>(&self) -> Vec<T> {
+        self.x.iter().map(|v| T::from_f64(*v)).collect()
+    }
+}
+
 /// Load a draw into a fresh controller and step once; returns the QP's status and
 /// iteration count, or None if the plant exceeds the host capacities.
 pub fn solve_draw<T: Real>(
@@ -161,18 +196,8 @@ pub fn solve_draw<T: Real>(
     draw: &Draw,
     cap: Option<u16>,
 ) -> Option<(QpStatus, u16)> {
-    let settings = Settings {
-        initial_dwell: Some(draw.dwell),
-        max_iterations: cap,
-    };
-    let mut c = HostController::<T>::new(plant, draw.subsystem, settings).ok()?;
-    for (owner, k, x, u) in &draw.references {
-        let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
-        let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
-        c.set_reference(*owner, *k, &x, &u);
-    }
-    let x: Vec<T> = draw.x.iter().map(|v| T::from_f64(*v)).collect();
-    let out = c.step(0, draw.topology, &x);
+    let mut c: HostController<T> = draw.controller(plant, cap)?;
+    let out = c.step(0, draw.topology, &draw.state::<T>());
     Some((out.qp.status, out.qp.iterations))
 }
 
