@@ -25,11 +25,7 @@ const RPI_SLACK: f64 = 0.02;
 pub fn cover_sets(spec: &Spec, local: &LocalModes, i: usize) -> Vec<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = Vec::new();
     for set in &local.sets[i] {
-        let c = if spec.next_known {
-            set.clone()
-        } else {
-            spec.possible_neighbors[i].clone()
-        };
+        let c = super::modes::cover_of(spec, i, set);
         if !out.contains(&c) {
             out.push(c);
         }

@@ -24,6 +24,17 @@ pub fn mode_name(set: &[usize]) -> String {
     )
 }
 
+/// The neighbours whose deviations the disturbance set of a mode covers: the
+/// mode's own neighbours if the next topology is known, every possible neighbour
+/// otherwise (the paper's Examples 2 and 3).
+pub fn cover_of(spec: &Spec, i: usize, set: &[usize]) -> Vec<usize> {
+    if spec.next_known {
+        set.to_vec()
+    } else {
+        spec.possible_neighbors[i].clone()
+    }
+}
+
 pub fn local_modes(spec: &Spec) -> LocalModes {
     let m = spec.subsystems.len();
     let mut sets = vec![Vec::<Vec<usize>>::new(); m];

@@ -28,11 +28,7 @@ fn tube_of_mode(spec: &Spec, local: &LocalModes, tubes: &[Tube], i: usize) -> Ve
     local.sets[i]
         .iter()
         .map(|set| {
-            let cover = if spec.next_known {
-                set.clone()
-            } else {
-                spec.possible_neighbors[i].clone()
-            };
+            let cover = super::modes::cover_of(spec, i, set);
             tubes.iter().position(|t| t.cover == cover).unwrap_or(0)
         })
         .collect()
