@@ -2,13 +2,17 @@
 """DAQP on the kernel's QP instances (written by `cargo bench --bench qp`).
 
 Reads target/qp-instances.jsonl (one QP per line: minimize 0.5 z'Hz + f'z
-subject to A z <= b, with the kernel's z, status, iterations and solve_ns, the
-mean time of the kernel's f64 solve on the same dense data), solves each with
-DAQP (`daqp.solve(H, f, A, bupper, blower, sense)`: one-sided rows, so blower =
--inf and sense 0 = plain inequality), checks DAQP's answer against the kernel's
-(z to 1e-6 where the kernel found an optimum, exitflag -1 where it found the QP
-infeasible) and compares DAQP's own solve_time (from its info dict, the time
-inside the C solver without the setup) with the kernel's solve_ns.
+subject to A z <= b, with the kernel's z, status, iterations, solve_ns (mean
+time of the kernel's f64 solve on the same dense rows) and rows_ns (the same
+solve reading the rows the controller generates from its tables, the kernel as
+it runs)), solves each with DAQP (`daqp.solve(H, f, A, bupper, blower, sense)`:
+one-sided rows, so blower = -inf and sense 0 = plain inequality), checks DAQP's
+answer against the kernel's (z to 1e-6 where the kernel found an optimum,
+exitflag -1 where it found the QP infeasible) and compares DAQP's own
+solve_time (from its info dict, the time inside the C solver without the setup)
+and setup_time + solve_time with the kernel's times. DAQP's setup normalizes
+the rows and, it appears, checks the unconstrained minimum: its solve_time of
+QPs with no active constraint is a few tens of nanoseconds.
 
 Timing: per instance one untimed call, then --reps calls; the instance's time is
 the mean of their solve_time (the kernel's solve_ns is also a mean of
@@ -104,7 +108,9 @@ def main():
             worst = max(worst, dev)
             if dev > args.tol:
                 mismatches.append(f"{ex} #{count}: |z_daqp - z_kernel| = {dev:.3e}")
-            groups[ex].append((rec["solve_ns"], solve_ns, setup_ns, rec["iterations"], it))
+            groups[ex].append(
+                (rec["solve_ns"], solve_ns, setup_ns, rec["iterations"], it, rec.get("rows_ns", float("nan")))
+            )
         elif status == "Infeasible":
             if flag != DAQP_INFEASIBLE:
                 mismatches.append(f"{ex} #{count}: kernel infeasible, DAQP exitflag {flag}")
@@ -133,12 +139,22 @@ def main():
         ratio = stats([r[1] / r[0] for r in rows])
         print(f"\n{ex}: {len(rows)} feasible instances")
         print(f"  {'time per solve (us)':36} {'mean':>10} {'median':>10} {'p99':>10}")
-        print(f"  {'kernel f64 QP solve (solve_ns)':36} {us(kern[0]):>10} {us(kern[1]):>10} {us(kern[2]):>10}")
+        kr = stats([r[5] for r in rows])
+        print(f"  {'kernel f64 solve, dense rows':36} {us(kern[0]):>10} {us(kern[1]):>10} {us(kern[2]):>10}")
+        print(f"  {'kernel f64 solve, generated rows':36} {us(kr[0]):>10} {us(kr[1]):>10} {us(kr[2]):>10}")
         print(f"  {'DAQP solve_time':36} {us(dq[0]):>10} {us(dq[1]):>10} {us(dq[2]):>10}")
         print(f"  {'DAQP setup_time + solve_time':36} {us(dqs[0]):>10} {us(dqs[1]):>10} {us(dqs[2]):>10}")
         print(
-            f"  {'kernel / DAQP solve_time':36} {kern[0] / dq[0]:>9.2f}x {kern[1] / dq[1]:>9.2f}x "
+            f"  {'kernel (dense) / DAQP solve_time':36} {kern[0] / dq[0]:>9.2f}x {kern[1] / dq[1]:>9.2f}x "
             f"{kern[2] / dq[2]:>9.2f}x"
+        )
+        print(
+            f"  {'kernel (generated) / DAQP solve_time':36} {kr[0] / dq[0]:>9.2f}x {kr[1] / dq[1]:>9.2f}x "
+            f"{kr[2] / dq[2]:>9.2f}x"
+        )
+        print(
+            f"  {'kernel (generated) / DAQP setup+solve':36} {kr[0] / dqs[0]:>9.2f}x {kr[1] / dqs[1]:>9.2f}x "
+            f"{kr[2] / dqs[2]:>9.2f}x"
         )
         print(
             f"  per-instance DAQP/kernel time ratio: mean {ratio[0]:.2f}, median {ratio[1]:.2f}, "

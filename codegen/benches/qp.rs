@@ -311,8 +311,11 @@ fn measure(inst: &Instance, ex: &Example, cfg: &Config, out: &mut Vec<Value>) ->
         &qp,
         json!({ "example": ex.name, "subsystem": inst.subsystem, "topology": inst.topology }),
     );
+    // the kernel's production path: rows generated from the set tables
+    let rows64 = kernel_rows(cap, chol64, n, qp.f, &qp, cfg.reps);
     if let Value::Object(o) = &mut rec {
         o.insert("solve_ns".into(), json!(dense64));
+        o.insert("rows_ns".into(), json!(rows64));
         o.insert("m".into(), json!(b.len()));
     }
     out.push(rec);
@@ -326,7 +329,9 @@ fn measure(inst: &Instance, ex: &Example, cfg: &Config, out: &mut Vec<Value>) ->
         iterations: res64.iterations,
         ..Row::default()
     };
-    row.rows64 = kernel_rows(cap, chol64, n, qp.f, &qp, cfg.reps);
+    row.rows64 = rows64;
+    // rows built in full by the trait's default scan (the controller's own scan
+    // builds only the rows that may be violated)
     let counting = Counting {
         inner: &qp,
         reads: Cell::new(0),

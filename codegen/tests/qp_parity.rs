@@ -11,11 +11,43 @@ use dswmpc_codegen::design::{Design, NoProgress};
 use dswmpc_codegen::emit::plant::plant_data;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_kernel::controller::Controller;
-use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::qp::{Constraints, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DMatrix;
 
 type C64 = Controller<f64, 2, 1, 3, 7, 8>;
+
+/// The controller's rows with the trait's default scan (every row read in full),
+/// to check the controller's fast scan of predicted states against.
+struct FullScan<'a, C>(&'a C);
+
+impl<C: Constraints<f64, 7>> Constraints<f64, 7> for FullScan<'_, C> {
+    fn count(&self) -> usize {
+        self.0.count()
+    }
+    fn row(&self, i: usize, row: &mut [f64; 7]) -> f64 {
+        self.0.row(i, row)
+    }
+}
+
+/// The fast scan and the full scan give the same verdict at the kernel's
+/// solution, at the origin and at perturbed points.
+fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampler, what: &str) {
+    let mut row = [0.0; 7];
+    let mut points = vec![*z, [0.0; 7]];
+    for scale in [1e-3, 0.1, 1.0] {
+        let mut p = *z;
+        for v in p.iter_mut() {
+            *v += scale * (sampler.uniform() - 0.5);
+        }
+        points.push(p);
+    }
+    for p in &points {
+        let fast = qp.most_violated(p, 7, &mut row);
+        let full = FullScan(qp).most_violated(p, 7, &mut row);
+        assert_eq!(fast, full, "{what}: scans differ at {p:?}");
+    }
+}
 type C32 = Controller<f32, 2, 1, 3, 7, 8>;
 
 fn clarabel(h: &[f64], f: &[f64], a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
@@ -55,6 +87,8 @@ struct Tally {
     worst32: f64,
     status32_differs: usize,
     max_iter: u16,
+    /// Warm-started second steps checked.
+    warm: usize,
 }
 
 fn run(name: &str, instances: usize, seed: u64) -> Tally {
@@ -80,6 +114,7 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                 o64.status
             )
         };
+        check_scans(&qp, qp.z, &mut sampler, &format!("{name} instance {inst}"));
         let (h, f, a, b) = dense(&qp);
         let reference = clarabel(&h, &f, &a, &b, qp.nz);
         tally.max_iter = tally.max_iter.max(o64.qp.iterations);
@@ -134,6 +169,45 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                     "found no solution"
                 }
             ),
+        }
+        // the warm-started QP of the next step (f64): same answer as Clarabel's
+        if o64.qp.status == QpStatus::Optimal {
+            let x1 = draw.advance(&mut sampler, p64, &mut c64, &o64.u);
+            let o1 = c64.step(1, top, &x1);
+            if let Some(qp) = c64.last_qp() {
+                tally.warm += 1;
+                tally.max_iter = tally.max_iter.max(o1.qp.iterations);
+                assert!(
+                    o1.qp.iterations <= sub.max_iterations,
+                    "{name} instance {inst}: warm start took {} iterations, over the bound {}",
+                    o1.qp.iterations,
+                    sub.max_iterations
+                );
+                let (h, f, a, b) = dense(&qp);
+                match (o1.qp.status, clarabel(&h, &f, &a, &b, qp.nz)) {
+                    (QpStatus::Optimal, Some(r)) => {
+                        let err = r
+                            .iter()
+                            .zip(qp.z.iter())
+                            .map(|(p, q)| (p - q).abs())
+                            .fold(0.0, f64::max);
+                        tally.worst64 = tally.worst64.max(err);
+                        assert!(
+                            err < 1e-6,
+                            "{name} instance {inst}: warm-started kernel differs from Clarabel by {err:.3e}"
+                        );
+                    }
+                    (QpStatus::Infeasible, None) => {}
+                    (s, r) => panic!(
+                        "{name} instance {inst}, warm step: kernel {s:?} but Clarabel {}",
+                        if r.is_some() {
+                            "solved"
+                        } else {
+                            "found no solution"
+                        }
+                    ),
+                }
+            }
         }
     }
     println!("{name}: {tally:?}");

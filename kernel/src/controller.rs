@@ -11,18 +11,40 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over small fixed arrays, clamped to the capacities
 
-use crate::qp::{Constraints, QpResult, QpSetupError, QpSolver, QpStatus};
+use crate::qp::{Constraints, Judge, QpResult, QpSetupError, QpSolver, QpStatus, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
 
 /// Settings of a controller (plain data, with defaults).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Settings {
     /// Cap on the QP's active-set changes; `None`: the bound stored in the tables.
     pub max_iterations: Option<u16>,
     /// Remaining dwell time assumed at start-up (Eq. 24); d means "the mode has
     /// just begun".
     pub initial_dwell: Option<usize>,
+    /// Warm-start each QP with the previous step's active set, shifted by one
+    /// step of the horizon (same local mode only). Default on.
+    pub warm_start: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_iterations: None,
+            initial_dwell: None,
+            warm_start: true,
+        }
+    }
+}
+
+/// Where a row of Eq. 35 comes from: its block (0 Z, 1 dE, 2 dU, 3 X^, 4 U^,
+/// 5 T), its prediction step k and its row r in the set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct RowKey {
+    block: u8,
+    k: u8,
+    r: u16,
 }
 
 /// Setup errors (a small `Copy` enum; the step itself never fails).
@@ -170,6 +192,61 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         ]
     }
 
+    /// The block, step and set row of QP row `i`.
+    fn locate(&self, i: usize) -> Option<RowKey> {
+        let b = self.blocks();
+        let m = self.mode;
+        let rows = [
+            m.z.rows,
+            m.de.rows,
+            m.du.rows,
+            m.xhat.rows,
+            m.uhat.rows,
+            m.t.rows,
+        ];
+        let mut i = i;
+        for (block, (&len, &per)) in b.iter().zip(&rows).enumerate() {
+            if i < len {
+                let per = per.max(1);
+                let first = if block == 5 { self.delta } else { 0 };
+                let k = if block == 0 { 0 } else { first + i / per };
+                return Some(RowKey {
+                    block: block as u8,
+                    k: k.min(255) as u8,
+                    r: (i % per).min(u16::MAX as usize) as u16,
+                });
+            }
+            i -= len;
+        }
+        None
+    }
+
+    /// The QP row of `key`, if this QP has it (the inverse of [`Self::locate`]).
+    fn index(&self, key: RowKey) -> Option<usize> {
+        let b = self.blocks();
+        let m = self.mode;
+        let rows = [
+            m.z.rows,
+            m.de.rows,
+            m.du.rows,
+            m.xhat.rows,
+            m.uhat.rows,
+            m.t.rows,
+        ];
+        let block = key.block as usize;
+        let (k, r) = (key.k as usize, key.r as usize);
+        let per = *rows.get(block)?;
+        let first = if block == 5 { self.delta } else { 0 };
+        if r >= per || k < first || (block == 0 && k != 0) {
+            return None;
+        }
+        let within = if block == 0 { r } else { (k - first) * per + r };
+        if within >= *b.get(block)? {
+            return None;
+        }
+        Some(b.iter().take(block).sum::<usize>() + within)
+    }
+
     /// Row `r` of set S applied to the predicted state at step k: returns
     /// (H_r Phi_k as a row, H_r psi_k), and writes h_r through `h`.
     fn state_row<const NZ: usize>(
@@ -226,6 +303,37 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         s.h.get(r).copied().unwrap_or(T::ZERO)
     }
 
+    /// Judge the rows `first..first + s.rows` (set `s` applied to `v`): a row
+    /// holds when H_r v <= h_r, which costs one short dot product; only rows
+    /// that may be violated are built in full (through [`Constraints::row`]) and
+    /// passed to the judge, so the verdict is the default scan's.
+    #[allow(clippy::too_many_arguments)]
+    fn judge_set<const NZ: usize>(
+        &self,
+        s: &SetTable<T>,
+        v: &[T],
+        first: usize,
+        judge: &mut Judge<T>,
+        z: &[T; NZ],
+        n: usize,
+        row: &mut [T; NZ],
+    ) -> Option<Scan> {
+        for r in 0..s.rows {
+            let raw = Self::dot(s, r, v) - s.h.get(r).copied().unwrap_or(T::ZERO);
+            if !raw.is_finite() {
+                return Some(Scan::BadInput);
+            }
+            // rounding margin: the full row is judged wherever the cheap test is close
+            if raw > -T::TOL {
+                let b = <Self as Constraints<T, NZ>>::row(self, first + r, row);
+                if let Some(scan) = judge.offer(first + r, b, row, z, n) {
+                    return Some(scan);
+                }
+            }
+        }
+        None
+    }
+
     fn dot(s: &SetTable<T>, r: usize, v: &[T]) -> T {
         let mut acc = T::ZERO;
         for (i, vi) in v.iter().enumerate().take(s.cols) {
@@ -240,6 +348,89 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
 {
     fn count(&self) -> usize {
         self.blocks().iter().sum()
+    }
+
+    /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
+    /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
+    /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
+    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+        let sub = self.sub;
+        let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
+        let horizon = self.horizon.min(NK.saturating_sub(1));
+        let mut xk = [[T::ZERO; NX]; NK];
+        for k in 0..horizon + 1 {
+            let base = k * sub.nx * sub.nz;
+            for r in 0..nx {
+                let mut acc = self
+                    .psi
+                    .get(k)
+                    .and_then(|p| p.get(r))
+                    .copied()
+                    .unwrap_or(T::ZERO);
+                for c in 0..nz {
+                    acc += sub
+                        .prediction
+                        .get(base + r * sub.nz + c)
+                        .copied()
+                        .unwrap_or(T::ZERO)
+                        * z[c];
+                }
+                xk[k][r] = acc;
+            }
+        }
+        let input = |k: usize| -> [T; NU] {
+            let mut u = [T::ZERO; NU];
+            for (j, uj) in u.iter_mut().enumerate().take(nu) {
+                *uj = z.get(nx + k * nu + j).copied().unwrap_or(T::ZERO);
+            }
+            u
+        };
+        let m = self.mode;
+        let mut judge = Judge::new();
+        let mut first = 0;
+        macro_rules! judge {
+            ($set:expr, $v:expr) => {
+                if let Some(scan) = self.judge_set($set, $v, first, &mut judge, z, n, row) {
+                    return scan;
+                }
+                first += $set.rows;
+            };
+        }
+        // (35c) x - x^(0) in Z
+        let mut e = [T::ZERO; NX];
+        for i in 0..nx {
+            e[i] = self.x[i] - xk[0][i];
+        }
+        judge!(&m.z, &e);
+        // (35d) x^(k) - x~(t+k) in dE
+        for k in 0..horizon {
+            let mut v = xk[k];
+            for i in 0..nx {
+                v[i] -= self.xref[k][i];
+            }
+            judge!(&m.de, &v);
+        }
+        // (35e) u^(k) - u~(t+k) in dU
+        for k in 0..horizon {
+            let mut v = input(k);
+            for i in 0..nu {
+                v[i] -= self.uref[k][i];
+            }
+            judge!(&m.du, &v);
+        }
+        // (35f) x^(k) in X^, u^(k) in U^
+        for k in 0..horizon {
+            judge!(&m.xhat, &xk[k]);
+        }
+        for k in 0..horizon {
+            judge!(&m.uhat, &input(k));
+        }
+        // (35g) x^(k) in T for k >= delta
+        for k in self.delta..horizon + 1 {
+            judge!(&m.t, &xk[k]);
+        }
+        let _ = first;
+        judge.verdict()
     }
 
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
@@ -330,6 +521,10 @@ pub struct Controller<
     plan_x: [[T; NX]; NK],
     plan_u: [[T; NU]; NK],
     plan_tick: Option<u32>,
+    /// The active rows of the last optimal QP, for the warm start, and its mode.
+    warm: [RowKey; NZ],
+    warm_len: usize,
+    warm_mode: usize,
     /// The data of the last QP (for export and checks; see [`Controller::last_qp`]).
     last: LastQpData<T, NX, NU, NZ, NK>,
 }
@@ -370,6 +565,9 @@ impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize
     }
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
         self.rows.row(i, row)
+    }
+    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+        self.rows.most_violated(z, n, row)
     }
 }
 
@@ -504,6 +702,13 @@ impl<
             plan_x: [[T::ZERO; NX]; NK],
             plan_u: [[T::ZERO; NU]; NK],
             plan_tick: None,
+            warm: [RowKey {
+                block: 0,
+                k: 0,
+                r: 0,
+            }; NZ],
+            warm_len: 0,
+            warm_mode: usize::MAX,
             last: LastQpData {
                 valid: false,
                 mode: 0,
@@ -629,6 +834,9 @@ impl<
         out.mode = m.min(255) as u8;
         out.dwell = self.dwell.min(255) as u8;
 
+        // the warm-start rows are those of the last step's QP only
+        let warm_len = core::mem::take(&mut self.warm_len);
+
         // references over the horizon and the reference part psi of the prediction
         let mut psi = [[T::ZERO; NX]; NK];
         let mut xref = [[T::ZERO; NX]; NK];
@@ -686,15 +894,49 @@ impl<
                 xref: &xref,
                 uref: &uref,
             };
+            // warm start: the last optimal active set, one step further on (a row
+            // at step k then is the row at step k - 1 now; the tube row stays)
+            let mut hint = [0usize; NZ];
+            let mut hint_len = 0;
+            let warm_ok = self.settings.warm_start
+                && self.warm_mode == m
+                && self.plan_tick == Some(tick.wrapping_sub(1));
+            if warm_ok {
+                for key in self.warm.iter().take(warm_len.min(NZ)) {
+                    let shifted = if key.block == 0 {
+                        Some(*key)
+                    } else {
+                        key.k.checked_sub(1).map(|k| RowKey { k, ..*key })
+                    };
+                    if let Some(i) = shifted.and_then(|key| cons.index(key)) {
+                        if let Some(slot) = hint.get_mut(hint_len) {
+                            *slot = i;
+                            hint_len += 1;
+                        }
+                    }
+                }
+            }
             let mut z = [T::ZERO; NZ];
-            let res = self.qp.solve(
+            let res = self.qp.solve_warm(
                 &f,
                 &cons,
                 self.settings
                     .max_iterations
                     .unwrap_or(self.sub.max_iterations),
                 &mut z,
+                &hint[..hint_len.min(NZ)],
             );
+            self.warm_mode = m;
+            if res.status == QpStatus::Optimal {
+                for &i in self.qp.active_set() {
+                    if let (Some(key), Some(slot)) =
+                        (cons.locate(i), self.warm.get_mut(self.warm_len))
+                    {
+                        *slot = key;
+                        self.warm_len += 1;
+                    }
+                }
+            }
             out.qp = res;
             self.last = LastQpData {
                 valid: true,

@@ -25,6 +25,102 @@ pub trait Constraints<T: Real, const NZ: usize> {
     /// Write row i of A into `row` (first n entries) and return b_i. Rows out of
     /// range must return a trivially satisfied row (zero row, b = 0).
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T;
+
+    /// The most violated row at `z` (the first n entries), judged by
+    /// [`Judge`]. The default reads every row; an implementation that can tell
+    /// cheaply which rows hold (the MPC evaluates whole predicted states at once)
+    /// may override it, passing only the rows that may be violated to `Judge`.
+    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+        let mut judge = Judge::new();
+        for i in 0..self.count() {
+            let b = self.row(i, row);
+            if let Some(scan) = judge.offer(i, b, row, z, n) {
+                return scan;
+            }
+        }
+        judge.verdict()
+    }
+}
+
+/// Result of a scan of the constraints at a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scan {
+    /// Every row holds to the tolerance.
+    Satisfied,
+    /// Row i is the most violated (by the slack scaled by the row's norm).
+    Violated(usize),
+    /// A zero row with a negative right-hand side.
+    Infeasible,
+    /// A non-finite right-hand side or product.
+    BadInput,
+}
+
+/// The one rule by which a row counts as violated: (a'z - b) / |a| above
+/// TOL (1 + |b| / |a|). The norm is only computed for rows with a'z > b, so a
+/// scan costs one dot product per row.
+#[derive(Debug, Clone, Copy)]
+pub struct Judge<T: Real> {
+    worst: T,
+    index: usize,
+}
+
+impl<T: Real> Default for Judge<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real> Judge<T> {
+    pub fn new() -> Self {
+        Judge {
+            worst: T::ZERO,
+            index: usize::MAX,
+        }
+    }
+
+    /// Judge row `i` (a in `row`, b); `Some` ends the scan early.
+    pub fn offer<const NZ: usize>(
+        &mut self,
+        i: usize,
+        b: T,
+        row: &[T; NZ],
+        z: &[T; NZ],
+        n: usize,
+    ) -> Option<Scan> {
+        let n = n.min(NZ);
+        let mut az = T::ZERO;
+        for k in 0..n {
+            az += row[k] * z[k];
+        }
+        if !b.is_finite() || !az.is_finite() {
+            return Some(Scan::BadInput);
+        }
+        if az <= b {
+            return None;
+        }
+        let mut norm = T::ZERO;
+        for k in 0..n {
+            norm += row[k] * row[k];
+        }
+        let norm = norm.sqrt();
+        if norm == T::ZERO {
+            return (b < -T::TOL).then_some(Scan::Infeasible);
+        }
+        let viol = (az - b) / norm;
+        if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > self.worst {
+            self.worst = viol;
+            self.index = i;
+        }
+        None
+    }
+
+    pub fn verdict(&self) -> Scan {
+        if self.index == usize::MAX {
+            Scan::Satisfied
+        } else {
+            Scan::Violated(self.index)
+        }
+    }
 }
 
 /// Outcome of a solve.
@@ -227,8 +323,9 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         self.q = q - 1;
     }
 
-    /// Solve; `z` receives the solution (or the last iterate). `max_iter` caps the
-    /// active-set changes. Never panics, never loops unbounded.
+    /// Solve from the unconstrained minimum (a cold start); `z` receives the
+    /// solution (or the last iterate). `max_iter` caps the active-set changes.
+    /// Never panics, never loops unbounded.
     pub fn solve<C: Constraints<T, NZ>>(
         &mut self,
         f: &[T; NZ],
@@ -236,8 +333,24 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         max_iter: u16,
         z: &mut [T; NZ],
     ) -> QpResult {
+        self.solve_warm(f, cons, max_iter, z, &[])
+    }
+
+    /// Solve with a warm start: the rows in `hint` (typically the active set of
+    /// the previous, similar QP) are tried first, in order, and each that is
+    /// violated at the current iterate is added before any scan of all rows.
+    /// Goldfarb-Idnani may add any violated row (the dual objective still rises
+    /// strictly), so the result is the cold start's; a good hint only saves the
+    /// full scans and the add-then-drop detours. Hints out of range are skipped.
+    pub fn solve_warm<C: Constraints<T, NZ>>(
+        &mut self,
+        f: &[T; NZ],
+        cons: &C,
+        max_iter: u16,
+        z: &mut [T; NZ],
+        hint: &[usize],
+    ) -> QpResult {
         let n = self.n.min(NZ);
-        let m = cons.count();
         self.j = self.jinv;
         self.q = 0;
         let mut iterations: u16 = 0;
@@ -268,37 +381,39 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             *zr = T::ZERO;
         }
         let mut row: [T; NZ] = zero();
+        let mut next_hint = 0;
         loop {
-            // most violated constraint, with the slack b - a'z scaled by |a|
-            let mut worst = T::ZERO;
-            let mut p = usize::MAX;
-            for i in 0..m {
-                let b = cons.row(i, &mut row);
-                let mut az = T::ZERO;
-                let mut norm = T::ZERO;
-                for k in 0..n {
-                    az += row[k] * z[k];
-                    norm += row[k] * row[k];
-                }
-                if !b.is_finite() || !az.is_finite() {
-                    return done(QpStatus::BadInput, iterations, self.q);
-                }
-                let norm = norm.sqrt();
-                if norm == T::ZERO {
-                    if b < -T::TOL {
-                        return done(QpStatus::Infeasible, iterations, self.q);
-                    }
+            // a hinted row that is violated, if any; else the most violated row,
+            // with the slack b - a'z scaled by |a|
+            let mut hinted = None;
+            while let Some(&i) = hint.get(next_hint) {
+                next_hint += 1;
+                if i >= cons.count() || self.active_set().contains(&i) {
                     continue;
                 }
-                let viol = (az - b) / norm;
-                if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > worst {
-                    worst = viol;
-                    p = i;
+                let b = cons.row(i, &mut row);
+                let mut judge = Judge::new();
+                if let Some(scan) = judge.offer(i, b, &row, z, n) {
+                    return match scan {
+                        Scan::Infeasible => done(QpStatus::Infeasible, iterations, self.q),
+                        _ => done(QpStatus::BadInput, iterations, self.q),
+                    };
+                }
+                if let Scan::Violated(i) = judge.verdict() {
+                    hinted = Some(i);
+                    break;
                 }
             }
-            if p == usize::MAX {
-                return done(QpStatus::Optimal, iterations, self.q);
-            }
+            let scan = match hinted {
+                Some(i) => Scan::Violated(i),
+                None => cons.most_violated(z, n, &mut row),
+            };
+            let p = match scan {
+                Scan::Satisfied => return done(QpStatus::Optimal, iterations, self.q),
+                Scan::Violated(p) => p,
+                Scan::Infeasible => return done(QpStatus::Infeasible, iterations, self.q),
+                Scan::BadInput => return done(QpStatus::BadInput, iterations, self.q),
+            };
             // constraint p in >= form: np'z >= beta with np = -a_p, beta = -b_p
             let b = cons.row(p, &mut row);
             let mut np: [T; NZ] = zero();

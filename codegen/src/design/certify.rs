@@ -7,7 +7,9 @@
 //! inputs near the terminal law, and the state at the first reference plus a
 //! point of 1.2 Z (one draw in six far away, in a corner of E, which is mostly
 //! infeasible). The kernel controller itself (the same code as the firmware) then
-//! builds and solves each QP in f64 and in f32, with a generous cap. The stored
+//! builds and solves each QP in f64 and in f32, with a generous cap, cold at
+//! t = 0 and, where that was optimal, warm-started at t = 1 from the advanced
+//! state ([`Draw::advance`]), so the bound covers both starts. The stored
 //! bound is twice the largest count seen plus 5; the tests check that no solve,
 //! in sampling with other seeds and in the closed loops, exceeds it.
 
@@ -173,6 +175,7 @@ impl Draw {
         let settings = Settings {
             initial_dwell: Some(self.dwell),
             max_iterations: cap,
+            ..Settings::default()
         };
         let mut c = Controller::new(plant, self.subsystem, settings).ok()?;
         for (owner, k, x, u) in &self.references {
@@ -183,22 +186,94 @@ impl Draw {
         Some(c)
     }
 
+    /// Prepare a second, warm-started step after `c.step(0, ..)` applied `u`:
+    /// load each neighbour's reference entry at time N (its entry at N - 1
+    /// again) and return the state at t = 1, the drawn state advanced by the
+    /// subsystem's model with the coupling of the mode's neighbours taken at
+    /// their references, plus a deviation of up to 5% of the state.
+    pub fn advance<
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    >(
+        &self,
+        sampler: &mut Sampler,
+        plant: &PlantTable<T>,
+        c: &mut Controller<T, NX, NU, NB, NZ, NK>,
+        u: &[T],
+    ) -> Vec<T> {
+        let sub = &plant.subsystems[self.subsystem];
+        let n = plant.horizon as u32;
+        for (owner, k, x, u) in &self.references {
+            if *owner != self.subsystem && *k + 1 == n {
+                let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
+                let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
+                c.set_reference(*owner, n, &x, &u);
+            }
+        }
+        let (nx, nu) = (sub.nx, sub.nu);
+        let mut next: Vec<f64> = (0..nx)
+            .map(|r| {
+                (0..nx)
+                    .map(|c| sub.a[r * nx + c].to_f64() * self.x[c])
+                    .sum::<f64>()
+                    + (0..nu)
+                        .map(|c| sub.b[r * nu + c].to_f64() * u[c].to_f64())
+                        .sum::<f64>()
+            })
+            .collect();
+        let mode = &sub.modes[sub.mode_of_topology[self.topology] as usize];
+        for nb in mode.neighbors {
+            if let Some((_, _, xj, uj)) = self
+                .references
+                .iter()
+                .find(|(o, k, _, _)| *o == nb.index && *k == 0)
+            {
+                for (r, v) in next.iter_mut().enumerate() {
+                    *v += (0..nb.nx)
+                        .map(|c| nb.a[r * nb.nx + c].to_f64() * xj[c])
+                        .sum::<f64>()
+                        + (0..nb.nu)
+                            .map(|c| nb.b[r * nb.nu + c].to_f64() * uj[c])
+                            .sum::<f64>();
+                }
+            }
+        }
+        next.iter()
+            .map(|v| T::from_f64(v * (1.0 + 0.1 * (sampler.uniform() - 0.5))))
+            .collect()
+    }
+
     /// The drawn state in the float type T.
     pub fn state<T: Real>(&self) -> Vec<T> {
         self.x.iter().map(|v| T::from_f64(*v)).collect()
     }
 }
 
-/// Load a draw into a fresh controller and step once; returns the QP's status and
-/// iteration count, or None if the plant exceeds the host capacities.
+/// Load a draw into a fresh controller and step twice: a cold start at t = 0
+/// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
+/// each QP's status and iteration count, or None if the plant exceeds the host
+/// capacities.
 pub fn solve_draw<T: Real>(
+    sampler: &mut Sampler,
     plant: &'static PlantTable<T>,
     draw: &Draw,
     cap: Option<u16>,
-) -> Option<(QpStatus, u16)> {
+) -> Option<Vec<(QpStatus, u16)>> {
     let mut c: HostController<T> = draw.controller(plant, cap)?;
     let out = c.step(0, draw.topology, &draw.state::<T>());
-    Some((out.qp.status, out.qp.iterations))
+    let mut solves = vec![(out.qp.status, out.qp.iterations)];
+    if out.qp.status == QpStatus::Optimal {
+        let x1 = draw.advance(sampler, plant, &mut c, &out.u);
+        let out1 = c.step(1, draw.topology, &x1);
+        if c.last_qp().is_some() {
+            solves.push((out1.qp.status, out1.qp.iterations));
+        }
+    }
+    Some(solves)
 }
 
 /// The iteration bound of every subsystem of a design.
@@ -214,11 +289,15 @@ pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, De
         for inst in 0..SAMPLES {
             let draw = sampler.draw(p64, i, inst);
             for r in [
-                solve_draw(p64, &draw, Some(SAMPLING_CAP)),
-                solve_draw(p32, &draw, Some(SAMPLING_CAP)),
+                solve_draw(&mut sampler, p64, &draw, Some(SAMPLING_CAP)),
+                solve_draw(&mut sampler, p32, &draw, Some(SAMPLING_CAP)),
             ] {
-                match r {
-                    Some((QpStatus::IterationCap, _)) => {
+                let Some(solves) = r else {
+                    ok = false;
+                    continue;
+                };
+                for (status, it) in solves {
+                    if status == QpStatus::IterationCap {
                         return Err(DesignError::at(
                             Some(i),
                             None,
@@ -226,8 +305,7 @@ pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, De
                             format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
                         ));
                     }
-                    Some((_, it)) => max_seen = max_seen.max(it),
-                    None => ok = false,
+                    max_seen = max_seen.max(it);
                 }
             }
             if !ok {
