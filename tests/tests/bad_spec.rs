@@ -1225,7 +1225,203 @@ fn cases() -> Vec<Case> {
             "transitions",
             &["\"any\""],
         ),
+        // ---- the scripted switching signal `switching` (paper Eqs. 24-25)
+        field(
+            "switching not a list",
+            known(switching("5")),
+            "switching",
+            &["list of [t, topology name] pairs", "an integer"],
+        ),
+        field(
+            "switching a table",
+            known(switching("{ t = 0, mode = \"T1\" }")),
+            "switching",
+            &["list of [t, topology name] pairs", "a table"],
+        ),
+        field(
+            "switching empty",
+            known(switching("[]")),
+            "switching",
+            &["is empty", "[0, topology name]"],
+        ),
+        field(
+            "switching entry not a list",
+            known(switching("[[0, \"T1\"], 3]")),
+            "switching[2]",
+            &["[t, topology name]", "an integer"],
+        ),
+        field(
+            "switching entry of one item",
+            known(switching("[[0, \"T1\"], [3]]")),
+            "switching[2]",
+            &["[t, topology name]", "has 1 item"],
+        ),
+        field(
+            "switching entry of three items",
+            known(switching("[[0, \"T1\", 5]]")),
+            "switching[1]",
+            &["[t, topology name]", "has 3 items"],
+        ),
+        field(
+            "switching t a string",
+            known(switching("[[\"0\", \"T1\"]]")),
+            "switching[1]",
+            &["must be an integer", "a string"],
+        ),
+        field(
+            "switching t a float",
+            known(switching("[[0, \"T1\"], [2.5, \"T2\"]]")),
+            "switching[2]",
+            &["must be an integer", "a float"],
+        ),
+        field(
+            "switching t negative",
+            known(switching("[[-1, \"T1\"]]")),
+            "switching[1]",
+            &["t = -1", "negative"],
+        ),
+        field(
+            "switching topology a number",
+            known(switching("[[0, 1]]")),
+            "switching[1]",
+            &["must be a name", "an integer"],
+        ),
+        field(
+            "switching unknown topology",
+            known(switching("[[0, \"T1\"], [2, \"T9\"]]")),
+            "switching[2]",
+            &["unknown topology `T9`; the spec has T1, T2"],
+        ),
+        field(
+            "switching first entry after 0",
+            known(switching("[[1, \"T1\"], [3, \"T2\"]]")),
+            "switching[1]",
+            &["first entry must be at t = 0", "at t = 1"],
+        ),
+        field(
+            "switching t repeated",
+            known(switching("[[0, \"T1\"], [2, \"T2\"], [2, \"T1\"]]")),
+            "switching[3]",
+            &["t = 2 does not come after t = 2", "increase strictly"],
+        ),
+        field(
+            "switching t decreasing",
+            known(switching("[[0, \"T1\"], [4, \"T2\"], [3, \"T1\"]]")),
+            "switching[3]",
+            &["t = 3 does not come after t = 4"],
+        ),
+        field(
+            "switching same topology twice",
+            known(switching("[[0, \"T1\"], [2, \"T2\"], [4, \"T2\"]]")),
+            "switching[3]",
+            &["topology `T2` again"],
+        ),
+        field(
+            "switching first segment below dwell time",
+            known(switching("[[0, \"T1\"], [1, \"T2\"]]")),
+            "switching[1]",
+            &[
+                "topology `T1` holds for 1 step (t = 0 to 0)",
+                "less than the dwell time 2",
+                "at t = 2 at the earliest",
+            ],
+        ),
+        field(
+            "switching transition not in the base mode graph",
+            known(|b| {
+                edit(
+                    &mut b.header,
+                    "[\"T2\", \"T1\"]]",
+                    "]\nswitching = [[0, \"T1\"], [2, \"T2\"], [4, \"T1\"]]",
+                )
+            }),
+            "switching[3]",
+            &[
+                "no transition T2 -> T1 in the mode graph",
+                "`T2` has no successor",
+            ],
+        ),
+        field(
+            "example1: switching skips T2",
+            replaced(EXAMPLE1, "[5, \"T2\"], [10, \"T3\"]]", "[5, \"T3\"]]"),
+            "switching[2]",
+            &[
+                "no transition T1 -> T3 in the mode graph",
+                "from `T1` it allows T2",
+            ],
+        ),
+        field(
+            "example1: switching back to T1",
+            replaced(EXAMPLE1, "[10, \"T3\"]]", "[10, \"T1\"]]"),
+            "switching[3]",
+            &["no transition T2 -> T1 in the mode graph"],
+        ),
+        field(
+            "example1: switching T2 below dwell time",
+            replaced(EXAMPLE1, "[10, \"T3\"]]", "[7, \"T3\"]]"),
+            "switching[2]",
+            &[
+                "topology `T2` holds for 2 steps (t = 5 to 6)",
+                "less than the dwell time 3",
+            ],
+        ),
+        field(
+            "example1: switching unknown topology",
+            replaced(EXAMPLE1, "[10, \"T3\"]]", "[10, \"T4\"]]"),
+            "switching[3]",
+            &["unknown topology `T4`; the spec has T1, T2, T3"],
+        ),
+        field(
+            "example1: switching at the dwell time is fine, then a repeat",
+            replaced(
+                EXAMPLE1,
+                "[10, \"T3\"]]",
+                "[8, \"T3\"], [11, \"T1\"], [14, \"T1\"]]",
+            ),
+            "switching[5]",
+            &["topology `T1` again"],
+        ),
+        field(
+            "example3: switching by a name of Example 1",
+            replaced(EXAMPLE3, "[0, \"1:2/2:1/3:4/4:3\"]", "[0, \"T1\"]"),
+            "switching[1]",
+            &[
+                "unknown topology `T1`",
+                "2401 topologies",
+                "from `1:2/2:1/3:1/4:1` to",
+            ],
+        ),
+        field(
+            "example3: switching below dwell time",
+            replaced(EXAMPLE3, "[5, \"1:2+3/", "[2, \"1:2+3/"),
+            "switching[1]",
+            &[
+                "topology `1:2/2:1/3:4/4:3` holds for 2 steps",
+                "dwell time 3",
+            ],
+        ),
+        field(
+            "example3: switching to the same topology",
+            replaced(
+                EXAMPLE3,
+                "[5, \"1:2+3/2:3+4/3:2+4/4:1+3\"]",
+                "[5, \"1:2/2:1/3:4/4:3\"]",
+            ),
+            "switching[2]",
+            &["topology `1:2/2:1/3:4/4:3` again"],
+        ),
+        field(
+            "unknown next topology: switching to a topology not possible",
+            unknown(switching("[[0, \"1:2/2:1\"], [3, \"1:-/2:1\"]]")),
+            "switching[2]",
+            &["unknown topology `1:-/2:1`; the spec has 1:2/2:1"],
+        ),
     ]
+}
+
+/// A tweak of the base spec: the top-level `switching = value`.
+fn switching(value: &'static str) -> impl FnOnce(&mut Base) {
+    move |b: &mut Base| b.header += &format!("switching = {value}\n")
 }
 
 #[test]
@@ -1251,6 +1447,72 @@ fn base_specs_and_examples_are_valid() {
     // a fully connected plant small enough to enumerate is fine
     let s = parse_spec(&all_to_all(3), FILE).unwrap();
     assert_eq!(s.topologies.len(), 27);
+}
+
+#[test]
+fn switching_schedules_are_read() {
+    // the paper's schedule (Table 1): T1 on steps 0-4, T2 on 5-9, T3 from 10
+    let ex1 = parse_spec(EXAMPLE1, FILE).unwrap();
+    assert_eq!(ex1.switching, Some(vec![(0, 0), (5, 1), (10, 2)]));
+    // Example 3 names the same three neighbour sets systematically
+    let ex3 = parse_spec(EXAMPLE3, FILE).unwrap();
+    let sw3 = ex3.switching.clone().expect("example3 has a schedule");
+    assert_eq!(
+        sw3.iter().map(|&(t, _)| t).collect::<Vec<_>>(),
+        vec![0, 5, 10]
+    );
+    for (k, &(_, top)) in sw3.iter().enumerate() {
+        assert_eq!(
+            ex3.topologies[top].neighbors,
+            ex1.topologies[k].neighbors,
+            "example3's switching[{}] is not Example 1's {}",
+            k + 1,
+            ex1.topologies[k].name
+        );
+    }
+    // Example 2's possible neighbours exclude Example 1's topologies: no schedule
+    assert_eq!(parse_spec(EXAMPLE2, FILE).unwrap().switching, None);
+    assert_eq!(
+        parse_spec(&Base::known().render(), FILE).unwrap().switching,
+        None
+    );
+
+    // segments of exactly d steps, and a last segment shorter than d, are fine
+    let ok = |text: String, expect: Vec<(usize, usize)>| {
+        let s = parse_spec(&text, FILE).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(s.switching, Some(expect));
+        s
+    };
+    ok(
+        replaced(
+            EXAMPLE1,
+            "[10, \"T3\"]]",
+            "[8, \"T3\"], [11, \"T1\"], [14, \"T2\"]]",
+        ),
+        vec![(0, 0), (5, 1), (8, 2), (11, 0), (14, 1)],
+    );
+    ok(known(switching("[[0, \"T2\"]]")), vec![(0, 1)]);
+    ok(
+        known(switching("[[0, \"T1\"], [2, \"T2\"], [4, \"T1\"]]")),
+        vec![(0, 0), (2, 1), (4, 0)],
+    );
+    ok(unknown(switching("[[0, \"1:2/2:1\"]]")), vec![(0, 0)]);
+
+    // the rule is one method: check_schedule on the parsed spec
+    assert_eq!(ex1.check_schedule(&[(0, 0), (5, 1), (10, 2)]), Ok(()));
+    let e = ex1.check_schedule(&[(0, 0), (5, 1), (7, 2)]).unwrap_err();
+    assert_eq!(e.index, 1);
+    assert!(
+        e.to_string()
+            .starts_with("entry 2: topology `T2` holds for 2 steps"),
+        "{e}"
+    );
+    let e = ex1.check_schedule(&[(0, 0), (5, 7)]).unwrap_err();
+    assert_eq!(e.index, 1);
+    assert!(e.message.contains("out of range"), "{e}");
+    let e = ex1.check_schedule(&[]).unwrap_err();
+    assert_eq!(e.index, 0);
+    assert!(e.message.contains("empty"), "{e}");
 }
 
 /// The problems with one case's error, if any.

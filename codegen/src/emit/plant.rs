@@ -282,3 +282,137 @@ impl PlantData {
         }))
     }
 }
+
+/// Cap on the QP's iterations while the DeSwMPC bound is sampled.
+const DECENTRALIZED_SAMPLING_CAP: u16 = 1000;
+
+/// Zero-row set of dimension `cols`: no constraint (the DeSwMPC exchanges
+/// nothing, so it has no consistency sets dE, dU).
+fn no_rows(cols: usize) -> SetData {
+    SetData {
+        rows: 0,
+        cols,
+        h_mat: Vec::new(),
+        h: Vec::new(),
+    }
+}
+
+/// The DeSwMPC baseline (paper Section 6.2, [`crate::design::baselines::decentralized`])
+/// in the kernel's table layout, so that the same kernel `Controller` runs it:
+/// per subsystem and local mode, a nominal model without neighbours, the
+/// DeSwMPC's Z, X^, U^ and T, and consistency sets dE, dU with zero rows. K, P,
+/// Q, R, the prediction matrices, the Hessian and its factor are those of the
+/// DSwMPC (the same condensed QP of the uncoupled nominal model); no potential
+/// neighbours. The reference windows are kept by the kernel as for the DSwMPC
+/// (it needs the own window filled), but no constraint reads them.
+///
+/// `max_iterations` is sampled with the kernel as for the DSwMPC
+/// ([`crate::design::certify`]: the same draws of states and dwell times, on
+/// these tables, f64 and f32, cold and warm, bound = twice the largest count
+/// seen plus 5), or [`crate::design::certify::FALLBACK_BOUND`] if the host
+/// capacities of the sampling controller are exceeded.
+///
+/// Returns the design's error if the DeSwMPC is infeasible (Example 3).
+pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
+    let dec = d.decentralized.as_ref().map_err(Clone::clone)?;
+    let mut data = plant_data(d)?;
+    data.name = format!("{} (DeSwMPC)", data.name);
+    for (i, sub) in data.subsystems.iter_mut().enumerate() {
+        let (modes, of_topology, transitions) = match (
+            dec.modes.get(i),
+            dec.mode_of_topology.get(i),
+            dec.transitions.get(i),
+        ) {
+            (Some(m), Some(o), Some(t)) => (m, o, t),
+            _ => {
+                return Err(DesignError::at(
+                    Some(i),
+                    Some("DeSwMPC"),
+                    "tables",
+                    "the decentralized design has no data for this subsystem",
+                ))
+            }
+        };
+        sub.modes = modes
+            .iter()
+            .enumerate()
+            .map(|(k, m)| ModeData {
+                name: m.name.clone(),
+                topologies: of_topology
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &mk)| mk == k)
+                    .map(|(t, _)| t as u16)
+                    .collect(),
+                neighbors: Vec::new(),
+                z: set(&m.z),
+                de: no_rows(sub.nx),
+                du: no_rows(sub.nu),
+                xhat: set(&m.xhat),
+                uhat: set(&m.uhat),
+                t: set(&m.t),
+            })
+            .collect();
+        sub.mode_of_topology = of_topology
+            .iter()
+            .map(|&k| small(k, "local mode index"))
+            .collect::<Result<_, _>>()?;
+        sub.transitions = transitions
+            .iter()
+            .map(|&(a, b)| Ok((small(a, "local mode index")?, small(b, "local mode index")?)))
+            .collect::<Result<_, DesignError>>()?;
+        sub.potential_neighbors = Vec::new();
+    }
+    let bounds = decentralized_bounds(d, &data)?;
+    for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
+        sub.max_iterations = b;
+    }
+    Ok(data)
+}
+
+/// The iteration bound of each subsystem of the DeSwMPC tables, sampled with
+/// the kernel controller (see [`plant_data_decentralized`]).
+fn decentralized_bounds(d: &Design, data: &PlantData) -> Result<Vec<u16>, DesignError> {
+    use crate::design::certify::{solve_draw, Sampler, FALLBACK_BOUND, SAMPLES};
+    use dswmpc_kernel::qp::QpStatus;
+    use dswmpc_kernel::tables::PlantTable;
+    let p64: &'static PlantTable<f64> = data.leak();
+    let p32: &'static PlantTable<f32> = data.leak();
+    let mut sampler = Sampler::new(d, 2);
+    let mut out = Vec::new();
+    for i in 0..p64.subsystems.len() {
+        let mut max_seen = 0u16;
+        let mut ok = true;
+        'draws: for inst in 0..SAMPLES {
+            let draw = sampler.draw(p64, i, inst);
+            for r in [
+                solve_draw(&mut sampler, p64, &draw, Some(DECENTRALIZED_SAMPLING_CAP)),
+                solve_draw(&mut sampler, p32, &draw, Some(DECENTRALIZED_SAMPLING_CAP)),
+            ] {
+                let Some(solves) = r else {
+                    ok = false;
+                    break 'draws;
+                };
+                for (status, it) in solves {
+                    if status == QpStatus::IterationCap {
+                        return Err(DesignError::at(
+                            Some(i),
+                            Some("DeSwMPC"),
+                            "QP",
+                            format!(
+                                "a sampled QP needed more than {DECENTRALIZED_SAMPLING_CAP} iterations"
+                            ),
+                        ));
+                    }
+                    max_seen = max_seen.max(it);
+                }
+            }
+        }
+        out.push(if ok {
+            max_seen.saturating_mul(2).saturating_add(5)
+        } else {
+            FALLBACK_BOUND
+        });
+    }
+    Ok(out)
+}

@@ -152,8 +152,61 @@ pub struct Spec {
     /// Union over topologies of each subsystem's neighbours (sorted, 0-based).
     pub possible_neighbors: Vec<Vec<usize>>,
     pub transitions: Transitions,
+    /// The scripted switching signal of the spec's optional `switching` field:
+    /// (step t, 0-based topology index) pairs, each topology in force from step t
+    /// on. Admissible by [`Spec::check_schedule`].
+    pub switching: Option<Vec<(usize, usize)>>,
     pub design: DesignParams,
 }
+
+/// A switching schedule that breaks a rule of the switching signals (paper
+/// Eqs. 24-25): `index` is the 0-based entry at fault.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ScheduleError {
+    pub index: usize,
+    pub rule: ScheduleRule,
+    pub message: String,
+}
+
+/// Which rule of [`Spec::check_schedule`] an entry breaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScheduleRule {
+    /// The schedule has no entry.
+    Empty,
+    /// The topology index is not one of the spec's.
+    Topology,
+    /// The first entry is not at t = 0.
+    Start,
+    /// t does not increase strictly.
+    Order,
+    /// The same topology as the entry before.
+    Repeat,
+    /// The switch from the entry before is not an edge of the mode graph.
+    Transition,
+    /// The entry's topology holds for fewer steps than the dwell time.
+    DwellTime,
+}
+
+impl ScheduleRule {
+    /// Whether the rule is about the step t of the entry (else its topology).
+    pub fn is_about_time(self) -> bool {
+        matches!(
+            self,
+            ScheduleRule::Empty
+                | ScheduleRule::Start
+                | ScheduleRule::Order
+                | ScheduleRule::DwellTime
+        )
+    }
+}
+
+impl std::fmt::Display for ScheduleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "entry {}: {}", self.index + 1, self.message)
+    }
+}
+
+impl std::error::Error for ScheduleError {}
 
 impl Spec {
     /// The coupling A_ij, B_ij, if the spec gives one.
@@ -163,5 +216,114 @@ impl Spec {
 
     pub fn topology_index(&self, name: &str) -> Option<usize> {
         self.topologies.iter().position(|t| t.name == name)
+    }
+
+    /// Which topologies there are, for a message about an unknown name: every
+    /// name if there are few, else the count and the first and last name.
+    pub fn topology_names_hint(&self) -> String {
+        let names: Vec<&str> = self.topologies.iter().map(|t| t.name.as_str()).collect();
+        match names.as_slice() {
+            [] => "the spec has no topologies".into(),
+            few if few.len() <= 12 => format!("the spec has {}", few.join(", ")),
+            [first, .., last] => format!(
+                "the spec has {} topologies, named by their neighbour sets from `{first}` to `{last}`",
+                names.len()
+            ),
+            _ => unreachable!("a slice of more than 12 has a first and a last"),
+        }
+    }
+
+    /// Whether a switching schedule is admissible: `switches` are (step t, 0-based
+    /// topology index) pairs, each topology in force from step t on. The rules of
+    /// the paper's switching signals (Eqs. 24-25): the first entry is at t = 0; t
+    /// increases strictly; each entry switches to another topology, along an edge
+    /// of the mode graph; every topology but the last holds for at least the dwell
+    /// time d (t_{k+1} - t_k >= d). The last one holds on without end.
+    ///
+    /// The one place these rules live: the spec's `switching` field and the
+    /// simulator's switching-signal files are both checked here.
+    pub fn check_schedule(&self, switches: &[(usize, usize)]) -> Result<(), ScheduleError> {
+        let err = |index: usize, rule: ScheduleRule, message: String| {
+            Err(ScheduleError {
+                index,
+                rule,
+                message,
+            })
+        };
+        let n = self.topologies.len();
+        if switches.is_empty() {
+            return err(
+                0,
+                ScheduleRule::Empty,
+                "the schedule is empty: it needs an entry at t = 0 (the topology in force from the start)".into(),
+            );
+        }
+        for (k, &(t, top)) in switches.iter().enumerate() {
+            if top >= n {
+                return err(
+                    k,
+                    ScheduleRule::Topology,
+                    format!("topology index {top} is out of range (the spec has {n} topologies)"),
+                );
+            }
+            let name = &self.topologies[top].name;
+            if k == 0 {
+                if t != 0 {
+                    return err(
+                        0,
+                        ScheduleRule::Start,
+                        format!("the first entry must be at t = 0 (the topology in force from the start), it is at t = {t}"),
+                    );
+                }
+                continue;
+            }
+            let (tp, prev) = switches[k - 1];
+            let prev_name = &self.topologies[prev].name;
+            if t <= tp {
+                return err(
+                    k,
+                    ScheduleRule::Order,
+                    format!("t = {t} does not come after t = {tp} of the entry before: t must increase strictly"),
+                );
+            }
+            if top == prev {
+                return err(
+                    k,
+                    ScheduleRule::Repeat,
+                    format!("topology `{name}` again: each entry must switch to another topology than the one before"),
+                );
+            }
+            if !self.transitions.allows(prev, top) {
+                let next: Vec<&str> = (0..n)
+                    .filter(|&j| self.transitions.allows(prev, j))
+                    .map(|j| self.topologies[j].name.as_str())
+                    .collect();
+                let allowed = if next.is_empty() {
+                    format!("`{prev_name}` has no successor")
+                } else {
+                    format!("from `{prev_name}` it allows {}", next.join(", "))
+                };
+                return err(
+                    k,
+                    ScheduleRule::Transition,
+                    format!("no transition {prev_name} -> {name} in the mode graph ({allowed})"),
+                );
+            }
+            let held = t - tp;
+            if held < self.dwell_time {
+                return err(
+                    k - 1,
+                    ScheduleRule::DwellTime,
+                    format!(
+                        "topology `{prev_name}` holds for {held} step{} (t = {tp} to {}), less than the dwell time {}: the next switch may come at t = {} at the earliest",
+                        if held == 1 { "" } else { "s" },
+                        t - 1,
+                        self.dwell_time,
+                        tp + self.dwell_time
+                    ),
+                );
+            }
+        }
+        Ok(())
     }
 }

@@ -112,5 +112,9 @@ pub struct RawSpec {
     /// For an unknown next topology: subsystem -> every neighbour it may have.
     pub possible_neighbors: Option<BTreeMap<String, Vec<i64>>>,
     pub transitions: Option<RawTransitions>,
+    /// A scripted switching signal: `[[t, topology name], ...]`, each topology in
+    /// force from step t on. Kept as a TOML value so that every shape error is
+    /// reported with its entry (`switching[k]`), not by serde's generic message.
+    pub switching: Option<toml::Value>,
     pub design: Option<RawDesign>,
 }

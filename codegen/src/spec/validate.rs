@@ -506,7 +506,7 @@ impl Checker<'_> {
                 possible_neighbors[i].extend(n.iter().copied());
             }
         }
-        Ok(Spec {
+        let mut spec = Spec {
             file: self.file.to_string(),
             name: raw.name.unwrap_or_else(|| "plant".into()),
             horizon,
@@ -520,8 +520,94 @@ impl Checker<'_> {
                 .map(|s| s.into_iter().collect())
                 .collect(),
             transitions,
+            switching: None,
             design: self.design(raw.design.unwrap_or_default())?,
-        })
+        };
+        if let Some(v) = &raw.switching {
+            spec.switching = Some(self.switching(v, &spec)?);
+        }
+        Ok(spec)
+    }
+
+    /// The scripted switching signal `switching = [[t, "name"], ...]`: its shape
+    /// here, its admissibility by [`Spec::check_schedule`].
+    fn switching(&self, v: &toml::Value, spec: &Spec) -> R<Vec<(usize, usize)>> {
+        let Some(entries) = v.as_array() else {
+            return self.err(
+                "switching",
+                format!(
+                    "must be a list of [t, topology name] pairs, is {}",
+                    a_type(v)
+                ),
+            );
+        };
+        if entries.is_empty() {
+            return self.err(
+                "switching",
+                "is empty: give at least [0, topology name], the topology in force from the start",
+            );
+        }
+        let mut out = Vec::with_capacity(entries.len());
+        for (k, e) in entries.iter().enumerate() {
+            let f = format!("switching[{}]", k + 1);
+            let pair = match e.as_array() {
+                Some(p) if p.len() == 2 => p,
+                Some(p) => {
+                    return self.err(
+                        f,
+                        format!(
+                            "an entry is [t, topology name], this one has {} item{}",
+                            p.len(),
+                            if p.len() == 1 { "" } else { "s" }
+                        ),
+                    )
+                }
+                None => {
+                    return self.err(
+                        f,
+                        format!("an entry is [t, topology name], this one is {}", a_type(e)),
+                    )
+                }
+            };
+            let t = match &pair[0] {
+                toml::Value::Integer(t) if *t >= 0 => *t as usize,
+                toml::Value::Integer(t) => {
+                    return self.err(f, format!("the step t = {t} is negative"))
+                }
+                other => {
+                    return self.err(
+                        f,
+                        format!(
+                            "the step t (first item) must be an integer, is {}",
+                            a_type(other)
+                        ),
+                    )
+                }
+            };
+            let name = match &pair[1] {
+                toml::Value::String(n) => n,
+                other => {
+                    return self.err(
+                        f,
+                        format!(
+                            "the topology (second item) must be a name (a string), is {}",
+                            a_type(other)
+                        ),
+                    )
+                }
+            };
+            let Some(top) = spec.topology_index(name) else {
+                return self.err(
+                    f,
+                    format!("unknown topology `{name}`; {}", spec.topology_names_hint()),
+                );
+            };
+            out.push((t, top));
+        }
+        if let Err(e) = spec.check_schedule(&out) {
+            return self.err(format!("switching[{}]", e.index + 1), e.message);
+        }
+        Ok(out)
     }
 
     fn known_topologies(
@@ -657,6 +743,17 @@ impl Checker<'_> {
             )?,
         })
     }
+}
+
+/// "an integer", "a string", ...: the kind of a TOML value, for messages.
+fn a_type(v: &toml::Value) -> String {
+    let t = v.type_str();
+    let article = if t.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
+    format!("{article} {t}")
 }
 
 fn valid_name(n: &str) -> bool {

@@ -1,0 +1,12 @@
+//! dswmpc-sim: the host simulator of DSwMPC (issue 4).
+//!
+//! The closed loop of a designed plant on the host: the plant of the spec, one
+//! kernel controller per subsystem, the bus between them. This part reads its
+//! inputs: [`signal`] is the switching signal (scripted in the spec or a CSV file,
+//! or random and admissible), [`inputs`] the initial states and the errors of
+//! every input file (file, line, field).
+#![forbid(unsafe_code)]
+
+pub mod baselines;
+pub mod inputs;
+pub mod signal;
