@@ -7,6 +7,13 @@
 //! every input file (file, line, field).
 #![forbid(unsafe_code)]
 
+pub mod app;
 pub mod baselines;
+pub mod bus;
 pub mod inputs;
+pub mod output;
+pub mod plant;
+pub mod plot;
+pub mod record;
 pub mod signal;
+pub mod sim;

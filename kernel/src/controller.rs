@@ -732,6 +732,76 @@ impl<
         self.sub.index
     }
 
+    /// The tables of this controller's subsystem.
+    pub fn subsystem(&self) -> &'static SubsystemTable<T> {
+        self.sub
+    }
+
+    /// The plant tables.
+    pub fn plant(&self) -> &'static PlantTable<T> {
+        self.plant
+    }
+
+    /// Start-up at time `tick` with the measured state x: the own reference
+    /// window x~(tick..tick+N-1), u~(same) becomes the terminal-law trajectory
+    /// of the subsystem alone from x, x~(tick) = x, x~(k+1) = (A_ii + B_ii K_i)
+    /// x~(k), u~(k) = K_i x~(k), a local choice that needs no other node; each
+    /// entry is handed to `publish` (time, x~, u~) for the neighbours. False
+    /// (and nothing stored) for a non-finite or short x.
+    pub fn start(
+        &mut self,
+        tick: u32,
+        x: &[T],
+        publish: &mut impl FnMut(u32, &[T; NX], &[T; NU]),
+    ) -> bool {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+            return false;
+        }
+        let mut xk = [T::ZERO; NX];
+        for (d, v) in xk.iter_mut().zip(x).take(nx) {
+            *d = *v;
+        }
+        for k in 0..self.plant.horizon {
+            let mut uk = [T::ZERO; NU];
+            matvec(sub.k, nu, nx, &xk, &mut uk);
+            let t = tick.wrapping_add(k as u32);
+            self.own.set(t, &xk[..nx], &uk[..nu]);
+            publish(t, &xk, &uk);
+            let mut ax = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &xk, &mut ax);
+            let mut bu = [T::ZERO; NX];
+            matvec(sub.b, nx, nu, &uk, &mut bu);
+            for i in 0..nx {
+                xk[i] = ax[i] + bu[i];
+            }
+        }
+        true
+    }
+
+    /// True if every reference the step at `tick` in `topology` reads is in
+    /// the windows: the own x~(tick..tick+N-1) and those of the neighbours of
+    /// the topology's local mode.
+    pub fn references_ready(&self, tick: u32, topology: usize) -> bool {
+        let Some(mode) = self
+            .sub
+            .mode_of_topology
+            .get(topology)
+            .and_then(|&m| self.sub.modes.get(m as usize))
+        else {
+            return false;
+        };
+        (0..self.plant.horizon as u32).all(|k| {
+            let t = tick.wrapping_add(k);
+            self.own.get(t).is_some()
+                && mode.neighbors.iter().all(|nb| {
+                    self.neighbor_window(nb.index)
+                        .is_some_and(|w| w.get(t).is_some())
+                })
+        })
+    }
+
     /// Store a reference entry x~_owner(tick), u~_owner(tick): the node's own
     /// (owner = its index) or a potential neighbour's. Returns false (and stores
     /// nothing) for any other owner or non-finite numbers.

@@ -8,6 +8,7 @@
 
 pub mod controller;
 pub mod frames;
+pub mod node;
 pub mod qp;
 pub mod real;
 pub mod tables;

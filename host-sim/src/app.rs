@@ -1,0 +1,316 @@
+//! `dswmpc-sim run`: design the spec, run the chosen controllers in closed
+//! loop, write their trajectories, summaries and plots.
+
+use crate::baselines::{decentralized_tables, Centralized};
+use crate::bus::InProcessBus;
+use crate::output::{infeasible_summary, staging, summarize, write_run};
+use crate::plant::Plant;
+use crate::record::{Run, Summary};
+use crate::signal::Signal;
+use dswmpc_codegen::design::Design;
+use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::spec::Spec;
+use nalgebra::DVector;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// An error of the command: its exit code (2 bad input, 3 infeasible design,
+/// 4 cannot write) and message.
+#[derive(Debug)]
+pub struct AppError {
+    pub code: u8,
+    pub message: String,
+}
+
+impl AppError {
+    pub fn input(m: impl Into<String>) -> Self {
+        AppError {
+            code: 2,
+            message: m.into(),
+        }
+    }
+    pub fn design(m: impl Into<String>) -> Self {
+        AppError {
+            code: 3,
+            message: m.into(),
+        }
+    }
+    pub fn io(m: impl Into<String>) -> Self {
+        AppError {
+            code: 4,
+            message: m.into(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Dswmpc,
+    Cswmpc,
+    Deswmpc,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 3] = [Kind::Dswmpc, Kind::Cswmpc, Kind::Deswmpc];
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Dswmpc => "dswmpc",
+            Kind::Cswmpc => "cswmpc",
+            Kind::Deswmpc => "deswmpc",
+        }
+    }
+}
+
+/// Options of `run`.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub spec: PathBuf,
+    pub controllers: Vec<Kind>,
+    pub switching: Option<PathBuf>,
+    pub x0: Option<PathBuf>,
+    pub steps: usize,
+    pub seed: u64,
+    pub f64: bool,
+    pub dump_qp: Option<PathBuf>,
+    pub candump: Option<PathBuf>,
+    pub out: PathBuf,
+    pub plots: bool,
+    pub progress: bool,
+}
+
+/// The inputs of a run, resolved.
+pub struct Prepared {
+    pub spec: Spec,
+    pub design: Design,
+    pub signal: Signal,
+    pub x0: Vec<DVector<f64>>,
+}
+
+/// Read the spec and the inputs, design (with verification).
+pub fn prepare(o: &RunOptions) -> Result<Prepared, AppError> {
+    let spec =
+        dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
+    let signal = match &o.switching {
+        Some(p) => {
+            Signal::read_csv(p, &spec, o.steps).map_err(|e| AppError::input(e.to_string()))?
+        }
+        None => match Signal::from_spec(&spec, o.steps)
+            .map_err(|e| AppError::input(format!("{}: field `switching`: {e}", spec.file)))?
+        {
+            Some(s) => s,
+            None => Signal::random(&spec, o.steps, o.seed, None),
+        },
+    };
+    let x0 = match &o.x0 {
+        Some(p) => crate::inputs::read_x0(p, &spec).map_err(|e| AppError::input(e.to_string()))?,
+        None => spec
+            .subsystems
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                s.x0.clone().ok_or_else(|| {
+                    AppError::input(format!(
+                        "{}: field `subsystem[{i}].x0`: no initial state in the spec; give one or pass --x0 FILE",
+                        spec.file
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    let design = if o.progress {
+        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new())
+    } else {
+        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
+    }
+    .map_err(|e| AppError::design(e.to_string()))?
+    .0;
+    Ok(Prepared {
+        spec,
+        design,
+        signal,
+        x0,
+    })
+}
+
+/// One controller's run, or why its design is infeasible.
+pub fn run_one(
+    p: &Prepared,
+    kind: Kind,
+    f64_nodes: bool,
+    dump: crate::sim::QpSink<'_>,
+    candump: Option<Box<dyn Write>>,
+) -> Result<(Run, u16), String> {
+    let plant = Plant::new(&p.spec);
+    let mut bus = InProcessBus::new();
+    if let Some(w) = candump {
+        bus = bus.with_log(w);
+    }
+    let dims: Vec<(usize, usize)> = p.spec.subsystems.iter().map(|s| (s.nx(), s.nu())).collect();
+    match kind {
+        Kind::Dswmpc | Kind::Deswmpc => {
+            macro_rules! go {
+                ($t:ty) => {{
+                    let tables: &'static dswmpc_kernel::tables::PlantTable<$t> = match kind {
+                        Kind::Dswmpc => plant_data(&p.design).map_err(|e| e.to_string())?.leak(),
+                        _ => decentralized_tables::<$t>(&p.design).map_err(|e| e.to_string())?,
+                    };
+                    let bound = tables
+                        .subsystems
+                        .iter()
+                        .map(|s| s.max_iterations)
+                        .max()
+                        .unwrap_or(0);
+                    let run = crate::sim::run_nodes(
+                        kind.name(),
+                        tables,
+                        &plant,
+                        &p.signal,
+                        &p.x0,
+                        &mut bus,
+                        dump,
+                    )?;
+                    Ok((run, bound))
+                }};
+            }
+            if f64_nodes {
+                go!(f64)
+            } else {
+                go!(f32)
+            }
+        }
+        Kind::Cswmpc => {
+            let mut c = Centralized::new(&p.design).map_err(|e| e.to_string())?;
+            let names = p.spec.topologies.iter().map(|t| t.name.clone()).collect();
+            let run = crate::sim::run_central(
+                &mut c,
+                &p.spec.name,
+                names,
+                dims,
+                &plant,
+                &p.signal,
+                &p.x0,
+            );
+            Ok((run, crate::baselines::central::MAX_ITERATIONS))
+        }
+    }
+}
+
+/// `dswmpc-sim run`: returns the lines to print.
+pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
+    crate::output::check_output_dir(&o.out).map_err(AppError::io)?;
+    let p = prepare(o)?;
+    let tmp = staging(&o.out).map_err(AppError::io)?;
+    let result = write_all(o, &p, &tmp);
+    match result {
+        Ok((report, deferred)) => {
+            crate::output::commit(&tmp, &o.out).map_err(AppError::io)?;
+            match deferred {
+                Some(e) => Err(e),
+                None => Ok(report),
+            }
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Write every output into `tmp`; the report, and an error to return once the
+/// outputs are in place (a single controller whose design is infeasible).
+fn write_all(
+    o: &RunOptions,
+    p: &Prepared,
+    tmp: &Path,
+) -> Result<(String, Option<AppError>), AppError> {
+    let single = o.controllers.len() == 1;
+    let mut dump_file = match &o.dump_qp {
+        Some(path) => Some(std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| AppError::io(format!("{}: {e}", path.display())))?,
+        )),
+        None => None,
+    };
+    let mut lines = Vec::new();
+    let mut runs: Vec<Run> = Vec::new();
+    let mut summaries: Vec<Summary> = Vec::new();
+    let mut infeasible_design = None;
+    let bounds = crate::plot::bounds_of(&p.spec);
+    for &kind in &o.controllers {
+        let dir = if single {
+            tmp.to_path_buf()
+        } else {
+            tmp.join(kind.name())
+        };
+        let mut sink_fn = |v: serde_json::Value| {
+            if let Some(f) = dump_file.as_mut() {
+                let _ = writeln!(f, "{v}");
+            }
+        };
+        let sink: crate::sim::QpSink<'_> = if o.dump_qp.is_some() && kind != Kind::Cswmpc {
+            Some(&mut sink_fn)
+        } else {
+            None
+        };
+        let candump: Option<Box<dyn Write>> = match &o.candump {
+            Some(path) if kind == Kind::Dswmpc => Some(Box::new(std::io::BufWriter::new(
+                std::fs::File::create(path)
+                    .map_err(|e| AppError::io(format!("{}: {e}", path.display())))?,
+            ))),
+            _ => None,
+        };
+        match run_one(p, kind, o.f64, sink, candump) {
+            Ok((run, bound)) => {
+                let s = summarize(&run, &Plant::new(&p.spec), bound);
+                write_run(&dir, Some(&run), &s).map_err(AppError::io)?;
+                if o.plots {
+                    crate::plot::plot_run(&run, &bounds, &dir).map_err(AppError::io)?;
+                }
+                lines.push(format!(
+                    "{:8} SSE {:.4}  violations {}  infeasible QPs {}  fallbacks {}  final |x|inf {:.2e}  max iterations {} (bound {})",
+                    kind.name(),
+                    s.sse.total,
+                    s.violations,
+                    s.infeasible,
+                    s.fallbacks,
+                    s.final_norm,
+                    s.max_iterations,
+                    s.iteration_bound
+                ));
+                summaries.push(s);
+                runs.push(run);
+            }
+            Err(e) => {
+                let s = infeasible_summary(kind.name(), &p.spec.name, e.clone());
+                write_run(&dir, None, &s).map_err(AppError::io)?;
+                lines.push(format!(
+                    "{:8} design infeasible for this spec: {e}",
+                    kind.name()
+                ));
+                infeasible_design = Some(e);
+                summaries.push(s);
+            }
+        }
+    }
+    if !single {
+        let text =
+            serde_json::to_string_pretty(&summaries).map_err(|e| AppError::io(e.to_string()))?;
+        std::fs::write(tmp.join("runs.json"), text + "\n")
+            .map_err(|e| AppError::io(format!("runs.json: {e}")))?;
+        if o.plots && runs.len() > 1 {
+            let refs: Vec<&Run> = runs.iter().collect();
+            crate::plot::plot_comparison(&refs, &bounds, tmp, "comparison.png")
+                .map_err(AppError::io)?;
+        }
+    }
+    // a single controller whose design is infeasible: the summary says so, and the exit code
+    let deferred = infeasible_design.filter(|_| single).map(|e| {
+        AppError::design(format!(
+            "{}: {e} (summary in {})",
+            o.controllers[0].name(),
+            o.out.join("summary.json").display()
+        ))
+    });
+    lines.push(format!("outputs in {}", o.out.display()));
+    Ok((lines.join("\n"), deferred))
+}

@@ -1,0 +1,176 @@
+//! The files of a run: `trajectory.csv` (one row per step and subsystem) and
+//! `summary.json` (the paper's SSE, violations, infeasible QPs, fallbacks, the
+//! final norm), written into a staging directory that replaces the output
+//! directory only when everything is written (nothing half-written).
+
+use crate::plant::Plant;
+use crate::record::{Run, Sse, Summary};
+use nalgebra::DVector;
+use std::path::{Path, PathBuf};
+
+/// The summary of a run, checked against the plant's constraints.
+pub fn summarize(run: &Run, plant: &Plant, iteration_bound: u16) -> Summary {
+    let mut violations = 0;
+    for r in &run.rows {
+        let x = DVector::from_vec(r.x.clone());
+        let u = DVector::from_vec(r.u.clone());
+        if !plant.admissible(r.subsystem, &x, &u) {
+            violations += 1;
+        }
+    }
+    for (i, x) in run.final_x.iter().enumerate() {
+        if plant.state_violation(i, &DVector::from_vec(x.clone())) > crate::plant::CONSTRAINT_TOL {
+            violations += 1;
+        }
+    }
+    let infeasible = run
+        .rows
+        .iter()
+        .filter(|r| r.qp_status == "Infeasible")
+        .count();
+    let fallbacks = run.rows.iter().filter(|r| r.status != "Optimal").count();
+    let final_norm = run
+        .final_x
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let n = run.rows.len().max(1) as f64;
+    Summary {
+        controller: run.controller.clone(),
+        spec: run.spec_name.clone(),
+        steps: run.rows.iter().map(|r| r.t + 1).max().unwrap_or(0),
+        feasible_design: true,
+        error: None,
+        sse: Sse::of(run),
+        violations,
+        infeasible,
+        fallbacks,
+        final_norm,
+        max_iterations: run.rows.iter().map(|r| r.iterations).max().unwrap_or(0),
+        iteration_bound,
+        mean_solve_ns: run.rows.iter().map(|r| r.solve_ns as f64).sum::<f64>() / n,
+        max_solve_ns: run.rows.iter().map(|r| r.solve_ns).max().unwrap_or(0),
+    }
+}
+
+/// The summary of a controller whose design is infeasible for the spec.
+pub fn infeasible_summary(controller: &str, spec: &str, error: String) -> Summary {
+    Summary {
+        controller: controller.into(),
+        spec: spec.into(),
+        steps: 0,
+        feasible_design: false,
+        error: Some(error),
+        sse: Sse {
+            total: f64::NAN,
+            per_state: Vec::new(),
+        },
+        violations: 0,
+        infeasible: 0,
+        fallbacks: 0,
+        final_norm: f64::NAN,
+        max_iterations: 0,
+        iteration_bound: 0,
+        mean_solve_ns: 0.0,
+        max_solve_ns: 0,
+    }
+}
+
+/// trajectory.csv: header and one line per step and subsystem; columns
+/// x1..xn and u1..um up to the largest dimensions (empty where a subsystem has
+/// fewer), then the nominal state, statuses, iterations and solve time.
+pub fn trajectory_csv(run: &Run) -> String {
+    let nx = run.dims.iter().map(|d| d.0).max().unwrap_or(0);
+    let nu = run.dims.iter().map(|d| d.1).max().unwrap_or(0);
+    let mut head = vec!["t".to_string(), "subsystem".into(), "mode".into()];
+    head.extend((1..=nx).map(|k| format!("x{k}")));
+    head.extend((1..=nu).map(|k| format!("u{k}")));
+    head.extend((1..=nx).map(|k| format!("xnom{k}")));
+    head.extend(["status", "qp_status", "iterations", "solve_ns"].map(String::from));
+    let mut out = head.join(",");
+    out.push('\n');
+    let cells = |v: &[f64], n: usize| -> Vec<String> {
+        (0..n)
+            .map(|k| v.get(k).map(|x| format!("{x:.9e}")).unwrap_or_default())
+            .collect()
+    };
+    for r in &run.rows {
+        let mut line = vec![
+            r.t.to_string(),
+            (r.subsystem + 1).to_string(),
+            run.topology_names
+                .get(r.topology)
+                .cloned()
+                .unwrap_or_default(),
+        ];
+        line.extend(cells(&r.x, nx));
+        line.extend(cells(&r.u, nu));
+        line.extend(cells(&r.x_nominal, nx));
+        line.push(r.status.clone());
+        line.push(r.qp_status.clone());
+        line.push(r.iterations.to_string());
+        line.push(r.solve_ns.to_string());
+        out.push_str(&line.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// Refuse to replace a directory that is not a run's output (no summary.json
+/// and not empty).
+pub fn check_output_dir(out: &Path) -> Result<(), String> {
+    if out.exists() {
+        let is_run = out.join("summary.json").exists() || out.join("runs.json").exists();
+        let empty = std::fs::read_dir(out)
+            .map_err(|e| format!("{}: {e}", out.display()))?
+            .next()
+            .is_none();
+        if !is_run && !empty {
+            return Err(format!(
+                "{} exists and is not a run's output directory (no summary.json); refusing to replace it",
+                out.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A staging directory beside `out`; [`commit`] moves it into place.
+pub fn staging(out: &Path) -> Result<PathBuf, String> {
+    check_output_dir(out)?;
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    Ok(tmp)
+}
+
+/// Replace `out` by the finished staging directory.
+pub fn commit(tmp: &Path, out: &Path) -> Result<(), String> {
+    if out.exists() {
+        std::fs::remove_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    std::fs::rename(tmp, out).map_err(|e| format!("{}: {e}", out.display()))
+}
+
+/// Write the run's files into `dir`.
+pub fn write_run(dir: &Path, run: Option<&Run>, summary: &Summary) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    if let Some(run) = run {
+        let p = dir.join("trajectory.csv");
+        std::fs::write(&p, trajectory_csv(run)).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    let p = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
+    std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))
+}

@@ -1,0 +1,90 @@
+//! What a closed-loop run records: one row per step and subsystem, and the
+//! summary of the run (the paper's Tables 2 and 3 are sums of these rows).
+
+use serde::Serialize;
+
+/// One step of one subsystem.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub t: usize,
+    /// 0-based subsystem index (written 1-based).
+    pub subsystem: usize,
+    /// Topology in force at t (index into the spec's topologies).
+    pub topology: usize,
+    /// State at t.
+    pub x: Vec<f64>,
+    /// Input applied at t.
+    pub u: Vec<f64>,
+    /// Nominal state x^(0|t) of the controller (empty for CSwMPC).
+    pub x_nominal: Vec<f64>,
+    /// The controller's step status (`Optimal`, `FallbackQp`, ...).
+    pub status: String,
+    /// The QP's status (`Optimal`, `Infeasible`, ...).
+    pub qp_status: String,
+    pub iterations: u16,
+    /// Wall time of the QP solve (CSwMPC) or of the whole node step (nodes).
+    pub solve_ns: u64,
+}
+
+/// A whole run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// `dswmpc`, `cswmpc` or `deswmpc`.
+    pub controller: String,
+    pub spec_name: String,
+    pub topology_names: Vec<String>,
+    /// Per subsystem: state and input dimensions.
+    pub dims: Vec<(usize, usize)>,
+    /// Rows ordered by t, then subsystem.
+    pub rows: Vec<Row>,
+    /// State at the end (t = steps), per subsystem.
+    pub final_x: Vec<Vec<f64>>,
+}
+
+/// The summary of a run (summary.json).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub controller: String,
+    pub spec: String,
+    pub steps: usize,
+    pub feasible_design: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    pub sse: Sse,
+    /// Steps at which a state or input left its constraint set (per subsystem-step).
+    pub violations: usize,
+    /// QPs the solver found infeasible.
+    pub infeasible: usize,
+    /// Steps that applied a fallback instead of a fresh QP solution.
+    pub fallbacks: usize,
+    /// Infinity norm of the whole state at the last step.
+    pub final_norm: f64,
+    pub max_iterations: u16,
+    /// Largest QP iteration bound of the tables (0 for CSwMPC).
+    pub iteration_bound: u16,
+    pub mean_solve_ns: f64,
+    pub max_solve_ns: u64,
+}
+
+/// Sum over the simulated steps of x(t)^2 (the paper's SSE).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sse {
+    pub total: f64,
+    /// Per subsystem, per state component.
+    pub per_state: Vec<Vec<f64>>,
+}
+
+impl Sse {
+    pub fn of(run: &Run) -> Sse {
+        let mut per_state: Vec<Vec<f64>> = run.dims.iter().map(|&(nx, _)| vec![0.0; nx]).collect();
+        for r in &run.rows {
+            if let Some(p) = per_state.get_mut(r.subsystem) {
+                for (s, v) in p.iter_mut().zip(&r.x) {
+                    *s += v * v;
+                }
+            }
+        }
+        let total = per_state.iter().flatten().sum();
+        Sse { total, per_state }
+    }
+}

@@ -1,0 +1,271 @@
+//! The closed loop: the plant ([`crate::plant`]) as the bus's time master, one
+//! kernel [`Node`] per subsystem fed and read only through frames on the bus
+//! (DSwMPC and DeSwMPC), or the centralized CSwMPC reading the whole state.
+//!
+//! One tick: the plant sends Sync and every Measurement; the bus delivers in
+//! rounds until no station has anything left to send; nodes that still have
+//! not stepped step on the deadline; the plant applies the inputs of the
+//! Actuation frames (an input that did not arrive is zero, and counted) and
+//! advances by Eqs. 9-11.
+#![allow(clippy::needless_range_loop)] // per-subsystem vectors indexed together
+
+use crate::baselines::Centralized;
+use crate::bus::{Bus, CanFrame};
+use crate::plant::Plant;
+use crate::record::{Row, Run};
+use crate::signal::Signal;
+use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::node::Node;
+use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::real::Real;
+use dswmpc_kernel::tables::PlantTable;
+use nalgebra::DVector;
+use std::time::Instant;
+
+/// Capacities of the simulator's nodes: states, inputs, neighbours, QP
+/// variables, window (any plant within them runs; the firmware uses exact sizes).
+pub type SimNode<T> = Node<T, 6, 3, 12, 48, 24>;
+
+/// Largest rounds of delivery per tick before the deadline.
+const MAX_ROUNDS: usize = 8;
+
+/// Each QP a node solved, for `--dump-qp` (JSON lines in the kernel issue's format).
+pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
+
+/// Run the nodes of `tables` on `bus` for `signal.len()` steps from `x0`.
+pub fn run_nodes<T: Real>(
+    controller: &str,
+    tables: &'static PlantTable<T>,
+    plant: &Plant,
+    signal: &Signal,
+    x0: &[DVector<f64>],
+    bus: &mut dyn Bus,
+    mut dump: QpSink<'_>,
+) -> Result<Run, String> {
+    let m = tables.subsystems.len();
+    let mut nodes: Vec<SimNode<T>> = (0..m)
+        .map(|i| {
+            SimNode::<T>::new(tables, i, Settings::default())
+                .map_err(|e| format!("subsystem {}: the node cannot be set up: {e:?}", i + 1))
+        })
+        .collect::<Result<_, _>>()?;
+    let dims: Vec<(usize, usize)> = tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect();
+    let mut x: Vec<DVector<f64>> = x0.to_vec();
+    let mut rows = Vec::new();
+    let (mut tx_sync, mut tx_meas) = (TxCounter::default(), vec![TxCounter::default(); m]);
+    let mut buf = [0u8; MAX_PAYLOAD];
+    for t in 0..signal.len() {
+        let topology = signal.at(t);
+        let sync = SyncFrame {
+            tick: t as u16,
+            topology: topology as u16,
+            flags: 0,
+            counter: tx_sync.next_value(),
+        };
+        let len = sync
+            .encode(&mut buf)
+            .map_err(|e| format!("sync frame: {e}"))?;
+        bus.send(CanFrame {
+            id: u32::from(sync.can_id().map_err(|e| format!("sync frame: {e}"))?),
+            data: buf[..len].to_vec(),
+        });
+        for (i, xi) in x.iter().enumerate() {
+            let mut xs = [0f32; 6];
+            for (d, v) in xs.iter_mut().zip(xi.iter()) {
+                *d = *v as f32;
+            }
+            let meas = Measurement::<6> {
+                node: i as u8,
+                tick: t as u16,
+                counter: tx_meas[i].next_value(),
+                x: xs,
+            };
+            // the frame's layout follows the subsystem's nx
+            let frame = Frame::<6, 3>::Measurement {
+                frame: meas,
+                dims: Dims {
+                    nx: dims[i].0,
+                    nu: dims[i].1,
+                },
+            };
+            let id = frame
+                .can_id()
+                .map_err(|e| format!("measurement {}: {e}", i + 1))?;
+            let len = frame
+                .encode(&mut buf)
+                .map_err(|e| format!("measurement {}: {e}", i + 1))?;
+            bus.send(CanFrame {
+                id: u32::from(id),
+                data: buf[..len].to_vec(),
+            });
+        }
+        let mut inputs: Vec<Option<Vec<f64>>> = vec![None; m];
+        let mut outputs = vec![None; m];
+        let mut step_ns = vec![0u64; m];
+        // rounds of delivery until the bus is quiet; then the deadline: the
+        // nodes that have not stepped step with what they have, and their
+        // frames get one more round
+        let mut deadline = false;
+        for round in 0..MAX_ROUNDS + 2 {
+            let frames = bus.deliver();
+            let quiet = frames.is_empty() && round > 0;
+            if quiet && deadline {
+                break;
+            }
+            if quiet || round >= MAX_ROUNDS {
+                deadline = true;
+            }
+            for f in &frames {
+                for node in nodes.iter_mut() {
+                    node.receive(f.id, &f.data);
+                }
+                if let Ok(act) = decode_actuation(f, tables) {
+                    if usize::from(act.0) < m && act.1 == t as u16 {
+                        inputs[usize::from(act.0)] = Some(act.2);
+                    }
+                }
+            }
+            for (i, node) in nodes.iter_mut().enumerate() {
+                let t0 = Instant::now();
+                let out = node.poll(deadline, &mut |id, data| {
+                    bus.send(CanFrame {
+                        id: u32::from(id),
+                        data: data.to_vec(),
+                    })
+                });
+                if let Some(out) = out {
+                    step_ns[i] = t0.elapsed().as_nanos() as u64;
+                    outputs[i] = Some(out);
+                    if let (Some(sink), Some(qp)) = (dump.as_mut(), node.controller().last_qp()) {
+                        let mut rec = dswmpc_codegen::qpdump::record(
+                            &qp,
+                            serde_json::json!({ "controller": controller, "t": t, "subsystem": i + 1 }),
+                        );
+                        if let serde_json::Value::Object(o) = &mut rec {
+                            o.insert("solve_ns".into(), serde_json::json!(step_ns[i]));
+                        }
+                        sink(rec);
+                    }
+                }
+            }
+        }
+        let u: Vec<DVector<f64>> = (0..m)
+            .map(|i| match &inputs[i] {
+                Some(v) => DVector::from_vec(v[..dims[i].1].to_vec()),
+                None => DVector::zeros(dims[i].1),
+            })
+            .collect();
+        for i in 0..m {
+            let (status, qp_status, iterations, x_nominal) = match &outputs[i] {
+                Some(o) => (
+                    format!("{:?}", o.status),
+                    if o.status == StepStatus::Optimal || matches!(o.status, StepStatus::FallbackQp)
+                    {
+                        format!("{:?}", o.qp.status)
+                    } else {
+                        "None".to_string()
+                    },
+                    o.qp.iterations,
+                    o.x_nominal[..dims[i].0]
+                        .iter()
+                        .map(|v| v.to_f64())
+                        .collect(),
+                ),
+                None => ("NoStep".to_string(), "None".to_string(), 0, Vec::new()),
+            };
+            let status = if inputs[i].is_none() {
+                "NoActuation".to_string()
+            } else {
+                status
+            };
+            rows.push(Row {
+                t,
+                subsystem: i,
+                topology,
+                x: x[i].iter().copied().collect(),
+                u: u[i].iter().copied().collect(),
+                x_nominal,
+                status,
+                qp_status,
+                iterations,
+                solve_ns: step_ns[i],
+            });
+        }
+        x = plant.step(topology, &x, &u);
+    }
+    Ok(Run {
+        controller: controller.to_string(),
+        spec_name: tables.name.to_string(),
+        topology_names: tables.topologies.iter().map(|s| s.to_string()).collect(),
+        dims,
+        rows,
+        final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
+    })
+}
+
+/// (node, tick, u) of an Actuation frame.
+fn decode_actuation<T: 'static>(
+    f: &CanFrame,
+    tables: &PlantTable<T>,
+) -> Result<(u8, u16, Vec<f64>), dswmpc_kernel::frames::FrameError> {
+    match Frame::<6, 3>::decode(f.id, &f.data, tables)? {
+        Frame::Actuation { frame, dims } => Ok((
+            frame.node,
+            frame.tick,
+            frame.u[..dims.nu].iter().map(|v| f64::from(*v)).collect(),
+        )),
+        _ => Err(dswmpc_kernel::frames::FrameError::WrongId),
+    }
+}
+
+/// Run the centralized CSwMPC (it reads the whole state; no bus).
+pub fn run_central(
+    central: &mut Centralized,
+    spec_name: &str,
+    topology_names: Vec<String>,
+    dims: Vec<(usize, usize)>,
+    plant: &Plant,
+    signal: &Signal,
+    x0: &[DVector<f64>],
+) -> Run {
+    let m = dims.len();
+    let mut x: Vec<DVector<f64>> = x0.to_vec();
+    let mut rows = Vec::new();
+    for t in 0..signal.len() {
+        let topology = signal.at(t);
+        let xs: Vec<Vec<f64>> = x.iter().map(|v| v.iter().copied().collect()).collect();
+        let step = central.step(topology, &xs);
+        let u: Vec<DVector<f64>> = (0..m)
+            .map(|i| DVector::from_vec(step.u[i].clone()))
+            .collect();
+        for i in 0..m {
+            rows.push(Row {
+                t,
+                subsystem: i,
+                topology,
+                x: xs[i].clone(),
+                u: step.u[i].clone(),
+                x_nominal: Vec::new(),
+                status: format!("{:?}", step.status),
+                qp_status: format!("{:?}", step.qp),
+                iterations: step.iterations,
+                solve_ns: step.solve_ns,
+            });
+        }
+        x = plant.step(topology, &x, &u);
+    }
+    Run {
+        controller: "cswmpc".into(),
+        spec_name: spec_name.into(),
+        topology_names,
+        dims,
+        rows,
+        final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
+    }
+}
+
+/// True if a row's QP was infeasible.
+pub fn infeasible(r: &Row) -> bool {
+    r.qp_status == format!("{:?}", QpStatus::Infeasible)
+}
