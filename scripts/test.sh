@@ -23,4 +23,8 @@ cargo build -q --release -p dswmpc-codegen
 for e in 1 2 3; do
   ./target/release/dswmpc-codegen design "examples/paper/example$e.toml" --out "target/ci-designs/example$e" -q
 done
+echo "== Example 1 closed loop through the simulator CLI (the main job)"
+cargo build -q --release -p dswmpc-sim
+rm -rf target/ci-sim/example1
+./target/release/dswmpc-sim run examples/paper/example1.toml --controller all --out target/ci-sim/example1
 echo "all tests passed"
