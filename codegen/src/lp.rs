@@ -114,3 +114,28 @@ pub fn maximize(
         _ => failed,
     }
 }
+
+/// The reference solution of a dense QP, minimize 0.5 z'Hz + f'z subject to
+/// A z <= b (H n x n and A m x n row-major), by Clarabel with tight
+/// tolerances (1e-11): what the tests compare the kernel's QP solver with.
+/// None when Clarabel finds no solution (infeasible or failed).
+pub fn reference_qp(h: &[f64], f: &[f64], a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+    let m = b.len();
+    if h.len() != n * n || f.len() != n || a.len() != m * n {
+        return None;
+    }
+    let hu = DMatrix::from_fn(n, n, |r, c| if r <= c { h[r * n + c] } else { 0.0 });
+    let am = DMatrix::from_fn(m, n, |r, c| a[r * n + c]);
+    let mut settings = quiet_settings();
+    settings.tol_gap_abs = 1e-11;
+    settings.tol_gap_rel = 1e-11;
+    settings.tol_feas = 1e-11;
+    let cones = vec![NonnegativeConeT(m)];
+    let mut s = DefaultSolver::new(&csc(&hu), f, &csc(&am), b, &cones, settings).ok()?;
+    s.solve();
+    match s.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(s.solution.x.clone()),
+        _ => None,
+    }
+}

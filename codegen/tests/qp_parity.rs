@@ -5,15 +5,14 @@
 //! 1e-6 and agree on infeasibility; f32 is held to 2e-3 (its rounding of the
 //! tables and of the iterates).
 
-use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use dswmpc_codegen::design::certify::Sampler;
 use dswmpc_codegen::design::{Design, NoProgress};
 use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_kernel::controller::Controller;
 use dswmpc_kernel::qp::{Constraints, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
-use nalgebra::DMatrix;
 
 type C64 = Controller<f64, 2, 1, 3, 7, 8>;
 
@@ -50,22 +49,28 @@ fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampl
 }
 type C32 = Controller<f32, 2, 1, 3, 7, 8>;
 
-fn clarabel(h: &[f64], f: &[f64], a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
-    let m = b.len();
-    let hu = DMatrix::from_fn(n, n, |r, c| if r <= c { h[r * n + c] } else { 0.0 });
-    let am = DMatrix::from_fn(m, n, |r, c| a[r * n + c]);
-    let mut settings = dswmpc_codegen::lp::quiet_settings();
-    settings.tol_gap_abs = 1e-11;
-    settings.tol_gap_rel = 1e-11;
-    settings.tol_feas = 1e-11;
-    let cones = vec![NonnegativeConeT(m)];
-    let p = dswmpc_codegen::lp::csc(&hu);
-    let mut s =
-        DefaultSolver::new(&p, f, &dswmpc_codegen::lp::csc(&am), b, &cones, settings).ok()?;
-    s.solve();
-    match s.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(s.solution.x.clone()),
-        _ => None,
+/// Largest absolute difference of two vectors.
+fn deviation(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The kernel's answer against Clarabel's: the deviation when both solved the
+/// QP, None when both found it infeasible; any disagreement fails the test.
+fn compare(what: &str, status: QpStatus, z: &[f64], reference: &Option<Vec<f64>>) -> Option<f64> {
+    match (status, reference) {
+        (QpStatus::Optimal, Some(r)) => Some(deviation(r, z)),
+        (QpStatus::Infeasible, None) => None,
+        (s, r) => panic!(
+            "{what}: kernel {s:?} but Clarabel {}",
+            if r.is_some() {
+                "solved"
+            } else {
+                "found no solution"
+            }
+        ),
     }
 }
 
@@ -116,7 +121,7 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
         };
         check_scans(&qp, qp.z, &mut sampler, &format!("{name} instance {inst}"));
         let (h, f, a, b) = dense(&qp);
-        let reference = clarabel(&h, &f, &a, &b, qp.nz);
+        let reference = reference_qp(&h, &f, &a, &b, qp.nz);
         tally.max_iter = tally.max_iter.max(o64.qp.iterations);
         // no solve may exceed the bound stored in the tables (design::certify)
         assert!(
@@ -126,49 +131,32 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
             o32.qp.iterations,
             sub.max_iterations
         );
-        match (o64.qp.status, &reference) {
-            (QpStatus::Optimal, Some(r)) => {
+        let what = format!("{name} instance {inst}");
+        match compare(&what, o64.qp.status, &qp.z[..qp.nz], &reference) {
+            Some(err) => {
                 tally.optimal += 1;
-                let err = r
-                    .iter()
-                    .zip(qp.z.iter())
-                    .map(|(p, q)| (p - q).abs())
-                    .fold(0.0, f64::max);
                 tally.worst64 = tally.worst64.max(err);
                 assert!(
                     err < 1e-6,
-                    "{name} instance {inst}: f64 kernel differs from Clarabel by {err:.3e}"
+                    "{what}: f64 kernel differs from Clarabel by {err:.3e}"
                 );
                 let q32 = c32.last_qp().expect("f32 QP");
                 if o32.qp.status == QpStatus::Optimal {
-                    let err32 = r
-                        .iter()
-                        .zip(q32.z.iter())
-                        .map(|(p, q)| (p - *q as f64).abs())
-                        .fold(0.0, f64::max);
+                    let r = reference.as_deref().unwrap_or_default();
+                    let z32: Vec<f64> = q32.z.iter().map(|v| *v as f64).collect();
+                    let err32 = deviation(r, &z32);
                     tally.worst32 = tally.worst32.max(err32);
-                    assert!(
-                        err32 < 2e-3,
-                        "{name} instance {inst}: f32 kernel differs by {err32:.3e}"
-                    );
+                    assert!(err32 < 2e-3, "{what}: f32 kernel differs by {err32:.3e}");
                 } else {
                     tally.status32_differs += 1;
                 }
             }
-            (QpStatus::Infeasible, None) => {
+            None => {
                 tally.infeasible += 1;
                 if o32.qp.status != QpStatus::Infeasible {
                     tally.status32_differs += 1;
                 }
             }
-            (s, r) => panic!(
-                "{name} instance {inst}: kernel {s:?} but Clarabel {}",
-                if r.is_some() {
-                    "solved"
-                } else {
-                    "found no solution"
-                }
-            ),
         }
         // the warm-started QP of the next step (f64): same answer as Clarabel's
         if o64.qp.status == QpStatus::Optimal {
@@ -184,28 +172,14 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                     sub.max_iterations
                 );
                 let (h, f, a, b) = dense(&qp);
-                match (o1.qp.status, clarabel(&h, &f, &a, &b, qp.nz)) {
-                    (QpStatus::Optimal, Some(r)) => {
-                        let err = r
-                            .iter()
-                            .zip(qp.z.iter())
-                            .map(|(p, q)| (p - q).abs())
-                            .fold(0.0, f64::max);
-                        tally.worst64 = tally.worst64.max(err);
-                        assert!(
-                            err < 1e-6,
-                            "{name} instance {inst}: warm-started kernel differs from Clarabel by {err:.3e}"
-                        );
-                    }
-                    (QpStatus::Infeasible, None) => {}
-                    (s, r) => panic!(
-                        "{name} instance {inst}, warm step: kernel {s:?} but Clarabel {}",
-                        if r.is_some() {
-                            "solved"
-                        } else {
-                            "found no solution"
-                        }
-                    ),
+                let reference = reference_qp(&h, &f, &a, &b, qp.nz);
+                let what = format!("{name} instance {inst}, warm step");
+                if let Some(err) = compare(&what, o1.qp.status, &qp.z[..qp.nz], &reference) {
+                    tally.worst64 = tally.worst64.max(err);
+                    assert!(
+                        err < 1e-6,
+                        "{what}: kernel differs from Clarabel by {err:.3e}"
+                    );
                 }
             }
         }

@@ -6,17 +6,16 @@
 //! the states of several runs of the same plant, one colour per controller.
 //!
 //! Text is rendered with `ab_glyph` from a TrueType file found on disk, as in
-//! `dswmpc_codegen::emit::plot` (same candidates, same environment variable).
+//! `dswmpc_codegen::emit::plot`, whose font loader, text styles and palette
+//! these plots use.
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
-use dswmpc_codegen::emit::plot::{FONT_CANDIDATES, FONT_ENV};
+use dswmpc_codegen::emit::plot::{draw_err, ensure_font, text_font, title_font, PALETTE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::{register_font, FontFamily};
 
 use crate::record::Run;
 
@@ -53,23 +52,8 @@ const CMP_PANEL_H: u32 = 520;
 /// Height of the figure title band.
 const TITLE_H: u32 = 50;
 
-/// Fixed palette (Tableau 10), as in the codegen plots.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
 const SWITCH_GREY: RGBColor = RGBColor(150, 150, 150);
 const BOUND_GREY: RGBColor = RGBColor(110, 110, 110);
-
-const SANS: FontFamily<'static> = FontFamily::SansSerif;
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
@@ -364,10 +348,6 @@ fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-fn draw_err(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("drawing {}: {e}", path.display())
-}
-
 /// White background, centred bold title; returns the area below the title.
 fn draw_title<'a>(root: &Area<'a>, title: &str) -> Result<Area<'a>, String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
@@ -555,53 +535,6 @@ fn format_tick(v: f64, span: f64) -> String {
     } else {
         s.into()
     }
-}
-
-fn title_font(size: u32) -> TextStyle<'static> {
-    (SANS, size, FontStyle::Bold).into_font().color(&BLACK)
-}
-
-fn text_font(size: u32) -> TextStyle<'static> {
-    (SANS, size).into_font().color(&BLACK)
-}
-
-/// Register the plot font once per process (as `dswmpc_codegen::emit::plot`:
-/// [`FONT_ENV`] first, then [`FONT_CANDIDATES`]; bold from a "-Bold" sibling).
-fn ensure_font() -> Result<(), String> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
-    FONT.get_or_init(load_font).clone()
-}
-
-fn load_font() -> Result<(), String> {
-    let mut tried: Vec<String> = Vec::new();
-    if let Some(p) = std::env::var_os(FONT_ENV).filter(|p| !p.is_empty()) {
-        tried.push(p.to_string_lossy().into_owned());
-    }
-    tried.extend(FONT_CANDIDATES.iter().map(|s| s.to_string()));
-    for candidate in &tried {
-        let Ok(bytes) = std::fs::read(candidate) else {
-            continue;
-        };
-        // plotters keeps `&'static` font data; this happens once per process.
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        if register_font(SANS.as_str(), FontStyle::Normal, bytes).is_err() {
-            continue;
-        }
-        let bold = candidate
-            .strip_suffix("-Regular.ttf")
-            .or_else(|| candidate.strip_suffix(".ttf"))
-            .map(|stem| format!("{stem}-Bold.ttf"));
-        if let Some(b) = bold.and_then(|b| std::fs::read(b).ok()) {
-            let b: &'static [u8] = Box::leak(b.into_boxed_slice());
-            let _ = register_font(SANS.as_str(), FontStyle::Bold, b);
-        }
-        return Ok(());
-    }
-    Err(format!(
-        "no usable TrueType font for plots; tried: {} \
-         (install the Debian package fonts-dejavu-core, or set {FONT_ENV} to a .ttf file)",
-        tried.join(", ")
-    ))
 }
 
 #[cfg(test)]

@@ -17,7 +17,6 @@ use crate::signal::Signal;
 use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, TxCounter, MAX_PAYLOAD};
 use dswmpc_kernel::node::Node;
-use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -263,9 +262,4 @@ pub fn run_central(
         rows,
         final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
     }
-}
-
-/// True if a row's QP was infeasible.
-pub fn infeasible(r: &Row) -> bool {
-    r.qp_status == format!("{:?}", QpStatus::Infeasible)
 }

@@ -6,9 +6,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use clarabel::solver::{DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use dswmpc_codegen::design::{design, Design, NoProgress};
 use dswmpc_codegen::emit::plant::plant_data_decentralized;
+use dswmpc_codegen::lp::reference_qp;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::DesignError;
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
@@ -202,25 +202,6 @@ fn cswmpc_falls_back_to_the_shifted_plan_then_to_the_terminal_law() {
     assert_eq!(fresh.step(0, &corner).status, StepStatus::NoPlan);
 }
 
-fn clarabel(h: &[f64], f: &[f64], a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
-    let m = b.len();
-    let hu = DMatrix::from_fn(n, n, |r, c| if r <= c { h[r * n + c] } else { 0.0 });
-    let am = DMatrix::from_fn(m, n, |r, c| a[r * n + c]);
-    let mut settings = dswmpc_codegen::lp::quiet_settings();
-    settings.tol_gap_abs = 1e-11;
-    settings.tol_gap_rel = 1e-11;
-    settings.tol_feas = 1e-11;
-    let cones = vec![NonnegativeConeT(m)];
-    let p = dswmpc_codegen::lp::csc(&hu);
-    let mut s =
-        DefaultSolver::new(&p, f, &dswmpc_codegen::lp::csc(&am), b, &cones, settings).ok()?;
-    s.solve();
-    match s.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(s.solution.x.clone()),
-        _ => None,
-    }
-}
-
 struct Lcg(u64);
 impl Lcg {
     fn uniform(&mut self) -> f64 {
@@ -264,7 +245,7 @@ fn cswmpc_qp_matches_clarabel_on_random_states() {
         let qp = c.qp(top, delta, &x).unwrap();
         let (res, z) = c.solve(&qp);
         max_iter = max_iter.max(res.iterations);
-        match (res.status, clarabel(&qp.hessian, &qp.f, &qp.a, &qp.b, qp.n)) {
+        match (res.status, reference_qp(&qp.hessian, &qp.f, &qp.a, &qp.b, qp.n)) {
             (QpStatus::Optimal, Some(r)) => {
                 feasible += 1;
                 let err = r.iter().zip(&z).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);

@@ -180,36 +180,38 @@ struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
 }
 
 impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX, NU, NK> {
-    fn blocks(&self) -> [usize; 6] {
+    /// The sets of the six blocks of rows, in QP order: Z (35c), dE (35d),
+    /// dU (35e), X^ and U^ (35f), T (35g).
+    fn sets(&self) -> [&SetTable<T>; 6] {
+        let m = self.mode;
+        [&m.z, &m.de, &m.du, &m.xhat, &m.uhat, &m.t]
+    }
+
+    /// The prediction steps a block's rows apply to: (first, count). Z only at
+    /// k = 0, T from k = delta to N, the others k = 0..N-1.
+    fn steps(&self, block: usize) -> (usize, usize) {
         let n = self.horizon;
-        [
-            self.mode.z.rows,
-            n * self.mode.de.rows,
-            n * self.mode.du.rows,
-            n * self.mode.xhat.rows,
-            n * self.mode.uhat.rows,
-            (n + 1).saturating_sub(self.delta) * self.mode.t.rows,
-        ]
+        match block {
+            0 => (0, 1),
+            5 => (self.delta, (n + 1).saturating_sub(self.delta)),
+            _ => (0, n),
+        }
+    }
+
+    /// Number of rows of each block.
+    fn blocks(&self) -> [usize; 6] {
+        let sets = self.sets();
+        core::array::from_fn(|b| sets[b].rows * self.steps(b).1)
     }
 
     /// The block, step and set row of QP row `i`.
     fn locate(&self, i: usize) -> Option<RowKey> {
-        let b = self.blocks();
-        let m = self.mode;
-        let rows = [
-            m.z.rows,
-            m.de.rows,
-            m.du.rows,
-            m.xhat.rows,
-            m.uhat.rows,
-            m.t.rows,
-        ];
+        let sets = self.sets();
         let mut i = i;
-        for (block, (&len, &per)) in b.iter().zip(&rows).enumerate() {
+        for (block, len) in self.blocks().into_iter().enumerate() {
             if i < len {
-                let per = per.max(1);
-                let first = if block == 5 { self.delta } else { 0 };
-                let k = if block == 0 { 0 } else { first + i / per };
+                let per = sets[block].rows.max(1);
+                let k = self.steps(block).0 + i / per;
                 return Some(RowKey {
                     block: block as u8,
                     k: k.min(255) as u8,
@@ -223,28 +225,15 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
 
     /// The QP row of `key`, if this QP has it (the inverse of [`Self::locate`]).
     fn index(&self, key: RowKey) -> Option<usize> {
-        let b = self.blocks();
-        let m = self.mode;
-        let rows = [
-            m.z.rows,
-            m.de.rows,
-            m.du.rows,
-            m.xhat.rows,
-            m.uhat.rows,
-            m.t.rows,
-        ];
         let block = key.block as usize;
         let (k, r) = (key.k as usize, key.r as usize);
-        let per = *rows.get(block)?;
-        let first = if block == 5 { self.delta } else { 0 };
-        if r >= per || k < first || (block == 0 && k != 0) {
+        let per = self.sets().get(block)?.rows;
+        let (first, count) = self.steps(block);
+        if r >= per || k < first || k >= first + count {
             return None;
         }
-        let within = if block == 0 { r } else { (k - first) * per + r };
-        if within >= *b.get(block)? {
-            return None;
-        }
-        Some(b.iter().take(block).sum::<usize>() + within)
+        let b = self.blocks();
+        Some(b.iter().take(block).sum::<usize>() + (k - first) * per + r)
     }
 
     /// Row `r` of set S applied to the predicted state at step k: returns

@@ -14,7 +14,7 @@
 //! in sampling with other seeds and in the closed loops, exceeds it.
 
 use super::Design;
-use crate::emit::plant::plant_data;
+use crate::emit::plant::{plant_data, PlantData};
 use crate::error::DesignError;
 use dswmpc_kernel::controller::{Controller, Settings};
 use dswmpc_kernel::qp::QpStatus;
@@ -179,9 +179,7 @@ impl Draw {
         };
         let mut c = Controller::new(plant, self.subsystem, settings).ok()?;
         for (owner, k, x, u) in &self.references {
-            let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
-            let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
-            c.set_reference(*owner, *k, &x, &u);
+            load_reference(&mut c, *owner, *k, x, u);
         }
         Some(c)
     }
@@ -209,9 +207,7 @@ impl Draw {
         let n = plant.horizon as u32;
         for (owner, k, x, u) in &self.references {
             if *owner != self.subsystem && *k + 1 == n {
-                let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
-                let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
-                c.set_reference(*owner, n, &x, &u);
+                load_reference(c, *owner, n, x, u);
             }
         }
         let (nx, nu) = (sub.nx, sub.nu);
@@ -253,6 +249,26 @@ impl Draw {
     }
 }
 
+/// `c.set_reference` with f64 data converted to the controller's float type.
+fn load_reference<
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const NB: usize,
+    const NZ: usize,
+    const NK: usize,
+>(
+    c: &mut Controller<T, NX, NU, NB, NZ, NK>,
+    owner: usize,
+    tick: u32,
+    x: &[f64],
+    u: &[f64],
+) {
+    let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
+    let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
+    c.set_reference(owner, tick, &x, &u);
+}
+
 /// Load a draw into a fresh controller and step twice: a cold start at t = 0
 /// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
 /// each QP's status and iteration count, or None if the plant exceeds the host
@@ -278,7 +294,19 @@ pub fn solve_draw<T: Real>(
 
 /// The iteration bound of every subsystem of a design.
 pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, DesignError> {
-    let data = plant_data(d)?;
+    sample_bounds(d, &plant_data(d)?, seed, None)
+}
+
+/// The iteration bound of every subsystem of `data`, tables made from the
+/// design `d` (the DSwMPC's, or the DeSwMPC's of
+/// [`crate::emit::plant::plant_data_decentralized`]), by the method of this
+/// module; `label` names the tables in errors (e.g. `DeSwMPC`).
+pub fn sample_bounds(
+    d: &Design,
+    data: &PlantData,
+    seed: u64,
+    label: Option<&str>,
+) -> Result<Vec<IterationBound>, DesignError> {
     let p64: &'static PlantTable<f64> = data.leak();
     let p32: &'static PlantTable<f32> = data.leak();
     let mut sampler = Sampler::new(d, seed);
@@ -300,7 +328,7 @@ pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, De
                     if status == QpStatus::IterationCap {
                         return Err(DesignError::at(
                             Some(i),
-                            None,
+                            label,
                             "QP",
                             format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
                         ));

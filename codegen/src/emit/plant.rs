@@ -283,9 +283,6 @@ impl PlantData {
     }
 }
 
-/// Cap on the QP's iterations while the DeSwMPC bound is sampled.
-const DECENTRALIZED_SAMPLING_CAP: u16 = 1000;
-
 /// Zero-row set of dimension `cols`: no constraint (the DeSwMPC exchanges
 /// nothing, so it has no consistency sets dE, dU).
 fn no_rows(cols: usize) -> SetData {
@@ -363,56 +360,9 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
             .collect::<Result<_, DesignError>>()?;
         sub.potential_neighbors = Vec::new();
     }
-    let bounds = decentralized_bounds(d, &data)?;
+    let bounds = crate::design::certify::sample_bounds(d, &data, 2, Some("DeSwMPC"))?;
     for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
-        sub.max_iterations = b;
+        sub.max_iterations = b.bound;
     }
     Ok(data)
-}
-
-/// The iteration bound of each subsystem of the DeSwMPC tables, sampled with
-/// the kernel controller (see [`plant_data_decentralized`]).
-fn decentralized_bounds(d: &Design, data: &PlantData) -> Result<Vec<u16>, DesignError> {
-    use crate::design::certify::{solve_draw, Sampler, FALLBACK_BOUND, SAMPLES};
-    use dswmpc_kernel::qp::QpStatus;
-    use dswmpc_kernel::tables::PlantTable;
-    let p64: &'static PlantTable<f64> = data.leak();
-    let p32: &'static PlantTable<f32> = data.leak();
-    let mut sampler = Sampler::new(d, 2);
-    let mut out = Vec::new();
-    for i in 0..p64.subsystems.len() {
-        let mut max_seen = 0u16;
-        let mut ok = true;
-        'draws: for inst in 0..SAMPLES {
-            let draw = sampler.draw(p64, i, inst);
-            for r in [
-                solve_draw(&mut sampler, p64, &draw, Some(DECENTRALIZED_SAMPLING_CAP)),
-                solve_draw(&mut sampler, p32, &draw, Some(DECENTRALIZED_SAMPLING_CAP)),
-            ] {
-                let Some(solves) = r else {
-                    ok = false;
-                    break 'draws;
-                };
-                for (status, it) in solves {
-                    if status == QpStatus::IterationCap {
-                        return Err(DesignError::at(
-                            Some(i),
-                            Some("DeSwMPC"),
-                            "QP",
-                            format!(
-                                "a sampled QP needed more than {DECENTRALIZED_SAMPLING_CAP} iterations"
-                            ),
-                        ));
-                    }
-                    max_seen = max_seen.max(it);
-                }
-            }
-        }
-        out.push(if ok {
-            max_seen.saturating_mul(2).saturating_add(5)
-        } else {
-            FALLBACK_BOUND
-        });
-    }
-    Ok(out)
 }

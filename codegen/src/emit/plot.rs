@@ -43,7 +43,7 @@ pub const FONT_CANDIDATES: &[&str] = &[
 const FILL_ALPHA: f64 = 0.22;
 
 /// Fixed palette (Tableau 10), cycled by layer index.
-const PALETTE: [RGBColor; 10] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -133,7 +133,8 @@ pub fn plot_panels(
     root.present().map_err(|e| draw_err(path, e))
 }
 
-fn draw_err(path: &Path, e: impl std::fmt::Display) -> String {
+/// The error text of a failed drawing into `path`.
+pub fn draw_err(path: &Path, e: impl std::fmt::Display) -> String {
     format!("drawing {}: {e}", path.display())
 }
 
@@ -163,8 +164,9 @@ fn check_layers(layers: &[Layer]) -> Result<(), String> {
     Ok(())
 }
 
-/// Find a TrueType font and register it (once per process) as "sans-serif".
-fn ensure_font() -> Result<(), String> {
+/// Find a TrueType font and register it (once per process) as "sans-serif"
+/// (also used by the simulator's plots).
+pub fn ensure_font() -> Result<(), String> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(load_font).clone()
 }
@@ -215,11 +217,13 @@ fn bold_sibling(path: &str) -> Option<String> {
     }
 }
 
-fn title_font(size: u32) -> TextStyle<'static> {
+/// Bold sans-serif text (after [`ensure_font`]).
+pub fn title_font(size: u32) -> TextStyle<'static> {
     (SANS, size, FontStyle::Bold).into_font().color(&BLACK)
 }
 
-fn text_font(size: u32) -> TextStyle<'static> {
+/// Regular sans-serif text (after [`ensure_font`]).
+pub fn text_font(size: u32) -> TextStyle<'static> {
     (SANS, size).into_font().color(&BLACK)
 }
 
