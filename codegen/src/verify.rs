@@ -7,6 +7,7 @@
 //! slack, in the units of the normalized constraint rows) is >= -[`CHECK_TOL`].
 
 use crate::design::gains::collective;
+use crate::design::tube::QP_BACKOFF;
 use crate::design::{mt_a, Design};
 use crate::linalg::{block_diag, spectral_radius};
 use crate::lp::{maximize, LpStatus};
@@ -231,29 +232,29 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 &mut out,
                 Some(i),
                 mode,
-                "dE + Z inside E",
-                sum_inside(&sd.e, &[(&id(n), &md.de), (&id(n), &md.z)]),
+                "dE + Z inside E, with the QP back-off",
+                sum_inside(&sd.e, &[(&id(n), &md.de), (&id(n), &md.z)]) - QP_BACKOFF,
             );
             push(
                 &mut out,
                 Some(i),
                 mode,
-                "dU + K Z inside Eu",
-                sum_inside(&sd.eu, &[(&id(mu), &md.du), (&k[i], &md.z)]),
+                "dU + K Z inside Eu, with the QP back-off",
+                sum_inside(&sd.eu, &[(&id(mu), &md.du), (&k[i], &md.z)]) - QP_BACKOFF,
             );
             push(
                 &mut out,
                 Some(i),
                 mode,
-                "X^ + Z inside X",
-                sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]),
+                "X^ + Z inside X, with the QP back-off",
+                sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]) - QP_BACKOFF,
             );
             push(
                 &mut out,
                 Some(i),
                 mode,
-                "U^ + K Z inside U",
-                sum_inside(&s.u, &[(&id(mu), &md.uhat), (&k[i], &md.z)]),
+                "U^ + K Z inside U, with the QP back-off",
+                sum_inside(&s.u, &[(&id(mu), &md.uhat), (&k[i], &md.z)]) - QP_BACKOFF,
             );
             for (set, name) in [
                 (&md.de, "dE"),
@@ -459,8 +460,8 @@ pub fn verify(d: &Design) -> Vec<Check> {
                     &mut out,
                     Some(i),
                     Some(&mode),
-                    "X^ + Z inside X",
-                    sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]),
+                    "X^ + Z inside X, with the QP back-off",
+                    sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]) - QP_BACKOFF,
                 );
                 push(
                     &mut out,

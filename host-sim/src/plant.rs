@@ -9,12 +9,11 @@ use dswmpc_codegen::poly::Polytope;
 use dswmpc_codegen::spec::Spec;
 use nalgebra::{DMatrix, DVector};
 
-/// Slack allowed when checking a constraint: the f32 kernel accepts a QP row
-/// as satisfied within its tolerance 1e-5 (relative, `Real::TOL`), so an input
-/// at the edge of U can exceed it by about 1e-5 (seen: u = -0.5000096 against
-/// -0.5 in DeSwMPC at t = 0 of Example 1). A back-off of the tightened sets in
-/// the design would remove this; until then the check allows 1e-4.
-pub const CONSTRAINT_TOL: f64 = 1e-4;
+/// Slack allowed when checking a constraint: the rounding of the f64 check
+/// itself. The f32 kernel's QP tolerance and the f32 frames are covered by the
+/// design, whose enforced sets lie `QP_BACKOFF` inside the exact ones
+/// (`dswmpc_codegen::design::tube::QP_BACKOFF`).
+pub const CONSTRAINT_TOL: f64 = 1e-9;
 
 /// A neighbour j of a subsystem in one topology: (j, A_ij, B_ij).
 type Neighbour = (usize, DMatrix<f64>, DMatrix<f64>);

@@ -14,7 +14,7 @@
 use super::gains::{collective, Gains};
 use super::modes::{local_modes, mode_name};
 use super::terminal::pre;
-use super::tube::{check_interior, rpi_outer};
+use super::tube::{check_interior, rpi_outer, tightened};
 use super::{mt_a, Progress, Support};
 use crate::error::DesignError;
 use crate::linalg::block_diag;
@@ -173,11 +173,8 @@ pub fn decentralized(
             let (z, _, _) = rpi_outer(&f, &w, spec.design.rpi_epsilon, spec.design.rpi_max_terms)
                 .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
             let sz = Support::new(&z);
-            let xhat = s.x.normalized().tighten(|a| sz.eval(a)).minimal();
-            let uhat =
-                s.u.normalized()
-                    .tighten(|c| sz.eval(&mt_a(&g.k[i], c)))
-                    .minimal();
+            let xhat = tightened(&s.x, |a| sz.eval(a));
+            let uhat = tightened(&s.u, |c| sz.eval(&mt_a(&g.k[i], c)));
             check_interior(&xhat, i, &label, "Xhat")?;
             check_interior(&uhat, i, &label, "Uhat")?;
             let start = xhat.intersect(&uhat.preimage(&g.k[i]));

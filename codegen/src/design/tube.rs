@@ -161,6 +161,21 @@ pub fn check_interior(p: &Polytope, i: usize, mode: &str, set: &str) -> Result<(
     }
 }
 
+/// Back-off of every set the QP enforces on the nominal trajectory (dE, dU,
+/// X^, U^), in the units of the sets' normalized rows. The kernel accepts a QP
+/// row violated by up to TOL (|a| + |b|) (`qp::Judge`; TOL = 1e-5 in f32, and
+/// |a| + |b| is a few units here), so the sets it enforces lie this much inside
+/// the exact Pontryagin differences and its f32 solutions keep the true
+/// constraints x in X, u in U and x - x~ in E. `verify` checks the margin.
+pub const QP_BACKOFF: f64 = 1e-3;
+
+/// `set` (-) S for the support function `support` of S, less [`QP_BACKOFF`]:
+/// a set the QP enforces (Eqs. 33, 34, 35d, 35e).
+pub fn tightened(set: &Polytope, support: impl Fn(&[f64]) -> f64) -> Polytope {
+    set.normalized()
+        .tighten(|a| support(a) + QP_BACKOFF)
+        .minimal()
+}
 /// Tubes for every (subsystem, cover set), keyed by subsystem then cover.
 pub fn design_tubes(
     spec: &Spec,
@@ -192,10 +207,10 @@ pub fn design_tubes(
             let k = &g.k[i];
             let hz = |a: &[f64]| sz.eval(a);
             let hkz = |c: &[f64]| sz.eval(&mt_a(k, c));
-            let de = e[i].normalized().tighten(hz).minimal();
-            let du = eu[i].normalized().tighten(hkz).minimal();
-            let xhat = s.x.normalized().tighten(hz).minimal();
-            let uhat = s.u.normalized().tighten(hkz).minimal();
+            let de = tightened(&e[i], hz);
+            let du = tightened(&eu[i], hkz);
+            let xhat = tightened(&s.x, hz);
+            let uhat = tightened(&s.u, hkz);
             for (set, name) in [(&de, "dE"), (&du, "dU"), (&xhat, "Xhat"), (&uhat, "Uhat")] {
                 check_interior(set, i, &label, name)?;
             }
