@@ -139,6 +139,11 @@ impl<
         self.stats
     }
 
+    /// The current tick (from the last accepted Sync), if any.
+    pub fn tick(&self) -> Option<u32> {
+        self.tick
+    }
+
     /// True once this tick's step has run.
     pub fn stepped(&self) -> bool {
         self.stepped

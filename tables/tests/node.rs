@@ -1,0 +1,120 @@
+//! The kernel `Node` on the Example 1 tables: no frame, however malformed or
+//! out of order, makes it panic, and after any such traffic it still runs the
+//! loop correctly when the right frames arrive.
+
+use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, MAX_PAYLOAD};
+use dswmpc_kernel::node::{Node, RxEvent};
+use dswmpc_tables::PLANT_F32;
+use proptest::prelude::*;
+
+type N = Node<f32, 2, 1, 3, 7, 8>;
+
+fn sync(tick: u16, counter: u8) -> (u32, Vec<u8>) {
+    let f = SyncFrame {
+        tick,
+        topology: 0,
+        flags: 0,
+        counter,
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = f.encode(&mut buf).unwrap();
+    (u32::from(f.can_id().unwrap()), buf[..len].to_vec())
+}
+
+fn measurement(node: u8, tick: u16, counter: u8, x: [f32; 2]) -> (u32, Vec<u8>) {
+    let f = Frame::<2, 1>::Measurement {
+        frame: Measurement {
+            node,
+            tick,
+            counter,
+            x,
+        },
+        dims: Dims { nx: 2, nu: 1 },
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = f.encode(&mut buf).unwrap();
+    (u32::from(f.can_id().unwrap()), buf[..len].to_vec())
+}
+
+/// Tick 0 of a node alone: it publishes N start-up references, then (its
+/// neighbour's references missing) steps only on the deadline.
+fn tick0(node: &mut N) -> (Vec<u16>, Option<StepStatus>) {
+    let mut ids = Vec::new();
+    let (id, d) = sync(0, 0);
+    assert_eq!(node.receive(id, &d), RxEvent::Used);
+    let (id, d) = measurement(0, 0, 0, [0.05, -0.02]);
+    assert_eq!(node.receive(id, &d), RxEvent::Used);
+    let early = node.poll(false, &mut |id, _| ids.push(id));
+    assert!(
+        early.is_none(),
+        "stepped without the neighbour's references"
+    );
+    let out = node.poll(true, &mut |id, _| ids.push(id));
+    (ids, out.map(|o| o.status))
+}
+
+#[test]
+fn a_node_starts_up_and_steps_on_the_deadline() {
+    let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+    let (ids, status) = tick0(&mut node);
+    let n = PLANT_F32.horizon;
+    // N start-up references, then actuation and heartbeat; with no plan yet
+    // (the neighbour's references never came) there is no new reference entry
+    assert_eq!(status, Some(StepStatus::NoPlan));
+    assert_eq!(ids.len(), n + 2, "{ids:x?}");
+    assert!(ids[..n].iter().all(|&id| id == 0x200));
+    assert_eq!(&ids[n..], &[0x100, 0x700]);
+    assert_eq!(node.stats().forced, 1);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn no_frame_makes_a_node_panic(
+        frames in proptest::collection::vec(
+            (prop_oneof![Just(0x080u32), Just(0x100), Just(0x180), Just(0x181), Just(0x200),
+                         Just(0x201), Just(0x203), Just(0x700), 0u32..0x800, any::<u32>()],
+             proptest::collection::vec(any::<u8>(), 0..70),
+             any::<bool>()),
+            0..40),
+    ) {
+        let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+        for (id, data, deadline) in &frames {
+            let _ = node.receive(*id, data);
+            let _ = node.poll(*deadline, &mut |_, _| {});
+        }
+        // after any traffic, the next tick with a valid sync and measurement
+        // still runs (two counters each: one of them is not a repetition)
+        let next = node.tick().map_or(0, |t| t.wrapping_add(1)) as u16;
+        for c in [17u8, 18] {
+            let (id, d) = sync(next, c);
+            let _ = node.receive(id, &d);
+        }
+        for c in [17u8, 18] {
+            let (id, d) = measurement(0, next, c, [0.05, -0.02]);
+            let _ = node.receive(id, &d);
+        }
+        prop_assert_eq!(node.tick().map(|t| t as u16), Some(next));
+        let out = node.poll(true, &mut |_, _| {});
+        prop_assert!(out.is_some());
+    }
+
+    #[test]
+    fn valid_frames_out_of_order_never_panic(
+        picks in proptest::collection::vec((0u8..4, any::<u16>(), any::<u8>(), any::<bool>()), 0..60),
+    ) {
+        let mut node = N::new(&PLANT_F32, 1, Settings::default()).unwrap();
+        for (kind, tick, counter, deadline) in picks {
+            let (id, d) = match kind {
+                0 => sync(tick, counter),
+                1 => measurement(1, tick, counter, [0.1, 0.1]),
+                2 => measurement(0, tick, counter, [0.1, 0.1]),
+                _ => measurement(1, tick, counter, [f32::MAX, -f32::MAX]),
+            };
+            let _ = node.receive(id, &d);
+            let _ = node.poll(deadline, &mut |_, _| {});
+        }
+    }
+}
