@@ -2,20 +2,21 @@
 //! qemu-system-arm emulates it.
 //!
 //! The self-test: the paper's Example 1 closed loop on the target. The four
-//! subsystems' controllers (`Controller<f32, 2, 1, 3, 7, 8>`, the kernel's node)
-//! run one after the other on the one core, as four nodes would in parallel;
-//! the plant (Eqs. 10-11, the true coupled dynamics) is simulated here too.
-//! Every step's Actuation and Reference frames are encoded with
-//! `dswmpc_kernel::frames`, decoded back, checked by the receiver's counter and
-//! tick verdict, and only the decoded values are used (the input applied to the
-//! plant, the references passed to the other nodes), as on the bus. SysTick
-//! (core clock) is read around each controller step.
+//! subsystems' nodes (`dswmpc_kernel::node::Node<f32, 2, 1, 3, 7, 8>`, the same
+//! sans-IO node as the host simulator's) run one after the other on the one
+//! core, as four nodes would in parallel, on a loopback bus: the plant (Eqs.
+//! 10-11, the true coupled dynamics, simulated here too) sends Sync and
+//! Measurement frames, every frame a node sends is handed to every node and to
+//! the plant, and the plant applies the inputs of the decoded Actuation frames.
+//! SysTick (core clock) is read around each node's poll (its step and the
+//! encoding of its frames) and around the delivery of its frames (decoding).
 //!
-//! With `--features one-node` the image holds ONE controller (subsystem 1): the
+//! With `--features one-node` the image holds ONE node (subsystem 1): the
 //! footprint of a single node. The other three subsystems are then simulated
-//! under their terminal law u_j = K_j x_j, and publish as their reference
-//! x~_j(t+N) the N-step prediction of the coupled nominal system under the
-//! terminal law from the measured states (see `neighbor_reference`).
+//! under their terminal law u_j = K_j x_j, and publish Reference frames: at
+//! start-up the coupled nominal trajectory under the terminal law from x(0),
+//! then as x~_j(t+N) the N-step prediction of that system from the measured
+//! states.
 //!
 //! Output: a calibration line (a loop of a known instruction count), one line
 //! per controller step, then the stack and a verdict:
@@ -31,8 +32,8 @@
 //! `qemu-system-arm -icount shift=0` (1 instruction = 1 ns of virtual time, and
 //! the board's SysTick at 25 MHz) one tick is 40 instructions, which the
 //! calibration line confirms. `stack` is the high-water mark of the painted
-//! stack reserve: `setup` while the controllers are built (`Controller::new`
-//! returns the controller by value), `loop` in the closed loop. The image exits
+//! stack reserve: `setup` while the nodes are built (in place,
+//! `Node::new_in`), `loop` in the closed loop. The image exits
 //! qemu through semihosting: success, or failure (and a `FAIL` line) if a step
 //! was not Optimal, a state left X or an input left U, a frame did not survive
 //! the codec, or the stack reserve was exhausted.
@@ -53,8 +54,11 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
-use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
-use dswmpc_kernel::frames::{Actuation, Reference, RxPolicy, RxTracker, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::controller::{Settings, StepStatus};
+#[cfg(feature = "one-node")]
+use dswmpc_kernel::frames::Reference;
+use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::node::Node;
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
 use dswmpc_tables::PLANT_F32;
@@ -63,7 +67,7 @@ use line::Line;
 
 /// The kernel's node for the paper's subsystems: NX = 2, NU = 1, NB = 3
 /// potential neighbours, NZ = nx + N nu = 7, NK = 8 window slots.
-type Ctl = Controller<f32, NX, NU, 3, 7, 8>;
+type Ctl = Node<f32, NX, NU, 3, 7, 8>;
 
 const NX: usize = 2;
 const NU: usize = 1;
@@ -91,8 +95,67 @@ const BOUNDS: [([f32; NX], [f32; NX], f32); M] = [
 /// Topology names of the switching signal: T1 for t < 5, T2 for t < 10, T3 after.
 const SIGNAL: [&str; 3] = ["T1", "T2", "T3"];
 
-/// A reference entry received over the (loopback) bus: (tick of the samples, x~, u~).
-type Received = Option<(u32, [f32; NX], [f32; NU])>;
+/// Delivery rounds per tick; the last is the deadline.
+const ROUNDS: usize = 3;
+/// Largest payload of this plant's frames (a Reference of 2 states and 1 input is 20 bytes).
+const FRAME_BYTES: usize = 24;
+/// Frames one poll may send: N start-up references, actuation, reference, heartbeat.
+const OUT_CAP: usize = 8;
+
+/// The frames one node (or the plant) sends at once, before they are delivered.
+struct Outbox {
+    n: usize,
+    id: [u16; OUT_CAP],
+    len: [u8; OUT_CAP],
+    data: [[u8; FRAME_BYTES]; OUT_CAP],
+    overflow: bool,
+}
+
+impl Outbox {
+    const fn new() -> Self {
+        Outbox {
+            n: 0,
+            id: [0; OUT_CAP],
+            len: [0; OUT_CAP],
+            data: [[0; FRAME_BYTES]; OUT_CAP],
+            overflow: false,
+        }
+    }
+    fn push(&mut self, id: u16, payload: &[u8]) {
+        match (
+            self.id.get_mut(self.n),
+            self.len.get_mut(self.n),
+            self.data.get_mut(self.n),
+        ) {
+            (Some(i), Some(l), Some(d)) if payload.len() <= FRAME_BYTES => {
+                *i = id;
+                *l = payload.len() as u8;
+                for (dst, src) in d.iter_mut().zip(payload) {
+                    *dst = *src;
+                }
+                self.n += 1;
+            }
+            _ => self.overflow = true,
+        }
+    }
+    /// Encode a frame of the plant side and queue it.
+    fn send(&mut self, frame: &Frame<NX, NU>) {
+        let mut buf = [0u8; MAX_PAYLOAD];
+        match (frame.can_id(), frame.encode(&mut buf)) {
+            (Ok(id), Ok(len)) => self.push(id, buf.get(..len).unwrap_or(&[])),
+            _ => self.overflow = true,
+        }
+    }
+    fn frames(&self) -> impl Iterator<Item = (u16, &[u8])> {
+        self.id
+            .iter()
+            .zip(self.len.iter().zip(self.data.iter()))
+            .take(self.n)
+            .map(|(id, (len, d))| (*id, d.get(..usize::from(*len)).unwrap_or(&[])))
+    }
+}
+
+const DIMS: Dims = Dims { nx: NX, nu: NU };
 
 /// The controllers, in .bss (so that the RAM figure shows them as static data,
 /// not as stack). Written once by `main` before any use.
@@ -235,6 +298,7 @@ fn plant_step(
 }
 
 /// The coupled nominal system under the terminal law, one step in topology `top`.
+#[cfg(feature = "one-node")]
 fn nominal_step(plant: &PlantTable<f32>, top: usize, x: &[[f32; NX]; M]) -> [[f32; NX]; M] {
     let mut u = [[0.0; NU]; M];
     for ((s, ui), xi) in plant.subsystems.iter().zip(u.iter_mut()).zip(x.iter()) {
@@ -253,23 +317,6 @@ fn topology_at(topologies: &[usize; 3], t: u32) -> usize {
         2
     };
     topologies.get(k).copied().unwrap_or(0)
-}
-
-/// One-node image: the reference x~_j(t+N) a simulated neighbour j publishes
-/// at time t, the N-step prediction of the coupled nominal system under the
-/// terminal law from the measured states.
-#[cfg(feature = "one-node")]
-fn neighbor_reference(
-    plant: &PlantTable<f32>,
-    topologies: &[usize; 3],
-    t: u32,
-    x: &[[f32; NX]; M],
-) -> [[f32; NX]; M] {
-    let mut p = *x;
-    for k in 0..plant.horizon as u32 {
-        p = nominal_step(plant, topology_at(topologies, t.wrapping_add(k)), &p);
-    }
-    p
 }
 
 fn status_name(s: StepStatus) -> &'static str {
@@ -357,22 +404,45 @@ fn repaint_stack() {
     }
 }
 
-/// Build the controllers in place in .bss. Out of line, so that the
-/// temporaries of `Controller::new` (a `Result<Controller>` by value) live in
-/// this frame only and not in `main`'s for the whole run.
+/// Hand every frame of `out` to every node (a broadcast bus) and to the plant,
+/// which takes the inputs of Actuation frames of tick `tick`.
+fn deliver(
+    out: &Outbox,
+    nodes: &mut [Ctl; NODES],
+    plant: &PlantTable<f32>,
+    tick: u16,
+    u: &mut [[f32; NU]; M],
+    actuated: &mut [bool; M],
+) {
+    for (id, data) in out.frames() {
+        for node in nodes.iter_mut() {
+            node.receive(u32::from(id), data);
+        }
+        if let Ok(Frame::Actuation { frame, .. }) = Frame::<NX, NU>::decode(id, data, plant) {
+            let k = usize::from(frame.node);
+            if frame.tick == tick {
+                if let (Some(ui), Some(a)) = (u.get_mut(k), actuated.get_mut(k)) {
+                    *ui = frame.u;
+                    *a = true;
+                }
+            }
+        }
+    }
+}
+
+/// Build the nodes in place in .bss (`Node::new_in`: no copy of a node
+/// through the 6 KiB stack).
 #[inline(never)]
 fn init_nodes(
     mem: &'static mut MaybeUninit<[Ctl; NODES]>,
     plant: &'static PlantTable<f32>,
 ) -> Option<&'static mut [Ctl; NODES]> {
-    // SAFETY: every element is written before the array is used as initialized.
+    // SAFETY: `[Ctl; NODES]` and `[MaybeUninit<Ctl>; NODES]` have the same
+    // layout; every element is written before the array is used as initialized.
     unsafe {
-        let base = mem.as_mut_ptr() as *mut Ctl;
+        let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
         for k in 0..NODES {
-            match Ctl::new(plant, k, Settings::default()) {
-                Ok(c) => base.add(k).write(c),
-                Err(_) => return None,
-            }
+            Ctl::new_in(&mut *base.add(k), plant, k, Settings::default()).ok()?;
         }
         Some(mem.assume_init_mut())
     }
@@ -406,6 +476,7 @@ fn main() -> ! {
     if plant.subsystems.len() != M || plant.horizon + 1 > 8 {
         fail("tables are not Example 1's", 0, 0);
     }
+    #[cfg(feature = "one-node")]
     let n = plant.horizon as u32;
     let mut topologies = [0usize; 3];
     for (slot, name) in topologies.iter_mut().zip(SIGNAL) {
@@ -426,28 +497,12 @@ fn main() -> ! {
     let setup_stack = stack_used();
     repaint_stack();
 
-    // initial references: the trajectory of the coupled nominal system under
-    // the terminal law, x~_i(k), u~_i(k) = K_i x~_i(k) for k = 0..N-1
-    let mut traj = X0;
-    for k in 0..n {
-        for (i, s) in plant.subsystems.iter().enumerate() {
-            let Some(xi) = traj.get(i) else { continue };
-            let ui = terminal_law(s, xi);
-            for c in nodes.iter_mut() {
-                c.set_reference(i, k, xi, &ui);
-            }
-        }
-        traj = nominal_step(plant, topology_at(&topologies, k), &traj);
-    }
-
     let mut x = X0;
     let mut sse = 0.0f32;
-    let mut tx_act = [TxCounter::default(); M];
-    let mut tx_ref = [TxCounter::default(); M];
-    let mut rx_act = RxTracker::<M>::new();
-    let mut rx_ref = RxTracker::<M>::new();
-    let policy = RxPolicy::default();
-    let mut buf = [0u8; MAX_PAYLOAD];
+    let mut tx_sync = TxCounter::default();
+    let mut tx_meas = [TxCounter::default(); M];
+    #[cfg(feature = "one-node")]
+    let mut tx_sim = [TxCounter::default(); M];
 
     for t in 0..STEPS {
         let top = topology_at(&topologies, t);
@@ -460,129 +515,130 @@ fn main() -> ! {
         // the inputs applied (decoded Actuation frames); the simulated
         // neighbours of the one-node image use their terminal law
         let mut u = [[0.0f32; NU]; M];
+        let mut actuated = [false; M];
         for ((s, ui), xi) in plant.subsystems.iter().zip(u.iter_mut()).zip(x.iter()) {
             *ui = terminal_law(s, xi);
         }
-        // references received this step: (tick of the samples, x~, u~)
-        let mut refs: [Received; M] = [None; M];
 
-        for (i, ctl) in nodes.iter_mut().enumerate() {
-            let Some(xi) = x.get(i) else { continue };
-            let t0 = SYST::get_current();
-            let out = ctl.step(t, top, xi);
-            let t1 = SYST::get_current();
-            let step_ticks = ticks(t0, t1);
-
-            // the node's frames through the codec
-            let node = i as u8;
-            let act = Actuation::<NU> {
-                node,
-                tick,
-                status: out.status as u8,
-                iterations: out.qp.iterations.min(255) as u8,
-                counter: tx_act.get_mut(i).map(|c| c.next_value()).unwrap_or(0),
-                u: out.u,
-            };
-            let reference = Reference::<NX, NU> {
-                node,
-                tick,
-                counter: tx_ref.get_mut(i).map(|c| c.next_value()).unwrap_or(0),
-                x_ref: out.x_ref,
-                u_ref: out.u_ref,
-            };
-            let c0 = SYST::get_current();
-            let act_rx = act
-                .can_id()
-                .and_then(|id| act.encode(&mut buf).map(|len| (id, len)))
-                .and_then(|(id, len)| Actuation::<NU>::decode(id, buf.get(..len).unwrap_or(&[])));
-            let ref_rx = reference
-                .can_id()
-                .and_then(|id| reference.encode(&mut buf).map(|len| (id, len)))
-                .and_then(|(id, len)| {
-                    Reference::<NX, NU>::decode(id, buf.get(..len).unwrap_or(&[]))
-                });
-            let c1 = SYST::get_current();
-            let (act_rx, ref_rx) = match (act_rx, ref_rx) {
-                (Ok(a), Ok(r)) if a == act && r == reference => (a, r),
-                _ => fail("frame codec", t, i),
-            };
-            let fresh = |v: Result<dswmpc_kernel::frames::Verdict, _>| {
-                v.map(|v| v.accepted()).unwrap_or(false)
-            };
-            if !fresh(rx_act.check(act_rx.node, act_rx.counter, act_rx.tick, tick, policy))
-                || !fresh(rx_ref.check(ref_rx.node, ref_rx.counter, ref_rx.tick, tick, policy))
-            {
-                fail("frame verdict", t, i);
-            }
-            if let Some(ui) = u.get_mut(usize::from(act_rx.node)) {
-                *ui = act_rx.u;
-            }
-            if let Some(r) = refs.get_mut(usize::from(ref_rx.node)) {
-                *r = Some((
-                    u32::from(ref_rx.tick).wrapping_add(n),
-                    ref_rx.x_ref,
-                    ref_rx.u_ref,
-                ));
-            }
-
-            line.clear();
-            line.str("step t=")
-                .u32(t)
-                .str(" node=")
-                .u32(i as u32 + 1)
-                .str(" topology=")
-                .str(SIGNAL.get(top).copied().unwrap_or("?"))
-                .str(" x=")
-                .f32s(xi)
-                .str(" u=")
-                .f32s(&act_rx.u)
-                .str(" status=")
-                .str(status_name(out.status))
-                .str(" qp=")
-                .str(qp_name(out.qp.status))
-                .str(" iterations=")
-                .u32(u32::from(out.qp.iterations))
-                .str(" systick=")
-                .u32(step_ticks)
-                .str(" codec=")
-                .u32(ticks(c0, c1));
-            con.write(&line);
-            if line.truncated {
-                fail("output line truncated", t, i);
-            }
-            if out.status != StepStatus::Optimal {
-                fail("step not Optimal", t, i);
-            }
-            let (_, _, umax) = BOUNDS
-                .get(i)
-                .copied()
-                .unwrap_or(([0.0; NX], [0.0; NX], 0.0));
-            if act_rx
-                .u
-                .iter()
-                .any(|v| !v.is_finite() || v.abs() > umax + TOL)
-            {
-                fail("input out of U", t, i);
-            }
+        // the plant: Sync and every Measurement
+        let mut out = Outbox::new();
+        out.send(&Frame::Sync(SyncFrame {
+            tick,
+            topology: top as u16,
+            flags: 0,
+            counter: tx_sync.next_value(),
+        }));
+        for (i, xi) in x.iter().enumerate() {
+            out.send(&Frame::Measurement {
+                frame: Measurement {
+                    node: i as u8,
+                    tick,
+                    counter: tx_meas.get_mut(i).map(|c| c.next_value()).unwrap_or(0),
+                    x: *xi,
+                },
+                dims: DIMS,
+            });
         }
+        deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
 
-        // the simulated neighbours of the one-node image publish their references
+        // the simulated neighbours of the one-node image publish their references:
+        // at start-up x~_j(0..N-1) (plan ticks -N..-1), then x~_j(t+N) (plan tick t)
         #[cfg(feature = "one-node")]
         {
-            let pred = neighbor_reference(plant, &topologies, t, &x);
-            for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
-                if let (Some(r), Some(xj)) = (refs.get_mut(j), pred.get(j)) {
-                    *r = Some((t.wrapping_add(n), *xj, terminal_law(s, xj)));
+            let mut out = Outbox::new();
+            let mut p = x;
+            let first = if t == 0 { 0 } else { n };
+            for k in 0..=n {
+                if k >= first {
+                    for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
+                        let Some(xj) = p.get(j) else { continue };
+                        out.send(&Frame::Reference {
+                            frame: Reference {
+                                node: j as u8,
+                                tick: (t + k).wrapping_sub(n) as u16,
+                                counter: tx_sim.get_mut(j).map(|c| c.next_value()).unwrap_or(0),
+                                x_ref: *xj,
+                                u_ref: terminal_law(s, xj),
+                            },
+                            dims: DIMS,
+                        });
+                    }
+                    deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                    out = Outbox::new();
+                }
+                p = nominal_step(plant, topology_at(&topologies, t.wrapping_add(k)), &p);
+            }
+        }
+
+        // the nodes: rounds of polls, each node's frames delivered at once; the
+        // last round is the deadline
+        let mut stepped = [false; NODES];
+        for round in 0..ROUNDS {
+            for i in 0..NODES {
+                let mut out = Outbox::new();
+                let Some(node) = nodes.get_mut(i) else {
+                    continue;
+                };
+                let t0 = SYST::get_current();
+                let step = node.poll(round + 1 == ROUNDS, &mut |id, d| out.push(id, d));
+                let t1 = SYST::get_current();
+                if out.overflow {
+                    fail("outbox overflow", t, i);
+                }
+                let c0 = SYST::get_current();
+                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                let c1 = SYST::get_current();
+                let Some(step) = step else { continue };
+                if let Some(s) = stepped.get_mut(i) {
+                    *s = true;
+                }
+                let xi = x.get(i).copied().unwrap_or([0.0; NX]);
+                let ui = u.get(i).copied().unwrap_or([0.0; NU]);
+                line.clear();
+                line.str("step t=")
+                    .u32(t)
+                    .str(" node=")
+                    .u32(i as u32 + 1)
+                    .str(" topology=")
+                    .str(SIGNAL.get(top).copied().unwrap_or("?"))
+                    .str(" x=")
+                    .f32s(&xi)
+                    .str(" u=")
+                    .f32s(&ui)
+                    .str(" status=")
+                    .str(status_name(step.status))
+                    .str(" qp=")
+                    .str(qp_name(step.qp.status))
+                    .str(" iterations=")
+                    .u32(u32::from(step.qp.iterations))
+                    .str(" systick=")
+                    .u32(ticks(t0, t1))
+                    .str(" codec=")
+                    .u32(ticks(c0, c1));
+                con.write(&line);
+                if line.truncated {
+                    fail("output line truncated", t, i);
+                }
+                if step.status != StepStatus::Optimal {
+                    fail("step not Optimal", t, i);
+                }
+                // the input the plant decoded is the one the node computed
+                if !actuated.get(i).copied().unwrap_or(false)
+                    || ui.iter().zip(step.u.iter()).any(|(a, b)| a != b)
+                {
+                    fail("frame codec", t, i);
+                }
+                let (_, _, umax) = BOUNDS
+                    .get(i)
+                    .copied()
+                    .unwrap_or(([0.0; NX], [0.0; NX], 0.0));
+                if ui.iter().any(|v| !v.is_finite() || v.abs() > umax + TOL) {
+                    fail("input out of U", t, i);
                 }
             }
         }
-        // every node receives every reference (each keeps those of its potential neighbours)
-        for (j, r) in refs.iter().enumerate() {
-            if let Some((rt, xr, ur)) = r {
-                for c in nodes.iter_mut() {
-                    c.set_reference(j, *rt, xr, ur);
-                }
-            }
+        if stepped.iter().any(|s| !s) {
+            fail("a node did not step", t, 0);
         }
 
         x = plant_step(plant, top, &x, &u);

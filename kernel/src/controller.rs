@@ -14,6 +14,7 @@
 use crate::qp::{Constraints, Judge, QpResult, QpSetupError, QpSolver, QpStatus, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
+use core::mem::MaybeUninit;
 
 /// Settings of a controller (plain data, with defaults).
 #[derive(Debug, Clone, Copy)]
@@ -201,16 +202,15 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     /// Number of rows of each block.
     fn blocks(&self) -> [usize; 6] {
         let sets = self.sets();
-        core::array::from_fn(|b| sets[b].rows * self.steps(b).1)
+        core::array::from_fn(|b| sets.get(b).map_or(0, |s| s.rows) * self.steps(b).1)
     }
 
     /// The block, step and set row of QP row `i`.
     fn locate(&self, i: usize) -> Option<RowKey> {
-        let sets = self.sets();
         let mut i = i;
-        for (block, len) in self.blocks().into_iter().enumerate() {
+        for ((block, len), set) in self.blocks().into_iter().enumerate().zip(self.sets()) {
             if i < len {
-                let per = sets[block].rows.max(1);
+                let per = set.rows.max(1);
                 let k = self.steps(block).0 + i / per;
                 return Some(RowKey {
                     block: block as u8,
@@ -658,15 +658,37 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(Self::build(plant, sub, settings, qp))
+    }
+
+    /// [`Controller::new`] into `slot` (a static, say), built in place: on a
+    /// target with a few KiB of stack the controller is not copied through it
+    /// by value (`new` returns a `Result<Self>`, which the caller moves again).
+    pub fn new_in<'s>(
+        slot: &'s mut MaybeUninit<Self>,
+        plant: &'static PlantTable<T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<&'s mut Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(slot.write(Self::build(plant, sub, settings, qp)))
+    }
+
+    /// The checks and the QP set-up of a construction (all that can fail).
+    pub(crate) fn prepare(
+        plant: &'static PlantTable<T>,
+        index: usize,
+    ) -> Result<(&'static SubsystemTable<T>, QpSolver<T, NZ>), SetupError> {
         let sub = Self::validate(plant, index)?;
         let qp = QpSolver::new(sub.nz, sub.hessian_chol).map_err(SetupError::Qp)?;
-        Ok(Self::build(plant, sub, settings, qp))
+        Ok((sub, qp))
     }
 
     /// The construction proper: no early exit, so nothing is live across the
     /// stack probe of its large frame.
     #[inline(never)]
-    fn build(
+    pub(crate) fn build(
         plant: &'static PlantTable<T>,
         sub: &'static SubsystemTable<T>,
         settings: Settings,

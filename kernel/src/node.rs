@@ -22,8 +22,10 @@ use crate::frames::{
     Actuation, Dims, Frame, FrameError, Heartbeat, Reference, RxPolicy, RxState, TxCounter,
     MAX_PAYLOAD,
 };
+use crate::qp::QpSolver;
 use crate::real::Real;
-use crate::tables::PlantTable;
+use crate::tables::{PlantTable, SubsystemTable};
+use core::mem::MaybeUninit;
 
 /// What became of a received frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,12 +101,43 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(Self::build(plant, index, sub, settings, qp))
+    }
+
+    /// [`Node::new`] into `slot`, built in place (see [`Controller::new_in`]).
+    pub fn new_in<'s>(
+        slot: &'s mut MaybeUninit<Self>,
+        plant: &'static PlantTable<T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<&'s mut Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(slot.write(Self::build(plant, index, sub, settings, qp)))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn prepare(
+        plant: &'static PlantTable<T>,
+        index: usize,
+    ) -> Result<(&'static SubsystemTable<T>, QpSolver<T, NZ>), SetupError> {
         if index > usize::from(crate::frames::MAX_NODE) {
             return Err(SetupError::Capacity);
         }
-        let ctrl = Controller::new(plant, index, settings)?;
-        Ok(Node {
-            ctrl,
+        Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)
+    }
+
+    /// The construction proper, without early exits (see `Controller::build`).
+    #[inline(never)]
+    fn build(
+        plant: &'static PlantTable<T>,
+        index: usize,
+        sub: &'static SubsystemTable<T>,
+        settings: Settings,
+        qp: QpSolver<T, NZ>,
+    ) -> Self {
+        Node {
+            ctrl: Controller::build(plant, sub, settings, qp),
             node: index as u8,
             tick: None,
             topology: 0,
@@ -119,7 +152,7 @@ impl<
             tx_beat: TxCounter::default(),
             last: None,
             stats: NodeStats::default(),
-        })
+        }
     }
 
     pub fn index(&self) -> u8 {
