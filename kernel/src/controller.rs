@@ -743,6 +743,12 @@ impl<
         self.sub.index
     }
 
+    /// The settings, to change at run time (e.g. a lower iteration cap when
+    /// the step's time budget shrinks).
+    pub fn settings_mut(&mut self) -> &mut Settings {
+        &mut self.settings
+    }
+
     /// The tables of this controller's subsystem.
     pub fn subsystem(&self) -> &'static SubsystemTable<T> {
         self.sub

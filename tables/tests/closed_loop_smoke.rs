@@ -58,9 +58,37 @@ fn a_lost_reference_frame_gives_fallback_steps_and_keeps_constraints() {
     );
 }
 
+/// From t = 1 on, the QP of subsystem 1 is capped at 0 active-set changes
+/// (`Settings::max_iterations`, changed at run time): every step whose QP
+/// needs any hits the cap (from the paper's x0 the steps t = 1, 2 need 5 and 1),
+/// and the controller applies its shifted plan (FallbackQp); constraints hold
+/// throughout and the loop converges (asserted in `run`).
+#[test]
+fn an_iteration_cap_gives_shifted_plan_steps_and_keeps_constraints() {
+    let st = run_with(1.0, None, Some((1, 0)));
+    let s1: Vec<StepStatus> = st.iter().map(|row| row[0]).collect();
+    assert_eq!(s1[0], StepStatus::Optimal, "{s1:?}");
+    assert_eq!(s1[1], StepStatus::FallbackQp, "{s1:?}");
+    assert!(
+        s1.iter()
+            .all(|s| matches!(s, StepStatus::Optimal | StepStatus::FallbackQp)),
+        "{s1:?}"
+    );
+    assert_eq!(*s1.last().unwrap(), StepStatus::Optimal, "{s1:?}");
+}
+
 /// Runs 30 steps; `drop` = (sender, receiver, tick) of one reference frame that
 /// is lost. Returns the statuses per step and subsystem.
 fn run(scale: f64, drop: Option<(usize, usize, u32)>) -> Vec<Vec<StepStatus>> {
+    run_with(scale, drop, None)
+}
+
+/// [`run`] with the QP of subsystem 1 capped, `cap` = (from tick, iterations).
+fn run_with(
+    scale: f64,
+    drop: Option<(usize, usize, u32)>,
+    cap: Option<(u32, u16)>,
+) -> Vec<Vec<StepStatus>> {
     let plant = &PLANT_F64;
     let m = plant.subsystems.len();
     let n = plant.horizon;
@@ -112,6 +140,11 @@ fn run(scale: f64, drop: Option<(usize, usize, u32)>) -> Vec<Vec<StepStatus>> {
     let mut statuses = Vec::new();
     for t in 0..30u32 {
         let top = topology_at(t);
+        if let Some((from, c)) = cap {
+            if t == from {
+                ctl[0].settings_mut().max_iterations = Some(c);
+            }
+        }
         let mut us = vec![0.0; m];
         let mut refs = Vec::new();
         let mut row = Vec::new();
