@@ -160,12 +160,17 @@ pub fn run_one(
                         .map(|s| s.max_iterations)
                         .max()
                         .unwrap_or(0);
+                    // the host coordinates the start; from an x0 it cannot plan
+                    // for, the nodes start alone (and the summary says so)
+                    let plan =
+                        crate::startup::plan(tables, p.signal.at(0), &p.x0, tables.dwell_time).ok();
                     let run = crate::sim::run_nodes(
                         kind.name(),
                         tables,
                         &plant,
                         &p.signal,
                         &p.x0,
+                        plan.as_ref(),
                         &mut bus,
                         dump,
                     )?;

@@ -308,3 +308,26 @@ fn outside(x_set: &dswmpc_codegen::poly::Polytope, x: &DVector<f64>) -> Option<(
     }
     None
 }
+
+/// Initial states as the text of an x0 file ([`read_x0`] reads it back): the
+/// header `subsystem,x1..xn` (n the largest dimension) and one row per
+/// subsystem, values in `{:e}` (shortest round-trip) form.
+pub fn x0_csv(x0: &[DVector<f64>]) -> String {
+    let n = x0.iter().map(|x| x.len()).max().unwrap_or(0);
+    let mut s = String::from("subsystem");
+    for k in 1..=n {
+        s.push_str(&format!(",x{k}"));
+    }
+    s.push('\n');
+    for (i, x) in x0.iter().enumerate() {
+        s.push_str(&(i + 1).to_string());
+        for k in 0..n {
+            s.push(',');
+            if let Some(v) = x.get(k) {
+                s.push_str(&format!("{v:e}"));
+            }
+        }
+        s.push('\n');
+    }
+    s
+}

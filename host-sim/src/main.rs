@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use dswmpc_sim::app::{run_command, Kind, RunOptions};
+use dswmpc_sim::montecarlo::{montecarlo_command, McOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -29,6 +30,32 @@ enum ControllerArg {
 enum Command {
     /// Design SPEC and run it in closed loop; write trajectory.csv, summary.json and plots.
     Run(RunArgs),
+    /// Guarantee runs: many closed loops with random admissible switching
+    /// signals and random initial states from the set where DSwMPC can start.
+    /// Exit code 5 if any run violates a constraint, meets an infeasible QP or
+    /// falls back.
+    Montecarlo(McArgs),
+}
+
+#[derive(Args)]
+struct McArgs {
+    spec: PathBuf,
+    #[arg(long, default_value_t = 1000)]
+    runs: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Steps per run.
+    #[arg(long, default_value_t = 30)]
+    steps: usize,
+    /// Run the nodes' kernels in f64 (default f32, as on the target).
+    #[arg(long)]
+    f64: bool,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write montecarlo.json, and every failing run's x0.csv and switching.csv.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -87,11 +114,35 @@ impl RunArgs {
 }
 
 fn main() -> ExitCode {
-    let Command::Run(args) = Cli::parse().command;
-    match run_command(&args.options()) {
-        Ok(report) => {
+    let result = match Cli::parse().command {
+        Command::Run(args) => run_command(&args.options()).map(|r| (r, true)),
+        Command::Montecarlo(a) => {
+            let o = McOptions {
+                spec: a.spec,
+                runs: a.runs,
+                seed: a.seed,
+                steps: a.steps,
+                f64: a.f64,
+                threads: a
+                    .threads
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                out: a.out,
+                progress: true,
+            };
+            montecarlo_command(&o).map(|r| (r.lines(), r.guarantees_hold()))
+        }
+    };
+    match result {
+        Ok((report, true)) => {
             println!("{report}");
             ExitCode::SUCCESS
+        }
+        Ok((report, false)) => {
+            println!("{report}");
+            eprintln!(
+                "dswmpc-sim: guarantees violated (failing runs in montecarlo.json with --out)"
+            );
+            ExitCode::from(5)
         }
         Err(e) => {
             eprintln!("dswmpc-sim: {}", e.message);

@@ -41,6 +41,7 @@ pub fn summarize(run: &Run, plant: &Plant, iteration_bound: u16) -> Summary {
         steps: run.rows.iter().map(|r| r.t + 1).max().unwrap_or(0),
         feasible_design: true,
         error: None,
+        startup: run.startup.clone(),
         sse: Sse::of(run),
         violations,
         infeasible,
@@ -61,6 +62,7 @@ pub fn infeasible_summary(controller: &str, spec: &str, error: String) -> Summar
         steps: 0,
         feasible_design: false,
         error: Some(error),
+        startup: "none".into(),
         sse: Sse {
             total: f64::NAN,
             per_state: Vec::new(),
@@ -120,7 +122,9 @@ pub fn trajectory_csv(run: &Run) -> String {
 /// and not empty).
 pub fn check_output_dir(out: &Path) -> Result<(), String> {
     if out.exists() {
-        let is_run = out.join("summary.json").exists() || out.join("runs.json").exists();
+        let is_run = ["summary.json", "runs.json", "montecarlo.json"]
+            .iter()
+            .any(|f| out.join(f).exists());
         let empty = std::fs::read_dir(out)
             .map_err(|e| format!("{}: {e}", out.display()))?
             .next()

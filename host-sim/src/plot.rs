@@ -567,6 +567,7 @@ mod tests {
             }
         }
         Run {
+            startup: "local".into(),
             controller: controller.into(),
             spec_name: "synthetic".into(),
             topology_names: vec!["ring".into(), "star".into()],

@@ -31,6 +31,9 @@ pub struct Row {
 pub struct Run {
     /// `dswmpc`, `cswmpc` or `deswmpc`.
     pub controller: String,
+    /// How the nodes got their first references: `coordinated` (the host's
+    /// start-up plan), `local` (each node alone) or `none` (CSwMPC).
+    pub startup: String,
     pub spec_name: String,
     pub topology_names: Vec<String>,
     /// Per subsystem: state and input dimensions.
@@ -50,6 +53,8 @@ pub struct Summary {
     pub feasible_design: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// See [`Run::startup`].
+    pub startup: String,
     pub sse: Sse,
     /// Steps at which a state or input left its constraint set (per subsystem-step).
     pub violations: usize,

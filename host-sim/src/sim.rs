@@ -14,8 +14,11 @@ use crate::bus::{Bus, CanFrame};
 use crate::plant::Plant;
 use crate::record::{Row, Run};
 use crate::signal::Signal;
+use crate::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, StepStatus};
-use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::frames::{
+    Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
+};
 use dswmpc_kernel::node::Node;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -33,12 +36,17 @@ const MAX_ROUNDS: usize = 8;
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 
 /// Run the nodes of `tables` on `bus` for `signal.len()` steps from `x0`.
+/// With a start-up plan ([`crate::startup`]) the first Sync announces it and
+/// the host sends it as each node's Reference frames; without, every node
+/// starts alone.
+#[allow(clippy::too_many_arguments)]
 pub fn run_nodes<T: Real>(
     controller: &str,
     tables: &'static PlantTable<T>,
     plant: &Plant,
     signal: &Signal,
     x0: &[DVector<f64>],
+    start: Option<&StartPlan>,
     bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
 ) -> Result<Run, String> {
@@ -59,7 +67,11 @@ pub fn run_nodes<T: Real>(
         let sync = SyncFrame {
             tick: t as u16,
             topology: topology as u16,
-            flags: 0,
+            flags: if t == 0 && start.is_some() {
+                SYNC_FLAG_START_PLAN
+            } else {
+                0
+            },
             counter: tx_sync.next_value(),
         };
         let len = sync
@@ -98,6 +110,9 @@ pub fn run_nodes<T: Real>(
                 id: u32::from(id),
                 data: buf[..len].to_vec(),
             });
+        }
+        if let (0, Some(plan)) = (t, start) {
+            send_plan(plan, &dims, tables.horizon, bus)?;
         }
         let mut inputs: Vec<Option<Vec<f64>>> = vec![None; m];
         let mut outputs = vec![None; m];
@@ -195,12 +210,61 @@ pub fn run_nodes<T: Real>(
     }
     Ok(Run {
         controller: controller.to_string(),
+        startup: if start.is_some() {
+            "coordinated"
+        } else {
+            "local"
+        }
+        .to_string(),
         spec_name: tables.name.to_string(),
         topology_names: tables.topologies.iter().map(|s| s.to_string()).collect(),
         dims,
         rows,
         final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
     })
+}
+
+/// The start-up plan as Reference frames on each node's id: x~_i(k), u~_i(k)
+/// with plan tick k - N (the samples are for k), counters 0..N-1.
+fn send_plan(
+    plan: &StartPlan,
+    dims: &[(usize, usize)],
+    n: usize,
+    bus: &mut dyn Bus,
+) -> Result<(), String> {
+    let mut buf = [0u8; MAX_PAYLOAD];
+    for (i, &(nx, nu)) in dims.iter().enumerate() {
+        for k in 0..n {
+            let (mut xr, mut ur) = ([0f32; 6], [0f32; 3]);
+            for (d, v) in xr.iter_mut().zip(&plan.x[i][k]) {
+                *d = *v as f32;
+            }
+            for (d, v) in ur.iter_mut().zip(&plan.u[i][k]) {
+                *d = *v as f32;
+            }
+            let frame = Frame::<6, 3>::Reference {
+                frame: Reference {
+                    node: i as u8,
+                    tick: (k as u16).wrapping_sub(n as u16),
+                    counter: k as u8,
+                    x_ref: xr,
+                    u_ref: ur,
+                },
+                dims: Dims { nx, nu },
+            };
+            let id = frame
+                .can_id()
+                .map_err(|e| format!("start-up plan {}: {e}", i + 1))?;
+            let len = frame
+                .encode(&mut buf)
+                .map_err(|e| format!("start-up plan {}: {e}", i + 1))?;
+            bus.send(CanFrame {
+                id: u32::from(id),
+                data: buf[..len].to_vec(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// (node, tick, u) of an Actuation frame.
@@ -256,6 +320,7 @@ pub fn run_central(
     }
     Run {
         controller: "cswmpc".into(),
+        startup: "none".into(),
         spec_name: spec_name.into(),
         topology_names,
         dims,

@@ -56,17 +56,50 @@ fn example1_all_controllers_hold_constraints_and_converge() {
     }
 }
 
-/// The design-level facts of Examples 2 and 3 (the closed loops of these two
-/// examples do not yet hold their constraints from the paper's x0: the open
-/// part of issue 4, recursive feasibility and the start-up; see its notes).
+/// Examples 2 and 3 (next topology unknown, one tube per subsystem for all
+/// its possible neighbours; Example 2 under a seeded random admissible
+/// signal, Example 3 under its scripted one): DSwMPC, started on the host's
+/// coupled plan, holds every constraint with no fallback and converges.
+#[test]
+fn examples_2_and_3_dswmpc_holds_constraints_and_converges() {
+    for name in ["example2.toml", "example3.toml"] {
+        let p = example(name, 15);
+        let plant = Plant::new(&p.spec);
+        for f64_nodes in [false, true] {
+            let (run, bound) = run_one(&p, Kind::Dswmpc, f64_nodes, None, None)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let s = summarize(&run, &plant, bound);
+            println!(
+                "{name} (f64 {f64_nodes}): SSE {:.4}, final norm {:.2e}",
+                s.sse.total, s.final_norm
+            );
+            assert_eq!(s.startup, "coordinated", "{name}");
+            assert_eq!(s.violations, 0, "{name}: constraint violations");
+            assert_eq!(s.infeasible, 0, "{name}: infeasible QPs");
+            assert_eq!(s.fallbacks, 0, "{name}: fallbacks");
+            assert!(s.final_norm < 0.05, "{name}: no convergence");
+        }
+    }
+}
+
+/// The design-level facts of the baselines on Examples 2 and 3.
 #[test]
 fn deswmpc_is_infeasible_on_example_3_and_cswmpc_needs_a_known_next_topology() {
     for (name, deswmpc_ok) in [("example2.toml", true), ("example3.toml", false)] {
         let p = example(name, 15);
         let de = run_one(&p, Kind::Deswmpc, false, None, None);
         assert_eq!(de.is_ok(), deswmpc_ok, "{name}: DeSwMPC");
-        if let Err(e) = de {
-            assert!(e.contains("subsystem") && e.contains("infeasible"), "{e}");
+        match de {
+            Err(e) => assert!(e.contains("subsystem") && e.contains("infeasible"), "{e}"),
+            Ok((run, bound)) => {
+                // DeSwMPC cannot plan a start from the paper's x0 of Example 2
+                // (its tubes cover the coupling as a disturbance): its nodes
+                // start alone, subsystem 1 has no plan at first and saturates
+                // its terminal-law input into U; constraints still hold
+                let s = summarize(&run, &Plant::new(&p.spec), bound);
+                assert_eq!(s.startup, "local");
+                assert_eq!(s.violations, 0, "{name}: DeSwMPC violations");
+            }
         }
         let ce = run_one(&p, Kind::Cswmpc, false, None, None);
         assert!(ce.is_err(), "{name}: CSwMPC must be refused");
@@ -103,7 +136,7 @@ fn the_bus_carries_every_frame_and_the_run_is_deterministic() {
     let text = String::from_utf8(log.lock().unwrap().clone()).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     // per tick: sync, 4 measurements, 4 actuations, 4 references, 4 heartbeats;
-    // at t = 0 also 4 x N start-up references
+    // at t = 0 also the host's start-up plan, 4 x N references
     let n = p.spec.horizon;
     assert_eq!(lines.len(), 8 * 17 + 4 * n, "{}", lines.len());
     assert!(lines.iter().all(|l| l.contains(" vcan0 ")));

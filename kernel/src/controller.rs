@@ -71,8 +71,8 @@ pub enum StepStatus {
     FallbackQp = 1,
     /// A neighbour's reference (or the own) was missing: shifted plan applied.
     FallbackReference = 2,
-    /// No plan to fall back on (first step failed, or a bad measurement): the
-    /// input is the terminal law u = K x clipped to nothing else; alarm.
+    /// No plan to fall back on (the first step's QP failed): the input is the
+    /// terminal law u = K x, scaled back into U if it leaves it; alarm.
     NoPlan = 3,
     /// Unknown topology index or non-finite measurement: u = 0.
     BadInput = 4,
@@ -797,6 +797,12 @@ impl<
         true
     }
 
+    /// True if the own reference window holds x~(tick..tick+N-1): the node
+    /// has its start-up plan (or has stepped before).
+    pub fn own_ready(&self, tick: u32) -> bool {
+        (0..self.plant.horizon as u32).all(|k| self.own.get(tick.wrapping_add(k)).is_some())
+    }
+
     /// True if every reference the step at `tick` in `topology` reads is in
     /// the windows: the own x~(tick..tick+N-1) and those of the neighbours of
     /// the topology's local mode.
@@ -1096,9 +1102,29 @@ impl<
             self.finish(tick, &xs, &mut out);
             return out;
         }
-        // nothing to fall back on: terminal law on the measured state
+        // nothing to fall back on: the terminal law on the measured state,
+        // scaled back along its ray into U (0 is inside U, so a scaling in
+        // [0, 1] exists for any polytope): the actuator's limits still hold
         let mut ku = [T::ZERO; NU];
         matvec(sub.k, nu, nx, &xs, &mut ku);
+        let mut scale = T::ONE;
+        let uh = &sub.u_set;
+        for r in 0..uh.rows {
+            let mut au = T::ZERO;
+            for (i, v) in ku.iter().enumerate().take(nu.min(uh.cols)) {
+                au += uh.h_mat.get(r * uh.cols + i).copied().unwrap_or(T::ZERO) * *v;
+            }
+            let h = uh.h.get(r).copied().unwrap_or(T::ZERO);
+            if au > h && au > T::ZERO {
+                let s = if h > T::ZERO { h / au } else { T::ZERO };
+                if s < scale {
+                    scale = s;
+                }
+            }
+        }
+        for v in ku.iter_mut() {
+            *v *= scale;
+        }
         out.u = ku;
         out.status = StepStatus::NoPlan;
         self.plan_tick = None;

@@ -122,6 +122,13 @@ pub const REFERENCE_BASE: u16 = 0x200;
 /// CAN id of node 0's [`Heartbeat`]; node i sends `0x700 + i`.
 pub const HEARTBEAT_BASE: u16 = 0x700;
 
+/// [`SyncFrame::flags`] bit: a coordinator (the host) sends every node's
+/// start-up plan at this tick, as Reference frames on the node's own id with
+/// plan ticks t - N .. t - 1, before the node's first step. A node waits for
+/// its plan (until the deadline) instead of starting on its own
+/// (docs/frames.md, "Start-up").
+pub const SYNC_FLAG_START_PLAN: u8 = 0x01;
+
 /// The payload lengths a CAN FD frame can have (DLC 0..=15).
 pub const DLC_LENGTHS: [usize; 16] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64];
 

@@ -9,9 +9,15 @@
 //!
 //! One tick t of the loop (docs/frames.md):
 //! 1. the plant sends Sync(t, topology) and Measurement_i(t) for every node;
-//! 2. at t = 0 (the first tick) each node publishes its start-up references
-//!    x~_i(0..N-1) (the local terminal-law trajectory, [`Controller::start`]),
-//!    as Reference frames with plan ticks -N..-1;
+//! 2. at the first tick t0 each node needs its start-up references
+//!    x~_i(t0..t0+N-1). If the Sync carries [`SYNC_FLAG_START_PLAN`], a
+//!    coordinator sends them, for every node, as Reference frames on the
+//!    node's own id with plan ticks t0-N..t0-1 (a coupled plan, feasible for
+//!    every node's first QP); the node stores its own and its neighbours' and
+//!    continues the counter of its Reference stream from the coordinator's.
+//!    Without the flag, or if its own plan is still incomplete at the
+//!    deadline, the node starts alone: it publishes the local terminal-law
+//!    trajectory ([`Controller::start`]) with the same plan ticks;
 //! 3. a node steps as soon as it has the tick's Sync and Measurement and every
 //!    reference its QP reads, or when the deadline passes (then the controller
 //!    falls back on its shifted plan and says so): it sends Actuation_i(t) and
@@ -20,7 +26,7 @@
 use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus};
 use crate::frames::{
     Actuation, Dims, Frame, FrameError, Heartbeat, Reference, RxPolicy, RxState, TxCounter,
-    MAX_PAYLOAD,
+    MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
@@ -71,8 +77,12 @@ pub struct Node<
     measured: Option<[T; NX]>,
     stepped: bool,
     started: bool,
+    /// The first tick's Sync announced a coordinator's start-up plan.
+    plan_announced: bool,
     rx_sync: RxState,
     rx_meas: RxState,
+    /// The coordinator's start-up plan on the node's own Reference id.
+    rx_own: RxState,
     rx_ref: [RxState; NB],
     tx_act: TxCounter,
     tx_ref: TxCounter,
@@ -144,8 +154,10 @@ impl<
             measured: None,
             stepped: false,
             started: false,
+            plan_announced: false,
             rx_sync: RxState::new(),
             rx_meas: RxState::new(),
+            rx_own: RxState::new(),
             rx_ref: [RxState::new(); NB],
             tx_act: TxCounter::default(),
             tx_ref: TxCounter::default(),
@@ -248,6 +260,9 @@ impl<
                 }
                 self.tick = Some(next as u32);
                 self.topology = usize::from(s.topology);
+                if !self.started {
+                    self.plan_announced = s.flags & SYNC_FLAG_START_PLAN != 0;
+                }
                 self.measured = None;
                 self.stepped = false;
                 RxEvent::Used
@@ -280,32 +295,44 @@ impl<
             }
             Frame::Reference { frame, dims } => {
                 let owner = usize::from(frame.node);
-                let Some(k) = self
-                    .ctrl
-                    .subsystem()
-                    .potential_neighbors
-                    .iter()
-                    .position(|&j| usize::from(j) == owner)
-                else {
+                let own = frame.node == self.node;
+                // the own id carries the coordinator's start-up plan, and only
+                // before the node's first step (after it, the node is the sender)
+                if own && self.started {
+                    return RxEvent::Ignored;
+                }
+                let rx = if own {
+                    Some(&mut self.rx_own)
+                } else {
+                    self.ctrl
+                        .subsystem()
+                        .potential_neighbors
+                        .iter()
+                        .position(|&j| usize::from(j) == owner)
+                        .and_then(|k| self.rx_ref.get_mut(k))
+                };
+                let Some(rx) = rx else {
                     return RxEvent::Ignored;
                 };
+                // a sample's tick is relative to the tick in force: none before the first Sync
+                let Some(now) = self.tick else {
+                    return RxEvent::Stale;
+                };
                 let n = plant.horizon as i64;
-                let now = self.tick.unwrap_or(0);
-                // start-up frames carry plan ticks -N..-1: allow N + 1 ticks of age
+                // start-up frames carry plan ticks t0-N..t0-1: allow N + 1 ticks of age
                 let policy = RxPolicy {
                     max_age: (n as u16).saturating_add(1),
                     max_lead: 0,
                 };
-                let accepted = self
-                    .rx_ref
-                    .get_mut(k)
-                    .map(|rx| {
-                        rx.check(frame.counter, frame.tick, now as u16, policy)
-                            .accepted()
-                    })
-                    .unwrap_or(false);
-                if !accepted {
+                if !rx
+                    .check(frame.counter, frame.tick, now as u16, policy)
+                    .accepted()
+                {
                     return RxEvent::Stale;
+                }
+                if own {
+                    // the node's own Reference stream goes on from the coordinator's counter
+                    self.tx_ref = TxCounter(frame.counter.wrapping_add(1));
                 }
                 let sample = self.unwrap(frame.tick) + n;
                 if sample < 0 || sample > i64::from(u32::MAX) {
@@ -349,6 +376,13 @@ impl<
         let x = self.measured?;
         let nx = self.ctrl.subsystem().nx.min(NX);
         let n = self.ctrl.plant().horizon as u32;
+        if !self.started && self.plan_announced {
+            if !deadline && !self.ctrl.references_ready(tick, self.topology) {
+                return None; // the coordinator's plan is still arriving
+            }
+            // with the own plan in, the node starts on it; without, alone (below)
+            self.started = self.ctrl.own_ready(tick);
+        }
         if !self.started {
             self.started = true;
             let (node, dims) = (self.node, self.dims());

@@ -62,6 +62,9 @@ pub struct SubsystemTable<T: 'static> {
     pub r: &'static [T],
     /// Terminal weight P_i.
     pub p: &'static [T],
+    /// The input constraint U_i itself: a node without a plan (NoPlan) keeps
+    /// its terminal-law input inside it.
+    pub u_set: SetTable<T>,
     pub modes: &'static [ModeTable<T>],
     /// Local mode of each topology.
     pub mode_of_topology: &'static [u8],

@@ -826,6 +826,12 @@ fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<f32> {
         q: &EMPTY,
         r: &EMPTY,
         p: &EMPTY,
+        u_set: dswmpc_kernel::tables::SetTable {
+            rows: 0,
+            cols: nu,
+            h_mat: &EMPTY,
+            h: &EMPTY,
+        },
         modes: &[],
         mode_of_topology: &[],
         transitions: &[],

@@ -44,6 +44,7 @@ fn large_capacity_controllers_accept_small_tables() {
             q: leak(vec![1.0; 4]),
             r: leak(vec![1.0; 1]),
             p: leak(vec![1.0; 4]),
+            u_set: set(2, 1),
             modes: leak(vec![mode]),
             mode_of_topology: leak(vec![0u8]),
             transitions: leak(vec![]),

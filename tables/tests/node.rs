@@ -118,3 +118,94 @@ proptest! {
         }
     }
 }
+
+fn reference(node: u8, tick: u16, counter: u8) -> (u32, Vec<u8>) {
+    let f = Frame::<2, 1>::Reference {
+        frame: dswmpc_kernel::frames::Reference {
+            node,
+            tick,
+            counter,
+            x_ref: [0.0; 2],
+            u_ref: [0.0],
+        },
+        dims: Dims { nx: 2, nu: 1 },
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = f.encode(&mut buf).unwrap();
+    (u32::from(f.can_id().unwrap()), buf[..len].to_vec())
+}
+
+fn sync_with_plan(tick: u16, counter: u8) -> (u32, Vec<u8>) {
+    let f = SyncFrame {
+        tick,
+        topology: 0,
+        flags: dswmpc_kernel::frames::SYNC_FLAG_START_PLAN,
+        counter,
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = f.encode(&mut buf).unwrap();
+    (u32::from(f.can_id().unwrap()), buf[..len].to_vec())
+}
+
+/// A coordinator's start-up plan (the origin, from x = 0): the node takes its
+/// own part from its own Reference id, steps as soon as its neighbours' parts
+/// are in, sends no start-up references of its own, and its Reference stream
+/// goes on from the coordinator's counters.
+#[test]
+fn a_node_starts_on_the_coordinators_plan() {
+    let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+    let n = PLANT_F32.horizon as u16;
+    let sub = &PLANT_F32.subsystems[0];
+    let mode = &sub.modes[usize::from(sub.mode_of_topology[0])];
+    let (id, d) = sync_with_plan(100, 0);
+    assert_eq!(node.receive(id, &d), RxEvent::Used);
+    let (id, d) = measurement(0, 100, 0, [0.0, 0.0]);
+    assert_eq!(node.receive(id, &d), RxEvent::Used);
+    // the plan is announced: without it the node waits
+    assert!(node.poll(false, &mut |_, _| {}).is_none());
+    for k in 0..n {
+        let (id, d) = reference(0, 100 - n + k, k as u8);
+        assert_eq!(node.receive(id, &d), RxEvent::Used, "own plan {k}");
+    }
+    assert!(
+        node.poll(false, &mut |_, _| {}).is_none(),
+        "neighbours missing"
+    );
+    for nb in mode.neighbors {
+        for k in 0..n {
+            let (id, d) = reference(nb.index as u8, 100 - n + k, k as u8);
+            assert_eq!(node.receive(id, &d), RxEvent::Used);
+        }
+    }
+    let mut sent = Vec::new();
+    let out = node
+        .poll(false, &mut |id, d| sent.push((id, d.to_vec())))
+        .expect("steps once the plan is in");
+    assert_eq!(out.status, StepStatus::Optimal);
+    let ids: Vec<u16> = sent.iter().map(|(id, _)| *id).collect();
+    assert_eq!(ids, vec![0x100, 0x200, 0x700]);
+    let Frame::Reference { frame, .. } =
+        Frame::<2, 1>::decode(0x200u32, &sent[1].1, &PLANT_F32).unwrap()
+    else {
+        panic!("not a reference");
+    };
+    assert_eq!((frame.tick, frame.counter), (100, n as u8));
+    // after the start the own id is the node's: a frame on it is ignored
+    let (id, d) = reference(0, 100, 99);
+    assert_eq!(node.receive(id, &d), RxEvent::Ignored);
+}
+
+/// A plan announced but never sent: at the deadline the node starts alone.
+#[test]
+fn a_node_starts_alone_when_the_announced_plan_does_not_come() {
+    let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+    let (id, d) = sync_with_plan(0, 0);
+    node.receive(id, &d);
+    let (id, d) = measurement(0, 0, 0, [0.05, -0.02]);
+    node.receive(id, &d);
+    assert!(node.poll(false, &mut |_, _| {}).is_none());
+    let mut ids = Vec::new();
+    assert!(node.poll(true, &mut |id, _| ids.push(id)).is_some());
+    let n = PLANT_F32.horizon;
+    assert!(ids[..n].iter().all(|&id| id == 0x200), "{ids:x?}");
+}

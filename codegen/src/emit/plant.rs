@@ -52,6 +52,7 @@ pub struct SubsystemData {
     pub q: Vec<f64>,
     pub r: Vec<f64>,
     pub p: Vec<f64>,
+    pub u_set: SetData,
     pub modes: Vec<ModeData>,
     pub mode_of_topology: Vec<u8>,
     pub transitions: Vec<(u8, u8)>,
@@ -154,6 +155,7 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
             q: row_major(&sub.q),
             r: row_major(&sub.r),
             p: row_major(&sd.p),
+            u_set: set(&sub.u),
             modes,
             mode_of_topology: sd
                 .mode_of_topology
@@ -253,6 +255,7 @@ impl PlantData {
                     q: leak_slice(&s.q),
                     r: leak_slice(&s.r),
                     p: leak_slice(&s.p),
+                    u_set: leak_set(&s.u_set),
                     modes: Box::leak(modes.into_boxed_slice()),
                     mode_of_topology: Box::leak(s.mode_of_topology.clone().into_boxed_slice()),
                     transitions: Box::leak(s.transitions.clone().into_boxed_slice()),

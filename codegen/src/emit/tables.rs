@@ -80,6 +80,7 @@ fn plant(p: &PlantData, f: Float) -> String {
         ] {
             let _ = writeln!(w, "            {name}: {},", f.slice(m));
         }
+        let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
         let _ = writeln!(w, "            modes: &[");
         for m in &sub.modes {
             let _ = writeln!(w, "                ModeTable {{");

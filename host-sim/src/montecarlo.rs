@@ -1,0 +1,374 @@
+//! `dswmpc-sim montecarlo`: the guarantee runs. Many closed loops, each with a
+//! seeded random admissible switching signal and a random initial state from
+//! the set where DSwMPC can start, counting every constraint violation,
+//! infeasible QP and fallback.
+//!
+//! Each run r draws from its own seed (derived from --seed and r, so a run is
+//! reproducible alone and the report does not depend on the thread count):
+//! - the switching signal, [`Signal::random_with`] over `steps` steps, with a
+//!   switch probability past the dwell time of 1 (as often as allowed), 0.5
+//!   or 0.2 in turn;
+//! - x(0) uniformly in the product of the X_i, by rejection: a draw is kept if
+//!   the coupled start-up plan ([`crate::startup::plan`]) exists for it, i.e.
+//!   if every node's first QP is feasible. The acceptance rate is reported.
+//!
+//! The nodes then run as in `dswmpc-sim run` (kernel nodes on the in-process
+//! bus, f32 unless --f64). A failing run is written out (with --out) as an x0
+//! file and a switching file that `dswmpc-sim run` replays.
+
+use crate::app::AppError;
+use crate::bus::InProcessBus;
+use crate::output::summarize;
+use crate::plant::Plant;
+use crate::signal::Signal;
+use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::spec::Spec;
+use dswmpc_kernel::real::Real;
+use dswmpc_kernel::tables::PlantTable;
+use nalgebra::DVector;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// A run converges if the infinity norm of the whole state at its last step
+/// is below this.
+pub const CONVERGED: f64 = 1e-2;
+
+/// Draws of x(0) per run before giving up.
+const MAX_DRAWS: usize = 100_000;
+
+/// Switch probabilities past the dwell time, used in turn.
+const SWITCH_P: [f64; 3] = [1.0, 0.5, 0.2];
+
+/// Options of `montecarlo`.
+#[derive(Debug, Clone)]
+pub struct McOptions {
+    pub spec: PathBuf,
+    pub runs: usize,
+    pub seed: u64,
+    pub steps: usize,
+    pub f64: bool,
+    pub threads: usize,
+    pub out: Option<PathBuf>,
+    pub progress: bool,
+}
+
+/// One run that broke a guarantee, with what replays it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    pub run: usize,
+    pub violations: usize,
+    pub infeasible: usize,
+    pub fallbacks: usize,
+    pub final_norm: f64,
+    /// `subsystem,x1..xn` rows (the --x0 file of `dswmpc-sim run`).
+    pub x0_csv: String,
+    /// `t,mode` rows (the --switching file).
+    pub switching_csv: String,
+}
+
+/// The figures of a Monte Carlo campaign (montecarlo.json).
+#[derive(Debug, Clone, Serialize)]
+pub struct McReport {
+    pub spec: String,
+    pub seed: u64,
+    pub runs: usize,
+    pub steps_per_run: usize,
+    /// Subsystem-steps simulated.
+    pub subsystem_steps: usize,
+    /// Topology switches over all runs.
+    pub switches: usize,
+    /// Draws of x(0) made, and the fraction kept (the start set's share of X).
+    pub x0_draws: usize,
+    pub acceptance: f64,
+    pub violations: usize,
+    pub infeasible: usize,
+    pub fallbacks: usize,
+    /// Runs with the final state's infinity norm below [`CONVERGED`].
+    pub converged: usize,
+    pub max_final_norm: f64,
+    pub max_iterations: u16,
+    pub iteration_bound: u16,
+    pub seconds: f64,
+    pub failures: Vec<Failure>,
+}
+
+impl McReport {
+    /// True if no run violated a constraint, met an infeasible QP or fell back.
+    pub fn guarantees_hold(&self) -> bool {
+        self.violations == 0 && self.infeasible == 0 && self.fallbacks == 0
+    }
+
+    /// The report as lines to print.
+    pub fn lines(&self) -> String {
+        format!(
+            "montecarlo {}: {} runs x {} steps (seed {}), {} topology switches\n\
+             x(0) drawn uniformly in X, kept where the start-up plan exists: {} draws, {:.1}% kept\n\
+             constraint violations {}  infeasible QPs {}  fallbacks {}\n\
+             converged (final |x|inf < {CONVERGED:e}) {} of {}, largest final |x|inf {:.2e}\n\
+             max QP iterations {} (bound {}), {:.1} s",
+            self.spec,
+            self.runs,
+            self.steps_per_run,
+            self.seed,
+            self.switches,
+            self.x0_draws,
+            100.0 * self.acceptance,
+            self.violations,
+            self.infeasible,
+            self.fallbacks,
+            self.converged,
+            self.runs,
+            self.max_final_norm,
+            self.max_iterations,
+            self.iteration_bound,
+            self.seconds
+        )
+    }
+}
+
+/// The seed of run r: a SplitMix64 step of (seed, r), so that neighbouring runs
+/// get unrelated streams.
+fn run_seed(seed: u64, r: usize) -> u64 {
+    let mut z = seed ^ (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+struct Outcome {
+    draws: usize,
+    switches: usize,
+    violations: usize,
+    infeasible: usize,
+    fallbacks: usize,
+    final_norm: f64,
+    max_iterations: u16,
+    failure: Option<Failure>,
+}
+
+fn one_run<T: Real>(
+    spec: &Spec,
+    tables: &'static PlantTable<T>,
+    plant: &Plant,
+    o: &McOptions,
+    r: usize,
+) -> Result<Outcome, AppError> {
+    let seed = run_seed(o.seed, r);
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let signal = Signal::random_with(spec, o.steps, seed, None, SWITCH_P[r % SWITCH_P.len()]);
+    let boxes: Vec<(Vec<f64>, Vec<f64>)> =
+        spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
+    let mut draws = 0;
+    let (x0, start) = loop {
+        if draws >= MAX_DRAWS {
+            return Err(AppError::design(format!(
+                "{}: run {r}: no initial state in {MAX_DRAWS} draws from which DSwMPC can start (the start set is empty or tiny)",
+                spec.file
+            )));
+        }
+        draws += 1;
+        let x0: Vec<DVector<f64>> = boxes
+            .iter()
+            .map(|(lo, hi)| {
+                DVector::from_iterator(
+                    lo.len(),
+                    lo.iter()
+                        .zip(hi)
+                        .map(|(l, h)| l + (h - l) * rng.random::<f64>()),
+                )
+            })
+            .collect();
+        if let Ok(p) = crate::startup::plan(tables, signal.at(0), &x0, tables.dwell_time) {
+            break (x0, p);
+        }
+    };
+    let mut bus = InProcessBus::new();
+    let run = crate::sim::run_nodes(
+        "dswmpc",
+        tables,
+        plant,
+        &signal,
+        &x0,
+        Some(&start),
+        &mut bus,
+        None,
+    )
+    .map_err(AppError::design)?;
+    let bound = tables
+        .subsystems
+        .iter()
+        .map(|s| s.max_iterations)
+        .max()
+        .unwrap_or(0);
+    let s = summarize(&run, plant, bound);
+    let failure = (s.violations + s.infeasible + s.fallbacks > 0).then(|| Failure {
+        run: r,
+        violations: s.violations,
+        infeasible: s.infeasible,
+        fallbacks: s.fallbacks,
+        final_norm: s.final_norm,
+        x0_csv: crate::inputs::x0_csv(&x0),
+        switching_csv: signal.to_csv(spec),
+    });
+    Ok(Outcome {
+        draws,
+        switches: signal.switches().len(),
+        violations: s.violations,
+        infeasible: s.infeasible,
+        fallbacks: s.fallbacks,
+        final_norm: s.final_norm,
+        max_iterations: s.max_iterations,
+        failure,
+    })
+}
+
+fn campaign<T: Real + Sync>(
+    spec: &Spec,
+    tables: &'static PlantTable<T>,
+    o: &McOptions,
+) -> Result<Vec<Outcome>, AppError> {
+    let next = AtomicUsize::new(0);
+    let bar = o.progress.then(|| {
+        let b = indicatif::ProgressBar::new(o.runs as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:40}] {pos}/{len} runs, {eta} left",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_message(format!("montecarlo {}", spec.name));
+        b
+    });
+    let threads = o.threads.max(1);
+    let results: Vec<Result<Vec<(usize, Outcome)>, AppError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let plant = Plant::new(spec);
+                    let mut mine = Vec::new();
+                    loop {
+                        let r = next.fetch_add(1, Ordering::Relaxed);
+                        if r >= o.runs {
+                            break;
+                        }
+                        mine.push((r, one_run(spec, tables, &plant, o, r)?));
+                        if let Some(b) = &bar {
+                            b.inc(1);
+                        }
+                    }
+                    Ok(mine)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(AppError::design("a Monte Carlo worker panicked")))
+            })
+            .collect()
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let mut all = Vec::with_capacity(o.runs);
+    for r in results {
+        all.extend(r?);
+    }
+    all.sort_by_key(|(r, _)| *r);
+    Ok(all.into_iter().map(|(_, o)| o).collect())
+}
+
+/// Run the campaign; the report (also written to DIR/montecarlo.json and the
+/// failing runs to DIR/failures/ with --out).
+pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
+    if let Some(out) = &o.out {
+        crate::output::check_output_dir(out).map_err(AppError::io)?;
+    }
+    if o.runs == 0 || o.steps == 0 {
+        return Err(AppError::input("--runs and --steps must be at least 1"));
+    }
+    let spec =
+        dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
+    let design = if o.progress {
+        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new())
+    } else {
+        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
+    }
+    .map_err(|e| AppError::design(e.to_string()))?
+    .0;
+    let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
+    let t0 = Instant::now();
+    let (outcomes, bound) = if o.f64 {
+        let t = data.leak::<f64>();
+        (
+            campaign(&spec, t, o)?,
+            t.subsystems
+                .iter()
+                .map(|s| s.max_iterations)
+                .max()
+                .unwrap_or(0),
+        )
+    } else {
+        let t = data.leak::<f32>();
+        (
+            campaign(&spec, t, o)?,
+            t.subsystems
+                .iter()
+                .map(|s| s.max_iterations)
+                .max()
+                .unwrap_or(0),
+        )
+    };
+    let draws: usize = outcomes.iter().map(|x| x.draws).sum();
+    let report = McReport {
+        spec: spec.name.clone(),
+        seed: o.seed,
+        runs: o.runs,
+        steps_per_run: o.steps,
+        subsystem_steps: o.runs * o.steps * spec.subsystems.len(),
+        switches: outcomes.iter().map(|x| x.switches).sum(),
+        x0_draws: draws,
+        acceptance: o.runs as f64 / draws.max(1) as f64,
+        violations: outcomes.iter().map(|x| x.violations).sum(),
+        infeasible: outcomes.iter().map(|x| x.infeasible).sum(),
+        fallbacks: outcomes.iter().map(|x| x.fallbacks).sum(),
+        converged: outcomes.iter().filter(|x| x.final_norm < CONVERGED).count(),
+        max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
+        max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),
+        iteration_bound: bound,
+        seconds: t0.elapsed().as_secs_f64(),
+        failures: outcomes.into_iter().filter_map(|x| x.failure).collect(),
+    };
+    if let Some(out) = &o.out {
+        write_report(&report, out).map_err(AppError::io)?;
+    }
+    Ok(report)
+}
+
+fn write_report(report: &McReport, out: &std::path::Path) -> Result<(), String> {
+    let tmp = crate::output::staging(out)?;
+    let write = || -> Result<(), String> {
+        let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+        std::fs::write(tmp.join("montecarlo.json"), text + "\n").map_err(|e| e.to_string())?;
+        for f in &report.failures {
+            let dir = tmp.join("failures").join(format!("run-{}", f.run));
+            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join("x0.csv"), &f.x0_csv).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join("switching.csv"), &f.switching_csv)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    };
+    match write() {
+        Ok(()) => crate::output::commit(&tmp, out),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(format!("{}: {e}", out.display()))
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! Guarantee runs in the test suite: 1,000 closed loops per paper example with
+//! random admissible switching signals (switching as often as the dwell time
+//! allows in a third of them) and random initial states from the start set.
+//! Every constraint must hold, every QP be feasible and solved (no fallback),
+//! and every run converge. (The 10,000-run campaigns of the README are
+//! `scripts/montecarlo.sh`.)
+
+use dswmpc_sim::montecarlo::{montecarlo_command, McOptions, CONVERGED};
+use std::path::PathBuf;
+
+fn campaign(name: &str, runs: usize, f64: bool) {
+    let o = McOptions {
+        spec: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../examples/paper")
+            .join(name),
+        runs,
+        seed: 20261215,
+        steps: 30,
+        f64,
+        threads: 2,
+        out: None,
+        progress: false,
+    };
+    let r = montecarlo_command(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message));
+    println!("{}", r.lines());
+    assert_eq!(r.runs, runs);
+    assert!(
+        r.switches > runs,
+        "{name}: too few switches to test anything"
+    );
+    assert_eq!(r.violations, 0, "{name}: {:?}", r.failures.first());
+    assert_eq!(r.infeasible, 0, "{name}: {:?}", r.failures.first());
+    assert_eq!(r.fallbacks, 0, "{name}: {:?}", r.failures.first());
+    assert_eq!(
+        r.converged, runs,
+        "{name}: largest final norm {}",
+        r.max_final_norm
+    );
+    assert!(r.max_final_norm < CONVERGED);
+    assert!(r.max_iterations <= r.iteration_bound);
+}
+
+#[test]
+fn example1_guarantee_runs() {
+    campaign("example1.toml", 1000, false);
+}
+
+#[test]
+fn example2_guarantee_runs() {
+    campaign("example2.toml", 1000, false);
+}
+
+#[test]
+fn example3_guarantee_runs() {
+    campaign("example3.toml", 1000, false);
+}
+
+#[test]
+fn example2_guarantee_runs_f64() {
+    campaign("example2.toml", 300, true);
+}
+
+/// The report does not depend on the number of threads.
+#[test]
+fn a_campaign_is_deterministic() {
+    let mk = |threads| McOptions {
+        spec: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml"),
+        runs: 40,
+        seed: 7,
+        steps: 20,
+        f64: false,
+        threads,
+        out: None,
+        progress: false,
+    };
+    let a = montecarlo_command(&mk(1)).unwrap();
+    let b = montecarlo_command(&mk(2)).unwrap();
+    assert_eq!(
+        (a.x0_draws, a.switches, a.max_final_norm.to_bits()),
+        (b.x0_draws, b.switches, b.max_final_norm.to_bits())
+    );
+}
