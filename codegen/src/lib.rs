@@ -3,7 +3,9 @@
 //! Pipeline: [`spec`] (read and check a plant) -> [`design`] (gains, weights,
 //! deviation sets, tubes, tightened and terminal sets, switch-RCI sets, per
 //! subsystem and mode) -> [`verify`] (independent checks of every set) ->
-//! [`emit`] (design.json, static tables, report, plots).
+//! [`emit`] (design.json, static tables, report, plots). [`startup`] plans the
+//! nodes' first references from a measured state (the coordinator's job, on the
+//! host).
 #![forbid(unsafe_code)]
 
 extern crate openblas_src;
@@ -16,6 +18,7 @@ pub mod lp;
 pub mod poly;
 pub mod qpdump;
 pub mod spec;
+pub mod startup;
 pub mod verify;
 
 pub use error::DesignError;

@@ -228,6 +228,20 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 "Z is RPI: F Z + W inside Z",
                 sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]),
             );
+            // (35c) across a switch: the error of mode mi, in F Z + W, must
+            // lie in the tube of every mode that may follow
+            for &(_, to) in sd.transitions.iter().filter(|(from, _)| *from == mi) {
+                push(
+                    &mut out,
+                    Some(i),
+                    mode,
+                    &format!(
+                        "the tube survives the switch to {}: F Z + W inside its Z",
+                        sd.modes[to].name
+                    ),
+                    sum_inside(&sd.modes[to].z, &[(&f, &md.z), (&id(n), &md.w)]),
+                );
+            }
             push(
                 &mut out,
                 Some(i),

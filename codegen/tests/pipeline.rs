@@ -158,7 +158,12 @@ fn example1_designs_with_one_mode_per_neighbour_set() {
             .iter()
             .map(|s| s.iter().map(|j| j - 1).collect())
             .collect();
-        assert_modes(d, i, &expected, |active| active.to_vec());
+        // one tube per subsystem, covering every possible neighbour (the union
+        // of its neighbour sets), so that it survives every switch
+        let mut union: Vec<usize> = expected.iter().flatten().copied().collect();
+        union.sort();
+        union.dedup();
+        assert_modes(d, i, &expected, |_| union.clone());
         // in the order of first appearance, as the design names them
         let names: Vec<&str> = d.subsystems[i]
             .modes
@@ -1098,5 +1103,23 @@ fn ring16_has_no_cswmpc() {
         e.to_string()
             .contains("above design.centralized_max_states"),
         "{e}"
+    );
+}
+
+#[test]
+fn verify_catches_a_tube_that_does_not_survive_a_switch() {
+    let (d, _) = example(1);
+    let sd = &d.subsystems[0];
+    let &(from, to) = sd.transitions.first().expect("a local transition");
+    let (from_name, to_name) = (sd.modes[from].name.clone(), sd.modes[to].name.clone());
+    assert_caught(
+        "Z of the next mode * 0.9",
+        Some(0),
+        Some(&from_name),
+        &["survives the switch to", &to_name],
+        |d| {
+            let m = &mut d.subsystems[0].modes[to];
+            m.z = m.z.scale(0.9);
+        },
     );
 }

@@ -13,10 +13,13 @@
 //!
 //! With `--features one-node` the image holds ONE node (subsystem 1): the
 //! footprint of a single node. The other three subsystems are then simulated
-//! under their terminal law u_j = K_j x_j, and publish Reference frames: at
-//! start-up the coupled nominal trajectory under the terminal law from x(0),
-//! then as x~_j(t+N) the N-step prediction of that system from the measured
-//! states.
+//! under their terminal law u_j = K_j x_j, and publish Reference frames
+//! x~_j(t+N): the N-step prediction of that system from the measured states.
+//!
+//! At t = 0 the Sync carries `SYNC_FLAG_START_PLAN` and the plant, as the
+//! coordinator, sends every node's start-up window from the tables'
+//! `START_F32` (the plan from the spec's x0, `dswmpc_codegen::startup`) on the
+//! node's own Reference id; the nodes start on it.
 //!
 //! Output: a calibration line (a loop of a known instruction count), one line
 //! per controller step, then the stack and a verdict:
@@ -55,13 +58,13 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dswmpc_kernel::controller::{Settings, StepStatus};
-#[cfg(feature = "one-node")]
-use dswmpc_kernel::frames::Reference;
-use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::frames::{
+    Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
+};
 use dswmpc_kernel::node::Node;
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
-use dswmpc_tables::PLANT_F32;
+use dswmpc_tables::{PLANT_F32, START_F32};
 
 use line::Line;
 
@@ -476,7 +479,6 @@ fn main() -> ! {
     if plant.subsystems.len() != M || plant.horizon + 1 > 8 {
         fail("tables are not Example 1's", 0, 0);
     }
-    #[cfg(feature = "one-node")]
     let n = plant.horizon as u32;
     let mut topologies = [0usize; 3];
     for (slot, name) in topologies.iter_mut().zip(SIGNAL) {
@@ -497,12 +499,17 @@ fn main() -> ! {
     let setup_stack = stack_used();
     repaint_stack();
 
+    // the coordinator's start-up plan from X0 (the spec's x0), in the tables
+    let Some(start) = START_F32.as_ref() else {
+        fail("no start-up plan in the tables", 0, 0)
+    };
     let mut x = X0;
     let mut sse = 0.0f32;
     let mut tx_sync = TxCounter::default();
     let mut tx_meas = [TxCounter::default(); M];
+    // the simulated neighbours' Reference streams go on from the plan's N frames
     #[cfg(feature = "one-node")]
-    let mut tx_sim = [TxCounter::default(); M];
+    let mut tx_sim = [TxCounter(n as u8); M];
 
     for t in 0..STEPS {
         let top = topology_at(&topologies, t);
@@ -525,7 +532,7 @@ fn main() -> ! {
         out.send(&Frame::Sync(SyncFrame {
             tick,
             topology: top as u16,
-            flags: 0,
+            flags: if t == 0 { SYNC_FLAG_START_PLAN } else { 0 },
             counter: tx_sync.next_value(),
         }));
         for (i, xi) in x.iter().enumerate() {
@@ -541,13 +548,43 @@ fn main() -> ! {
         }
         deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
 
-        // the simulated neighbours of the one-node image publish their references:
-        // at start-up x~_j(0..N-1) (plan ticks -N..-1), then x~_j(t+N) (plan tick t)
+        // at t = 0 the coordinator (here the plant) sends every node's start-up
+        // window on the node's own Reference id: x~_j(k), u~_j(k) with plan tick
+        // k - N and counter k (docs/frames.md, "Start-up")
+        if t == 0 {
+            for (j, w) in start.windows.iter().enumerate() {
+                let mut out = Outbox::new();
+                for k in 0..n as usize {
+                    let mut x_ref = [0.0f32; NX];
+                    let mut u_ref = [0.0f32; NU];
+                    for (d, v) in x_ref.iter_mut().zip(w.x.iter().skip(NX * k)) {
+                        *d = *v;
+                    }
+                    for (d, v) in u_ref.iter_mut().zip(w.u.iter().skip(NU * k)) {
+                        *d = *v;
+                    }
+                    out.send(&Frame::Reference {
+                        frame: Reference {
+                            node: j as u8,
+                            tick: (k as u32).wrapping_sub(n) as u16,
+                            counter: k as u8,
+                            x_ref,
+                            u_ref,
+                        },
+                        dims: DIMS,
+                    });
+                }
+                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+            }
+        }
+
+        // the simulated neighbours of the one-node image publish their
+        // references x~_j(t+N) (plan tick t) after the plan
         #[cfg(feature = "one-node")]
         {
             let mut out = Outbox::new();
             let mut p = x;
-            let first = if t == 0 { 0 } else { n };
+            let first = n;
             for k in 0..=n {
                 if k >= first {
                     for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {

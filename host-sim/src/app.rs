@@ -162,8 +162,13 @@ pub fn run_one(
                         .unwrap_or(0);
                     // the host coordinates the start; from an x0 it cannot plan
                     // for, the nodes start alone (and the summary says so)
-                    let plan =
-                        crate::startup::plan(tables, p.signal.at(0), &p.x0, tables.dwell_time).ok();
+                    let plan = dswmpc_codegen::startup::plan(
+                        tables,
+                        p.signal.at(0),
+                        &p.x0,
+                        tables.dwell_time,
+                    )
+                    .ok();
                     let run = crate::sim::run_nodes(
                         kind.name(),
                         tables,
@@ -202,23 +207,73 @@ pub fn run_one(
 
 /// `dswmpc-sim run`: returns the lines to print.
 pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
+    if o.steps == 0 {
+        return Err(AppError::input("--steps must be at least 1"));
+    }
     crate::output::check_output_dir(&o.out).map_err(AppError::io)?;
+    // the side files are written beside their destination and renamed with the run
+    let side: Vec<&PathBuf> = o.dump_qp.iter().chain(&o.candump).collect();
+    for path in &side {
+        let parent = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(AppError::io(format!(
+                "{}: the directory {} does not exist",
+                path.display(),
+                parent.display()
+            )));
+        }
+        if path.is_dir() {
+            return Err(AppError::io(format!("{}: is a directory", path.display())));
+        }
+    }
     let p = prepare(o)?;
     let tmp = staging(&o.out).map_err(AppError::io)?;
     let result = write_all(o, &p, &tmp);
+    let discard = |tmp: Option<&Path>| {
+        if let Some(tmp) = tmp {
+            let _ = std::fs::remove_dir_all(tmp);
+        }
+        for path in &side {
+            let _ = std::fs::remove_file(partial(path));
+        }
+    };
     match result {
         Ok((report, deferred)) => {
-            crate::output::commit(&tmp, &o.out).map_err(AppError::io)?;
+            if let Err(e) = crate::output::commit(&tmp, &o.out) {
+                discard(Some(&tmp));
+                return Err(AppError::io(e));
+            }
+            for path in &side {
+                let from = partial(path);
+                if from.exists() {
+                    if let Err(e) = std::fs::rename(&from, path) {
+                        discard(None);
+                        return Err(AppError::io(format!("{}: {e}", path.display())));
+                    }
+                }
+            }
             match deferred {
                 Some(e) => Err(e),
                 None => Ok(report),
             }
         }
         Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
+            discard(Some(&tmp));
             Err(e)
         }
     }
+}
+
+/// Where a side file (--dump-qp, --candump) is written until the run succeeds.
+fn partial(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "file".into());
+    path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
 }
 
 /// Write every output into `tmp`; the report, and an error to return once the
@@ -231,7 +286,7 @@ fn write_all(
     let single = o.controllers.len() == 1;
     let mut dump_file = match &o.dump_qp {
         Some(path) => Some(std::io::BufWriter::new(
-            std::fs::File::create(path)
+            std::fs::File::create(partial(path))
                 .map_err(|e| AppError::io(format!("{}: {e}", path.display())))?,
         )),
         None => None,
@@ -259,7 +314,7 @@ fn write_all(
         };
         let candump: Option<Box<dyn Write>> = match &o.candump {
             Some(path) if kind == Kind::Dswmpc => Some(Box::new(std::io::BufWriter::new(
-                std::fs::File::create(path)
+                std::fs::File::create(partial(path))
                     .map_err(|e| AppError::io(format!("{}: {e}", path.display())))?,
             ))),
             _ => None,

@@ -4,6 +4,7 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use dswmpc_sim::app::{run_command, Kind, RunOptions};
 use dswmpc_sim::montecarlo::{montecarlo_command, McOptions};
+use dswmpc_sim::paper::{tables_command, TablesOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -35,6 +36,25 @@ enum Command {
     /// Exit code 5 if any run violates a constraint, meets an infeasible QP or
     /// falls back.
     Montecarlo(McArgs),
+    /// The paper's Tables 2 and 3 (state square errors on Examples 1-3), ours
+    /// beside the paper's, as GitHub markdown on stdout.
+    Tables(TablesArgs),
+}
+
+#[derive(Args)]
+struct TablesArgs {
+    /// The directory holding example1.toml .. example3.toml.
+    #[arg(long, default_value = "examples/paper")]
+    examples: PathBuf,
+    /// Run the nodes' kernels in f64 (default f32, as on the target).
+    #[arg(long)]
+    f64: bool,
+    /// Seed of the random switching signal of an example that scripts none (Example 2), as in `run`.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also write the markdown to FILE (atomically).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -131,6 +151,14 @@ fn main() -> ExitCode {
             };
             montecarlo_command(&o).map(|r| (r.lines(), r.guarantees_hold()))
         }
+        Command::Tables(a) => tables_command(&TablesOptions {
+            examples: a.examples,
+            f64: a.f64,
+            seed: a.seed,
+            out: a.out,
+            progress: true,
+        })
+        .map(|r| (r, true)),
     };
     match result {
         Ok((report, true)) => {

@@ -9,7 +9,7 @@
 //!   switch probability past the dwell time of 1 (as often as allowed), 0.5
 //!   or 0.2 in turn;
 //! - x(0) uniformly in the product of the X_i, by rejection: a draw is kept if
-//!   the coupled start-up plan ([`crate::startup::plan`]) exists for it, i.e.
+//!   the coupled start-up plan ([`dswmpc_codegen::startup::plan`]) exists for it, i.e.
 //!   if every node's first QP is feasible. The acceptance rate is reported.
 //!
 //! The nodes then run as in `dswmpc-sim run` (kernel nodes on the in-process
@@ -182,7 +182,7 @@ fn one_run<T: Real>(
                 )
             })
             .collect();
-        if let Ok(p) = crate::startup::plan(tables, signal.at(0), &x0, tables.dwell_time) {
+        if let Ok(p) = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time) {
             break (x0, p);
         }
     };

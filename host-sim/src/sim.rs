@@ -14,7 +14,7 @@ use crate::bus::{Bus, CanFrame};
 use crate::plant::Plant;
 use crate::record::{Row, Run};
 use crate::signal::Signal;
-use crate::startup::StartPlan;
+use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::frames::{
     Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
@@ -36,7 +36,7 @@ const MAX_ROUNDS: usize = 8;
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 
 /// Run the nodes of `tables` on `bus` for `signal.len()` steps from `x0`.
-/// With a start-up plan ([`crate::startup`]) the first Sync announces it and
+/// With a start-up plan ([`dswmpc_codegen::startup`]) the first Sync announces it and
 /// the host sends it as each node's Reference frames; without, every node
 /// starts alone.
 #[allow(clippy::too_many_arguments)]

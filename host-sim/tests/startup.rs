@@ -1,12 +1,12 @@
-//! The coordinated start-up plan (`dswmpc_sim::startup`), checked against the
+//! The coordinated start-up plan (`dswmpc_codegen::startup`), checked against the
 //! spec's model and the design's sets, independently of the tables the
 //! planner reads: the coupled nominal model of the topology in force, the
 //! tube around x(0), the tightened sets and the terminal sets from the dwell
 //! time on. And from far outside, no plan.
 
 use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::startup::{plan, StartError};
 use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
-use dswmpc_sim::startup::{plan, StartError};
 use nalgebra::DVector;
 use std::path::PathBuf;
 

@@ -98,3 +98,26 @@ pub struct PlantTable<T: 'static> {
     pub topologies: &'static [&'static str],
     pub subsystems: &'static [SubsystemTable<T>],
 }
+
+/// One node's start-up references: x~_i(t0 .. t0+N-1) and u~_i(same).
+#[derive(Debug, Clone, Copy)]
+pub struct StartWindow<T: 'static> {
+    /// N rows of nx, row-major.
+    pub x: &'static [T],
+    /// N rows of nu, row-major.
+    pub u: &'static [T],
+}
+
+/// The coordinator's start-up plan for one initial state (the spec's x0):
+/// every node's first reference window, collectively feasible for every
+/// node's first QP (`dswmpc_codegen::startup`). A coordinator on the bus sends
+/// window i as node i's Reference frames after a Sync with
+/// `frames::SYNC_FLAG_START_PLAN` (docs/frames.md); the firmware self-test
+/// does exactly that.
+#[derive(Debug, Clone, Copy)]
+pub struct StartTable<T: 'static> {
+    /// Index into `PlantTable::topologies` of the topology in force at t0.
+    pub topology: usize,
+    /// One window per subsystem.
+    pub windows: &'static [StartWindow<T>],
+}

@@ -1,10 +1,11 @@
-//! A first closed loop of the kernel controllers on the Example 1 tables, near
-//! the origin where the terminal-law references are a feasible start.
+//! A first closed loop of the kernel controllers on the Example 1 tables: from
+//! the paper's x0 started on the tables' start-up plan, and near the origin,
+//! where the terminal-law references are a feasible start.
 
 #![allow(clippy::needless_range_loop)]
 
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
-use dswmpc_tables::PLANT_F64;
+use dswmpc_tables::{PLANT_F64, START_F64};
 
 type Ctl = Controller<f64, 2, 1, 3, 7, 8>;
 
@@ -107,34 +108,23 @@ fn run_with(
     let mut ctl: Vec<Ctl> = (0..m)
         .map(|i| Ctl::new(plant, i, Settings::default()).unwrap())
         .collect();
-    // initial references: the collective nominal system under the terminal law
-    let mut traj = vec![x.clone()];
-    for k in 0..n {
-        let cur = traj[k].clone();
-        let mut next = cur.clone();
-        for i in 0..m {
-            let s = &plant.subsystems[i];
-            let mode = &s.modes[s.mode_of_topology[topology_at(k as u32)] as usize];
-            let u = s.k[0] * cur[i][0] + s.k[1] * cur[i][1];
-            for r in 0..2 {
-                let mut v = s.a[r * 2] * cur[i][0] + s.a[r * 2 + 1] * cur[i][1] + s.b[r] * u;
-                for nb in mode.neighbors {
-                    v += nb.a[r * 2] * cur[nb.index][0] + nb.a[r * 2 + 1] * cur[nb.index][1];
+    // initial references: from the paper's x0 the coordinator's plan of the
+    // tables (START_F64; the spec's x0 is the paper's), near the origin the
+    // collective nominal system under the terminal law
+    if scale == 1.0 {
+        let start = START_F64
+            .as_ref()
+            .expect("the spec's x0 has a start-up plan");
+        assert_eq!(start.topology, 0);
+        for (i, w) in start.windows.iter().enumerate() {
+            for k in 0..n {
+                for c in ctl.iter_mut() {
+                    c.set_reference(i, k as u32, &w.x[2 * k..2 * k + 2], &w.u[k..k + 1]);
                 }
-                next[i][r] = v;
             }
         }
-        traj.push(next);
-    }
-    for i in 0..m {
-        let s = &plant.subsystems[i];
-        for k in 0..n {
-            let xi = traj[k][i];
-            let u = [s.k[0] * xi[0] + s.k[1] * xi[1]];
-            for j in 0..m {
-                ctl[j].set_reference(i, k as u32, &xi, &u);
-            }
-        }
+    } else {
+        set_terminal_law_references(&mut ctl, &x, &topology_at);
     }
     let mut worst = 0.0f64;
     let mut statuses = Vec::new();
@@ -198,4 +188,44 @@ fn run_with(
     }
     assert!(worst < 1e-3, "did not converge: {worst}");
     statuses
+}
+
+/// The references x~_i(0..N-1) of the collective nominal system under the
+/// terminal law from x, in every window.
+fn set_terminal_law_references(
+    ctl: &mut [Ctl],
+    x: &[[f64; 2]],
+    topology_at: &dyn Fn(u32) -> usize,
+) {
+    let plant = &PLANT_F64;
+    let m = plant.subsystems.len();
+    let n = plant.horizon;
+    let mut traj = vec![x.to_vec()];
+    for k in 0..n {
+        let cur = traj[k].clone();
+        let mut next = cur.clone();
+        for i in 0..m {
+            let s = &plant.subsystems[i];
+            let mode = &s.modes[s.mode_of_topology[topology_at(k as u32)] as usize];
+            let u = s.k[0] * cur[i][0] + s.k[1] * cur[i][1];
+            for r in 0..2 {
+                let mut v = s.a[r * 2] * cur[i][0] + s.a[r * 2 + 1] * cur[i][1] + s.b[r] * u;
+                for nb in mode.neighbors {
+                    v += nb.a[r * 2] * cur[nb.index][0] + nb.a[r * 2 + 1] * cur[nb.index][1];
+                }
+                next[i][r] = v;
+            }
+        }
+        traj.push(next);
+    }
+    for i in 0..m {
+        let s = &plant.subsystems[i];
+        for k in 0..n {
+            let xi = traj[k][i];
+            let u = [s.k[0] * xi[0] + s.k[1] * xi[1]];
+            for j in 0..m {
+                ctl[j].set_reference(i, k as u32, &xi, &u);
+            }
+        }
+    }
 }

@@ -229,9 +229,18 @@ fn check_example1_json(j: &Value) {
         assert_eq!(modes.len(), 3, "{at}: one mode per neighbour set");
         for (k, m) in modes.iter().enumerate() {
             let at = format!("{at}.modes[{k}]");
-            let nb = ints(get(m, "neighbors", &at), &format!("{at}.neighbors"));
-            // the next topology is known: the mode covers its own neighbour set
+            let nb = ints(
+                get(m, "active_neighbors", &at),
+                &format!("{at}.active_neighbors"),
+            );
             assert_eq!(nb, table[k].1[i], "{at}");
+            // one tube per subsystem: every mode's disturbance covers all the
+            // subsystem's possible neighbours (the union over the topologies)
+            let mut union: Vec<u64> = table.iter().flat_map(|t| t.1[i].iter().copied()).collect();
+            union.sort();
+            union.dedup();
+            let cover = ints(get(m, "neighbors", &at), &format!("{at}.neighbors"));
+            assert_eq!(cover, union, "{at}: cover");
             let want = format!(
                 "{{{}}}",
                 nb.iter()

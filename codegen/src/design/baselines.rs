@@ -165,7 +165,7 @@ pub fn decentralized(
         let f = &s.a + &s.b * &g.k[i];
         let mut list: Vec<DecentralizedMode> = Vec::new();
         for set in &local.sets[i] {
-            let cover = super::modes::cover_of(spec, i, set);
+            let cover = super::modes::baseline_cover(spec, i, set);
             let label = format!("{} (DeSwMPC)", mode_name(set));
             let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
             let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();

@@ -21,11 +21,12 @@ use nalgebra::DMatrix;
 const RPI_SLACK: f64 = 0.02;
 
 /// The cover sets of subsystem i: the neighbour sets its disturbance sets must
-/// cover, one per local mode (deduplicated).
+/// cover, one per local mode (deduplicated; with [`super::modes::tube_cover`]
+/// one per subsystem).
 pub fn cover_sets(spec: &Spec, local: &LocalModes, i: usize) -> Vec<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = Vec::new();
-    for set in &local.sets[i] {
-        let c = super::modes::cover_of(spec, i, set);
+    for _ in &local.sets[i] {
+        let c = super::modes::tube_cover(spec, i);
         if !out.contains(&c) {
             out.push(c);
         }

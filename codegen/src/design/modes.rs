@@ -24,10 +24,23 @@ pub fn mode_name(set: &[usize]) -> String {
     )
 }
 
-/// The neighbours whose deviations the disturbance set of a mode covers: the
-/// mode's own neighbours if the next topology is known, every possible neighbour
-/// otherwise (the paper's Examples 2 and 3).
-pub fn cover_of(spec: &Spec, i: usize, set: &[usize]) -> Vec<usize> {
+/// The neighbours whose deviations the DSwMPC tube of subsystem i covers, in
+/// every local mode: all its possible neighbours. One tube per subsystem makes
+/// the tube constraint (35c) survive a topology switch: the error x - x^ of the
+/// old mode m lies in F Z + W^m, inside F Z + W = Z, the tube of the new mode.
+/// Per-mode tubes (each covering only its own neighbours, the paper's
+/// Z_i^sigma of Example 1) break this on Example 1: F Z^m + W^m is not inside
+/// Z^m' on 6 of its 12 local transitions (by up to 0.59 in support), and
+/// `verify` checks the condition on every transition.
+pub fn tube_cover(spec: &Spec, i: usize) -> Vec<usize> {
+    spec.possible_neighbors[i].clone()
+}
+
+/// The neighbours whose whole constraint sets the DeSwMPC baseline's
+/// disturbance covers in a local mode: the mode's own neighbours if the next
+/// topology is known, every possible neighbour otherwise (the baseline as the
+/// paper runs it; its tubes are per mode, and not switch-safe in general).
+pub fn baseline_cover(spec: &Spec, i: usize, set: &[usize]) -> Vec<usize> {
     if spec.next_known {
         set.to_vec()
     } else {

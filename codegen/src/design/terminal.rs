@@ -23,12 +23,20 @@ use crate::poly::{fourier_motzkin, Polytope};
 use crate::spec::Spec;
 use nalgebra::{DMatrix, DVector};
 
+/// Tolerance of the switch-RCI fixed point: Omega^(k+1) (inside Omega^k by
+/// construction) is taken as equal to Omega^k when Omega^k sticks out of it by
+/// at most this (per unit row). The LPs' own error is about 1e-9, so a tighter
+/// value can leave a converged iteration running (the ring of 4 with one tube
+/// per subsystem sat at a margin of -1.05e-9 forever); `verify` checks the
+/// result's invariance independently.
+const RCI_TOL: f64 = 1e-8;
+
 /// The tube index of each local mode of subsystem i.
 fn tube_of_mode(spec: &Spec, local: &LocalModes, tubes: &[Tube], i: usize) -> Vec<usize> {
     local.sets[i]
         .iter()
-        .map(|set| {
-            let cover = super::modes::cover_of(spec, i, set);
+        .map(|_| {
+            let cover = super::modes::tube_cover(spec, i);
             tubes.iter().position(|t| t.cover == cover).unwrap_or(0)
         })
         .collect()
@@ -277,7 +285,7 @@ pub fn design_terminal(
                 })?;
                 next.push(set);
             }
-            let same = (0..nmodes).all(|k| next[k].containment_margin(&omega[k]) >= -1e-9);
+            let same = (0..nmodes).all(|k| next[k].containment_margin(&omega[k]) >= -RCI_TOL);
             omega = next;
             if same {
                 converged = true;

@@ -148,6 +148,65 @@ fn plant(p: &PlantData, f: Float) -> String {
     s
 }
 
+/// The start-up plan from the spec's x0 in the topology of its first step
+/// (its `switching`, else the first topology), as `START_F64` / `START_F32`;
+/// `None` (with the reason in a comment) when the spec has no x0 for every
+/// subsystem or no plan exists from it.
+fn start(d: &Design, p: &PlantData, f: Float) -> String {
+    let t = f.name();
+    let name = format!("START_{}", t.to_uppercase());
+    let x0: Option<Vec<nalgebra::DVector<f64>>> =
+        d.spec.subsystems.iter().map(|s| s.x0.clone()).collect();
+    let topology = d
+        .spec
+        .switching
+        .as_ref()
+        .and_then(|sw| sw.first())
+        .map_or(0, |&(_, tp)| tp);
+    let none = |why: &str| {
+        format!(
+            "// {why}
+pub static {name}: Option<StartTable<{t}>> = None;
+"
+        )
+    };
+    let Some(x0) = x0 else {
+        return none("no start-up plan: the spec has no x0 for every subsystem");
+    };
+    let tables = p.leak::<f64>();
+    let plan = match crate::startup::plan(tables, topology, &x0, tables.dwell_time) {
+        Ok(plan) => plan,
+        Err(e) => return none(&format!("no start-up plan from the spec's x0: {e}")),
+    };
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(
+        w,
+        "/// The start-up plan from the spec's x0 (dswmpc_codegen::startup), cost {}.",
+        f.lit(plan.cost)
+    );
+    let _ = writeln!(
+        w,
+        "pub static {name}: Option<StartTable<{t}>> = Some(StartTable {{"
+    );
+    let _ = writeln!(w, "    topology: {topology},");
+    let _ = writeln!(w, "    windows: &[");
+    let n = tables.horizon;
+    for (x, u) in plan.x.iter().zip(&plan.u) {
+        let xs: Vec<f64> = x.iter().take(n).flatten().copied().collect();
+        let us: Vec<f64> = u.iter().flatten().copied().collect();
+        let _ = writeln!(
+            w,
+            "        StartWindow {{ x: {}, u: {} }},",
+            f.slice(&xs),
+            f.slice(&us)
+        );
+    }
+    let _ = writeln!(w, "    ],");
+    let _ = writeln!(w, "}});");
+    s
+}
+
 /// The whole generated file.
 pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
     let p = plant_data(d)?;
@@ -169,6 +228,8 @@ pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
     let _ = writeln!(s, "use dswmpc_kernel::tables::*;");
     s.push_str(&plant(&p, Float::F64));
     s.push_str(&plant(&p, Float::F32));
+    s.push_str(&start(d, &p, Float::F64));
+    s.push_str(&start(d, &p, Float::F32));
     let _ = writeln!(s, "}}");
     Ok(s)
 }

@@ -16,7 +16,10 @@
 //! (dE and dU hold with zero deviation). The coordinator (the host; on a real
 //! bus any station that knows x(t0) and the tables) finds such a trajectory as
 //! one sparse QP over all subsystems with the nodes' own cost, and sends it as
-//! Reference frames on each node's id ([`SYNC_FLAG_START_PLAN`], docs/frames.md).
+//! Reference frames on each node's id ([`SYNC_FLAG_START_PLAN`], docs/frames.md;
+//! the simulator's `sim::run_nodes`). The tables also carry the plan from the
+//! spec's x0 ([`dswmpc_kernel::tables::StartTable`]) for self-tests on the
+//! target.
 //!
 //! The QP's inequalities are backed off by [`MARGIN`] (times the row's norm) so
 //! that the f32 rounding of the frames does not push a reference over a bound.
@@ -25,7 +28,7 @@
 //!
 //! [`SYNC_FLAG_START_PLAN`]: dswmpc_kernel::frames::SYNC_FLAG_START_PLAN
 
-use dswmpc_codegen::lp::{LpStatus, SparseQp};
+use crate::lp::{LpStatus, SparseQp};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::{PlantTable, SetTable};
 use nalgebra::DVector;
