@@ -3,7 +3,8 @@
 //! switching neighbour sets (`dswmpc_codegen::spec::generate::ring_spec`),
 //! M = 4, 16, 64, 256 (override with `SCALE_SIZES=4,16`), each designed and
 //! verified, started on the coordinated plan, then run in closed loop for
-//! `SCALE_STEPS` (default 40) steps with a seeded random admissible switching
+//! `SCALE_STEPS` (default 40) steps from `SCALE_X0` (default 4) times the ring
+//! spec's x0, with a seeded random admissible switching
 //! signal, on 1 and on 2 threads (`dswmpc_sim::scale`). For M <= 64 also the
 //! same loop with every node behind the frame codec on the in-process bus
 //! (one thread), to show what the bus costs. Prints figures; asserts nothing
@@ -31,7 +32,15 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(40);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("scale benchmark: rings of M subsystems, {steps} steps, f32 kernels, {cores} cores");
+    // the ring spec's x0 (up to 0.15 of the unit bounds) times this: 4 makes
+    // the constraints active in the first steps
+    let x0_scale: f64 = std::env::var("SCALE_X0")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(4.0);
+    println!(
+        "scale benchmark: rings of M subsystems, {steps} steps, x0 = {x0_scale} x the ring's, f32 kernels, {cores} cores"
+    );
     let mut rows = Vec::new();
     for m in sizes() {
         let name = format!("ring-{m}");
@@ -62,7 +71,7 @@ fn main() {
         let x0: Vec<DVector<f64>> = spec
             .subsystems
             .iter()
-            .map(|s| s.x0.clone().unwrap_or_else(|| DVector::zeros(s.nx())))
+            .map(|s| s.x0.clone().unwrap_or_else(|| DVector::zeros(s.nx())) * x0_scale)
             .collect();
         let signal = Signal::random_with(&spec, steps, 1, Some(0), 0.5);
         let t = Instant::now();

@@ -157,9 +157,10 @@ fn one_run<T: Real>(
     o: &McOptions,
     r: usize,
 ) -> Result<Outcome, AppError> {
+    // two independent streams per run: the signal's and the initial states'
     let seed = run_seed(o.seed, r);
-    let mut rng = Pcg64::seed_from_u64(seed);
     let signal = Signal::random_with(spec, o.steps, seed, None, SWITCH_P[r % SWITCH_P.len()]);
+    let mut rng = Pcg64::seed_from_u64(run_seed(seed, usize::MAX));
     let boxes: Vec<(Vec<f64>, Vec<f64>)> =
         spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
     let mut draws = 0;

@@ -106,61 +106,62 @@ pub fn run<
             }
         }
     }
-    // persistent workers, one chunk of controllers each, in four phases per
-    // tick separated by barriers: (1) the workers step their controllers on
-    // x(t); (2) the main thread gathers the outputs; (3) the workers hand the
-    // new references to their controllers while the main thread advances the
-    // plant; (4) the tick ends
+    // one chunk of controllers per thread: the main thread's own chunk and
+    // `threads - 1` persistent workers, in four phases per tick separated by
+    // barriers: (1) every thread steps its chunk on x(t); (2) the main thread
+    // gathers the outputs; (3) every thread hands the new references to its
+    // chunk, and the main thread then advances the plant; (4) the tick ends
     let chunk = m.div_ceil(threads);
-    let workers = m.div_ceil(chunk);
-    let barrier = Barrier::new(workers + 1);
+    let chunks = m.div_ceil(chunk);
+    let barrier = Barrier::new(chunks);
     let topology = AtomicUsize::new(0);
     let xs: RwLock<Vec<DVector<f64>>> = RwLock::new(x0.to_vec());
-    let slots: Vec<Slot<T, NX, NU>> = (0..workers).map(|_| Mutex::new(Vec::new())).collect();
+    let slots: Vec<Slot<T, NX, NU>> = (0..chunks).map(|_| Mutex::new(Vec::new())).collect();
     let all: RwLock<Vec<StepOutput<T, NX, NU>>> = RwLock::new(Vec::new());
     let steps = signal.len();
     let (mut violations, mut fallbacks, mut max_iterations, mut kernel_ns) = (0, 0, 0u16, 0u128);
+    // phase (1) of one chunk
+    let step_part = |c: usize, part: &mut [Controller<T, NX, NU, NB, NZ, NK>], t: usize| {
+        let tp = topology.load(Ordering::Acquire);
+        let mut mine = Vec::with_capacity(part.len());
+        {
+            let x = xs.read().unwrap_or_else(|e| e.into_inner());
+            for (k, ctrl) in part.iter_mut().enumerate() {
+                let xi: Vec<T> = x[c * chunk + k].iter().map(|v| T::from_f64(*v)).collect();
+                let s = Instant::now();
+                let out = ctrl.step(t as u32, tp, &xi);
+                mine.push((out, s.elapsed().as_nanos() as u64));
+            }
+        }
+        *slots[c].lock().unwrap_or_else(|e| e.into_inner()) = mine;
+    };
+    // phase (3) of one chunk
+    let exchange_part = |c: usize, part: &mut [Controller<T, NX, NU, NB, NZ, NK>]| {
+        let all = all.read().unwrap_or_else(|e| e.into_inner());
+        for (k, ctrl) in part.iter_mut().enumerate() {
+            for &i in &publishers[c * chunk + k] {
+                let Some(out) = all.get(i) else { continue };
+                if matches!(out.status, StepStatus::NoPlan | StepStatus::BadInput) {
+                    continue;
+                }
+                let s = &tables.subsystems[i];
+                ctrl.set_reference(i, out.ref_tick, &out.x_ref[..s.nx], &out.u_ref[..s.nu]);
+            }
+        }
+    };
     let t0 = Instant::now();
     std::thread::scope(|scope| {
-        for (c, part) in ctrls.chunks_mut(chunk).enumerate() {
-            let (barrier, topology, xs, slots, all, subs) =
-                (&barrier, &topology, &xs, &slots, &all, &publishers);
+        let mut parts = ctrls.chunks_mut(chunk);
+        let own = parts.next().unwrap_or_default();
+        for (c, part) in parts.enumerate() {
+            let (barrier, step_part, exchange_part) = (&barrier, &step_part, &exchange_part);
             scope.spawn(move || {
                 for t in 0..steps {
                     barrier.wait();
-                    let tp = topology.load(Ordering::Acquire);
-                    let mut mine = Vec::with_capacity(part.len());
-                    {
-                        let x = xs.read().unwrap_or_else(|e| e.into_inner());
-                        for (k, ctrl) in part.iter_mut().enumerate() {
-                            let xi: Vec<T> =
-                                x[c * chunk + k].iter().map(|v| T::from_f64(*v)).collect();
-                            let s = Instant::now();
-                            let out = ctrl.step(t as u32, tp, &xi);
-                            mine.push((out, s.elapsed().as_nanos() as u64));
-                        }
-                    }
-                    *slots[c].lock().unwrap_or_else(|e| e.into_inner()) = mine;
+                    step_part(c + 1, part, t);
                     barrier.wait();
                     barrier.wait();
-                    {
-                        let all = all.read().unwrap_or_else(|e| e.into_inner());
-                        for (k, ctrl) in part.iter_mut().enumerate() {
-                            for &i in &subs[c * chunk + k] {
-                                let Some(out) = all.get(i) else { continue };
-                                if matches!(out.status, StepStatus::NoPlan | StepStatus::BadInput) {
-                                    continue;
-                                }
-                                let s = &tables.subsystems[i];
-                                ctrl.set_reference(
-                                    i,
-                                    out.ref_tick,
-                                    &out.x_ref[..s.nx],
-                                    &out.u_ref[..s.nu],
-                                );
-                            }
-                        }
-                    }
+                    exchange_part(c + 1, part);
                     barrier.wait();
                 }
             });
@@ -169,6 +170,7 @@ pub fn run<
             let tp = signal.at(t);
             topology.store(tp, Ordering::Release);
             barrier.wait();
+            step_part(0, own, t);
             barrier.wait();
             let mut outs = Vec::with_capacity(m);
             for slot in &slots {
@@ -192,6 +194,7 @@ pub fn run<
             *all.write().unwrap_or_else(|e| e.into_inner()) =
                 outs.into_iter().map(|(o, _)| o).collect();
             barrier.wait();
+            exchange_part(0, own);
             let next = plant.step(tp, &x, &u);
             *xs.write().unwrap_or_else(|e| e.into_inner()) = next;
             barrier.wait();

@@ -131,7 +131,8 @@ pub fn run_nodes<T: Real>(
                 deadline = true;
             }
             for f in &frames {
-                for node in nodes.iter_mut() {
+                // each node's acceptance filter, as on CAN hardware
+                for node in nodes.iter_mut().filter(|n| n.accepts(f.id)) {
                     node.receive(f.id, &f.data);
                 }
                 if let Ok(act) = decode_actuation(f, tables) {

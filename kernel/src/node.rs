@@ -224,6 +224,26 @@ impl<
         e
     }
 
+    /// The acceptance filter of the node, as a CAN controller's hardware
+    /// filters would hold it: true for the ids whose frames the node uses
+    /// (Sync, its own Measurement, the Reference of every potential neighbour,
+    /// and its own Reference id, which carries a coordinator's start-up plan).
+    /// A transport may drop every other frame before [`Node::receive`]; the
+    /// node would ignore them anyway.
+    pub fn accepts(&self, id: u32) -> bool {
+        use crate::frames::{MEASUREMENT_BASE, REFERENCE_BASE, SYNC_ID};
+        let node = u32::from(self.node);
+        id == u32::from(SYNC_ID)
+            || id == u32::from(MEASUREMENT_BASE) + node
+            || id == u32::from(REFERENCE_BASE) + node
+            || self
+                .ctrl
+                .subsystem()
+                .potential_neighbors
+                .iter()
+                .any(|&j| id == u32::from(REFERENCE_BASE) + u32::from(j))
+    }
+
     /// Hand a received frame to the node. Never panics.
     pub fn receive(&mut self, id: u32, data: &[u8]) -> RxEvent {
         let e = self.receive_inner(id, data);

@@ -209,3 +209,18 @@ fn a_node_starts_alone_when_the_announced_plan_does_not_come() {
     let n = PLANT_F32.horizon;
     assert!(ids[..n].iter().all(|&id| id == 0x200), "{ids:x?}");
 }
+
+/// The acceptance filter holds exactly Sync, the own Measurement, and the own
+/// and the potential neighbours' Reference ids.
+#[test]
+fn the_acceptance_filter_matches_what_the_node_uses() {
+    let node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+    let nbrs = PLANT_F32.subsystems[0].potential_neighbors;
+    for id in 0u32..0x800 {
+        let want = id == 0x080
+            || id == 0x180
+            || id == 0x200
+            || nbrs.iter().any(|&j| id == 0x200 + u32::from(j));
+        assert_eq!(node.accepts(id), want, "id {id:#x}");
+    }
+}
