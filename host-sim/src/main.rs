@@ -76,6 +76,10 @@ struct McArgs {
     /// Write montecarlo.json, and every failing run's x0.csv and switching.csv.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Start every other run on the boundary of the start set (x(0) pushed
+    /// out along its ray to within 1% of the last scaling with a plan).
+    #[arg(long)]
+    boundary: bool,
 }
 
 #[derive(Args)]
@@ -148,6 +152,7 @@ fn main() -> ExitCode {
                     .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
                 out: a.out,
                 progress: true,
+                boundary: a.boundary,
             };
             montecarlo_command(&o).map(|r| (r.lines(), r.guarantees_hold()))
         }

@@ -54,6 +54,8 @@ pub struct McOptions {
     pub threads: usize,
     pub out: Option<PathBuf>,
     pub progress: bool,
+    /// Every other run starts on the boundary of the start set.
+    pub boundary: bool,
 }
 
 /// One run that broke a guarantee, with what replays it.
@@ -186,6 +188,41 @@ fn one_run<T: Real>(
         if let Ok(p) = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time) {
             break (x0, p);
         }
+    };
+    // with --boundary, every other run starts at the edge of the start set:
+    // x(0) pushed out along its ray from the origin by bisection, to within
+    // 1% of the last scaling with a plan (uniform draws rarely come near it)
+    let (x0, start) = if o.boundary && r % 2 == 1 {
+        let ray = x0.clone();
+        let feasible = |lambda: f64| {
+            let x: Vec<DVector<f64>> = ray.iter().map(|v| v * lambda).collect();
+            dswmpc_codegen::startup::plan(tables, signal.at(0), &x, tables.dwell_time)
+                .ok()
+                .map(|p| (x, p))
+        };
+        let (mut lo, mut hi) = (1.0f64, 2.0f64);
+        let mut best = (x0, start);
+        while let Some(found) = feasible(hi) {
+            best = found;
+            lo = hi;
+            hi *= 2.0;
+            if hi > 64.0 {
+                break;
+            }
+        }
+        while hi - lo > 0.01 * lo {
+            let mid = 0.5 * (lo + hi);
+            match feasible(mid) {
+                Some(found) => {
+                    best = found;
+                    lo = mid;
+                }
+                None => hi = mid,
+            }
+        }
+        best
+    } else {
+        (x0, start)
     };
     let mut bus = InProcessBus::new();
     let run = crate::sim::run_nodes(

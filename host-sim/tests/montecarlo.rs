@@ -1,6 +1,8 @@
 //! Guarantee runs in the test suite: 1,000 closed loops per paper example with
 //! random admissible switching signals (switching as often as the dwell time
-//! allows in a third of them) and random initial states from the start set.
+//! allows in a third of them) and random initial states from the start set
+//! (on Examples 1 and 3 and in the f64 run, every other one pushed out to the
+//! boundary of the start set, `--boundary`).
 //! Every constraint must hold, every QP be feasible and solved (no fallback),
 //! and every run converge. (The 10,000-run campaigns of the README are
 //! `scripts/montecarlo.sh`.)
@@ -8,7 +10,7 @@
 use dswmpc_sim::montecarlo::{montecarlo_command, McOptions, CONVERGED};
 use std::path::PathBuf;
 
-fn campaign(name: &str, runs: usize, f64: bool) {
+fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
     let o = McOptions {
         spec: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("../examples/paper")
@@ -20,6 +22,7 @@ fn campaign(name: &str, runs: usize, f64: bool) {
         threads: 2,
         out: None,
         progress: false,
+        boundary,
     };
     let r = montecarlo_command(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message));
     println!("{}", r.lines());
@@ -42,22 +45,22 @@ fn campaign(name: &str, runs: usize, f64: bool) {
 
 #[test]
 fn example1_guarantee_runs() {
-    campaign("example1.toml", 1000, false);
+    campaign("example1.toml", 1000, false, true);
 }
 
 #[test]
 fn example2_guarantee_runs() {
-    campaign("example2.toml", 1000, false);
+    campaign("example2.toml", 1000, false, false);
 }
 
 #[test]
 fn example3_guarantee_runs() {
-    campaign("example3.toml", 1000, false);
+    campaign("example3.toml", 1000, false, true);
 }
 
 #[test]
 fn example2_guarantee_runs_f64() {
-    campaign("example2.toml", 300, true);
+    campaign("example2.toml", 300, true, true);
 }
 
 /// The report does not depend on the number of threads.
@@ -72,6 +75,7 @@ fn a_campaign_is_deterministic() {
         threads,
         out: None,
         progress: false,
+        boundary: false,
     };
     let a = montecarlo_command(&mk(1)).unwrap();
     let b = montecarlo_command(&mk(2)).unwrap();
