@@ -117,19 +117,34 @@ pub fn prepare(o: &RunOptions) -> Result<Prepared, AppError> {
             })
             .collect::<Result<_, _>>()?,
     };
-    let design = if o.progress {
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new())
-    } else {
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
-    }
-    .map_err(|e| AppError::design(e.to_string()))?
-    .0;
+    let design = design(&spec, o.progress)?;
     Ok(Prepared {
         spec,
         design,
         signal,
         x0,
     })
+}
+
+/// Design and verify `spec` (progress bars on the terminal if `progress`).
+pub fn design(spec: &Spec, progress: bool) -> Result<Design, AppError> {
+    if progress {
+        dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::Bars::new())
+    } else {
+        dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::design::NoProgress)
+    }
+    .map(|(d, _)| d)
+    .map_err(|e| AppError::design(e.to_string()))
+}
+
+/// The largest QP iteration bound of the tables (the nodes' default cap).
+pub fn iteration_bound<T>(tables: &dswmpc_kernel::tables::PlantTable<T>) -> u16 {
+    tables
+        .subsystems
+        .iter()
+        .map(|s| s.max_iterations)
+        .max()
+        .unwrap_or(0)
 }
 
 /// One controller's run, or why its design is infeasible.
@@ -154,12 +169,7 @@ pub fn run_one(
                         Kind::Dswmpc => plant_data(&p.design).map_err(|e| e.to_string())?.leak(),
                         _ => decentralized_tables::<$t>(&p.design).map_err(|e| e.to_string())?,
                     };
-                    let bound = tables
-                        .subsystems
-                        .iter()
-                        .map(|s| s.max_iterations)
-                        .max()
-                        .unwrap_or(0);
+                    let bound = iteration_bound(tables);
                     // the host coordinates the start; from an x0 it cannot plan
                     // for, the nodes start alone (and the summary says so)
                     let plan = dswmpc_codegen::startup::plan(

@@ -16,7 +16,7 @@
 //! bus, f32 unless --f64). A failing run is written out (with --out) as an x0
 //! file and a switching file that `dswmpc-sim run` replays.
 
-use crate::app::AppError;
+use crate::app::{iteration_bound, AppError};
 use crate::bus::InProcessBus;
 use crate::output::summarize;
 use crate::plant::Plant;
@@ -236,13 +236,7 @@ fn one_run<T: Real>(
         None,
     )
     .map_err(AppError::design)?;
-    let bound = tables
-        .subsystems
-        .iter()
-        .map(|s| s.max_iterations)
-        .max()
-        .unwrap_or(0);
-    let s = summarize(&run, plant, bound);
+    let s = summarize(&run, plant, iteration_bound(tables));
     let failure = (s.violations + s.infeasible + s.fallbacks > 0).then(|| Failure {
         run: r,
         violations: s.violations,
@@ -332,35 +326,15 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
     }
     let spec =
         dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
-    let design = if o.progress {
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new())
-    } else {
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
-    }
-    .map_err(|e| AppError::design(e.to_string()))?
-    .0;
+    let design = crate::app::design(&spec, o.progress)?;
     let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
     let t0 = Instant::now();
     let (outcomes, bound) = if o.f64 {
         let t = data.leak::<f64>();
-        (
-            campaign(&spec, t, o)?,
-            t.subsystems
-                .iter()
-                .map(|s| s.max_iterations)
-                .max()
-                .unwrap_or(0),
-        )
+        (campaign(&spec, t, o)?, iteration_bound(t))
     } else {
         let t = data.leak::<f32>();
-        (
-            campaign(&spec, t, o)?,
-            t.subsystems
-                .iter()
-                .map(|s| s.max_iterations)
-                .max()
-                .unwrap_or(0),
-        )
+        (campaign(&spec, t, o)?, iteration_bound(t))
     };
     let draws: usize = outcomes.iter().map(|x| x.draws).sum();
     let report = McReport {
