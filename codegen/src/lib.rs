@@ -63,6 +63,11 @@ impl design::Progress for Bars {
             b.finish();
         }
     }
+    fn note(&self, line: &str) {
+        if let Some(b) = self.bar.borrow().as_ref() {
+            b.println(line);
+        }
+    }
 }
 
 /// Design a spec and verify every set; a failed check is an error naming the

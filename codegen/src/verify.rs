@@ -10,8 +10,7 @@ use crate::design::gains::collective;
 use crate::design::tube::QP_BACKOFF;
 use crate::design::{mt_a, Design};
 use crate::linalg::{block_diag, spectral_radius};
-use crate::lp::{maximize, LpStatus};
-use crate::poly::{vertices_of, Polytope};
+use crate::poly::Polytope;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
@@ -55,47 +54,27 @@ fn origin_margin(p: &Polytope) -> f64 {
     n.h.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-/// Largest s such that some u in `uset` has H (A v + B u) + s <= h - hd(H_r) for
-/// every row of the target: the margin of "v can be steered into target (-) D".
-fn steer_margin(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    v: &[f64],
-    target: &Polytope,
-    hd: &dyn Fn(&[f64]) -> f64,
-    uset: &Polytope,
+/// Margin of "sum_k M_k P_k + D_R^mode inside outer", with D_R the support of
+/// sum_{j active} (A_ij + B_ij K_j) R_j.
+fn robust_step_margin(
+    outer: &Polytope,
+    parts: &[(&DMatrix<f64>, &Polytope)],
+    active: &[usize],
+    coupled: &dyn Fn(usize, usize) -> DMatrix<f64>,
+    i: usize,
+    h_r: &mut dyn FnMut(usize, &[f64]) -> f64,
 ) -> f64 {
-    let t = target.normalized();
-    let us = uset.normalized();
-    let m = b.ncols();
-    let av = a * nalgebra::DVector::from_column_slice(v);
-    let rows = t.len() + us.len() + 1;
-    let mut g = DMatrix::zeros(rows, m + 1);
-    let mut rhs = vec![0.0; rows];
-    let tb = &t.hm * b;
-    for r in 0..t.len() {
-        for c in 0..m {
-            g[(r, c)] = tb[(r, c)];
+    let o = outer.normalized();
+    let mut margin = f64::INFINITY;
+    for r in 0..o.len() {
+        let a = o.row(r);
+        let mut lhs: f64 = parts.iter().map(|(m, p)| p.support(&mt_a(m, &a))).sum();
+        for &j in active {
+            lhs += h_r(j, &mt_a(&coupled(i, j), &a));
         }
-        g[(r, m)] = 1.0;
-        rhs[r] = t.h[r] - hd(&t.row(r)) - t.hm.row(r).dot(&av.transpose());
+        margin = margin.min(o.h[r] - lhs);
     }
-    for r in 0..us.len() {
-        for c in 0..m {
-            g[(t.len() + r, c)] = us.hm[(r, c)];
-        }
-        g[(t.len() + r, m)] = 1.0;
-        rhs[t.len() + r] = us.h[r];
-    }
-    g[(rows - 1, m)] = 1.0;
-    rhs[rows - 1] = 1.0;
-    let mut c = vec![0.0; m + 1];
-    c[m] = 1.0;
-    let r = maximize(&c, &g, &rhs, None);
-    match r.status {
-        LpStatus::Optimal => r.value,
-        _ => f64::NEG_INFINITY,
-    }
+    margin
 }
 
 fn push(out: &mut Vec<Check>, i: Option<usize>, mode: Option<&str>, name: &str, margin: f64) {
@@ -178,14 +157,24 @@ pub fn verify(d: &Design) -> Vec<Check> {
         -worst_lyap,
     );
 
-    // support of every terminal set in a direction, cached: used by the invariance
-    // and the reference-bound checks
-    let mut xf_cache: HashMap<(usize, usize, Vec<u64>), f64> = HashMap::new();
-    let mut h_xf = |j: usize, mode: usize, a: &[f64]| -> f64 {
-        let key = (j, mode, a.iter().map(|v| v.to_bits()).collect());
-        *xf_cache
-            .entry(key)
-            .or_insert_with(|| d.subsystems[j].modes[mode].xf.support(a))
+    // R_j, the emitted reference bound: where every reference of j lies (the
+    // terminal states of plans, and the re-planned terminal-law trajectory after
+    // a switch, docs/notes.md); checked below to lie in X^_j with K_j R_j in U^_j.
+    // Its support in a direction is an LP, cached.
+    let r_sets: Vec<Vec<Polytope>> = d
+        .subsystems
+        .iter()
+        .map(|sd| sd.modes.iter().map(|md| md.law.clone()).collect())
+        .collect();
+    let mut r_cache: HashMap<(usize, Vec<u64>), f64> = HashMap::new();
+    let mut h_r = |j: usize, a: &[f64]| -> f64 {
+        let key = (j, a.iter().map(|v| v.to_bits()).collect());
+        *r_cache.entry(key).or_insert_with(|| {
+            r_sets[j]
+                .iter()
+                .map(|r| r.support(a))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
     };
     let coupled = |i: usize, j: usize| -> DMatrix<f64> {
         match spec.coupling(i, j) {
@@ -307,120 +296,77 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 "T inside Xf",
                 sum_inside(&md.xf, &[(&id(n), &md.t)]),
             );
-            // Xf invariant for the coupled nominal system in each topology of this mode
-            // (the neighbours' terminal sets in force in that topology)
-            let xfn = md.xf.normalized();
-            let mut seen: Vec<Vec<(usize, usize)>> = Vec::new();
-            let mut inv = f64::INFINITY;
-            for &tp in &md.topologies {
-                let cfg: Vec<(usize, usize)> = spec.topologies[tp].neighbors[i]
-                    .iter()
-                    .map(|&j| (j, d.subsystems[j].mode_of_topology[tp]))
-                    .collect();
-                if seen.contains(&cfg) {
-                    continue;
-                }
-                for r in 0..xfn.len() {
-                    let a = xfn.row(r);
-                    let mut lhs = h_xf(i, mi, &mt_a(&f, &a));
-                    for &(j, mj) in &cfg {
-                        lhs += h_xf(j, mj, &mt_a(&coupled(i, j), &a));
-                    }
-                    inv = inv.min(xfn.h[r] - lhs);
-                }
-                seen.push(cfg);
-            }
             push(
                 &mut out,
                 Some(i),
                 mode,
-                "Xf invariant: F Xf_i + sum_j (A_ij + B_ij K_j) Xf_j inside Xf_i",
-                inv,
+                "R (reference bound) inside X^",
+                sum_inside(&md.xhat, &[(&id(n), &md.law)]),
             );
-        }
-        // switch-RCI conditions of Definition 1, with the reference bound D
-        let nm = sd.modes.len();
-        let hd_mode =
-            |mi: usize, a: &[f64], h_xf: &mut dyn FnMut(usize, usize, &[f64]) -> f64| -> f64 {
-                sd.modes[mi]
-                    .active
-                    .iter()
-                    .map(|&j| {
-                        let aj = mt_a(&coupled(i, j), a);
-                        (0..d.subsystems[j].modes.len())
-                            .map(|mj| h_xf(j, mj, &aj))
-                            .fold(f64::NEG_INFINITY, f64::max)
-                    })
-                    .sum()
-            };
-        for mi in 0..nm {
-            let md = &sd.modes[mi];
-            let tn = md.t.normalized();
-            let hd_rows: Vec<f64> = (0..tn.len())
-                .map(|r| hd_mode(mi, &tn.row(r), &mut h_xf))
-                .collect();
-            let lookup = |a: &[f64]| -> f64 {
-                (0..tn.len())
-                    .find(|&r| tn.row(r).iter().zip(a).all(|(p, q)| (p - q).abs() < 1e-12))
-                    .map(|r| hd_rows[r])
-                    .unwrap_or(f64::INFINITY)
-            };
-            let margin = vertices_of(&md.t)
-                .iter()
-                .map(|v| steer_margin(&s.a, &s.b, v, &md.t, &lookup, &md.uhat))
-                .fold(f64::INFINITY, f64::min);
             push(
                 &mut out,
                 Some(i),
-                Some(&md.name),
-                "T control invariant: T inside Pre(T) with the reference bound D",
-                margin,
+                mode,
+                "K R inside U^",
+                sum_inside(&md.uhat, &[(&k[i], &md.law)]),
             );
+            push(
+                &mut out,
+                Some(i),
+                mode,
+                "Xf inside R",
+                sum_inside(&md.law, &[(&id(n), &md.xf)]),
+            );
+            for (set, name) in [
+                (
+                    &md.xf,
+                    "Xf invariant under the terminal law: F Xf + D_R inside Xf",
+                ),
+                (
+                    &md.t,
+                    "T invariant under the terminal law: F T + D_R inside T",
+                ),
+            ] {
+                let margin =
+                    robust_step_margin(set, &[(&f, set)], &md.active, &coupled, i, &mut h_r);
+                push(&mut out, Some(i), mode, name, margin);
+            }
         }
-        let mut chain_done: Vec<usize> = Vec::new();
-        for ((from, to), chain) in &sd.reach_chains {
-            let mt = &sd.modes[*to];
-            let mut margin = sum_inside(&chain[0], &[(&id(n), &mt.t)])
-                .min(sum_inside(&mt.t, &[(&id(n), &chain[0])]));
-            if !chain_done.contains(to) {
-                for step in 1..chain.len() {
-                    let target = chain[step - 1].normalized();
-                    let hd_rows: Vec<f64> = (0..target.len())
-                        .map(|r| hd_mode(*to, &target.row(r), &mut h_xf))
-                        .collect();
-                    let lookup = |a: &[f64]| -> f64 {
-                        (0..target.len())
-                            .find(|&r| {
-                                target
-                                    .row(r)
-                                    .iter()
-                                    .zip(a)
-                                    .all(|(p, q)| (p - q).abs() < 1e-12)
-                            })
-                            .map(|r| hd_rows[r])
-                            .unwrap_or(f64::INFINITY)
-                    };
-                    for v in vertices_of(&chain[step]) {
-                        margin =
-                            margin.min(steer_margin(&s.a, &s.b, &v, &target, &lookup, &mt.uhat));
-                        let xh = mt.xhat.normalized();
-                        for r in 0..xh.len() {
-                            margin = margin.min(
-                                xh.h[r] - xh.row(r).iter().zip(&v).map(|(p, q)| p * q).sum::<f64>(),
-                            );
+        // the switch condition of Fig. 1 (Definition 1), as the re-plan at a
+        // switch uses it: from T of the old mode, the terminal law of the new mode
+        // (neighbour terms in D_R of the new mode) stays in R (so in X^ and U^)
+        // for d steps and is in T of the new mode after d. Checked step by step on the closed form
+        // x(l) = F^l x(0) + sum_{l' < l} F^(l-1-l') c(l'), every support an LP.
+        for &(from, to) in &sd.transitions {
+            let (mf, mt) = (&sd.modes[from], &sd.modes[to]);
+            let mut margin = f64::INFINITY;
+            let mut fl = id(n);
+            let mut powers = vec![id(n)];
+            for l in 1..=spec.dwell_time {
+                fl = &f * &fl;
+                powers.push(fl.clone());
+                let target = if l < spec.dwell_time { &mt.law } else { &mt.t };
+                {
+                    let tn = target.normalized();
+                    for r in 0..tn.len() {
+                        let a = tn.row(r);
+                        let mut lhs = mf.t.support(&mt_a(&powers[l], &a));
+                        for lp in 0..l {
+                            let al = mt_a(&powers[l - 1 - lp], &a);
+                            for &j in &mt.active {
+                                lhs += h_r(j, &mt_a(&coupled(i, j), &al));
+                            }
                         }
+                        margin = margin.min(tn.h[r] - lhs);
                     }
                 }
-                chain_done.push(*to);
             }
-            let last = chain.last().unwrap_or(&mt.t);
-            margin = margin.min(sum_inside(last, &[(&id(n), &sd.modes[*from].t)]));
             push(
                 &mut out,
                 Some(i),
-                Some(&sd.modes[*from].name),
+                Some(&mf.name),
                 &format!(
-                    "T reaches T of mode {} within d steps: T inside Pre^d(T_next)",
+                    "T reaches T of mode {} within d steps under its terminal law, inside R",
                     mt.name
                 ),
                 margin,

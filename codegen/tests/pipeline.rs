@@ -367,69 +367,6 @@ fn id(n: usize) -> DMatrix<f64> {
     DMatrix::identity(n, n)
 }
 
-/// Is there a u in `uset` with H_r (A v + B u) <= g_r for every target row r? The
-/// largest common slack: >= 0 iff there is. For one input it is computed exactly
-/// (no LP); otherwise by an LP.
-fn steer_slack(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    v: &[f64],
-    target: &[(Vec<f64>, f64)],
-    uset: &Polytope,
-) -> f64 {
-    let av = a * DVector::from_column_slice(v);
-    // rows c' u <= g: from the target (c = B' H_r, g = g_r - H_r A v) and from uset
-    let mut rows: Vec<(Vec<f64>, f64)> = target
-        .iter()
-        .map(|(hr, g)| {
-            let hv = DVector::from_column_slice(hr);
-            (mta(b, hr), g - hv.dot(&av))
-        })
-        .collect();
-    rows.extend(facets(uset));
-    if b.ncols() == 1 {
-        // max over u of min_r (g_r - c_r u): a concave piecewise-linear function of u,
-        // bounded since `uset` bounds u on both sides, so its maximum is where two
-        // rows of different slopes cross. Evaluate it at every crossing.
-        let mut cands: Vec<f64> = Vec::new();
-        for (k, (c1, g1)) in rows.iter().enumerate() {
-            for (c2, g2) in &rows[k + 1..] {
-                if (c1[0] - c2[0]).abs() > 1e-14 {
-                    cands.push((g1 - g2) / (c1[0] - c2[0]));
-                }
-            }
-        }
-        return cands
-            .iter()
-            .map(|&u| {
-                rows.iter()
-                    .map(|(c, g)| g - c[0] * u)
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .fold(f64::NEG_INFINITY, f64::max);
-    }
-    let m = b.ncols();
-    let mut g = DMatrix::zeros(rows.len() + 1, m + 1);
-    let mut h = vec![0.0; rows.len() + 1];
-    for (r, (c, rhs)) in rows.iter().enumerate() {
-        for k in 0..m {
-            g[(r, k)] = c[k];
-        }
-        g[(r, m)] = 1.0;
-        h[r] = *rhs;
-    }
-    g[(rows.len(), m)] = 1.0;
-    h[rows.len()] = 1.0;
-    let mut obj = vec![0.0; m + 1];
-    obj[m] = 1.0;
-    let res = dswmpc_codegen::lp::maximize(&obj, &g, &h, None);
-    if res.status == dswmpc_codegen::lp::LpStatus::Optimal {
-        res.value
-    } else {
-        f64::NEG_INFINITY
-    }
-}
-
 /// Every condition of the design, re-derived here; returns the failures.
 fn independent_checks(d: &Design) -> Vec<String> {
     let spec = &d.spec;
@@ -507,17 +444,22 @@ fn independent_checks(d: &Design) -> Vec<String> {
             &[(&id(s.nu()), &sd.eu)],
         );
     }
-    // vertices of every terminal set, for the reference bound D (union over modes)
+    // vertices of every terminal set and of every reference bound R
     let xf_verts: Vec<Vec<Vec<Vec<f64>>>> = d
         .subsystems
         .iter()
         .map(|sd| sd.modes.iter().map(|md| md.xf.vertices()).collect())
         .collect();
+    let r_verts: Vec<Vec<Vec<Vec<f64>>>> = d
+        .subsystems
+        .iter()
+        .map(|sd| sd.modes.iter().map(|md| md.law.vertices()).collect())
+        .collect();
     for (i, sd) in d.subsystems.iter().enumerate() {
         for (mi, v) in xf_verts[i].iter().enumerate() {
-            if v.is_empty() {
+            if v.is_empty() || r_verts[i][mi].is_empty() {
                 f.0.push(format!(
-                    "subsystem {}, mode {}: Xf has no vertices",
+                    "subsystem {}, mode {}: Xf or R has no vertices",
                     i + 1,
                     sd.modes[mi].name
                 ));
@@ -530,8 +472,9 @@ fn independent_checks(d: &Design) -> Vec<String> {
             .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
             .fold(f64::NEG_INFINITY, f64::max)
     };
-    let h_union_xf = |j: usize, a: &[f64]| -> f64 {
-        xf_verts[j]
+    // the reference bound of j in a direction: the union over its modes' R
+    let h_union_r = |j: usize, a: &[f64]| -> f64 {
+        r_verts[j]
             .iter()
             .map(|v| h_verts(v, a))
             .fold(f64::NEG_INFINITY, f64::max)
@@ -601,67 +544,72 @@ fn independent_checks(d: &Design) -> Vec<String> {
             f.sum_inside(&at("Xf inside X^"), &md.xhat, &[(&id(n), &md.xf)]);
             f.sum_inside(&at("K Xf inside U^"), &md.uhat, &[(&k[i], &md.xf)]);
             f.sum_inside(&at("T inside Xf"), &md.xf, &[(&id(n), &md.t)]);
-            // Xf invariant for the coupled nominal system in every topology of the
-            // mode, each neighbour's terminal set being that of its mode there
-            let mut seen: Vec<Vec<(usize, usize)>> = Vec::new();
-            let mut inv = f64::INFINITY;
-            for &t in &md.topologies {
-                let cfg: Vec<(usize, usize)> = spec.topologies[t].neighbors[i]
+            f.sum_inside(&at("R inside X^"), &md.xhat, &[(&id(n), &md.law)]);
+            f.sum_inside(&at("K R inside U^"), &md.uhat, &[(&k[i], &md.law)]);
+            f.sum_inside(&at("Xf inside R"), &md.law, &[(&id(n), &md.xf)]);
+            // D_R^m in a direction: sum over the active neighbours of h_Rj(C_ij' a)
+            let hd = |active: &[usize], a: &[f64]| -> f64 {
+                active
                     .iter()
-                    .map(|&j| (j, d.subsystems[j].mode_of_topology[t]))
-                    .collect();
-                if seen.contains(&cfg) {
-                    continue;
-                }
-                for (a, b) in facets(&md.xf) {
-                    let mut lhs = h_verts(xfv, &mta(&fi, &a));
-                    for &(j, mj) in &cfg {
-                        lhs += h_verts(&xf_verts[j][mj], &mta(&gain(i, j), &a));
-                    }
-                    inv = inv.min(b - lhs);
-                }
-                seen.push(cfg);
+                    .map(|&j| h_union_r(j, &mta(&gain(i, j), a)))
+                    .sum()
+            };
+            // Xf and T invariant under the terminal law with the reference terms in D_R
+            let t_verts = md.t.vertices();
+            if t_verts.len() < n + 1 {
+                f.0.push(at(&format!("T has only {} vertices", t_verts.len())));
             }
-            f.require(|| at("Xf invariant for the coupled nominal system"), inv);
+            for (verts, set, name) in [
+                (xfv, &md.xf, "Xf invariant under the terminal law"),
+                (&t_verts, &md.t, "T invariant under the terminal law"),
+            ] {
+                let inv = facets(set)
+                    .iter()
+                    .map(|(a, b)| b - h_verts(verts, &mta(&fi, a)) - hd(&md.active, a))
+                    .fold(f64::INFINITY, f64::min);
+                f.require(|| at(name), inv);
+            }
             let origin = facets(&md.t)
                 .iter()
                 .map(|(_, b)| *b)
                 .fold(f64::INFINITY, f64::min);
             f.require(|| at("origin interior of T"), origin - 1e-9 - TOL);
-            // T control invariant at its vertices, against the reference bound
-            // D = sum_{j active} (A_ij + B_ij K_j) conv(union of Xf_j)
-            let coupled: Vec<DMatrix<f64>> = md.active.iter().map(|&j| gain(i, j)).collect();
-            let target: Vec<(Vec<f64>, f64)> = facets(&md.t)
-                .into_iter()
-                .map(|(a, b)| {
-                    let hd: f64 = md
-                        .active
-                        .iter()
-                        .zip(&coupled)
-                        .map(|(&j, cj)| h_union_xf(j, &mta(cj, &a)))
-                        .sum();
-                    (a, b - hd)
-                })
-                .collect();
-            let verts = md.t.vertices();
-            if verts.len() < n + 1 {
-                f.0.push(at(&format!("T has only {} vertices", verts.len())));
+            // from T of this mode, the terminal law of each successor mode stays in
+            // its R for l < d and is in its T at l = d (simulated on the vertices:
+            // the reachable set at step l is F^l T + sum_{l'<l} F^(l-1-l') D)
+            for &(from, to) in &sd.transitions {
+                if from != mi {
+                    continue;
+                }
+                let mt = &sd.modes[to];
+                let mut margin = f64::INFINITY;
+                let mut pw = vec![id(n)];
+                for l in 1..=spec.dwell_time {
+                    let next = &fi * &pw[l - 1];
+                    pw.push(next);
+                    let target = if l < spec.dwell_time { &mt.law } else { &mt.t };
+                    for (a, b) in facets(target) {
+                        let mut lhs = h_verts(&t_verts, &mta(&pw[l], &a));
+                        for lp in 0..l {
+                            lhs += hd(&mt.active, &mta(&pw[l - 1 - lp], &a));
+                        }
+                        margin = margin.min(b - lhs);
+                    }
+                }
+                f.require(
+                    || at(&format!("T reaches T of mode {} in d steps", mt.name)),
+                    margin,
+                );
             }
-            let slack = verts
-                .iter()
-                .map(|v| steer_slack(&s.a, &s.b, v, &target, &md.uhat))
-                .fold(f64::INFINITY, f64::min);
-            f.require(
-                || at("T control invariant with the reference bound D"),
-                slack,
-            );
         }
     }
-    // every condition was evaluated: 5 per subsystem, 2 per topology, 13 per mode
+    // every condition was evaluated: 5 per subsystem, 2 per topology, 16 per
+    // mode, 1 per local transition
     let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
+    let transitions: usize = d.subsystems.iter().map(|s| s.transitions.len()).sum();
     assert_eq!(
         f.1,
-        5 * m + 2 * spec.topologies.len() + 13 * modes,
+        5 * m + 2 * spec.topologies.len() + 16 * modes + transitions,
         "conditions evaluated"
     );
     f.0
@@ -714,7 +662,7 @@ fn independent_checks_catch_corruptions() {
     bad.subsystems[1].p *= 0.3;
     let fails = independent_checks(&bad);
     assert!(fails.iter().any(|s| s.contains("F'PF")), "{fails:?}");
-    // almost no input left: the vertices of T cannot be steered back into T
+    // almost no input left: the terminal law leaves U^ on the reference bound
     let mut bad = d.clone();
     let m = &mut bad.subsystems[0].modes[2];
     m.uhat = m.uhat.scale(0.01);
@@ -722,7 +670,18 @@ fn independent_checks_catch_corruptions() {
     assert!(
         fails
             .iter()
-            .any(|s| s.contains("mode {4}") && s.contains("T control invariant")),
+            .any(|s| s.contains("mode {4}") && s.contains("K R inside U^")),
+        "{fails:?}"
+    );
+    // a successor's T shrunk: the old mode's T no longer reaches it in d steps
+    let mut bad = d.clone();
+    let m = &mut bad.subsystems[0].modes[1];
+    m.t = m.t.scale(0.3);
+    let fails = independent_checks(&bad);
+    assert!(
+        fails.iter().any(
+            |s| s.contains("subsystem 1, mode {2}:") && s.contains("T reaches T of mode {2,3}")
+        ),
         "{fails:?}"
     );
     // a terminal set shrunk far below the neighbours' terms: no longer invariant for
@@ -735,7 +694,7 @@ fn independent_checks_catch_corruptions() {
     assert!(
         fails
             .iter()
-            .any(|s| s.contains("subsystem 3, mode {4}: Xf invariant")),
+            .any(|s| s.contains("subsystem 3, mode {4}: Xf invariant under the terminal law")),
         "{fails:?}"
     );
     // a shrunk disturbance set no longer covers the coupling
@@ -878,18 +837,86 @@ fn verify_catches_a_grown_consistency_set() {
 }
 
 #[test]
-fn verify_catches_a_switch_rci_set_without_inputs() {
-    // beyond the list above: U^ shrunk to 1 % leaves the vertices of T unsteerable
+fn verify_catches_a_reference_bound_without_inputs() {
+    // U^ shrunk to 1 %: the terminal law on R leaves U^
+    assert_caught("U^ * 0.01", Some(0), Some("{4}"), &["K R inside U^"], |d| {
+        let m = &mut d.subsystems[0].modes[2];
+        m.uhat = m.uhat.scale(0.01);
+    });
+}
+
+#[test]
+fn verify_catches_a_switch_set_that_cannot_reach_its_successor() {
+    // T of mode {2,3} of S1 shrunk: from T of {2} (its predecessor in the mode
+    // graph) the terminal law of {2,3} no longer gets there within d steps
     assert_caught(
-        "U^ * 0.01",
+        "T_{2,3} * 0.3",
         Some(0),
-        Some("{4}"),
-        &["T control invariant"],
+        Some("{2}"),
+        &["T reaches T of mode {2,3}"],
         |d| {
-            let m = &mut d.subsystems[0].modes[2];
-            m.uhat = m.uhat.scale(0.01);
+            let m = &mut d.subsystems[0].modes[1];
+            m.t = m.t.scale(0.3);
         },
     );
+}
+
+#[test]
+fn verify_catches_a_grown_reference_bound() {
+    // a neighbour's R grown: its reference terms push S1's sets out of invariance,
+    // or R itself leaves X^
+    let (d, _) = example(1);
+    let mut bad = d.clone();
+    for md in &mut bad.subsystems[1].modes {
+        md.law = md.law.scale(3.0);
+    }
+    let failed: Vec<Check> = verify(&bad).into_iter().filter(|c| !c.passed()).collect();
+    assert!(
+        failed
+            .iter()
+            .any(|c| c.subsystem == Some(1) && c.name.starts_with("R (reference bound) inside X^")),
+        "{failed:#?}"
+    );
+    assert!(
+        failed
+            .iter()
+            .any(|c| c.subsystem == Some(0) && c.name.contains("invariant under the terminal law")),
+        "{failed:#?}"
+    );
+}
+
+#[test]
+fn fig1_iterates_and_depends_on_the_dwell_time() {
+    // Example 1: Fig. 1 shrinks some mode's set below its Xf, and the sets differ
+    // between modes; a different dwell time gives different T
+    let (d, _) = example(1);
+    assert!(d.subsystems.iter().any(|s| s.rci_iterations > 1));
+    assert!(d
+        .subsystems
+        .iter()
+        .flat_map(|s| &s.modes)
+        .any(|m| m.t_shrunk_until > 0 && !m.t.contains(&m.xf)));
+    let differs = |s: &dswmpc_codegen::design::SubsystemDesign| {
+        s.modes.iter().any(|a| {
+            s.modes
+                .iter()
+                .any(|b| !a.t.contains(&b.t) || !b.t.contains(&a.t))
+        })
+    };
+    assert!(
+        d.subsystems.iter().any(differs),
+        "every mode has the same T"
+    );
+    let mut spec = example_spec(1);
+    spec.dwell_time = 1;
+    let (d1, _) = design_ok(&spec);
+    let changed = d.subsystems.iter().zip(&d1.subsystems).any(|(a, b)| {
+        a.modes
+            .iter()
+            .zip(&b.modes)
+            .any(|(x, y)| !x.t.contains(&y.t) || !y.t.contains(&x.t))
+    });
+    assert!(changed, "the dwell time shaped no set");
 }
 
 #[test]

@@ -9,6 +9,7 @@
 
 pub mod app;
 pub mod baselines;
+pub mod bound;
 pub mod bus;
 pub mod inputs;
 pub mod montecarlo;

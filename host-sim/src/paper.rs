@@ -90,6 +90,9 @@ pub struct ExampleRuns {
     pub random_signal: Option<Vec<(usize, String)>>,
     /// Per controller, in [`Kind::ALL`] order.
     pub outcomes: Vec<(Kind, Outcome)>,
+    /// The clairvoyant lower bound of the SSE on the same x0 and signal
+    /// ([`crate::bound::clairvoyant_sse`]), or why it could not be computed.
+    pub bound: Result<f64, String>,
 }
 
 impl ExampleRuns {
@@ -175,11 +178,14 @@ fn run_example(number: usize, p: &Prepared, o: &TablesOptions) -> ExampleRuns {
             .map(|(t, top)| (t, p.spec.topologies[top].name.clone()))
             .collect()
     });
+    let bound = crate::bound::clairvoyant_sse(&p.spec, &p.signal, &p.x0, STEPS)
+        .map_err(|e| format!("the bound's QP failed ({e:?})"));
     ExampleRuns {
         number,
         spec_name: p.spec.name.clone(),
         random_signal,
         outcomes,
+        bound,
     }
 }
 
@@ -321,7 +327,18 @@ fn table3(runs: &[ExampleRuns], notes: &mut Footnotes) -> String {
         let mut cells = vec![method_name(kind).to_string()];
         for r in runs {
             cells.push(match r.outcome(kind) {
-                Some(Outcome::Ran(sum)) => ours_cell(sum),
+                Some(Outcome::Ran(sum)) if sum.startup == "local" => format!(
+                    "cannot start [{}]",
+                    notes.mark(
+                        kind,
+                        r.number,
+                        &format!(
+                            "no start-up plan exists from the spec's x0 (it lies outside the set the method can start from); with each node starting alone the run had {} fallbacks, {} violations and SSE {:.4}",
+                            sum.fallbacks, sum.violations, sum.sse.total
+                        )
+                    )
+                ),
+                Some(Outcome::Ran(sum)) => ours_cell(sum, r.bound.as_ref().ok().copied()),
                 Some(Outcome::Unavailable(e)) => {
                     format!("- [{}]", notes.mark(kind, r.number, e))
                 }
@@ -337,19 +354,32 @@ fn table3(runs: &[ExampleRuns], notes: &mut Footnotes) -> String {
         }
         s.push_str(&row(&cells));
     }
+    let mut cells = vec!["clairvoyant bound".to_string()];
+    for r in runs {
+        cells.push(match &r.bound {
+            Ok(b) => format!("{b:.4}"),
+            Err(e) => e.clone(),
+        });
+        cells.push("-".into());
+    }
+    s.push_str(&row(&cells));
     s
 }
 
-/// "9.0683 (0 viol., 0 fb., coordinated start)": the SSE, violations,
-/// fallbacks, and for the nodes the start-up mode.
-fn ours_cell(s: &Summary) -> String {
+/// "9.0683 (1.046 x bound; 0 viol., 0 fb., coordinated start)": the SSE, its
+/// ratio to the clairvoyant bound, violations, fallbacks, and for the nodes
+/// the start-up mode.
+fn ours_cell(s: &Summary, bound: Option<f64>) -> String {
     let start = if s.startup == "none" {
         String::new()
     } else {
         format!(", {} start", s.startup)
     };
+    let ratio = bound.filter(|b| *b > 0.0).map_or(String::new(), |b| {
+        format!("{:.3} x bound; ", s.sse.total / b)
+    });
     format!(
-        "{:.4} ({} viol., {} fb.{start})",
+        "{:.4} ({ratio}{} viol., {} fb.{start})",
         s.sse.total, s.violations, s.fallbacks
     )
 }
@@ -393,8 +423,11 @@ fn notes_text(runs: &[ExampleRuns], o: &TablesOptions, notes: &Footnotes) -> Str
         s,
         "\nviol.: subsystem-steps with a state or input outside its constraint set; fb.: steps \
          that applied a fallback instead of a fresh QP solution; start: how the nodes got their \
-         first references (coordinated: the host's start-up plan; local: each node alone, the \
-         host having found no plan from x0). CSwMPC needs no start-up. In the paper, \"-\" is \
+         first references (coordinated: the host's start-up plan; a method for which the host finds \
+         no plan from x0 reads \"cannot start\"). CSwMPC needs no start-up. Clairvoyant bound: \
+         the smallest SSE of any input sequence in U that keeps x in X, with the whole switching \
+         signal known in advance and no input cost (one QP over the run, x(0) counted); \
+         \"x bound\" is each SSE divided by it. In the paper, \"-\" is \
          CSwMPC not applicable (next topology unknown) and DeSwMPC without feasible control \
          actions."
     );

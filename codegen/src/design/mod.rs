@@ -46,10 +46,18 @@ pub struct ModeDesign {
     /// Tightened constraint sets (Eqs. 33, 34).
     pub xhat: Polytope,
     pub uhat: Polytope,
-    /// Terminal set, invariant for the coupled nominal system.
+    /// R_i, the reference bound: inside X^ with K R_i inside U^; every reference
+    /// of subsystem i lies in it (terminal states of plans, re-planned states).
+    pub law: Polytope,
+    /// Xf_i^m: maximal robust positively invariant set of mode m under the
+    /// terminal law, the neighbours' references bounded by their R_j.
     pub xf: Polytope,
-    /// Switch-RCI terminal set (paper Fig. 1 started from Xf), Eq. 35g.
+    /// Iterations the invariant-set recursion of Xf took.
+    pub xf_iterations: usize,
+    /// Switch-robust terminal set (paper Fig. 1 started from Xf), Eq. 35g.
     pub t: Polytope,
+    /// The last Fig. 1 iteration that shrank this mode's set (0: T = Xf).
+    pub t_shrunk_until: usize,
 }
 
 /// Everything designed for one subsystem.
@@ -64,11 +72,10 @@ pub struct SubsystemDesign {
     pub mode_of_topology: Vec<usize>,
     /// Allowed local mode transitions (from, to).
     pub transitions: Vec<(usize, usize)>,
-    /// Iterations the switch-RCI algorithm took.
+    /// Iterations the switch-RCI algorithm (Fig. 1) took.
     pub rci_iterations: usize,
-    /// The chains R_0 = T_j, R_{k+1} = Pre_j(R_k) used for each transition (m, j),
-    /// so the checks can verify T_m inside Pre_j^d(T_j) step by step.
-    pub reach_chains: Vec<((usize, usize), Vec<Polytope>)>,
+    /// rho of the reference bound R_i = rho (X^_i intersected with {K_i x in U^_i}).
+    pub reference_scale: f64,
 }
 
 /// The design of the whole plant.
@@ -92,6 +99,8 @@ pub trait Progress {
     fn step(&self, name: &str, total: u64);
     fn tick(&self);
     fn done(&self);
+    /// A line about the step in progress (what was just finished, with sizes and times).
+    fn note(&self, _line: &str) {}
 }
 
 pub struct NoProgress;
@@ -146,11 +155,7 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
     let local = modes::local_modes(spec);
     let (e, eu) = deviation::choose_deviation_sets(spec, &g, &local)?;
     let tubes = tube::design_tubes(spec, &g, &local, &e, &eu, progress)?;
-    let mut subsystems = terminal::design_terminal(spec, &g, &local, &e, &eu, tubes, progress)?;
-    for (i, s) in subsystems.iter_mut().enumerate() {
-        s.k = g.k[i].clone();
-        s.p = g.p[i].clone();
-    }
+    let subsystems = terminal::design_terminal(spec, &g, &local, &e, &eu, tubes, progress)?;
     let centralized = baselines::centralized(spec, &g, progress);
     let decentralized = baselines::decentralized(spec, &g, &local, progress);
     let mut d = Design {

@@ -1,17 +1,34 @@
-//! Terminal sets Xf_i^m (invariant for the coupled nominal system under K) and the
-//! switch-RCI terminal sets T_i^m of Eq. 35g, by the algorithm of the paper's
-//! Fig. 1 started from Omega^0 = Xf (Section 5).
+//! Terminal sets Xf_i^m and the switch-robust terminal sets T_i^m of Eq. 35g,
+//! per subsystem and local mode, by the paper's Fig. 1 started from
+//! Omega^0 = Xf^m (Section 5).
 //!
-//! Xf_i = theta_i Z_i: since Z_i is RPI for F_ii and W_i, and W_i covers
-//! (A_ij + B_ij K_j) Z_j (Z_j inside E_j, K_j Z_j inside E_j^u), the invariance
-//! condition F_ii Xf_i + sum_j (A_ij + B_ij K_j) Xf_j inside Xf_i is linear in
-//! theta: an LP, which also keeps Xf_i inside X^_i and K_i Xf_i inside U^_i.
+//! Everything here runs the *terminal law* u = K_i x of the nominal subsystem
+//! (Eq. 32) with the neighbours' reference terms as a bounded input:
 //!
-//! In the nominal model of subsystem i (Eq. 32) the neighbours' references enter
-//! as known inputs. After N steps every reference is the terminal state of an
-//! earlier plan, so it lies in the neighbour's terminal set; the predecessor
-//! operator treats these terms as a bounded disturbance
-//! D_i^m = sum_{j in N_i^m} (A_ij + B_ij K_j) conv(union of Xf_j).
+//! - R_i = X^_i intersected with {x : K_i x in U^_i}: where the terminal law keeps
+//!   the tightened constraints (35f).
+//! - D_i^m = sum_{j in N_i^m} (A_ij + B_ij K_j) R_j: the reference terms of mode m
+//!   when every neighbour's reference lies in its R_j. A reference entry is
+//!   either the terminal state of an earlier plan (inside T_j, inside R_j) or,
+//!   right after a topology switch, a state of the re-planned coupled
+//!   terminal-law trajectory, which stays in R_j by the induction of
+//!   docs/notes.md ("Recursive feasibility"; that note also says which part of
+//!   the re-plan the kernel runs today).
+//! - Pre_m(S) = {x in R_i : F_ii x + D_i^m inside S}, F_ii = A_ii + B_ii K_i: a
+//!   preimage under F_ii of S tightened by the support of D (no projection).
+//! - Xf_i^m: the maximal robust positively invariant set of mode m inside R_i
+//!   (Omega <- Omega intersected with Pre_m(Omega) until it stops changing). It
+//!   is mode m's own terminal region and need not be invariant in other modes.
+//! - T_i^m by Fig. 1: Omega_m <- Omega_m intersected with Pre_m(Omega_m) and with
+//!   Pre_{m'}^d(Omega_{m'}) for every local transition (m, m'). Pre^d keeps every
+//!   intermediate state in R_i, so from T_i^m the terminal law of the new mode
+//!   reaches T_i^{m'} within the dwell time d while keeping X^ and U^.
+//!
+//! Why the terminal law and not "some u": the shifted candidate's last input is
+//! u~(t+N) + (something in dU) with u~(t+N) = K x^(N|t) (the reference
+//! convention), and the re-plan at a switch that these sets certify is the
+//! coupled terminal-law trajectory; both run u = K x. `verify` checks exactly
+//! these conditions by LPs on the emitted sets.
 
 use super::gains::Gains;
 use super::modes::{mode_name, LocalModes};
@@ -22,6 +39,7 @@ use crate::lp::{maximize, LpStatus};
 use crate::poly::{fourier_motzkin, Polytope};
 use crate::spec::Spec;
 use nalgebra::{DMatrix, DVector};
+use std::time::Instant;
 
 /// Tolerance of the switch-RCI fixed point: Omega^(k+1) (inside Omega^k by
 /// construction) is taken as equal to Omega^k when Omega^k sticks out of it by
@@ -48,119 +66,6 @@ pub fn coupled_gain(spec: &Spec, g: &Gains, i: usize, j: usize) -> DMatrix<f64> 
         Some(c) => &c.a + &c.b * &g.k[j],
         None => DMatrix::zeros(spec.subsystems[i].nx(), spec.subsystems[j].nx()),
     }
-}
-
-fn terminal_scalings(
-    spec: &Spec,
-    g: &Gains,
-    local: &LocalModes,
-    tubes: &[Vec<Tube>],
-) -> Result<Vec<Vec<f64>>, DesignError> {
-    let m = spec.subsystems.len();
-    let mut var = Vec::new();
-    let mut nv = 0;
-    for t in tubes {
-        var.push((nv..nv + t.len()).collect::<Vec<_>>());
-        nv += t.len();
-    }
-    let sz: Vec<Vec<Support>> = tubes
-        .iter()
-        .map(|t| t.iter().map(|x| Support::new(&x.z)).collect())
-        .collect();
-    let tom: Vec<Vec<usize>> = (0..m)
-        .map(|i| tube_of_mode(spec, local, &tubes[i], i))
-        .collect();
-    let mut rows: Vec<Vec<f64>> = Vec::new();
-    let mut rhs = Vec::new();
-    // each "configuration" gives, per subsystem, its tube and the neighbours in force
-    let configs: Vec<Vec<(usize, Vec<usize>)>> = if spec.next_known {
-        (0..spec.topologies.len())
-            .map(|t| {
-                (0..m)
-                    .map(|i| {
-                        (
-                            tom[i][local.of_topology[i][t]],
-                            spec.topologies[t].neighbors[i].clone(),
-                        )
-                    })
-                    .collect()
-            })
-            .collect()
-    } else {
-        // one tube per subsystem; supports are >= 0, so all possible neighbours dominate
-        vec![(0..m)
-            .map(|i| (0, spec.possible_neighbors[i].clone()))
-            .collect()]
-    };
-    for cfg in &configs {
-        for i in 0..m {
-            let (ti, ref nbrs) = cfg[i];
-            let s = &spec.subsystems[i];
-            let f = &s.a + &s.b * &g.k[i];
-            let z = tubes[i][ti].z.normalized();
-            for r in 0..z.len() {
-                let a = z.row(r);
-                let mut row = vec![0.0; nv];
-                row[var[i][ti]] += sz[i][ti].eval(&mt_a(&f, &a)) - z.h[r];
-                for &j in nbrs {
-                    let tj = cfg[j].0;
-                    row[var[j][tj]] += sz[j][tj].eval(&mt_a(&coupled_gain(spec, g, i, j), &a));
-                }
-                rows.push(row);
-                rhs.push(0.0);
-            }
-        }
-    }
-    for i in 0..m {
-        for (ti, t) in tubes[i].iter().enumerate() {
-            let v = var[i][ti];
-            for (set, dir) in [(&t.xhat, None), (&t.uhat, Some(&g.k[i]))] {
-                let sn = set.normalized();
-                for r in 0..sn.len() {
-                    let a = match dir {
-                        None => sn.row(r),
-                        Some(k) => mt_a(k, &sn.row(r)),
-                    };
-                    let mut row = vec![0.0; nv];
-                    row[v] = sz[i][ti].eval(&a);
-                    rows.push(row);
-                    rhs.push(sn.h[r]);
-                }
-            }
-            let mut row = vec![0.0; nv];
-            row[v] = -1.0;
-            rows.push(row);
-            rhs.push(0.0);
-            let mut row = vec![0.0; nv];
-            row[v] = 1.0;
-            rows.push(row);
-            rhs.push(1e3);
-        }
-    }
-    let a = DMatrix::from_fn(rows.len(), nv, |r, c| rows[r][c]);
-    let res = maximize(&vec![1.0; nv], &a, &rhs, None);
-    if res.status != LpStatus::Optimal {
-        return Err(DesignError::at(
-            None,
-            None,
-            "Xf",
-            format!("the terminal-set LP failed ({:?})", res.status),
-        ));
-    }
-    let mut out = Vec::new();
-    for i in 0..m {
-        let th: Vec<f64> = var[i].iter().map(|&v| res.x[v]).collect();
-        if let Some(k) = th.iter().position(|&t| t <= 1e-6) {
-            return Err(DesignError::at(
-                Some(i),
-                Some(&format!("covering neighbours {}", mode_name(&tubes[i][k].cover))),
-                "Xf",
-                "no positive scaling of Z is invariant for the coupled nominal system inside X^, U^",
-            ));
-        }
-        out.push(th);
-    }
-    Ok(out)
 }
 
 /// Pre_m(S) = {x in X^ : exists u in U^, A x + B u + D inside S} (D by its support).
@@ -192,6 +97,137 @@ pub fn pre(
     fourier_motzkin(&Polytope::new(hm, h), n)
 }
 
+/// R_i = X^_i intersected with {x : K_i x in U^_i}.
+pub fn law_set(t: &Tube, k: &DMatrix<f64>) -> Polytope {
+    t.xhat.intersect(&t.uhat.preimage(k)).minimal()
+}
+
+/// Pre(S) = {x in R : F x + D inside S}, D given by its support `hd`.
+pub fn law_pre(
+    f: &DMatrix<f64>,
+    s: &Polytope,
+    hd: &dyn Fn(&[f64]) -> f64,
+    r: &Polytope,
+) -> Polytope {
+    s.normalized()
+        .tighten(hd)
+        .preimage(f)
+        .intersect(r)
+        .minimal()
+}
+
+/// The subsystem-local data of the terminal-law operators of subsystem i.
+struct LawOps<'a> {
+    f: DMatrix<f64>,
+    r: Polytope,
+    /// Per local mode: (A_ij + B_ij K_j) of each active neighbour j.
+    gains_to: Vec<Vec<(usize, DMatrix<f64>)>>,
+    /// Supports of every subsystem's R_j.
+    sr: &'a [Support],
+}
+
+impl LawOps<'_> {
+    fn hd(&self, mode: usize, a: &[f64]) -> f64 {
+        self.gains_to[mode]
+            .iter()
+            .map(|(j, mj)| self.sr[*j].eval(&mt_a(mj, a)))
+            .sum()
+    }
+    fn pre(&self, mode: usize, s: &Polytope) -> Polytope {
+        law_pre(&self.f, s, &|a: &[f64]| self.hd(mode, a), &self.r)
+    }
+    /// Pre_mode^steps(s).
+    fn pre_n(&self, mode: usize, s: &Polytope, steps: usize) -> Polytope {
+        let mut r = s.clone();
+        for _ in 0..steps {
+            r = self.pre(mode, &r);
+        }
+        r
+    }
+}
+
+fn with_iteration(e: DesignError, what: &str, k: usize) -> DesignError {
+    match e {
+        DesignError::Infeasible {
+            subsystem,
+            mode,
+            set,
+            message,
+        } => DesignError::Infeasible {
+            subsystem,
+            mode,
+            set,
+            message: format!("{what} iteration {k}: {message}"),
+        },
+        other => other,
+    }
+}
+
+/// Margins of the small-gain LP of [`reference_scalings`] that the design tries.
+const SMALL_GAIN_MARGINS: [f64; 4] = [0.15, 0.35, 0.55, 0.75];
+
+/// Per-subsystem scalings rho_i of the reference bound R_i = rho_i R_i^1
+/// (R_i^1 = X^_i intersected with {x : K_i x in U^_i}) such that the minimal
+/// robust invariant set of F_ii under the reference terms of every possible
+/// neighbour, sum_k F_ii^k sum_j (A_ij + B_ij K_j) R_j, lies in (1 - margin) R_i.
+/// Supports scale linearly, so this is an LP in rho (maximize sum rho, rho <= 1);
+/// it is only a heuristic for where Xf can exist: the invariant-set recursion
+/// decides, and `verify` checks the result.
+fn reference_scalings(spec: &Spec, g: &Gains, full: &[Polytope], margin: f64) -> Option<Vec<f64>> {
+    let m = spec.subsystems.len();
+    let sup: Vec<Support> = full.iter().map(Support::new).collect();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    for i in 0..m {
+        let s = &spec.subsystems[i];
+        let f = &s.a + &s.b * &g.k[i];
+        let r = full[i].normalized();
+        let gains: Vec<(usize, DMatrix<f64>)> = spec.possible_neighbors[i]
+            .iter()
+            .map(|&j| (j, coupled_gain(spec, g, i, j)))
+            .collect();
+        for row in 0..r.len() {
+            let mut a = r.row(row);
+            let mut coef = vec![0.0; m];
+            // sum_k h_D((F^k)' a) until the terms vanish (F_ii is Schur)
+            for _ in 0..200 {
+                let mut term = 0.0;
+                for (j, c) in &gains {
+                    let v = sup[*j].eval(&mt_a(c, &a));
+                    coef[*j] += v;
+                    term += v.abs();
+                }
+                a = mt_a(&f, &a);
+                if term < 1e-12 {
+                    break;
+                }
+            }
+            coef[i] -= (1.0 - margin) * r.h[row];
+            rows.push(coef);
+        }
+    }
+    for i in 0..m {
+        let mut up = vec![0.0; m];
+        up[i] = 1.0;
+        rows.push(up.clone());
+        let mut low = vec![0.0; m];
+        low[i] = -1.0;
+        rows.push(low);
+    }
+    let nrows = rows.len();
+    let mut rhs = vec![0.0; nrows - 2 * m];
+    for _ in 0..m {
+        rhs.push(1.0);
+        rhs.push(-1e-3);
+    }
+    let a = DMatrix::from_fn(nrows, m, |r, c| rows[r][c]);
+    let res = maximize(&vec![1.0; m], &a, &rhs, None);
+    (res.status == LpStatus::Optimal).then(|| res.x.iter().map(|v| v.clamp(1e-3, 1.0)).collect())
+}
+
+/// Design Xf and T for each candidate reference bound (R_i^1 itself, and the
+/// small-gain scalings for a few margins) and keep the one whose terminal sets
+/// are largest: the sum over subsystems and modes of the Chebyshev radius of T
+/// relative to that of R_i^1.
 pub fn design_terminal(
     spec: &Spec,
     g: &Gains,
@@ -202,118 +238,194 @@ pub fn design_terminal(
     progress: &dyn Progress,
 ) -> Result<Vec<SubsystemDesign>, DesignError> {
     let m = spec.subsystems.len();
-    let theta = terminal_scalings(spec, g, local, &tubes)?;
-    let xf: Vec<Vec<Polytope>> = (0..m)
-        .map(|i| {
-            tubes[i]
+    let full: Vec<Vec<Polytope>> = (0..m)
+        .map(|i| tubes[i].iter().map(|t| law_set(t, &g.k[i])).collect())
+        .collect();
+    let radius = |p: &Polytope| p.chebyshev().map_or(0.0, |(_, r)| r);
+    let full_r: Vec<f64> = full.iter().map(|v| radius(&v[0]).max(1e-12)).collect();
+    let firsts: Vec<Polytope> = full.iter().map(|v| v[0].clone()).collect();
+    let mut candidates = vec![vec![1.0; m]];
+    for margin in SMALL_GAIN_MARGINS {
+        if let Some(rho) = reference_scalings(spec, g, &firsts, margin) {
+            if !candidates
                 .iter()
-                .zip(&theta[i])
-                .map(|(t, th)| t.z.scale(*th).minimal())
-                .collect()
+                .any(|c| c.iter().zip(&rho).all(|(a, b)| (a - b).abs() < 1e-6))
+            {
+                candidates.push(rho);
+            }
+        }
+    }
+    progress.step(
+        "terminal sets Xf and switch-robust sets T (Fig. 1)",
+        candidates.len() as u64,
+    );
+    let mut best: Option<(Vec<f64>, f64, Vec<SubsystemDesign>)> = None;
+    let mut last_err = None;
+    for rho in candidates {
+        let r_sets: Vec<Vec<Polytope>> = full
+            .iter()
+            .zip(&rho)
+            .map(|(v, r)| v.iter().map(|p| p.scale(*r)).collect())
+            .collect();
+        match terminal_with(spec, g, local, e, eu, &tubes, r_sets, progress) {
+            Ok(subs) => {
+                let score: f64 = subs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, sd)| {
+                        sd.modes
+                            .iter()
+                            .map(|md| radius(&md.t) / full_r[i])
+                            .sum::<f64>()
+                    })
+                    .sum();
+                progress.note(&format!(
+                    "reference bound rho = {rho:.3?}: terminal-set score {score:.4}"
+                ));
+                if best.as_ref().is_none_or(|b| score > b.1) {
+                    best = Some((rho, score, subs));
+                }
+            }
+            Err(err) => {
+                progress.note(&format!("reference bound rho = {rho:.3?}: {err}"));
+                last_err = Some(err);
+            }
+        }
+        progress.tick();
+    }
+    progress.done();
+    match best {
+        Some((rho, _, mut subs)) => {
+            for (sd, r) in subs.iter_mut().zip(rho) {
+                sd.reference_scale = r;
+            }
+            Ok(subs)
+        }
+        None => Err(last_err
+            .unwrap_or_else(|| DesignError::at(None, None, "T", "no reference bound tried"))),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::needless_range_loop)]
+fn terminal_with(
+    spec: &Spec,
+    g: &Gains,
+    local: &LocalModes,
+    e: &[Polytope],
+    eu: &[Polytope],
+    tubes: &[Vec<Tube>],
+    r_sets: Vec<Vec<Polytope>>,
+    progress: &dyn Progress,
+) -> Result<Vec<SubsystemDesign>, DesignError> {
+    let m = spec.subsystems.len();
+    let d = spec.dwell_time;
+    let cap = spec.design.rci_max_iterations;
+    let sr: Vec<Support> = r_sets
+        .iter()
+        .map(|v| {
+            let mut p = v[0].clone();
+            for q in &v[1..] {
+                // conv of the union is what the support needs; its box is a sound cover
+                let (lo, hi) = q.bounding_box();
+                let (lo0, hi0) = p.bounding_box();
+                let lo: Vec<f64> = lo.iter().zip(&lo0).map(|(a, b)| a.min(*b)).collect();
+                let hi: Vec<f64> = hi.iter().zip(&hi0).map(|(a, b)| a.max(*b)).collect();
+                p = Polytope::from_box(&lo, &hi);
+            }
+            Support::new(&p)
         })
         .collect();
-    // supports of every terminal set of every subsystem, for the reference bound D
-    let sxf: Vec<Vec<Support>> = xf
-        .iter()
-        .map(|v| v.iter().map(Support::new).collect())
-        .collect();
-    let d = spec.dwell_time;
-    progress.step("switch-RCI terminal sets (Fig. 1)", m as u64);
     let mut out = Vec::new();
     for i in 0..m {
+        let started = Instant::now();
         let s = &spec.subsystems[i];
         let tom = tube_of_mode(spec, local, &tubes[i], i);
         let nmodes = local.sets[i].len();
         let names: Vec<String> = local.sets[i].iter().map(|n| mode_name(n)).collect();
-        let gains_to: Vec<Vec<DMatrix<f64>>> = local.sets[i]
-            .iter()
-            .map(|n| n.iter().map(|&j| coupled_gain(spec, g, i, j)).collect())
+        let ops: Vec<LawOps> = (0..tubes[i].len())
+            .map(|ti| LawOps {
+                f: &s.a + &s.b * &g.k[i],
+                r: r_sets[i][ti].clone(),
+                gains_to: local.sets[i]
+                    .iter()
+                    .map(|n| {
+                        n.iter()
+                            .map(|&j| (j, coupled_gain(spec, g, i, j)))
+                            .collect()
+                    })
+                    .collect(),
+                sr: &sr,
+            })
             .collect();
-        let hd = |mode: usize, a: &[f64]| -> f64 {
-            local.sets[i][mode]
-                .iter()
-                .zip(&gains_to[mode])
-                .map(|(&j, mj)| {
-                    let aj = mt_a(mj, a);
-                    sxf[j]
-                        .iter()
-                        .map(|sp| sp.eval(&aj))
-                        .fold(f64::NEG_INFINITY, f64::max)
-                })
-                .sum()
-        };
-        let pre_mode = |mode: usize, set: &Polytope| -> Polytope {
-            let t = &tubes[i][tom[mode]];
-            pre(&s.a, &s.b, set, &|a: &[f64]| hd(mode, a), &t.xhat, &t.uhat)
-        };
-        let mut omega: Vec<Polytope> = (0..nmodes).map(|k| xf[i][tom[k]].clone()).collect();
+        let op = |k: usize| &ops[tom[k]];
+        // Xf^m: the maximal robust positively invariant set of mode m inside R_i
+        let mut xf = Vec::new();
+        let mut xf_iterations = Vec::new();
+        for k in 0..nmodes {
+            let mut omega = op(k).r.clone();
+            let mut it = 0;
+            loop {
+                it += 1;
+                if it > cap {
+                    return Err(DesignError::at(
+                        Some(i),
+                        Some(&names[k]),
+                        "Xf",
+                        format!("the invariant-set iteration did not converge in {cap} iterations (design.rci_max_iterations)"),
+                    ));
+                }
+                let next = omega.intersect(&op(k).pre(k, &omega)).minimal();
+                check_interior(&next, i, &names[k], "Xf")
+                    .map_err(|e| with_iteration(e, "invariant-set", it))?;
+                let same = next.containment_margin(&omega) >= -RCI_TOL;
+                omega = next;
+                if same {
+                    break;
+                }
+            }
+            xf.push(omega);
+            xf_iterations.push(it);
+        }
+        // T^m by Fig. 1, started from Omega^0 = Xf^m
+        let mut omega = xf.clone();
+        let mut last_change = vec![0usize; nmodes];
         let mut iterations = 0;
-        let mut converged = false;
-        while iterations < spec.design.rci_max_iterations {
+        loop {
             iterations += 1;
-            let reach: Vec<Polytope> = (0..nmodes)
-                .map(|j| {
-                    let mut r = omega[j].clone();
-                    for _ in 0..d {
-                        r = pre_mode(j, &r);
-                    }
-                    r
-                })
-                .collect();
+            if iterations > cap {
+                return Err(DesignError::at(
+                    Some(i),
+                    None,
+                    "T",
+                    format!("the switch-RCI algorithm did not converge in {cap} iterations (design.rci_max_iterations)"),
+                ));
+            }
+            let reach: Vec<Polytope> = (0..nmodes).map(|j| op(j).pre_n(j, &omega[j], d)).collect();
             let mut next = Vec::new();
             for k in 0..nmodes {
-                let mut set = omega[k].intersect(&pre_mode(k, &omega[k]));
+                let mut set = omega[k].intersect(&op(k).pre(k, &omega[k]));
                 for &(from, to) in &local.transitions[i] {
                     if from == k {
                         set = set.intersect(&reach[to]);
                     }
                 }
                 let set = set.minimal();
-                check_interior(&set, i, &names[k], "T").map_err(|e| match e {
-                    DesignError::Infeasible {
-                        subsystem,
-                        mode,
-                        set,
-                        message,
-                    } => DesignError::Infeasible {
-                        subsystem,
-                        mode,
-                        set,
-                        message: format!("switch-RCI iteration {iterations}: {message}"),
-                    },
-                    other => other,
-                })?;
+                check_interior(&set, i, &names[k], "T")
+                    .map_err(|e| with_iteration(e, "switch-RCI", iterations))?;
                 next.push(set);
             }
-            let same = (0..nmodes).all(|k| next[k].containment_margin(&omega[k]) >= -RCI_TOL);
+            let mut same = true;
+            for k in 0..nmodes {
+                if next[k].containment_margin(&omega[k]) < -RCI_TOL {
+                    same = false;
+                    last_change[k] = iterations;
+                }
+            }
             omega = next;
             if same {
-                converged = true;
                 break;
             }
-        }
-        if !converged {
-            return Err(DesignError::at(
-                Some(i),
-                None,
-                "T",
-                format!("the switch-RCI algorithm did not converge in {} iterations (design.rci_max_iterations)", spec.design.rci_max_iterations),
-            ));
-        }
-        // the chains that certify T_k inside Pre_j^d(T_j) for each transition (k, j)
-        // (one chain per target mode, shared by every transition into it)
-        let mut by_target: Vec<Option<Vec<Polytope>>> = vec![None; nmodes];
-        let mut reach_chains = Vec::new();
-        for &(from, to) in &local.transitions[i] {
-            let chain = by_target[to].get_or_insert_with(|| {
-                let mut chain = vec![omega[to].clone()];
-                for _ in 0..d {
-                    let next = pre_mode(to, chain.last().unwrap_or(&omega[to]));
-                    chain.push(next);
-                }
-                chain
-            });
-            reach_chains.push(((from, to), chain.clone()));
         }
         let modes = (0..nmodes)
             .map(|k| {
@@ -333,8 +445,11 @@ pub fn design_terminal(
                     du: t.du.clone(),
                     xhat: t.xhat.clone(),
                     uhat: t.uhat.clone(),
-                    xf: xf[i][tom[k]].clone(),
+                    law: op(k).r.clone(),
+                    xf: xf[k].clone(),
+                    xf_iterations: xf_iterations[k],
                     t: omega[k].clone(),
+                    t_shrunk_until: last_change[k],
                 }
             })
             .collect();
@@ -347,10 +462,15 @@ pub fn design_terminal(
             mode_of_topology: local.of_topology[i].clone(),
             transitions: local.transitions[i].clone(),
             rci_iterations: iterations,
-            reach_chains,
+            reference_scale: 1.0,
         });
-        progress.tick();
+        progress.note(&format!(
+            "subsystem {}: Xf in {:?} iterations, T in {} (Fig. 1), {:.2} s",
+            i + 1,
+            xf_iterations,
+            iterations,
+            started.elapsed().as_secs_f64()
+        ));
     }
-    progress.done();
     Ok(out)
 }

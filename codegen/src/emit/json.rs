@@ -82,6 +82,8 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
                     "active_neighbors": one_based(&m.active),
                     "W": set(&m.w), "Z": set(&m.z), "dE": set(&m.de), "dU": set(&m.du),
                     "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
+                    "R": set(&m.law), "xf_iterations": m.xf_iterations,
+                    "t_last_shrink": m.t_shrunk_until,
                     "rpi_terms": m.z_terms, "rpi_alpha": m.z_alpha,
                 })
             })
@@ -103,6 +105,7 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
             "mode_transitions": trans,
             "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
             "switch_rci_iterations": sd.rci_iterations,
+            "reference_scale": sd.reference_scale,
             "qp_iteration_bound": d.iteration_bounds.get(i).map(|b| json!({
                 "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
                 "method": "sampled: kernel QP on random states and references over every mode and dwell time, f64 and f32; bound = 2 max_seen + 5",

@@ -57,23 +57,24 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
         let _ = writeln!(w, "K = {}, P = {}.\n", mat(&sd.k), mat(&sd.p));
         let _ = writeln!(
             w,
-            "E: {} facets, Chebyshev radius {}; Eu: {} facets, radius {}. Switch-RCI iterations: {}.\n",
+            "E: {} facets, Chebyshev radius {}; Eu: {} facets, radius {}. Reference bound R = {:.3} (X^ intersected with {{x : K x in U^}}). Switch-RCI iterations (Fig. 1): {}.\n",
             sd.e.len(),
             radius(&sd.e),
             sd.eu.len(),
             radius(&sd.eu),
+            sd.reference_scale,
             sd.rci_iterations
         );
         let _ = writeln!(
             w,
-            "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | Xf | T |"
+            "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | R | Xf (iterations) | T (last Fig. 1 shrink) |"
         );
-        let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
         for m in &sd.modes {
             let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
             let _ = writeln!(
                 w,
-                "| {} | {} | {} | {} ({}, {:.1e}) | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} ({}, {:.1e}) | {} | {} | {} | {} | {} | {} ({}) | {} ({}) |",
                 m.name,
                 m.topologies.len(),
                 cell(&m.w),
@@ -84,8 +85,11 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
                 cell(&m.du),
                 cell(&m.xhat),
                 cell(&m.uhat),
+                cell(&m.law),
                 cell(&m.xf),
-                cell(&m.t)
+                m.xf_iterations,
+                cell(&m.t),
+                m.t_shrunk_until
             );
         }
         let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
