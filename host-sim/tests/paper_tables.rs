@@ -110,13 +110,33 @@ fn tables_2_and_3_on_the_paper_examples() {
         assert!(cell.contains("coordinated start"), "{cell}");
         assert_eq!(number(&ds[2 + 2 * n]), *paper_sum);
     }
-    assert!(number(&cs[1]).is_finite() && number(&de[1]).is_finite() && number(&de[3]).is_finite());
-    // DeSwMPC cannot start from the paper's x0 of Example 2
-    assert!(de[3].contains("local start"), "{}", de[3]);
+    assert!(number(&cs[1]).is_finite() && number(&de[1]).is_finite());
+    // DeSwMPC cannot start from the paper's x0 of Example 2: no SSE, a footnote
+    assert!(de[3].starts_with("cannot start ["), "{}", de[3]);
+    // the clairvoyant bound: below every SSE of its example, each SSE given as
+    // a ratio to it; on Example 1 the bound measured outside the project, 8.668
+    let bound = row_cells(&text, "clairvoyant bound", None);
+    assert_eq!(bound.len(), 7, "{bound:?}");
+    assert!((number(&bound[1]) - 8.668).abs() < 2e-3, "{bound:?}");
+    for (n, b) in [(0, &bound[1]), (1, &bound[3]), (2, &bound[5])] {
+        let b = number(b);
+        for r in [&cs, &de, &ds] {
+            let cell = &r[1 + 2 * n];
+            if let Ok(v) = cell.split_whitespace().next().unwrap_or("").parse::<f64>() {
+                assert!(v >= b - 1e-6, "{cell} below the bound {b}");
+                let ratio = format!("{:.3} x bound", v / b);
+                assert!(cell.contains(&ratio), "{cell}: no {ratio}");
+            }
+        }
+    }
     // the footnotes give the reasons
     assert!(text.contains("[1] CSwMPC on Examples 2 and 3:"), "{text}");
     assert!(
-        text.contains("[2] DeSwMPC on Example 3: subsystem"),
+        text.contains("[2] DeSwMPC on Example 2: no start-up plan exists"),
+        "{text}"
+    );
+    assert!(
+        text.contains("[3] DeSwMPC on Example 3: subsystem"),
         "{text}"
     );
 
