@@ -122,15 +122,21 @@ struct LawOps<'a> {
     r: Polytope,
     /// Per local mode: (A_ij + B_ij K_j) of each active neighbour j.
     gains_to: Vec<Vec<(usize, DMatrix<f64>)>>,
-    /// Supports of every subsystem's R_j.
-    sr: &'a [Support],
+    /// Supports of every subsystem's R_j (one per tube).
+    sr: &'a [Vec<Support>],
 }
 
 impl LawOps<'_> {
     fn hd(&self, mode: usize, a: &[f64]) -> f64 {
         self.gains_to[mode]
             .iter()
-            .map(|(j, mj)| self.sr[*j].eval(&mt_a(mj, a)))
+            .map(|(j, mj)| {
+                let aj = mt_a(mj, a);
+                self.sr[*j]
+                    .iter()
+                    .map(|sp| sp.eval(&aj))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
             .sum()
     }
     fn pre(&self, mode: usize, s: &Polytope) -> Polytope {
@@ -321,20 +327,10 @@ fn terminal_with(
     let m = spec.subsystems.len();
     let d = spec.dwell_time;
     let cap = spec.design.rci_max_iterations;
-    let sr: Vec<Support> = r_sets
+    // the support of R_j: the largest over its tubes' sets (one tube in DSwMPC)
+    let sr: Vec<Vec<Support>> = r_sets
         .iter()
-        .map(|v| {
-            let mut p = v[0].clone();
-            for q in &v[1..] {
-                // conv of the union is what the support needs; its box is a sound cover
-                let (lo, hi) = q.bounding_box();
-                let (lo0, hi0) = p.bounding_box();
-                let lo: Vec<f64> = lo.iter().zip(&lo0).map(|(a, b)| a.min(*b)).collect();
-                let hi: Vec<f64> = hi.iter().zip(&hi0).map(|(a, b)| a.max(*b)).collect();
-                p = Polytope::from_box(&lo, &hi);
-            }
-            Support::new(&p)
-        })
+        .map(|v| v.iter().map(Support::new).collect())
         .collect();
     let mut out = Vec::new();
     for i in 0..m {
