@@ -61,6 +61,8 @@ use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::frames::{
     Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
 };
+#[cfg(feature = "one-node")]
+use dswmpc_kernel::frames::Replan;
 use dswmpc_kernel::node::Node;
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
@@ -98,12 +100,14 @@ const BOUNDS: [([f32; NX], [f32; NX], f32); M] = [
 /// Topology names of the switching signal: T1 for t < 5, T2 for t < 10, T3 after.
 const SIGNAL: [&str; 3] = ["T1", "T2", "T3"];
 
-/// Delivery rounds per tick; the last is the deadline.
-const ROUNDS: usize = 3;
+/// Delivery rounds per tick beyond the horizon's N re-plan rounds at a
+/// switch; the last round is the deadline.
+const EXTRA_ROUNDS: usize = 3;
 /// Largest payload of this plant's frames (a Reference of 2 states and 1 input is 20 bytes).
 const FRAME_BYTES: usize = 24;
-/// Frames one poll may send: N start-up references, actuation, reference, heartbeat.
-const OUT_CAP: usize = 8;
+/// Frames one poll may send: N start-up references or N re-plan samples, then
+/// actuation, reference, heartbeat (N = 5), with room to spare.
+const OUT_CAP: usize = 12;
 
 /// The frames one node (or the plant) sends at once, before they are delivered.
 struct Outbox {
@@ -510,6 +514,9 @@ fn main() -> ! {
     // the simulated neighbours' Reference streams go on from the plan's N frames
     #[cfg(feature = "one-node")]
     let mut tx_sim = [TxCounter(n as u8); M];
+    #[cfg(feature = "one-node")]
+    let mut tx_sim_replan = [TxCounter::default(); M];
+    let rounds = plant.horizon + EXTRA_ROUNDS;
 
     for t in 0..STEPS {
         let top = topology_at(&topologies, t);
@@ -578,6 +585,37 @@ fn main() -> ! {
             }
         }
 
+        // at a switch the simulated neighbours of the one-node image send
+        // their re-plan at once: the coupled terminal-law trajectory of the
+        // new topology from the measured states (they take x for x^)
+        #[cfg(feature = "one-node")]
+        if t > 0 && top != topology_at(&topologies, t - 1) {
+            let mut out = Outbox::new();
+            let mut p = x;
+            for l in 0..n {
+                for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
+                    let Some(yj) = p.get(j) else { continue };
+                    out.send(&Frame::Replan {
+                        frame: Replan {
+                            node: j as u8,
+                            tick,
+                            round: l as u8,
+                            counter: tx_sim_replan
+                                .get_mut(j)
+                                .map(|c| c.next_value())
+                                .unwrap_or(0),
+                            x: *yj,
+                            u: terminal_law(s, yj),
+                        },
+                        dims: DIMS,
+                    });
+                }
+                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                out = Outbox::new();
+                p = nominal_step(plant, top, &p);
+            }
+        }
+
         // the simulated neighbours of the one-node image publish their
         // references x~_j(t+N) (plan tick t) after the plan
         #[cfg(feature = "one-node")]
@@ -608,16 +646,16 @@ fn main() -> ! {
         }
 
         // the nodes: rounds of polls, each node's frames delivered at once; the
-        // last round is the deadline
+        // last round is the deadline (a switch tick's re-plan takes N rounds)
         let mut stepped = [false; NODES];
-        for round in 0..ROUNDS {
+        for round in 0..rounds {
             for i in 0..NODES {
                 let mut out = Outbox::new();
                 let Some(node) = nodes.get_mut(i) else {
                     continue;
                 };
                 let t0 = SYST::get_current();
-                let step = node.poll(round + 1 == ROUNDS, &mut |id, d| out.push(id, d));
+                let step = node.poll(round + 1 == rounds, &mut |id, d| out.push(id, d));
                 let t1 = SYST::get_current();
                 if out.overflow {
                     fail("outbox overflow", t, i);
@@ -658,6 +696,10 @@ fn main() -> ! {
                 }
                 if step.status != StepStatus::Optimal {
                     fail("step not Optimal", t, i);
+                }
+                // a re-plan late at the deadline, a switch inside the dwell time
+                if nodes.get(i).is_some_and(|n| n.alarm() != 0) {
+                    fail("node alarm", t, i);
                 }
                 // the input the plant decoded is the one the node computed
                 if !actuated.get(i).copied().unwrap_or(false)
@@ -710,6 +752,11 @@ fn main() -> ! {
     con.write(&line);
     if used >= reserve {
         fail("stack reserve exhausted", STEPS, 0);
+    }
+    // every node re-planned at each switch of the signal (two in 15 steps)
+    let replans: u32 = nodes.iter().map(|n| n.stats().replans).sum();
+    if replans != 2 * NODES as u32 {
+        fail("re-plans at the switches", STEPS, 0);
     }
     line.clear();
     line.str("DONE sse=").f32(sse);

@@ -337,12 +337,14 @@ fn write_all(
                     crate::plot::plot_run(&run, &bounds, &dir).map_err(AppError::io)?;
                 }
                 lines.push(format!(
-                    "{:8} SSE {:.4}  violations {}  infeasible QPs {}  fallbacks {}  final |x|inf {:.2e}  max iterations {} (bound {})",
+                    "{:8} SSE {:.4}  violations {}  infeasible QPs {}  fallbacks {}  re-plans {}  alarms {}  final |x|inf {:.2e}  max iterations {} (bound {})",
                     kind.name(),
                     s.sse.total,
                     s.violations,
                     s.infeasible,
                     s.fallbacks,
+                    s.replans,
+                    s.alarms,
                     s.final_norm,
                     s.max_iterations,
                     s.iteration_bound

@@ -11,6 +11,7 @@ pub mod app;
 pub mod baselines;
 pub mod bound;
 pub mod bus;
+pub mod falsify;
 pub mod inputs;
 pub mod montecarlo;
 pub mod output;

@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use dswmpc_sim::app::{run_command, Kind, RunOptions};
+use dswmpc_sim::falsify::{falsify_command, FalsifyOptions};
 use dswmpc_sim::montecarlo::{montecarlo_command, McOptions};
 use dswmpc_sim::paper::{tables_command, TablesOptions};
 use std::path::PathBuf;
@@ -36,6 +37,11 @@ enum Command {
     /// Exit code 5 if any run violates a constraint, meets an infeasible QP or
     /// falls back.
     Montecarlo(McArgs),
+    /// Adversarial switching: from points on the boundary of the start set,
+    /// at each admissible instant the topology whose QPs come nearest to
+    /// infeasible (greedy, and switching at the earliest instant). Exit code 5
+    /// on a counterexample (a violation, infeasible QP, fallback or alarm).
+    Falsify(FalsifyArgs),
     /// The paper's Tables 2 and 3 (state square errors on Examples 1-3), ours
     /// beside the paper's, as GitHub markdown on stdout.
     Tables(TablesArgs),
@@ -80,6 +86,28 @@ struct McArgs {
     /// out along its ray to within 1% of the last scaling with a plan).
     #[arg(long)]
     boundary: bool,
+}
+
+#[derive(Args)]
+struct FalsifyArgs {
+    spec: PathBuf,
+    /// Initial states on the boundary of the start set (each searched with both policies).
+    #[arg(long, default_value_t = 20)]
+    starts: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Steps per run.
+    #[arg(long, default_value_t = 30)]
+    steps: usize,
+    /// Ticks each choice is simulated ahead before it is judged.
+    #[arg(long, default_value_t = 2)]
+    lookahead: usize,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write falsify.json, and every counterexample's x0.csv and switching.csv.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -156,6 +184,21 @@ fn main() -> ExitCode {
             };
             montecarlo_command(&o).map(|r| (r.lines(), r.guarantees_hold()))
         }
+        Command::Falsify(a) => {
+            let o = FalsifyOptions {
+                spec: a.spec,
+                starts: a.starts,
+                seed: a.seed,
+                steps: a.steps,
+                lookahead: a.lookahead,
+                threads: a
+                    .threads
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                out: a.out,
+                progress: true,
+            };
+            falsify_command(&o).map(|r| (r.lines(), r.guarantees_hold()))
+        }
         Command::Tables(a) => tables_command(&TablesOptions {
             examples: a.examples,
             f64: a.f64,
@@ -173,7 +216,7 @@ fn main() -> ExitCode {
         Ok((report, false)) => {
             println!("{report}");
             eprintln!(
-                "dswmpc-sim: guarantees violated (failing runs in montecarlo.json with --out)"
+                "dswmpc-sim: guarantees violated (failing runs in montecarlo.json or falsify.json with --out)"
             );
             ExitCode::from(5)
         }

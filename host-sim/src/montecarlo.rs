@@ -23,6 +23,7 @@ use crate::plant::Plant;
 use crate::signal::Signal;
 use dswmpc_codegen::emit::plant::plant_data;
 use dswmpc_codegen::spec::Spec;
+use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -65,6 +66,7 @@ pub struct Failure {
     pub violations: usize,
     pub infeasible: usize,
     pub fallbacks: usize,
+    pub alarms: usize,
     pub final_norm: f64,
     /// `subsystem,x1..xn` rows (the --x0 file of `dswmpc-sim run`).
     pub x0_csv: String,
@@ -89,6 +91,9 @@ pub struct McReport {
     pub violations: usize,
     pub infeasible: usize,
     pub fallbacks: usize,
+    /// Re-plans at switches (subsystem-steps), and Heartbeat alarms.
+    pub replans: usize,
+    pub alarms: usize,
     /// Runs with the final state's infinity norm below [`CONVERGED`].
     pub converged: usize,
     pub max_final_norm: f64,
@@ -99,9 +104,10 @@ pub struct McReport {
 }
 
 impl McReport {
-    /// True if no run violated a constraint, met an infeasible QP or fell back.
+    /// True if no run violated a constraint, met an infeasible QP, fell back
+    /// or raised an alarm.
     pub fn guarantees_hold(&self) -> bool {
-        self.violations == 0 && self.infeasible == 0 && self.fallbacks == 0
+        self.violations == 0 && self.infeasible == 0 && self.fallbacks == 0 && self.alarms == 0
     }
 
     /// The report as lines to print.
@@ -109,7 +115,7 @@ impl McReport {
         format!(
             "montecarlo {}: {} runs x {} steps (seed {}), {} topology switches\n\
              x(0) drawn uniformly in X, kept where the start-up plan exists: {} draws, {:.1}% kept\n\
-             constraint violations {}  infeasible QPs {}  fallbacks {}\n\
+             constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}  (re-plans {})\n\
              converged (final |x|inf < {CONVERGED:e}) {} of {}, largest final |x|inf {:.2e}\n\
              max QP iterations {} (bound {}), {:.1} s",
             self.spec,
@@ -122,6 +128,8 @@ impl McReport {
             self.violations,
             self.infeasible,
             self.fallbacks,
+            self.alarms,
+            self.replans,
             self.converged,
             self.runs,
             self.max_final_norm,
@@ -147,6 +155,8 @@ struct Outcome {
     violations: usize,
     infeasible: usize,
     fallbacks: usize,
+    replans: usize,
+    alarms: usize,
     final_norm: f64,
     max_iterations: u16,
     failure: Option<Failure>,
@@ -189,38 +199,9 @@ fn one_run<T: Real>(
             break (x0, p);
         }
     };
-    // with --boundary, every other run starts at the edge of the start set:
-    // x(0) pushed out along its ray from the origin by bisection, to within
-    // 1% of the last scaling with a plan (uniform draws rarely come near it)
+    // with --boundary, every other run starts at the edge of the start set
     let (x0, start) = if o.boundary && r % 2 == 1 {
-        let ray = x0.clone();
-        let feasible = |lambda: f64| {
-            let x: Vec<DVector<f64>> = ray.iter().map(|v| v * lambda).collect();
-            dswmpc_codegen::startup::plan(tables, signal.at(0), &x, tables.dwell_time)
-                .ok()
-                .map(|p| (x, p))
-        };
-        let (mut lo, mut hi) = (1.0f64, 2.0f64);
-        let mut best = (x0, start);
-        while let Some(found) = feasible(hi) {
-            best = found;
-            lo = hi;
-            hi *= 2.0;
-            if hi > 64.0 {
-                break;
-            }
-        }
-        while hi - lo > 0.01 * lo {
-            let mid = 0.5 * (lo + hi);
-            match feasible(mid) {
-                Some(found) => {
-                    best = found;
-                    lo = mid;
-                }
-                None => hi = mid,
-            }
-        }
-        best
+        boundary_start(tables, signal.at(0), &x0).unwrap_or((x0, start))
     } else {
         (x0, start)
     };
@@ -237,25 +218,67 @@ fn one_run<T: Real>(
     )
     .map_err(AppError::design)?;
     let s = summarize(&run, plant, iteration_bound(tables));
-    let failure = (s.violations + s.infeasible + s.fallbacks > 0).then(|| Failure {
+    let failure = (s.violations + s.infeasible + s.fallbacks + s.alarms > 0).then(|| Failure {
         run: r,
         violations: s.violations,
         infeasible: s.infeasible,
         fallbacks: s.fallbacks,
+        alarms: s.alarms,
         final_norm: s.final_norm,
         x0_csv: crate::inputs::x0_csv(&x0),
         switching_csv: signal.to_csv(spec),
     });
     Ok(Outcome {
         draws,
-        switches: signal.switches().len(),
+        // switches() lists the initial topology at t = 0 too
+        switches: signal.switches().len().saturating_sub(1),
         violations: s.violations,
         infeasible: s.infeasible,
         fallbacks: s.fallbacks,
+        replans: s.replans,
+        alarms: s.alarms,
         final_norm: s.final_norm,
         max_iterations: s.max_iterations,
         failure,
     })
+}
+
+/// The edge of the start set along the ray of `x0` (a point with a start-up
+/// plan in `topology`): x(0) pushed out along its ray from the origin by
+/// bisection, to within 1% of the last scaling with a plan (uniform draws
+/// rarely come near it). None if `x0` itself has no plan.
+pub fn boundary_start<T: Real>(
+    tables: &PlantTable<T>,
+    topology: usize,
+    x0: &[DVector<f64>],
+) -> Option<(Vec<DVector<f64>>, StartPlan)> {
+    let feasible = |lambda: f64| {
+        let x: Vec<DVector<f64>> = x0.iter().map(|v| v * lambda).collect();
+        dswmpc_codegen::startup::plan(tables, topology, &x, tables.dwell_time)
+            .ok()
+            .map(|p| (x, p))
+    };
+    let mut best = feasible(1.0)?;
+    let (mut lo, mut hi) = (1.0f64, 2.0f64);
+    while let Some(found) = feasible(hi) {
+        best = found;
+        lo = hi;
+        hi *= 2.0;
+        if hi > 64.0 {
+            break;
+        }
+    }
+    while hi - lo > 0.01 * lo {
+        let mid = 0.5 * (lo + hi);
+        match feasible(mid) {
+            Some(found) => {
+                best = found;
+                lo = mid;
+            }
+            None => hi = mid,
+        }
+    }
+    Some(best)
 }
 
 fn campaign<T: Real + Sync>(
@@ -349,6 +372,8 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         violations: outcomes.iter().map(|x| x.violations).sum(),
         infeasible: outcomes.iter().map(|x| x.infeasible).sum(),
         fallbacks: outcomes.iter().map(|x| x.fallbacks).sum(),
+        replans: outcomes.iter().map(|x| x.replans).sum(),
+        alarms: outcomes.iter().map(|x| x.alarms).sum(),
         converged: outcomes.iter().filter(|x| x.final_norm < CONVERGED).count(),
         max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
         max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),

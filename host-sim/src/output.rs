@@ -46,6 +46,8 @@ pub fn summarize(run: &Run, plant: &Plant, iteration_bound: u16) -> Summary {
         violations,
         infeasible,
         fallbacks,
+        replans: run.rows.iter().filter(|r| r.replanned).count(),
+        alarms: run.rows.iter().filter(|r| r.alarm != 0).count(),
         final_norm,
         max_iterations: run.rows.iter().map(|r| r.iterations).max().unwrap_or(0),
         iteration_bound,
@@ -70,6 +72,8 @@ pub fn infeasible_summary(controller: &str, spec: &str, error: String) -> Summar
         violations: 0,
         infeasible: 0,
         fallbacks: 0,
+        replans: 0,
+        alarms: 0,
         final_norm: f64::NAN,
         max_iterations: 0,
         iteration_bound: 0,
@@ -80,7 +84,8 @@ pub fn infeasible_summary(controller: &str, spec: &str, error: String) -> Summar
 
 /// trajectory.csv: header and one line per step and subsystem; columns
 /// x1..xn and u1..um up to the largest dimensions (empty where a subsystem has
-/// fewer), then the nominal state, statuses, iterations and solve time.
+/// fewer), then the nominal state, statuses, iterations, solve time, whether
+/// the node re-planned at a switch (0/1) and its Heartbeat's alarm bits.
 pub fn trajectory_csv(run: &Run) -> String {
     let nx = run.dims.iter().map(|d| d.0).max().unwrap_or(0);
     let nu = run.dims.iter().map(|d| d.1).max().unwrap_or(0);
@@ -88,7 +93,17 @@ pub fn trajectory_csv(run: &Run) -> String {
     head.extend((1..=nx).map(|k| format!("x{k}")));
     head.extend((1..=nu).map(|k| format!("u{k}")));
     head.extend((1..=nx).map(|k| format!("xnom{k}")));
-    head.extend(["status", "qp_status", "iterations", "solve_ns"].map(String::from));
+    head.extend(
+        [
+            "status",
+            "qp_status",
+            "iterations",
+            "solve_ns",
+            "replanned",
+            "alarm",
+        ]
+        .map(String::from),
+    );
     let mut out = head.join(",");
     out.push('\n');
     let cells = |v: &[f64], n: usize| -> Vec<String> {
@@ -112,6 +127,8 @@ pub fn trajectory_csv(run: &Run) -> String {
         line.push(r.qp_status.clone());
         line.push(r.iterations.to_string());
         line.push(r.solve_ns.to_string());
+        line.push(u8::from(r.replanned).to_string());
+        line.push(r.alarm.to_string());
         out.push_str(&line.join(","));
         out.push('\n');
     }
@@ -122,9 +139,14 @@ pub fn trajectory_csv(run: &Run) -> String {
 /// and not empty).
 pub fn check_output_dir(out: &Path) -> Result<(), String> {
     if out.exists() {
-        let is_run = ["summary.json", "runs.json", "montecarlo.json"]
-            .iter()
-            .any(|f| out.join(f).exists());
+        let is_run = [
+            "summary.json",
+            "runs.json",
+            "montecarlo.json",
+            "falsify.json",
+        ]
+        .iter()
+        .any(|f| out.join(f).exists());
         let empty = std::fs::read_dir(out)
             .map_err(|e| format!("{}: {e}", out.display()))?
             .next()

@@ -562,6 +562,8 @@ mod tests {
                     qp_status: "Optimal".into(),
                     iterations: 3,
                     solve_ns: 1000,
+                    replanned: false,
+                    alarm: 0,
                 });
                 *xi = vec![0.9 * xi[0] + 0.1 * xi[1], 0.8 * xi[1] + 0.1 * u];
             }

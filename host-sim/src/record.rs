@@ -24,6 +24,12 @@ pub struct Row {
     pub iterations: u16,
     /// Wall time of the QP solve (CSwMPC) or of the whole node step (nodes).
     pub solve_ns: u64,
+    /// The node re-planned at this tick's switch (its Replan frames were on
+    /// the bus; docs/frames.md, "Re-plan at a switch").
+    pub replanned: bool,
+    /// Alarm bits of the node's Heartbeat at t (`dswmpc_kernel::node::ALARM_*`;
+    /// 0 if none, and for CSwMPC).
+    pub alarm: u8,
 }
 
 /// A whole run.
@@ -62,6 +68,11 @@ pub struct Summary {
     pub infeasible: usize,
     /// Steps that applied a fallback instead of a fresh QP solution.
     pub fallbacks: usize,
+    /// Subsystem-steps at which a node re-planned at a switch.
+    pub replans: usize,
+    /// Subsystem-steps whose Heartbeat raised an alarm (a re-plan late at the
+    /// deadline, a switch inside the dwell time, a re-plan without a plan).
+    pub alarms: usize,
     /// Infinity norm of the whole state at the last step.
     pub final_norm: f64,
     pub max_iterations: u16,

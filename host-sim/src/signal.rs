@@ -43,6 +43,14 @@ impl Signal {
         Ok(Signal { topology })
     }
 
+    /// The signal with these topology indices per step, unchecked: it may
+    /// switch inside the dwell time or along a transition the mode graph does
+    /// not allow (for fault injection and tests of the nodes' alarms; the
+    /// guarantees hold only for admissible signals).
+    pub fn from_indices(topology: Vec<usize>) -> Signal {
+        Signal { topology }
+    }
+
     /// The spec's own scripted signal (its `switching` field) over `steps` steps,
     /// if it has one.
     pub fn from_spec(spec: &Spec, steps: usize) -> Result<Option<Signal>, ScheduleError> {

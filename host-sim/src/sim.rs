@@ -19,7 +19,7 @@ use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::frames::{
     Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
 };
-use dswmpc_kernel::node::Node;
+use dswmpc_kernel::node::{Node, STATE_STATUS_MASK};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -29,8 +29,9 @@ use std::time::Instant;
 /// variables, window (any plant within them runs; the firmware uses exact sizes).
 pub type SimNode<T> = Node<T, 6, 3, 12, 48, 24>;
 
-/// Largest rounds of delivery per tick before the deadline.
-const MAX_ROUNDS: usize = 8;
+/// Rounds of delivery per tick before the deadline, beyond the N rounds of a
+/// re-plan at a switch (start plan, steps, actuations, and slack).
+const EXTRA_ROUNDS: usize = 6;
 
 /// Each QP a node solved, for `--dump-qp` (JSON lines in the kernel issue's format).
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
@@ -50,29 +51,127 @@ pub fn run_nodes<T: Real>(
     bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
 ) -> Result<Run, String> {
-    let m = tables.subsystems.len();
-    let mut nodes: Vec<SimNode<T>> = (0..m)
-        .map(|i| {
-            SimNode::<T>::new(tables, i, Settings::default())
-                .map_err(|e| format!("subsystem {}: the node cannot be set up: {e:?}", i + 1))
-        })
-        .collect::<Result<_, _>>()?;
-    let dims: Vec<(usize, usize)> = tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect();
-    let mut x: Vec<DVector<f64>> = x0.to_vec();
-    let mut rows = Vec::new();
-    let (mut tx_sync, mut tx_meas) = (TxCounter::default(), vec![TxCounter::default(); m]);
-    let mut buf = [0u8; MAX_PAYLOAD];
+    let mut lp = NodeLoop::new(controller, tables, plant, x0, start)?;
     for t in 0..signal.len() {
-        let topology = signal.at(t);
+        lp.step(signal.at(t), bus, &mut dump)?;
+    }
+    Ok(lp.finish())
+}
+
+/// The closed loop of nodes, one tick at a time: the plant's state, the
+/// nodes, the plant's frame counters and the rows so far. Cloneable, so that a
+/// search (the falsifier) can try several topologies from the same instant.
+#[derive(Clone)]
+pub struct NodeLoop<'p, T: Real> {
+    controller: String,
+    tables: &'static PlantTable<T>,
+    plant: &'p Plant,
+    nodes: Vec<SimNode<T>>,
+    dims: Vec<(usize, usize)>,
+    x: Vec<DVector<f64>>,
+    t: usize,
+    start: Option<StartPlan>,
+    tx_sync: TxCounter,
+    tx_meas: Vec<TxCounter>,
+    rows: Vec<Row>,
+}
+
+impl<'p, T: Real> NodeLoop<'p, T> {
+    /// The nodes of `tables` at t = 0 in state `x0`, with the host's start-up
+    /// plan if given.
+    pub fn new(
+        controller: &str,
+        tables: &'static PlantTable<T>,
+        plant: &'p Plant,
+        x0: &[DVector<f64>],
+        start: Option<&StartPlan>,
+    ) -> Result<Self, String> {
+        let m = tables.subsystems.len();
+        let nodes: Vec<SimNode<T>> = (0..m)
+            .map(|i| {
+                SimNode::<T>::new(tables, i, Settings::default())
+                    .map_err(|e| format!("subsystem {}: the node cannot be set up: {e:?}", i + 1))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(NodeLoop {
+            controller: controller.to_string(),
+            tables,
+            plant,
+            nodes,
+            dims: tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect(),
+            x: x0.to_vec(),
+            t: 0,
+            start: start.cloned(),
+            tx_sync: TxCounter::default(),
+            tx_meas: vec![TxCounter::default(); m],
+            rows: Vec::new(),
+        })
+    }
+
+    /// The next tick's index.
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    /// The plant's state now.
+    pub fn state(&self) -> &[DVector<f64>] {
+        &self.x
+    }
+
+    /// The rows recorded so far.
+    pub fn rows(&self) -> &[Row] {
+        &self.rows
+    }
+
+    /// The node of subsystem i.
+    pub fn node(&self, i: usize) -> Option<&SimNode<T>> {
+        self.nodes.get(i)
+    }
+
+    /// The run so far.
+    pub fn finish(self) -> Run {
+        Run {
+            controller: self.controller,
+            startup: if self.start.is_some() {
+                "coordinated"
+            } else {
+                "local"
+            }
+            .to_string(),
+            spec_name: self.tables.name.to_string(),
+            topology_names: self
+                .tables
+                .topologies
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            dims: self.dims,
+            rows: self.rows,
+            final_x: self.x.iter().map(|v| v.iter().copied().collect()).collect(),
+        }
+    }
+
+    /// One tick in `topology`: Sync and Measurements, rounds of delivery
+    /// until the bus is quiet, the deadline, the inputs applied.
+    pub fn step(
+        &mut self,
+        topology: usize,
+        bus: &mut dyn Bus,
+        dump: &mut QpSink<'_>,
+    ) -> Result<(), String> {
+        let (t, m, tables) = (self.t, self.nodes.len(), self.tables);
+        let controller = self.controller.clone();
+        let dims = self.dims.clone();
+        let mut buf = [0u8; MAX_PAYLOAD];
         let sync = SyncFrame {
             tick: t as u16,
             topology: topology as u16,
-            flags: if t == 0 && start.is_some() {
+            flags: if t == 0 && self.start.is_some() {
                 SYNC_FLAG_START_PLAN
             } else {
                 0
             },
-            counter: tx_sync.next_value(),
+            counter: self.tx_sync.next_value(),
         };
         let len = sync
             .encode(&mut buf)
@@ -81,7 +180,7 @@ pub fn run_nodes<T: Real>(
             id: u32::from(sync.can_id().map_err(|e| format!("sync frame: {e}"))?),
             data: buf[..len].to_vec(),
         });
-        for (i, xi) in x.iter().enumerate() {
+        for (i, xi) in self.x.iter().enumerate() {
             let mut xs = [0f32; 6];
             for (d, v) in xs.iter_mut().zip(xi.iter()) {
                 *d = *v as f32;
@@ -89,7 +188,7 @@ pub fn run_nodes<T: Real>(
             let meas = Measurement::<6> {
                 node: i as u8,
                 tick: t as u16,
-                counter: tx_meas[i].next_value(),
+                counter: self.tx_meas[i].next_value(),
                 x: xs,
             };
             // the frame's layout follows the subsystem's nx
@@ -111,28 +210,33 @@ pub fn run_nodes<T: Real>(
                 data: buf[..len].to_vec(),
             });
         }
-        if let (0, Some(plan)) = (t, start) {
+        if let (0, Some(plan)) = (t, self.start.as_ref()) {
             send_plan(plan, &dims, tables.horizon, bus)?;
         }
         let mut inputs: Vec<Option<Vec<f64>>> = vec![None; m];
         let mut outputs = vec![None; m];
         let mut step_ns = vec![0u64; m];
+        // what the plant reads of the nodes besides their inputs: their
+        // Heartbeats' alarm bits and whether they re-planned
+        let mut alarms = vec![0u8; m];
+        let mut replanned = vec![false; m];
         // rounds of delivery until the bus is quiet; then the deadline: the
         // nodes that have not stepped step with what they have, and their
         // frames get one more round
         let mut deadline = false;
-        for round in 0..MAX_ROUNDS + 2 {
+        let max_rounds = tables.horizon + EXTRA_ROUNDS;
+        for round in 0..max_rounds + 2 {
             let frames = bus.deliver();
             let quiet = frames.is_empty() && round > 0;
             if quiet && deadline {
                 break;
             }
-            if quiet || round >= MAX_ROUNDS {
+            if quiet || round >= max_rounds {
                 deadline = true;
             }
             for f in &frames {
                 // each node's acceptance filter, as on CAN hardware
-                for node in nodes.iter_mut().filter(|n| n.accepts(f.id)) {
+                for node in self.nodes.iter_mut().filter(|n| n.accepts(f.id)) {
                     node.receive(f.id, &f.data);
                 }
                 if let Ok(act) = decode_actuation(f, tables) {
@@ -140,8 +244,19 @@ pub fn run_nodes<T: Real>(
                         inputs[usize::from(act.0)] = Some(act.2);
                     }
                 }
+                match Frame::<6, 3>::decode(f.id, &f.data, tables) {
+                    Ok(Frame::Heartbeat(h)) if usize::from(h.node) < m && h.tick == t as u16 => {
+                        alarms[usize::from(h.node)] = h.state & !STATE_STATUS_MASK;
+                    }
+                    Ok(Frame::Replan { frame, .. })
+                        if usize::from(frame.node) < m && frame.tick == t as u16 =>
+                    {
+                        replanned[usize::from(frame.node)] = true;
+                    }
+                    _ => {}
+                }
             }
-            for (i, node) in nodes.iter_mut().enumerate() {
+            for (i, node) in self.nodes.iter_mut().enumerate() {
                 let t0 = Instant::now();
                 let out = node.poll(deadline, &mut |id, data| {
                     bus.send(CanFrame {
@@ -194,35 +309,25 @@ pub fn run_nodes<T: Real>(
             } else {
                 status
             };
-            rows.push(Row {
+            self.rows.push(Row {
                 t,
                 subsystem: i,
                 topology,
-                x: x[i].iter().copied().collect(),
+                x: self.x[i].iter().copied().collect(),
                 u: u[i].iter().copied().collect(),
                 x_nominal,
                 status,
                 qp_status,
                 iterations,
                 solve_ns: step_ns[i],
+                replanned: replanned[i],
+                alarm: alarms[i],
             });
         }
-        x = plant.step(topology, &x, &u);
+        self.x = self.plant.step(topology, &self.x, &u);
+        self.t += 1;
+        Ok(())
     }
-    Ok(Run {
-        controller: controller.to_string(),
-        startup: if start.is_some() {
-            "coordinated"
-        } else {
-            "local"
-        }
-        .to_string(),
-        spec_name: tables.name.to_string(),
-        topology_names: tables.topologies.iter().map(|s| s.to_string()).collect(),
-        dims,
-        rows,
-        final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
-    })
 }
 
 /// The start-up plan as Reference frames on each node's id: x~_i(k), u~_i(k)
@@ -315,6 +420,8 @@ pub fn run_central(
                 qp_status: format!("{:?}", step.qp),
                 iterations: step.iterations,
                 solve_ns: step.solve_ns,
+                replanned: false,
+                alarm: 0,
             });
         }
         x = plant.step(topology, &x, &u);

@@ -78,6 +78,16 @@ pub enum StepStatus {
     BadInput = 4,
 }
 
+/// How a re-plan began ([`Controller::replan_begin`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReplanOrigin {
+    /// y(0) is the last plan's x^(1|tau-1) (else the measured state).
+    pub from_plan: bool,
+    /// The remaining dwell time at tau - 1 was at most 1 (Eq. 24): the lemma's
+    /// premise x^(1|tau-1) in T holds.
+    pub admissible: bool,
+}
+
 /// Outputs of one step.
 #[derive(Debug, Clone, Copy)]
 pub struct StepOutput<T: Real, const NX: usize, const NU: usize> {
@@ -135,6 +145,14 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, N
             }
             for (d, v) in us.iter_mut().zip(u) {
                 *d = *v;
+            }
+        }
+    }
+    /// Forget every entry for `tick` and later (wrapping ticks, within half the range).
+    fn forget_from(&mut self, tick: u32) {
+        for (t, v) in self.tick.iter().zip(self.valid.iter_mut()) {
+            if (t.wrapping_sub(tick) as i32) >= 0 {
+                *v = false;
             }
         }
     }
@@ -794,6 +812,115 @@ impl<
                 xk[i] = ax[i] + bu[i];
             }
         }
+        true
+    }
+
+    /// Re-plan at a switch, part 1 (docs/notes.md, "The re-plan lemma"): forget
+    /// every reference entry for `tick` and later, the own and the neighbours'.
+    /// They belong to the old topology; the re-plan's samples replace them.
+    pub fn replan_forget(&mut self, tick: u32) {
+        self.own.forget_from(tick);
+        for w in self.nbr.iter_mut() {
+            w.forget_from(tick);
+        }
+    }
+
+    /// Re-plan part 2, at the switch tick `tick`: y(0) = x^(1|tick-1), the
+    /// nominal state the last plan predicted for now, becomes x~(tick), with
+    /// u~(tick) = K y(0). Without a plan of the previous tick, y(0) is the
+    /// measured state `x` if one is given (not covered by the lemma:
+    /// [`ReplanOrigin::from_plan`] is false). None if there is neither, or x
+    /// is not finite.
+    pub fn replan_begin(&mut self, tick: u32, x: Option<&[T]>) -> Option<ReplanOrigin> {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let from_plan = self.plan_tick == Some(tick.wrapping_sub(1)) && NK > 1;
+        let mut y = [T::ZERO; NX];
+        if from_plan {
+            y = self.plan_x[1];
+        } else {
+            let x = x?;
+            if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+                return None;
+            }
+            for (d, v) in y.iter_mut().zip(x) {
+                *d = *v;
+            }
+        }
+        let mut u = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &y, &mut u);
+        self.own.set(tick, &y[..nx], &u[..nu]);
+        Some(ReplanOrigin {
+            from_plan,
+            // (35g) at tick - 1 put x^(1|tick-1) in T only if the remaining
+            // dwell time was at most 1 then (Eq. 24): the switch is admissible
+            admissible: self.dwell <= 1,
+        })
+    }
+
+    /// Re-plan part 3: y(l+1) = (A_ii + B_ii K_i) y(l) + sum_j A_ij y_j(l) +
+    /// B_ij u_j(l) over the neighbours of `topology`'s local mode, from the own
+    /// sample and the neighbours' samples at tick + l (set by
+    /// [`Controller::set_reference`]); stored as x~(tick+l+1), u~ = K y. False
+    /// (nothing stored) while a sample is missing.
+    pub fn replan_advance(&mut self, tick: u32, topology: usize, l: usize) -> bool {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let Some(mode) = sub
+            .mode_of_topology
+            .get(topology)
+            .and_then(|&m| sub.modes.get(m as usize))
+        else {
+            return false;
+        };
+        let t = tick.wrapping_add(l as u32);
+        let Some((y, u)) = self.own.get(t).map(|(y, u)| (*y, *u)) else {
+            return false;
+        };
+        let mut c = [T::ZERO; NX];
+        if self.coupling(mode, t, &mut c).is_none() {
+            return false;
+        }
+        let mut next = [T::ZERO; NX];
+        matvec(sub.a, nx, nx, &y, &mut next);
+        let mut bu = [T::ZERO; NX];
+        matvec(sub.b, nx, nu, &u, &mut bu);
+        for i in 0..nx {
+            next[i] += bu[i] + c[i];
+        }
+        let mut un = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &next, &mut un);
+        self.own.set(t.wrapping_add(1), &next[..nx], &un[..nu]);
+        true
+    }
+
+    /// The own window's entry x~(tick), u~(tick) (a re-plan sample to send).
+    pub fn own_reference(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
+        self.own.get(tick)
+    }
+
+    /// Re-plan part 4, once y(0..N-1) are in: the re-plan becomes the plan to
+    /// fall back on, as if made at tick - 1 (the fallback shifts it by one
+    /// step: x^(k|tick) = y(k), u^(k|tick) = K y(k)), the lemma's feasible
+    /// candidate. False if a sample is missing.
+    pub fn replan_finish(&mut self, tick: u32) -> bool {
+        let n = self.plant.horizon;
+        if n + 1 > NK || !self.own_ready(tick) {
+            return false;
+        }
+        for k in 0..n {
+            if let Some((y, u)) = self.own.get(tick.wrapping_add(k as u32)) {
+                if let Some(p) = self.plan_x.get_mut(k + 1) {
+                    *p = *y;
+                }
+                if k + 1 < n {
+                    if let Some(p) = self.plan_u.get_mut(k + 1) {
+                        *p = *u;
+                    }
+                }
+            }
+        }
+        self.plan_tick = Some(tick.wrapping_sub(1));
         true
     }
 

@@ -32,6 +32,7 @@
 //! | `0x100 + i` | [`Actuation`] | sender |
 //! | `0x180 + i` | [`Measurement`] | receiver |
 //! | `0x200 + i` | [`Reference`] | sender |
+//! | `0x280 + i` | [`Replan`] | sender |
 //! | `0x700 + i` | [`Heartbeat`] | sender |
 //!
 //! Node indices are `0..=0x7F` ([`MAX_NODE`]), 0-based as in the tables.
@@ -119,6 +120,8 @@ pub const ACTUATION_BASE: u16 = 0x100;
 pub const MEASUREMENT_BASE: u16 = 0x180;
 /// CAN id of node 0's [`Reference`]; node i sends `0x200 + i`.
 pub const REFERENCE_BASE: u16 = 0x200;
+/// CAN id of node 0's [`Replan`]; node i sends `0x280 + i`.
+pub const REPLAN_BASE: u16 = 0x280;
 /// CAN id of node 0's [`Heartbeat`]; node i sends `0x700 + i`.
 pub const HEARTBEAT_BASE: u16 = 0x700;
 
@@ -138,6 +141,8 @@ const MEASUREMENT_HEAD: usize = 3;
 const ACTUATION_HEAD: usize = 5;
 /// Bytes of a [`Reference`] body before `x_ref`: tick u16, counter u8.
 const REFERENCE_HEAD: usize = 3;
+/// Bytes of a [`Replan`] body before `x`: tick u16, round u8, counter u8.
+const REPLAN_HEAD: usize = 4;
 /// Bytes of a [`SyncFrame`] body: tick u16, topology u16, flags u8, counter u8.
 const SYNC_BODY: usize = 6;
 /// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8.
@@ -326,6 +331,7 @@ pub enum FrameKind {
     Actuation,
     Measurement,
     Reference,
+    Replan,
     Heartbeat,
 }
 
@@ -337,6 +343,7 @@ impl FrameKind {
             FrameKind::Actuation => ACTUATION_BASE,
             FrameKind::Measurement => MEASUREMENT_BASE,
             FrameKind::Reference => REFERENCE_BASE,
+            FrameKind::Replan => REPLAN_BASE,
             FrameKind::Heartbeat => HEARTBEAT_BASE,
         }
     }
@@ -359,6 +366,7 @@ impl FrameKind {
             0x100..=0x17F => FrameKind::Actuation,
             0x180..=0x1FF => FrameKind::Measurement,
             0x200..=0x27F => FrameKind::Reference,
+            0x280..=0x2FF => FrameKind::Replan,
             0x700..=0x77F => FrameKind::Heartbeat,
             _ => return Err(FrameError::UnknownId),
         };
@@ -435,6 +443,32 @@ pub struct Reference<const NX: usize, const NU: usize> {
     /// u~_i(t+N).
     #[serde(with = "f32_array")]
     pub u_ref: [f32; NU],
+}
+
+/// Re-plan (node `node` -> neighbours, id 0x280 + node): one round of the
+/// re-plan at a topology switch (docs/frames.md, "Re-plan at a switch").
+///
+/// At the first tick tau of a new topology every node computes y_i(l), the
+/// coupled terminal-law trajectory of the new topology from its nominal state
+/// y_i(0) = x^_i(1|tau-1), one sample per round: round l + 1 needs the
+/// neighbours' round l. The samples become x~_i(tau + l), u~_i(tau + l).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Replan<const NX: usize, const NU: usize> {
+    /// The sending node (from the id, not in the payload).
+    #[serde(skip)]
+    pub node: u8,
+    /// The switch tick tau.
+    #[serde(with = "postcard::fixint::le")]
+    pub tick: u16,
+    /// The round l (0..N-1): the sample is for tick tau + l.
+    pub round: u8,
+    pub counter: u8,
+    /// y_i(l).
+    #[serde(with = "f32_array")]
+    pub x: [f32; NX],
+    /// K_i y_i(l).
+    #[serde(with = "f32_array")]
+    pub u: [f32; NU],
 }
 
 /// Heartbeat (node `node` -> all, id 0x700 + node).
@@ -663,6 +697,14 @@ impl<const NX: usize, const NU: usize> Reference<NX, NU> {
     inherent_codec!();
 }
 
+impl<const NX: usize, const NU: usize> Replan<NX, NU> {
+    /// Where body, padding and CRC lie; a compile error if over 64 bytes (NX + NU > 14).
+    pub const LAYOUT: Layout = Layout::fixed(body_len(REPLAN_HEAD, NX, NU));
+    /// Payload length.
+    pub const LEN: usize = Self::LAYOUT.len;
+    inherent_codec!();
+}
+
 // Sync and Heartbeat are classic CAN frames.
 const _: () = assert!(SyncFrame::LAYOUT.is_classic() && SyncFrame::LEN == 7);
 const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 5);
@@ -670,6 +712,7 @@ const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 5);
 const _: () = assert!(Measurement::<2>::LEN == 16);
 const _: () = assert!(Actuation::<1>::LEN == 12);
 const _: () = assert!(Reference::<2, 1>::LEN == 20);
+const _: () = assert!(Replan::<2, 1>::LEN == 20);
 
 impl Wire for SyncFrame {
     const KIND: FrameKind = FrameKind::Sync;
@@ -739,6 +782,20 @@ impl<const NX: usize, const NU: usize> Wire for Reference<NX, NU> {
     }
 }
 
+impl<const NX: usize, const NU: usize> Wire for Replan<NX, NU> {
+    const KIND: FrameKind = FrameKind::Replan;
+    const LAYOUT: Layout = Replan::<NX, NU>::LAYOUT;
+    fn node(&self) -> u8 {
+        self.node
+    }
+    fn set_node(&mut self, node: u8) {
+        self.node = node;
+    }
+    fn finite(&self) -> bool {
+        all_finite(&self.x) && all_finite(&self.u)
+    }
+}
+
 // ---------------------------------------------------------------------------
 // Receiver-side dispatch
 
@@ -801,6 +858,10 @@ pub enum Frame<const MX: usize, const MU: usize> {
         frame: Reference<MX, MU>,
         dims: Dims,
     },
+    Replan {
+        frame: Replan<MX, MU>,
+        dims: Dims,
+    },
     Heartbeat(Heartbeat),
 }
 
@@ -845,16 +906,18 @@ fn dyn_layout(kind: FrameKind, dims: Dims) -> Result<Layout, FrameError> {
         FrameKind::Measurement => body_len(MEASUREMENT_HEAD, dims.nx, 0),
         FrameKind::Actuation => body_len(ACTUATION_HEAD, dims.nu, 0),
         FrameKind::Reference => body_len(REFERENCE_HEAD, dims.nx, dims.nu),
+        FrameKind::Replan => body_len(REPLAN_HEAD, dims.nx, dims.nu),
     };
     Layout::for_body(body).ok_or(FrameError::DimsTooLarge)
 }
 
 impl<const MX: usize, const MU: usize> Frame<MX, MU> {
     /// Compile-time check that the capacities fit 64 bytes.
-    const CAPACITY: (Layout, Layout, Layout) = (
+    const CAPACITY: (Layout, Layout, Layout, Layout) = (
         Measurement::<MX>::LAYOUT,
         Actuation::<MU>::LAYOUT,
         Reference::<MX, MU>::LAYOUT,
+        Replan::<MX, MU>::LAYOUT,
     );
 
     /// Decode a payload received with CAN id `id`; `dims` gives the dimensions
@@ -891,6 +954,13 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
                 frame.node = node;
                 Frame::Actuation { frame, dims: d }
             }
+            FrameKind::Replan => {
+                let groups = [(d.nx, d.nx, MX), (d.nu, d.nu, MU)];
+                let n = regroup(body, REPLAN_HEAD, &groups, &mut wide)?;
+                let mut frame: Replan<MX, MU> = from_body(wide.get(..n).ok_or(FrameError::Codec)?)?;
+                frame.node = node;
+                Frame::Replan { frame, dims: d }
+            }
             _ => {
                 let groups = [(d.nx, d.nx, MX), (d.nu, d.nu, MU)];
                 let n = regroup(body, REFERENCE_HEAD, &groups, &mut wide)?;
@@ -916,6 +986,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { dims, .. } => (MEASUREMENT_HEAD, *dims),
             Frame::Actuation { dims, .. } => (ACTUATION_HEAD, *dims),
             Frame::Reference { dims, .. } => (REFERENCE_HEAD, *dims),
+            Frame::Replan { dims, .. } => (REPLAN_HEAD, *dims),
         };
         if d.nx > MX || d.nu > MU {
             return Err(FrameError::DimsTooLarge);
@@ -930,6 +1001,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { frame, .. } => to_body(frame, &mut wide)?,
             Frame::Actuation { frame, .. } => to_body(frame, &mut wide)?,
             Frame::Reference { frame, .. } => to_body(frame, &mut wide)?,
+            Frame::Replan { frame, .. } => to_body(frame, &mut wide)?,
             _ => return Err(FrameError::Codec),
         };
         let src = wide.get(..n).ok_or(FrameError::Codec)?;
@@ -952,6 +1024,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { .. } => FrameKind::Measurement,
             Frame::Actuation { .. } => FrameKind::Actuation,
             Frame::Reference { .. } => FrameKind::Reference,
+            Frame::Replan { .. } => FrameKind::Replan,
             Frame::Heartbeat(_) => FrameKind::Heartbeat,
         }
     }
@@ -963,6 +1036,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { frame, .. } => Some(frame.node),
             Frame::Actuation { frame, .. } => Some(frame.node),
             Frame::Reference { frame, .. } => Some(frame.node),
+            Frame::Replan { frame, .. } => Some(frame.node),
             Frame::Heartbeat(f) => Some(f.node),
         }
     }
@@ -979,6 +1053,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { frame, .. } => frame.tick,
             Frame::Actuation { frame, .. } => frame.tick,
             Frame::Reference { frame, .. } => frame.tick,
+            Frame::Replan { frame, .. } => frame.tick,
             Frame::Heartbeat(f) => f.tick,
         }
     }
@@ -990,24 +1065,27 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
             Frame::Measurement { frame, .. } => frame.counter,
             Frame::Actuation { frame, .. } => frame.counter,
             Frame::Reference { frame, .. } => frame.counter,
+            Frame::Replan { frame, .. } => frame.counter,
             Frame::Heartbeat(f) => f.counter,
         }
     }
 
-    /// The sent part of the state vector (x of a Measurement, x_ref of a Reference).
+    /// The sent part of the state vector (x of a Measurement and a Replan, x_ref of a Reference).
     pub fn x(&self) -> &[f32] {
         match self {
             Frame::Measurement { frame, dims } => frame.x.get(..dims.nx).unwrap_or(&[]),
             Frame::Reference { frame, dims } => frame.x_ref.get(..dims.nx).unwrap_or(&[]),
+            Frame::Replan { frame, dims } => frame.x.get(..dims.nx).unwrap_or(&[]),
             _ => &[],
         }
     }
 
-    /// The sent part of the input vector (u of an Actuation, u_ref of a Reference).
+    /// The sent part of the input vector (u of an Actuation and a Replan, u_ref of a Reference).
     pub fn u(&self) -> &[f32] {
         match self {
             Frame::Actuation { frame, dims } => frame.u.get(..dims.nu).unwrap_or(&[]),
             Frame::Reference { frame, dims } => frame.u_ref.get(..dims.nu).unwrap_or(&[]),
+            Frame::Replan { frame, dims } => frame.u.get(..dims.nu).unwrap_or(&[]),
             _ => &[],
         }
     }
@@ -1286,13 +1364,17 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
     let r21 = fuzz_one::<Reference<2, 1>>("Reference<2, 1>", id, bytes)?;
     let r42 = fuzz_one::<Reference<4, 2>>("Reference<4, 2>", id, bytes)?;
     let r77 = fuzz_one::<Reference<7, 7>>("Reference<7, 7>", id, bytes)?;
+    let p11 = fuzz_one::<Replan<1, 1>>("Replan<1, 1>", id, bytes)?;
+    let p21 = fuzz_one::<Replan<2, 1>>("Replan<2, 1>", id, bytes)?;
+    let p42 = fuzz_one::<Replan<4, 2>>("Replan<4, 2>", id, bytes)?;
+    let p77 = fuzz_one::<Replan<7, 7>>("Replan<7, 7>", id, bytes)?;
     let paper = fuzz_frame::<2, 1>("Frame<2, 1>", id, bytes, &Dims { nx: 2, nu: 1 })?;
     let mixed42 = fuzz_frame::<4, 2>("Frame<4, 2> mixed", id, bytes, &mixed)?;
     let mixed122 = fuzz_frame::<12, 2>("Frame<12, 2> mixed", id, bytes, &mixed)?;
 
     // The dispatcher accepts exactly what the typed decoder of the sender's
     // dimensions accepts.
-    let paper_typed = sync || heartbeat || m2 || a1 || r21;
+    let paper_typed = sync || heartbeat || m2 || a1 || r21 || p21;
     if paper != paper_typed {
         return Err(FuzzFailure {
             decoder: "Frame<2, 1> disagrees with the typed decoders",
@@ -1303,9 +1385,9 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
     let mixed_typed = sync
         || heartbeat
         || match mixed(node) {
-            Some(Dims { nx: 2, nu: 1 }) => m2 || a1 || r21,
-            Some(Dims { nx: 1, nu: 1 }) => m1 || a1 || r11,
-            Some(Dims { nx: 4, nu: 2 }) => m4 || a2 || r42,
+            Some(Dims { nx: 2, nu: 1 }) => m2 || a1 || r21 || p21,
+            Some(Dims { nx: 1, nu: 1 }) => m1 || a1 || r11 || p11,
+            Some(Dims { nx: 4, nu: 2 }) => m4 || a2 || r42 || p42,
             _ => false,
         };
     if mixed42 != mixed_typed || mixed122 != mixed_typed {
@@ -1315,8 +1397,8 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
         });
     }
     let results = [
-        sync, heartbeat, m0, m1, m2, m4, m14, a1, a2, a14, r11, r21, r42, r77, paper, mixed42,
-        mixed122,
+        sync, heartbeat, m0, m1, m2, m4, m14, a1, a2, a14, r11, r21, r42, r77, p11, p21, p42, p77,
+        paper, mixed42, mixed122,
     ];
     Ok(results.iter().filter(|&&ok| ok).count())
 }

@@ -22,16 +22,50 @@
 //!    reference its QP reads, or when the deadline passes (then the controller
 //!    falls back on its shifted plan and says so): it sends Actuation_i(t) and
 //!    Reference_i(t) with x~_i(t+N), u~_i(t+N), and a Heartbeat.
+//!
+//! At the first tick tau of a new topology (a Sync whose topology differs
+//! from the one of the node's last step) the node re-plans before it steps
+//! (docs/notes.md, "The re-plan lemma"; docs/frames.md, "Re-plan at a
+//! switch"): it forgets the references for tau and later, sends
+//! Replan_i(tau, 0) with y_i(0) = x^_i(1|tau-1), and for l = 0..N-2, once
+//! every new neighbour's Replan_j(tau, l) is in, computes and sends
+//! y_i(l+1). The samples become the windows x~(tau..tau+N-1); the step then
+//! runs as usual, and the re-plan is its fallback plan. A re-plan still
+//! incomplete at the deadline, a switch inside the dwell time, and a re-plan
+//! without a plan to start from are alarms ([`ALARM_REPLAN_LATE`],
+//! [`ALARM_INADMISSIBLE`], [`ALARM_NO_PLAN`]), sent in the Heartbeat's state.
 
 use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus};
 use crate::frames::{
-    Actuation, Dims, Frame, FrameError, Heartbeat, Reference, RxPolicy, RxState, TxCounter,
+    Actuation, Dims, Frame, FrameError, Heartbeat, Reference, Replan, RxPolicy, RxState, TxCounter,
     MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
 use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
+
+/// Heartbeat state bit: the re-plan at this tick's switch was incomplete at
+/// the deadline; the step ran on what had arrived (a fallback, not covered
+/// by the re-plan lemma).
+pub const ALARM_REPLAN_LATE: u8 = 0x10;
+/// Heartbeat state bit: the topology switched while the remaining dwell time
+/// was above 1 (Eq. 24), a switch the guarantees do not cover.
+pub const ALARM_INADMISSIBLE: u8 = 0x20;
+/// Heartbeat state bit: the re-plan started from the measured state, as the
+/// node had no plan of the previous tick.
+pub const ALARM_NO_PLAN: u8 = 0x40;
+/// The low bits of the Heartbeat state: the step's [`StepStatus`].
+pub const STATE_STATUS_MASK: u8 = 0x0F;
+
+/// Where a node stands in the re-plan of a switch tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ReplanState {
+    tick: u32,
+    /// Samples y(0..sent-1) sent so far (0: not begun).
+    sent: usize,
+    done: bool,
+}
 
 /// What became of a received frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,6 +90,11 @@ pub struct NodeStats {
     pub rejected: u32,
     /// Steps taken on the deadline with inputs missing.
     pub forced: u32,
+    /// Re-plans at a switch begun, and those incomplete at the deadline.
+    pub replans: u32,
+    pub replans_late: u32,
+    /// Switches inside the dwell time ([`ALARM_INADMISSIBLE`]).
+    pub inadmissible: u32,
     pub last_error: Option<FrameError>,
 }
 
@@ -84,9 +123,18 @@ pub struct Node<
     /// The coordinator's start-up plan on the node's own Reference id.
     rx_own: RxState,
     rx_ref: [RxState; NB],
+    rx_replan: [RxState; NB],
     tx_act: TxCounter,
     tx_ref: TxCounter,
+    tx_replan: TxCounter,
     tx_beat: TxCounter,
+    /// The topology of the last step, and the re-plan of the current tick.
+    last_topology: Option<usize>,
+    replan: Option<ReplanState>,
+    /// References of plan ticks before this one belong to an old topology.
+    reference_floor: Option<u32>,
+    /// Alarm bits of the current tick (ALARM_*).
+    alarm: u8,
     last: Option<StepOutput<T, NX, NU>>,
     stats: NodeStats,
 }
@@ -159,9 +207,15 @@ impl<
             rx_meas: RxState::new(),
             rx_own: RxState::new(),
             rx_ref: [RxState::new(); NB],
+            rx_replan: [RxState::new(); NB],
             tx_act: TxCounter::default(),
             tx_ref: TxCounter::default(),
+            tx_replan: TxCounter::default(),
             tx_beat: TxCounter::default(),
+            last_topology: None,
+            replan: None,
+            reference_floor: None,
+            alarm: 0,
             last: None,
             stats: NodeStats::default(),
         }
@@ -187,6 +241,11 @@ impl<
     /// The current tick (from the last accepted Sync), if any.
     pub fn tick(&self) -> Option<u32> {
         self.tick
+    }
+
+    /// The alarm bits of the current tick (ALARM_*).
+    pub fn alarm(&self) -> u8 {
+        self.alarm
     }
 
     /// True once this tick's step has run.
@@ -226,22 +285,21 @@ impl<
 
     /// The acceptance filter of the node, as a CAN controller's hardware
     /// filters would hold it: true for the ids whose frames the node uses
-    /// (Sync, its own Measurement, the Reference of every potential neighbour,
-    /// and its own Reference id, which carries a coordinator's start-up plan).
+    /// (Sync, its own Measurement, the Reference and Replan of every potential
+    /// neighbour, and its own Reference id, which carries a coordinator's
+    /// start-up plan).
     /// A transport may drop every other frame before [`Node::receive`]; the
     /// node would ignore them anyway.
     pub fn accepts(&self, id: u32) -> bool {
-        use crate::frames::{MEASUREMENT_BASE, REFERENCE_BASE, SYNC_ID};
+        use crate::frames::{MEASUREMENT_BASE, REFERENCE_BASE, REPLAN_BASE, SYNC_ID};
         let node = u32::from(self.node);
         id == u32::from(SYNC_ID)
             || id == u32::from(MEASUREMENT_BASE) + node
             || id == u32::from(REFERENCE_BASE) + node
-            || self
-                .ctrl
-                .subsystem()
-                .potential_neighbors
-                .iter()
-                .any(|&j| id == u32::from(REFERENCE_BASE) + u32::from(j))
+            || self.ctrl.subsystem().potential_neighbors.iter().any(|&j| {
+                id == u32::from(REFERENCE_BASE) + u32::from(j)
+                    || id == u32::from(REPLAN_BASE) + u32::from(j)
+            })
     }
 
     /// Hand a received frame to the node. Never panics.
@@ -285,6 +343,20 @@ impl<
                 }
                 self.measured = None;
                 self.stepped = false;
+                self.alarm = 0;
+                self.replan = None;
+                // a new topology: the references for now and later are the
+                // old topology's; forget them before any re-plan sample arrives
+                let tick = next as u32;
+                if self.started && self.last_topology.is_some_and(|p| p != self.topology) {
+                    self.ctrl.replan_forget(tick);
+                    self.reference_floor = Some(tick);
+                    self.replan = Some(ReplanState {
+                        tick,
+                        sent: 0,
+                        done: false,
+                    });
+                }
                 RxEvent::Used
             }
             Frame::Measurement { frame, dims } => {
@@ -350,6 +422,13 @@ impl<
                 {
                     return RxEvent::Stale;
                 }
+                let plan_tick = self.unwrap(frame.tick);
+                if self
+                    .reference_floor
+                    .is_some_and(|f| plan_tick < i64::from(f))
+                {
+                    return RxEvent::Stale; // a late sample of the old topology
+                }
                 if own {
                     // the node's own Reference stream goes on from the coordinator's counter
                     self.tx_ref = TxCounter(frame.counter.wrapping_add(1));
@@ -376,6 +455,52 @@ impl<
                     RxEvent::Rejected(FrameError::NonFinite)
                 }
             }
+            Frame::Replan { frame, dims } => {
+                let owner = usize::from(frame.node);
+                let Some(k) = self
+                    .ctrl
+                    .subsystem()
+                    .potential_neighbors
+                    .iter()
+                    .position(|&j| usize::from(j) == owner)
+                else {
+                    return RxEvent::Ignored;
+                };
+                let (Some(now), Some(rp)) = (self.tick, self.replan) else {
+                    return RxEvent::Stale;
+                };
+                let policy = RxPolicy {
+                    max_age: 0,
+                    max_lead: 0,
+                };
+                let Some(rx) = self.rx_replan.get_mut(k) else {
+                    return RxEvent::Ignored;
+                };
+                if rp.tick != now
+                    || self.stepped
+                    || usize::from(frame.round) >= plant.horizon
+                    || !rx
+                        .check(frame.counter, frame.tick, now as u16, policy)
+                        .accepted()
+                {
+                    return RxEvent::Stale;
+                }
+                let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
+                let mut x = [T::ZERO; NX];
+                let mut u = [T::ZERO; NU];
+                for (d, v) in x.iter_mut().zip(frame.x.iter()).take(nx) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                for (d, v) in u.iter_mut().zip(frame.u.iter()).take(nu) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                let sample = now.wrapping_add(u32::from(frame.round));
+                if self.ctrl.set_reference(owner, sample, &x[..nx], &u[..nu]) {
+                    RxEvent::Used
+                } else {
+                    RxEvent::Rejected(FrameError::NonFinite)
+                }
+            }
             Frame::Actuation { .. } | Frame::Heartbeat(_) => RxEvent::Ignored,
         }
     }
@@ -392,6 +517,9 @@ impl<
         let tick = self.tick?;
         if self.stepped {
             return None;
+        }
+        if !self.replan_rounds(tick, deadline, tx) {
+            return None; // the neighbours' re-plan samples are still arriving
         }
         let x = self.measured?;
         let nx = self.ctrl.subsystem().nx.min(NX);
@@ -422,6 +550,7 @@ impl<
         }
         let out = self.ctrl.step(tick, self.topology, &x[..nx]);
         self.stepped = true;
+        self.last_topology = Some(self.topology);
         self.last = Some(out);
         let mut buf = [0u8; MAX_PAYLOAD];
         let mut u = [0f32; NU];
@@ -456,13 +585,112 @@ impl<
         let beat = Heartbeat {
             node: self.node,
             tick: tick as u16,
-            state: out.status as u8,
+            state: (out.status as u8 & STATE_STATUS_MASK) | self.alarm,
             counter: self.tx_beat.next_value(),
         };
         if let (Ok(id), Ok(len)) = (beat.can_id(), beat.encode(&mut buf)) {
             tx(id, buf.get(..len).unwrap_or(&[]));
         }
         Some(out)
+    }
+}
+
+impl<
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Node<T, NX, NU, NB, NZ, NK>
+{
+    /// The re-plan rounds of a switch tick, as far as the neighbours' samples
+    /// allow. True when the step may go on: no re-plan due, the re-plan
+    /// complete, or the deadline (then [`ALARM_REPLAN_LATE`]).
+    fn replan_rounds(
+        &mut self,
+        tick: u32,
+        deadline: bool,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) -> bool {
+        let Some(mut rp) = self.replan.filter(|r| r.tick == tick && !r.done) else {
+            return true;
+        };
+        let n = self.ctrl.plant().horizon;
+        let nx = self.ctrl.subsystem().nx.min(NX);
+        if rp.sent == 0 {
+            let x = self.measured;
+            match self.ctrl.replan_begin(tick, x.as_ref().map(|x| &x[..nx])) {
+                Some(origin) => {
+                    self.stats.replans = self.stats.replans.saturating_add(1);
+                    if !origin.admissible {
+                        self.alarm |= ALARM_INADMISSIBLE;
+                        self.stats.inadmissible = self.stats.inadmissible.saturating_add(1);
+                    }
+                    if !origin.from_plan {
+                        self.alarm |= ALARM_NO_PLAN;
+                    }
+                    self.send_replan(tick, 0, tx);
+                    rp.sent = 1;
+                }
+                // no plan and no measurement yet: wait for the measurement
+                None if !deadline => return false,
+                None => {}
+            }
+        }
+        while rp.sent > 0 && rp.sent < n {
+            if !self.ctrl.replan_advance(tick, self.topology, rp.sent - 1) {
+                break;
+            }
+            self.send_replan(tick, rp.sent, tx);
+            rp.sent += 1;
+        }
+        if rp.sent >= n && self.ctrl.replan_finish(tick) {
+            rp.done = true;
+        }
+        self.replan = Some(rp);
+        if rp.done {
+            return true;
+        }
+        if deadline {
+            self.alarm |= ALARM_REPLAN_LATE;
+            self.stats.replans_late = self.stats.replans_late.saturating_add(1);
+            rp.done = true;
+            self.replan = Some(rp);
+            return true;
+        }
+        false
+    }
+
+    /// Send the own re-plan sample y(l) (x~(tick + l) in the own window).
+    fn send_replan(&mut self, tick: u32, l: usize, tx: &mut impl FnMut(u16, &[u8])) {
+        let Some((x, u)) = self.ctrl.own_reference(tick.wrapping_add(l as u32)) else {
+            return;
+        };
+        let mut xr = [0f32; NX];
+        let mut ur = [0f32; NU];
+        for (d, v) in xr.iter_mut().zip(x) {
+            *d = v.to_f64() as f32;
+        }
+        for (d, v) in ur.iter_mut().zip(u) {
+            *d = v.to_f64() as f32;
+        }
+        let frame = Replan::<NX, NU> {
+            node: self.node,
+            tick: tick as u16,
+            round: l.min(255) as u8,
+            counter: self.tx_replan.next_value(),
+            x: xr,
+            u: ur,
+        };
+        let frame = Frame::<NX, NU>::Replan {
+            frame,
+            dims: self.dims(),
+        };
+        let mut buf = [0u8; MAX_PAYLOAD];
+        if let (Ok(id), Ok(len)) = (frame.can_id(), frame.encode(&mut buf)) {
+            tx(id, buf.get(..len).unwrap_or(&[]));
+        }
     }
 }
 

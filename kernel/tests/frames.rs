@@ -165,6 +165,59 @@ fn golden_reference() -> (Reference<2, 1>, u16, Vec<u8>) {
     (f, 0x200, bytes)
 }
 
+/// A Replan frame; the CRC computed outside the codec (a bitwise
+/// CRC-16/IBM-3740 in Python over 81 02 and the 18 bytes before it).
+fn golden_replan() -> (Replan<2, 1>, u16, Vec<u8>) {
+    let f = Replan {
+        node: 1,
+        tick: 9,
+        round: 2,
+        counter: 7,
+        x: [0.5, -1.0],
+        u: [-0.75],
+    };
+    #[rustfmt::skip]
+    let bytes = vec![
+        0x09, 0x00, // tick 9
+        0x02, // round
+        0x07, // counter
+        0x00, 0x00, 0x00, 0x3F, // x[0] = 0.5
+        0x00, 0x00, 0x80, 0xBF, // x[1] = -1
+        0x00, 0x00, 0x40, 0xBF, // u[0] = -0.75
+        0x00, 0x00, // padding to 20
+        0x75, 0x71, // CRC-16
+    ];
+    (f, 0x281, bytes)
+}
+
+#[test]
+fn replan_golden_frame() {
+    let (f, id, bytes) = golden_replan();
+    let mut buf = [0u8; 64];
+    assert_eq!(f.can_id(), Ok(id));
+    assert_eq!(f.encode(&mut buf), Ok(bytes.len()));
+    assert_eq!(&buf[..bytes.len()], &bytes[..]);
+    assert_eq!(Replan::<2, 1>::decode(id, &bytes), Ok(f));
+    assert_eq!(
+        Frame::<2, 1>::decode(id, &bytes, &PAPER),
+        Ok(Frame::Replan {
+            frame: f,
+            dims: PAPER
+        })
+    );
+    // one flipped bit anywhere is caught
+    for k in 0..bytes.len() * 8 {
+        let mut b = bytes.clone();
+        b[k / 8] ^= 1 << (k % 8);
+        assert!(Replan::<2, 1>::decode(id, &b).is_err(), "bit {k}");
+    }
+    // a Reference id does not read as a Replan
+    assert_eq!(
+        Replan::<2, 1>::decode(0x201u16, &bytes),
+        Err(FrameError::WrongId)
+    );
+}
+
 /// The typed decoder of one golden frame (result reduced to Ok(())).
 type Decoder = fn(u16, &[u8]) -> Result<(), FrameError>;
 
@@ -613,7 +666,7 @@ fn ids_are_checked() {
         0x07F,
         0x081,
         0x0FF,
-        0x280,
+        0x300,
         0x6FF,
         0x780,
         0x7FF,
@@ -635,6 +688,8 @@ fn ids_are_checked() {
     assert_eq!(FrameKind::classify(0x17F), Ok((FrameKind::Actuation, 0x7F)));
     assert_eq!(FrameKind::classify(0x180), Ok((FrameKind::Measurement, 0)));
     assert_eq!(FrameKind::classify(0x27F), Ok((FrameKind::Reference, 0x7F)));
+    assert_eq!(FrameKind::classify(0x283), Ok((FrameKind::Replan, 3)));
+    assert_eq!(FrameKind::classify(0x2FF), Ok((FrameKind::Replan, 0x7F)));
     assert_eq!(FrameKind::classify(0x703), Ok((FrameKind::Heartbeat, 3)));
     // Node index out of range on the sending side.
     let mut buf = [0u8; 64];
@@ -1231,8 +1286,8 @@ fn dbc_matches_the_codec() {
     let msgs = read_dbc();
     assert_eq!(
         msgs.len(),
-        17,
-        "Sync + 4 x (actuation, measurement, reference, heartbeat)"
+        21,
+        "Sync + 4 x (actuation, measurement, reference, replan, heartbeat)"
     );
     let mut buf = [0u8; 64];
     for m in &msgs {
@@ -1310,6 +1365,26 @@ fn dbc_matches_the_codec() {
                     ("XRef0", u64::from(x[0].to_bits())),
                     ("XRef1", u64::from(x[1].to_bits())),
                     ("URef0", u64::from(u[0].to_bits())),
+                ];
+                (n, v)
+            }
+            FrameKind::Replan => {
+                let f = Replan {
+                    node,
+                    tick: 0xA1B2,
+                    round: 0x44,
+                    counter: 0x55,
+                    x,
+                    u,
+                };
+                let n = f.encode(&mut buf).unwrap();
+                let v = vec![
+                    ("Tick", 0xA1B2),
+                    ("Round", 0x44),
+                    ("Counter", 0x55),
+                    ("X0", u64::from(x[0].to_bits())),
+                    ("X1", u64::from(x[1].to_bits())),
+                    ("U0", u64::from(u[0].to_bits())),
                 ];
                 (n, v)
             }

@@ -3,7 +3,7 @@
 //! loop correctly when the right frames arrive.
 
 use dswmpc_kernel::controller::{Settings, StepStatus};
-use dswmpc_kernel::frames::{Dims, Frame, Measurement, SyncFrame, MAX_PAYLOAD};
+use dswmpc_kernel::frames::{Dims, Frame, Measurement, Replan, SyncFrame, MAX_PAYLOAD};
 use dswmpc_kernel::node::{Node, RxEvent};
 use dswmpc_tables::PLANT_F32;
 use proptest::prelude::*;
@@ -11,9 +11,13 @@ use proptest::prelude::*;
 type N = Node<f32, 2, 1, 3, 7, 8>;
 
 fn sync(tick: u16, counter: u8) -> (u32, Vec<u8>) {
+    sync_in(tick, counter, 0)
+}
+
+fn sync_in(tick: u16, counter: u8, topology: u16) -> (u32, Vec<u8>) {
     let f = SyncFrame {
         tick,
-        topology: 0,
+        topology,
         flags: 0,
         counter,
     };
@@ -31,6 +35,20 @@ fn measurement(node: u8, tick: u16, counter: u8, x: [f32; 2]) -> (u32, Vec<u8>) 
             x,
         },
         dims: Dims { nx: 2, nu: 1 },
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = f.encode(&mut buf).unwrap();
+    (u32::from(f.can_id().unwrap()), buf[..len].to_vec())
+}
+
+fn replan(node: u8, tick: u16, round: u8, counter: u8, x: [f32; 2], u: [f32; 1]) -> (u32, Vec<u8>) {
+    let f = Replan {
+        node,
+        tick,
+        round,
+        counter,
+        x,
+        u,
     };
     let mut buf = [0u8; MAX_PAYLOAD];
     let len = f.encode(&mut buf).unwrap();
@@ -75,7 +93,8 @@ proptest! {
     fn no_frame_makes_a_node_panic(
         frames in proptest::collection::vec(
             (prop_oneof![Just(0x080u32), Just(0x100), Just(0x180), Just(0x181), Just(0x200),
-                         Just(0x201), Just(0x203), Just(0x700), 0u32..0x800, any::<u32>()],
+                         Just(0x201), Just(0x203), Just(0x281), Just(0x283), Just(0x700),
+                         0u32..0x800, any::<u32>()],
              proptest::collection::vec(any::<u8>(), 0..70),
              any::<bool>()),
             0..40),
@@ -97,6 +116,38 @@ proptest! {
             let _ = node.receive(id, &d);
         }
         prop_assert_eq!(node.tick().map(|t| t as u16), Some(next));
+        let out = node.poll(true, &mut |_, _| {});
+        prop_assert!(out.is_some());
+    }
+
+    /// Syncs that switch the topology (re-plans), Replan and Reference frames
+    /// of any tick, round and counter, polls with and without the deadline:
+    /// nothing panics, and a valid tick afterwards still steps.
+    #[test]
+    fn replan_traffic_never_panics(
+        picks in proptest::collection::vec(
+            (0u8..4, 0u16..12, 0u8..8, any::<u8>(), 0u16..4, any::<bool>()), 0..80),
+    ) {
+        let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
+        for (kind, tick, round, counter, topology, deadline) in picks {
+            let (id, d) = match kind {
+                0 => sync_in(tick, counter, topology),
+                1 => measurement(0, tick, counter, [0.05, -0.02]),
+                2 => replan(1 + round % 3, tick, round, counter, [0.01, 0.02], [0.0]),
+                _ => replan(1 + round % 3, tick, round, counter, [f32::MAX, 1.0], [0.5]),
+            };
+            let _ = node.receive(id, &d);
+            let _ = node.poll(deadline, &mut |_, _| {});
+        }
+        let next = node.tick().map_or(0, |t| t.wrapping_add(1)) as u16;
+        for c in [17u8, 18] {
+            let (id, d) = sync(next, c);
+            let _ = node.receive(id, &d);
+        }
+        for c in [17u8, 18] {
+            let (id, d) = measurement(0, next, c, [0.05, -0.02]);
+            let _ = node.receive(id, &d);
+        }
         let out = node.poll(true, &mut |_, _| {});
         prop_assert!(out.is_some());
     }
@@ -210,8 +261,9 @@ fn a_node_starts_alone_when_the_announced_plan_does_not_come() {
     assert!(ids[..n].iter().all(|&id| id == 0x200), "{ids:x?}");
 }
 
-/// The acceptance filter holds exactly Sync, the own Measurement, and the own
-/// and the potential neighbours' Reference ids.
+/// The acceptance filter holds exactly Sync, the own Measurement, the own
+/// and the potential neighbours' Reference ids, and the potential
+/// neighbours' Replan ids.
 #[test]
 fn the_acceptance_filter_matches_what_the_node_uses() {
     let node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
@@ -220,7 +272,8 @@ fn the_acceptance_filter_matches_what_the_node_uses() {
         let want = id == 0x080
             || id == 0x180
             || id == 0x200
-            || nbrs.iter().any(|&j| id == 0x200 + u32::from(j));
+            || nbrs.iter().any(|&j| id == 0x200 + u32::from(j))
+            || nbrs.iter().any(|&j| id == 0x280 + u32::from(j));
         assert_eq!(node.accepts(id), want, "id {id:#x}");
     }
 }

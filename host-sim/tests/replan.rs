@@ -1,0 +1,312 @@
+//! The re-plan at a topology switch (docs/notes.md, "The re-plan lemma";
+//! docs/frames.md, "Re-plan at a switch"), checked on the bus with matrices
+//! read from the spec, not from the kernel's tables:
+//!
+//! - every node sends y_i(0..N-1) at each switch tick, and the samples obey
+//!   y_i(l+1) = A_ii y_i(l) + B_ii u_i(l) + sum_j (A_ij y_j(l) + B_ij u_j(l))
+//!   over the new topology's neighbours, with u_i(l) = K_i y_i(l);
+//! - the lemma's candidate z = (y_i(0), u_i(0..N-1)) satisfies every row of
+//!   node i's first QP in the new topology (A z <= b of the dumped QP);
+//! - a lost re-plan frame and a switch inside the dwell time raise the alarms.
+
+use dswmpc_codegen::spec::Spec;
+use dswmpc_kernel::frames::Frame;
+use dswmpc_kernel::node::{ALARM_INADMISSIBLE, ALARM_REPLAN_LATE};
+use dswmpc_kernel::tables::PlantTable;
+use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
+use dswmpc_sim::bus::{Bus, CanFrame, InProcessBus};
+use dswmpc_sim::plant::Plant;
+use dswmpc_sim::record::Run;
+use dswmpc_sim::signal::Signal;
+use nalgebra::{DMatrix, DVector};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn example(name: &str) -> Prepared {
+    let o = RunOptions {
+        spec: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../examples/paper")
+            .join(name),
+        controllers: vec![Kind::Dswmpc],
+        switching: None,
+        x0: None,
+        steps: 15,
+        seed: 3,
+        f64: false,
+        dump_qp: None,
+        candump: None,
+        out: std::env::temp_dir().join("unused"),
+        plots: false,
+        progress: false,
+    };
+    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message))
+}
+
+/// The in-process bus, recording every frame sent, and dropping those `drop` says.
+struct Recorder<F: FnMut(&CanFrame) -> bool> {
+    inner: InProcessBus,
+    sent: Vec<CanFrame>,
+    drop: F,
+}
+
+impl<F: FnMut(&CanFrame) -> bool> Bus for Recorder<F> {
+    fn send(&mut self, frame: CanFrame) {
+        if (self.drop)(&frame) {
+            return;
+        }
+        self.sent.push(frame.clone());
+        self.inner.send(frame);
+    }
+    fn deliver(&mut self) -> Vec<CanFrame> {
+        self.inner.deliver()
+    }
+}
+
+struct Outcome {
+    run: Run,
+    frames: Vec<CanFrame>,
+    /// The dumped QPs: (t, subsystem 0-based, record).
+    qps: Vec<(usize, usize, Value)>,
+}
+
+fn run(
+    p: &Prepared,
+    signal: &Signal,
+    drop: impl FnMut(&CanFrame) -> bool,
+) -> (Outcome, &'static PlantTable<f32>) {
+    let tables: &'static PlantTable<f32> = dswmpc_codegen::emit::plant::plant_data(&p.design)
+        .unwrap()
+        .leak();
+    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &p.x0, tables.dwell_time)
+        .expect("the example's x0 has a start plan");
+    let mut bus = Recorder {
+        inner: InProcessBus::new(),
+        sent: Vec::new(),
+        drop,
+    };
+    let mut qps = Vec::new();
+    let mut sink = |v: Value| {
+        let t = v["extra"]["t"].as_u64().unwrap() as usize;
+        let i = v["extra"]["subsystem"].as_u64().unwrap() as usize - 1;
+        qps.push((t, i, v));
+    };
+    let run = dswmpc_sim::sim::run_nodes(
+        "dswmpc",
+        tables,
+        &Plant::new(&p.spec),
+        signal,
+        &p.x0,
+        Some(&plan),
+        &mut bus,
+        Some(&mut sink),
+    )
+    .expect("run");
+    (
+        Outcome {
+            run,
+            frames: bus.sent,
+            qps,
+        },
+        tables,
+    )
+}
+
+/// One re-plan sample (x, u) as sent, None if it never was.
+type Sample = Option<(Vec<f64>, Vec<f64>)>;
+
+/// The Replan samples of tick `tick`: per node, per round.
+fn replans(
+    frames: &[CanFrame],
+    tables: &PlantTable<f32>,
+    tick: usize,
+    m: usize,
+    n: usize,
+) -> Vec<Vec<Sample>> {
+    let mut out = vec![vec![None; n]; m];
+    for f in frames {
+        if let Ok(Frame::<6, 3>::Replan { frame, dims }) = Frame::decode(f.id, &f.data, tables) {
+            if usize::from(frame.tick) == tick {
+                let slot = &mut out[usize::from(frame.node)][usize::from(frame.round)];
+                assert!(slot.is_none(), "a round sent twice");
+                *slot = Some((
+                    frame.x[..dims.nx].iter().map(|&v| f64::from(v)).collect(),
+                    frame.u[..dims.nu].iter().map(|&v| f64::from(v)).collect(),
+                ));
+            }
+        }
+    }
+    out
+}
+
+fn coupling(spec: &Spec, to: usize, from: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+    let c = spec
+        .couplings
+        .iter()
+        .find(|c| c.to == to && c.from == from)
+        .unwrap_or_else(|| panic!("no coupling {from} -> {to}"));
+    (c.a.clone(), c.b.clone())
+}
+
+/// The checks of the module doc at every switch of `signal`.
+fn check_replans(p: &Prepared, signal: &Signal, what: &str) -> usize {
+    let (o, tables) = run(p, signal, |_| false);
+    let spec = &p.spec;
+    let (m, n) = (spec.subsystems.len(), spec.horizon);
+    for r in &o.run.rows {
+        assert_eq!(
+            r.status,
+            "Optimal",
+            "{what}: t {} S{}",
+            r.t,
+            r.subsystem + 1
+        );
+        assert_eq!(r.alarm, 0, "{what}: t {} S{}", r.t, r.subsystem + 1);
+    }
+    let switches: Vec<usize> = signal.switches().iter().skip(1).map(|s| s.0).collect();
+    for &tau in &switches {
+        let top = &spec.topologies[signal.at(tau)];
+        let y = replans(&o.frames, tables, tau, m, n);
+        for i in 0..m {
+            let k = &p.design.subsystems[i].k;
+            let sub = &spec.subsystems[i];
+            let sample = |j: usize, l: usize| -> (DVector<f64>, DVector<f64>) {
+                let (x, u) = y[j][l]
+                    .clone()
+                    .unwrap_or_else(|| panic!("{what}: t {tau}: S{} sent no round {l}", j + 1));
+                (DVector::from_vec(x), DVector::from_vec(u))
+            };
+            for l in 0..n {
+                let (yi, ui) = sample(i, l);
+                let err = (&ui - k * &yi).amax();
+                assert!(
+                    err < 1e-5,
+                    "{what}: t {tau} S{} round {l}: u != K y ({err:e})",
+                    i + 1
+                );
+                if l + 1 < n {
+                    let mut next = &sub.a * &yi + &sub.b * &ui;
+                    for &j in &top.neighbors[i] {
+                        let (a, b) = coupling(spec, i, j);
+                        let (yj, uj) = sample(j, l);
+                        next += a * yj + b * uj;
+                    }
+                    let (yn, _) = sample(i, l + 1);
+                    let err = (&yn - next).amax();
+                    assert!(
+                        err < 1e-5,
+                        "{what}: t {tau} S{} round {}: not the coupled terminal law ({err:e})",
+                        i + 1,
+                        l + 1
+                    );
+                }
+            }
+            // the lemma's candidate is a feasible point of the first QP
+            let (_, _, qp) = o
+                .qps
+                .iter()
+                .find(|(t, s, _)| *t == tau && *s == i)
+                .unwrap_or_else(|| panic!("{what}: t {tau}: no QP of S{}", i + 1));
+            let mut z: Vec<f64> = sample(i, 0).0.iter().copied().collect();
+            for l in 0..n {
+                z.extend(sample(i, l).1.iter());
+            }
+            let a = qp["A"].as_array().unwrap();
+            let b = qp["b"].as_array().unwrap();
+            let mut worst = f64::NEG_INFINITY;
+            for (row, bi) in a.iter().zip(b) {
+                let row: Vec<f64> = row
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
+                let lhs: f64 = row.iter().zip(&z).map(|(r, v)| r * v).sum();
+                worst = worst.max(lhs - bi.as_f64().unwrap());
+            }
+            assert!(
+                worst < 1e-4,
+                "{what}: t {tau} S{}: the re-plan candidate violates a row of the first QP by {worst:e}",
+                i + 1
+            );
+        }
+    }
+    switches.len()
+}
+
+#[test]
+fn the_replan_is_the_coupled_terminal_law_and_feasible_for_every_first_qp() {
+    let mut checked = 0;
+    for name in ["example1.toml", "example2.toml", "example3.toml"] {
+        let p = example(name);
+        checked += check_replans(&p, &p.signal, &format!("{name}, its signal"));
+        // as many switches as the dwell time allows, from the same x0
+        for seed in 0..4 {
+            let first = p.signal.at(0);
+            let s = Signal::random_with(&p.spec, 20, seed, Some(first), 1.0);
+            checked += check_replans(&p, &s, &format!("{name}, seed {seed}"));
+        }
+    }
+    assert!(checked >= 40, "only {checked} switches checked");
+}
+
+#[test]
+fn a_lost_replan_frame_raises_the_late_alarm() {
+    let p = example("example1.toml");
+    let tau = p.signal.switches()[1].0;
+    // node 1's round-1 sample at the first switch never reaches the bus
+    let (o, _) = run(&p, &p.signal, |f| {
+        f.id == 0x281
+            && f.data.len() > 2
+            && usize::from(u16::from_le_bytes([f.data[0], f.data[1]])) == tau
+            && f.data[2] == 1
+    });
+    let top = &p.spec.topologies[p.signal.at(tau)];
+    let waiting: Vec<usize> = (0..p.spec.subsystems.len())
+        .filter(|&i| top.neighbors[i].contains(&1))
+        .collect();
+    assert!(!waiting.is_empty());
+    // the nodes that wait for the lost sample are late, and so is every node
+    // whose later rounds wait for theirs (node 1 itself among them)
+    for r in o.run.rows.iter().filter(|r| r.t == tau) {
+        let late = r.alarm & ALARM_REPLAN_LATE != 0;
+        if waiting.contains(&r.subsystem) {
+            assert!(late, "t {tau} S{}: alarm {:#x}", r.subsystem + 1, r.alarm);
+        }
+        if late {
+            assert_ne!(r.status, "Optimal", "a late re-plan steps on what it has");
+        }
+    }
+    assert!(o
+        .run
+        .rows
+        .iter()
+        .filter(|r| r.t != tau)
+        .all(|r| r.alarm == 0));
+}
+
+#[test]
+fn a_switch_inside_the_dwell_time_raises_the_inadmissible_alarm() {
+    let p = example("example1.toml");
+    assert!(p.spec.dwell_time >= 2);
+    // T1 at t = 0, T2 from t = 1: one step after the start, inside the dwell time
+    let mut topology = vec![p.signal.at(0); 8];
+    let other = (0..p.spec.topologies.len())
+        .find(|&k| k != topology[0])
+        .unwrap();
+    for t in topology.iter_mut().skip(1) {
+        *t = other;
+    }
+    let (o, _) = run(&p, &Signal::from_indices(topology), |_| false);
+    for r in &o.run.rows {
+        let flagged = r.alarm & ALARM_INADMISSIBLE != 0;
+        assert_eq!(
+            flagged,
+            r.t == 1,
+            "t {} S{}: alarm {:#x}",
+            r.t,
+            r.subsystem + 1,
+            r.alarm
+        );
+        assert!(r.replanned == (r.t == 1));
+    }
+}
