@@ -221,3 +221,72 @@ pub fn plan<T: Real>(
         .collect();
     Ok(StartPlan { x, u, cost })
 }
+
+/// The share of X from which the coordinated start plan exists: the fraction
+/// of `points` points per topology (at most three topologies: the first ones)
+/// of a Halton sequence in the product of the boxes around the X_i that lie in
+/// X and have a plan (delta = d). Deterministic: the same design gives the
+/// same figure. An estimate, used to choose among designs (the Monte Carlo
+/// command measures the share on random draws).
+pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crate::DesignError> {
+    let tables = crate::emit::plant::plant_data(d)?.leak::<f64>();
+    let spec = &d.spec;
+    let boxes: Vec<(Vec<f64>, Vec<f64>)> =
+        spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
+    let dim: usize = boxes.iter().map(|b| b.0.len()).sum();
+    let primes = first_primes(dim);
+    let (mut inside, mut feasible) = (0usize, 0usize);
+    for topology in 0..spec.topologies.len().min(3) {
+        for k in 1..=points {
+            let mut coord = primes.iter().map(|&p| halton(k, p));
+            let x0: Vec<DVector<f64>> = boxes
+                .iter()
+                .map(|(lo, hi)| {
+                    DVector::from_iterator(
+                        lo.len(),
+                        lo.iter()
+                            .zip(hi)
+                            .map(|(l, h)| l + (h - l) * coord.next().unwrap_or(0.5)),
+                    )
+                })
+                .collect();
+            let in_x = spec
+                .subsystems
+                .iter()
+                .zip(&x0)
+                .all(|(s, x)| s.x.contains_point(x.as_slice(), 1e-12));
+            if !in_x {
+                continue;
+            }
+            inside += 1;
+            if plan(tables, topology, &x0, tables.dwell_time).is_ok() {
+                feasible += 1;
+            }
+        }
+    }
+    Ok(feasible as f64 / inside.max(1) as f64)
+}
+
+/// The k-th element of the van der Corput sequence in base b (the Halton
+/// sequence's coordinate of that base).
+fn halton(mut k: usize, b: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while k > 0 {
+        f /= b as f64;
+        r += f * (k % b) as f64;
+        k /= b;
+    }
+    r
+}
+
+fn first_primes(n: usize) -> Vec<usize> {
+    let mut out = Vec::with_capacity(n);
+    let mut c = 2;
+    while out.len() < n {
+        if out.iter().all(|p| c % p != 0) {
+            out.push(c);
+        }
+        c += 1;
+    }
+    out
+}

@@ -2,8 +2,11 @@
 //! states and references on the paper's three examples (every mode and every
 //! remaining dwell time; drawn by `design::certify::Sampler`, the distribution
 //! the iteration bound was sampled from, with other seeds), re-solved by Clarabel. f64 must match to
-//! 1e-6 and agree on infeasibility; f32 is held to 2e-3 (its rounding of the
-//! tables and of the iterates).
+//! 1e-6 and agree on infeasibility; the f32 answer, judged on the f64 QP, to a
+//! relative cost gap of 1e-4 and a row violation of 1e-4 in units of the
+//! row's |a|_1 + |b| (ten times the kernel's tolerance; and within 2e-2 of
+//! Clarabel's z: where the optimum is ill-conditioned the rounding of the
+//! tables moves z more than the cost).
 
 use dswmpc_codegen::design::certify::Sampler;
 use dswmpc_codegen::design::{Design, NoProgress};
@@ -90,6 +93,10 @@ struct Tally {
     infeasible: usize,
     worst64: f64,
     worst32: f64,
+    /// Relative cost gap and largest row violation (per |a|_1 + |b| of the
+    /// row, the kernel's tolerance scale) of the f32 answers on the f64 QP.
+    worst32_gap: f64,
+    worst32_viol: f64,
     status32_differs: usize,
     max_iter: u16,
     /// Warm-started second steps checked.
@@ -146,7 +153,41 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                     let z32: Vec<f64> = q32.z.iter().map(|v| *v as f64).collect();
                     let err32 = deviation(r, &z32);
                     tally.worst32 = tally.worst32.max(err32);
-                    assert!(err32 < 2e-3, "{what}: f32 kernel differs by {err32:.3e}");
+                    // where the optimum is ill-conditioned (nearly parallel
+                    // active rows, a flat cost direction) the f32 rounding of
+                    // the tables moves z more than the cost: judge the f32
+                    // answer on the f64 QP by its cost gap and its violation
+                    let n = qp.nz;
+                    let cost = |z: &[f64]| -> f64 {
+                        let mut c = 0.0;
+                        for r in 0..n {
+                            c += f[r] * z[r];
+                            for k in 0..n {
+                                c += 0.5 * z[r] * h[r * n + k] * z[k];
+                            }
+                        }
+                        c
+                    };
+                    let gap = cost(&z32[..n]) - cost(&r[..n]);
+                    let viol = b
+                        .iter()
+                        .enumerate()
+                        .map(|(row, bi)| {
+                            // in the kernel's own scale of a row, |a|_1 + |b|
+                            let scale =
+                                (0..n).map(|k| a[row * n + k].abs()).sum::<f64>() + bi.abs();
+                            ((0..n).map(|k| a[row * n + k] * z32[k]).sum::<f64>() - bi)
+                                / scale.max(1e-12)
+                        })
+                        .fold(0.0, f64::max);
+                    tally.worst32_gap = tally
+                        .worst32_gap
+                        .max(gap.abs() / (1.0 + cost(&r[..n]).abs()));
+                    tally.worst32_viol = tally.worst32_viol.max(viol);
+                    assert!(
+                        gap.abs() <= 1e-4 * (1.0 + cost(&r[..n]).abs()) && viol <= 1e-4 && err32 < 2e-2,
+                        "{what}: f32 kernel: distance {err32:.3e}, cost gap {gap:.3e}, violation {viol:.3e}"
+                    );
                 } else {
                     tally.status32_differs += 1;
                 }

@@ -53,17 +53,24 @@ pub struct FalsifyOptions {
     pub steps: usize,
     /// Ticks each choice is simulated ahead before it is judged.
     pub lookahead: usize,
+    /// Successor topologies judged per admissible instant; where the mode
+    /// graph offers more, a seeded random sample of this many (a beam).
+    pub max_choices: usize,
     pub threads: usize,
     pub out: Option<PathBuf>,
     pub progress: bool,
+    /// Fault injection: cap the nodes' QP iterations (default: the tables'
+    /// bound). A cap below what the QPs need makes them fall back, and the
+    /// falsifier must report it.
+    pub max_iterations: Option<u16>,
 }
 
 /// The search policies (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Policy {
-    Greedy,
-    Earliest,
+    Greedy = 0,
+    Earliest = 1,
 }
 
 /// One run that broke a guarantee, with what replays it.
@@ -90,6 +97,7 @@ pub struct FalsifyReport {
     pub runs: usize,
     pub steps_per_run: usize,
     pub lookahead: usize,
+    pub max_choices: usize,
     pub switches: usize,
     /// Choices simulated ahead, and the QPs whose depth was computed.
     pub branches: usize,
@@ -133,7 +141,7 @@ impl FalsifyReport {
             )
         });
         format!(
-            "falsify {}: {} starts on the start set's boundary x 2 policies x {} steps (seed {}, lookahead {})\n\
+            "falsify {}: {} starts on the start set's boundary x 2 policies x {} steps (seed {}, lookahead {}, at most {} successors judged per instant)\n\
              {} topology switches chosen; {} branches simulated, {} QPs judged\n\
              smallest QP depth on the chosen paths after t = 0 {:.3e}{at}\n\
              constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}\n\
@@ -143,6 +151,7 @@ impl FalsifyReport {
             self.steps_per_run,
             self.seed,
             self.lookahead,
+            self.max_choices,
             self.switches,
             self.branches,
             self.qps_judged,
@@ -244,19 +253,31 @@ fn search<T: Real>(
     plan: &dswmpc_codegen::startup::StartPlan,
     first: usize,
 ) -> Result<Outcome, AppError> {
-    let mut lp =
-        NodeLoop::new("dswmpc", tables, plant, x0, Some(plan)).map_err(AppError::design)?;
+    let settings = dswmpc_kernel::controller::Settings {
+        max_iterations: o.max_iterations,
+        ..Default::default()
+    };
+    let mut lp = NodeLoop::new("dswmpc", tables, plant, x0, Some(plan), settings)
+        .map_err(AppError::design)?;
     let mut chosen = Vec::with_capacity(o.steps);
     let (mut current, mut held) = (first, 0usize);
     let (mut branches, mut qps) = (0, 0);
     let mut min_depth = (f64::INFINITY, 0, 0);
+    let mut rng = Pcg64::seed_from_u64(
+        o.seed ^ (start as u64).wrapping_mul(0xA24B_AED4_963E_E407) ^ policy as u64,
+    );
     for t in 0..o.steps {
-        let mut choices = Vec::new();
+        let mut choices: Vec<usize> = Vec::new();
         if t > 0 && held >= spec.dwell_time {
             choices.extend(
                 (0..spec.topologies.len())
                     .filter(|&j| j != current && spec.transitions.allows(current, j)),
             );
+            // a seeded sample where the mode graph offers more than the beam
+            while choices.len() > o.max_choices.max(1) {
+                let k = rng.random_range(0..choices.len());
+                choices.swap_remove(k);
+            }
         }
         if policy == Policy::Greedy || choices.is_empty() {
             choices.push(current);
@@ -452,6 +473,7 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         runs: all.len(),
         steps_per_run: o.steps,
         lookahead: o.lookahead,
+        max_choices: o.max_choices,
         switches: all.iter().map(|x| x.switches).sum(),
         branches: all.iter().map(|x| x.branches).sum(),
         qps_judged: all.iter().map(|x| x.qps).sum(),

@@ -102,12 +102,20 @@ struct FalsifyArgs {
     /// Ticks each choice is simulated ahead before it is judged.
     #[arg(long, default_value_t = 2)]
     lookahead: usize,
+    /// Successor topologies judged per admissible instant (a seeded sample
+    /// where the mode graph offers more).
+    #[arg(long, default_value_t = 4)]
+    max_choices: usize,
     /// Worker threads (default: the available cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Write falsify.json, and every counterexample's x0.csv and switching.csv.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Fault injection: cap the nodes' QP iterations below the tables' bound
+    /// (the falsifier must then report the fallbacks).
+    #[arg(long)]
+    max_iterations: Option<u16>,
 }
 
 #[derive(Args)]
@@ -191,6 +199,8 @@ fn main() -> ExitCode {
                 seed: a.seed,
                 steps: a.steps,
                 lookahead: a.lookahead,
+                max_iterations: a.max_iterations,
+                max_choices: a.max_choices,
                 threads: a
                     .threads
                     .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),

@@ -51,7 +51,7 @@ pub fn run_nodes<T: Real>(
     bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
 ) -> Result<Run, String> {
-    let mut lp = NodeLoop::new(controller, tables, plant, x0, start)?;
+    let mut lp = NodeLoop::new(controller, tables, plant, x0, start, Settings::default())?;
     for t in 0..signal.len() {
         lp.step(signal.at(t), bus, &mut dump)?;
     }
@@ -78,18 +78,19 @@ pub struct NodeLoop<'p, T: Real> {
 
 impl<'p, T: Real> NodeLoop<'p, T> {
     /// The nodes of `tables` at t = 0 in state `x0`, with the host's start-up
-    /// plan if given.
+    /// plan if given, every node with `settings`.
     pub fn new(
         controller: &str,
         tables: &'static PlantTable<T>,
         plant: &'p Plant,
         x0: &[DVector<f64>],
         start: Option<&StartPlan>,
+        settings: Settings,
     ) -> Result<Self, String> {
         let m = tables.subsystems.len();
         let nodes: Vec<SimNode<T>> = (0..m)
             .map(|i| {
-                SimNode::<T>::new(tables, i, Settings::default())
+                SimNode::<T>::new(tables, i, settings)
                     .map_err(|e| format!("subsystem {}: the node cannot be set up: {e:?}", i + 1))
             })
             .collect::<Result<_, _>>()?;

@@ -2,11 +2,13 @@
 //!
 //! Method (stated, not an exact certification): for every subsystem, draw
 //! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
-//! 0..=d and every topology of the mode: own references in the own terminal set
-//! (scaled 0.3-1.4), each neighbour's references in one of its terminal sets,
-//! inputs near the terminal law, and the state at the first reference plus a
-//! point of 1.2 Z (one draw in six far away, in a corner of E, which is mostly
-//! infeasible). The kernel controller itself (the same code as the firmware) then
+//! 0..=d and every topology of the mode. Each reference window is a nominal
+//! trajectory, as a former plan is: it starts at a point of a terminal set
+//! (scaled 0.3-1.4; each neighbour in one of its modes), steps by the terminal
+//! law (inputs near it) for a neighbour and by the prediction model with the
+//! mode's neighbours' references for the subsystem itself, each step perturbed
+//! by a point of 0.3 dE. The state is the first reference plus a point of 1.2 Z
+//! (one draw in six far away, in a corner of E, which is mostly infeasible). The kernel controller itself (the same code as the firmware) then
 //! builds and solves each QP in f64 and in f32, with a generous cap, cold at
 //! t = 0 and, where that was optimal, warm-started at t = 1 from the advanced
 //! state ([`Draw::advance`]), so the bound covers both starts. The stored
@@ -44,6 +46,7 @@ pub struct Sampler {
     state: u64,
     xf: Vec<Vec<Vec<Vec<f64>>>>,
     z: Vec<Vec<Vec<Vec<f64>>>>,
+    de: Vec<Vec<Vec<Vec<f64>>>>,
     e: Vec<Vec<Vec<f64>>>,
 }
 
@@ -70,6 +73,11 @@ impl Sampler {
             z: d.subsystems
                 .iter()
                 .map(|s| s.modes.iter().map(|m| m.z.vertices()).collect())
+                .collect(),
+            de: d
+                .subsystems
+                .iter()
+                .map(|s| s.modes.iter().map(|m| m.de.vertices()).collect())
                 .collect(),
             e: d.subsystems.iter().map(|s| s.e.vertices()).collect(),
         }
@@ -107,10 +115,18 @@ impl Sampler {
         let mode = sub.mode_of_topology[topology] as usize;
         let dwell = self.below(plant.dwell_time + 1);
         let scale = 0.3 + 1.1 * self.uniform();
-        let mut owners = vec![subsystem];
-        owners.extend(sub.potential_neighbors.iter().map(|&j| j as usize));
-        let mut references = Vec::new();
-        let mut x0 = Vec::new();
+        // the windows as the closed loop makes them: each a nominal trajectory
+        // (a reference is a former plan), from a point of a terminal set,
+        // with steps perturbed inside the owner's dE. The neighbours' follow
+        // their terminal law; the subsystem's own follows its prediction model
+        // with the mode's neighbours' references, as the QP predicts.
+        let mut owners: Vec<usize> = sub
+            .potential_neighbors
+            .iter()
+            .map(|&j| j as usize)
+            .collect();
+        owners.push(subsystem);
+        let mut windows: Vec<Window> = Vec::new();
         for &j in &owners {
             let sj = &plant.subsystems[j];
             let mj = if j == subsystem {
@@ -118,19 +134,49 @@ impl Sampler {
             } else {
                 self.below(sj.modes.len())
             };
+            let mut x = self.point(&self.xf[j][mj].clone(), scale);
+            let (mut xs, mut us) = (Vec::new(), Vec::new());
             for k in 0..plant.horizon {
-                let x = self.point(&self.xf[j][mj].clone(), scale);
-                let u: Vec<f64> = (0..sj.nu)
-                    .map(|r| {
-                        (0..sj.nx)
-                            .map(|c| sj.k[r * sj.nx + c].to_f64() * x[c])
-                            .sum::<f64>()
-                            + 0.05 * (self.uniform() - 0.5)
-                    })
+                let u: Vec<f64> = mul(sj.k, sj.nu, sj.nx, &x)
+                    .into_iter()
+                    .map(|v| v + 0.05 * (self.uniform() - 0.5))
                     .collect();
-                if j == subsystem && k == 0 {
-                    x0 = x.clone();
+                xs.push(x.clone());
+                us.push(u.clone());
+                if k + 1 == plant.horizon {
+                    break;
                 }
+                let mut next = mul(sj.a, sj.nx, sj.nx, &x);
+                for (n, v) in next.iter_mut().zip(mul(sj.b, sj.nx, sj.nu, &u)) {
+                    *n += v;
+                }
+                if j == subsystem {
+                    for nb in sub.modes[mode].neighbors {
+                        if let Some((_, xn, un)) = windows.iter().find(|w| w.0 == nb.index) {
+                            let c = mul(nb.a, sj.nx, nb.nx, &xn[k]);
+                            let d = mul(nb.b, sj.nx, nb.nu, &un[k]);
+                            for (n, (p, q)) in next.iter_mut().zip(c.iter().zip(&d)) {
+                                *n += p + q;
+                            }
+                        }
+                    }
+                }
+                let w = 0.3 * self.uniform();
+                let dev = self.point(&self.de[j][mj].clone(), w);
+                for (n, v) in next.iter_mut().zip(dev) {
+                    *n += v;
+                }
+                x = next;
+            }
+            windows.push((j, xs, us));
+        }
+        let mut references = Vec::new();
+        let mut x0 = Vec::new();
+        for (j, xs, us) in windows {
+            if j == subsystem {
+                x0 = xs[0].clone();
+            }
+            for (k, (x, u)) in xs.into_iter().zip(us).enumerate() {
                 references.push((j, k as u32, x, u));
             }
         }
@@ -154,6 +200,23 @@ impl Sampler {
             x,
         }
     }
+}
+
+/// One drawn reference window: (owner, x~(0..N-1), u~(0..N-1)).
+type Window = (usize, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// y = M v for a row-major rows x cols matrix of the tables.
+fn mul<T: Real>(m: &[T], rows: usize, cols: usize, v: &[f64]) -> Vec<f64> {
+    (0..rows)
+        .map(|r| {
+            (0..cols)
+                .map(|c| {
+                    m.get(r * cols + c).map_or(0.0, |a| a.to_f64())
+                        * v.get(c).copied().unwrap_or(0.0)
+                })
+                .sum()
+        })
+        .collect()
 }
 
 impl Draw {

@@ -47,10 +47,15 @@ pub fn powers(f: &DMatrix<f64>, max_terms: usize) -> Vec<DMatrix<f64>> {
     out
 }
 
+/// The deviation sets: the user's where the spec gives them, else the LP's
+/// largest common scaling times `scale` (in (0, 1]: the LP's conditions are
+/// homogeneous in the scalings, so a smaller factor keeps them, with a smaller
+/// tube and a larger X^, U^, and less room dE, dU for the QP).
 pub fn choose_deviation_sets(
     spec: &Spec,
     g: &Gains,
     local: &LocalModes,
+    scale: f64,
 ) -> Result<(Vec<Polytope>, Vec<Polytope>), DesignError> {
     let m = spec.subsystems.len();
     let prm = &spec.design;
@@ -223,12 +228,12 @@ pub fn choose_deviation_sets(
     for (i, s) in spec.subsystems.iter().enumerate() {
         e.push(match (&fixed_e[i], alpha_var[i]) {
             (Some(p), _) => p.clone(),
-            (None, Some(v)) => s.x.scale(res.x[v].min(1.0)),
+            (None, Some(v)) => s.x.scale(res.x[v].min(1.0) * scale),
             (None, None) => unreachable_set(&s.x),
         });
         eu.push(match (&fixed_eu[i], beta_var[i]) {
             (Some(p), _) => p.clone(),
-            (None, Some(v)) => s.u.scale(res.x[v].min(1.0)),
+            (None, Some(v)) => s.u.scale(res.x[v].min(1.0) * scale),
             (None, None) => unreachable_set(&s.u),
         });
     }

@@ -91,6 +91,8 @@ pub struct Design {
     pub decentralized: Result<baselines::Decentralized, DesignError>,
     /// Bound on the kernel QP's iterations per subsystem ([`certify`]).
     pub iteration_bounds: Vec<certify::IterationBound>,
+    /// The factor on the automatic deviation sets, and how it was chosen.
+    pub deviation_scale: ScaleChoice,
 }
 
 /// Progress reporting, so long steps can show a bar without the design knowing
@@ -149,24 +151,134 @@ pub fn mt_a(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The factors on the automatic deviation sets the design tries when the
+/// spec leaves `design.deviation_scale` out, largest first.
+pub const DEVIATION_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.1];
+
+/// A smaller deviation scale is kept only if its start set is larger by at
+/// least this share of X: where the start set barely grows, the larger scale
+/// leaves the nodes' QPs more room (dE, dU) to re-optimize.
+pub const SCALE_MIN_GAIN: f64 = 0.01;
+
+/// Points of the start-share estimate per topology ([`crate::startup::start_share`]).
+pub const SHARE_POINTS: usize = 200;
+
+/// How the deviation scale was chosen (report.md, design.json).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaleChoice {
+    pub chosen: f64,
+    /// Every scale tried with the share of X from which the start plan exists
+    /// (estimated on [`SHARE_POINTS`] points per topology), or why its design
+    /// failed; empty if the spec fixed the scale.
+    pub candidates: Vec<(f64, Result<f64, String>)>,
+}
+
+/// The sets of one deviation scale: deviation sets, tubes, tightened and
+/// terminal sets.
+fn design_sets(
+    spec: &Spec,
+    g: &gains::Gains,
+    local: &modes::LocalModes,
+    scale: f64,
+    progress: &dyn Progress,
+) -> Result<Vec<SubsystemDesign>, DesignError> {
+    let (e, eu) = deviation::choose_deviation_sets(spec, g, local, scale)?;
+    let tubes = tube::design_tubes(spec, g, local, &e, &eu, progress)?;
+    terminal::design_terminal(spec, g, local, &e, &eu, tubes, progress)
+}
+
 /// Run the whole design.
 pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignError> {
     let g = gains::design_gains(spec, progress)?;
     let local = modes::local_modes(spec);
-    let (e, eu) = deviation::choose_deviation_sets(spec, &g, &local)?;
-    let tubes = tube::design_tubes(spec, &g, &local, &e, &eu, progress)?;
-    let subsystems = terminal::design_terminal(spec, &g, &local, &e, &eu, tubes, progress)?;
-    let centralized = baselines::centralized(spec, &g, progress);
-    let decentralized = baselines::decentralized(spec, &g, &local, progress);
-    let mut d = Design {
+    let bare = |subsystems: Vec<SubsystemDesign>| Design {
         spec: spec.clone(),
         subsystems,
-        collective_radius: g.collective_radius,
+        collective_radius: g.collective_radius.clone(),
         lyapunov_margin: g.lyapunov_margin,
-        centralized,
-        decentralized,
+        centralized: Err(DesignError::at(
+            None,
+            None,
+            "centralized",
+            "not designed yet",
+        )),
+        decentralized: Err(DesignError::at(
+            None,
+            None,
+            "decentralized",
+            "not designed yet",
+        )),
         iteration_bounds: Vec::new(),
+        deviation_scale: ScaleChoice {
+            chosen: 1.0,
+            candidates: Vec::new(),
+        },
     };
+    let (subsystems, choice) = match spec.design.deviation_scale {
+        Some(c) => (
+            design_sets(spec, &g, &local, c, progress)?,
+            ScaleChoice {
+                chosen: c,
+                candidates: Vec::new(),
+            },
+        ),
+        None => {
+            // the deviation sets trade the start set (and the tightening) for
+            // the nodes' room to re-optimize: try each scale, keep the start set
+            let mut best: Option<(f64, f64, Vec<SubsystemDesign>)> = None;
+            let mut first_error = None;
+            let mut candidates = Vec::new();
+            for &c in &DEVIATION_SCALES {
+                let t0 = std::time::Instant::now();
+                let share = design_sets(spec, &g, &local, c, progress).and_then(|subs| {
+                    let d = bare(subs);
+                    crate::startup::start_share(&d, SHARE_POINTS).map(|s| (s, d.subsystems))
+                });
+                match share {
+                    Ok((s, subs)) => {
+                        progress.note(&format!(
+                            "deviation scale {c}: start set {:.1}% of X ({:.1} s)",
+                            100.0 * s,
+                            t0.elapsed().as_secs_f64()
+                        ));
+                        candidates.push((c, Ok(s)));
+                        if best.as_ref().is_none_or(|b| s >= b.1 + SCALE_MIN_GAIN) {
+                            best = Some((c, s, subs));
+                        }
+                    }
+                    Err(e) => {
+                        progress.note(&format!("deviation scale {c}: {e}"));
+                        candidates.push((c, Err(e.to_string())));
+                        first_error.get_or_insert(e);
+                    }
+                }
+            }
+            match (best, first_error) {
+                (Some((c, _, subs)), _) => (
+                    subs,
+                    ScaleChoice {
+                        chosen: c,
+                        candidates,
+                    },
+                ),
+                (None, Some(e)) => return Err(e),
+                (None, None) => {
+                    return Err(DesignError::at(
+                        None,
+                        None,
+                        "E",
+                        "no deviation scale to try",
+                    ))
+                }
+            }
+        }
+    };
+    let centralized = baselines::centralized(spec, &g, progress);
+    let decentralized = baselines::decentralized(spec, &g, &local, progress);
+    let mut d = bare(subsystems);
+    d.centralized = centralized;
+    d.decentralized = decentralized;
+    d.deviation_scale = choice;
     progress.step("QP iteration bounds (sampling)", 1);
     d.iteration_bounds = certify::iteration_bounds(&d, 1)?;
     progress.tick();

@@ -170,6 +170,12 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
         "subsystems": subsystems,
         "design_parameters": {
             "deviation_margin": p.deviation_margin,
+            "deviation_scale": d.deviation_scale.chosen,
+            "deviation_scale_candidates": d.deviation_scale.candidates.iter().map(|(c, r)| json!({
+                "scale": c,
+                "start_share": r.as_ref().ok(),
+                "error": r.as_ref().err(),
+            })).collect::<Vec<_>>(),
             "max_state_tightening": p.max_state_tightening,
             "max_input_tightening": p.max_input_tightening,
             "rpi_epsilon": p.rpi_epsilon,

@@ -41,6 +41,31 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
         d.collective_radius.iter().copied().fold(0.0, f64::max),
         d.lyapunov_margin
     );
+    let sc = &d.deviation_scale;
+    if sc.candidates.is_empty() {
+        let _ = writeln!(
+            w,
+            "Deviation sets: the design LP's scalings times {} (design.deviation_scale).\n",
+            sc.chosen
+        );
+    } else {
+        let tried: Vec<String> = sc
+            .candidates
+            .iter()
+            .map(|(c, r)| match r {
+                Ok(s) => format!("{c}: {:.1}%", 100.0 * s),
+                Err(_) => format!("{c}: design failed"),
+            })
+            .collect();
+        let _ = writeln!(
+            w,
+            "Deviation sets: the design LP's scalings times {} (start set as a share of X, estimated on {} points per topology, by scale: {}; a smaller scale is kept only if it adds at least {:.0}% of X).\n",
+            sc.chosen,
+            crate::design::SHARE_POINTS,
+            tried.join(", "),
+            100.0 * crate::design::SCALE_MIN_GAIN
+        );
+    }
     let passed = checks.iter().filter(|c| c.passed()).count();
     let worst = checks
         .iter()

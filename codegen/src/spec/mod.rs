@@ -104,6 +104,12 @@ pub struct DesignParams {
     /// Fraction of E_i (and E_i^u) reserved for dE_i (dU_i): the design LP asks
     /// Z_i inside (1 - margin) E_i.
     pub deviation_margin: f64,
+    /// The factor on the automatic deviation sets (the LP's largest scalings;
+    /// every condition of the LP is homogeneous, so any factor in (0, 1]
+    /// keeps them). None: the design tries
+    /// [`crate::design::DEVIATION_SCALES`] and keeps the one with the largest
+    /// start set (`design::choose_scale`).
+    pub deviation_scale: Option<f64>,
     /// Largest share of X_i that the tube Z_i may take (per facet).
     pub max_state_tightening: f64,
     /// Largest share of U_i that K_i Z_i may take (per facet).
@@ -125,6 +131,7 @@ impl Default for DesignParams {
     fn default() -> Self {
         DesignParams {
             deviation_margin: 0.3,
+            deviation_scale: None,
             max_state_tightening: 0.5,
             max_input_tightening: 0.5,
             rpi_epsilon: 1e-3,

@@ -86,6 +86,7 @@ pub enum RawTransitions {
 #[serde(deny_unknown_fields)]
 pub struct RawDesign {
     pub deviation_margin: Option<f64>,
+    pub deviation_scale: Option<f64>,
     pub max_state_tightening: Option<f64>,
     pub max_input_tightening: Option<f64>,
     pub rpi_epsilon: Option<f64>,

@@ -712,8 +712,19 @@ impl Checker<'_> {
                 ),
             }
         };
+        let deviation_scale = match d.deviation_scale {
+            None => None,
+            Some(x) if x.is_finite() && x > 0.0 && x <= 1.0 => Some(x),
+            Some(x) => {
+                return self.err(
+                    "design.deviation_scale",
+                    format!("must be in (0, 1] (leave it out to let the design choose), is {x}"),
+                )
+            }
+        };
         Ok(DesignParams {
             deviation_margin: frac("deviation_margin", d.deviation_margin, def.deviation_margin)?,
+            deviation_scale,
             max_state_tightening: frac(
                 "max_state_tightening",
                 d.max_state_tightening,
