@@ -1,16 +1,33 @@
-//! The clairvoyant lower bound of the paper's sum of squared errors.
+//! The clairvoyant lower bound of the paper's sum of squared errors, and the
+//! SSE of the spec's own cost optimum.
 //!
 //! No controller can get a smaller SSE = sum over t = 0..S-1 of |x(t)|^2 than the
 //! one that knows the whole switching signal in advance, has no input cost,
 //! and only has to keep x(t) in X and u(t) in U: one convex QP over the whole
 //! run (the plant of Eqs. 9-11 with the topology of each step). x(0) is counted,
 //! as in every SSE this crate reports.
+//!
+//! A controller that minimizes the spec's cost sum x'Qx + u'Ru aims at another
+//! trajectory: [`Cost::Spec`] gives the SSE of the trajectory that minimizes
+//! that cost with the switching known, over the run and a tail (the last
+//! topology held) that stands for the infinite horizon. It is not a bound on
+//! any controller's SSE, but it is what the MPCs of the spec's weights
+//! approximate.
 
 use crate::signal::Signal;
 use dswmpc_codegen::design::gains::{collective, offsets};
 use dswmpc_codegen::lp::{LpStatus, SparseQp};
 use dswmpc_codegen::spec::Spec;
 use nalgebra::DVector;
+
+/// What the clairvoyant trajectory minimizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cost {
+    /// The SSE itself over the run (no input cost): the lower bound.
+    Sse,
+    /// The spec's sum x'Q_i x + u'R_i u over the run and `tail` more steps.
+    Spec { tail: usize },
+}
 
 /// min over u(0..S-2) of sum_{t=0}^{S-1} |x(t)|^2 with x(t) in X (t >= 1), u in U,
 /// x(t+1) = A^sigma(t) x(t) + B^sigma(t) u(t), from the given x(0).
@@ -20,6 +37,23 @@ pub fn clairvoyant_sse(
     x0: &[DVector<f64>],
     steps: usize,
 ) -> Result<f64, LpStatus> {
+    optimal_sse(spec, signal, x0, steps, Cost::Sse)
+}
+
+/// The SSE over t = 0..S-1 of the trajectory that minimizes `cost` with the
+/// switching known, x in X and u in U.
+pub fn optimal_sse(
+    spec: &Spec,
+    signal: &Signal,
+    x0: &[DVector<f64>],
+    run: usize,
+    cost: Cost,
+) -> Result<f64, LpStatus> {
+    let steps = match cost {
+        Cost::Sse => run,
+        Cost::Spec { tail } => run + tail,
+    };
+    let topology_at = |t: usize| signal.at(t.min(signal.len().saturating_sub(1)));
     let (xo, uo) = offsets(spec);
     let nx: usize = spec.subsystems.iter().map(|s| s.nx()).sum();
     let nu: usize = spec.subsystems.iter().map(|s| s.nu()).sum();
@@ -36,14 +70,37 @@ pub fn clairvoyant_sse(
         q: vec![0.0; nxv + (steps - 1) * nu],
         ..SparseQp::default()
     };
-    for v in 0..nxv {
-        qp.p.push((v, v, 2.0));
+    match cost {
+        Cost::Sse => {
+            for v in 0..nxv {
+                qp.p.push((v, v, 2.0));
+            }
+        }
+        Cost::Spec { .. } => {
+            // upper triangles of 2 Q_i and 2 R_i
+            for (i, s) in spec.subsystems.iter().enumerate() {
+                for t in 1..steps {
+                    for r in 0..s.nx() {
+                        for c in r..s.nx() {
+                            qp.p.push((xv(t, xo[i] + r), xv(t, xo[i] + c), 2.0 * s.q[(r, c)]));
+                        }
+                    }
+                }
+                for t in 0..steps - 1 {
+                    for r in 0..s.nu() {
+                        for c in r..s.nu() {
+                            qp.p.push((uv(t, uo[i] + r), uv(t, uo[i] + c), 2.0 * s.r[(r, c)]));
+                        }
+                    }
+                }
+            }
+        }
     }
     let models: Vec<_> = (0..spec.topologies.len())
         .map(|t| collective(spec, t))
         .collect();
     for t in 0..steps - 1 {
-        let (a, b) = &models[signal.at(t)];
+        let (a, b) = &models[topology_at(t)];
         for r in 0..nx {
             let row = qp.beq.len();
             // x(t+1) - A x(t) - B u(t) = 0, with A x(0) on the right at t = 0
@@ -87,6 +144,7 @@ pub fn clairvoyant_sse(
         }
     }
     let z = qp.solve()?;
-    let tail: f64 = z[..nxv].iter().map(|v| v * v).sum();
+    // x(1..run-1) are the first (run - 1) nx entries
+    let tail: f64 = z[..(run - 1) * nx].iter().map(|v| v * v).sum();
     Ok(x0.iter().map(|v| v * v).sum::<f64>() + tail)
 }

@@ -93,6 +93,9 @@ pub struct ExampleRuns {
     /// The clairvoyant lower bound of the SSE on the same x0 and signal
     /// ([`crate::bound::clairvoyant_sse`]), or why it could not be computed.
     pub bound: Result<f64, String>,
+    /// The SSE of the trajectory that minimizes the spec's own cost (Q, R)
+    /// with the switching known ([`crate::bound::Cost::Spec`]).
+    pub cost_optimum: Result<f64, String>,
 }
 
 impl ExampleRuns {
@@ -180,14 +183,28 @@ fn run_example(number: usize, p: &Prepared, o: &TablesOptions) -> ExampleRuns {
     });
     let bound = crate::bound::clairvoyant_sse(&p.spec, &p.signal, &p.x0, STEPS)
         .map_err(|e| format!("the bound's QP failed ({e:?})"));
+    let cost_optimum = crate::bound::optimal_sse(
+        &p.spec,
+        &p.signal,
+        &p.x0,
+        STEPS,
+        crate::bound::Cost::Spec { tail: COST_TAIL },
+    )
+    .map_err(|e| format!("the cost optimum's QP failed ({e:?})"));
     ExampleRuns {
         number,
         spec_name: p.spec.name.clone(),
         random_signal,
         outcomes,
         bound,
+        cost_optimum,
     }
 }
+
+/// Steps past the run over which the spec-cost optimum is computed (the
+/// last topology held), standing for the infinite horizon: the state is at
+/// the origin to 1e-9 well before.
+const COST_TAIL: usize = 40;
 
 /// The paper's name of a controller.
 pub fn method_name(kind: Kind) -> &'static str {
@@ -363,6 +380,15 @@ fn table3(runs: &[ExampleRuns], notes: &mut Footnotes) -> String {
         cells.push("-".into());
     }
     s.push_str(&row(&cells));
+    let mut cells = vec!["spec-cost optimum".to_string()];
+    for r in runs {
+        cells.push(match &r.cost_optimum {
+            Ok(b) => format!("{b:.4}"),
+            Err(e) => e.clone(),
+        });
+        cells.push("-".into());
+    }
+    s.push_str(&row(&cells));
     s
 }
 
@@ -427,7 +453,10 @@ fn notes_text(runs: &[ExampleRuns], o: &TablesOptions, notes: &Footnotes) -> Str
          no plan from x0 reads \"cannot start\"). CSwMPC needs no start-up. Clairvoyant bound: \
          the smallest SSE of any input sequence in U that keeps x in X, with the whole switching \
          signal known in advance and no input cost (one QP over the run, x(0) counted); \
-         \"x bound\" is each SSE divided by it. In the paper, \"-\" is \
+         \"x bound\" is each SSE divided by it. Spec-cost optimum: the SSE of the trajectory \
+         that minimizes the spec's own cost (sum of x'Qx + u'Ru, over the run and 40 more steps \
+         in the last topology) with the switching known, x in X, u in U: what an MPC with these \
+         weights approximates (not a bound). In the paper, \"-\" is \
          CSwMPC not applicable (next topology unknown) and DeSwMPC without feasible control \
          actions."
     );
