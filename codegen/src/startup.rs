@@ -222,24 +222,17 @@ pub fn plan<T: Real>(
     Ok(StartPlan { x, u, cost })
 }
 
-/// The share of X from which the coordinated start plan exists: the fraction
-/// of `points` points per topology (at most three topologies: the first ones)
-/// of a Halton sequence in the product of the boxes around the X_i that lie in
-/// X and have a plan (delta = d). Deterministic: the same design gives the
-/// same figure. An estimate, used to choose among designs (the Monte Carlo
-/// command measures the share on random draws).
-pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crate::DesignError> {
-    let tables = crate::emit::plant::plant_data(d)?.leak::<f64>();
-    let spec = &d.spec;
+/// The points of the share estimates: `points` points of a Halton sequence
+/// in the product of the boxes around the X_i, those that lie in X.
+fn share_points(spec: &crate::spec::Spec, points: usize) -> Vec<Vec<DVector<f64>>> {
     let boxes: Vec<(Vec<f64>, Vec<f64>)> =
         spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
     let dim: usize = boxes.iter().map(|b| b.0.len()).sum();
     let primes = first_primes(dim);
-    let (mut inside, mut feasible) = (0usize, 0usize);
-    for topology in 0..spec.topologies.len().min(3) {
-        for k in 1..=points {
+    (1..=points)
+        .map(|k| {
             let mut coord = primes.iter().map(|&p| halton(k, p));
-            let x0: Vec<DVector<f64>> = boxes
+            boxes
                 .iter()
                 .map(|(lo, hi)| {
                     DVector::from_iterator(
@@ -249,22 +242,116 @@ pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crat
                             .map(|(l, h)| l + (h - l) * coord.next().unwrap_or(0.5)),
                     )
                 })
-                .collect();
-            let in_x = spec
-                .subsystems
+                .collect::<Vec<_>>()
+        })
+        .filter(|x0| {
+            spec.subsystems
                 .iter()
-                .zip(&x0)
-                .all(|(s, x)| s.x.contains_point(x.as_slice(), 1e-12));
-            if !in_x {
-                continue;
-            }
-            inside += 1;
-            if plan(tables, topology, &x0, tables.dwell_time).is_ok() {
+                .zip(x0)
+                .all(|(s, x)| s.x.contains_point(x.as_slice(), 1e-12))
+        })
+        .collect()
+}
+
+/// The topologies the share estimates use: the first three.
+fn share_topologies(spec: &crate::spec::Spec) -> std::ops::Range<usize> {
+    0..spec.topologies.len().min(3)
+}
+
+/// The share of X from which the coordinated start plan exists: the fraction
+/// of the [`share_points`] (per topology, at most three topologies: the first
+/// ones) that have a plan (delta = d). Deterministic: the same design gives
+/// the same figure. An estimate, used to choose among designs (the Monte Carlo
+/// command measures the share on random draws).
+pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crate::DesignError> {
+    let tables = crate::emit::plant::plant_data(d)?.leak::<f64>();
+    let pts = share_points(&d.spec, points);
+    let (mut tried, mut feasible) = (0usize, 0usize);
+    for topology in share_topologies(&d.spec) {
+        for x0 in &pts {
+            tried += 1;
+            if plan(tables, topology, x0, tables.dwell_time).is_ok() {
                 feasible += 1;
             }
         }
     }
-    Ok(feasible as f64 / inside.max(1) as f64)
+    Ok(feasible as f64 / tried.max(1) as f64)
+}
+
+/// The share of X from which any controller with the horizon N can keep the
+/// constraints for N steps, on the same points and topologies as
+/// [`start_share`]: there are u(0..N-1) in U with x(1..N) in X under the
+/// topology held (the N-step admissible set, what limits a centralized MPC of
+/// horizon N; an LP per point). The start set lies inside it.
+pub fn admissible_share(spec: &crate::spec::Spec, points: usize) -> f64 {
+    use crate::design::gains::{collective, offsets};
+    use nalgebra::DMatrix;
+    let (xo, uo) = offsets(spec);
+    let nx: usize = spec.subsystems.iter().map(|s| s.nx()).sum();
+    let nu: usize = spec.subsystems.iter().map(|s| s.nu()).sum();
+    let n = spec.horizon;
+    let pts = share_points(spec, points);
+    let (mut tried, mut feasible) = (0usize, 0usize);
+    for topology in share_topologies(spec) {
+        let (a, b) = collective(spec, topology);
+        // x(k) = A^k x0 + sum_l A^(k-1-l) B u(l): the blocks G_k (nx x N nu)
+        let mut powers = vec![DMatrix::<f64>::identity(nx, nx)];
+        for k in 1..=n {
+            let next = &a * &powers[k - 1];
+            powers.push(next);
+        }
+        let rows_x: usize = spec.subsystems.iter().map(|s| s.x.len()).sum::<usize>() * n;
+        let rows_u: usize = spec.subsystems.iter().map(|s| s.u.len()).sum::<usize>() * n;
+        let mut m = DMatrix::<f64>::zeros(rows_x + rows_u, n * nu);
+        // the state rows' dependence on u, and their coefficient on x0
+        let mut on_x0 = DMatrix::<f64>::zeros(rows_x, nx);
+        let mut h = Vec::with_capacity(rows_x + rows_u);
+        let mut r = 0;
+        for k in 1..=n {
+            for (i, s) in spec.subsystems.iter().enumerate() {
+                for f in 0..s.x.len() {
+                    for c in 0..s.nx() {
+                        let w = s.x.hm[(f, c)];
+                        for l in 0..k {
+                            let g = &powers[k - 1 - l] * &b;
+                            for j in 0..nu {
+                                m[(r, l * nu + j)] += w * g[(xo[i] + c, j)];
+                            }
+                        }
+                        for j in 0..nx {
+                            on_x0[(r, j)] += w * powers[k][(xo[i] + c, j)];
+                        }
+                    }
+                    h.push(s.x.h[f]);
+                    r += 1;
+                }
+            }
+        }
+        for l in 0..n {
+            for (i, s) in spec.subsystems.iter().enumerate() {
+                for f in 0..s.u.len() {
+                    for c in 0..s.nu() {
+                        m[(r, l * nu + uo[i] + c)] = s.u.hm[(f, c)];
+                    }
+                    h.push(s.u.h[f]);
+                    r += 1;
+                }
+            }
+        }
+        for x0 in &pts {
+            let x: Vec<f64> = x0.iter().flat_map(|v| v.iter().copied()).collect();
+            let mut rhs = h.clone();
+            for (row, v) in rhs.iter_mut().enumerate().take(rows_x) {
+                *v -= (0..nx).map(|j| on_x0[(row, j)] * x[j]).sum::<f64>();
+            }
+            tried += 1;
+            let res = crate::lp::maximize(&vec![0.0; n * nu], &m, &rhs, None);
+            if res.status == crate::lp::LpStatus::Optimal {
+                feasible += 1;
+            }
+        }
+    }
+    feasible as f64 / tried.max(1) as f64
 }
 
 /// The k-th element of the van der Corput sequence in base b (the Halton

@@ -1150,3 +1150,53 @@ fn verify_catches_a_tube_that_does_not_survive_a_switch() {
         },
     );
 }
+
+/// The deviation scale is chosen for the start set: the scales tried give
+/// growing start sets, the one kept is within the tolerance of the best, the
+/// start set lies inside the N-step admissible set of the same points (it
+/// must: a start plan is an admissible input sequence), and on the paper's
+/// examples it covers at least 90% of it. A fixed `design.deviation_scale`
+/// is taken as given.
+#[test]
+fn the_deviation_scale_is_chosen_for_the_start_set() {
+    use dswmpc_codegen::design::{DEVIATION_SCALES, SCALE_MIN_GAIN};
+    for n in 1..=3 {
+        let d = &example(n).0;
+        let sc = &d.deviation_scale;
+        assert_eq!(sc.candidates.len(), DEVIATION_SCALES.len(), "example {n}");
+        let shares: Vec<f64> = sc
+            .candidates
+            .iter()
+            .map(|(_, r)| *r.as_ref().expect("every scale designs"))
+            .collect();
+        let best = shares.iter().copied().fold(0.0, f64::max);
+        let kept = sc
+            .candidates
+            .iter()
+            .find(|(c, _)| *c == sc.chosen)
+            .and_then(|(_, r)| r.as_ref().ok().copied())
+            .unwrap();
+        assert!(
+            kept + SCALE_MIN_GAIN + 1e-12 >= best,
+            "example {n}: {shares:?}"
+        );
+        assert!(
+            shares[0] < kept,
+            "example {n}: the LP's scale is best? {shares:?}"
+        );
+        let adm = sc.admissible.unwrap();
+        assert!(
+            best <= adm + 1e-12,
+            "example {n}: start {best} outside admissible {adm}"
+        );
+        assert!(
+            kept >= 0.9 * adm,
+            "example {n}: start {kept} < 90% of {adm}"
+        );
+    }
+    let mut spec = example_spec(1);
+    spec.design.deviation_scale = Some(1.0);
+    let d = design_ok(&spec).0;
+    assert_eq!(d.deviation_scale.chosen, 1.0);
+    assert!(d.deviation_scale.candidates.is_empty());
+}

@@ -171,6 +171,11 @@ pub struct ScaleChoice {
     /// (estimated on [`SHARE_POINTS`] points per topology), or why its design
     /// failed; empty if the spec fixed the scale.
     pub candidates: Vec<(f64, Result<f64, String>)>,
+    /// The share of X from which any controller of horizon N keeps the
+    /// constraints for N steps, on the same points
+    /// ([`crate::startup::admissible_share`]): what a centralized MPC is
+    /// limited by. None if the spec fixed the scale.
+    pub admissible: Option<f64>,
 }
 
 /// The sets of one deviation scale: deviation sets, tubes, tightened and
@@ -212,6 +217,7 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
         deviation_scale: ScaleChoice {
             chosen: 1.0,
             candidates: Vec::new(),
+            admissible: None,
         },
     };
     let (subsystems, choice) = match spec.design.deviation_scale {
@@ -220,6 +226,7 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
             ScaleChoice {
                 chosen: c,
                 candidates: Vec::new(),
+                admissible: None,
             },
         ),
         None => {
@@ -259,6 +266,7 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
                     ScaleChoice {
                         chosen: c,
                         candidates,
+                        admissible: Some(crate::startup::admissible_share(spec, SHARE_POINTS)),
                     },
                 ),
                 (None, Some(e)) => return Err(e),

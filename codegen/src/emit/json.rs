@@ -171,6 +171,7 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
         "design_parameters": {
             "deviation_margin": p.deviation_margin,
             "deviation_scale": d.deviation_scale.chosen,
+            "admissible_share": d.deviation_scale.admissible,
             "deviation_scale_candidates": d.deviation_scale.candidates.iter().map(|(c, r)| json!({
                 "scale": c,
                 "start_share": r.as_ref().ok(),

@@ -59,11 +59,12 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
             .collect();
         let _ = writeln!(
             w,
-            "Deviation sets: the design LP's scalings times {} (start set as a share of X, estimated on {} points per topology, by scale: {}; a smaller scale is kept only if it adds at least {:.0}% of X).\n",
+            "Deviation sets: the design LP's scalings times {} (start set as a share of X, estimated on {} points per topology, by scale: {}; a smaller scale is kept only if it adds at least {:.0}% of X). On the same points, any controller of horizon N (a centralized MPC) keeps the constraints for N steps from {:.1}% of X (the N-step admissible set).\n",
             sc.chosen,
             crate::design::SHARE_POINTS,
             tried.join(", "),
-            100.0 * crate::design::SCALE_MIN_GAIN
+            100.0 * crate::design::SCALE_MIN_GAIN,
+            100.0 * sc.admissible.unwrap_or(f64::NAN)
         );
     }
     let passed = checks.iter().filter(|c| c.passed()).count();
