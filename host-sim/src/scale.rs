@@ -75,7 +75,7 @@ pub fn run<
     let mut ctrls: Vec<Controller<T, NX, NU, NB, NZ, NK>> = (0..m)
         .map(|i| {
             Controller::<T, NX, NU, NB, NZ, NK>::new(tables, i, Settings::default())
-                .map_err(|e| format!("subsystem {}: {e:?}", i + 1))
+                .map_err(|e| format!("subsystem {}: {e}", i + 1))
         })
         .collect::<Result<_, _>>()?;
     // whose references each controller keeps windows of, and who keeps i's

@@ -91,7 +91,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         let nodes: Vec<SimNode<T>> = (0..m)
             .map(|i| {
                 SimNode::<T>::new(tables, i, settings)
-                    .map_err(|e| format!("subsystem {}: the node cannot be set up: {e:?}", i + 1))
+                    .map_err(|e| format!("subsystem {}: the node cannot be set up: {e}", i + 1))
             })
             .collect::<Result<_, _>>()?;
         Ok(NodeLoop {

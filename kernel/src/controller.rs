@@ -60,6 +60,21 @@ pub enum SetupError {
     Qp(QpSetupError),
 }
 
+impl core::fmt::Display for SetupError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SetupError::NoSuchSubsystem => f.write_str("no such subsystem in the tables"),
+            SetupError::Capacity => f.write_str(
+                "the tables exceed the node's capacities (NX, NU, NB, NZ, NK or the node index)",
+            ),
+            SetupError::Tables => {
+                f.write_str("inconsistent tables (lengths that do not match the dimensions)")
+            }
+            SetupError::Qp(e) => write!(f, "QP setup: {e}"),
+        }
+    }
+}
+
 /// What a step did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]

@@ -157,6 +157,18 @@ pub enum QpSetupError {
     NotPositiveDefinite,
 }
 
+impl core::fmt::Display for QpSetupError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            QpSetupError::Dimension => "QP dimension zero or above the capacity NZ",
+            QpSetupError::FactorLength => "Hessian factor of the wrong length",
+            QpSetupError::NotPositiveDefinite => {
+                "Hessian factor with a zero, negative or non-finite diagonal entry"
+            }
+        })
+    }
+}
+
 /// Workspace of the solver for one Hessian.
 #[derive(Debug, Clone)]
 pub struct QpSolver<T: Real, const NZ: usize> {

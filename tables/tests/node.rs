@@ -277,3 +277,19 @@ fn the_acceptance_filter_matches_what_the_node_uses() {
         assert_eq!(node.accepts(id), want, "id {id:#x}");
     }
 }
+
+/// Setup errors say what is wrong in words (they reach users' logs through
+/// `Display`, not `Debug`).
+#[test]
+fn setup_errors_display_what_is_wrong() {
+    use dswmpc_kernel::controller::SetupError;
+    use dswmpc_kernel::qp::QpSetupError;
+    let e = N::new(&PLANT_F32, 99, Settings::default()).unwrap_err();
+    assert_eq!(e, SetupError::NoSuchSubsystem);
+    assert_eq!(e.to_string(), "no such subsystem in the tables");
+    // a node with a capacity below Example 1's (NB = 0 potential neighbours)
+    let e = Node::<f32, 2, 1, 0, 7, 8>::new(&PLANT_F32, 0, Settings::default()).unwrap_err();
+    assert!(e.to_string().contains("capacities"), "{e}");
+    let q = SetupError::Qp(QpSetupError::NotPositiveDefinite).to_string();
+    assert!(q.starts_with("QP setup: ") && q.contains("diagonal"), "{q}");
+}
