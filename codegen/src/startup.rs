@@ -300,6 +300,8 @@ pub fn admissible_share(spec: &crate::spec::Spec, points: usize) -> f64 {
             let next = &a * &powers[k - 1];
             powers.push(next);
         }
+        // A^l B, l = 0..N-1
+        let ab: Vec<DMatrix<f64>> = powers.iter().take(n).map(|p| p * &b).collect();
         let rows_x: usize = spec.subsystems.iter().map(|s| s.x.len()).sum::<usize>() * n;
         let rows_u: usize = spec.subsystems.iter().map(|s| s.u.len()).sum::<usize>() * n;
         let mut m = DMatrix::<f64>::zeros(rows_x + rows_u, n * nu);
@@ -313,7 +315,7 @@ pub fn admissible_share(spec: &crate::spec::Spec, points: usize) -> f64 {
                     for c in 0..s.nx() {
                         let w = s.x.hm[(f, c)];
                         for l in 0..k {
-                            let g = &powers[k - 1 - l] * &b;
+                            let g = &ab[k - 1 - l];
                             for j in 0..nu {
                                 m[(r, l * nu + j)] += w * g[(xo[i] + c, j)];
                             }

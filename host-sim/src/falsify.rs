@@ -495,26 +495,17 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
 }
 
 fn write_report(report: &FalsifyReport, out: &std::path::Path) -> Result<(), String> {
-    let tmp = crate::output::staging(out)?;
-    let write = || -> Result<(), String> {
-        let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
-        std::fs::write(tmp.join("falsify.json"), text + "\n").map_err(|e| e.to_string())?;
-        for c in &report.counterexamples {
-            let dir = tmp
-                .join("counterexamples")
-                .join(format!("start-{}-{:?}", c.start, c.policy).to_lowercase());
-            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("x0.csv"), &c.x0_csv).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("switching.csv"), &c.switching_csv)
-                .map_err(|e| e.to_string())?;
-        }
-        Ok(())
-    };
-    match write() {
-        Ok(()) => crate::output::commit(&tmp, out),
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
-            Err(format!("{}: {e}", out.display()))
-        }
-    }
+    let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    let cases: Vec<(String, &str, &str)> = report
+        .counterexamples
+        .iter()
+        .map(|c| {
+            (
+                format!("counterexamples/start-{}-{:?}", c.start, c.policy).to_lowercase(),
+                c.x0_csv.as_str(),
+                c.switching_csv.as_str(),
+            )
+        })
+        .collect();
+    crate::output::write_replay_report(out, "falsify.json", &text, &cases)
 }

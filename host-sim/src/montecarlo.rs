@@ -388,24 +388,17 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
 }
 
 fn write_report(report: &McReport, out: &std::path::Path) -> Result<(), String> {
-    let tmp = crate::output::staging(out)?;
-    let write = || -> Result<(), String> {
-        let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
-        std::fs::write(tmp.join("montecarlo.json"), text + "\n").map_err(|e| e.to_string())?;
-        for f in &report.failures {
-            let dir = tmp.join("failures").join(format!("run-{}", f.run));
-            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("x0.csv"), &f.x0_csv).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("switching.csv"), &f.switching_csv)
-                .map_err(|e| e.to_string())?;
-        }
-        Ok(())
-    };
-    match write() {
-        Ok(()) => crate::output::commit(&tmp, out),
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
-            Err(format!("{}: {e}", out.display()))
-        }
-    }
+    let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    let cases: Vec<(String, &str, &str)> = report
+        .failures
+        .iter()
+        .map(|f| {
+            (
+                format!("failures/run-{}", f.run),
+                f.x0_csv.as_str(),
+                f.switching_csv.as_str(),
+            )
+        })
+        .collect();
+    crate::output::write_replay_report(out, "montecarlo.json", &text, &cases)
 }

@@ -200,3 +200,32 @@ pub fn write_run(dir: &Path, run: Option<&Run>, summary: &Summary) -> Result<(),
     let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
     std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))
 }
+
+/// Write a campaign's report into `out` (replacing it only when all is
+/// written): `json_name` with `json`, and per case a directory (relative to
+/// `out`) with the `x0.csv` and `switching.csv` that `dswmpc-sim run` replays.
+pub fn write_replay_report(
+    out: &Path,
+    json_name: &str,
+    json: &str,
+    cases: &[(String, &str, &str)],
+) -> Result<(), String> {
+    let tmp = staging(out)?;
+    let write = || -> Result<(), String> {
+        std::fs::write(tmp.join(json_name), format!("{json}\n")).map_err(|e| e.to_string())?;
+        for (dir, x0, switching) in cases {
+            let dir = tmp.join(dir);
+            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join("x0.csv"), x0).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join("switching.csv"), switching).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    };
+    match write() {
+        Ok(()) => commit(&tmp, out),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(format!("{}: {e}", out.display()))
+        }
+    }
+}

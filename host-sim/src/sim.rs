@@ -240,12 +240,13 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 for node in self.nodes.iter_mut().filter(|n| n.accepts(f.id)) {
                     node.receive(f.id, &f.data);
                 }
-                if let Ok(act) = decode_actuation(f, tables) {
-                    if usize::from(act.0) < m && act.1 == t as u16 {
-                        inputs[usize::from(act.0)] = Some(act.2);
-                    }
-                }
                 match Frame::<6, 3>::decode(f.id, &f.data, tables) {
+                    Ok(Frame::Actuation { frame, dims })
+                        if usize::from(frame.node) < m && frame.tick == t as u16 =>
+                    {
+                        inputs[usize::from(frame.node)] =
+                            Some(frame.u[..dims.nu].iter().map(|v| f64::from(*v)).collect());
+                    }
                     Ok(Frame::Heartbeat(h)) if usize::from(h.node) < m && h.tick == t as u16 => {
                         alarms[usize::from(h.node)] = h.state & !STATE_STATUS_MASK;
                     }
@@ -372,21 +373,6 @@ fn send_plan(
         }
     }
     Ok(())
-}
-
-/// (node, tick, u) of an Actuation frame.
-fn decode_actuation<T: 'static>(
-    f: &CanFrame,
-    tables: &PlantTable<T>,
-) -> Result<(u8, u16, Vec<f64>), dswmpc_kernel::frames::FrameError> {
-    match Frame::<6, 3>::decode(f.id, &f.data, tables)? {
-        Frame::Actuation { frame, dims } => Ok((
-            frame.node,
-            frame.tick,
-            frame.u[..dims.nu].iter().map(|v| f64::from(*v)).collect(),
-        )),
-        _ => Err(dswmpc_kernel::frames::FrameError::WrongId),
-    }
 }
 
 /// Run the centralized CSwMPC (it reads the whole state; no bus).

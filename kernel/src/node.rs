@@ -593,17 +593,7 @@ impl<
         }
         Some(out)
     }
-}
 
-impl<
-        T: Real,
-        const NX: usize,
-        const NU: usize,
-        const NB: usize,
-        const NZ: usize,
-        const NK: usize,
-    > Node<T, NX, NU, NB, NZ, NK>
-{
     /// The re-plan rounds of a switch tick, as far as the neighbours' samples
     /// allow. True when the step may go on: no re-plan due, the re-plan
     /// complete, or the deadline (then [`ALARM_REPLAN_LATE`]).
@@ -667,21 +657,13 @@ impl<
         let Some((x, u)) = self.ctrl.own_reference(tick.wrapping_add(l as u32)) else {
             return;
         };
-        let mut xr = [0f32; NX];
-        let mut ur = [0f32; NU];
-        for (d, v) in xr.iter_mut().zip(x) {
-            *d = v.to_f64() as f32;
-        }
-        for (d, v) in ur.iter_mut().zip(u) {
-            *d = v.to_f64() as f32;
-        }
         let frame = Replan::<NX, NU> {
             node: self.node,
             tick: tick as u16,
             round: l.min(255) as u8,
             counter: self.tx_replan.next_value(),
-            x: xr,
-            u: ur,
+            x: to_f32(x),
+            u: to_f32(u),
         };
         let frame = Frame::<NX, NU>::Replan {
             frame,
@@ -692,6 +674,15 @@ impl<
             tx(id, buf.get(..len).unwrap_or(&[]));
         }
     }
+}
+
+/// A vector as the f32 of the frames.
+fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
+    let mut out = [0f32; N];
+    for (d, x) in out.iter_mut().zip(v) {
+        *d = x.to_f64() as f32;
+    }
+    out
 }
 
 /// Encode and send one Reference frame (plan tick `plan`: the samples are for plan + N).
@@ -706,20 +697,12 @@ fn send_reference<T: Real, const NX: usize, const NU: usize>(
     buf: &mut [u8; MAX_PAYLOAD],
     tx: &mut impl FnMut(u16, &[u8]),
 ) {
-    let mut xr = [0f32; NX];
-    let mut ur = [0f32; NU];
-    for (d, v) in xr.iter_mut().zip(x) {
-        *d = v.to_f64() as f32;
-    }
-    for (d, v) in ur.iter_mut().zip(u) {
-        *d = v.to_f64() as f32;
-    }
     let frame = Reference::<NX, NU> {
         node,
         tick: plan,
         counter: counter.next_value(),
-        x_ref: xr,
-        u_ref: ur,
+        x_ref: to_f32(x),
+        u_ref: to_f32(u),
     };
     let frame = Frame::<NX, NU>::Reference { frame, dims };
     if let (Ok(id), Ok(len)) = (frame.can_id(), frame.encode(buf)) {
