@@ -522,8 +522,10 @@ fn main() {
     let mut infeasible = Vec::new();
     let mut other = 0usize;
     let mut examples = Vec::new();
+    // one arena for every example's tables, alive to the end of the run
+    let arena = bumpalo::Bump::new();
     for (k, name) in EXAMPLES.iter().enumerate() {
-        let ex = Example::load(name);
+        let ex = Example::load(name, &arena);
         // draw as many as needed for the target number of feasible instances
         let mut count = cfg.feasible_per_example * 6 / 5 + 10;
         let instances = loop {

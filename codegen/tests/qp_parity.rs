@@ -17,7 +17,7 @@ use dswmpc_kernel::controller::Controller;
 use dswmpc_kernel::qp::{Constraints, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
 
-type C64 = Controller<f64, 2, 1, 3, 7, 8>;
+type C64<'t> = Controller<'t, f64, 2, 1, 3, 7, 8>;
 
 /// The controller's rows with the trait's default scan (every row read in full),
 /// to check the controller's fast scan of predicted states against.
@@ -50,7 +50,7 @@ fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampl
         assert_eq!(fast, full, "{what}: scans differ at {p:?}");
     }
 }
-type C32 = Controller<f32, 2, 1, 3, 7, 8>;
+type C32<'t> = Controller<'t, f32, 2, 1, 3, 7, 8>;
 
 /// Largest absolute difference of two vectors.
 fn deviation(a: &[f64], b: &[f64]) -> f64 {
@@ -106,8 +106,9 @@ struct Tally {
 fn run(name: &str, instances: usize, seed: u64) -> Tally {
     let d = design(name);
     let data = plant_data(&d).unwrap();
-    let p64: &'static PlantTable<f64> = data.leak();
-    let p32: &'static PlantTable<f32> = data.leak();
+    let arena = bumpalo::Bump::new();
+    let p64: &PlantTable<f64> = data.tables_in(&arena);
+    let p32: &PlantTable<f32> = data.tables_in(&arena);
     let mut sampler = Sampler::new(&d, seed);
     let mut tally = Tally::default();
     for inst in 0..instances {

@@ -60,8 +60,10 @@ fn main() {
             }
         };
         let design_s = t.elapsed().as_secs_f64();
-        let tables = match plant_data(&design) {
-            Ok(d) => d.leak::<f32>(),
+        let arena = bumpalo::Bump::new();
+        let data = plant_data(&design);
+        let tables = match &data {
+            Ok(d) => d.tables_in::<f32>(&arena),
             Err(e) => {
                 println!("{name}: tables: {e}");
                 continue;

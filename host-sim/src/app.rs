@@ -1,14 +1,14 @@
 //! `dswmpc-sim run`: design the spec, run the chosen controllers in closed
 //! loop, write their trajectories, summaries and plots.
 
-use crate::baselines::{decentralized_tables, Centralized};
+use crate::baselines::Centralized;
 use crate::bus::InProcessBus;
 use crate::output::{infeasible_summary, staging, summarize, write_run};
 use crate::plant::Plant;
 use crate::record::{Run, Summary};
 use crate::signal::Signal;
 use dswmpc_codegen::design::Design;
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::emit::plant::{plant_data, plant_data_decentralized};
 use dswmpc_codegen::spec::Spec;
 use nalgebra::DVector;
 use std::io::Write;
@@ -165,10 +165,13 @@ pub fn run_one(
         Kind::Dswmpc | Kind::Deswmpc => {
             macro_rules! go {
                 ($t:ty) => {{
-                    let tables: &'static dswmpc_kernel::tables::PlantTable<$t> = match kind {
-                        Kind::Dswmpc => plant_data(&p.design).map_err(|e| e.to_string())?.leak(),
-                        _ => decentralized_tables::<$t>(&p.design).map_err(|e| e.to_string())?,
-                    };
+                    let data = match kind {
+                        Kind::Dswmpc => plant_data(&p.design),
+                        _ => plant_data_decentralized(&p.design),
+                    }
+                    .map_err(|e| e.to_string())?;
+                    let arena = bumpalo::Bump::new();
+                    let tables = data.tables_in::<$t>(&arena);
                     let bound = iteration_bound(tables);
                     // the host coordinates the start; from an x0 it cannot plan
                     // for, the nodes start alone (and the summary says so)

@@ -207,7 +207,7 @@ fn depth(qp: &serde_json::Value) -> f64 {
 
 /// Step `lp` in `topology` on a fresh bus; the smallest depth of the QPs the
 /// nodes solved (subsystem 0-based) and how many there were.
-fn judged_step<T: Real>(
+fn judged_step<'t, T: Real>(
     lp: &mut NodeLoop<'_, T>,
     topology: usize,
 ) -> Result<(f64, usize, usize), AppError> {
@@ -242,9 +242,9 @@ struct Outcome {
 
 /// One start with one policy.
 #[allow(clippy::too_many_arguments)]
-fn search<T: Real>(
+fn search<'t, T: Real>(
     spec: &Spec,
-    tables: &'static PlantTable<T>,
+    tables: &'t PlantTable<'t, T>,
     plant: &Plant,
     o: &FalsifyOptions,
     start: usize,
@@ -343,9 +343,9 @@ fn search<T: Real>(
 
 /// The initial state of start r: a seeded uniform draw in X with a start-up
 /// plan in `first`, pushed to the start set's boundary along its ray.
-fn start_state<T: Real>(
+fn start_state<'t, T: Real>(
     spec: &Spec,
-    tables: &'static PlantTable<T>,
+    tables: &'t PlantTable<'t, T>,
     seed: u64,
     first: usize,
 ) -> Result<(Vec<DVector<f64>>, dswmpc_codegen::startup::StartPlan), AppError> {
@@ -386,9 +386,9 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
     let spec =
         dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
     let design = crate::app::design(&spec, false)?;
-    let tables = plant_data(&design)
-        .map_err(|e| AppError::design(e.to_string()))?
-        .leak::<f32>();
+    let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f32>(&arena);
     let t0 = Instant::now();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);

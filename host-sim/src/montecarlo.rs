@@ -162,9 +162,9 @@ struct Outcome {
     failure: Option<Failure>,
 }
 
-fn one_run<T: Real>(
+fn one_run<'t, T: Real>(
     spec: &Spec,
-    tables: &'static PlantTable<T>,
+    tables: &'t PlantTable<'t, T>,
     plant: &Plant,
     o: &McOptions,
     r: usize,
@@ -247,7 +247,7 @@ fn one_run<T: Real>(
 /// plan in `topology`): x(0) pushed out along its ray from the origin by
 /// bisection, to within 1% of the last scaling with a plan (uniform draws
 /// rarely come near it). None if `x0` itself has no plan.
-pub fn boundary_start<T: Real>(
+pub fn boundary_start<'t, T: Real>(
     tables: &PlantTable<T>,
     topology: usize,
     x0: &[DVector<f64>],
@@ -281,9 +281,9 @@ pub fn boundary_start<T: Real>(
     Some(best)
 }
 
-fn campaign<T: Real + Sync>(
+fn campaign<'t, T: Real + Sync>(
     spec: &Spec,
-    tables: &'static PlantTable<T>,
+    tables: &'t PlantTable<'t, T>,
     o: &McOptions,
 ) -> Result<Vec<Outcome>, AppError> {
     let next = AtomicUsize::new(0);
@@ -352,11 +352,12 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
     let design = crate::app::design(&spec, o.progress)?;
     let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
     let t0 = Instant::now();
+    let arena = bumpalo::Bump::new();
     let (outcomes, bound) = if o.f64 {
-        let t = data.leak::<f64>();
+        let t = data.tables_in::<f64>(&arena);
         (campaign(&spec, t, o)?, iteration_bound(t))
     } else {
-        let t = data.leak::<f32>();
+        let t = data.tables_in::<f32>(&arena);
         (campaign(&spec, t, o)?, iteration_bound(t))
     };
     let draws: usize = outcomes.iter().map(|x| x.draws).sum();

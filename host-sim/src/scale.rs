@@ -55,6 +55,7 @@ pub struct ScaleRun {
 /// (the simulator's `SimNode` capacities fit any plant but make each
 /// controller several times larger, and M of them no longer fit the caches).
 pub fn run<
+    't,
     T: Real + Send + Sync,
     const NX: usize,
     const NU: usize,
@@ -62,7 +63,7 @@ pub fn run<
     const NZ: usize,
     const NK: usize,
 >(
-    tables: &'static PlantTable<T>,
+    tables: &'t PlantTable<'t, T>,
     plant: &Plant,
     signal: &Signal,
     x0: &[DVector<f64>],
@@ -72,9 +73,9 @@ pub fn run<
     let m = tables.subsystems.len();
     let n = tables.horizon;
     let threads = threads.clamp(1, m.max(1));
-    let mut ctrls: Vec<Controller<T, NX, NU, NB, NZ, NK>> = (0..m)
+    let mut ctrls: Vec<Controller<'t, T, NX, NU, NB, NZ, NK>> = (0..m)
         .map(|i| {
-            Controller::<T, NX, NU, NB, NZ, NK>::new(tables, i, Settings::default())
+            Controller::<'t, T, NX, NU, NB, NZ, NK>::new(tables, i, Settings::default())
                 .map_err(|e| format!("subsystem {}: {e}", i + 1))
         })
         .collect::<Result<_, _>>()?;
@@ -121,7 +122,7 @@ pub fn run<
     let steps = signal.len();
     let (mut violations, mut fallbacks, mut max_iterations, mut kernel_ns) = (0, 0, 0u16, 0u128);
     // phase (1) of one chunk
-    let step_part = |c: usize, part: &mut [Controller<T, NX, NU, NB, NZ, NK>], t: usize| {
+    let step_part = |c: usize, part: &mut [Controller<'t, T, NX, NU, NB, NZ, NK>], t: usize| {
         let tp = topology.load(Ordering::Acquire);
         let mut mine = Vec::with_capacity(part.len());
         {
@@ -136,7 +137,7 @@ pub fn run<
         *slots[c].lock().unwrap_or_else(|e| e.into_inner()) = mine;
     };
     // phase (3) of one chunk
-    let exchange_part = |c: usize, part: &mut [Controller<T, NX, NU, NB, NZ, NK>]| {
+    let exchange_part = |c: usize, part: &mut [Controller<'t, T, NX, NU, NB, NZ, NK>]| {
         let all = all.read().unwrap_or_else(|e| e.into_inner());
         for (k, ctrl) in part.iter_mut().enumerate() {
             for &i in &publishers[c * chunk + k] {

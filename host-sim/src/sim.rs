@@ -27,7 +27,7 @@ use std::time::Instant;
 
 /// Capacities of the simulator's nodes: states, inputs, neighbours, QP
 /// variables, window (any plant within them runs; the firmware uses exact sizes).
-pub type SimNode<T> = Node<T, 6, 3, 12, 48, 24>;
+pub type SimNode<'t, T> = Node<'t, T, 6, 3, 12, 48, 24>;
 
 /// Rounds of delivery per tick before the deadline, beyond the N rounds of a
 /// re-plan at a switch (start plan, steps, actuations, and slack).
@@ -43,7 +43,7 @@ pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 #[allow(clippy::too_many_arguments)]
 pub fn run_nodes<T: Real>(
     controller: &str,
-    tables: &'static PlantTable<T>,
+    tables: &PlantTable<'_, T>,
     plant: &Plant,
     signal: &Signal,
     x0: &[DVector<f64>],
@@ -64,9 +64,9 @@ pub fn run_nodes<T: Real>(
 #[derive(Clone)]
 pub struct NodeLoop<'p, T: Real> {
     controller: String,
-    tables: &'static PlantTable<T>,
+    tables: &'p PlantTable<'p, T>,
     plant: &'p Plant,
-    nodes: Vec<SimNode<T>>,
+    nodes: Vec<SimNode<'p, T>>,
     dims: Vec<(usize, usize)>,
     x: Vec<DVector<f64>>,
     t: usize,
@@ -81,16 +81,16 @@ impl<'p, T: Real> NodeLoop<'p, T> {
     /// plan if given, every node with `settings`.
     pub fn new(
         controller: &str,
-        tables: &'static PlantTable<T>,
+        tables: &'p PlantTable<'p, T>,
         plant: &'p Plant,
         x0: &[DVector<f64>],
         start: Option<&StartPlan>,
         settings: Settings,
     ) -> Result<Self, String> {
         let m = tables.subsystems.len();
-        let nodes: Vec<SimNode<T>> = (0..m)
+        let nodes: Vec<SimNode<'p, T>> = (0..m)
             .map(|i| {
-                SimNode::<T>::new(tables, i, settings)
+                SimNode::<'p, T>::new(tables, i, settings)
                     .map_err(|e| format!("subsystem {}: the node cannot be set up: {e}", i + 1))
             })
             .collect::<Result<_, _>>()?;
@@ -125,7 +125,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
     }
 
     /// The node of subsystem i.
-    pub fn node(&self, i: usize) -> Option<&SimNode<T>> {
+    pub fn node(&self, i: usize) -> Option<&SimNode<'p, T>> {
         self.nodes.get(i)
     }
 

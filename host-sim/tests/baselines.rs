@@ -14,11 +14,11 @@ use dswmpc_codegen::DesignError;
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::PlantTable;
-use dswmpc_sim::baselines::{decentralized_tables, CentralError, Centralized};
+use dswmpc_sim::baselines::{CentralError, Centralized};
 use nalgebra::{DMatrix, DVector};
 use std::sync::OnceLock;
 
-type Ctl = Controller<f64, 2, 1, 3, 7, 8>;
+type Ctl<'t> = Controller<'t, f64, 2, 1, 3, 7, 8>;
 
 /// Steps of the paper's simulation.
 const STEPS: usize = 15;
@@ -286,8 +286,9 @@ fn deswmpc_tables_are_accepted_by_the_kernel_controller() {
     for k in [1, 2] {
         let d = example(k);
         let data = plant_data_decentralized(d).unwrap();
-        let plant: &'static PlantTable<f64> = data.leak();
-        let p32: &'static PlantTable<f32> = data.leak();
+        let arena = bumpalo::Bump::new();
+        let plant: &PlantTable<f64> = data.tables_in(&arena);
+        let p32: &PlantTable<f32> = data.tables_in(&arena);
         for (i, s) in plant.subsystems.iter().enumerate() {
             assert!(s.potential_neighbors.is_empty());
             for m in s.modes {
@@ -297,7 +298,7 @@ fn deswmpc_tables_are_accepted_by_the_kernel_controller() {
             }
             Ctl::new(plant, i, Settings::default())
                 .unwrap_or_else(|e| panic!("Example {k}, subsystem {}: {e:?}", i + 1));
-            Controller::<f32, 2, 1, 3, 7, 8>::new(p32, i, Settings::default())
+            Controller::<'_, f32, 2, 1, 3, 7, 8>::new(p32, i, Settings::default())
                 .unwrap_or_else(|e| panic!("Example {k}, subsystem {} (f32): {e:?}", i + 1));
         }
         println!(
@@ -316,7 +317,9 @@ fn deswmpc_tables_are_accepted_by_the_kernel_controller() {
 /// terminal-law trajectory of the uncoupled nominal model from x0.
 fn run_decentralized(d: &Design, schedule: &dyn Fn(usize) -> usize) -> (f64, Vec<Vec<f64>>) {
     let spec = &d.spec;
-    let plant: &'static PlantTable<f64> = decentralized_tables(d).unwrap();
+    let data = plant_data_decentralized(d).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant: &PlantTable<f64> = data.tables_in(&arena);
     let n = plant.horizon;
     let mut ctl: Vec<Ctl> = (0..plant.subsystems.len())
         .map(|i| Ctl::new(plant, i, Settings::default()).unwrap())
@@ -393,5 +396,5 @@ fn deswmpc_is_infeasible_on_example3_with_the_design_error() {
         }
         other => panic!("not an infeasible design: {other:?}"),
     }
-    assert!(decentralized_tables::<f64>(example(3)).is_err());
+    assert!(plant_data_decentralized(example(3)).is_err());
 }

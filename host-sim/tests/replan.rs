@@ -69,14 +69,15 @@ struct Outcome {
     qps: Vec<(usize, usize, Value)>,
 }
 
-fn run(
+fn run<'a>(
     p: &Prepared,
     signal: &Signal,
+    arena: &'a bumpalo::Bump,
     drop: impl FnMut(&CanFrame) -> bool,
-) -> (Outcome, &'static PlantTable<f32>) {
-    let tables: &'static PlantTable<f32> = dswmpc_codegen::emit::plant::plant_data(&p.design)
+) -> (Outcome, &'a PlantTable<'a, f32>) {
+    let tables: &PlantTable<f32> = dswmpc_codegen::emit::plant::plant_data(&p.design)
         .unwrap()
-        .leak();
+        .tables_in(arena);
     let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &p.x0, tables.dwell_time)
         .expect("the example's x0 has a start plan");
     let mut bus = Recorder {
@@ -149,7 +150,8 @@ fn coupling(spec: &Spec, to: usize, from: usize) -> (DMatrix<f64>, DMatrix<f64>)
 
 /// The checks of the module doc at every switch of `signal`.
 fn check_replans(p: &Prepared, signal: &Signal, what: &str) -> usize {
-    let (o, tables) = run(p, signal, |_| false);
+    let arena = bumpalo::Bump::new();
+    let (o, tables) = run(p, signal, &arena, |_| false);
     let spec = &p.spec;
     let (m, n) = (spec.subsystems.len(), spec.horizon);
     for r in &o.run.rows {
@@ -254,7 +256,8 @@ fn a_lost_replan_frame_raises_the_late_alarm() {
     let p = example("example1.toml");
     let tau = p.signal.switches()[1].0;
     // node 1's round-1 sample at the first switch never reaches the bus
-    let (o, _) = run(&p, &p.signal, |f| {
+    let arena = bumpalo::Bump::new();
+    let (o, _) = run(&p, &p.signal, &arena, |f| {
         f.id == 0x281
             && f.data.len() > 2
             && usize::from(u16::from_le_bytes([f.data[0], f.data[1]])) == tau
@@ -296,7 +299,8 @@ fn a_switch_inside_the_dwell_time_raises_the_inadmissible_alarm() {
     for t in topology.iter_mut().skip(1) {
         *t = other;
     }
-    let (o, _) = run(&p, &Signal::from_indices(topology), |_| false);
+    let arena = bumpalo::Bump::new();
+    let (o, _) = run(&p, &Signal::from_indices(topology), &arena, |_| false);
     for r in &o.run.rows {
         let flagged = r.alarm & ALARM_INADMISSIBLE != 0;
         assert_eq!(

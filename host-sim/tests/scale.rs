@@ -16,7 +16,9 @@ fn a_ring_runs_the_same_on_one_and_two_threads() {
     let spec = parse_spec(&ring_spec(4), "ring-4").unwrap();
     let (design, _) =
         dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
-    let tables = plant_data(&design).unwrap().leak::<f32>();
+    let data = plant_data(&design).unwrap();
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f32>(&arena);
     let plant = Plant::new(&spec);
     let x0: Vec<DVector<f64>> = spec
         .subsystems

@@ -34,7 +34,9 @@ fn example(name: &str) -> Prepared {
 fn the_plan_is_a_coupled_nominal_trajectory_inside_the_designed_sets() {
     for name in ["example1.toml", "example2.toml", "example3.toml"] {
         let p = example(name);
-        let tables = plant_data(&p.design).unwrap().leak::<f64>();
+        let data = plant_data(&p.design).unwrap();
+        let arena = bumpalo::Bump::new();
+        let tables = data.tables_in::<f64>(&arena);
         let topology = p.signal.at(0);
         let d = p.spec.dwell_time;
         let n = p.spec.horizon;
@@ -78,7 +80,9 @@ fn the_plan_is_a_coupled_nominal_trajectory_inside_the_designed_sets() {
 #[test]
 fn no_plan_from_outside_the_start_set() {
     let p = example("example1.toml");
-    let tables = plant_data(&p.design).unwrap().leak::<f64>();
+    let data = plant_data(&p.design).unwrap();
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f64>(&arena);
     // every state at its upper bound: the unstable subsystems cannot be
     // brought into their terminal sets in time
     let far: Vec<DVector<f64>> = p

@@ -201,8 +201,8 @@ fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
 
 /// The constraint rows of Eq. 35c-g, generated from the set tables on the fly.
 struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
-    sub: &'a SubsystemTable<T>,
-    mode: &'a ModeTable<T>,
+    sub: &'a SubsystemTable<'a, T>,
+    mode: &'a ModeTable<'a, T>,
     horizon: usize,
     delta: usize,
     x: &'a [T; NX],
@@ -216,7 +216,7 @@ struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
 impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX, NU, NK> {
     /// The sets of the six blocks of rows, in QP order: Z (35c), dE (35d),
     /// dU (35e), X^ and U^ (35f), T (35g).
-    fn sets(&self) -> [&SetTable<T>; 6] {
+    fn sets(&self) -> [&SetTable<'_, T>; 6] {
         let m = self.mode;
         [&m.z, &m.de, &m.du, &m.xhat, &m.uhat, &m.t]
     }
@@ -273,7 +273,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     /// (H_r Phi_k as a row, H_r psi_k), and writes h_r through `h`.
     fn state_row<const NZ: usize>(
         &self,
-        s: &SetTable<T>,
+        s: &SetTable<'_, T>,
         r: usize,
         k: usize,
         row: &mut [T; NZ],
@@ -310,7 +310,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
 
     fn input_row<const NZ: usize>(
         &self,
-        s: &SetTable<T>,
+        s: &SetTable<'_, T>,
         r: usize,
         k: usize,
         row: &mut [T; NZ],
@@ -332,7 +332,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     #[allow(clippy::too_many_arguments)]
     fn judge_set<const NZ: usize>(
         &self,
-        s: &SetTable<T>,
+        s: &SetTable<'_, T>,
         v: &[T],
         first: usize,
         judge: &mut Judge<T>,
@@ -356,7 +356,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         None
     }
 
-    fn dot(s: &SetTable<T>, r: usize, v: &[T]) -> T {
+    fn dot(s: &SetTable<'_, T>, r: usize, v: &[T]) -> T {
         let mut acc = T::ZERO;
         for (i, vi) in v.iter().enumerate().take(s.cols) {
             acc += s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO) * *vi;
@@ -521,6 +521,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
 /// variables nx + N nu), NK (window length, at least N + 1).
 #[derive(Debug, Clone)]
 pub struct Controller<
+    't,
     T: Real,
     const NX: usize,
     const NU: usize,
@@ -528,8 +529,8 @@ pub struct Controller<
     const NZ: usize,
     const NK: usize,
 > {
-    plant: &'static PlantTable<T>,
-    sub: &'static SubsystemTable<T>,
+    plant: &'t PlantTable<'t, T>,
+    sub: &'t SubsystemTable<'t, T>,
     settings: Settings,
     qp: QpSolver<T, NZ>,
     own: Window<T, NX, NU, NK>,
@@ -594,13 +595,14 @@ impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize
 }
 
 impl<
+        't,
         T: Real,
         const NX: usize,
         const NU: usize,
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Controller<T, NX, NU, NB, NZ, NK>
+    > Controller<'t, T, NX, NU, NB, NZ, NK>
 {
     /// The last QP solved by [`Controller::step`], if the last step solved one.
     pub fn last_qp(&self) -> Option<LastQp<'_, T, NX, NU, NZ, NK>> {
@@ -639,9 +641,9 @@ impl<
     /// slice in optimized host builds (found with valgrind; see docs/notes.md).
     #[inline(never)]
     fn validate(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
-    ) -> Result<&'static SubsystemTable<T>, SetupError> {
+    ) -> Result<&'t SubsystemTable<'t, T>, SetupError> {
         let sub = plant
             .subsystems
             .get(index)
@@ -687,7 +689,7 @@ impl<
 
     /// Set up the controller of subsystem `index` (0-based) from the tables.
     pub fn new(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
@@ -700,7 +702,7 @@ impl<
     /// by value (`new` returns a `Result<Self>`, which the caller moves again).
     pub fn new_in<'s>(
         slot: &'s mut MaybeUninit<Self>,
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
         settings: Settings,
     ) -> Result<&'s mut Self, SetupError> {
@@ -710,9 +712,9 @@ impl<
 
     /// The checks and the QP set-up of a construction (all that can fail).
     pub(crate) fn prepare(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
-    ) -> Result<(&'static SubsystemTable<T>, QpSolver<T, NZ>), SetupError> {
+    ) -> Result<(&'t SubsystemTable<'t, T>, QpSolver<T, NZ>), SetupError> {
         let sub = Self::validate(plant, index)?;
         let qp = QpSolver::new(sub.nz, sub.hessian_chol).map_err(SetupError::Qp)?;
         Ok((sub, qp))
@@ -722,8 +724,8 @@ impl<
     /// stack probe of its large frame.
     #[inline(never)]
     pub(crate) fn build(
-        plant: &'static PlantTable<T>,
-        sub: &'static SubsystemTable<T>,
+        plant: &'t PlantTable<'t, T>,
+        sub: &'t SubsystemTable<'t, T>,
         settings: Settings,
         qp: QpSolver<T, NZ>,
     ) -> Self {
@@ -783,12 +785,12 @@ impl<
     }
 
     /// The tables of this controller's subsystem.
-    pub fn subsystem(&self) -> &'static SubsystemTable<T> {
+    pub fn subsystem(&self) -> &'t SubsystemTable<'t, T> {
         self.sub
     }
 
     /// The plant tables.
-    pub fn plant(&self) -> &'static PlantTable<T> {
+    pub fn plant(&self) -> &'t PlantTable<'t, T> {
         self.plant
     }
 
@@ -1001,7 +1003,7 @@ impl<
 
     /// The coupling term sum_j A_ij x~_j(tick) + B_ij u~_j(tick) of `mode`;
     /// None if a reference is missing.
-    fn coupling(&self, mode: &ModeTable<T>, tick: u32, out: &mut [T; NX]) -> Option<()> {
+    fn coupling(&self, mode: &ModeTable<'_, T>, tick: u32, out: &mut [T; NX]) -> Option<()> {
         *out = [T::ZERO; NX];
         let nx = self.sub.nx;
         let mut tmp = [T::ZERO; NX];

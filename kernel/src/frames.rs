@@ -828,7 +828,7 @@ impl SenderDims for Dims {
 }
 
 /// The plant's tables: node i is the subsystem with `index == i`.
-impl<T: 'static> SenderDims for PlantTable<T> {
+impl<T: 'static> SenderDims for PlantTable<'_, T> {
     fn dims(&self, node: u8) -> Option<Dims> {
         self.subsystems
             .iter()

@@ -101,6 +101,7 @@ pub struct NodeStats {
 /// The node of subsystem `index`.
 #[derive(Debug, Clone)]
 pub struct Node<
+    't,
     T: Real,
     const NX: usize,
     const NU: usize,
@@ -108,7 +109,7 @@ pub struct Node<
     const NZ: usize,
     const NK: usize,
 > {
-    ctrl: Controller<T, NX, NU, NB, NZ, NK>,
+    ctrl: Controller<'t, T, NX, NU, NB, NZ, NK>,
     node: u8,
     /// The current tick (unwrapped from the 16-bit ticks of the frames) and topology.
     tick: Option<u32>,
@@ -145,17 +146,18 @@ fn diff16(b: u16, a: u16) -> i32 {
 }
 
 impl<
+        't,
         T: Real,
         const NX: usize,
         const NU: usize,
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<T, NX, NU, NB, NZ, NK>
+    > Node<'t, T, NX, NU, NB, NZ, NK>
 {
     /// The node of subsystem `index` (0-based; node id = index).
     pub fn new(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
@@ -166,7 +168,7 @@ impl<
     /// [`Node::new`] into `slot`, built in place (see [`Controller::new_in`]).
     pub fn new_in<'s>(
         slot: &'s mut MaybeUninit<Self>,
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
         settings: Settings,
     ) -> Result<&'s mut Self, SetupError> {
@@ -176,9 +178,9 @@ impl<
 
     #[allow(clippy::type_complexity)]
     fn prepare(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
-    ) -> Result<(&'static SubsystemTable<T>, QpSolver<T, NZ>), SetupError> {
+    ) -> Result<(&'t SubsystemTable<'t, T>, QpSolver<T, NZ>), SetupError> {
         if index > usize::from(crate::frames::MAX_NODE) {
             return Err(SetupError::Capacity);
         }
@@ -188,9 +190,9 @@ impl<
     /// The construction proper, without early exits (see `Controller::build`).
     #[inline(never)]
     fn build(
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         index: usize,
-        sub: &'static SubsystemTable<T>,
+        sub: &'t SubsystemTable<'t, T>,
         settings: Settings,
         qp: QpSolver<T, NZ>,
     ) -> Self {
@@ -225,7 +227,7 @@ impl<
         self.node
     }
 
-    pub fn controller(&self) -> &Controller<T, NX, NU, NB, NZ, NK> {
+    pub fn controller(&self) -> &Controller<'t, T, NX, NU, NB, NZ, NK> {
         &self.ctrl
     }
 

@@ -6,82 +6,84 @@
 
 /// A polytope {x : H x <= h} with `rows` half-spaces in dimension `cols`.
 #[derive(Debug, Clone, Copy)]
-pub struct SetTable<T: 'static> {
+pub struct SetTable<'t, T> {
     pub rows: usize,
     pub cols: usize,
     /// H, row-major, rows x cols.
-    pub h_mat: &'static [T],
+    pub h_mat: &'t [T],
     /// h, rows.
-    pub h: &'static [T],
+    pub h: &'t [T],
 }
 
 /// A neighbour coupled in a mode: A_ij (nx_i x nx_j) and B_ij (nx_i x nu_j).
 #[derive(Debug, Clone, Copy)]
-pub struct NeighborTable<T: 'static> {
+pub struct NeighborTable<'t, T> {
     /// 0-based subsystem index j.
     pub index: usize,
     pub nx: usize,
     pub nu: usize,
-    pub a: &'static [T],
-    pub b: &'static [T],
+    pub a: &'t [T],
+    pub b: &'t [T],
 }
 
 /// One local mode of a subsystem (a neighbour set N_i^m) and its sets of Eq. 35.
 #[derive(Debug, Clone, Copy)]
-pub struct ModeTable<T: 'static> {
+pub struct ModeTable<'t, T> {
     /// The neighbour set, 1-based, as `{2,3}`.
-    pub name: &'static str,
+    pub name: &'t str,
     /// Topology indices (into `PlantTable::topologies`) in which the mode is in force.
-    pub topologies: &'static [u16],
+    pub topologies: &'t [u16],
     /// The neighbours of the nominal model (Eq. 32).
-    pub neighbors: &'static [NeighborTable<T>],
+    pub neighbors: &'t [NeighborTable<'t, T>],
     /// Tube Z (Eq. 35c).
-    pub z: SetTable<T>,
+    pub z: SetTable<'t, T>,
     /// Consistency sets dE, dU (Eqs. 35d, 35e).
-    pub de: SetTable<T>,
-    pub du: SetTable<T>,
+    pub de: SetTable<'t, T>,
+    pub du: SetTable<'t, T>,
     /// Tightened constraints X^, U^ (Eq. 35f).
-    pub xhat: SetTable<T>,
-    pub uhat: SetTable<T>,
+    pub xhat: SetTable<'t, T>,
+    pub uhat: SetTable<'t, T>,
     /// Switch-RCI terminal set T (Eq. 35g).
-    pub t: SetTable<T>,
+    pub t: SetTable<'t, T>,
 }
 
 /// One subsystem: model, gains, weights, modes and the condensed QP data.
 #[derive(Debug, Clone, Copy)]
-pub struct SubsystemTable<T: 'static> {
+pub struct SubsystemTable<'t, T> {
     /// 0-based index i.
     pub index: usize,
     pub nx: usize,
     pub nu: usize,
-    pub a: &'static [T],
-    pub b: &'static [T],
+    pub a: &'t [T],
+    pub b: &'t [T],
     /// Feedback gain K_i (nu x nx): u = u^ + K (x - x^) (Eq. 16).
-    pub k: &'static [T],
-    pub q: &'static [T],
-    pub r: &'static [T],
+    pub k: &'t [T],
+    pub q: &'t [T],
+    pub r: &'t [T],
     /// Terminal weight P_i.
-    pub p: &'static [T],
+    pub p: &'t [T],
+    /// The state constraint X_i itself (Eq. 11): what the plant side checks.
+    pub x_set: SetTable<'t, T>,
     /// The input constraint U_i itself: a node without a plan (NoPlan) keeps
     /// its terminal-law input inside it.
-    pub u_set: SetTable<T>,
-    pub modes: &'static [ModeTable<T>],
+    pub u_set: SetTable<'t, T>,
+    pub modes: &'t [ModeTable<'t, T>],
     /// Local mode of each topology.
-    pub mode_of_topology: &'static [u8],
+    pub mode_of_topology: &'t [u8],
     /// Allowed local mode transitions (from, to).
-    pub transitions: &'static [(u8, u8)],
+    pub transitions: &'t [(u8, u8)],
     /// Every subsystem this one may be coupled to (union over modes): the windows
     /// of references the node must keep.
-    pub potential_neighbors: &'static [u8],
+    pub potential_neighbors: &'t [u8],
     /// Size of the decision vector z = (x^(0), u^(0), ..., u^(N-1)): nx + N nu.
     pub nz: usize,
     /// Prediction matrices Phi_k, k = 0..N, stacked: x^(k) = Phi_k z + (known
     /// reference terms). (N+1) blocks of nx x nz, row-major.
-    pub prediction: &'static [T],
+    pub prediction: &'t [T],
     /// Hessian of the condensed cost 0.5 z' H z + f' z (nz x nz, row-major).
-    pub hessian: &'static [T],
+    pub hessian: &'t [T],
     /// Lower Cholesky factor L of the Hessian, H = L L' (nz x nz, row-major).
-    pub hessian_chol: &'static [T],
+    pub hessian_chol: &'t [T],
     /// Bound on the QP's active-set changes, from the offline sampling of
     /// `dswmpc-codegen` (see its `design::certify`); the controller's default cap.
     pub max_iterations: u16,
@@ -89,23 +91,28 @@ pub struct SubsystemTable<T: 'static> {
 
 /// The whole plant as the kernel sees it.
 #[derive(Debug, Clone, Copy)]
-pub struct PlantTable<T: 'static> {
-    pub name: &'static str,
+pub struct PlantTable<'t, T> {
+    pub name: &'t str,
     pub horizon: usize,
     pub dwell_time: usize,
     /// True when the next topology is known in advance.
     pub next_known: bool,
-    pub topologies: &'static [&'static str],
-    pub subsystems: &'static [SubsystemTable<T>],
+    pub topologies: &'t [&'t str],
+    pub subsystems: &'t [SubsystemTable<'t, T>],
+    /// The spec's switching signal: (t, topology index), the topology in force
+    /// from step t on, t increasing from 0; empty when the spec has none.
+    pub switching: &'t [(u32, u16)],
 }
 
 /// One node's start-up references: x~_i(t0 .. t0+N-1) and u~_i(same).
 #[derive(Debug, Clone, Copy)]
-pub struct StartWindow<T: 'static> {
+pub struct StartWindow<'t, T> {
+    /// The state x_i(t0) the plan starts from (the spec's x0), nx.
+    pub x0: &'t [T],
     /// N rows of nx, row-major.
-    pub x: &'static [T],
+    pub x: &'t [T],
     /// N rows of nu, row-major.
-    pub u: &'static [T],
+    pub u: &'t [T],
 }
 
 /// The coordinator's start-up plan for one initial state (the spec's x0):
@@ -115,9 +122,76 @@ pub struct StartWindow<T: 'static> {
 /// `frames::SYNC_FLAG_START_PLAN` (docs/frames.md); the firmware self-test
 /// does exactly that.
 #[derive(Debug, Clone, Copy)]
-pub struct StartTable<T: 'static> {
+pub struct StartTable<'t, T> {
     /// Index into `PlantTable::topologies` of the topology in force at t0.
     pub topology: usize,
     /// One window per subsystem.
-    pub windows: &'static [StartWindow<T>],
+    pub windows: &'t [StartWindow<'t, T>],
+}
+
+/// The sizes a node's storage is built for (the const generics of
+/// [`crate::node::Node`] and [`crate::controller::Controller`] as one value):
+/// the largest state and input dimension of any subsystem, the potential
+/// neighbours, the QP variables nx + N nu and the reference window (N + 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capacity {
+    pub nx: usize,
+    pub nu: usize,
+    pub nb: usize,
+    pub nz: usize,
+    pub nk: usize,
+}
+
+impl<T> PlantTable<'_, T> {
+    /// The topology the spec's switching signal puts in force at step t (the
+    /// first topology when the spec has no signal).
+    pub fn scheduled_topology(&self, t: u32) -> usize {
+        let mut top = 0;
+        for &(from, k) in self.switching {
+            if from <= t {
+                top = k as usize;
+            }
+        }
+        top
+    }
+
+    /// The least capacity that holds every subsystem of these tables.
+    pub const fn capacity(&self) -> Capacity {
+        let mut c = Capacity {
+            nx: 0,
+            nu: 0,
+            nb: 0,
+            nz: 0,
+            nk: self.horizon + 1,
+        };
+        let mut i = 0;
+        while i < self.subsystems.len() {
+            let s = &self.subsystems[i];
+            c.nx = max(c.nx, s.nx);
+            c.nu = max(c.nu, s.nu);
+            c.nb = max(c.nb, s.potential_neighbors.len());
+            c.nz = max(c.nz, s.nz);
+            i += 1;
+        }
+        c
+    }
+
+    /// True when every subsystem fits `cap` (a `const` check for generated
+    /// tables: `const _: () = assert!(PLANT.fits(CAPACITY));`).
+    pub const fn fits(&self, cap: Capacity) -> bool {
+        let need = self.capacity();
+        need.nx <= cap.nx
+            && need.nu <= cap.nu
+            && need.nb <= cap.nb
+            && need.nz <= cap.nz
+            && need.nk <= cap.nk
+    }
+}
+
+const fn max(a: usize, b: usize) -> usize {
+    if a > b {
+        a
+    } else {
+        b
+    }
 }

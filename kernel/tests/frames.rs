@@ -870,7 +870,7 @@ fn frame_with_mixed_dimensions_widens_and_narrows() {
 
 static EMPTY: [f32; 0] = [];
 
-fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<f32> {
+fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<'static, f32> {
     SubsystemTable {
         index,
         nx,
@@ -881,6 +881,12 @@ fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<f32> {
         q: &EMPTY,
         r: &EMPTY,
         p: &EMPTY,
+        x_set: dswmpc_kernel::tables::SetTable {
+            rows: 0,
+            cols: nx,
+            h_mat: &EMPTY,
+            h: &EMPTY,
+        },
         u_set: dswmpc_kernel::tables::SetTable {
             rows: 0,
             cols: nu,
@@ -901,11 +907,7 @@ fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<f32> {
 
 #[test]
 fn plant_tables_give_the_senders_dimensions() {
-    let subsystems: &'static [SubsystemTable<f32>] = Box::leak(Box::new([
-        subsystem(0, 2, 1),
-        subsystem(1, 2, 1),
-        subsystem(2, 3, 2),
-    ]));
+    let subsystems = &[subsystem(0, 2, 1), subsystem(1, 2, 1), subsystem(2, 3, 2)];
     let plant = PlantTable {
         name: "test",
         horizon: 5,
@@ -913,6 +915,7 @@ fn plant_tables_give_the_senders_dimensions() {
         next_known: true,
         topologies: &[],
         subsystems,
+        switching: &[],
     };
     assert_eq!(plant.dims(2), Some(Dims { nx: 3, nu: 2 }));
     assert_eq!(plant.dims(3), None);

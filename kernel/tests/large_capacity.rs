@@ -1,75 +1,121 @@
+//! Regression test: with large capacities, `Controller::new` was miscompiled in
+//! optimized x86-64 builds (LLVM shrink-wrapping with the inline stack probe;
+//! see docs/notes.md) and returned `Capacity` for tables that fit. The test
+//! command runs it in release, where the miscompilation showed.
+
 use dswmpc_kernel::controller::{Controller, Settings};
+use dswmpc_kernel::node::Node;
 use dswmpc_kernel::tables::*;
 
-fn leak<T: Copy>(v: Vec<T>) -> &'static [T] {
-    Box::leak(v.into_boxed_slice())
-}
+const N: usize = 5;
+const NZ: usize = 7;
 
-/// Regression test: with large capacities, `Controller::new` was miscompiled in
-/// optimized x86-64 builds (LLVM shrink-wrapping with the inline stack probe; see
-/// docs/notes.md) and returned `Capacity` for tables that fit. Run in release.
-#[test]
-fn large_capacity_controllers_accept_small_tables() {
+/// Small valid tables (4 subsystems of 2 states and 1 input, each with 3
+/// potential neighbours), built on the stack of the caller.
+fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
+    let ones = [1.0; 64];
+    let zeros = [0.0; (N + 1) * 2 * NZ];
+    let mut chol = [0.0; NZ * NZ];
+    for k in 0..NZ {
+        chol[k * NZ + k] = 1.0;
+    }
     let set = |rows: usize, cols: usize| SetTable::<f64> {
         rows,
         cols,
-        h_mat: leak(vec![1.0; rows * cols]),
-        h: leak(vec![1.0; rows]),
+        h_mat: &ones[..rows * cols],
+        h: &ones[..rows],
     };
-    let n = 5;
-    let nz = 7;
-    let mut chol = vec![0.0; nz * nz];
-    for k in 0..nz {
-        chol[k * nz + k] = 1.0;
-    }
-    let mode = ModeTable {
+    let modes = [ModeTable {
         name: "m",
-        topologies: leak(vec![0u16]),
-        neighbors: leak(vec![]),
+        topologies: &[0u16],
+        neighbors: &[],
         z: set(4, 2),
         de: set(4, 2),
         du: set(2, 1),
         xhat: set(4, 2),
         uhat: set(2, 1),
         t: set(4, 2),
+    }];
+    let sub = |i: usize| SubsystemTable {
+        index: i,
+        nx: 2,
+        nu: 1,
+        a: &ones[..4],
+        b: &ones[..2],
+        k: &ones[..2],
+        q: &ones[..4],
+        r: &ones[..1],
+        p: &ones[..4],
+        x_set: set(4, 2),
+        u_set: set(2, 1),
+        modes: &modes,
+        mode_of_topology: &[0u8],
+        transitions: &[],
+        potential_neighbors: &[1u8, 2, 3],
+        nz: NZ,
+        prediction: &zeros,
+        hessian: &zeros[..NZ * NZ],
+        hessian_chol: &chol,
+        max_iterations: 10,
     };
-    let subs: Vec<SubsystemTable<f64>> = (0..4)
-        .map(|i| SubsystemTable {
-            index: i,
-            nx: 2,
-            nu: 1,
-            a: leak(vec![1.0; 4]),
-            b: leak(vec![1.0; 2]),
-            k: leak(vec![1.0; 2]),
-            q: leak(vec![1.0; 4]),
-            r: leak(vec![1.0; 1]),
-            p: leak(vec![1.0; 4]),
-            u_set: set(2, 1),
-            modes: leak(vec![mode]),
-            mode_of_topology: leak(vec![0u8]),
-            transitions: leak(vec![]),
-            potential_neighbors: leak(vec![1u8, 2, 3]),
-            nz,
-            prediction: leak(vec![0.0; (n + 1) * 2 * nz]),
-            hessian: leak(vec![0.0; nz * nz]),
-            hessian_chol: leak(chol.clone()),
-            max_iterations: 10,
-        })
-        .collect();
-    let plant: &'static PlantTable<f64> = Box::leak(Box::new(PlantTable {
+    let subs = [sub(0), sub(1), sub(2), sub(3)];
+    let plant = PlantTable {
         name: "p",
-        horizon: n,
+        horizon: N,
         dwell_time: 3,
         next_known: true,
-        topologies: leak(vec!["T"]),
-        subsystems: leak(subs),
-    }));
-    println!(
-        "small {:?}",
-        Controller::<f64, 2, 1, 3, 7, 8>::new(plant, 0, Settings::default()).err()
-    );
-    println!(
-        "big   {:?}",
-        Controller::<f64, 2, 1, 12, 48, 8>::new(plant, 0, Settings::default()).err()
-    );
+        topologies: &["T"],
+        subsystems: &subs,
+        switching: &[],
+    };
+    f(&plant)
+}
+
+#[test]
+fn large_capacity_controllers_accept_small_tables() {
+    with_tables(|plant| {
+        assert_eq!(
+            plant.capacity(),
+            Capacity {
+                nx: 2,
+                nu: 1,
+                nb: 3,
+                nz: 7,
+                nk: 6
+            }
+        );
+        for i in 0..4 {
+            let exact = Controller::<'_, f64, 2, 1, 3, 7, 8>::new(plant, i, Settings::default());
+            assert!(
+                exact.is_ok(),
+                "exact capacities, subsystem {i}: {:?}",
+                exact.err()
+            );
+            let big = Controller::<'_, f64, 2, 1, 12, 48, 8>::new(plant, i, Settings::default());
+            assert!(
+                big.is_ok(),
+                "large capacities, subsystem {i}: {:?}",
+                big.err()
+            );
+            let host = Node::<'_, f64, 6, 3, 12, 48, 24>::new(plant, i, Settings::default());
+            assert!(
+                host.is_ok(),
+                "host node capacities, subsystem {i}: {:?}",
+                host.err()
+            );
+        }
+        // and the check still refuses what does not fit
+        let small = Controller::<'_, f64, 2, 1, 2, 7, 8>::new(plant, 0, Settings::default());
+        assert!(matches!(
+            small.err(),
+            Some(dswmpc_kernel::controller::SetupError::Capacity)
+        ));
+        assert!(!plant.fits(Capacity {
+            nx: 2,
+            nu: 1,
+            nb: 2,
+            nz: 7,
+            nk: 8
+        }));
+    });
 }

@@ -2,10 +2,14 @@
 //! named in this crate's `package.metadata.dswmpc.spec` (or by `DSWMPC_SPEC`).
 //!
 //! `PLANT_F32` and `PLANT_F64` have the layout of `dswmpc_kernel::tables`;
-//! `START_F32` and `START_F64` are the start-up plan from the spec's x0.
+//! `START_F32` and `START_F64` are the start-up plan from the spec's x0;
+//! `CAPACITY`, `Node` and `Frame` the node type and frames a target builds
+//! for this plant (checked at compile time to hold every subsystem).
 #![no_std]
 #![forbid(unsafe_code)]
 
 include!(concat!(env!("OUT_DIR"), "/tables.rs"));
 
-pub use generated::{PLANT_F32, PLANT_F64, START_F32, START_F64};
+pub use generated::{
+    Frame, Node, CAPACITY, PLANT_F32, PLANT_F64, START_F32, START_F64, SUBSYSTEMS,
+};

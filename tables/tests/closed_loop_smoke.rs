@@ -7,7 +7,7 @@
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
 use dswmpc_tables::{PLANT_F64, START_F64};
 
-type Ctl = Controller<f64, 2, 1, 3, 7, 8>;
+type Ctl<'t> = Controller<'t, f64, 2, 1, 3, 7, 8>;
 
 /// The paper's bounds (Eqs. 36-39): (x_lo, x_hi, u_max).
 const BOUNDS: [([f64; 2], [f64; 2], f64); 4] = [

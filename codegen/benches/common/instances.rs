@@ -13,20 +13,22 @@ use dswmpc_kernel::tables::PlantTable;
 /// Capacities of the paper's examples: nx = 2, nu = 1, three potential
 /// neighbours, nz = nx + N nu = 7 (N = 5), reference windows of 8.
 pub const NZ: usize = 7;
-pub type C64 = Controller<f64, 2, 1, 3, NZ, 8>;
-pub type C32 = Controller<f32, 2, 1, 3, NZ, 8>;
+pub type C64<'t> = Controller<'t, f64, 2, 1, 3, NZ, 8>;
+pub type C32<'t> = Controller<'t, f32, 2, 1, 3, NZ, 8>;
 
-/// The tables of one example in both precisions, and its design.
-pub struct Example {
+/// The tables of one example in both precisions (in an arena of the
+/// caller's), and its design.
+pub struct Example<'a> {
     pub name: &'static str,
-    pub p64: &'static PlantTable<f64>,
-    pub p32: &'static PlantTable<f32>,
+    pub p64: &'a PlantTable<'a, f64>,
+    pub p32: &'a PlantTable<'a, f32>,
     pub design: Design,
 }
 
-impl Example {
-    /// Design (and verify) `examples/paper/<name>` and leak its run-time tables.
-    pub fn load(name: &'static str) -> Example {
+impl<'a> Example<'a> {
+    /// Design (and verify) `examples/paper/<name>` and lay out its run-time
+    /// tables in `arena`.
+    pub fn load(name: &'static str, arena: &'a bumpalo::Bump) -> Example<'a> {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../examples/paper")
             .join(name);
@@ -38,34 +40,34 @@ impl Example {
         let data = plant_data(&design).unwrap_or_else(|e| panic!("{name}: tables: {e}"));
         Example {
             name,
-            p64: data.leak::<f64>(),
-            p32: data.leak::<f32>(),
+            p64: data.tables_in::<f64>(arena),
+            p32: data.tables_in::<f32>(arena),
             design,
         }
     }
 }
 
 /// One drawn instance: the controllers before the step and after it.
-pub struct Instance {
+pub struct Instance<'a> {
     /// Index of the example in the list given to [`generate`].
     pub example: usize,
     pub subsystem: usize,
     pub topology: usize,
     /// The measured state.
     pub x: [f64; 2],
-    pub before64: C64,
-    pub before32: C32,
-    pub after64: C64,
-    pub after32: C32,
+    pub before64: C64<'a>,
+    pub before32: C32<'a>,
+    pub after64: C64<'a>,
+    pub after32: C32<'a>,
 }
 
-impl Instance {
+impl<'a> Instance<'a> {
     /// Replay the f64 step on a fresh copy of `before64`.
-    pub fn step64(&self, c: &mut C64) {
+    pub fn step64(&self, c: &mut C64<'a>) {
         let _ = std::hint::black_box(c.step(0, self.topology, &self.x));
     }
     /// Replay the f32 step on a fresh copy of `before32`.
-    pub fn step32(&self, c: &mut C32) {
+    pub fn step32(&self, c: &mut C32<'a>) {
         let x = [self.x[0] as f32, self.x[1] as f32];
         let _ = std::hint::black_box(c.step(0, self.topology, &x));
     }
@@ -74,7 +76,12 @@ impl Instance {
 /// Draw `count` instances of example number `example` with the given seed, from
 /// `design::certify::Sampler` (the distribution of the parity test and of the
 /// iteration bound). Instances whose step solved no QP are skipped.
-pub fn generate(ex: &Example, example: usize, count: usize, seed: u64) -> Vec<Instance> {
+pub fn generate<'a>(
+    ex: &Example<'a>,
+    example: usize,
+    count: usize,
+    seed: u64,
+) -> Vec<Instance<'a>> {
     let (p64, p32) = (ex.p64, ex.p32);
     let mut sampler = Sampler::new(&ex.design, seed);
     let mut out = Vec::with_capacity(count);

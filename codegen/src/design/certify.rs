@@ -38,7 +38,7 @@ pub struct IterationBound {
 }
 
 /// Capacities of the sampling controller (host only; large).
-pub type HostController<T> = Controller<T, 6, 3, 12, 48, 24>;
+pub type HostController<'t, T> = Controller<'t, T, 6, 3, 12, 48, 24>;
 
 /// Deterministic generator of QP parameters (also used by the tests and the
 /// benchmark, so they all draw from the same distribution).
@@ -224,6 +224,7 @@ impl Draw {
     /// reference windows loaded, ready for `step(0, self.topology, &self.state())`;
     /// None if the plant exceeds the capacities.
     pub fn controller<
+        't,
         T: Real,
         const NX: usize,
         const NU: usize,
@@ -232,9 +233,9 @@ impl Draw {
         const NK: usize,
     >(
         &self,
-        plant: &'static PlantTable<T>,
+        plant: &'t PlantTable<'t, T>,
         cap: Option<u16>,
-    ) -> Option<Controller<T, NX, NU, NB, NZ, NK>> {
+    ) -> Option<Controller<'t, T, NX, NU, NB, NZ, NK>> {
         let settings = Settings {
             initial_dwell: Some(self.dwell),
             max_iterations: cap,
@@ -263,7 +264,7 @@ impl Draw {
         &self,
         sampler: &mut Sampler,
         plant: &PlantTable<T>,
-        c: &mut Controller<T, NX, NU, NB, NZ, NK>,
+        c: &mut Controller<'_, T, NX, NU, NB, NZ, NK>,
         u: &[T],
     ) -> Vec<T> {
         let sub = &plant.subsystems[self.subsystem];
@@ -321,7 +322,7 @@ fn load_reference<
     const NZ: usize,
     const NK: usize,
 >(
-    c: &mut Controller<T, NX, NU, NB, NZ, NK>,
+    c: &mut Controller<'_, T, NX, NU, NB, NZ, NK>,
     owner: usize,
     tick: u32,
     x: &[f64],
@@ -336,13 +337,13 @@ fn load_reference<
 /// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
 /// each QP's status and iteration count, or None if the plant exceeds the host
 /// capacities.
-pub fn solve_draw<T: Real>(
+pub fn solve_draw<'t, T: Real>(
     sampler: &mut Sampler,
-    plant: &'static PlantTable<T>,
+    plant: &'t PlantTable<'t, T>,
     draw: &Draw,
     cap: Option<u16>,
 ) -> Option<Vec<(QpStatus, u16)>> {
-    let mut c: HostController<T> = draw.controller(plant, cap)?;
+    let mut c: HostController<'t, T> = draw.controller(plant, cap)?;
     let out = c.step(0, draw.topology, &draw.state::<T>());
     let mut solves = vec![(out.qp.status, out.qp.iterations)];
     if out.qp.status == QpStatus::Optimal {
@@ -370,8 +371,9 @@ pub fn sample_bounds(
     seed: u64,
     label: Option<&str>,
 ) -> Result<Vec<IterationBound>, DesignError> {
-    let p64: &'static PlantTable<f64> = data.leak();
-    let p32: &'static PlantTable<f32> = data.leak();
+    let arena = bumpalo::Bump::new();
+    let p64: &PlantTable<f64> = data.tables_in(&arena);
+    let p32: &PlantTable<f32> = data.tables_in(&arena);
     let mut sampler = Sampler::new(d, seed);
     let mut out = Vec::new();
     for i in 0..p64.subsystems.len() {

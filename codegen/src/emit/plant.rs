@@ -1,12 +1,13 @@
 //! The kernel's view of a design (the content of `dswmpc_kernel::tables`) as
-//! owned data: written out as `tables.rs` by [`super::tables`], or turned into
-//! `'static` tables at run time by [`PlantData::leak`] (host tools and tests that
+//! owned data: written out as `tables.rs` by [`super::tables`], or laid out in
+//! an arena at run time by [`PlantData::tables_in`] (host tools and tests that
 //! run the kernel on any spec without a build step).
 
 use crate::design::qp::condensed;
 use crate::design::Design;
 use crate::error::DesignError;
 use crate::poly::Polytope;
+use bumpalo::Bump;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::{ModeTable, NeighborTable, PlantTable, SetTable, SubsystemTable};
 use nalgebra::DMatrix;
@@ -52,6 +53,7 @@ pub struct SubsystemData {
     pub q: Vec<f64>,
     pub r: Vec<f64>,
     pub p: Vec<f64>,
+    pub x_set: SetData,
     pub u_set: SetData,
     pub modes: Vec<ModeData>,
     pub mode_of_topology: Vec<u8>,
@@ -72,6 +74,8 @@ pub struct PlantData {
     pub next_known: bool,
     pub topologies: Vec<String>,
     pub subsystems: Vec<SubsystemData>,
+    /// The spec's switching signal: (t, topology index), empty if it has none.
+    pub switching: Vec<(u32, u16)>,
 }
 
 /// Row-major entries of a matrix.
@@ -155,6 +159,7 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
             q: row_major(&sub.q),
             r: row_major(&sub.r),
             p: row_major(&sd.p),
+            x_set: set(&sub.x),
             u_set: set(&sub.u),
             modes,
             mode_of_topology: sd
@@ -189,100 +194,113 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
         next_known: spec.next_known,
         topologies: spec.topologies.iter().map(|t| t.name.clone()).collect(),
         subsystems,
+        switching: spec
+            .switching
+            .iter()
+            .flatten()
+            .map(|&(t, k)| {
+                let t = u32::try_from(t).map_err(|_| {
+                    DesignError::at(
+                        None,
+                        None,
+                        "tables",
+                        format!("switching step {t} does not fit a u32"),
+                    )
+                })?;
+                Ok((t, k as u16))
+            })
+            .collect::<Result<_, DesignError>>()?,
     })
 }
 
-fn leak_slice<T: Real>(v: &[f64]) -> &'static [T] {
-    Box::leak(
-        v.iter()
-            .map(|x| T::from_f64(*x))
-            .collect::<Vec<T>>()
-            .into_boxed_slice(),
-    )
+/// The least node capacity that holds every subsystem of `p` (what
+/// `PlantTable::capacity` computes on the laid-out tables).
+pub fn capacity(p: &PlantData) -> dswmpc_kernel::tables::Capacity {
+    dswmpc_kernel::tables::Capacity {
+        nx: p.subsystems.iter().map(|s| s.nx).max().unwrap_or(0),
+        nu: p.subsystems.iter().map(|s| s.nu).max().unwrap_or(0),
+        nb: p
+            .subsystems
+            .iter()
+            .map(|s| s.potential_neighbors.len())
+            .max()
+            .unwrap_or(0),
+        nz: p.subsystems.iter().map(|s| s.nz).max().unwrap_or(0),
+        nk: p.horizon + 1,
+    }
 }
 
-fn leak_set<T: Real>(s: &SetData) -> SetTable<T> {
+/// The arena's copy of `v` in the float type T.
+fn slice_in<'a, T: Real>(arena: &'a Bump, v: &[f64]) -> &'a [T] {
+    arena.alloc_slice_fill_iter(v.iter().map(|x| T::from_f64(*x)))
+}
+
+fn set_in<'a, T: Real>(arena: &'a Bump, s: &SetData) -> SetTable<'a, T> {
     SetTable {
         rows: s.rows,
         cols: s.cols,
-        h_mat: leak_slice(&s.h_mat),
-        h: leak_slice(&s.h),
+        h_mat: slice_in(arena, &s.h_mat),
+        h: slice_in(arena, &s.h),
     }
 }
 
 impl PlantData {
-    /// `'static` tables of this design in the float type T. The memory is never
-    /// freed: meant for a process that designs once and runs (host-sim, tests).
-    pub fn leak<T: Real>(&self) -> &'static PlantTable<T> {
-        let subsystems: Vec<SubsystemTable<T>> = self
-            .subsystems
-            .iter()
-            .map(|s| {
-                let modes: Vec<ModeTable<T>> = s
-                    .modes
-                    .iter()
-                    .map(|m| ModeTable {
-                        name: Box::leak(m.name.clone().into_boxed_str()),
-                        topologies: Box::leak(m.topologies.clone().into_boxed_slice()),
-                        neighbors: Box::leak(
-                            m.neighbors
-                                .iter()
-                                .map(|n| NeighborTable {
-                                    index: n.index,
-                                    nx: n.nx,
-                                    nu: n.nu,
-                                    a: leak_slice(&n.a),
-                                    b: leak_slice(&n.b),
-                                })
-                                .collect::<Vec<_>>()
-                                .into_boxed_slice(),
-                        ),
-                        z: leak_set(&m.z),
-                        de: leak_set(&m.de),
-                        du: leak_set(&m.du),
-                        xhat: leak_set(&m.xhat),
-                        uhat: leak_set(&m.uhat),
-                        t: leak_set(&m.t),
-                    })
-                    .collect();
-                SubsystemTable {
-                    index: s.index,
-                    nx: s.nx,
-                    nu: s.nu,
-                    a: leak_slice(&s.a),
-                    b: leak_slice(&s.b),
-                    k: leak_slice(&s.k),
-                    q: leak_slice(&s.q),
-                    r: leak_slice(&s.r),
-                    p: leak_slice(&s.p),
-                    u_set: leak_set(&s.u_set),
-                    modes: Box::leak(modes.into_boxed_slice()),
-                    mode_of_topology: Box::leak(s.mode_of_topology.clone().into_boxed_slice()),
-                    transitions: Box::leak(s.transitions.clone().into_boxed_slice()),
-                    potential_neighbors: Box::leak(
-                        s.potential_neighbors.clone().into_boxed_slice(),
-                    ),
-                    nz: s.nz,
-                    prediction: leak_slice(&s.prediction),
-                    hessian: leak_slice(&s.hessian),
-                    hessian_chol: leak_slice(&s.hessian_chol),
-                    max_iterations: s.max_iterations,
-                }
-            })
-            .collect();
-        let topologies: Vec<&'static str> = self
-            .topologies
-            .iter()
-            .map(|t| &*Box::leak(t.clone().into_boxed_str()))
-            .collect();
-        Box::leak(Box::new(PlantTable {
-            name: Box::leak(self.name.clone().into_boxed_str()),
+    /// The kernel tables of this design in the float type T, borrowed from
+    /// `arena` (freed with it): what the generated `tables.rs` holds, for host
+    /// tools and tests that run the kernel on any spec without a build step.
+    pub fn tables_in<'a, T: Real>(&self, arena: &'a Bump) -> &'a PlantTable<'a, T> {
+        let subsystems = arena.alloc_slice_fill_iter(self.subsystems.iter().map(|s| {
+            let modes = arena.alloc_slice_fill_iter(s.modes.iter().map(|m| ModeTable {
+                name: arena.alloc_str(&m.name),
+                topologies: arena.alloc_slice_copy(&m.topologies),
+                neighbors: arena.alloc_slice_fill_iter(m.neighbors.iter().map(|n| NeighborTable {
+                    index: n.index,
+                    nx: n.nx,
+                    nu: n.nu,
+                    a: slice_in(arena, &n.a),
+                    b: slice_in(arena, &n.b),
+                })),
+                z: set_in(arena, &m.z),
+                de: set_in(arena, &m.de),
+                du: set_in(arena, &m.du),
+                xhat: set_in(arena, &m.xhat),
+                uhat: set_in(arena, &m.uhat),
+                t: set_in(arena, &m.t),
+            }));
+            SubsystemTable {
+                index: s.index,
+                nx: s.nx,
+                nu: s.nu,
+                a: slice_in(arena, &s.a),
+                b: slice_in(arena, &s.b),
+                k: slice_in(arena, &s.k),
+                q: slice_in(arena, &s.q),
+                r: slice_in(arena, &s.r),
+                p: slice_in(arena, &s.p),
+                x_set: set_in(arena, &s.x_set),
+                u_set: set_in(arena, &s.u_set),
+                modes,
+                mode_of_topology: arena.alloc_slice_copy(&s.mode_of_topology),
+                transitions: arena.alloc_slice_copy(&s.transitions),
+                potential_neighbors: arena.alloc_slice_copy(&s.potential_neighbors),
+                nz: s.nz,
+                prediction: slice_in(arena, &s.prediction),
+                hessian: slice_in(arena, &s.hessian),
+                hessian_chol: slice_in(arena, &s.hessian_chol),
+                max_iterations: s.max_iterations,
+            }
+        }));
+        let topologies: &'a [&'a str] =
+            arena.alloc_slice_fill_iter(self.topologies.iter().map(|t| &*arena.alloc_str(t)));
+        arena.alloc(PlantTable {
+            name: arena.alloc_str(&self.name),
             horizon: self.horizon,
             dwell_time: self.dwell_time,
             next_known: self.next_known,
-            topologies: Box::leak(topologies.into_boxed_slice()),
-            subsystems: Box::leak(subsystems.into_boxed_slice()),
-        }))
+            topologies,
+            subsystems,
+            switching: arena.alloc_slice_copy(&self.switching),
+        })
     }
 }
 

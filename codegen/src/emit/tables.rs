@@ -55,7 +55,7 @@ fn plant(p: &PlantData, f: Float) -> String {
     let w = &mut s;
     let _ = writeln!(
         w,
-        "pub static PLANT_{}: PlantTable<{t}> = PlantTable {{",
+        "pub static PLANT_{}: PlantTable<'static, {t}> = PlantTable {{",
         t.to_uppercase()
     );
     let _ = writeln!(w, "    name: {:?},", p.name);
@@ -80,6 +80,7 @@ fn plant(p: &PlantData, f: Float) -> String {
         ] {
             let _ = writeln!(w, "            {name}: {},", f.slice(m));
         }
+        let _ = writeln!(w, "            x_set: {},", f.set(&sub.x_set));
         let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
         let _ = writeln!(w, "            modes: &[");
         for m in &sub.modes {
@@ -144,6 +145,12 @@ fn plant(p: &PlantData, f: Float) -> String {
         let _ = writeln!(w, "        }},");
     }
     let _ = writeln!(w, "    ],");
+    let sw: Vec<String> = p
+        .switching
+        .iter()
+        .map(|(t, k)| format!("({t}, {k})"))
+        .collect();
+    let _ = writeln!(w, "    switching: &[{}],", sw.join(", "));
     let _ = writeln!(w, "}};");
     s
 }
@@ -166,14 +173,15 @@ fn start(d: &Design, p: &PlantData, f: Float) -> String {
     let none = |why: &str| {
         format!(
             "// {why}
-pub static {name}: Option<StartTable<{t}>> = None;
+pub static {name}: Option<StartTable<'static, {t}>> = None;
 "
         )
     };
     let Some(x0) = x0 else {
         return none("no start-up plan: the spec has no x0 for every subsystem");
     };
-    let tables = p.leak::<f64>();
+    let arena = bumpalo::Bump::new();
+    let tables = p.tables_in::<f64>(&arena);
     let plan = match crate::startup::plan(tables, topology, &x0, tables.dwell_time) {
         Ok(plan) => plan,
         Err(e) => return none(&format!("no start-up plan from the spec's x0: {e}")),
@@ -187,17 +195,19 @@ pub static {name}: Option<StartTable<{t}>> = None;
     );
     let _ = writeln!(
         w,
-        "pub static {name}: Option<StartTable<{t}>> = Some(StartTable {{"
+        "pub static {name}: Option<StartTable<'static, {t}>> = Some(StartTable {{"
     );
     let _ = writeln!(w, "    topology: {topology},");
     let _ = writeln!(w, "    windows: &[");
     let n = tables.horizon;
-    for (x, u) in plan.x.iter().zip(&plan.u) {
+    for ((x, u), x0) in plan.x.iter().zip(&plan.u).zip(&x0) {
         let xs: Vec<f64> = x.iter().take(n).flatten().copied().collect();
         let us: Vec<f64> = u.iter().flatten().copied().collect();
+        let x0: Vec<f64> = x0.iter().copied().collect();
         let _ = writeln!(
             w,
-            "        StartWindow {{ x: {}, u: {} }},",
+            "        StartWindow {{ x0: {}, x: {}, u: {} }},",
+            f.slice(&x0),
             f.slice(&xs),
             f.slice(&us)
         );
@@ -205,6 +215,32 @@ pub static {name}: Option<StartTable<{t}>> = None;
     let _ = writeln!(w, "    ],");
     let _ = writeln!(w, "}});");
     s
+}
+
+/// The capacities of the plant's nodes (the least that hold every
+/// subsystem), the node type a target builds from them, and a compile-time
+/// check that the tables fit.
+fn capacity(p: &PlantData) -> String {
+    let c = super::plant::capacity(p);
+    format!(
+        "/// The least node capacities that hold every subsystem of this plant.
+pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk} }};
+/// A node of this plant (`dswmpc_kernel::node::Node` at [`CAPACITY`]).
+pub type Node<'t, T> = dswmpc_kernel::node::Node<'t, T, {nx}, {nu}, {nb}, {nz}, {nk}>;
+/// The frames of this plant.
+pub type Frame = dswmpc_kernel::frames::Frame<{nx}, {nu}>;
+/// Number of subsystems.
+pub const SUBSYSTEMS: usize = {m};
+const _: () = assert!(PLANT_F32.fits(CAPACITY) && PLANT_F64.fits(CAPACITY));
+const _: () = assert!(PLANT_F32.subsystems.len() == SUBSYSTEMS);
+",
+        nx = c.nx,
+        nu = c.nu,
+        nb = c.nb,
+        nz = c.nz,
+        nk = c.nk,
+        m = p.subsystems.len(),
+    )
 }
 
 /// The whole generated file.
@@ -230,6 +266,7 @@ pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
     s.push_str(&plant(&p, Float::F32));
     s.push_str(&start(d, &p, Float::F64));
     s.push_str(&start(d, &p, Float::F32));
+    s.push_str(&capacity(&p));
     let _ = writeln!(s, "}}");
     Ok(s)
 }
