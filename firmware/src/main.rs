@@ -72,7 +72,7 @@ use line::Line;
 
 /// The kernel's node for the paper's subsystems: NX = 2, NU = 1, NB = 3
 /// potential neighbours, NZ = nx + N nu = 7, NK = 8 window slots.
-type Ctl = Node<f32, NX, NU, 3, 7, 8>;
+type Ctl = Node<'static, f32, NX, NU, 3, 7, 8>;
 
 const NX: usize = 2;
 const NU: usize = 1;
