@@ -1,0 +1,94 @@
+//! The last QP a controller solved, for export (`--dump-qp`) and for the
+//! parity checks against a reference solver.
+
+use super::rows::Eq35;
+use super::Controller;
+use crate::qp::{Constraints, QpResult, Scan};
+use crate::real::Real;
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LastQpData<
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const NZ: usize,
+    const NK: usize,
+> {
+    pub(super) valid: bool,
+    pub(super) mode: usize,
+    pub(super) delta: usize,
+    pub(super) x: [T; NX],
+    pub(super) psi: [[T; NX]; NK],
+    pub(super) xref: [[T; NX]; NK],
+    pub(super) uref: [[T; NU]; NK],
+    pub(super) f: [T; NZ],
+    pub(super) z: [T; NZ],
+    pub(super) result: QpResult,
+}
+
+/// The QP the controller solved last: minimize 0.5 z'Hz + f'z subject to the
+/// rows of Eq. 35 (read through [`Constraints`]), with the kernel's answer.
+pub struct LastQp<'a, T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> {
+    rows: Eq35<'a, T, NX, NU, NK>,
+    /// H, row-major nz x nz.
+    pub hessian: &'a [T],
+    pub nz: usize,
+    pub f: &'a [T; NZ],
+    pub z: &'a [T; NZ],
+    pub result: QpResult,
+    pub mode: usize,
+    pub delta: usize,
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> Constraints<T, NZ>
+    for LastQp<'_, T, NX, NU, NZ, NK>
+{
+    fn count(&self) -> usize {
+        Constraints::<T, NZ>::count(&self.rows)
+    }
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
+        self.rows.row(i, row)
+    }
+    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+        self.rows.most_violated(z, n, row)
+    }
+}
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Controller<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// The last QP solved by [`Controller::step`], if the last step solved one.
+    pub fn last_qp(&self) -> Option<LastQp<'_, T, NX, NU, NZ, NK>> {
+        let l = &self.last;
+        if !l.valid {
+            return None;
+        }
+        let mode = self.sub.modes.get(l.mode)?;
+        Some(LastQp {
+            rows: Eq35 {
+                sub: self.sub,
+                mode,
+                horizon: self.plant.horizon,
+                delta: l.delta,
+                x: &l.x,
+                psi: &l.psi,
+                xref: &l.xref,
+                uref: &l.uref,
+            },
+            hessian: self.sub.hessian,
+            nz: self.sub.nz,
+            f: &l.f,
+            z: &l.z,
+            result: l.result,
+            mode: l.mode,
+            delta: l.delta,
+        })
+    }
+}

@@ -1,0 +1,252 @@
+//! Reference bookkeeping of a controller: the start-up window, the re-plan at
+//! a switch, the neighbours' windows and the coupling term of Eq. 32.
+
+use super::rows::matvec;
+use super::window::Window;
+use super::{Controller, ReplanOrigin};
+use crate::real::Real;
+use crate::tables::ModeTable;
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Controller<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// Start-up at time `tick` with the measured state x: the own reference
+    /// window x~(tick..tick+N-1), u~(same) becomes the terminal-law trajectory
+    /// of the subsystem alone from x, x~(tick) = x, x~(k+1) = (A_ii + B_ii K_i)
+    /// x~(k), u~(k) = K_i x~(k), a local choice that needs no other node; each
+    /// entry is handed to `publish` (time, x~, u~) for the neighbours. False
+    /// (and nothing stored) for a non-finite or short x.
+    pub fn start(
+        &mut self,
+        tick: u32,
+        x: &[T],
+        publish: &mut impl FnMut(u32, &[T; NX], &[T; NU]),
+    ) -> bool {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+            return false;
+        }
+        let mut xk = [T::ZERO; NX];
+        for (d, v) in xk.iter_mut().zip(x).take(nx) {
+            *d = *v;
+        }
+        for k in 0..self.plant.horizon {
+            let mut uk = [T::ZERO; NU];
+            matvec(sub.k, nu, nx, &xk, &mut uk);
+            let t = tick.wrapping_add(k as u32);
+            self.own.set(t, &xk[..nx], &uk[..nu]);
+            publish(t, &xk, &uk);
+            let mut ax = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &xk, &mut ax);
+            let mut bu = [T::ZERO; NX];
+            matvec(sub.b, nx, nu, &uk, &mut bu);
+            for i in 0..nx {
+                xk[i] = ax[i] + bu[i];
+            }
+        }
+        true
+    }
+
+    /// Re-plan at a switch, part 1 (docs/notes.md, "The re-plan lemma"): forget
+    /// every reference entry for `tick` and later, the own and the neighbours'.
+    /// They belong to the old topology; the re-plan's samples replace them.
+    pub fn replan_forget(&mut self, tick: u32) {
+        self.own.forget_from(tick);
+        for w in self.nbr.iter_mut() {
+            w.forget_from(tick);
+        }
+    }
+
+    /// Re-plan part 2, at the switch tick `tick`: y(0) = x^(1|tick-1), the
+    /// nominal state the last plan predicted for now, becomes x~(tick), with
+    /// u~(tick) = K y(0). Without a plan of the previous tick, y(0) is the
+    /// measured state `x` if one is given (not covered by the lemma:
+    /// [`ReplanOrigin::from_plan`] is false). None if there is neither, or x
+    /// is not finite.
+    pub fn replan_begin(&mut self, tick: u32, x: Option<&[T]>) -> Option<ReplanOrigin> {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let from_plan = self.plan_tick == Some(tick.wrapping_sub(1)) && NK > 1;
+        let mut y = [T::ZERO; NX];
+        if from_plan {
+            y = self.plan_x[1];
+        } else {
+            let x = x?;
+            if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+                return None;
+            }
+            for (d, v) in y.iter_mut().zip(x) {
+                *d = *v;
+            }
+        }
+        let mut u = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &y, &mut u);
+        self.own.set(tick, &y[..nx], &u[..nu]);
+        Some(ReplanOrigin {
+            from_plan,
+            // (35g) at tick - 1 put x^(1|tick-1) in T only if the remaining
+            // dwell time was at most 1 then (Eq. 24): the switch is admissible
+            admissible: self.dwell <= 1,
+        })
+    }
+
+    /// Re-plan part 3: y(l+1) = (A_ii + B_ii K_i) y(l) + sum_j A_ij y_j(l) +
+    /// B_ij u_j(l) over the neighbours of `topology`'s local mode, from the own
+    /// sample and the neighbours' samples at tick + l (set by
+    /// [`Controller::set_reference`]); stored as x~(tick+l+1), u~ = K y. False
+    /// (nothing stored) while a sample is missing.
+    pub fn replan_advance(&mut self, tick: u32, topology: usize, l: usize) -> bool {
+        let sub = self.sub;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let Some(mode) = sub
+            .mode_of_topology
+            .get(topology)
+            .and_then(|&m| sub.modes.get(m as usize))
+        else {
+            return false;
+        };
+        let t = tick.wrapping_add(l as u32);
+        let Some((y, u)) = self.own.get(t).map(|(y, u)| (*y, *u)) else {
+            return false;
+        };
+        let mut c = [T::ZERO; NX];
+        if self.coupling(mode, t, &mut c).is_none() {
+            return false;
+        }
+        let mut next = [T::ZERO; NX];
+        matvec(sub.a, nx, nx, &y, &mut next);
+        let mut bu = [T::ZERO; NX];
+        matvec(sub.b, nx, nu, &u, &mut bu);
+        for i in 0..nx {
+            next[i] += bu[i] + c[i];
+        }
+        let mut un = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &next, &mut un);
+        self.own.set(t.wrapping_add(1), &next[..nx], &un[..nu]);
+        true
+    }
+
+    /// The own window's entry x~(tick), u~(tick) (a re-plan sample to send).
+    pub fn own_reference(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
+        self.own.get(tick)
+    }
+
+    /// Re-plan part 4, once y(0..N-1) are in: the re-plan becomes the plan to
+    /// fall back on, as if made at tick - 1 (the fallback shifts it by one
+    /// step: x^(k|tick) = y(k), u^(k|tick) = K y(k)), the lemma's feasible
+    /// candidate. False if a sample is missing.
+    pub fn replan_finish(&mut self, tick: u32) -> bool {
+        let n = self.plant.horizon;
+        if n + 1 > NK || !self.own_ready(tick) {
+            return false;
+        }
+        for k in 0..n {
+            if let Some((y, u)) = self.own.get(tick.wrapping_add(k as u32)) {
+                if let Some(p) = self.plan_x.get_mut(k + 1) {
+                    *p = *y;
+                }
+                if k + 1 < n {
+                    if let Some(p) = self.plan_u.get_mut(k + 1) {
+                        *p = *u;
+                    }
+                }
+            }
+        }
+        self.plan_tick = Some(tick.wrapping_sub(1));
+        true
+    }
+
+    /// True if the own reference window holds x~(tick..tick+N-1): the node
+    /// has its start-up plan (or has stepped before).
+    pub fn own_ready(&self, tick: u32) -> bool {
+        (0..self.plant.horizon as u32).all(|k| self.own.get(tick.wrapping_add(k)).is_some())
+    }
+
+    /// True if every reference the step at `tick` in `topology` reads is in
+    /// the windows: the own x~(tick..tick+N-1) and those of the neighbours of
+    /// the topology's local mode.
+    pub fn references_ready(&self, tick: u32, topology: usize) -> bool {
+        let Some(mode) = self
+            .sub
+            .mode_of_topology
+            .get(topology)
+            .and_then(|&m| self.sub.modes.get(m as usize))
+        else {
+            return false;
+        };
+        (0..self.plant.horizon as u32).all(|k| {
+            let t = tick.wrapping_add(k);
+            self.own.get(t).is_some()
+                && mode.neighbors.iter().all(|nb| {
+                    self.neighbor_window(nb.index)
+                        .is_some_and(|w| w.get(t).is_some())
+                })
+        })
+    }
+
+    /// Store a reference entry x~_owner(tick), u~_owner(tick): the node's own
+    /// (owner = its index) or a potential neighbour's. Returns false (and stores
+    /// nothing) for any other owner or non-finite numbers.
+    pub fn set_reference(&mut self, owner: usize, tick: u32, x: &[T], u: &[T]) -> bool {
+        if x.iter().chain(u).any(|v| !v.is_finite()) {
+            return false;
+        }
+        if owner == self.sub.index {
+            self.own.set(tick, x, u);
+            return true;
+        }
+        let count = self.nbr_count.min(NB);
+        match self.nbr_index.iter().take(count).position(|&j| j == owner) {
+            Some(k) => {
+                if let Some(w) = self.nbr.get_mut(k) {
+                    w.set(tick, x, u);
+                }
+                true
+            }
+            None => false,
+        }
+    }
+
+    pub(super) fn neighbor_window(&self, j: usize) -> Option<&Window<T, NX, NU, NK>> {
+        let count = self.nbr_count.min(NB);
+        self.nbr_index
+            .iter()
+            .take(count)
+            .position(|&k| k == j)
+            .and_then(|k| self.nbr.get(k))
+    }
+
+    /// The coupling term sum_j A_ij x~_j(tick) + B_ij u~_j(tick) of `mode`;
+    /// None if a reference is missing.
+    pub(super) fn coupling(
+        &self,
+        mode: &ModeTable<'_, T>,
+        tick: u32,
+        out: &mut [T; NX],
+    ) -> Option<()> {
+        *out = [T::ZERO; NX];
+        let nx = self.sub.nx;
+        let mut tmp = [T::ZERO; NX];
+        for nb in mode.neighbors {
+            let (xj, uj) = self.neighbor_window(nb.index)?.get(tick)?;
+            matvec(nb.a, nx, nb.nx, xj, &mut tmp);
+            for (o, v) in out.iter_mut().zip(&tmp) {
+                *o += *v;
+            }
+            let mut tmpu = [T::ZERO; NX];
+            matvec(nb.b, nx, nb.nu, uj, &mut tmpu);
+            for (o, v) in out.iter_mut().zip(&tmpu) {
+                *o += *v;
+            }
+        }
+        Some(())
+    }
+}

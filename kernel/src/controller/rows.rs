@@ -1,0 +1,366 @@
+//! The constraint rows of Eq. 35c-g, generated from the set tables on the fly,
+//! behind the QP's [`Constraints`] seam.
+
+use crate::qp::{Constraints, Judge, Scan};
+use crate::real::Real;
+use crate::tables::{ModeTable, SetTable, SubsystemTable};
+
+/// The six blocks of rows of Eq. 35, in QP order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Block {
+    /// (35c) x - x^(0) in Z, at k = 0 only.
+    Z,
+    /// (35d) x^(k) - x~(t+k) in dE, k = 0..N-1.
+    De,
+    /// (35e) u^(k) - u~(t+k) in dU, k = 0..N-1.
+    Du,
+    /// (35f) x^(k) in X^, k = 0..N-1.
+    Xhat,
+    /// (35f) u^(k) in U^, k = 0..N-1.
+    Uhat,
+    /// (35g) x^(k) in T, k = delta..N.
+    T,
+}
+
+impl Block {
+    pub(super) const ALL: [Block; 6] = [
+        Block::Z,
+        Block::De,
+        Block::Du,
+        Block::Xhat,
+        Block::Uhat,
+        Block::T,
+    ];
+}
+
+/// Where a row of Eq. 35 comes from: its block, its prediction step k and its
+/// row r in the block's set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct RowKey {
+    pub(super) block: Block,
+    pub(super) k: u8,
+    pub(super) r: u16,
+}
+
+/// Row-major matrix-vector product y = M v (M rows x cols) into the first rows of y.
+pub(super) fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    for (r, yr) in y.iter_mut().enumerate().take(rows) {
+        let mut s = T::ZERO;
+        for (c, vc) in v.iter().enumerate().take(cols) {
+            s += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
+        }
+        *yr = s;
+    }
+}
+
+/// The constraint rows of Eq. 35c-g, generated from the set tables on the fly.
+pub(super) struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
+    pub(super) sub: &'a SubsystemTable<'a, T>,
+    pub(super) mode: &'a ModeTable<'a, T>,
+    pub(super) horizon: usize,
+    pub(super) delta: usize,
+    pub(super) x: &'a [T; NX],
+    /// psi_k: the reference part of the predicted state, k = 0..N.
+    pub(super) psi: &'a [[T; NX]; NK],
+    /// x~_i(t+k), u~_i(t+k), k = 0..N-1.
+    pub(super) xref: &'a [[T; NX]; NK],
+    pub(super) uref: &'a [[T; NU]; NK],
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX, NU, NK> {
+    /// The set of a block of rows.
+    fn set(&self, block: Block) -> &SetTable<'_, T> {
+        let m = self.mode;
+        match block {
+            Block::Z => &m.z,
+            Block::De => &m.de,
+            Block::Du => &m.du,
+            Block::Xhat => &m.xhat,
+            Block::Uhat => &m.uhat,
+            Block::T => &m.t,
+        }
+    }
+
+    /// The prediction steps a block's rows apply to: (first, count). Z only at
+    /// k = 0, T from k = delta to N, the others k = 0..N-1.
+    fn steps(&self, block: Block) -> (usize, usize) {
+        let n = self.horizon;
+        match block {
+            Block::Z => (0, 1),
+            Block::T => (self.delta, (n + 1).saturating_sub(self.delta)),
+            _ => (0, n),
+        }
+    }
+
+    /// Number of rows of a block.
+    fn block_rows(&self, block: Block) -> usize {
+        self.set(block).rows * self.steps(block).1
+    }
+
+    /// The block, step and set row of QP row `i`.
+    pub(super) fn locate(&self, i: usize) -> Option<RowKey> {
+        let mut i = i;
+        for block in Block::ALL {
+            let len = self.block_rows(block);
+            if i < len {
+                let per = self.set(block).rows.max(1);
+                let k = self.steps(block).0 + i / per;
+                return Some(RowKey {
+                    block,
+                    k: k.min(255) as u8,
+                    r: (i % per).min(u16::MAX as usize) as u16,
+                });
+            }
+            i -= len;
+        }
+        None
+    }
+
+    /// The QP row of `key`, if this QP has it (the inverse of [`Self::locate`]).
+    pub(super) fn index(&self, key: RowKey) -> Option<usize> {
+        let (k, r) = (key.k as usize, key.r as usize);
+        let per = self.set(key.block).rows;
+        let (first, count) = self.steps(key.block);
+        if r >= per || k < first || k >= first + count {
+            return None;
+        }
+        let before: usize = Block::ALL
+            .iter()
+            .take_while(|b| **b != key.block)
+            .map(|b| self.block_rows(*b))
+            .sum();
+        Some(before + (k - first) * per + r)
+    }
+
+    /// Row `r` of set S applied to the predicted state at step k: returns
+    /// (H_r Phi_k as a row, H_r psi_k), and writes h_r through `h`.
+    fn state_row<const NZ: usize>(
+        &self,
+        s: &SetTable<'_, T>,
+        r: usize,
+        k: usize,
+        row: &mut [T; NZ],
+    ) -> (T, T) {
+        let nx = self.sub.nx;
+        let nz = self.sub.nz;
+        let mut hpsi = T::ZERO;
+        *row = [T::ZERO; NZ];
+        let base = k * nx * nz;
+        for i in 0..nx.min(NX) {
+            let hri = s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO);
+            if hri == T::ZERO {
+                continue;
+            }
+            hpsi += hri
+                * self
+                    .psi
+                    .get(k)
+                    .and_then(|p| p.get(i))
+                    .copied()
+                    .unwrap_or(T::ZERO);
+            for (c, out) in row.iter_mut().enumerate().take(nz) {
+                *out += hri
+                    * self
+                        .sub
+                        .prediction
+                        .get(base + i * nz + c)
+                        .copied()
+                        .unwrap_or(T::ZERO);
+            }
+        }
+        (s.h.get(r).copied().unwrap_or(T::ZERO), hpsi)
+    }
+
+    fn input_row<const NZ: usize>(
+        &self,
+        s: &SetTable<'_, T>,
+        r: usize,
+        k: usize,
+        row: &mut [T; NZ],
+    ) -> T {
+        *row = [T::ZERO; NZ];
+        let (nx, nu) = (self.sub.nx, self.sub.nu);
+        for i in 0..nu {
+            if let Some(slot) = row.get_mut(nx + k * nu + i) {
+                *slot = s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO);
+            }
+        }
+        s.h.get(r).copied().unwrap_or(T::ZERO)
+    }
+
+    /// Judge the rows `first..first + s.rows` (set `s` applied to `v`): a row
+    /// holds when H_r v <= h_r, which costs one short dot product; only rows
+    /// that may be violated are built in full (through [`Constraints::row`]) and
+    /// passed to the judge, so the verdict is the default scan's.
+    #[allow(clippy::too_many_arguments)]
+    fn judge_set<const NZ: usize>(
+        &self,
+        s: &SetTable<'_, T>,
+        v: &[T],
+        first: usize,
+        judge: &mut Judge<T>,
+        z: &[T; NZ],
+        n: usize,
+        row: &mut [T; NZ],
+    ) -> Option<Scan> {
+        for r in 0..s.rows {
+            let raw = Self::dot(s, r, v) - s.h.get(r).copied().unwrap_or(T::ZERO);
+            if !raw.is_finite() {
+                return Some(Scan::BadInput);
+            }
+            // rounding margin: the full row is judged wherever the cheap test is close
+            if raw > -T::TOL {
+                let b = <Self as Constraints<T, NZ>>::row(self, first + r, row);
+                if let Some(scan) = judge.offer(first + r, b, row, z, n) {
+                    return Some(scan);
+                }
+            }
+        }
+        None
+    }
+
+    fn dot(s: &SetTable<'_, T>, r: usize, v: &[T]) -> T {
+        let mut acc = T::ZERO;
+        for (i, vi) in v.iter().enumerate().take(s.cols) {
+            acc += s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO) * *vi;
+        }
+        acc
+    }
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize> Constraints<T, NZ>
+    for Eq35<'_, T, NX, NU, NK>
+{
+    fn count(&self) -> usize {
+        Block::ALL.iter().map(|b| self.block_rows(*b)).sum()
+    }
+
+    /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
+    /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
+    /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
+    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+        let sub = self.sub;
+        let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
+        let horizon = self.horizon.min(NK.saturating_sub(1));
+        let mut xk = [[T::ZERO; NX]; NK];
+        for k in 0..horizon + 1 {
+            let base = k * sub.nx * sub.nz;
+            for r in 0..nx {
+                let mut acc = self
+                    .psi
+                    .get(k)
+                    .and_then(|p| p.get(r))
+                    .copied()
+                    .unwrap_or(T::ZERO);
+                for c in 0..nz {
+                    acc += sub
+                        .prediction
+                        .get(base + r * sub.nz + c)
+                        .copied()
+                        .unwrap_or(T::ZERO)
+                        * z[c];
+                }
+                xk[k][r] = acc;
+            }
+        }
+        let input = |k: usize| -> [T; NU] {
+            let mut u = [T::ZERO; NU];
+            for (j, uj) in u.iter_mut().enumerate().take(nu) {
+                *uj = z.get(nx + k * nu + j).copied().unwrap_or(T::ZERO);
+            }
+            u
+        };
+        let m = self.mode;
+        let mut judge = Judge::new();
+        let mut first = 0;
+        macro_rules! judge {
+            ($set:expr, $v:expr) => {
+                if let Some(scan) = self.judge_set($set, $v, first, &mut judge, z, n, row) {
+                    return scan;
+                }
+                first += $set.rows;
+            };
+        }
+        // (35c) x - x^(0) in Z
+        let mut e = [T::ZERO; NX];
+        for i in 0..nx {
+            e[i] = self.x[i] - xk[0][i];
+        }
+        judge!(&m.z, &e);
+        // (35d) x^(k) - x~(t+k) in dE
+        for k in 0..horizon {
+            let mut v = xk[k];
+            for i in 0..nx {
+                v[i] -= self.xref[k][i];
+            }
+            judge!(&m.de, &v);
+        }
+        // (35e) u^(k) - u~(t+k) in dU
+        for k in 0..horizon {
+            let mut v = input(k);
+            for i in 0..nu {
+                v[i] -= self.uref[k][i];
+            }
+            judge!(&m.du, &v);
+        }
+        // (35f) x^(k) in X^, u^(k) in U^
+        for k in 0..horizon {
+            judge!(&m.xhat, &xk[k]);
+        }
+        for k in 0..horizon {
+            judge!(&m.uhat, &input(k));
+        }
+        // (35g) x^(k) in T for k >= delta
+        for k in self.delta..horizon + 1 {
+            judge!(&m.t, &xk[k]);
+        }
+        let _ = first;
+        judge.verdict()
+    }
+
+    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
+        let Some(key) = self.locate(i) else {
+            *row = [T::ZERO; NZ];
+            return T::ZERO;
+        };
+        let (k, r) = (key.k as usize, key.r as usize);
+        let s = self.set(key.block);
+        match key.block {
+            // (35c) x - x^(0) in Z:  -H_Z Phi_0 z <= h_Z - H_Z x
+            Block::Z => {
+                let (h, _) = self.state_row(s, r, 0, row);
+                for v in row.iter_mut() {
+                    *v = -*v;
+                }
+                h - Self::dot(s, r, self.x)
+            }
+            // (35d) x^(k) - x~(t+k) in dE
+            Block::De => {
+                let (h, hpsi) = self.state_row(s, r, k, row);
+                let xr = self
+                    .xref
+                    .get(k)
+                    .map(|v| Self::dot(s, r, v))
+                    .unwrap_or(T::ZERO);
+                h + xr - hpsi
+            }
+            // (35e) u^(k) - u~(t+k) in dU
+            Block::Du => {
+                let h = self.input_row(s, r, k, row);
+                let ur = self
+                    .uref
+                    .get(k)
+                    .map(|v| Self::dot(s, r, v))
+                    .unwrap_or(T::ZERO);
+                h + ur
+            }
+            // (35f) x^(k) in X^, (35g) x^(k) in T for k >= delta
+            Block::Xhat | Block::T => {
+                let (h, hpsi) = self.state_row(s, r, k, row);
+                h - hpsi
+            }
+            // (35f) u^(k) in U^
+            Block::Uhat => self.input_row(s, r, k, row),
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! The control step of Eq. 35: the QP of the mode in force, the fallbacks,
+//! the reference entry published.
+
+use super::export::LastQpData;
+use super::rows::{matvec, Block, Eq35, RowKey};
+use super::{Controller, StepOutput, StepStatus};
+use crate::qp::{QpResult, QpStatus};
+use crate::real::Real;
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Controller<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// One control step at time `tick` with the topology in force and the
+    /// measured state. Never panics; always returns an input.
+    pub fn step(&mut self, tick: u32, topology: usize, x: &[T]) -> StepOutput<T, NX, NU> {
+        let sub = self.sub;
+        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        let mut out = StepOutput {
+            status: StepStatus::BadInput,
+            u: [T::ZERO; NU],
+            x_ref: [T::ZERO; NX],
+            u_ref: [T::ZERO; NU],
+            ref_tick: tick.wrapping_add(n as u32),
+            x_nominal: [T::ZERO; NX],
+            qp: QpResult {
+                status: QpStatus::BadInput,
+                iterations: 0,
+                active: 0,
+            },
+            mode: self.mode.min(255) as u8,
+            dwell: self.dwell.min(255) as u8,
+        };
+        let Some(&m) = sub.mode_of_topology.get(topology) else {
+            return out;
+        };
+        let m = m as usize;
+        let Some(mode) = sub.modes.get(m) else {
+            return out;
+        };
+        if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
+            return out;
+        }
+        let mut xs = [T::ZERO; NX];
+        for (d, v) in xs.iter_mut().zip(x) {
+            *d = *v;
+        }
+        // remaining dwell time, Eq. 24
+        self.last.valid = false;
+        let d = self.plant.dwell_time;
+        if !self.started {
+            self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);
+            self.started = true;
+        } else if m != self.mode {
+            self.dwell = d;
+        } else {
+            self.dwell = self.dwell.saturating_sub(1);
+        }
+        self.mode = m;
+        out.mode = m.min(255) as u8;
+        out.dwell = self.dwell.min(255) as u8;
+
+        // the warm-start rows are those of the last step's QP only
+        let warm_len = core::mem::take(&mut self.warm_len);
+
+        // references over the horizon and the reference part psi of the prediction
+        let mut psi = [[T::ZERO; NX]; NK];
+        let mut xref = [[T::ZERO; NX]; NK];
+        let mut uref = [[T::ZERO; NU]; NK];
+        let mut refs_ok = true;
+        let mut c = [T::ZERO; NX];
+        for k in 0..n.min(NK.saturating_sub(1)) {
+            let t = tick.wrapping_add(k as u32);
+            match self.own.get(t) {
+                Some((xr, ur)) => {
+                    xref[k] = *xr;
+                    uref[k] = *ur;
+                }
+                None => refs_ok = false,
+            }
+            if self.coupling(mode, t, &mut c).is_none() {
+                refs_ok = false;
+            }
+            let mut next = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &psi[k], &mut next);
+            for (p, (a, cc)) in psi[k + 1].iter_mut().zip(next.iter().zip(&c)) {
+                *p = *a + *cc;
+            }
+        }
+        if refs_ok {
+            // linear term f = 2 sum_k Phi_k' W_k psi_k
+            let nz = sub.nz.min(NZ);
+            let mut f = [T::ZERO; NZ];
+            let two = T::ONE + T::ONE;
+            for k in 1..n.min(NK.saturating_sub(1)) + 1 {
+                let w = if k < n { sub.q } else { sub.p };
+                let mut wpsi = [T::ZERO; NX];
+                matvec(w, nx, nx, &psi[k], &mut wpsi);
+                let base = k * sub.nx * sub.nz;
+                for (col, fc) in f.iter_mut().enumerate().take(nz) {
+                    let mut s = T::ZERO;
+                    for (i, wp) in wpsi.iter().enumerate().take(nx) {
+                        s += sub
+                            .prediction
+                            .get(base + i * sub.nz + col)
+                            .copied()
+                            .unwrap_or(T::ZERO)
+                            * *wp;
+                    }
+                    *fc += two * s;
+                }
+            }
+            let cons = Eq35 {
+                sub,
+                mode,
+                horizon: n,
+                delta: self.dwell,
+                x: &xs,
+                psi: &psi,
+                xref: &xref,
+                uref: &uref,
+            };
+            // warm start: the last optimal active set, one step further on (a row
+            // at step k then is the row at step k - 1 now; the tube row stays)
+            let mut hint = [0usize; NZ];
+            let mut hint_len = 0;
+            let warm_ok = self.settings.warm_start
+                && self.warm_mode == m
+                && self.plan_tick == Some(tick.wrapping_sub(1));
+            if warm_ok {
+                for key in self.warm.iter().take(warm_len.min(NZ)) {
+                    let shifted = if key.block == Block::Z {
+                        Some(*key)
+                    } else {
+                        key.k.checked_sub(1).map(|k| RowKey { k, ..*key })
+                    };
+                    if let Some(i) = shifted.and_then(|key| cons.index(key)) {
+                        if let Some(slot) = hint.get_mut(hint_len) {
+                            *slot = i;
+                            hint_len += 1;
+                        }
+                    }
+                }
+            }
+            let mut z = [T::ZERO; NZ];
+            let res = self.qp.solve_warm(
+                &f,
+                &cons,
+                self.settings
+                    .max_iterations
+                    .unwrap_or(self.sub.max_iterations),
+                &mut z,
+                &hint[..hint_len.min(NZ)],
+            );
+            self.warm_mode = m;
+            if res.status == QpStatus::Optimal {
+                for &i in self.qp.active_set() {
+                    if let (Some(key), Some(slot)) =
+                        (cons.locate(i), self.warm.get_mut(self.warm_len))
+                    {
+                        *slot = key;
+                        self.warm_len += 1;
+                    }
+                }
+            }
+            out.qp = res;
+            self.last = LastQpData {
+                valid: true,
+                mode: m,
+                delta: self.dwell,
+                x: xs,
+                psi,
+                xref,
+                uref,
+                f,
+                z,
+                result: res,
+            };
+            if res.status == QpStatus::Optimal {
+                // the plan: x^(k) = Phi_k z + psi_k, u^(k) = z[nx + k nu ..]
+                for k in 0..n.min(NK.saturating_sub(1)) + 1 {
+                    let mut xk = [T::ZERO; NX];
+                    matvec(
+                        sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]),
+                        nx,
+                        sub.nz,
+                        &z,
+                        &mut xk,
+                    );
+                    for (p, (a, b)) in self.plan_x[k].iter_mut().zip(xk.iter().zip(&psi[k])) {
+                        *p = *a + *b;
+                    }
+                    if k < n {
+                        for i in 0..nu {
+                            self.plan_u[k][i] = z.get(nx + k * nu + i).copied().unwrap_or(T::ZERO);
+                        }
+                    }
+                }
+                self.plan_tick = Some(tick);
+                out.status = StepStatus::Optimal;
+                self.finish(tick, &xs, &mut out);
+                return out;
+            }
+        }
+        // fallback: the previous plan shifted by one step, closed with the terminal law
+        let status = if refs_ok {
+            StepStatus::FallbackQp
+        } else {
+            StepStatus::FallbackReference
+        };
+        if self.plan_tick == Some(tick.wrapping_sub(1)) && n < NK {
+            for k in 0..n {
+                self.plan_x[k] = self.plan_x[k + 1];
+            }
+            for k in 0..n.saturating_sub(1) {
+                self.plan_u[k] = self.plan_u[k + 1];
+            }
+            let xn = self.plan_x[n.saturating_sub(1)];
+            let mut ku = [T::ZERO; NU];
+            matvec(sub.k, nu, nx, &xn, &mut ku);
+            if n >= 1 {
+                self.plan_u[n - 1] = ku;
+            }
+            // x^(N|t) = A x + B K x + coupling at t + N - 1 (zero where missing)
+            let mut next = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &xn, &mut next);
+            let mut bu = [T::ZERO; NX];
+            matvec(sub.b, nx, nu, &ku, &mut bu);
+            let _ = self.coupling(mode, tick.wrapping_add(n as u32).wrapping_sub(1), &mut c);
+            for i in 0..nx {
+                self.plan_x[n][i] = next[i] + bu[i] + c[i];
+            }
+            self.plan_tick = Some(tick);
+            out.status = status;
+            self.finish(tick, &xs, &mut out);
+            return out;
+        }
+        // nothing to fall back on: the terminal law on the measured state,
+        // scaled back along its ray into U (0 is inside U, so a scaling in
+        // [0, 1] exists for any polytope): the actuator's limits still hold
+        let mut ku = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &xs, &mut ku);
+        let mut scale = T::ONE;
+        let uh = &sub.u_set;
+        for r in 0..uh.rows {
+            let mut au = T::ZERO;
+            for (i, v) in ku.iter().enumerate().take(nu.min(uh.cols)) {
+                au += uh.h_mat.get(r * uh.cols + i).copied().unwrap_or(T::ZERO) * *v;
+            }
+            let h = uh.h.get(r).copied().unwrap_or(T::ZERO);
+            if au > h && au > T::ZERO {
+                let s = if h > T::ZERO { h / au } else { T::ZERO };
+                if s < scale {
+                    scale = s;
+                }
+            }
+        }
+        for v in ku.iter_mut() {
+            *v *= scale;
+        }
+        out.u = ku;
+        out.status = StepStatus::NoPlan;
+        self.plan_tick = None;
+        out
+    }
+
+    /// Apply u = u^(0) + K (x - x^(0)) and publish x~(t+N) = x^(N), u~(t+N) = K x^(N).
+    fn finish(&mut self, tick: u32, x: &[T; NX], out: &mut StepOutput<T, NX, NU>) {
+        let sub = self.sub;
+        let (nx, nu, n) = (
+            sub.nx.min(NX),
+            sub.nu.min(NU),
+            self.plant.horizon.min(NK.saturating_sub(1)),
+        );
+        let x0 = self.plan_x[0];
+        let mut e = [T::ZERO; NX];
+        for i in 0..nx {
+            e[i] = x[i] - x0[i];
+        }
+        let mut ke = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &e, &mut ke);
+        for i in 0..nu {
+            out.u[i] = self.plan_u[0][i] + ke[i];
+        }
+        out.x_nominal = x0;
+        out.x_ref = self.plan_x[n];
+        matvec(sub.k, nu, nx, &self.plan_x[n], &mut out.u_ref);
+        out.ref_tick = tick.wrapping_add(n as u32);
+        let (xr, ur) = (out.x_ref, out.u_ref);
+        self.own.set(out.ref_tick, &xr[..nx], &ur[..nu]);
+    }
+}

@@ -1,0 +1,69 @@
+//! The reference window: entries x~(t), u~(t) by absolute time, a ring of NK slots.
+
+use crate::real::Real;
+
+/// A window of reference entries indexed by absolute time (ring of NK slots).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Window<T: Real, const NX: usize, const NU: usize, const NK: usize> {
+    tick: [u32; NK],
+    valid: [bool; NK],
+    x: [[T; NX]; NK],
+    u: [[T; NU]; NK],
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, NU, NK> {
+    pub(super) fn new() -> Self {
+        Window {
+            tick: [0; NK],
+            valid: [false; NK],
+            x: [[T::ZERO; NX]; NK],
+            u: [[T::ZERO; NU]; NK],
+        }
+    }
+    pub(super) fn set(&mut self, tick: u32, x: &[T], u: &[T]) {
+        if NK == 0 {
+            return;
+        }
+        let s = (tick as usize) % NK;
+        if let (Some(t), Some(v), Some(xs), Some(us)) = (
+            self.tick.get_mut(s),
+            self.valid.get_mut(s),
+            self.x.get_mut(s),
+            self.u.get_mut(s),
+        ) {
+            *t = tick;
+            *v = true;
+            *xs = [T::ZERO; NX];
+            *us = [T::ZERO; NU];
+            for (d, v) in xs.iter_mut().zip(x) {
+                *d = *v;
+            }
+            for (d, v) in us.iter_mut().zip(u) {
+                *d = *v;
+            }
+        }
+    }
+    /// Forget every entry for `tick` and later (wrapping ticks, within half the range).
+    pub(super) fn forget_from(&mut self, tick: u32) {
+        for (t, v) in self.tick.iter().zip(self.valid.iter_mut()) {
+            if (t.wrapping_sub(tick) as i32) >= 0 {
+                *v = false;
+            }
+        }
+    }
+    pub(super) fn get(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
+        if NK == 0 {
+            return None;
+        }
+        let s = (tick as usize) % NK;
+        match (
+            self.tick.get(s),
+            self.valid.get(s),
+            self.x.get(s),
+            self.u.get(s),
+        ) {
+            (Some(&t), Some(true), Some(x), Some(u)) if t == tick => Some((x, u)),
+            _ => None,
+        }
+    }
+}
