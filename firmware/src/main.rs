@@ -58,47 +58,33 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dswmpc_kernel::controller::{Settings, StepStatus};
-use dswmpc_kernel::frames::{
-    Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
-};
+use dswmpc_kernel::coordinator::plant_step;
 #[cfg(feature = "one-node")]
-use dswmpc_kernel::frames::Replan;
-use dswmpc_kernel::node::Node;
+use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
 use dswmpc_kernel::qp::QpStatus;
-use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
-use dswmpc_tables::{PLANT_F32, START_F32};
+use dswmpc_kernel::tables::{PlantTable, SetTable, SubsystemTable};
+use dswmpc_tables::{Coordinator, Node, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
 
 use line::Line;
 
-/// The kernel's node for the paper's subsystems: NX = 2, NU = 1, NB = 3
-/// potential neighbours, NZ = nx + N nu = 7, NK = 8 window slots.
-type Ctl = Node<'static, f32, NX, NU, 3, 7, 8>;
+/// The kernel's node at the capacities the tables were generated for.
+type Ctl = Node<'static, f32>;
+/// The plant side of the bus, the same coordinator as the host simulator's.
+type Coord = Coordinator<'static, f32>;
 
-const NX: usize = 2;
-const NU: usize = 1;
-/// Subsystems of Example 1.
-const M: usize = 4;
+const NX: usize = CAPACITY.nx;
+const NU: usize = CAPACITY.nu;
+/// Subsystems of the plant.
+const M: usize = SUBSYSTEMS;
 /// Controllers held by this image.
 #[cfg(not(feature = "one-node"))]
 const NODES: usize = M;
 #[cfg(feature = "one-node")]
 const NODES: usize = 1;
-/// Steps of the closed loop.
+/// Steps of the closed loop (the paper's simulation of Example 1).
 const STEPS: u32 = 15;
 /// Tolerance on the constraint checks (f32 arithmetic).
 const TOL: f32 = 1e-4;
-
-/// The paper's initial states (Eqs. 36-39, `x0` of examples/paper/example1.toml).
-const X0: [[f32; NX]; M] = [[-0.55, 0.9], [-0.8, -0.9], [-0.8, -0.6], [-0.7, 0.8]];
-/// The paper's constraint sets X_i, U_i (Eqs. 36-39): (x_lo, x_hi, u_max).
-const BOUNDS: [([f32; NX], [f32; NX], f32); M] = [
-    ([-1.2, -1.2], [1.0, 1.0], 0.5),
-    ([-1.0, -1.0], [1.0, 1.0], 0.6),
-    ([-1.3, -1.3], [1.3, 1.3], 1.1),
-    ([-1.4, -1.4], [1.4, 1.4], 1.0),
-];
-/// Topology names of the switching signal: T1 for t < 5, T2 for t < 10, T3 after.
-const SIGNAL: [&str; 3] = ["T1", "T2", "T3"];
 
 /// Delivery rounds per tick beyond the horizon's N re-plan rounds at a
 /// switch; the last round is the deadline.
@@ -145,7 +131,8 @@ impl Outbox {
             _ => self.overflow = true,
         }
     }
-    /// Encode a frame of the plant side and queue it.
+    /// Encode a frame of the simulated neighbours and queue it.
+    #[cfg(feature = "one-node")]
     fn send(&mut self, frame: &Frame<NX, NU>) {
         let mut buf = [0u8; MAX_PAYLOAD];
         match (frame.can_id(), frame.encode(&mut buf)) {
@@ -162,6 +149,7 @@ impl Outbox {
     }
 }
 
+#[cfg(feature = "one-node")]
 const DIMS: Dims = Dims { nx: NX, nu: NU };
 
 /// The controllers, in .bss (so that the RAM figure shows them as static data,
@@ -274,36 +262,6 @@ fn terminal_law(s: &SubsystemTable<f32>, x: &[f32; NX]) -> [f32; NU] {
     u
 }
 
-/// One step of the coupled plant (Eqs. 10-11) in topology `top`:
-/// x_i+ = A_i x_i + B_i u_i + sum_j (A_ij x_j + B_ij u_j).
-fn plant_step(
-    plant: &PlantTable<f32>,
-    top: usize,
-    x: &[[f32; NX]; M],
-    u: &[[f32; NU]; M],
-) -> [[f32; NX]; M] {
-    let mut next = [[0.0; NX]; M];
-    for (i, (s, xn)) in plant.subsystems.iter().zip(next.iter_mut()).enumerate() {
-        let (xi, ui) = match (x.get(i), u.get(i)) {
-            (Some(xi), Some(ui)) => (xi, ui),
-            _ => continue,
-        };
-        mul_add(s.a, s.nx, s.nx, xi, xn);
-        mul_add(s.b, s.nx, s.nu, ui, xn);
-        let mode = s
-            .mode_of_topology
-            .get(top)
-            .and_then(|&m| s.modes.get(m as usize));
-        for nb in mode.map(|m| m.neighbors).unwrap_or(&[]) {
-            if let (Some(xj), Some(uj)) = (x.get(nb.index), u.get(nb.index)) {
-                mul_add(nb.a, s.nx, nb.nx, xj, xn);
-                mul_add(nb.b, s.nx, nb.nu, uj, xn);
-            }
-        }
-    }
-    next
-}
-
 /// The coupled nominal system under the terminal law, one step in topology `top`.
 #[cfg(feature = "one-node")]
 fn nominal_step(plant: &PlantTable<f32>, top: usize, x: &[[f32; NX]; M]) -> [[f32; NX]; M] {
@@ -314,16 +272,17 @@ fn nominal_step(plant: &PlantTable<f32>, top: usize, x: &[[f32; NX]; M]) -> [[f3
     plant_step(plant, top, x, &u)
 }
 
-/// The topology index of the switching signal at time t.
-fn topology_at(topologies: &[usize; 3], t: u32) -> usize {
-    let k = if t < 5 {
-        0
-    } else if t < 10 {
-        1
-    } else {
-        2
-    };
-    topologies.get(k).copied().unwrap_or(0)
+/// True if H v <= h + TOL for every row of `set`.
+fn inside(set: &SetTable<f32>, v: &[f32]) -> bool {
+    (0..set.rows).all(|r| {
+        let hv: f32 = v
+            .iter()
+            .enumerate()
+            .take(set.cols)
+            .map(|(c, vc)| at(set.h_mat, r * set.cols + c) * *vc)
+            .sum();
+        hv.is_finite() && hv <= at(set.h, r) + TOL
+    })
 }
 
 fn status_name(s: StepStatus) -> &'static str {
@@ -411,29 +370,14 @@ fn repaint_stack() {
     }
 }
 
-/// Hand every frame of `out` to every node (a broadcast bus) and to the plant,
-/// which takes the inputs of Actuation frames of tick `tick`.
-fn deliver(
-    out: &Outbox,
-    nodes: &mut [Ctl; NODES],
-    plant: &PlantTable<f32>,
-    tick: u16,
-    u: &mut [[f32; NU]; M],
-    actuated: &mut [bool; M],
-) {
+/// Hand every frame of `out` to every node (a broadcast bus) and to the
+/// coordinator, which takes the inputs of this tick's Actuation frames.
+fn deliver(out: &Outbox, nodes: &mut [Ctl; NODES], coord: &mut Coord) {
     for (id, data) in out.frames() {
         for node in nodes.iter_mut() {
             node.receive(u32::from(id), data);
         }
-        if let Ok(Frame::Actuation { frame, .. }) = Frame::<NX, NU>::decode(id, data, plant) {
-            let k = usize::from(frame.node);
-            if frame.tick == tick {
-                if let (Some(ui), Some(a)) = (u.get_mut(k), actuated.get_mut(k)) {
-                    *ui = frame.u;
-                    *a = true;
-                }
-            }
-        }
+        coord.receive(id, data);
     }
 }
 
@@ -480,17 +424,11 @@ fn main() -> ! {
     con.write(&line);
 
     let plant: &'static PlantTable<f32> = &PLANT_F32;
-    if plant.subsystems.len() != M || plant.horizon + 1 > 8 {
-        fail("tables are not Example 1's", 0, 0);
-    }
+    #[cfg(feature = "one-node")]
     let n = plant.horizon as u32;
-    let mut topologies = [0usize; 3];
-    for (slot, name) in topologies.iter_mut().zip(SIGNAL) {
-        match plant.topologies.iter().position(|t| *t == name) {
-            Some(k) => *slot = k,
-            None => fail("topology missing", 0, 0),
-        }
-    }
+    let Ok(mut coord) = Coord::new(plant) else {
+        fail("coordinator setup", 0, 0)
+    };
 
     let mem = &raw mut NODES_MEM;
     // SAFETY: main runs once and is the only user of NODES_MEM.
@@ -507,10 +445,14 @@ fn main() -> ! {
     let Some(start) = START_F32.as_ref() else {
         fail("no start-up plan in the tables", 0, 0)
     };
-    let mut x = X0;
+    // the spec's x0, in the tables beside the plan made from it
+    let mut x = [[0.0f32; NX]; M];
+    for (xi, w) in x.iter_mut().zip(start.windows) {
+        for (d, v) in xi.iter_mut().zip(w.x0) {
+            *d = *v;
+        }
+    }
     let mut sse = 0.0f32;
-    let mut tx_sync = TxCounter::default();
-    let mut tx_meas = [TxCounter::default(); M];
     // the simulated neighbours' Reference streams go on from the plan's N frames
     #[cfg(feature = "one-node")]
     let mut tx_sim = [TxCounter(n as u8); M];
@@ -519,69 +461,49 @@ fn main() -> ! {
     let rounds = plant.horizon + EXTRA_ROUNDS;
 
     for t in 0..STEPS {
-        let top = topology_at(&topologies, t);
+        let top = plant.scheduled_topology(t);
         let tick = t as u16;
         for xi in x.iter() {
             for v in xi {
                 sse += v * v;
             }
         }
-        // the inputs applied (decoded Actuation frames); the simulated
-        // neighbours of the one-node image use their terminal law
+        // the inputs applied: the nodes' decoded Actuation frames; the
+        // simulated neighbours of the one-node image use their terminal law
         let mut u = [[0.0f32; NU]; M];
-        let mut actuated = [false; M];
         for ((s, ui), xi) in plant.subsystems.iter().zip(u.iter_mut()).zip(x.iter()) {
             *ui = terminal_law(s, xi);
         }
 
-        // the plant: Sync and every Measurement
+        // the plant: Sync and every Measurement, through the coordinator
         let mut out = Outbox::new();
-        out.send(&Frame::Sync(SyncFrame {
+        coord.begin(
             tick,
-            topology: top as u16,
-            flags: if t == 0 { SYNC_FLAG_START_PLAN } else { 0 },
-            counter: tx_sync.next_value(),
-        }));
-        for (i, xi) in x.iter().enumerate() {
-            out.send(&Frame::Measurement {
-                frame: Measurement {
-                    node: i as u8,
-                    tick,
-                    counter: tx_meas.get_mut(i).map(|c| c.next_value()).unwrap_or(0),
-                    x: *xi,
-                },
-                dims: DIMS,
-            });
+            top,
+            t == 0,
+            |i, buf| {
+                if let Some(xi) = x.get(i) {
+                    *buf = *xi;
+                }
+            },
+            &mut |id, d| out.push(id, d),
+        );
+        if out.overflow {
+            fail("outbox overflow", t, 0);
         }
-        deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+        deliver(&out, nodes, &mut coord);
 
-        // at t = 0 the coordinator (here the plant) sends every node's start-up
-        // window on the node's own Reference id: x~_j(k), u~_j(k) with plan tick
-        // k - N and counter k (docs/frames.md, "Start-up")
+        // at t = 0 the coordinator sends every node's start-up window on the
+        // node's own Reference id: x~_j(k), u~_j(k) with plan tick k - N and
+        // counter k (docs/frames.md, "Start-up"), one node's window at a time
         if t == 0 {
             for (j, w) in start.windows.iter().enumerate() {
                 let mut out = Outbox::new();
-                for k in 0..n as usize {
-                    let mut x_ref = [0.0f32; NX];
-                    let mut u_ref = [0.0f32; NU];
-                    for (d, v) in x_ref.iter_mut().zip(w.x.iter().skip(NX * k)) {
-                        *d = *v;
-                    }
-                    for (d, v) in u_ref.iter_mut().zip(w.u.iter().skip(NU * k)) {
-                        *d = *v;
-                    }
-                    out.send(&Frame::Reference {
-                        frame: Reference {
-                            node: j as u8,
-                            tick: (k as u32).wrapping_sub(n) as u16,
-                            counter: k as u8,
-                            x_ref,
-                            u_ref,
-                        },
-                        dims: DIMS,
-                    });
+                coord.send_start_window(j, w, &mut |id, d| out.push(id, d));
+                if out.overflow {
+                    fail("outbox overflow", t, j);
                 }
-                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                deliver(&out, nodes, &mut coord);
             }
         }
 
@@ -589,7 +511,7 @@ fn main() -> ! {
         // their re-plan at once: the coupled terminal-law trajectory of the
         // new topology from the measured states (they take x for x^)
         #[cfg(feature = "one-node")]
-        if t > 0 && top != topology_at(&topologies, t - 1) {
+        if t > 0 && top != plant.scheduled_topology(t - 1) {
             let mut out = Outbox::new();
             let mut p = x;
             for l in 0..n {
@@ -610,7 +532,7 @@ fn main() -> ! {
                         dims: DIMS,
                     });
                 }
-                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                deliver(&out, nodes, &mut coord);
                 out = Outbox::new();
                 p = nominal_step(plant, top, &p);
             }
@@ -638,10 +560,10 @@ fn main() -> ! {
                             dims: DIMS,
                         });
                     }
-                    deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                    deliver(&out, nodes, &mut coord);
                     out = Outbox::new();
                 }
-                p = nominal_step(plant, topology_at(&topologies, t.wrapping_add(k)), &p);
+                p = nominal_step(plant, plant.scheduled_topology(t.wrapping_add(k)), &p);
             }
         }
 
@@ -661,21 +583,30 @@ fn main() -> ! {
                     fail("outbox overflow", t, i);
                 }
                 let c0 = SYST::get_current();
-                deliver(&out, nodes, plant, tick, &mut u, &mut actuated);
+                deliver(&out, nodes, &mut coord);
                 let c1 = SYST::get_current();
                 let Some(step) = step else { continue };
                 if let Some(s) = stepped.get_mut(i) {
                     *s = true;
                 }
                 let xi = x.get(i).copied().unwrap_or([0.0; NX]);
-                let ui = u.get(i).copied().unwrap_or([0.0; NU]);
+                // the input the coordinator decoded is the one the node computed
+                let Some(ui) = coord.report(i).u else {
+                    fail("frame codec: no actuation", t, i)
+                };
+                if ui.iter().zip(step.u.iter()).any(|(a, b)| a != b) {
+                    fail("frame codec", t, i);
+                }
+                if let Some(slot) = u.get_mut(i) {
+                    *slot = ui;
+                }
                 line.clear();
                 line.str("step t=")
                     .u32(t)
                     .str(" node=")
                     .u32(i as u32 + 1)
                     .str(" topology=")
-                    .str(SIGNAL.get(top).copied().unwrap_or("?"))
+                    .str(plant.topologies.get(top).copied().unwrap_or("?"))
                     .str(" x=")
                     .f32s(&xi)
                     .str(" u=")
@@ -701,17 +632,12 @@ fn main() -> ! {
                 if nodes.get(i).is_some_and(|n| n.alarm() != 0) {
                     fail("node alarm", t, i);
                 }
-                // the input the plant decoded is the one the node computed
-                if !actuated.get(i).copied().unwrap_or(false)
-                    || ui.iter().zip(step.u.iter()).any(|(a, b)| a != b)
-                {
-                    fail("frame codec", t, i);
-                }
-                let (_, _, umax) = BOUNDS
+                // U_i from the tables (Eq. 11)
+                if !plant
+                    .subsystems
                     .get(i)
-                    .copied()
-                    .unwrap_or(([0.0; NX], [0.0; NX], 0.0));
-                if ui.iter().any(|v| !v.is_finite() || v.abs() > umax + TOL) {
+                    .is_some_and(|s| inside(&s.u_set, &ui))
+                {
                     fail("input out of U", t, i);
                 }
             }
@@ -719,18 +645,18 @@ fn main() -> ! {
         if stepped.iter().any(|s| !s) {
             fail("a node did not step", t, 0);
         }
+        // the deadline: every node of this image answered (checked above);
+        // the coordinator counts what is missing
+        let _ = coord.deadline();
 
         x = plant_step(plant, top, &x, &u);
         for (i, xi) in x.iter().enumerate() {
-            let (lo, hi, _) = BOUNDS
+            // X_i from the tables (Eq. 11)
+            if !plant
+                .subsystems
                 .get(i)
-                .copied()
-                .unwrap_or(([0.0; NX], [0.0; NX], 0.0));
-            let inside = xi
-                .iter()
-                .zip(lo.iter().zip(hi.iter()))
-                .all(|(v, (l, h))| *v >= *l - TOL && *v <= *h + TOL);
-            if !inside {
+                .is_some_and(|s| inside(&s.x_set, xi))
+            {
                 fail("state out of X", t.wrapping_add(1), i);
             }
         }
@@ -753,10 +679,17 @@ fn main() -> ! {
     if used >= reserve {
         fail("stack reserve exhausted", STEPS, 0);
     }
-    // every node re-planned at each switch of the signal (two in 15 steps)
+    // every node re-planned at each switch of the signal in the run
+    let switches = (1..STEPS)
+        .filter(|&t| plant.scheduled_topology(t) != plant.scheduled_topology(t - 1))
+        .count() as u32;
     let replans: u32 = nodes.iter().map(|n| n.stats().replans).sum();
-    if replans != 2 * NODES as u32 {
+    if replans != switches * NODES as u32 {
         fail("re-plans at the switches", STEPS, 0);
+    }
+    let stats = coord.stats();
+    if stats.encode_errors != 0 || stats.rejected != 0 || stats.late != 0 || stats.duplicates != 0 {
+        fail("coordinator counted a bad frame", STEPS, 0);
     }
     line.clear();
     line.str("DONE sse=").f32(sse);

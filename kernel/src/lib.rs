@@ -7,6 +7,7 @@
 #![forbid(unsafe_code)]
 
 pub mod controller;
+pub mod coordinator;
 pub mod frames;
 pub mod node;
 pub mod qp;

@@ -11,5 +11,5 @@
 include!(concat!(env!("OUT_DIR"), "/tables.rs"));
 
 pub use generated::{
-    Frame, Node, CAPACITY, PLANT_F32, PLANT_F64, START_F32, START_F64, SUBSYSTEMS,
+    Coordinator, Frame, Node, CAPACITY, PLANT_F32, PLANT_F64, START_F32, START_F64, SUBSYSTEMS,
 };

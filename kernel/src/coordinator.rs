@@ -1,0 +1,334 @@
+//! The plant side of the bus protocol (docs/frames.md), sans-IO: what the
+//! time master sends each tick and what it reads back. One coordinator serves
+//! the firmware self-test, the host simulator and a plant process on a real
+//! bus; the caller owns the clock, the transport and the plant itself.
+//!
+//! One tick:
+//! 1. [`Coordinator::begin`]: Sync (with [`SYNC_FLAG_START_PLAN`] when a start
+//!    plan follows) and one Measurement per subsystem;
+//! 2. at t0, [`Coordinator::send_start_table`] or [`Coordinator::send_plan_entry`]:
+//!    every node's start-up window as Reference frames on the node's own id
+//!    (plan tick k - N, counter k; docs/frames.md, "Start-up");
+//! 3. [`Coordinator::receive`] for every frame on the bus: the Actuations of
+//!    this tick, the nodes' Heartbeat alarm bits, their Replan frames;
+//! 4. [`Coordinator::inputs`] at the deadline: each node's input, or `None`
+//!    when it did not arrive (counted; the plant applies its fallback).
+//!
+//! Nothing here panics on any frame (the lints of [`crate::frames`] apply to
+//! the codec; here indexing goes through `get`).
+
+use crate::frames::{
+    Dims, Frame, FrameError, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD,
+    SYNC_FLAG_START_PLAN,
+};
+use crate::node::STATE_STATUS_MASK;
+use crate::real::Real;
+use crate::tables::{PlantTable, StartTable, StartWindow};
+
+/// What the coordinator counted since it was built.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CoordinatorStats {
+    /// Ticks begun.
+    pub ticks: u32,
+    /// Actuations that had not arrived at a deadline.
+    pub missing: u32,
+    /// Actuations that arrived for an earlier tick (too late to apply).
+    pub late: u32,
+    /// A second Actuation of the same node and tick (the first is kept).
+    pub duplicates: u32,
+    /// Frames that did not decode (bad CRC, length, id, non-finite value).
+    pub rejected: u32,
+    /// Frames the coordinator could not encode (a dimension beyond the
+    /// capacity or the frame format): never sent, counted here.
+    pub encode_errors: u32,
+}
+
+/// What the coordinator read of node i during the current tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeReport<const NU: usize> {
+    /// The input of this tick's Actuation, if it arrived.
+    pub u: Option<[f32; NU]>,
+    /// The node's step status (the Actuation's status byte).
+    pub status: u8,
+    /// The QP iterations the node reported.
+    pub iterations: u8,
+    /// The alarm bits of the node's Heartbeat of this tick (0 if none came).
+    pub alarm: u8,
+    /// True if the node sent a Replan frame during this tick.
+    pub replanned: bool,
+}
+
+impl<const NU: usize> NodeReport<NU> {
+    const EMPTY: Self = NodeReport {
+        u: None,
+        status: 0,
+        iterations: 0,
+        alarm: 0,
+        replanned: false,
+    };
+}
+
+/// The plant side of the bus for at most M subsystems of at most NX states
+/// and NU inputs.
+#[derive(Debug, Clone)]
+pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: usize> {
+    plant: &'t PlantTable<'t, T>,
+    tick: u16,
+    tx_sync: TxCounter,
+    tx_meas: [TxCounter; M],
+    reports: [NodeReport<NU>; M],
+    stats: CoordinatorStats,
+}
+
+/// Why a coordinator cannot be built for some tables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoordinatorError {
+    /// More subsystems than M, or a subsystem larger than NX or NU.
+    Capacity,
+}
+
+impl core::fmt::Display for CoordinatorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            CoordinatorError::Capacity => {
+                f.write_str("the plant exceeds the coordinator's capacities")
+            }
+        }
+    }
+}
+
+impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<'t, T, NX, NU, M> {
+    /// The coordinator of `plant`'s subsystems.
+    pub fn new(plant: &'t PlantTable<'t, T>) -> Result<Self, CoordinatorError> {
+        if plant.subsystems.len() > M || plant.subsystems.iter().any(|s| s.nx > NX || s.nu > NU) {
+            return Err(CoordinatorError::Capacity);
+        }
+        Ok(Coordinator {
+            plant,
+            tick: 0,
+            tx_sync: TxCounter::default(),
+            tx_meas: [TxCounter::default(); M],
+            reports: [NodeReport::EMPTY; M],
+            stats: CoordinatorStats::default(),
+        })
+    }
+
+    /// What was counted so far.
+    pub fn stats(&self) -> CoordinatorStats {
+        self.stats
+    }
+
+    /// The tables the coordinator reads the dimensions from.
+    pub fn plant(&self) -> &'t PlantTable<'t, T> {
+        self.plant
+    }
+
+    fn dims(&self, i: usize) -> Dims {
+        self.plant
+            .subsystems
+            .get(i)
+            .map_or(Dims { nx: 0, nu: 0 }, |s| Dims { nx: s.nx, nu: s.nu })
+    }
+
+    fn send(&mut self, frame: &Frame<NX, NU>, tx: &mut impl FnMut(u16, &[u8])) {
+        let mut buf = [0u8; MAX_PAYLOAD];
+        match (frame.can_id(), frame.encode(&mut buf)) {
+            (Ok(id), Ok(len)) => tx(id, buf.get(..len).unwrap_or(&[])),
+            _ => self.stats.encode_errors = self.stats.encode_errors.saturating_add(1),
+        }
+    }
+
+    /// Begin tick `tick` in `topology`: Sync, then every Measurement, the
+    /// state of subsystem i written by `x(i, buf)` (its first nx entries; the
+    /// wire carries f32). `start_plan` sets the Sync's start-plan flag (the
+    /// plan frames follow through [`Self::send_start_table`]).
+    pub fn begin(
+        &mut self,
+        tick: u16,
+        topology: usize,
+        start_plan: bool,
+        x: impl Fn(usize, &mut [f32; NX]),
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        self.tick = tick;
+        self.reports = [NodeReport::EMPTY; M];
+        self.stats.ticks = self.stats.ticks.saturating_add(1);
+        let sync = SyncFrame {
+            tick,
+            topology: u16::try_from(topology).unwrap_or(u16::MAX),
+            flags: if start_plan { SYNC_FLAG_START_PLAN } else { 0 },
+            counter: self.tx_sync.next_value(),
+        };
+        self.send(&Frame::Sync(sync), tx);
+        for i in 0..self.plant.subsystems.len().min(M) {
+            let mut xs = [0f32; NX];
+            x(i, &mut xs);
+            let counter = self.tx_meas.get_mut(i).map_or(0, |c| c.next_value());
+            let frame = Frame::Measurement {
+                frame: Measurement {
+                    node: i as u8,
+                    tick,
+                    counter,
+                    x: xs,
+                },
+                dims: self.dims(i),
+            };
+            self.send(&frame, tx);
+        }
+    }
+
+    /// One entry of node i's start-up window: x~_i(k), u~_i(k) as a Reference
+    /// on the node's own id with plan tick k - N and counter k.
+    pub fn send_plan_entry(
+        &mut self,
+        node: usize,
+        k: usize,
+        x: impl IntoIterator<Item = f32>,
+        u: impl IntoIterator<Item = f32>,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let n = self.plant.horizon;
+        let (mut x_ref, mut u_ref) = ([0f32; NX], [0f32; NU]);
+        for (d, v) in x_ref.iter_mut().zip(x) {
+            *d = v;
+        }
+        for (d, v) in u_ref.iter_mut().zip(u) {
+            *d = v;
+        }
+        let frame = Frame::Reference {
+            frame: Reference {
+                node: u8::try_from(node).unwrap_or(u8::MAX),
+                tick: (k as u16).wrapping_sub(n as u16),
+                counter: k as u8,
+                x_ref,
+                u_ref,
+            },
+            dims: self.dims(node),
+        };
+        self.send(&frame, tx);
+    }
+
+    /// Node i's start-up window `w` (N entries).
+    pub fn send_start_window(
+        &mut self,
+        node: usize,
+        w: &StartWindow<'_, T>,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let (nx, nu) = (self.dims(node).nx, self.dims(node).nu);
+        let f = |v: &T| v.to_f64() as f32;
+        for k in 0..self.plant.horizon {
+            let x = w.x.get(k * nx..(k + 1) * nx).unwrap_or(&[]);
+            let u = w.u.get(k * nu..(k + 1) * nu).unwrap_or(&[]);
+            self.send_plan_entry(node, k, x.iter().map(f), u.iter().map(f), tx);
+        }
+    }
+
+    /// Every node's start-up window of `start` (the tables' plan from x0).
+    pub fn send_start_table(&mut self, start: &StartTable<'_, T>, tx: &mut impl FnMut(u16, &[u8])) {
+        for (i, w) in start.windows.iter().enumerate() {
+            self.send_start_window(i, w, tx);
+        }
+    }
+
+    /// Read one frame of the bus. Frames of other kinds (Sync, Measurement,
+    /// Reference) are the coordinator's own or the nodes' business.
+    pub fn receive(&mut self, id: impl Into<u32>, data: &[u8]) {
+        let frame = match Frame::<NX, NU>::decode(id, data, self.plant) {
+            Ok(f) => f,
+            Err(FrameError::UnknownId) => return,
+            Err(_) => {
+                self.stats.rejected = self.stats.rejected.saturating_add(1);
+                return;
+            }
+        };
+        let tick = self.tick;
+        match frame {
+            Frame::Actuation { frame, .. } => {
+                let Some(r) = self.reports.get_mut(usize::from(frame.node)) else {
+                    return;
+                };
+                if frame.tick != tick {
+                    self.stats.late = self.stats.late.saturating_add(1);
+                } else if r.u.is_some() {
+                    self.stats.duplicates = self.stats.duplicates.saturating_add(1);
+                } else {
+                    r.u = Some(frame.u);
+                    r.status = frame.status;
+                    r.iterations = frame.iterations;
+                }
+            }
+            Frame::Heartbeat(h) if h.tick == tick => {
+                if let Some(r) = self.reports.get_mut(usize::from(h.node)) {
+                    r.alarm = h.state & !STATE_STATUS_MASK;
+                }
+            }
+            Frame::Replan { frame, .. } if frame.tick == tick => {
+                if let Some(r) = self.reports.get_mut(usize::from(frame.node)) {
+                    r.replanned = true;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// What node i reported during this tick so far.
+    pub fn report(&self, i: usize) -> NodeReport<NU> {
+        self.reports.get(i).copied().unwrap_or(NodeReport::EMPTY)
+    }
+
+    /// The deadline of this tick: every node's report, the missing inputs
+    /// counted. Call once per tick.
+    pub fn deadline(&mut self) -> [NodeReport<NU>; M] {
+        let m = self.plant.subsystems.len().min(M);
+        let missing = self
+            .reports
+            .iter()
+            .take(m)
+            .filter(|r| r.u.is_none())
+            .count();
+        self.stats.missing = self.stats.missing.saturating_add(missing as u32);
+        self.reports
+    }
+}
+
+/// One step of the coupled plant (Eqs. 10-11) on the tables, in topology
+/// `top`: x_i+ = A_ii x_i + B_ii u_i + sum_{j in N_i} (A_ij x_j + B_ij u_j),
+/// written to `next(i)`. The target's plant model (self-tests, the terminal-law
+/// neighbours of a one-node image); the host simulator keeps its own f64 plant
+/// built from the spec, independent of the designed tables it checks.
+pub fn plant_step<T: Real, const NX: usize, const NU: usize, const M: usize>(
+    plant: &PlantTable<'_, T>,
+    top: usize,
+    x: &[[T; NX]; M],
+    u: &[[T; NU]; M],
+) -> [[T; NX]; M] {
+    let mut next = [[T::ZERO; NX]; M];
+    for (i, (s, xn)) in plant.subsystems.iter().zip(next.iter_mut()).enumerate() {
+        let (Some(xi), Some(ui)) = (x.get(i), u.get(i)) else {
+            continue;
+        };
+        mul_add(s.a, s.nx, s.nx, xi, xn);
+        mul_add(s.b, s.nx, s.nu, ui, xn);
+        let mode = s
+            .mode_of_topology
+            .get(top)
+            .and_then(|&m| s.modes.get(m as usize));
+        for nb in mode.map_or(&[][..], |m| m.neighbors) {
+            if let (Some(xj), Some(uj)) = (x.get(nb.index), u.get(nb.index)) {
+                mul_add(nb.a, s.nx, nb.nx, xj, xn);
+                mul_add(nb.b, s.nx, nb.nu, uj, xn);
+            }
+        }
+    }
+    next
+}
+
+/// y += M v, M rows x cols row-major; entries out of range read as 0.
+fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    for (r, yr) in y.iter_mut().enumerate().take(rows) {
+        for (c, vc) in v.iter().enumerate().take(cols) {
+            *yr += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
+        }
+    }
+}
