@@ -16,10 +16,8 @@ use crate::record::{Row, Run};
 use crate::signal::Signal;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, StepStatus};
-use dswmpc_kernel::frames::{
-    Dims, Frame, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
-};
-use dswmpc_kernel::node::{Node, STATE_STATUS_MASK};
+use dswmpc_kernel::coordinator::Coordinator;
+use dswmpc_kernel::node::Node;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -28,6 +26,11 @@ use std::time::Instant;
 /// Capacities of the simulator's nodes: states, inputs, neighbours, QP
 /// variables, window (any plant within them runs; the firmware uses exact sizes).
 pub type SimNode<'t, T> = Node<'t, T, 6, 3, 12, 48, 24>;
+
+/// The plant side of the simulator's bus: the kernel's coordinator at the
+/// simulator's state and input capacities, for up to 128 subsystems (every
+/// node id of the frame format).
+pub type SimCoordinator<'t, T> = Coordinator<'t, T, 6, 3, 128>;
 
 /// Rounds of delivery per tick before the deadline, beyond the N rounds of a
 /// re-plan at a switch (start plan, steps, actuations, and slack).
@@ -71,8 +74,7 @@ pub struct NodeLoop<'p, T: Real> {
     x: Vec<DVector<f64>>,
     t: usize,
     start: Option<StartPlan>,
-    tx_sync: TxCounter,
-    tx_meas: Vec<TxCounter>,
+    coord: SimCoordinator<'p, T>,
     rows: Vec<Row>,
 }
 
@@ -94,6 +96,8 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                     .map_err(|e| format!("subsystem {}: the node cannot be set up: {e}", i + 1))
             })
             .collect::<Result<_, _>>()?;
+        let coord = SimCoordinator::new(tables)
+            .map_err(|e| format!("the plant side cannot be set up: {e}"))?;
         Ok(NodeLoop {
             controller: controller.to_string(),
             tables,
@@ -103,8 +107,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             x: x0.to_vec(),
             t: 0,
             start: start.cloned(),
-            tx_sync: TxCounter::default(),
-            tx_meas: vec![TxCounter::default(); m],
+            coord,
             rows: Vec::new(),
         })
     }
@@ -163,64 +166,42 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         let (t, m, tables) = (self.t, self.nodes.len(), self.tables);
         let controller = self.controller.clone();
         let dims = self.dims.clone();
-        let mut buf = [0u8; MAX_PAYLOAD];
-        let sync = SyncFrame {
-            tick: t as u16,
-            topology: topology as u16,
-            flags: if t == 0 && self.start.is_some() {
-                SYNC_FLAG_START_PLAN
-            } else {
-                0
-            },
-            counter: self.tx_sync.next_value(),
-        };
-        let len = sync
-            .encode(&mut buf)
-            .map_err(|e| format!("sync frame: {e}"))?;
-        bus.send(CanFrame {
-            id: u32::from(sync.can_id().map_err(|e| format!("sync frame: {e}"))?),
-            data: buf[..len].to_vec(),
-        });
-        for (i, xi) in self.x.iter().enumerate() {
-            let mut xs = [0f32; 6];
-            for (d, v) in xs.iter_mut().zip(xi.iter()) {
-                *d = *v as f32;
-            }
-            let meas = Measurement::<6> {
-                node: i as u8,
-                tick: t as u16,
-                counter: self.tx_meas[i].next_value(),
-                x: xs,
-            };
-            // the frame's layout follows the subsystem's nx
-            let frame = Frame::<6, 3>::Measurement {
-                frame: meas,
-                dims: Dims {
-                    nx: dims[i].0,
-                    nu: dims[i].1,
-                },
-            };
-            let id = frame
-                .can_id()
-                .map_err(|e| format!("measurement {}: {e}", i + 1))?;
-            let len = frame
-                .encode(&mut buf)
-                .map_err(|e| format!("measurement {}: {e}", i + 1))?;
+        let mut send = |id: u16, data: &[u8]| {
             bus.send(CanFrame {
                 id: u32::from(id),
-                data: buf[..len].to_vec(),
-            });
-        }
+                data: data.to_vec(),
+            })
+        };
+        let x = &self.x;
+        self.coord.begin(
+            t as u16,
+            topology,
+            t == 0 && self.start.is_some(),
+            |i, buf| {
+                for (d, v) in buf.iter_mut().zip(x[i].iter()) {
+                    *d = *v as f32;
+                }
+            },
+            &mut send,
+        );
         if let (0, Some(plan)) = (t, self.start.as_ref()) {
-            send_plan(plan, &dims, tables.horizon, bus)?;
+            // the start-up plan as Reference frames on each node's id
+            for i in 0..m {
+                for k in 0..tables.horizon {
+                    let xs = plan.x[i][k].iter().map(|v| *v as f32);
+                    let us = plan.u[i][k].iter().map(|v| *v as f32);
+                    self.coord.send_plan_entry(i, k, xs, us, &mut send);
+                }
+            }
         }
-        let mut inputs: Vec<Option<Vec<f64>>> = vec![None; m];
+        let encode_errors = self.coord.stats().encode_errors;
+        if encode_errors != 0 {
+            return Err(format!(
+                "tick {t}: {encode_errors} frame(s) of the plant side could not be encoded"
+            ));
+        }
         let mut outputs = vec![None; m];
         let mut step_ns = vec![0u64; m];
-        // what the plant reads of the nodes besides their inputs: their
-        // Heartbeats' alarm bits and whether they re-planned
-        let mut alarms = vec![0u8; m];
-        let mut replanned = vec![false; m];
         // rounds of delivery until the bus is quiet; then the deadline: the
         // nodes that have not stepped step with what they have, and their
         // frames get one more round
@@ -240,23 +221,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 for node in self.nodes.iter_mut().filter(|n| n.accepts(f.id)) {
                     node.receive(f.id, &f.data);
                 }
-                match Frame::<6, 3>::decode(f.id, &f.data, tables) {
-                    Ok(Frame::Actuation { frame, dims })
-                        if usize::from(frame.node) < m && frame.tick == t as u16 =>
-                    {
-                        inputs[usize::from(frame.node)] =
-                            Some(frame.u[..dims.nu].iter().map(|v| f64::from(*v)).collect());
-                    }
-                    Ok(Frame::Heartbeat(h)) if usize::from(h.node) < m && h.tick == t as u16 => {
-                        alarms[usize::from(h.node)] = h.state & !STATE_STATUS_MASK;
-                    }
-                    Ok(Frame::Replan { frame, .. })
-                        if usize::from(frame.node) < m && frame.tick == t as u16 =>
-                    {
-                        replanned[usize::from(frame.node)] = true;
-                    }
-                    _ => {}
-                }
+                self.coord.receive(f.id, &f.data);
             }
             for (i, node) in self.nodes.iter_mut().enumerate() {
                 let t0 = Instant::now();
@@ -282,9 +247,18 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 }
             }
         }
+        // the deadline: what each node reported; a missing input is zero
+        let reports = self.coord.deadline();
+        let inputs: Vec<Option<Vec<f64>>> = (0..m)
+            .map(|i| {
+                reports[i]
+                    .u
+                    .map(|u| u[..dims[i].1].iter().map(|v| f64::from(*v)).collect())
+            })
+            .collect();
         let u: Vec<DVector<f64>> = (0..m)
             .map(|i| match &inputs[i] {
-                Some(v) => DVector::from_vec(v[..dims[i].1].to_vec()),
+                Some(v) => DVector::from_vec(v.clone()),
                 None => DVector::zeros(dims[i].1),
             })
             .collect();
@@ -322,57 +296,14 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 qp_status,
                 iterations,
                 solve_ns: step_ns[i],
-                replanned: replanned[i],
-                alarm: alarms[i],
+                replanned: reports[i].replanned,
+                alarm: reports[i].alarm,
             });
         }
         self.x = self.plant.step(topology, &self.x, &u);
         self.t += 1;
         Ok(())
     }
-}
-
-/// The start-up plan as Reference frames on each node's id: x~_i(k), u~_i(k)
-/// with plan tick k - N (the samples are for k), counters 0..N-1.
-fn send_plan(
-    plan: &StartPlan,
-    dims: &[(usize, usize)],
-    n: usize,
-    bus: &mut dyn Bus,
-) -> Result<(), String> {
-    let mut buf = [0u8; MAX_PAYLOAD];
-    for (i, &(nx, nu)) in dims.iter().enumerate() {
-        for k in 0..n {
-            let (mut xr, mut ur) = ([0f32; 6], [0f32; 3]);
-            for (d, v) in xr.iter_mut().zip(&plan.x[i][k]) {
-                *d = *v as f32;
-            }
-            for (d, v) in ur.iter_mut().zip(&plan.u[i][k]) {
-                *d = *v as f32;
-            }
-            let frame = Frame::<6, 3>::Reference {
-                frame: Reference {
-                    node: i as u8,
-                    tick: (k as u16).wrapping_sub(n as u16),
-                    counter: k as u8,
-                    x_ref: xr,
-                    u_ref: ur,
-                },
-                dims: Dims { nx, nu },
-            };
-            let id = frame
-                .can_id()
-                .map_err(|e| format!("start-up plan {}: {e}", i + 1))?;
-            let len = frame
-                .encode(&mut buf)
-                .map_err(|e| format!("start-up plan {}: {e}", i + 1))?;
-            bus.send(CanFrame {
-                id: u32::from(id),
-                data: buf[..len].to_vec(),
-            });
-        }
-    }
-    Ok(())
 }
 
 /// Run the centralized CSwMPC (it reads the whole state; no bus).
