@@ -332,3 +332,6 @@ impl<
         self.plant
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -548,3 +548,6 @@ impl<T: Real, const NZ: usize> Constraints<T, NZ> for DenseConstraints<'_, T> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

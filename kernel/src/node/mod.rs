@@ -1,0 +1,365 @@
+//! One node of the bus: the controller of one subsystem behind the frame codec.
+//!
+//! Sans-IO, like the controller: the transport hands every received frame to
+//! [`Node::receive`] (id and payload bytes) and calls [`Node::poll`], which
+//! writes the frames to send through a callback. The node owns no clock: the
+//! plant's Sync frame starts each tick, and the transport says when the tick's
+//! deadline has passed (`poll(true, ..)`). The same code runs in the firmware
+//! and in the host simulator.
+//!
+//! One tick t of the loop (docs/frames.md):
+//! 1. the plant sends Sync(t, topology) and Measurement_i(t) for every node;
+//! 2. at the first tick t0 each node needs its start-up references
+//!    x~_i(t0..t0+N-1). If the Sync carries [`SYNC_FLAG_START_PLAN`], a
+//!    coordinator sends them, for every node, as Reference frames on the
+//!    node's own id with plan ticks t0-N..t0-1 (a coupled plan, feasible for
+//!    every node's first QP); the node stores its own and its neighbours' and
+//!    continues the counter of its Reference stream from the coordinator's.
+//!    Without the flag, or if its own plan is still incomplete at the
+//!    deadline, the node starts alone: it publishes the local terminal-law
+//!    trajectory ([`Controller::start`]) with the same plan ticks;
+//! 3. a node steps as soon as it has the tick's Sync and Measurement and every
+//!    reference its QP reads, or when the deadline passes (then the controller
+//!    falls back on its shifted plan and says so): it sends Actuation_i(t) and
+//!    Reference_i(t) with x~_i(t+N), u~_i(t+N), and a Heartbeat.
+//!
+//! At the first tick tau of a new topology (a Sync whose topology differs
+//! from the one of the node's last step) the node re-plans before it steps
+//! (docs/notes.md, "The re-plan lemma"; docs/frames.md, "Re-plan at a
+//! switch"): it forgets the references for tau and later, sends
+//! Replan_i(tau, 0) with y_i(0) = x^_i(1|tau-1), and for l = 0..N-2, once
+//! every new neighbour's Replan_j(tau, l) is in, computes and sends
+//! y_i(l+1). The samples become the windows x~(tau..tau+N-1); the step then
+//! runs as usual, and the re-plan is its fallback plan. A re-plan still
+//! incomplete at the deadline, a switch inside the dwell time, and a re-plan
+//! without a plan to start from are alarms ([`ALARM_REPLAN_LATE`],
+//! [`ALARM_INADMISSIBLE`], [`ALARM_NO_PLAN`]), sent in the Heartbeat's state.
+
+use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus};
+use crate::frames::{
+    Actuation, Dims, Frame, FrameError, Heartbeat, Replan, RxPolicy, RxState, TxCounter,
+    MAX_PAYLOAD, SYNC_FLAG_START_PLAN,
+};
+use crate::qp::QpSolver;
+use crate::real::Real;
+use crate::tables::{PlantTable, SubsystemTable};
+use core::mem::MaybeUninit;
+
+mod replan;
+mod rx;
+mod tx;
+
+use tx::{emit, send_reference};
+
+/// Heartbeat state bit: the re-plan at this tick's switch was incomplete at
+/// the deadline; the step ran on what had arrived (a fallback, not covered
+/// by the re-plan lemma).
+pub const ALARM_REPLAN_LATE: u8 = 0x10;
+/// Heartbeat state bit: the topology switched while the remaining dwell time
+/// was above 1 (Eq. 24), a switch the guarantees do not cover.
+pub const ALARM_INADMISSIBLE: u8 = 0x20;
+/// Heartbeat state bit: the re-plan started from the measured state, as the
+/// node had no plan of the previous tick.
+pub const ALARM_NO_PLAN: u8 = 0x40;
+/// The low bits of the Heartbeat state: the step's [`StepStatus`].
+pub const STATE_STATUS_MASK: u8 = 0x0F;
+
+/// Where a node stands in the re-plan of a switch tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ReplanState {
+    tick: u32,
+    /// Samples y(0..sent-1) sent so far (0: not begun).
+    sent: usize,
+    done: bool,
+}
+
+/// What became of a received frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RxEvent {
+    /// Used: a new tick, the own measurement, or a neighbour's reference.
+    Used,
+    /// Valid but not for this node (another node's measurement, an actuation,
+    /// a heartbeat, a reference of a subsystem that is never a neighbour).
+    Ignored,
+    /// Valid, but a repetition or out of date (counter or tick verdict).
+    Stale,
+    /// Malformed: the codec's reason.
+    Rejected(FrameError),
+}
+
+/// Counters of a node's reception, for diagnostics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NodeStats {
+    pub used: u32,
+    pub ignored: u32,
+    pub stale: u32,
+    pub rejected: u32,
+    /// Steps taken on the deadline with inputs missing.
+    pub forced: u32,
+    /// Re-plans at a switch begun, and those incomplete at the deadline.
+    pub replans: u32,
+    pub replans_late: u32,
+    /// Switches inside the dwell time ([`ALARM_INADMISSIBLE`]).
+    pub inadmissible: u32,
+    /// Frames the node could not encode (never sent).
+    pub unencodable: u32,
+    pub last_error: Option<FrameError>,
+}
+
+/// The node of subsystem `index`.
+#[derive(Debug, Clone)]
+pub struct Node<
+    't,
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const NB: usize,
+    const NZ: usize,
+    const NK: usize,
+> {
+    ctrl: Controller<'t, T, NX, NU, NB, NZ, NK>,
+    node: u8,
+    /// The current tick (unwrapped from the 16-bit ticks of the frames) and topology.
+    tick: Option<u32>,
+    topology: usize,
+    measured: Option<[T; NX]>,
+    stepped: bool,
+    started: bool,
+    /// The first tick's Sync announced a coordinator's start-up plan.
+    plan_announced: bool,
+    rx_sync: RxState,
+    rx_meas: RxState,
+    /// The coordinator's start-up plan on the node's own Reference id.
+    rx_own: RxState,
+    rx_ref: [RxState; NB],
+    rx_replan: [RxState; NB],
+    tx_act: TxCounter,
+    tx_ref: TxCounter,
+    tx_replan: TxCounter,
+    tx_beat: TxCounter,
+    /// The topology of the last step, and the re-plan of the current tick.
+    last_topology: Option<usize>,
+    replan: Option<ReplanState>,
+    /// References of plan ticks before this one belong to an old topology.
+    reference_floor: Option<u32>,
+    /// Alarm bits of the current tick (ALARM_*).
+    alarm: u8,
+    last: Option<StepOutput<T, NX, NU>>,
+    stats: NodeStats,
+}
+
+/// `b - a` as a signed tick difference of 16-bit ticks.
+fn diff16(b: u16, a: u16) -> i32 {
+    i32::from(b.wrapping_sub(a) as i16)
+}
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// The node of subsystem `index` (0-based; node id = index).
+    pub fn new(
+        plant: &'t PlantTable<'t, T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(Self::build(plant, index, sub, settings, qp))
+    }
+
+    /// [`Node::new`] into `slot`, built in place (see [`Controller::new_in`]).
+    pub fn new_in<'s>(
+        slot: &'s mut MaybeUninit<Self>,
+        plant: &'t PlantTable<'t, T>,
+        index: usize,
+        settings: Settings,
+    ) -> Result<&'s mut Self, SetupError> {
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(slot.write(Self::build(plant, index, sub, settings, qp)))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn prepare(
+        plant: &'t PlantTable<'t, T>,
+        index: usize,
+    ) -> Result<(&'t SubsystemTable<'t, T>, QpSolver<T, NZ>), SetupError> {
+        if index > usize::from(crate::frames::MAX_NODE) {
+            return Err(SetupError::Capacity);
+        }
+        Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)
+    }
+
+    /// The construction proper, without early exits (see `Controller::build`).
+    #[inline(never)]
+    fn build(
+        plant: &'t PlantTable<'t, T>,
+        index: usize,
+        sub: &'t SubsystemTable<'t, T>,
+        settings: Settings,
+        qp: QpSolver<T, NZ>,
+    ) -> Self {
+        Node {
+            ctrl: Controller::build(plant, sub, settings, qp),
+            node: index as u8,
+            tick: None,
+            topology: 0,
+            measured: None,
+            stepped: false,
+            started: false,
+            plan_announced: false,
+            rx_sync: RxState::new(),
+            rx_meas: RxState::new(),
+            rx_own: RxState::new(),
+            rx_ref: [RxState::new(); NB],
+            rx_replan: [RxState::new(); NB],
+            tx_act: TxCounter::default(),
+            tx_ref: TxCounter::default(),
+            tx_replan: TxCounter::default(),
+            tx_beat: TxCounter::default(),
+            last_topology: None,
+            replan: None,
+            reference_floor: None,
+            alarm: 0,
+            last: None,
+            stats: NodeStats::default(),
+        }
+    }
+
+    pub fn index(&self) -> u8 {
+        self.node
+    }
+
+    pub fn controller(&self) -> &Controller<'t, T, NX, NU, NB, NZ, NK> {
+        &self.ctrl
+    }
+
+    /// The output of the last step.
+    pub fn last_output(&self) -> Option<&StepOutput<T, NX, NU>> {
+        self.last.as_ref()
+    }
+
+    pub fn stats(&self) -> NodeStats {
+        self.stats
+    }
+
+    /// The current tick (from the last accepted Sync), if any.
+    pub fn tick(&self) -> Option<u32> {
+        self.tick
+    }
+
+    /// The alarm bits of the current tick (ALARM_*).
+    pub fn alarm(&self) -> u8 {
+        self.alarm
+    }
+
+    /// True once this tick's step has run.
+    pub fn stepped(&self) -> bool {
+        self.stepped
+    }
+
+    /// The subsystem's dimensions (the layout of its frames).
+    fn dims(&self) -> Dims {
+        let sub = self.ctrl.subsystem();
+        Dims {
+            nx: sub.nx,
+            nu: sub.nu,
+        }
+    }
+
+    /// Run what is due: the start-up references on the first tick, and the
+    /// step once its inputs are in (or, with `deadline`, with whatever is in).
+    /// Frames to send go to `tx(id, payload)`. Returns the step's output if a
+    /// step ran. Never panics.
+    pub fn poll(
+        &mut self,
+        deadline: bool,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) -> Option<StepOutput<T, NX, NU>> {
+        let tick = self.tick?;
+        if self.stepped {
+            return None;
+        }
+        if !self.replan_rounds(tick, deadline, tx) {
+            return None; // the neighbours' re-plan samples are still arriving
+        }
+        let x = self.measured?;
+        let nx = self.ctrl.subsystem().nx.min(NX);
+        let n = self.ctrl.plant().horizon as u32;
+        if !self.started && self.plan_announced {
+            if !deadline && !self.ctrl.references_ready(tick, self.topology) {
+                return None; // the coordinator's plan is still arriving
+            }
+            // with the own plan in, the node starts on it; without, alone (below)
+            self.started = self.ctrl.own_ready(tick);
+        }
+        if !self.started {
+            self.started = true;
+            let (node, dims) = (self.node, self.dims());
+            let mut buf = [0u8; MAX_PAYLOAD];
+            let (counter, dropped) = (&mut self.tx_ref, &mut self.stats.unencodable);
+            self.ctrl.start(tick, &x[..nx], &mut |t, xr, ur| {
+                let plan = t.wrapping_sub(n) as u16;
+                send_reference(node, dims, plan, counter, xr, ur, &mut buf, tx, dropped);
+            });
+        }
+        let ready = self.ctrl.references_ready(tick, self.topology);
+        if !ready && !deadline {
+            return None;
+        }
+        if !ready {
+            self.stats.forced = self.stats.forced.saturating_add(1);
+        }
+        let out = self.ctrl.step(tick, self.topology, &x[..nx]);
+        self.stepped = true;
+        self.last_topology = Some(self.topology);
+        self.last = Some(out);
+        let mut buf = [0u8; MAX_PAYLOAD];
+        let mut u = [0f32; NU];
+        for (d, v) in u.iter_mut().zip(out.u.iter()) {
+            *d = v.to_f64() as f32;
+        }
+        let act = Actuation::<NU> {
+            node: self.node,
+            tick: tick as u16,
+            status: out.status as u8,
+            iterations: out.qp.iterations.min(255) as u8,
+            counter: self.tx_act.next_value(),
+            u,
+        };
+        let dims = self.dims();
+        let act = Frame::<NX, NU>::Actuation { frame: act, dims };
+        emit(&act, &mut buf, tx, &mut self.stats.unencodable);
+        if !matches!(out.status, StepStatus::NoPlan | StepStatus::BadInput) {
+            send_reference(
+                self.node,
+                dims,
+                tick as u16,
+                &mut self.tx_ref,
+                &out.x_ref,
+                &out.u_ref,
+                &mut buf,
+                tx,
+                &mut self.stats.unencodable,
+            );
+        }
+        let beat = Heartbeat {
+            node: self.node,
+            tick: tick as u16,
+            state: (out.status as u8 & STATE_STATUS_MASK) | self.alarm,
+            counter: self.tx_beat.next_value(),
+        };
+        emit(
+            &Frame::<NX, NU>::Heartbeat(beat),
+            &mut buf,
+            tx,
+            &mut self.stats.unencodable,
+        );
+        Some(out)
+    }
+}

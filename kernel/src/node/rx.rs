@@ -1,0 +1,258 @@
+//! What a node does with a received frame: its acceptance filter, the counter
+//! and tick checks, and the frame's effect on the controller.
+
+use super::*;
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// The 32-bit tick of a 16-bit frame tick, nearest to the current tick.
+    fn unwrap(&self, t16: u16) -> i64 {
+        match self.tick {
+            Some(now) => i64::from(now) + i64::from(diff16(t16, now as u16)),
+            None => i64::from(t16),
+        }
+    }
+
+    fn count(&mut self, e: RxEvent) -> RxEvent {
+        match e {
+            RxEvent::Used => self.stats.used = self.stats.used.saturating_add(1),
+            RxEvent::Ignored => self.stats.ignored = self.stats.ignored.saturating_add(1),
+            RxEvent::Stale => self.stats.stale = self.stats.stale.saturating_add(1),
+            RxEvent::Rejected(err) => {
+                self.stats.rejected = self.stats.rejected.saturating_add(1);
+                self.stats.last_error = Some(err);
+            }
+        }
+        e
+    }
+
+    /// The acceptance filter of the node, as a CAN controller's hardware
+    /// filters would hold it: true for the ids whose frames the node uses
+    /// (Sync, its own Measurement, the Reference and Replan of every potential
+    /// neighbour, and its own Reference id, which carries a coordinator's
+    /// start-up plan).
+    /// A transport may drop every other frame before [`Node::receive`]; the
+    /// node would ignore them anyway.
+    pub fn accepts(&self, id: u32) -> bool {
+        use crate::frames::{MEASUREMENT_BASE, REFERENCE_BASE, REPLAN_BASE, SYNC_ID};
+        let node = u32::from(self.node);
+        id == u32::from(SYNC_ID)
+            || id == u32::from(MEASUREMENT_BASE) + node
+            || id == u32::from(REFERENCE_BASE) + node
+            || self.ctrl.subsystem().potential_neighbors.iter().any(|&j| {
+                id == u32::from(REFERENCE_BASE) + u32::from(j)
+                    || id == u32::from(REPLAN_BASE) + u32::from(j)
+            })
+    }
+
+    /// Hand a received frame to the node. Never panics.
+    pub fn receive(&mut self, id: u32, data: &[u8]) -> RxEvent {
+        let e = self.receive_inner(id, data);
+        self.count(e)
+    }
+
+    fn receive_inner(&mut self, id: u32, data: &[u8]) -> RxEvent {
+        let plant = self.ctrl.plant();
+        let frame = match Frame::<NX, NU>::decode(id, data, plant) {
+            Ok(f) => f,
+            Err(e) => return RxEvent::Rejected(e),
+        };
+        match frame {
+            Frame::Sync(s) => {
+                let now = self.tick.map_or(s.tick, |t| t as u16);
+                let policy = RxPolicy {
+                    max_age: 0,
+                    max_lead: u16::MAX / 2,
+                };
+                if !self
+                    .rx_sync
+                    .check(s.counter, s.tick, now, policy)
+                    .accepted()
+                {
+                    return RxEvent::Stale;
+                }
+                let next = self.unwrap(s.tick);
+                let fresh = match self.tick {
+                    None => true,
+                    Some(now) => next > i64::from(now),
+                };
+                if !fresh || next < 0 || next > i64::from(u32::MAX) {
+                    return RxEvent::Stale;
+                }
+                self.tick = Some(next as u32);
+                self.topology = usize::from(s.topology);
+                if !self.started {
+                    self.plan_announced = s.flags & SYNC_FLAG_START_PLAN != 0;
+                }
+                self.measured = None;
+                self.stepped = false;
+                self.alarm = 0;
+                self.replan = None;
+                // a new topology: the references for now and later are the
+                // old topology's; forget them before any re-plan sample arrives
+                let tick = next as u32;
+                if self.started && self.last_topology.is_some_and(|p| p != self.topology) {
+                    self.ctrl.replan_forget(tick);
+                    self.reference_floor = Some(tick);
+                    self.replan = Some(ReplanState {
+                        tick,
+                        sent: 0,
+                        done: false,
+                    });
+                }
+                RxEvent::Used
+            }
+            Frame::Measurement { frame, dims } => {
+                if frame.node != self.node {
+                    return RxEvent::Ignored;
+                }
+                let Some(now) = self.tick else {
+                    return RxEvent::Stale;
+                };
+                let policy = RxPolicy {
+                    max_age: 0,
+                    max_lead: 0,
+                };
+                if self.stepped
+                    || !self
+                        .rx_meas
+                        .check(frame.counter, frame.tick, now as u16, policy)
+                        .accepted()
+                {
+                    return RxEvent::Stale;
+                }
+                let mut x = [T::ZERO; NX];
+                for (d, v) in x.iter_mut().zip(frame.x.iter()).take(dims.nx) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                self.measured = Some(x);
+                RxEvent::Used
+            }
+            Frame::Reference { frame, dims } => {
+                let owner = usize::from(frame.node);
+                let own = frame.node == self.node;
+                // the own id carries the coordinator's start-up plan, and only
+                // before the node's first step (after it, the node is the sender)
+                if own && self.started {
+                    return RxEvent::Ignored;
+                }
+                let rx = if own {
+                    Some(&mut self.rx_own)
+                } else {
+                    self.ctrl
+                        .subsystem()
+                        .potential_neighbors
+                        .iter()
+                        .position(|&j| usize::from(j) == owner)
+                        .and_then(|k| self.rx_ref.get_mut(k))
+                };
+                let Some(rx) = rx else {
+                    return RxEvent::Ignored;
+                };
+                // a sample's tick is relative to the tick in force: none before the first Sync
+                let Some(now) = self.tick else {
+                    return RxEvent::Stale;
+                };
+                let n = plant.horizon as i64;
+                // start-up frames carry plan ticks t0-N..t0-1: allow N + 1 ticks of age
+                let policy = RxPolicy {
+                    max_age: (n as u16).saturating_add(1),
+                    max_lead: 0,
+                };
+                if !rx
+                    .check(frame.counter, frame.tick, now as u16, policy)
+                    .accepted()
+                {
+                    return RxEvent::Stale;
+                }
+                let plan_tick = self.unwrap(frame.tick);
+                if self
+                    .reference_floor
+                    .is_some_and(|f| plan_tick < i64::from(f))
+                {
+                    return RxEvent::Stale; // a late sample of the old topology
+                }
+                if own {
+                    // the node's own Reference stream goes on from the coordinator's counter
+                    self.tx_ref = TxCounter(frame.counter.wrapping_add(1));
+                }
+                let sample = self.unwrap(frame.tick) + n;
+                if sample < 0 || sample > i64::from(u32::MAX) {
+                    return RxEvent::Stale;
+                }
+                let mut x = [T::ZERO; NX];
+                let mut u = [T::ZERO; NU];
+                for (d, v) in x.iter_mut().zip(frame.x_ref.iter()).take(dims.nx) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                for (d, v) in u.iter_mut().zip(frame.u_ref.iter()).take(dims.nu) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
+                if self
+                    .ctrl
+                    .set_reference(owner, sample as u32, &x[..nx], &u[..nu])
+                {
+                    RxEvent::Used
+                } else {
+                    RxEvent::Rejected(FrameError::NonFinite)
+                }
+            }
+            Frame::Replan { frame, dims } => {
+                let owner = usize::from(frame.node);
+                let Some(k) = self
+                    .ctrl
+                    .subsystem()
+                    .potential_neighbors
+                    .iter()
+                    .position(|&j| usize::from(j) == owner)
+                else {
+                    return RxEvent::Ignored;
+                };
+                let (Some(now), Some(rp)) = (self.tick, self.replan) else {
+                    return RxEvent::Stale;
+                };
+                let policy = RxPolicy {
+                    max_age: 0,
+                    max_lead: 0,
+                };
+                let Some(rx) = self.rx_replan.get_mut(k) else {
+                    return RxEvent::Ignored;
+                };
+                if rp.tick != now
+                    || self.stepped
+                    || usize::from(frame.round) >= plant.horizon
+                    || !rx
+                        .check(frame.counter, frame.tick, now as u16, policy)
+                        .accepted()
+                {
+                    return RxEvent::Stale;
+                }
+                let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
+                let mut x = [T::ZERO; NX];
+                let mut u = [T::ZERO; NU];
+                for (d, v) in x.iter_mut().zip(frame.x.iter()).take(nx) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                for (d, v) in u.iter_mut().zip(frame.u.iter()).take(nu) {
+                    *d = T::from_f64(f64::from(*v));
+                }
+                let sample = now.wrapping_add(u32::from(frame.round));
+                if self.ctrl.set_reference(owner, sample, &x[..nx], &u[..nu]) {
+                    RxEvent::Used
+                } else {
+                    RxEvent::Rejected(FrameError::NonFinite)
+                }
+            }
+            Frame::Actuation { .. } | Frame::Heartbeat(_) => RxEvent::Ignored,
+        }
+    }
+}

@@ -1,0 +1,161 @@
+//! Unit tests of the solver on QPs whose answers are known in closed form or
+//! by their KKT conditions; no reference solver needed (the cross-crate
+//! parity tests compare with Clarabel).
+
+use super::*;
+
+const N: usize = 4;
+
+/// The identity factor: H = I.
+fn identity() -> [f64; N * N] {
+    let mut l = [0.0; N * N];
+    for k in 0..N {
+        l[k * N + k] = 1.0;
+    }
+    l
+}
+
+/// A small deterministic generator (no dependency on a crate's RNG).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+#[test]
+fn unconstrained_minimum_is_minus_h_inverse_f() {
+    // H = L L' with L lower triangular: solve H z = -f and compare
+    let l = [
+        2.0, 0.0, 0.0, 0.0, //
+        0.5, 1.5, 0.0, 0.0, //
+        -0.3, 0.2, 1.2, 0.0, //
+        0.1, -0.4, 0.3, 0.9,
+    ];
+    let mut h = [0.0; N * N];
+    for i in 0..N {
+        for j in 0..N {
+            h[i * N + j] = (0..N).map(|k| l[i * N + k] * l[j * N + k]).sum();
+        }
+    }
+    let f = [1.0, -2.0, 0.5, 3.0];
+    let mut qp = QpSolver::<f64, N>::new(N, &l).unwrap();
+    let none = DenseConstraints::<f64> {
+        a: &[],
+        b: &[],
+        n: N,
+    };
+    let mut z = [0.0; N];
+    let r = qp.solve(&f, &none, 10, &mut z);
+    assert_eq!(
+        (r.status, r.iterations, r.active),
+        (QpStatus::Optimal, 0, 0)
+    );
+    for i in 0..N {
+        let hz: f64 = (0..N).map(|j| h[i * N + j] * z[j]).sum();
+        assert!((hz + f[i]).abs() < 1e-12, "row {i}: Hz + f = {}", hz + f[i]);
+    }
+}
+
+#[test]
+fn box_constrained_minimum_is_the_clipped_point() {
+    // minimize 0.5|z|^2 + f'z s.t. lo <= z <= hi: z = clip(-f, lo, hi)
+    let mut rng = Lcg(7);
+    for case in 0..200 {
+        let f: [f64; N] = core::array::from_fn(|_| 3.0 * rng.next());
+        let lo: [f64; N] = core::array::from_fn(|_| -1.0 + 0.5 * rng.next());
+        let hi: [f64; N] = core::array::from_fn(|_| 1.0 + 0.5 * rng.next());
+        let mut a = [0.0; 2 * N * N];
+        let mut b = [0.0; 2 * N];
+        for k in 0..N {
+            a[(2 * k) * N + k] = 1.0;
+            b[2 * k] = hi[k];
+            a[(2 * k + 1) * N + k] = -1.0;
+            b[2 * k + 1] = -lo[k];
+        }
+        let cons = DenseConstraints { a: &a, b: &b, n: N };
+        let mut qp = QpSolver::<f64, N>::new(N, &identity()).unwrap();
+        let mut z = [0.0; N];
+        let r = qp.solve(&f, &cons, 50, &mut z);
+        assert_eq!(r.status, QpStatus::Optimal, "case {case}");
+        let active = (0..N).filter(|&k| -f[k] < lo[k] || -f[k] > hi[k]).count();
+        assert_eq!(usize::from(r.active), active, "case {case}");
+        for k in 0..N {
+            let want = (-f[k]).clamp(lo[k], hi[k]);
+            assert!((z[k] - want).abs() < 1e-12, "case {case}, z[{k}]");
+        }
+        // the multipliers of the active rows are the KKT ones: f + z + A'y = 0
+        assert!(qp.multipliers().iter().all(|y| *y >= 0.0), "case {case}");
+        // a warm start from the active set gives the same point
+        let hint: [usize; N] =
+            core::array::from_fn(|k| qp.active_set().get(k).copied().unwrap_or(usize::MAX));
+        let mut zw = [0.0; N];
+        let rw = qp.solve_warm(&f, &cons, 50, &mut zw, &hint[..usize::from(r.active)]);
+        assert_eq!(rw.status, QpStatus::Optimal, "case {case}, warm");
+        assert!(
+            rw.iterations <= r.iterations,
+            "case {case}: warm start took more"
+        );
+        for k in 0..N {
+            assert!((zw[k] - z[k]).abs() < 1e-12, "case {case}, warm z[{k}]");
+        }
+    }
+}
+
+#[test]
+fn contradictory_rows_are_infeasible_and_a_cap_is_reported() {
+    // z0 <= -1 and -z0 <= -1 (z0 >= 1)
+    let mut a = [0.0; 2 * N];
+    a[0] = 1.0;
+    a[N] = -1.0;
+    let b = [-1.0, -1.0];
+    let cons = DenseConstraints { a: &a, b: &b, n: N };
+    let mut qp = QpSolver::<f64, N>::new(N, &identity()).unwrap();
+    let mut z = [0.0; N];
+    assert_eq!(
+        qp.solve(&[0.0; N], &cons, 50, &mut z).status,
+        QpStatus::Infeasible
+    );
+    // a feasible QP that needs one active-set change, capped at zero
+    let one = DenseConstraints {
+        a: &a[..N],
+        b: &b[..1],
+        n: N,
+    };
+    let r = qp.solve(&[0.0; N], &one, 0, &mut z);
+    assert_eq!(r.status, QpStatus::IterationCap);
+    let r = qp.solve(&[0.0; N], &one, 1, &mut z);
+    assert_eq!((r.status, r.iterations), (QpStatus::Optimal, 1));
+    assert!((z[0] + 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn bad_data_is_reported_not_solved() {
+    let mut qp = QpSolver::<f64, N>::new(N, &identity()).unwrap();
+    let none = DenseConstraints::<f64> {
+        a: &[],
+        b: &[],
+        n: N,
+    };
+    let mut z = [0.0; N];
+    let r = qp.solve(&[f64::NAN, 0.0, 0.0, 0.0], &none, 10, &mut z);
+    assert_eq!(r.status, QpStatus::BadInput);
+    let mut l = identity();
+    l[5] = 0.0;
+    assert_eq!(
+        QpSolver::<f64, N>::new(N, &l).err(),
+        Some(QpSetupError::NotPositiveDefinite)
+    );
+    assert_eq!(
+        QpSolver::<f64, N>::new(N + 1, &identity()).err(),
+        Some(QpSetupError::Dimension)
+    );
+    assert_eq!(
+        QpSolver::<f64, N>::new(N, &identity()[..3]).err(),
+        Some(QpSetupError::FactorLength)
+    );
+}
