@@ -70,8 +70,8 @@ struct McArgs {
     runs: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Steps per run.
-    #[arg(long, default_value_t = 30)]
+    /// Steps per run (1 to 1,000,000).
+    #[arg(long, default_value_t = 30, value_parser = steps_arg)]
     steps: usize,
     /// Run the nodes' kernels in f64 (default f32, as on the target).
     #[arg(long)]
@@ -96,8 +96,8 @@ struct FalsifyArgs {
     starts: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Steps per run.
-    #[arg(long, default_value_t = 30)]
+    /// Steps per run (1 to 1,000,000).
+    #[arg(long, default_value_t = 30, value_parser = steps_arg)]
     steps: usize,
     /// Ticks each choice is simulated ahead before it is judged.
     #[arg(long, default_value_t = 2)]
@@ -129,7 +129,8 @@ struct RunArgs {
     /// Initial states, CSV `subsystem,x1..xn` (default: the spec's x0).
     #[arg(long)]
     x0: Option<PathBuf>,
-    #[arg(long, default_value_t = 15)]
+    /// Steps of the run (1 to 1,000,000).
+    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
     steps: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -146,6 +147,23 @@ struct RunArgs {
     no_plots: bool,
     #[arg(long)]
     out: PathBuf,
+}
+
+/// The most steps of one run: every step records a row per subsystem (about
+/// 200 bytes each, kept in memory until the run is written), so a million steps
+/// of a 64-subsystem plant is already some 13 GB.
+const MAX_STEPS: usize = 1_000_000;
+
+/// `--steps`: a count in 1..=MAX_STEPS, refused with a clear message otherwise
+/// (instead of an allocation failure deep in the run).
+fn steps_arg(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of steps"))?;
+    if n == 0 || n > MAX_STEPS {
+        return Err(format!("{n} steps: give 1 to {MAX_STEPS}"));
+    }
+    Ok(n)
 }
 
 impl RunArgs {

@@ -4,7 +4,7 @@
 //! directory only when everything is written (nothing half-written).
 
 use crate::plant::Plant;
-use crate::record::{Run, Sse, Summary};
+use crate::record::{RowQp, RowStatus, Run, Sse, Summary};
 use nalgebra::DVector;
 use std::path::{Path, PathBuf};
 
@@ -26,9 +26,13 @@ pub fn summarize(run: &Run, plant: &Plant, iteration_bound: u16) -> Summary {
     let infeasible = run
         .rows
         .iter()
-        .filter(|r| r.qp_status == "Infeasible")
+        .filter(|r| r.qp_status == RowQp::Infeasible)
         .count();
-    let fallbacks = run.rows.iter().filter(|r| r.status != "Optimal").count();
+    let fallbacks = run
+        .rows
+        .iter()
+        .filter(|r| r.status != RowStatus::Optimal)
+        .count();
     let final_norm = run
         .final_x
         .iter()
@@ -123,8 +127,8 @@ pub fn trajectory_csv(run: &Run) -> String {
         line.extend(cells(&r.x, nx));
         line.extend(cells(&r.u, nu));
         line.extend(cells(&r.x_nominal, nx));
-        line.push(r.status.clone());
-        line.push(r.qp_status.clone());
+        line.push(r.status.as_str().to_string());
+        line.push(r.qp_status.as_str().to_string());
         line.push(r.iterations.to_string());
         line.push(r.solve_ns.to_string());
         line.push(u8::from(r.replanned).to_string());

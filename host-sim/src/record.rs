@@ -1,7 +1,85 @@
 //! What a closed-loop run records: one row per step and subsystem, and the
 //! summary of the run (the paper's Tables 2 and 3 are sums of these rows).
 
+use dswmpc_kernel::controller::StepStatus;
+use dswmpc_kernel::qp::QpStatus;
 use serde::Serialize;
+
+/// What became of one subsystem's step, as the plant saw it: the
+/// controller's step status, or why there was none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum RowStatus {
+    Optimal,
+    FallbackQp,
+    FallbackReference,
+    NoPlan,
+    BadInput,
+    /// The node did not step in this tick.
+    NoStep,
+    /// The node stepped, but its Actuation did not reach the plant by the deadline.
+    NoActuation,
+}
+
+impl RowStatus {
+    /// The name written in trajectory.csv.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RowStatus::Optimal => "Optimal",
+            RowStatus::FallbackQp => "FallbackQp",
+            RowStatus::FallbackReference => "FallbackReference",
+            RowStatus::NoPlan => "NoPlan",
+            RowStatus::BadInput => "BadInput",
+            RowStatus::NoStep => "NoStep",
+            RowStatus::NoActuation => "NoActuation",
+        }
+    }
+}
+
+impl From<StepStatus> for RowStatus {
+    fn from(s: StepStatus) -> Self {
+        match s {
+            StepStatus::Optimal => RowStatus::Optimal,
+            StepStatus::FallbackQp => RowStatus::FallbackQp,
+            StepStatus::FallbackReference => RowStatus::FallbackReference,
+            StepStatus::NoPlan => RowStatus::NoPlan,
+            StepStatus::BadInput => RowStatus::BadInput,
+        }
+    }
+}
+
+/// The QP's status in a row; `None` when the step solved no QP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum RowQp {
+    Optimal,
+    IterationCap,
+    Infeasible,
+    BadInput,
+    None,
+}
+
+impl RowQp {
+    /// The name written in trajectory.csv.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RowQp::Optimal => "Optimal",
+            RowQp::IterationCap => "IterationCap",
+            RowQp::Infeasible => "Infeasible",
+            RowQp::BadInput => "BadInput",
+            RowQp::None => "None",
+        }
+    }
+}
+
+impl From<QpStatus> for RowQp {
+    fn from(s: QpStatus) -> Self {
+        match s {
+            QpStatus::Optimal => RowQp::Optimal,
+            QpStatus::IterationCap => RowQp::IterationCap,
+            QpStatus::Infeasible => RowQp::Infeasible,
+            QpStatus::BadInput => RowQp::BadInput,
+        }
+    }
+}
 
 /// One step of one subsystem.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -17,10 +95,10 @@ pub struct Row {
     pub u: Vec<f64>,
     /// Nominal state x^(0|t) of the controller (empty for CSwMPC).
     pub x_nominal: Vec<f64>,
-    /// The controller's step status (`Optimal`, `FallbackQp`, ...).
-    pub status: String,
-    /// The QP's status (`Optimal`, `Infeasible`, ...).
-    pub qp_status: String,
+    /// The controller's step status, or why there was none.
+    pub status: RowStatus,
+    /// The QP's status.
+    pub qp_status: RowQp,
     pub iterations: u16,
     /// Wall time of the QP solve (CSwMPC) or of the whole node step (nodes).
     pub solve_ns: u64,

@@ -12,11 +12,11 @@
 use crate::baselines::Centralized;
 use crate::bus::{Bus, CanFrame};
 use crate::plant::Plant;
-use crate::record::{Row, Run};
+use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
 use dswmpc_codegen::startup::StartPlan;
-use dswmpc_kernel::controller::{Settings, StepStatus};
-use dswmpc_kernel::coordinator::Coordinator;
+use dswmpc_kernel::controller::{Settings, SetupError, StepStatus};
+use dswmpc_kernel::coordinator::{Coordinator, CoordinatorError};
 use dswmpc_kernel::node::Node;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -36,6 +36,32 @@ pub type SimCoordinator<'t, T> = Coordinator<'t, T, 6, 3, 128>;
 /// re-plan at a switch (start plan, steps, actuations, and slack).
 const EXTRA_ROUNDS: usize = 6;
 
+/// Why a closed loop of nodes cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A node refused its tables (capacities, inconsistent tables, the QP factor).
+    #[error("subsystem {subsystem}: the node cannot be set up: {source}")]
+    NodeSetup {
+        /// 1-based.
+        subsystem: usize,
+        source: SetupError,
+    },
+    /// The plant side refused the tables (more subsystems or larger ones than
+    /// its capacities).
+    #[error("the plant side cannot be set up: {0}")]
+    Coordinator(#[from] CoordinatorError),
+    /// Frames of the plant side could not be encoded (a dimension beyond the
+    /// frame format): the run would go on without them.
+    #[error("tick {tick}: {count} frame(s) of the plant side could not be encoded")]
+    Unencodable { tick: usize, count: u32 },
+}
+
+impl From<SimError> for String {
+    fn from(e: SimError) -> String {
+        e.to_string()
+    }
+}
+
 /// Each QP a node solved, for `--dump-qp` (JSON lines in the kernel issue's format).
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 
@@ -53,7 +79,7 @@ pub fn run_nodes<T: Real>(
     start: Option<&StartPlan>,
     bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
-) -> Result<Run, String> {
+) -> Result<Run, SimError> {
     let mut lp = NodeLoop::new(controller, tables, plant, x0, start, Settings::default())?;
     for t in 0..signal.len() {
         lp.step(signal.at(t), bus, &mut dump)?;
@@ -88,16 +114,17 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         x0: &[DVector<f64>],
         start: Option<&StartPlan>,
         settings: Settings,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SimError> {
         let m = tables.subsystems.len();
         let nodes: Vec<SimNode<'p, T>> = (0..m)
             .map(|i| {
-                SimNode::<'p, T>::new(tables, i, settings)
-                    .map_err(|e| format!("subsystem {}: the node cannot be set up: {e}", i + 1))
+                SimNode::<'p, T>::new(tables, i, settings).map_err(|source| SimError::NodeSetup {
+                    subsystem: i + 1,
+                    source,
+                })
             })
             .collect::<Result<_, _>>()?;
-        let coord = SimCoordinator::new(tables)
-            .map_err(|e| format!("the plant side cannot be set up: {e}"))?;
+        let coord = SimCoordinator::new(tables)?;
         Ok(NodeLoop {
             controller: controller.to_string(),
             tables,
@@ -162,7 +189,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         topology: usize,
         bus: &mut dyn Bus,
         dump: &mut QpSink<'_>,
-    ) -> Result<(), String> {
+    ) -> Result<(), SimError> {
         let (t, m, tables) = (self.t, self.nodes.len(), self.tables);
         let controller = self.controller.clone();
         let dims = self.dims.clone();
@@ -194,11 +221,9 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 }
             }
         }
-        let encode_errors = self.coord.stats().encode_errors;
-        if encode_errors != 0 {
-            return Err(format!(
-                "tick {t}: {encode_errors} frame(s) of the plant side could not be encoded"
-            ));
+        let count = self.coord.stats().encode_errors;
+        if count != 0 {
+            return Err(SimError::Unencodable { tick: t, count });
         }
         let mut outputs = vec![None; m];
         let mut step_ns = vec![0u64; m];
@@ -265,12 +290,11 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         for i in 0..m {
             let (status, qp_status, iterations, x_nominal) = match &outputs[i] {
                 Some(o) => (
-                    format!("{:?}", o.status),
-                    if o.status == StepStatus::Optimal || matches!(o.status, StepStatus::FallbackQp)
-                    {
-                        format!("{:?}", o.qp.status)
+                    RowStatus::from(o.status),
+                    if matches!(o.status, StepStatus::Optimal | StepStatus::FallbackQp) {
+                        RowQp::from(o.qp.status)
                     } else {
-                        "None".to_string()
+                        RowQp::None
                     },
                     o.qp.iterations,
                     o.x_nominal[..dims[i].0]
@@ -278,10 +302,10 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                         .map(|v| v.to_f64())
                         .collect(),
                 ),
-                None => ("NoStep".to_string(), "None".to_string(), 0, Vec::new()),
+                None => (RowStatus::NoStep, RowQp::None, 0, Vec::new()),
             };
             let status = if inputs[i].is_none() {
-                "NoActuation".to_string()
+                RowStatus::NoActuation
             } else {
                 status
             };
@@ -334,8 +358,8 @@ pub fn run_central(
                 x: xs[i].clone(),
                 u: step.u[i].clone(),
                 x_nominal: Vec::new(),
-                status: format!("{:?}", step.status),
-                qp_status: format!("{:?}", step.qp),
+                status: RowStatus::from(step.status),
+                qp_status: RowQp::from(step.qp),
                 iterations: step.iterations,
                 solve_ns: step.solve_ns,
                 replanned: false,

@@ -932,3 +932,43 @@ fn montecarlo_refuses_zero_runs_or_steps() {
         );
     }
 }
+
+/// A step count beyond the limit (or zero) is refused at the command line with
+/// the limit named, before anything is designed or written; it used to abort
+/// with an allocation failure.
+#[test]
+fn an_absurd_step_count_is_refused_naming_the_limit() {
+    let scratch = Scratch::new("steps");
+    let out_dir = scratch.path("out");
+    for (command, steps) in [
+        ("run", "99999999999"),
+        ("run", "0"),
+        ("montecarlo", "1000001"),
+        ("falsify", "99999999999"),
+    ] {
+        let out = sim([
+            command,
+            "examples/paper/example1.toml",
+            "--steps",
+            steps,
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let stderr = text(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{command} --steps {steps}: {stderr}"
+        );
+        assert!(
+            stderr.contains("--steps") && stderr.contains("give 1 to 1000000"),
+            "{command} --steps {steps}: {stderr}"
+        );
+        assert!(!stderr.contains("panicked") && !stderr.contains("memory allocation"));
+        assert!(
+            !out_dir.exists(),
+            "{command}: {} was created",
+            out_dir.display()
+        );
+    }
+}

@@ -157,7 +157,7 @@ fn check_replans(p: &Prepared, signal: &Signal, what: &str) -> usize {
     for r in &o.run.rows {
         assert_eq!(
             r.status,
-            "Optimal",
+            dswmpc_sim::record::RowStatus::Optimal,
             "{what}: t {} S{}",
             r.t,
             r.subsystem + 1
@@ -276,7 +276,11 @@ fn a_lost_replan_frame_raises_the_late_alarm() {
             assert!(late, "t {tau} S{}: alarm {:#x}", r.subsystem + 1, r.alarm);
         }
         if late {
-            assert_ne!(r.status, "Optimal", "a late re-plan steps on what it has");
+            assert_ne!(
+                r.status,
+                dswmpc_sim::record::RowStatus::Optimal,
+                "a late re-plan steps on what it has"
+            );
         }
     }
     assert!(o

@@ -97,6 +97,8 @@ impl core::fmt::Display for CoordinatorError {
     }
 }
 
+impl core::error::Error for CoordinatorError {}
+
 impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<'t, T, NX, NU, M> {
     /// The coordinator of `plant`'s subsystems.
     pub fn new(plant: &'t PlantTable<'t, T>) -> Result<Self, CoordinatorError> {

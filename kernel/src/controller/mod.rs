@@ -77,6 +77,8 @@ impl core::fmt::Display for SetupError {
     }
 }
 
+impl core::error::Error for SetupError {}
+
 /// What a step did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]

@@ -195,6 +195,8 @@ impl fmt::Display for FrameError {
     }
 }
 
+impl core::error::Error for FrameError {}
+
 // ---------------------------------------------------------------------------
 // Layout
 

@@ -169,6 +169,8 @@ impl core::fmt::Display for QpSetupError {
     }
 }
 
+impl core::error::Error for QpSetupError {}
+
 /// Workspace of the solver for one Hessian.
 #[derive(Debug, Clone)]
 pub struct QpSolver<T: Real, const NZ: usize> {
