@@ -1,0 +1,175 @@
+//! The kernel's coordinator (the plant side of the bus) with the four Example 1
+//! nodes, on the generated tables and their start plan: the closed loop it
+//! runs equals the firmware self-test's, and every kind of bad Actuation
+//! traffic is counted by its reason.
+
+use dswmpc_kernel::coordinator::plant_step;
+use dswmpc_kernel::frames::{Actuation, Dims, Frame, MAX_PAYLOAD};
+use dswmpc_kernel::node::STATE_STATUS_MASK;
+use dswmpc_tables::{Coordinator, Node, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
+
+const NX: usize = CAPACITY.nx;
+const NU: usize = CAPACITY.nu;
+
+type Bus = Vec<(u16, Vec<u8>)>;
+
+/// One tick of the loop on a broadcast bus: the coordinator's frames, the
+/// start plan at t = 0, rounds of node polls until quiet, then the deadline.
+/// `tamper` sees every node frame before it is delivered and may drop it (false).
+fn tick(
+    coord: &mut Coordinator<'static, f32>,
+    nodes: &mut [Node<'static, f32>],
+    t: u32,
+    x: &[[f32; NX]; SUBSYSTEMS],
+    tamper: &mut dyn FnMut(&mut (u16, Vec<u8>)) -> bool,
+) -> [Option<[f32; NU]>; SUBSYSTEMS] {
+    let top = PLANT_F32.scheduled_topology(t);
+    let mut bus: Bus = Vec::new();
+    coord.begin(t as u16, top, t == 0, |i, buf| *buf = x[i], &mut |id, d| {
+        bus.push((id, d.to_vec()))
+    });
+    if t == 0 {
+        coord.send_start_table(START_F32.as_ref().unwrap(), &mut |id, d| {
+            bus.push((id, d.to_vec()))
+        });
+    }
+    let rounds = PLANT_F32.horizon + 4;
+    for round in 0..rounds {
+        for (id, data) in bus.drain(..).collect::<Vec<_>>() {
+            for n in nodes.iter_mut() {
+                n.receive(u32::from(id), &data);
+            }
+            coord.receive(id, &data);
+        }
+        for n in nodes.iter_mut() {
+            let mut out: Bus = Vec::new();
+            n.poll(round + 1 == rounds, &mut |id, d| out.push((id, d.to_vec())));
+            for mut f in out {
+                if tamper(&mut f) {
+                    bus.push(f);
+                }
+            }
+        }
+    }
+    for (id, data) in bus.drain(..) {
+        coord.receive(id, &data);
+    }
+    let reports = coord.deadline();
+    core::array::from_fn(|i| reports[i].u)
+}
+
+fn nodes() -> Vec<Node<'static, f32>> {
+    (0..SUBSYSTEMS)
+        .map(|i| Node::new(&PLANT_F32, i, Default::default()).unwrap())
+        .collect()
+}
+
+fn x0() -> [[f32; NX]; SUBSYSTEMS] {
+    let start = START_F32.as_ref().unwrap();
+    core::array::from_fn(|i| core::array::from_fn(|k| start.windows[i].x0[k]))
+}
+
+#[test]
+fn the_coordinated_loop_keeps_x_and_u_and_counts_nothing_bad() {
+    let mut coord = Coordinator::new(&PLANT_F32).unwrap();
+    let mut nodes = nodes();
+    let mut x = x0();
+    let mut sse = 0.0f32;
+    for t in 0..15 {
+        sse += x.iter().flatten().map(|v| v * v).sum::<f32>();
+        let u = tick(&mut coord, &mut nodes, t, &x, &mut |_| true);
+        let u: [[f32; NU]; SUBSYSTEMS] = core::array::from_fn(|i| u[i].expect("every input"));
+        for (i, s) in PLANT_F32.subsystems.iter().enumerate() {
+            let node = nodes[i].last_output().unwrap();
+            assert_eq!(node.u, u[i], "t {t}: the decoded input is the node's");
+            assert!(contains(&s.u_set, &u[i]), "t {t}: u_{} out of U", i + 1);
+            let r = coord.report(i);
+            assert_eq!(r.alarm, 0, "t {t}: node {} alarm", i + 1);
+            assert_eq!(
+                r.status & STATE_STATUS_MASK,
+                0,
+                "t {t}: node {} not Optimal",
+                i + 1
+            );
+        }
+        x = plant_step(&PLANT_F32, PLANT_F32.scheduled_topology(t), &x, &u);
+        for (i, s) in PLANT_F32.subsystems.iter().enumerate() {
+            assert!(
+                contains(&s.x_set, &x[i]),
+                "t {}: x_{} out of X",
+                t + 1,
+                i + 1
+            );
+        }
+    }
+    let st = coord.stats();
+    assert_eq!(
+        (
+            st.ticks,
+            st.missing,
+            st.late,
+            st.duplicates,
+            st.rejected,
+            st.encode_errors
+        ),
+        (15, 0, 0, 0, 0, 0)
+    );
+    // the firmware self-test prints the same figure (scripts/firmware.sh)
+    assert!((sse - 8.963893).abs() < 1e-4, "sse {sse}");
+}
+
+#[test]
+fn lost_late_duplicated_and_corrupted_actuations_are_counted_by_reason() {
+    let mut coord = Coordinator::new(&PLANT_F32).unwrap();
+    let mut nodes = nodes();
+    let x = x0();
+    let is_actuation = |id: u16, node: u16| id == 0x100 + node;
+    // t = 0: node 2's actuation lost, node 3's sent twice, node 4's corrupted
+    let mut extra: Bus = Vec::new();
+    let u = tick(&mut coord, &mut nodes, 0, &x, &mut |f| {
+        if is_actuation(f.0, 1) {
+            return false;
+        }
+        if is_actuation(f.0, 2) {
+            extra.push(f.clone());
+        }
+        if is_actuation(f.0, 3) {
+            f.1[1] ^= 0x40;
+        }
+        true
+    });
+    for (id, d) in &extra {
+        coord.receive(*id, d);
+    }
+    assert!(u[0].is_some() && u[1].is_none() && u[2].is_some() && u[3].is_none());
+    let st = coord.stats();
+    assert_eq!((st.missing, st.duplicates, st.rejected), (2, 1, 1));
+    // t = 1: an actuation of tick 0 arrives late, and one of an unknown node
+    let _ = tick(&mut coord, &mut nodes, 1, &x, &mut |_| true);
+    let stale = Frame::<NX, NU>::Actuation {
+        frame: Actuation {
+            node: 0,
+            tick: 0,
+            status: 0,
+            iterations: 1,
+            counter: 9,
+            u: [0.1; NU],
+        },
+        dims: Dims { nx: NX, nu: NU },
+    };
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = stale.encode(&mut buf).unwrap();
+    coord.receive(stale.can_id().unwrap(), &buf[..len]);
+    assert_eq!(coord.stats().late, 1);
+    assert_eq!(coord.report(0).u, Some(nodes[0].last_output().unwrap().u));
+}
+
+/// H v <= h + 1e-4 (the f32 tolerance of the self-test).
+fn contains(set: &dswmpc_kernel::tables::SetTable<f32>, v: &[f32]) -> bool {
+    (0..set.rows).all(|r| {
+        let hv: f32 = (0..set.cols)
+            .map(|c| set.h_mat[r * set.cols + c] * v[c])
+            .sum();
+        hv <= set.h[r] + 1e-4
+    })
+}
