@@ -70,7 +70,7 @@ struct McArgs {
     runs: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Steps per run (1 to 1,000,000).
+    /// Steps per run (at most 1,000,000).
     #[arg(long, default_value_t = 30, value_parser = steps_arg)]
     steps: usize,
     /// Run the nodes' kernels in f64 (default f32, as on the target).
@@ -96,7 +96,7 @@ struct FalsifyArgs {
     starts: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Steps per run (1 to 1,000,000).
+    /// Steps per run (at most 1,000,000).
     #[arg(long, default_value_t = 30, value_parser = steps_arg)]
     steps: usize,
     /// Ticks each choice is simulated ahead before it is judged.
@@ -129,7 +129,7 @@ struct RunArgs {
     /// Initial states, CSV `subsystem,x1..xn` (default: the spec's x0).
     #[arg(long)]
     x0: Option<PathBuf>,
-    /// Steps of the run (1 to 1,000,000).
+    /// Steps of the run (at most 1,000,000).
     #[arg(long, default_value_t = 15, value_parser = steps_arg)]
     steps: usize,
     #[arg(long, default_value_t = 1)]
@@ -154,14 +154,15 @@ struct RunArgs {
 /// of a 64-subsystem plant is already some 13 GB.
 const MAX_STEPS: usize = 1_000_000;
 
-/// `--steps`: a count in 1..=MAX_STEPS, refused with a clear message otherwise
-/// (instead of an allocation failure deep in the run).
+/// `--steps`: a count of at most MAX_STEPS, refused with a clear message
+/// otherwise (instead of an allocation failure deep in the run). Zero steps
+/// are refused by each command with its own message.
 fn steps_arg(s: &str) -> Result<usize, String> {
     let n: usize = s
         .parse()
         .map_err(|_| format!("`{s}` is not a number of steps"))?;
-    if n == 0 || n > MAX_STEPS {
-        return Err(format!("{n} steps: give 1 to {MAX_STEPS}"));
+    if n > MAX_STEPS {
+        return Err(format!("{n} steps: at most {MAX_STEPS}"));
     }
     Ok(n)
 }
@@ -192,7 +193,20 @@ impl RunArgs {
 }
 
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    // argument errors in the same form as every other refusal of the command
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) => {
+            let text = e.render().to_string();
+            eprint!(
+                "dswmpc-sim: {}",
+                text.strip_prefix("error: ").unwrap_or(&text)
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
         Command::Run(args) => run_command(&args.options()).map(|r| (r, true)),
         Command::Montecarlo(a) => {
             let o = McOptions {

@@ -933,7 +933,7 @@ fn montecarlo_refuses_zero_runs_or_steps() {
     }
 }
 
-/// A step count beyond the limit (or zero) is refused at the command line with
+/// A step count beyond the limit is refused at the command line with
 /// the limit named, before anything is designed or written; it used to abort
 /// with an allocation failure.
 #[test]
@@ -942,7 +942,6 @@ fn an_absurd_step_count_is_refused_naming_the_limit() {
     let out_dir = scratch.path("out");
     for (command, steps) in [
         ("run", "99999999999"),
-        ("run", "0"),
         ("montecarlo", "1000001"),
         ("falsify", "99999999999"),
     ] {
@@ -961,7 +960,9 @@ fn an_absurd_step_count_is_refused_naming_the_limit() {
             "{command} --steps {steps}: {stderr}"
         );
         assert!(
-            stderr.contains("--steps") && stderr.contains("give 1 to 1000000"),
+            stderr.starts_with("dswmpc-sim: ")
+                && stderr.contains("--steps")
+                && stderr.contains("at most 1000000"),
             "{command} --steps {steps}: {stderr}"
         );
         assert!(!stderr.contains("panicked") && !stderr.contains("memory allocation"));
