@@ -2,8 +2,9 @@
 //!
 //! Pipeline: [`spec`] (read and check a plant) -> [`design`] (gains, weights,
 //! deviation sets, tubes, tightened and terminal sets, switch-RCI sets, per
-//! subsystem and mode) -> [`verify`] (independent checks of every set) ->
-//! [`emit`] (design.json, static tables, report, plots). [`startup`] plans the
+//! subsystem and mode) -> [`lower`] (the kernel's table data) -> [`verify`]
+//! (independent checks of every set) -> [`emit`] (design.json, static tables,
+//! report, plots). [`startup`] plans the
 //! nodes' first references from a measured state (the coordinator's job, on the
 //! host).
 #![forbid(unsafe_code)]
@@ -14,6 +15,7 @@ pub mod design;
 pub mod emit;
 pub mod error;
 pub mod linalg;
+pub mod lower;
 pub mod lp;
 pub mod poly;
 pub mod qpdump;

@@ -265,7 +265,7 @@ fn share_topologies(spec: &crate::spec::Spec) -> std::ops::Range<usize> {
 /// command measures the share on random draws).
 pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crate::DesignError> {
     let arena = bumpalo::Bump::new();
-    let tables = crate::emit::plant::plant_data(d)?.tables_in::<f64>(&arena);
+    let tables = crate::lower::plant_data(d)?.tables_in::<f64>(&arena);
     let pts = share_points(&d.spec, points);
     let (mut tried, mut feasible) = (0usize, 0usize);
     for topology in share_topologies(&d.spec) {

@@ -10,7 +10,7 @@
 
 use dswmpc_codegen::design::certify::Sampler;
 use dswmpc_codegen::design::{Design, NoProgress};
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::lp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_kernel::controller::Controller;

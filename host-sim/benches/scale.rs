@@ -10,7 +10,7 @@
 //! (one thread), to show what the bus costs. Prints figures; asserts nothing
 //! about time.
 
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::generate::ring_spec;
 use dswmpc_codegen::spec::parse_spec;
 use dswmpc_sim::bus::InProcessBus;

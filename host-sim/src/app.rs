@@ -8,7 +8,7 @@ use crate::plant::Plant;
 use crate::record::{Run, Summary};
 use crate::signal::Signal;
 use dswmpc_codegen::design::Design;
-use dswmpc_codegen::emit::plant::{plant_data, plant_data_decentralized};
+use dswmpc_codegen::lower::{plant_data, plant_data_decentralized};
 use dswmpc_codegen::spec::Spec;
 use nalgebra::DVector;
 use std::io::Write;

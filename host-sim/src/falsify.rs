@@ -28,7 +28,7 @@ use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
 use crate::sim::NodeLoop;
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;

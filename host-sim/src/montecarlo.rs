@@ -21,7 +21,7 @@ use crate::bus::InProcessBus;
 use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::real::Real;

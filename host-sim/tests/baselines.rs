@@ -7,7 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use dswmpc_codegen::design::{design, Design, NoProgress};
-use dswmpc_codegen::emit::plant::plant_data_decentralized;
+use dswmpc_codegen::lower::plant_data_decentralized;
 use dswmpc_codegen::lp::reference_qp;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::DesignError;

@@ -3,7 +3,7 @@
 //! fallback, convergence; and close to the same loop over the bus (which
 //! rounds the references to f32 in the frames).
 
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::generate::ring_spec;
 use dswmpc_codegen::spec::parse_spec;
 use dswmpc_sim::bus::InProcessBus;

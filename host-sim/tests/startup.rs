@@ -4,7 +4,7 @@
 //! tube around x(0), the tightened sets and the terminal sets from the dwell
 //! time on. And from far outside, no plan.
 
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::startup::{plan, StartError};
 use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
 use nalgebra::DVector;

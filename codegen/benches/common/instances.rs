@@ -6,7 +6,7 @@
 
 use dswmpc_codegen::design::certify::Sampler;
 use dswmpc_codegen::design::{Design, NoProgress};
-use dswmpc_codegen::emit::plant::plant_data;
+use dswmpc_codegen::lower::plant_data;
 use dswmpc_kernel::controller::Controller;
 use dswmpc_kernel::tables::PlantTable;
 

@@ -16,8 +16,8 @@
 //! in sampling with other seeds and in the closed loops, exceeds it.
 
 use super::Design;
-use crate::emit::plant::{plant_data, PlantData};
 use crate::error::DesignError;
+use crate::lower::{plant_data, PlantData};
 use dswmpc_kernel::controller::{Controller, Settings};
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::real::Real;
@@ -363,7 +363,7 @@ pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, De
 
 /// The iteration bound of every subsystem of `data`, tables made from the
 /// design `d` (the DSwMPC's, or the DeSwMPC's of
-/// [`crate::emit::plant::plant_data_decentralized`]), by the method of this
+/// [`crate::lower::plant_data_decentralized`]), by the method of this
 /// module; `label` names the tables in errors (e.g. `DeSwMPC`).
 pub fn sample_bounds(
     d: &Design,

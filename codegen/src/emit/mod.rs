@@ -3,7 +3,6 @@
 //! leaves nothing half-written.
 
 pub mod json;
-pub mod plant;
 pub mod plot;
 pub mod report;
 pub mod tables;

@@ -2,9 +2,9 @@
 //! `dswmpc_kernel::tables`, once in f64 and once in f32. Deterministic: the same
 //! design gives the same bytes (numbers printed in their shortest exact form).
 
-use super::plant::{plant_data, PlantData, SetData};
 use crate::design::Design;
 use crate::error::DesignError;
+use crate::lower::{plant_data, PlantData, SetData};
 use std::fmt::Write;
 
 #[derive(Clone, Copy)]
@@ -221,7 +221,7 @@ pub static {name}: Option<StartTable<'static, {t}>> = None;
 /// subsystem), the node type a target builds from them, and a compile-time
 /// check that the tables fit.
 fn capacity(p: &PlantData) -> String {
-    let c = super::plant::capacity(p);
+    let c = crate::lower::capacity(p);
     format!(
         "/// The least node capacities that hold every subsystem of this plant.
 pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk} }};

@@ -4,7 +4,7 @@
 //!   on the host and solved by the kernel's QP solver.
 //! - DeSwMPC: each subsystem alone, its neighbours a disturbance over their whole
 //!   constraint sets. It runs on the kernel `Controller` itself, with the tables
-//!   of `dswmpc_codegen::emit::plant::plant_data_decentralized` (no neighbours, no consistency constraints, so
+//!   of `dswmpc_codegen::lower::plant_data_decentralized` (no neighbours, no consistency constraints, so
 //!   nothing is exchanged; the own reference window must still be filled, as for
 //!   the DSwMPC, since the controller's step requires it).
 

@@ -1,7 +1,9 @@
-//! The kernel's view of a design (the content of `dswmpc_kernel::tables`) as
-//! owned data: written out as `tables.rs` by [`super::tables`], or laid out in
-//! an arena at run time by [`PlantData::tables_in`] (host tools and tests that
-//! run the kernel on any spec without a build step).
+//! Lowering: a design turned into the kernel's view of it (the content of
+//! `dswmpc_kernel::tables`) as owned data. A stage of its own between
+//! [`crate::design`] and [`crate::emit`]: written out as `tables.rs` by
+//! [`crate::emit::tables`], or laid out in an arena at run time by
+//! [`PlantData::tables_in`] (host tools and tests that run the kernel on any
+//! spec without a build step).
 
 use crate::design::qp::condensed;
 use crate::design::Design;
