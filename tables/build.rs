@@ -40,10 +40,10 @@ fn run() -> Result<(), String> {
     let spec_path = spec_path()?;
     println!("cargo:rerun-if-changed={}", spec_path.display());
     let spec = dswmpc_codegen::spec::read_spec(&spec_path).map_err(|e| e.to_string())?;
-    let (design, _checks) =
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
-            .map_err(|e| e.to_string())?;
-    let text = dswmpc_codegen::emit::tables::tables_rs(&design).map_err(|e| e.to_string())?;
+    let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress)
+        .map_err(|e| e.to_string())?;
+    let text = dswmpc_codegen::emit::tables::tables_rs(&v.design, &v.lowered)
+        .map_err(|e| e.to_string())?;
     let out = PathBuf::from(std::env::var("OUT_DIR").map_err(|e| e.to_string())?);
     write_if_changed(&out.join("tables.rs"), &text)?;
     Ok(())

@@ -40,7 +40,7 @@ fn run(label: &str, spec: dswmpc_codegen::spec::Spec) {
         println!("  {name:45} {:8.3} s", d.as_secs_f64());
     }
     match result {
-        Ok((_, checks)) => println!(
+        Ok(dswmpc_codegen::Verified { checks, .. }) => println!(
             "  {:45} {:8.3} s  ({} checks passed)",
             "total (design + verification)",
             total.as_secs_f64(),

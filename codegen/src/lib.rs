@@ -1,10 +1,11 @@
 //! dswmpc-codegen: the offline half of DSwMPC.
 //!
-//! Pipeline: [`spec`] (read and check a plant) -> [`design`] (gains, weights,
-//! deviation sets, tubes, tightened and terminal sets, switch-RCI sets, per
-//! subsystem and mode) -> [`lower`] (the kernel's table data) -> [`verify`]
-//! (independent checks of every set) -> [`emit`] (design.json, static tables,
-//! report, plots). [`startup`] plans the
+//! Pipeline ([`pipeline`]): [`spec`] (read and check a plant) -> [`design`]
+//! (gains, weights, deviation sets, tubes, tightened and terminal sets,
+//! switch-RCI sets, per subsystem and mode) -> [`lower`] (the kernel's table
+//! data, the QP iteration bound sampled on it) -> [`verify`] (independent
+//! checks of every set) -> [`emit`] (design.json, static tables, report,
+//! plots). [`startup`] plans the
 //! nodes' first references from a measured state (the coordinator's job, on the
 //! host).
 #![forbid(unsafe_code)]
@@ -17,6 +18,7 @@ pub mod error;
 pub mod linalg;
 pub mod lower;
 pub mod lp;
+pub mod pipeline;
 pub mod poly;
 pub mod qpdump;
 pub mod spec;
@@ -24,6 +26,7 @@ pub mod startup;
 pub mod verify;
 
 pub use error::DesignError;
+pub use pipeline::{design_and_verify, Verified};
 
 /// Progress bars on the terminal for the long design steps.
 pub struct Bars {
@@ -72,28 +75,6 @@ impl design::Progress for Bars {
     }
 }
 
-/// Design a spec and verify every set; a failed check is an error naming the
-/// subsystem, the mode and the check.
-pub fn design_and_verify(
-    spec: &spec::Spec,
-    progress: &dyn design::Progress,
-) -> Result<(design::Design, Vec<verify::Check>), DesignError> {
-    let d = design::design(spec, progress)?;
-    progress.step("verification (independent checks)", 1);
-    let checks = verify::verify(&d);
-    progress.tick();
-    progress.done();
-    if let Some(c) = checks.iter().find(|c| !c.passed()) {
-        return Err(DesignError::Infeasible {
-            subsystem: c.subsystem.map(|i| i + 1),
-            mode: c.mode.clone(),
-            set: "check".into(),
-            message: format!("verification failed: {} (margin {:.3e})", c.name, c.margin),
-        });
-    }
-    Ok((d, checks))
-}
-
 /// Design the spec at `spec_path`, verify it and write every output into `out`.
 /// Returns a short summary for the terminal.
 pub fn run_design(
@@ -105,13 +86,14 @@ pub fn run_design(
     let spec = spec::read_spec(spec_path)?;
     emit::check_output_dir(out)?;
     let t0 = std::time::Instant::now();
-    let (d, checks) = if progress {
+    let v = if progress {
         design_and_verify(&spec, &Bars::new())?
     } else {
         design_and_verify(&spec, &design::NoProgress)?
     };
     let elapsed = t0.elapsed();
-    emit::write_outputs(&d, &checks, out, plots)?;
+    emit::write_outputs(&v, out, plots)?;
+    let (d, checks) = (&v.design, &v.checks);
     let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
     Ok(format!(
         "{}: designed {} subsystems, {} local modes, {} topologies in {:.2} s; {} checks passed (smallest margin {:.2e}); CSwMPC {}, DeSwMPC {}; outputs in {}",

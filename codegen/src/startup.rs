@@ -258,17 +258,18 @@ fn share_topologies(spec: &crate::spec::Spec) -> std::ops::Range<usize> {
     0..spec.topologies.len().min(3)
 }
 
-/// The share of X from which the coordinated start plan exists: the fraction
-/// of the [`share_points`] (per topology, at most three topologies: the first
-/// ones) that have a plan (delta = d). Deterministic: the same design gives
-/// the same figure. An estimate, used to choose among designs (the Monte Carlo
-/// command measures the share on random draws).
-pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crate::DesignError> {
+/// The share of X from which the coordinated start plan exists on the
+/// lowered tables `data` of a design of `spec`: the fraction of the
+/// [`share_points`] (per topology, at most three topologies: the first ones)
+/// that have a plan (delta = d). Deterministic: the same design gives the same
+/// figure. An estimate, used to choose among designs (the Monte Carlo command
+/// measures the share on random draws).
+pub fn start_share(spec: &crate::spec::Spec, data: &crate::lower::PlantData, points: usize) -> f64 {
     let arena = bumpalo::Bump::new();
-    let tables = crate::lower::plant_data(d)?.tables_in::<f64>(&arena);
-    let pts = share_points(&d.spec, points);
+    let tables = data.tables_in::<f64>(&arena);
+    let pts = share_points(spec, points);
     let (mut tried, mut feasible) = (0usize, 0usize);
-    for topology in share_topologies(&d.spec) {
+    for topology in share_topologies(spec) {
         for x0 in &pts {
             tried += 1;
             if plan(tables, topology, x0, tables.dwell_time).is_ok() {
@@ -276,7 +277,7 @@ pub fn start_share(d: &crate::design::Design, points: usize) -> Result<f64, crat
             }
         }
     }
-    Ok(feasible as f64 / tried.max(1) as f64)
+    feasible as f64 / tried.max(1) as f64
 }
 
 /// The share of X from which any controller with the horizon N can keep the

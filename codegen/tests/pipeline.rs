@@ -16,7 +16,7 @@ use dswmpc_codegen::poly::Polytope;
 use dswmpc_codegen::spec::generate::ring_spec;
 use dswmpc_codegen::spec::{parse_spec, Spec};
 use dswmpc_codegen::verify::{verify, Check};
-use dswmpc_codegen::{design_and_verify, DesignError};
+use dswmpc_codegen::{design_and_verify, DesignError, Verified};
 use nalgebra::{DMatrix, DVector};
 use std::sync::OnceLock;
 
@@ -33,10 +33,8 @@ fn example_spec(n: usize) -> Spec {
     parse_spec(EXAMPLES[n - 1], &format!("example{n}.toml")).expect("paper spec parses")
 }
 
-type Designed = (Design, Vec<Check>);
-
 /// Design and verify a spec, panicking with the error if it fails.
-fn design_ok(spec: &Spec) -> Designed {
+fn design_ok(spec: &Spec) -> Verified {
     match design_and_verify(spec, &NoProgress) {
         Ok(r) => r,
         Err(e) => panic!("{}: design failed: {e}", spec.name),
@@ -44,8 +42,8 @@ fn design_ok(spec: &Spec) -> Designed {
 }
 
 /// Examples 1-3, designed once per test run and shared by the tests below.
-fn example(n: usize) -> &'static Designed {
-    static CACHE: [OnceLock<Designed>; 3] = [const { OnceLock::new() }; 3];
+fn example(n: usize) -> &'static Verified {
+    static CACHE: [OnceLock<Verified>; 3] = [const { OnceLock::new() }; 3];
     CACHE[n - 1].get_or_init(|| design_ok(&example_spec(n)))
 }
 
@@ -143,7 +141,9 @@ fn infeasible_parts(e: &DesignError) -> (Option<usize>, String) {
 
 #[test]
 fn example1_designs_with_one_mode_per_neighbour_set() {
-    let (d, checks) = example(1);
+    let Verified {
+        design: d, checks, ..
+    } = example(1);
     assert_all_passed("example 1", checks);
     assert_eq!(d.spec.topologies.len(), 3);
     // Table 1 (N3 of T2 read as {2,4}): subsystem -> its neighbour sets in T1, T2, T3
@@ -190,7 +190,9 @@ fn example1_designs_with_one_mode_per_neighbour_set() {
 
 #[test]
 fn example2_designs_with_every_subset_of_the_possible_neighbours() {
-    let (d, checks) = example(2);
+    let Verified {
+        design: d, checks, ..
+    } = example(2);
     assert_all_passed("example 2", checks);
     let possible = [vec![1, 2], vec![0, 2, 3], vec![0, 1], vec![0, 2]];
     assert_eq!(d.spec.possible_neighbors, possible);
@@ -213,7 +215,9 @@ fn example2_designs_with_every_subset_of_the_possible_neighbours() {
 
 #[test]
 fn example3_designs_and_deswmpc_is_infeasible() {
-    let (d, checks) = example(3);
+    let Verified {
+        design: d, checks, ..
+    } = example(3);
     assert_all_passed("example 3", checks);
     assert_eq!(d.spec.topologies.len(), 7usize.pow(4));
     for i in 0..4 {
@@ -616,7 +620,7 @@ fn independent_checks(d: &Design) -> Vec<String> {
 }
 
 fn assert_independent(n: usize) {
-    let (d, _) = example(n);
+    let d = &example(n).design;
     let fails = independent_checks(d);
     assert!(
         fails.is_empty(),
@@ -644,7 +648,7 @@ fn example3_sets_pass_independent_checks() {
 /// The independent checks themselves catch a corrupted set (so they can fail).
 #[test]
 fn independent_checks_catch_corruptions() {
-    let (d, _) = example(1);
+    let d = &example(1).design;
     let mut bad = d.clone();
     bad.subsystems[0].modes[0].z = bad.subsystems[0].modes[0].z.scale(0.8);
     let fails = independent_checks(&bad);
@@ -724,7 +728,7 @@ fn assert_caught(
     words: &[&str],
     corrupt: impl FnOnce(&mut Design),
 ) {
-    let (d, _) = example(1);
+    let d = &example(1).design;
     let mut bad = d.clone();
     corrupt(&mut bad);
     let checks = verify(&bad);
@@ -772,7 +776,7 @@ fn verify_catches_a_grown_tightened_state_set() {
 
 #[test]
 fn verify_catches_a_grown_switch_rci_set() {
-    let (d, _) = example(1);
+    let d = &example(1).design;
     assert_eq!(d.subsystems[2].modes[1].name, "{2,4}");
     // "T inside Xf", "T control invariant ..." or "T reaches ..."
     assert_caught("T * 1.5", Some(2), Some("{2,4}"), &["T "], |d| {
@@ -788,7 +792,7 @@ fn verify_catches_a_grown_terminal_set() {
         m.xf = m.xf.scale(1.5);
     });
     // and not only because T inside Xf: growing Xf keeps T inside it
-    let (d, _) = example(1);
+    let d = &example(1).design;
     let mut bad = d.clone();
     let m = &mut bad.subsystems[3].modes[0];
     m.xf = m.xf.scale(1.5);
@@ -865,7 +869,7 @@ fn verify_catches_a_switch_set_that_cannot_reach_its_successor() {
 fn verify_catches_a_grown_reference_bound() {
     // a neighbour's R grown: its reference terms push S1's sets out of invariance,
     // or R itself leaves X^
-    let (d, _) = example(1);
+    let d = &example(1).design;
     let mut bad = d.clone();
     for md in &mut bad.subsystems[1].modes {
         md.law = md.law.scale(3.0);
@@ -889,7 +893,7 @@ fn verify_catches_a_grown_reference_bound() {
 fn fig1_iterates_and_depends_on_the_dwell_time() {
     // Example 1: Fig. 1 shrinks some mode's set below its Xf, and the sets differ
     // between modes; a different dwell time gives different T
-    let (d, _) = example(1);
+    let d = &example(1).design;
     assert!(d.subsystems.iter().any(|s| s.rci_iterations > 1));
     assert!(d
         .subsystems
@@ -909,7 +913,7 @@ fn fig1_iterates_and_depends_on_the_dwell_time() {
     );
     let mut spec = example_spec(1);
     spec.dwell_time = 1;
-    let (d1, _) = design_ok(&spec);
+    let d1 = design_ok(&spec).design;
     let changed = d.subsystems.iter().zip(&d1.subsystems).any(|(a, b)| {
         a.modes
             .iter()
@@ -937,7 +941,7 @@ fn verify_catches_a_terminal_set_that_is_not_invariant() {
 
 #[test]
 fn verify_catches_an_unstable_local_gain() {
-    let (d, _) = example(1);
+    let d = &example(1).design;
     // K_2 = 0 leaves F_22 = A_22, which has the eigenvalue 1.2
     assert!(spectral_radius(&d.spec.subsystems[1].a) > 1.1);
     assert_caught("K_2 = 0", Some(1), None, &["F_ii", "Schur"], |d| {
@@ -951,10 +955,10 @@ fn verify_catches_an_unstable_local_gain() {
 
 #[test]
 fn example1_outputs_are_deterministic() {
-    let (d1, c1) = example(1);
-    let (d2, c2) = design_ok(&example_spec(1));
-    let t1 = emit::tables::tables_rs(d1).expect("tables");
-    let t2 = emit::tables::tables_rs(&d2).expect("tables");
+    let v1 = example(1);
+    let v2 = design_ok(&example_spec(1));
+    let t1 = emit::tables::tables_rs(&v1.design, &v1.lowered).expect("tables");
+    let t2 = emit::tables::tables_rs(&v2.design, &v2.lowered).expect("tables");
     assert!(
         t1.len() > 1000 && t1.contains("f32") && t1.contains("f64"),
         "tables.rs too short"
@@ -963,8 +967,14 @@ fn example1_outputs_are_deterministic() {
         t1 == t2,
         "tables.rs differs between two designs of Example 1"
     );
-    let j1 = serde_json::to_string(&emit::json::design_json(d1, c1).expect("json")).unwrap();
-    let j2 = serde_json::to_string(&emit::json::design_json(&d2, &c2).expect("json")).unwrap();
+    let j1 = serde_json::to_string(
+        &emit::json::design_json(&v1.design, &v1.lowered, &v1.checks).expect("json"),
+    )
+    .unwrap();
+    let j2 = serde_json::to_string(
+        &emit::json::design_json(&v2.design, &v2.lowered, &v2.checks).expect("json"),
+    )
+    .unwrap();
     assert!(j1.contains("\"subsystems\""));
     assert!(
         j1 == j2,
@@ -1023,7 +1033,7 @@ fn strong_couplings_break_assumption_1() {
     // our own collective matrices say Assumption 1 (ii) fails for some topology
     let kbig = block_diag(
         &example(1)
-            .0
+            .design
             .subsystems
             .iter()
             .map(|s| s.k.clone())
@@ -1097,7 +1107,9 @@ fn ring(m: usize) -> Spec {
 #[test]
 fn ring4_designs_and_verifies() {
     let spec = ring(4);
-    let (d, checks) = design_ok(&spec);
+    let Verified {
+        design: d, checks, ..
+    } = design_ok(&spec);
     assert_all_passed("ring 4", &checks);
     assert!(d.subsystems.iter().all(|s| s.modes.len() == 2));
     let fails = independent_checks(&d);
@@ -1109,7 +1121,9 @@ fn ring4_designs_and_verifies() {
 fn ring8_designs_and_verifies_with_cswmpc() {
     let spec = ring(8);
     assert_eq!(spec.subsystems.iter().map(|s| s.nx()).sum::<usize>(), 16);
-    let (d, checks) = design_ok(&spec);
+    let Verified {
+        design: d, checks, ..
+    } = design_ok(&spec);
     assert_all_passed("ring 8", &checks);
     assert_eq!(d.subsystems.len(), 8);
     let c = d.centralized.as_ref().expect("CSwMPC for 16 states");
@@ -1135,7 +1149,7 @@ fn ring16_has_no_cswmpc() {
 
 #[test]
 fn verify_catches_a_tube_that_does_not_survive_a_switch() {
-    let (d, _) = example(1);
+    let d = &example(1).design;
     let sd = &d.subsystems[0];
     let &(from, to) = sd.transitions.first().expect("a local transition");
     let (from_name, to_name) = (sd.modes[from].name.clone(), sd.modes[to].name.clone());
@@ -1159,9 +1173,9 @@ fn verify_catches_a_tube_that_does_not_survive_a_switch() {
 /// is taken as given.
 #[test]
 fn the_deviation_scale_is_chosen_for_the_start_set() {
-    use dswmpc_codegen::design::{DEVIATION_SCALES, SCALE_MIN_GAIN};
+    use dswmpc_codegen::pipeline::{DEVIATION_SCALES, SCALE_MIN_GAIN};
     for n in 1..=3 {
-        let d = &example(n).0;
+        let d = &example(n).design;
         let sc = &d.deviation_scale;
         assert_eq!(sc.candidates.len(), DEVIATION_SCALES.len(), "example {n}");
         let shares: Vec<f64> = sc
@@ -1196,7 +1210,7 @@ fn the_deviation_scale_is_chosen_for_the_start_set() {
     }
     let mut spec = example_spec(1);
     spec.design.deviation_scale = Some(1.0);
-    let d = design_ok(&spec).0;
+    let d = design_ok(&spec).design;
     assert_eq!(d.deviation_scale.chosen, 1.0);
     assert!(d.deviation_scale.candidates.is_empty());
 }

@@ -1,6 +1,6 @@
 //! QP parity: the kernel's QPs of Eq. 35, built by the controller from random
 //! states and references on the paper's three examples (every mode and every
-//! remaining dwell time; drawn by `design::certify::Sampler`, the distribution
+//! remaining dwell time; drawn by `lower::sample::Sampler`, the distribution
 //! the iteration bound was sampled from, with other seeds), re-solved by Clarabel. f64 must match to
 //! 1e-6 and agree on infeasibility; the f32 answer, judged on the f64 QP, to a
 //! relative cost gap of 1e-4 and a row violation of 1e-4 in units of the
@@ -8,11 +8,11 @@
 //! Clarabel's z: where the optimum is ill-conditioned the rounding of the
 //! tables moves z more than the cost).
 
-use dswmpc_codegen::design::certify::Sampler;
-use dswmpc_codegen::design::{Design, NoProgress};
-use dswmpc_codegen::lower::plant_data;
+use dswmpc_codegen::design::NoProgress;
+use dswmpc_codegen::lower::sample::Sampler;
 use dswmpc_codegen::lp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
+use dswmpc_codegen::Verified;
 use dswmpc_kernel::controller::Controller;
 use dswmpc_kernel::qp::{Constraints, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
@@ -77,14 +77,12 @@ fn compare(what: &str, status: QpStatus, z: &[f64], reference: &Option<Vec<f64>>
     }
 }
 
-fn design(name: &str) -> Design {
+fn design(name: &str) -> Verified {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../examples/paper")
         .join(name);
     let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
-    dswmpc_codegen::design_and_verify(&spec, &NoProgress)
-        .unwrap()
-        .0
+    dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap()
 }
 
 #[derive(Default, Debug)]
@@ -104,12 +102,12 @@ struct Tally {
 }
 
 fn run(name: &str, instances: usize, seed: u64) -> Tally {
-    let d = design(name);
-    let data = plant_data(&d).unwrap();
+    let v = design(name);
+    let (d, data) = (&v.design, &v.lowered.plant);
     let arena = bumpalo::Bump::new();
     let p64: &PlantTable<f64> = data.tables_in(&arena);
     let p32: &PlantTable<f32> = data.tables_in(&arena);
-    let mut sampler = Sampler::new(&d, seed);
+    let mut sampler = Sampler::new(d, seed);
     let mut tally = Tally::default();
     for inst in 0..instances {
         let i = sampler.below(p64.subsystems.len());
@@ -131,7 +129,7 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
         let (h, f, a, b) = dense(&qp);
         let reference = reference_qp(&h, &f, &a, &b, qp.nz);
         tally.max_iter = tally.max_iter.max(o64.qp.iterations);
-        // no solve may exceed the bound stored in the tables (design::certify)
+        // no solve may exceed the bound stored in the tables (lower::bound)
         assert!(
             o64.qp.iterations <= sub.max_iterations && o32.qp.iterations <= sub.max_iterations,
             "{name} instance {inst}: {} / {} iterations exceed the table bound {}",

@@ -10,7 +10,6 @@
 //! (one thread), to show what the bus costs. Prints figures; asserts nothing
 //! about time.
 
-use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::generate::ring_spec;
 use dswmpc_codegen::spec::parse_spec;
 use dswmpc_sim::bus::InProcessBus;
@@ -52,8 +51,8 @@ fn main() {
             }
         };
         let t = Instant::now();
-        let design = match dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new()) {
-            Ok((d, _)) => d,
+        let v = match dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::Bars::new()) {
+            Ok(v) => v,
             Err(e) => {
                 println!("{name}: design failed: {e}");
                 continue;
@@ -61,14 +60,7 @@ fn main() {
         };
         let design_s = t.elapsed().as_secs_f64();
         let arena = bumpalo::Bump::new();
-        let data = plant_data(&design);
-        let tables = match &data {
-            Ok(d) => d.tables_in::<f32>(&arena),
-            Err(e) => {
-                println!("{name}: tables: {e}");
-                continue;
-            }
-        };
+        let tables = v.lowered.plant.tables_in::<f32>(&arena);
         let plant = Plant::new(&spec);
         let x0: Vec<DVector<f64>> = spec
             .subsystems

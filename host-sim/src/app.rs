@@ -8,8 +8,9 @@ use crate::plant::Plant;
 use crate::record::{Run, Summary};
 use crate::signal::Signal;
 use dswmpc_codegen::design::Design;
-use dswmpc_codegen::lower::{plant_data, plant_data_decentralized};
+use dswmpc_codegen::lower::{plant_data_decentralized, Lowered};
 use dswmpc_codegen::spec::Spec;
+use dswmpc_codegen::Verified;
 use nalgebra::DVector;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -82,6 +83,8 @@ pub struct RunOptions {
 pub struct Prepared {
     pub spec: Spec,
     pub design: Design,
+    /// The design's tables, with the sampled QP iteration bounds.
+    pub lowered: Lowered,
     pub signal: Signal,
     pub x0: Vec<DVector<f64>>,
 }
@@ -117,23 +120,23 @@ pub fn prepare(o: &RunOptions) -> Result<Prepared, AppError> {
             })
             .collect::<Result<_, _>>()?,
     };
-    let design = design(&spec, o.progress)?;
+    let v = design(&spec, o.progress)?;
     Ok(Prepared {
         spec,
-        design,
+        design: v.design,
+        lowered: v.lowered,
         signal,
         x0,
     })
 }
 
-/// Design and verify `spec` (progress bars on the terminal if `progress`).
-pub fn design(spec: &Spec, progress: bool) -> Result<Design, AppError> {
+/// Design, lower and verify `spec` (progress bars on the terminal if `progress`).
+pub fn design(spec: &Spec, progress: bool) -> Result<Verified, AppError> {
     if progress {
         dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::Bars::new())
     } else {
         dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::design::NoProgress)
     }
-    .map(|(d, _)| d)
     .map_err(|e| AppError::design(e.to_string()))
 }
 
@@ -166,7 +169,7 @@ pub fn run_one(
             macro_rules! go {
                 ($t:ty) => {{
                     let data = match kind {
-                        Kind::Dswmpc => plant_data(&p.design),
+                        Kind::Dswmpc => Ok(p.lowered.plant.clone()),
                         _ => plant_data_decentralized(&p.design),
                     }
                     .map_err(|e| e.to_string())?;

@@ -28,7 +28,6 @@ use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
 use crate::sim::NodeLoop;
-use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -385,8 +384,7 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
     }
     let spec =
         dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
-    let design = crate::app::design(&spec, false)?;
-    let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
+    let data = crate::app::design(&spec, false)?.lowered.plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let t0 = Instant::now();

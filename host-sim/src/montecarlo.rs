@@ -21,7 +21,6 @@ use crate::bus::InProcessBus;
 use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
-use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::real::Real;
@@ -349,8 +348,7 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
     }
     let spec =
         dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
-    let design = crate::app::design(&spec, o.progress)?;
-    let data = plant_data(&design).map_err(|e| AppError::design(e.to_string()))?;
+    let data = crate::app::design(&spec, o.progress)?.lowered.plant;
     let t0 = Instant::now();
     let arena = bumpalo::Bump::new();
     let (outcomes, bound) = if o.f64 {

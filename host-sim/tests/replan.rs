@@ -75,9 +75,7 @@ fn run<'a>(
     arena: &'a bumpalo::Bump,
     drop: impl FnMut(&CanFrame) -> bool,
 ) -> (Outcome, &'a PlantTable<'a, f32>) {
-    let tables: &PlantTable<f32> = dswmpc_codegen::lower::plant_data(&p.design)
-        .unwrap()
-        .tables_in(arena);
+    let tables: &PlantTable<f32> = p.lowered.plant.tables_in(arena);
     let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &p.x0, tables.dwell_time)
         .expect("the example's x0 has a start plan");
     let mut bus = Recorder {

@@ -3,7 +3,6 @@
 //! fallback, convergence; and close to the same loop over the bus (which
 //! rounds the references to f32 in the frames).
 
-use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::spec::generate::ring_spec;
 use dswmpc_codegen::spec::parse_spec;
 use dswmpc_sim::bus::InProcessBus;
@@ -14,9 +13,8 @@ use nalgebra::DVector;
 #[test]
 fn a_ring_runs_the_same_on_one_and_two_threads() {
     let spec = parse_spec(&ring_spec(4), "ring-4").unwrap();
-    let (design, _) =
-        dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
-    let data = plant_data(&design).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
+    let data = &v.lowered.plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let plant = Plant::new(&spec);

@@ -4,7 +4,6 @@
 //! tube around x(0), the tightened sets and the terminal sets from the dwell
 //! time on. And from far outside, no plan.
 
-use dswmpc_codegen::lower::plant_data;
 use dswmpc_codegen::startup::{plan, StartError};
 use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
 use nalgebra::DVector;
@@ -34,7 +33,7 @@ fn example(name: &str) -> Prepared {
 fn the_plan_is_a_coupled_nominal_trajectory_inside_the_designed_sets() {
     for name in ["example1.toml", "example2.toml", "example3.toml"] {
         let p = example(name);
-        let data = plant_data(&p.design).unwrap();
+        let data = &p.lowered.plant;
         let arena = bumpalo::Bump::new();
         let tables = data.tables_in::<f64>(&arena);
         let topology = p.signal.at(0);
@@ -80,7 +79,7 @@ fn the_plan_is_a_coupled_nominal_trajectory_inside_the_designed_sets() {
 #[test]
 fn no_plan_from_outside_the_start_set() {
     let p = example("example1.toml");
-    let data = plant_data(&p.design).unwrap();
+    let data = &p.lowered.plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f64>(&arena);
     // every state at its upper bound: the unstable subsystems cannot be

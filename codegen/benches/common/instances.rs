@@ -1,12 +1,11 @@
 //! QP instances of the kernel (Eq. 35) on the paper's examples, drawn by
-//! `dswmpc_codegen::design::certify::Sampler` as the parity test draws them.
+//! `dswmpc_codegen::lower::sample::Sampler` as the parity test draws them.
 //!
 //! Each instance keeps the f64 and f32 controllers just before their step (to
 //! replay `Controller::step`) and just after it (for `Controller::last_qp`).
 
-use dswmpc_codegen::design::certify::Sampler;
 use dswmpc_codegen::design::{Design, NoProgress};
-use dswmpc_codegen::lower::plant_data;
+use dswmpc_codegen::lower::sample::Sampler;
 use dswmpc_kernel::controller::Controller;
 use dswmpc_kernel::tables::PlantTable;
 
@@ -34,15 +33,13 @@ impl<'a> Example<'a> {
             .join(name);
         let spec = dswmpc_codegen::spec::read_spec(&path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-        let design = dswmpc_codegen::design_and_verify(&spec, &NoProgress)
-            .unwrap_or_else(|e| panic!("{name}: design failed: {e}"))
-            .0;
-        let data = plant_data(&design).unwrap_or_else(|e| panic!("{name}: tables: {e}"));
+        let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress)
+            .unwrap_or_else(|e| panic!("{name}: design failed: {e}"));
         Example {
             name,
-            p64: data.tables_in::<f64>(arena),
-            p32: data.tables_in::<f32>(arena),
-            design,
+            p64: v.lowered.plant.tables_in::<f64>(arena),
+            p32: v.lowered.plant.tables_in::<f32>(arena),
+            design: v.design,
         }
     }
 }
@@ -74,7 +71,7 @@ impl<'a> Instance<'a> {
 }
 
 /// Draw `count` instances of example number `example` with the given seed, from
-/// `design::certify::Sampler` (the distribution of the parity test and of the
+/// `lower::sample::Sampler` (the distribution of the parity test and of the
 /// iteration bound). Instances whose step solved no QP are skipped.
 pub fn generate<'a>(
     ex: &Example<'a>,

@@ -7,9 +7,13 @@
 //! it; the topologies that give it that set are the mode's topologies. Local mode
 //! transitions come from the topology graph; a local mode lasts at least as long as
 //! a topology, so the dwell time d carries over.
+//!
+//! The design is the first stage of the pipeline and knows nothing of the
+//! later ones (lowering into tables, the sampled iteration bound, the start-up
+//! plan, the outputs): [`crate::pipeline`] runs [`basis`], [`design_sets`] per
+//! deviation scale and [`assemble`], and lowers in between.
 
 pub mod baselines;
-pub mod certify;
 pub mod deviation;
 pub mod gains;
 pub mod modes;
@@ -89,8 +93,6 @@ pub struct Design {
     pub lyapunov_margin: f64,
     pub centralized: Result<baselines::Centralized, DesignError>,
     pub decentralized: Result<baselines::Decentralized, DesignError>,
-    /// Bound on the kernel QP's iterations per subsystem ([`certify`]).
-    pub iteration_bounds: Vec<certify::IterationBound>,
     /// The factor on the automatic deviation sets, and how it was chosen.
     pub deviation_scale: ScaleChoice,
 }
@@ -151,145 +153,83 @@ pub fn mt_a(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The factors on the automatic deviation sets the design tries when the
-/// spec leaves `design.deviation_scale` out, largest first.
-pub const DEVIATION_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.1];
-
-/// A smaller deviation scale is kept only if its start set is larger by at
-/// least this share of X: where the start set barely grows, the larger scale
-/// leaves the nodes' QPs more room (dE, dU) to re-optimize.
-pub const SCALE_MIN_GAIN: f64 = 0.01;
-
-/// Points of the start-share estimate per topology ([`crate::startup::start_share`]).
-pub const SHARE_POINTS: usize = 200;
-
-/// How the deviation scale was chosen (report.md, design.json).
+/// How the deviation scale was chosen (report.md, design.json). The design
+/// only records it: the choice needs start shares on the lowered tables, so
+/// [`crate::pipeline`] makes it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScaleChoice {
+    /// The factor on the automatic deviation sets the design was made with.
     pub chosen: f64,
     /// Every scale tried with the share of X from which the start plan exists
-    /// (estimated on [`SHARE_POINTS`] points per topology), or why its design
-    /// failed; empty if the spec fixed the scale.
+    /// (estimated on `pipeline::SHARE_POINTS` points per topology), or why its
+    /// design failed; empty if the spec fixed the scale.
     pub candidates: Vec<(f64, Result<f64, String>)>,
     /// The share of X from which any controller of horizon N keeps the
     /// constraints for N steps, on the same points
-    /// ([`crate::startup::admissible_share`]): what a centralized MPC is
-    /// limited by. None if the spec fixed the scale.
+    /// (`startup::admissible_share`): what a centralized MPC is limited by.
+    /// None if the spec fixed the scale.
     pub admissible: Option<f64>,
+}
+
+impl ScaleChoice {
+    /// A scale the spec fixed (`design.deviation_scale`): nothing was tried.
+    pub fn fixed(scale: f64) -> Self {
+        ScaleChoice {
+            chosen: scale,
+            candidates: Vec::new(),
+            admissible: None,
+        }
+    }
+}
+
+/// What every deviation scale shares: the gains and weights and the local
+/// modes (computed once, before the scales are tried).
+pub struct Basis {
+    gains: gains::Gains,
+    local: modes::LocalModes,
+}
+
+/// The gains, weights and local modes of `spec`.
+pub fn basis(spec: &Spec, progress: &dyn Progress) -> Result<Basis, DesignError> {
+    Ok(Basis {
+        gains: gains::design_gains(spec, progress)?,
+        local: modes::local_modes(spec),
+    })
 }
 
 /// The sets of one deviation scale: deviation sets, tubes, tightened and
 /// terminal sets.
-fn design_sets(
+pub fn design_sets(
     spec: &Spec,
-    g: &gains::Gains,
-    local: &modes::LocalModes,
+    basis: &Basis,
     scale: f64,
     progress: &dyn Progress,
 ) -> Result<Vec<SubsystemDesign>, DesignError> {
+    let (g, local) = (&basis.gains, &basis.local);
     let (e, eu) = deviation::choose_deviation_sets(spec, g, local, scale)?;
     let tubes = tube::design_tubes(spec, g, local, &e, &eu, progress)?;
     terminal::design_terminal(spec, g, local, &e, &eu, tubes, progress)
 }
 
-/// Run the whole design.
-pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignError> {
-    let g = gains::design_gains(spec, progress)?;
-    let local = modes::local_modes(spec);
-    let bare = |subsystems: Vec<SubsystemDesign>| Design {
+/// The design of the whole plant from the sets of the chosen deviation scale:
+/// adds the two baselines (CSwMPC, DeSwMPC), which do not depend on the scale.
+pub fn assemble(
+    spec: &Spec,
+    basis: &Basis,
+    subsystems: Vec<SubsystemDesign>,
+    deviation_scale: ScaleChoice,
+    progress: &dyn Progress,
+) -> Design {
+    let (g, local) = (&basis.gains, &basis.local);
+    let centralized = baselines::centralized(spec, g, progress);
+    let decentralized = baselines::decentralized(spec, g, local, progress);
+    Design {
         spec: spec.clone(),
         subsystems,
         collective_radius: g.collective_radius.clone(),
         lyapunov_margin: g.lyapunov_margin,
-        centralized: Err(DesignError::at(
-            None,
-            None,
-            "centralized",
-            "not designed yet",
-        )),
-        decentralized: Err(DesignError::at(
-            None,
-            None,
-            "decentralized",
-            "not designed yet",
-        )),
-        iteration_bounds: Vec::new(),
-        deviation_scale: ScaleChoice {
-            chosen: 1.0,
-            candidates: Vec::new(),
-            admissible: None,
-        },
-    };
-    let (subsystems, choice) = match spec.design.deviation_scale {
-        Some(c) => (
-            design_sets(spec, &g, &local, c, progress)?,
-            ScaleChoice {
-                chosen: c,
-                candidates: Vec::new(),
-                admissible: None,
-            },
-        ),
-        None => {
-            // the deviation sets trade the start set (and the tightening) for
-            // the nodes' room to re-optimize: try each scale, keep the start set
-            let mut best: Option<(f64, f64, Vec<SubsystemDesign>)> = None;
-            let mut first_error = None;
-            let mut candidates = Vec::new();
-            for &c in &DEVIATION_SCALES {
-                let t0 = std::time::Instant::now();
-                let share = design_sets(spec, &g, &local, c, progress).and_then(|subs| {
-                    let d = bare(subs);
-                    crate::startup::start_share(&d, SHARE_POINTS).map(|s| (s, d.subsystems))
-                });
-                match share {
-                    Ok((s, subs)) => {
-                        progress.note(&format!(
-                            "deviation scale {c}: start set {:.1}% of X ({:.1} s)",
-                            100.0 * s,
-                            t0.elapsed().as_secs_f64()
-                        ));
-                        candidates.push((c, Ok(s)));
-                        if best.as_ref().is_none_or(|b| s >= b.1 + SCALE_MIN_GAIN) {
-                            best = Some((c, s, subs));
-                        }
-                    }
-                    Err(e) => {
-                        progress.note(&format!("deviation scale {c}: {e}"));
-                        candidates.push((c, Err(e.to_string())));
-                        first_error.get_or_insert(e);
-                    }
-                }
-            }
-            match (best, first_error) {
-                (Some((c, _, subs)), _) => (
-                    subs,
-                    ScaleChoice {
-                        chosen: c,
-                        candidates,
-                        admissible: Some(crate::startup::admissible_share(spec, SHARE_POINTS)),
-                    },
-                ),
-                (None, Some(e)) => return Err(e),
-                (None, None) => {
-                    return Err(DesignError::at(
-                        None,
-                        None,
-                        "E",
-                        "no deviation scale to try",
-                    ))
-                }
-            }
-        }
-    };
-    let centralized = baselines::centralized(spec, &g, progress);
-    let decentralized = baselines::decentralized(spec, &g, &local, progress);
-    let mut d = bare(subsystems);
-    d.centralized = centralized;
-    d.decentralized = decentralized;
-    d.deviation_scale = choice;
-    progress.step("QP iteration bounds (sampling)", 1);
-    d.iteration_bounds = certify::iteration_bounds(&d, 1)?;
-    progress.tick();
-    progress.done();
-    Ok(d)
+        centralized,
+        decentralized,
+        deviation_scale,
+    }
 }

@@ -3,6 +3,7 @@
 use crate::design::qp::condensed;
 use crate::design::Design;
 use crate::error::DesignError;
+use crate::lower::Lowered;
 use crate::poly::Polytope;
 use crate::spec::Transitions;
 use crate::verify::Check;
@@ -40,7 +41,9 @@ fn one_based(v: &[usize]) -> Vec<usize> {
     v.iter().map(|j| j + 1).collect()
 }
 
-pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
+/// design.json of a design, its lowered tables (the iteration bounds) and its
+/// checks.
+pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Value, DesignError> {
     let spec = &d.spec;
     let topologies: Vec<Value> = spec
         .topologies
@@ -106,7 +109,7 @@ pub fn design_json(d: &Design, checks: &[Check]) -> Result<Value, DesignError> {
             "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
             "switch_rci_iterations": sd.rci_iterations,
             "reference_scale": sd.reference_scale,
-            "qp_iteration_bound": d.iteration_bounds.get(i).map(|b| json!({
+            "qp_iteration_bound": lowered.iteration_bounds.get(i).map(|b| json!({
                 "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
                 "method": "sampled: kernel QP on random states and references over every mode and dwell time, f64 and f32; bound = 2 max_seen + 5",
             })),

@@ -9,7 +9,7 @@ pub mod tables;
 
 use crate::design::Design;
 use crate::error::DesignError;
-use crate::verify::Check;
+use crate::pipeline::Verified;
 use std::path::{Path, PathBuf};
 
 /// Plots of the 2-D sets: one PNG per subsystem, one panel per local mode.
@@ -77,12 +77,8 @@ pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
 }
 
 /// Write every output of a verified design into `out` (atomically).
-pub fn write_outputs(
-    d: &Design,
-    checks: &[Check],
-    out: &Path,
-    with_plots: bool,
-) -> Result<(), DesignError> {
+pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), DesignError> {
+    let (d, lowered, checks) = (&v.design, &v.lowered, &v.checks);
     let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
     check_output_dir(out)?;
     let parent = out
@@ -98,12 +94,13 @@ pub fn write_outputs(
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| io(e, &tmp))?;
     let result = (|| {
-        let json = json::design_json(d, checks)?;
+        let json = json::design_json(d, lowered, checks)?;
         let text =
             serde_json::to_string_pretty(&json).map_err(|e| DesignError::Io(e.to_string()))? + "\n";
         std::fs::write(tmp.join("design.json"), text).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("tables.rs"), tables::tables_rs(d)?).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("report.md"), report::report_md(d, checks))
+        std::fs::write(tmp.join("tables.rs"), tables::tables_rs(d, lowered)?)
+            .map_err(|e| io(e, &tmp))?;
+        std::fs::write(tmp.join("report.md"), report::report_md(d, lowered, checks))
             .map_err(|e| io(e, &tmp))?;
         if with_plots {
             plots(d, &tmp)?;

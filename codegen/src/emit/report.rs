@@ -2,6 +2,7 @@
 //! check with its margin). Deterministic: no timings in it.
 
 use crate::design::Design;
+use crate::lower::Lowered;
 use crate::poly::Polytope;
 use crate::verify::Check;
 use std::fmt::Write;
@@ -25,7 +26,9 @@ fn mat(m: &nalgebra::DMatrix<f64>) -> String {
     format!("[{}]", rows.join("; "))
 }
 
-pub fn report_md(d: &Design, checks: &[Check]) -> String {
+/// report.md of a design, its lowered tables (the iteration bounds) and its
+/// checks.
+pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
     let spec = &d.spec;
     let mut s = String::new();
     let w = &mut s;
@@ -61,9 +64,9 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
             w,
             "Deviation sets: the design LP's scalings times {} (start set as a share of X, estimated on {} points per topology, by scale: {}; a smaller scale is kept only if it adds at least {:.0}% of X). On the same points, any controller of horizon N (a centralized MPC) keeps the constraints for N steps from {:.1}% of X (the N-step admissible set).\n",
             sc.chosen,
-            crate::design::SHARE_POINTS,
+            crate::pipeline::SHARE_POINTS,
             tried.join(", "),
-            100.0 * crate::design::SCALE_MIN_GAIN,
+            100.0 * crate::pipeline::SCALE_MIN_GAIN,
             100.0 * sc.admissible.unwrap_or(f64::NAN)
         );
     }
@@ -119,7 +122,7 @@ pub fn report_md(d: &Design, checks: &[Check]) -> String {
             );
         }
         let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
-        if let Some(b) = d.iteration_bounds.get(i) {
+        if let Some(b) = lowered.iteration_bounds.get(i) {
             let _ = writeln!(
                 w,
                 "QP iteration bound: {} (largest of {} sampled solves in f64 and f32: {}; bound = 2 x largest + 5).\n",

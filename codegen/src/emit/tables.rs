@@ -4,7 +4,7 @@
 
 use crate::design::Design;
 use crate::error::DesignError;
-use crate::lower::{plant_data, PlantData, SetData};
+use crate::lower::{Lowered, PlantData, SetData};
 use std::fmt::Write;
 
 #[derive(Clone, Copy)]
@@ -243,9 +243,10 @@ const _: () = assert!(PLANT_F32.subsystems.len() == SUBSYSTEMS);
     )
 }
 
-/// The whole generated file.
-pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
-    let p = plant_data(d)?;
+/// The whole generated file: the lowered tables of `d`, the start-up plan
+/// from the spec's x0 and the capacities.
+pub fn tables_rs(d: &Design, lowered: &Lowered) -> Result<String, DesignError> {
+    let p = &lowered.plant;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -262,11 +263,11 @@ pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
     );
     let _ = writeln!(s, "pub mod generated {{");
     let _ = writeln!(s, "use dswmpc_kernel::tables::*;");
-    s.push_str(&plant(&p, Float::F64));
-    s.push_str(&plant(&p, Float::F32));
-    s.push_str(&start(d, &p, Float::F64));
-    s.push_str(&start(d, &p, Float::F32));
-    s.push_str(&capacity(&p));
+    s.push_str(&plant(p, Float::F64));
+    s.push_str(&plant(p, Float::F32));
+    s.push_str(&start(d, p, Float::F64));
+    s.push_str(&start(d, p, Float::F32));
+    s.push_str(&capacity(p));
     let _ = writeln!(s, "}}");
     Ok(s)
 }

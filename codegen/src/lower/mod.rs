@@ -5,15 +5,28 @@
 //! [`PlantData::tables_in`] (host tools and tests that run the kernel on any
 //! spec without a build step).
 
+//!
+//! The pipeline ([`crate::pipeline`]) lowers a design with [`lower`]: the
+//! tables, then the kernel QP's iteration bound sampled on them
+//! ([`bound`]), written into them. [`plant_data_decentralized`] lowers the
+//! DeSwMPC baseline the same way.
+
+mod arena;
+pub mod bound;
+mod decentralized;
+pub mod sample;
+
+pub use bound::IterationBound;
+pub use decentralized::plant_data_decentralized;
+
 use crate::design::qp::condensed;
-use crate::design::Design;
+use crate::design::{Design, SubsystemDesign};
 use crate::error::DesignError;
 use crate::poly::Polytope;
-use bumpalo::Bump;
-use dswmpc_kernel::real::Real;
-use dswmpc_kernel::tables::{ModeTable, NeighborTable, PlantTable, SetTable, SubsystemTable};
+use crate::spec::Spec;
 use nalgebra::DMatrix;
 
+/// A polytope {x : H x <= h} as the tables hold it (H row-major).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SetData {
     pub rows: usize,
@@ -22,6 +35,7 @@ pub struct SetData {
     pub h: Vec<f64>,
 }
 
+/// A neighbour's coupling into a subsystem in one local mode (A_ij, B_ij).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NeighborData {
     pub index: usize,
@@ -31,6 +45,7 @@ pub struct NeighborData {
     pub b: Vec<f64>,
 }
 
+/// One local mode of a subsystem: its topologies, coupled neighbours and sets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModeData {
     pub name: String,
@@ -44,6 +59,7 @@ pub struct ModeData {
     pub t: SetData,
 }
 
+/// One subsystem's tables: model, weights, gain, sets, modes and condensed QP.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SubsystemData {
     pub index: usize,
@@ -68,6 +84,7 @@ pub struct SubsystemData {
     pub max_iterations: u16,
 }
 
+/// The whole plant's tables as owned data (`dswmpc_kernel::tables::PlantTable`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantData {
     pub name: String,
@@ -87,7 +104,7 @@ pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
         .collect()
 }
 
-fn set(p: &Polytope) -> SetData {
+pub(crate) fn set(p: &Polytope) -> SetData {
     SetData {
         rows: p.len(),
         cols: p.dim(),
@@ -96,7 +113,7 @@ fn set(p: &Polytope) -> SetData {
     }
 }
 
-fn small(v: usize, what: &str) -> Result<u8, DesignError> {
+pub(crate) fn small(v: usize, what: &str) -> Result<u8, DesignError> {
     u8::try_from(v).map_err(|_| {
         DesignError::at(
             None,
@@ -107,8 +124,39 @@ fn small(v: usize, what: &str) -> Result<u8, DesignError> {
     })
 }
 
-pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
-    let spec = &d.spec;
+/// A design lowered into the kernel's tables, with the kernel QP's
+/// iteration bound sampled on them: what every target is built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lowered {
+    /// The DSwMPC's tables; each subsystem's `max_iterations` is its sampled
+    /// bound.
+    pub plant: PlantData,
+    /// Per subsystem, how the bound was sampled (report.md, design.json).
+    pub iteration_bounds: Vec<IterationBound>,
+}
+
+/// Lower a design: its tables, then the iteration bound sampled on them
+/// ([`bound`], seed 1) and written into them.
+pub fn lower(d: &Design) -> Result<Lowered, DesignError> {
+    let mut plant = unbounded(&d.spec, &d.subsystems)?;
+    let iteration_bounds = bound::sample_bounds(d, &plant, 1, None)?;
+    for (sub, b) in plant.subsystems.iter_mut().zip(&iteration_bounds) {
+        sub.max_iterations = b.bound;
+    }
+    Ok(Lowered {
+        plant,
+        iteration_bounds,
+    })
+}
+
+/// The tables of a design before the iteration bound is sampled: every
+/// `max_iterations` is the sampling cap. Enough for what does not run the
+/// QP to its bound (the start-up plan, the sampling itself); a target takes
+/// [`Lowered::plant`].
+pub(crate) fn unbounded(
+    spec: &Spec,
+    designs: &[SubsystemDesign],
+) -> Result<PlantData, DesignError> {
     if spec.topologies.len() > u16::MAX as usize {
         return Err(DesignError::at(
             None,
@@ -118,7 +166,7 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
         ));
     }
     let mut subsystems = Vec::new();
-    for (i, (sub, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
+    for (i, (sub, sd)) in spec.subsystems.iter().zip(designs).enumerate() {
         let qp = condensed(&sub.a, &sub.b, &sub.q, &sub.r, &sd.p, spec.horizon, i)?;
         let modes = sd
             .modes
@@ -182,11 +230,7 @@ pub fn plant_data(d: &Design) -> Result<PlantData, DesignError> {
             prediction: qp.prediction.iter().flat_map(row_major).collect(),
             hessian: row_major(&qp.hessian),
             hessian_chol: row_major(&qp.chol),
-            max_iterations: d
-                .iteration_bounds
-                .get(i)
-                .map(|b| b.bound)
-                .unwrap_or(crate::design::certify::FALLBACK_BOUND),
+            max_iterations: bound::SAMPLING_CAP,
         });
     }
     Ok(PlantData {
@@ -230,162 +274,4 @@ pub fn capacity(p: &PlantData) -> dswmpc_kernel::tables::Capacity {
         nz: p.subsystems.iter().map(|s| s.nz).max().unwrap_or(0),
         nk: p.horizon + 1,
     }
-}
-
-/// The arena's copy of `v` in the float type T.
-fn slice_in<'a, T: Real>(arena: &'a Bump, v: &[f64]) -> &'a [T] {
-    arena.alloc_slice_fill_iter(v.iter().map(|x| T::from_f64(*x)))
-}
-
-fn set_in<'a, T: Real>(arena: &'a Bump, s: &SetData) -> SetTable<'a, T> {
-    SetTable {
-        rows: s.rows,
-        cols: s.cols,
-        h_mat: slice_in(arena, &s.h_mat),
-        h: slice_in(arena, &s.h),
-    }
-}
-
-impl PlantData {
-    /// The kernel tables of this design in the float type T, borrowed from
-    /// `arena` (freed with it): what the generated `tables.rs` holds, for host
-    /// tools and tests that run the kernel on any spec without a build step.
-    pub fn tables_in<'a, T: Real>(&self, arena: &'a Bump) -> &'a PlantTable<'a, T> {
-        let subsystems = arena.alloc_slice_fill_iter(self.subsystems.iter().map(|s| {
-            let modes = arena.alloc_slice_fill_iter(s.modes.iter().map(|m| ModeTable {
-                name: arena.alloc_str(&m.name),
-                topologies: arena.alloc_slice_copy(&m.topologies),
-                neighbors: arena.alloc_slice_fill_iter(m.neighbors.iter().map(|n| NeighborTable {
-                    index: n.index,
-                    nx: n.nx,
-                    nu: n.nu,
-                    a: slice_in(arena, &n.a),
-                    b: slice_in(arena, &n.b),
-                })),
-                z: set_in(arena, &m.z),
-                de: set_in(arena, &m.de),
-                du: set_in(arena, &m.du),
-                xhat: set_in(arena, &m.xhat),
-                uhat: set_in(arena, &m.uhat),
-                t: set_in(arena, &m.t),
-            }));
-            SubsystemTable {
-                index: s.index,
-                nx: s.nx,
-                nu: s.nu,
-                a: slice_in(arena, &s.a),
-                b: slice_in(arena, &s.b),
-                k: slice_in(arena, &s.k),
-                q: slice_in(arena, &s.q),
-                r: slice_in(arena, &s.r),
-                p: slice_in(arena, &s.p),
-                x_set: set_in(arena, &s.x_set),
-                u_set: set_in(arena, &s.u_set),
-                modes,
-                mode_of_topology: arena.alloc_slice_copy(&s.mode_of_topology),
-                transitions: arena.alloc_slice_copy(&s.transitions),
-                potential_neighbors: arena.alloc_slice_copy(&s.potential_neighbors),
-                nz: s.nz,
-                prediction: slice_in(arena, &s.prediction),
-                hessian: slice_in(arena, &s.hessian),
-                hessian_chol: slice_in(arena, &s.hessian_chol),
-                max_iterations: s.max_iterations,
-            }
-        }));
-        let topologies: &'a [&'a str] =
-            arena.alloc_slice_fill_iter(self.topologies.iter().map(|t| &*arena.alloc_str(t)));
-        arena.alloc(PlantTable {
-            name: arena.alloc_str(&self.name),
-            horizon: self.horizon,
-            dwell_time: self.dwell_time,
-            next_known: self.next_known,
-            topologies,
-            subsystems,
-            switching: arena.alloc_slice_copy(&self.switching),
-        })
-    }
-}
-
-/// Zero-row set of dimension `cols`: no constraint (the DeSwMPC exchanges
-/// nothing, so it has no consistency sets dE, dU).
-fn no_rows(cols: usize) -> SetData {
-    SetData {
-        rows: 0,
-        cols,
-        h_mat: Vec::new(),
-        h: Vec::new(),
-    }
-}
-
-/// The DeSwMPC baseline (paper Section 6.2, [`crate::design::baselines::decentralized`])
-/// in the kernel's table layout, so that the same kernel `Controller` runs it:
-/// per subsystem and local mode, a nominal model without neighbours, the
-/// DeSwMPC's Z, X^, U^ and T, and consistency sets dE, dU with zero rows. K, P,
-/// Q, R, the prediction matrices, the Hessian and its factor are those of the
-/// DSwMPC (the same condensed QP of the uncoupled nominal model); no potential
-/// neighbours. The reference windows are kept by the kernel as for the DSwMPC
-/// (it needs the own window filled), but no constraint reads them.
-///
-/// `max_iterations` is sampled with the kernel as for the DSwMPC
-/// ([`crate::design::certify`]: the same draws of states and dwell times, on
-/// these tables, f64 and f32, cold and warm, bound = twice the largest count
-/// seen plus 5), or [`crate::design::certify::FALLBACK_BOUND`] if the host
-/// capacities of the sampling controller are exceeded.
-///
-/// Returns the design's error if the DeSwMPC is infeasible (Example 3).
-pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
-    let dec = d.decentralized.as_ref().map_err(Clone::clone)?;
-    let mut data = plant_data(d)?;
-    data.name = format!("{} (DeSwMPC)", data.name);
-    for (i, sub) in data.subsystems.iter_mut().enumerate() {
-        let (modes, of_topology, transitions) = match (
-            dec.modes.get(i),
-            dec.mode_of_topology.get(i),
-            dec.transitions.get(i),
-        ) {
-            (Some(m), Some(o), Some(t)) => (m, o, t),
-            _ => {
-                return Err(DesignError::at(
-                    Some(i),
-                    Some("DeSwMPC"),
-                    "tables",
-                    "the decentralized design has no data for this subsystem",
-                ))
-            }
-        };
-        sub.modes = modes
-            .iter()
-            .enumerate()
-            .map(|(k, m)| ModeData {
-                name: m.name.clone(),
-                topologies: of_topology
-                    .iter()
-                    .enumerate()
-                    .filter(|&(_, &mk)| mk == k)
-                    .map(|(t, _)| t as u16)
-                    .collect(),
-                neighbors: Vec::new(),
-                z: set(&m.z),
-                de: no_rows(sub.nx),
-                du: no_rows(sub.nu),
-                xhat: set(&m.xhat),
-                uhat: set(&m.uhat),
-                t: set(&m.t),
-            })
-            .collect();
-        sub.mode_of_topology = of_topology
-            .iter()
-            .map(|&k| small(k, "local mode index"))
-            .collect::<Result<_, _>>()?;
-        sub.transitions = transitions
-            .iter()
-            .map(|&(a, b)| Ok((small(a, "local mode index")?, small(b, "local mode index")?)))
-            .collect::<Result<_, DesignError>>()?;
-        sub.potential_neighbors = Vec::new();
-    }
-    let bounds = crate::design::certify::sample_bounds(d, &data, 2, Some("DeSwMPC"))?;
-    for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
-        sub.max_iterations = b.bound;
-    }
-    Ok(data)
 }

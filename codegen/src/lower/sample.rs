@@ -1,44 +1,11 @@
-//! Offline bound on the kernel QP's iterations, by sampling.
-//!
-//! Method (stated, not an exact certification): for every subsystem, draw
-//! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
-//! 0..=d and every topology of the mode. Each reference window is a nominal
-//! trajectory, as a former plan is: it starts at a point of a terminal set
-//! (scaled 0.3-1.4; each neighbour in one of its modes), steps by the terminal
-//! law (inputs near it) for a neighbour and by the prediction model with the
-//! mode's neighbours' references for the subsystem itself, each step perturbed
-//! by a point of 0.3 dE. The state is the first reference plus a point of 1.2 Z
-//! (one draw in six far away, in a corner of E, which is mostly infeasible). The kernel controller itself (the same code as the firmware) then
-//! builds and solves each QP in f64 and in f32, with a generous cap, cold at
-//! t = 0 and, where that was optimal, warm-started at t = 1 from the advanced
-//! state ([`Draw::advance`]), so the bound covers both starts. The stored
-//! bound is twice the largest count seen plus 5; the tests check that no solve,
-//! in sampling with other seeds and in the closed loops, exceeds it.
+//! Deterministic draws of the kernel QP's parameters (states, dwell times,
+//! reference windows), the distribution the iteration bound is sampled on
+//! ([`super::bound`]); the QP parity test and the benchmark draw from it too.
 
-use super::Design;
-use crate::error::DesignError;
-use crate::lower::{plant_data, PlantData};
+use crate::design::Design;
 use dswmpc_kernel::controller::{Controller, Settings};
-use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
-
-/// Samples per subsystem.
-pub const SAMPLES: usize = 1500;
-/// Bound used when sampling is impossible (capacities exceeded).
-pub const FALLBACK_BOUND: u16 = 200;
-/// Cap during sampling.
-const SAMPLING_CAP: u16 = 1000;
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IterationBound {
-    pub samples: usize,
-    pub max_seen: u16,
-    pub bound: u16,
-}
-
-/// Capacities of the sampling controller (host only; large).
-pub type HostController<'t, T> = Controller<'t, T, 6, 3, 12, 48, 24>;
 
 /// Deterministic generator of QP parameters (also used by the tests and the
 /// benchmark, so they all draw from the same distribution).
@@ -331,90 +298,4 @@ fn load_reference<
     let x: Vec<T> = x.iter().map(|v| T::from_f64(*v)).collect();
     let u: Vec<T> = u.iter().map(|v| T::from_f64(*v)).collect();
     c.set_reference(owner, tick, &x, &u);
-}
-
-/// Load a draw into a fresh controller and step twice: a cold start at t = 0
-/// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
-/// each QP's status and iteration count, or None if the plant exceeds the host
-/// capacities.
-pub fn solve_draw<'t, T: Real>(
-    sampler: &mut Sampler,
-    plant: &'t PlantTable<'t, T>,
-    draw: &Draw,
-    cap: Option<u16>,
-) -> Option<Vec<(QpStatus, u16)>> {
-    let mut c: HostController<'t, T> = draw.controller(plant, cap)?;
-    let out = c.step(0, draw.topology, &draw.state::<T>());
-    let mut solves = vec![(out.qp.status, out.qp.iterations)];
-    if out.qp.status == QpStatus::Optimal {
-        let x1 = draw.advance(sampler, plant, &mut c, &out.u);
-        let out1 = c.step(1, draw.topology, &x1);
-        if c.last_qp().is_some() {
-            solves.push((out1.qp.status, out1.qp.iterations));
-        }
-    }
-    Some(solves)
-}
-
-/// The iteration bound of every subsystem of a design.
-pub fn iteration_bounds(d: &Design, seed: u64) -> Result<Vec<IterationBound>, DesignError> {
-    sample_bounds(d, &plant_data(d)?, seed, None)
-}
-
-/// The iteration bound of every subsystem of `data`, tables made from the
-/// design `d` (the DSwMPC's, or the DeSwMPC's of
-/// [`crate::lower::plant_data_decentralized`]), by the method of this
-/// module; `label` names the tables in errors (e.g. `DeSwMPC`).
-pub fn sample_bounds(
-    d: &Design,
-    data: &PlantData,
-    seed: u64,
-    label: Option<&str>,
-) -> Result<Vec<IterationBound>, DesignError> {
-    let arena = bumpalo::Bump::new();
-    let p64: &PlantTable<f64> = data.tables_in(&arena);
-    let p32: &PlantTable<f32> = data.tables_in(&arena);
-    let mut sampler = Sampler::new(d, seed);
-    let mut out = Vec::new();
-    for i in 0..p64.subsystems.len() {
-        let mut max_seen = 0u16;
-        let mut ok = true;
-        for inst in 0..SAMPLES {
-            let draw = sampler.draw(p64, i, inst);
-            for r in [
-                solve_draw(&mut sampler, p64, &draw, Some(SAMPLING_CAP)),
-                solve_draw(&mut sampler, p32, &draw, Some(SAMPLING_CAP)),
-            ] {
-                let Some(solves) = r else {
-                    ok = false;
-                    continue;
-                };
-                for (status, it) in solves {
-                    if status == QpStatus::IterationCap {
-                        return Err(DesignError::at(
-                            Some(i),
-                            label,
-                            "QP",
-                            format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
-                        ));
-                    }
-                    max_seen = max_seen.max(it);
-                }
-            }
-            if !ok {
-                break;
-            }
-        }
-        let bound = if ok {
-            max_seen.saturating_mul(2).saturating_add(5)
-        } else {
-            FALLBACK_BOUND
-        };
-        out.push(IterationBound {
-            samples: if ok { SAMPLES } else { 0 },
-            max_seen,
-            bound,
-        });
-    }
-    Ok(out)
 }

@@ -1,0 +1,139 @@
+//! The offline pipeline, one stage after the other: [`crate::design`] (sets and
+//! gains per deviation scale) -> [`crate::lower`] (the kernel's tables) -> the
+//! kernel QP's iteration bound sampled on the lowered tables
+//! ([`crate::lower::bound`]) -> [`crate::verify`]. The start-up plan
+//! ([`crate::startup`]) runs on the lowered tables, and [`crate::emit`] writes
+//! what this module returns.
+//!
+//! The one loop back is the choice of the deviation scale: it needs the start
+//! set of each candidate design, a start share on its lowered tables, so it
+//! lives here and not in the design.
+
+use crate::design::{self, Design, Progress, ScaleChoice, SubsystemDesign};
+use crate::error::DesignError;
+use crate::lower::{self, Lowered};
+use crate::spec::Spec;
+use crate::verify::{self, Check};
+
+/// The factors on the automatic deviation sets the pipeline tries when the
+/// spec leaves `design.deviation_scale` out, largest first.
+pub const DEVIATION_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.1];
+
+/// A smaller deviation scale is kept only if its start set is larger by at
+/// least this share of X: where the start set barely grows, the larger scale
+/// leaves the nodes' QPs more room (dE, dU) to re-optimize.
+pub const SCALE_MIN_GAIN: f64 = 0.01;
+
+/// Points of the start-share estimate per topology ([`crate::startup::start_share`]).
+pub const SHARE_POINTS: usize = 200;
+
+/// A designed, lowered and verified plant: what [`crate::emit`] writes and
+/// what the host tools run.
+#[derive(Debug, Clone)]
+pub struct Verified {
+    /// The sets, gains and baselines.
+    pub design: Design,
+    /// The kernel's tables of the design, with the sampled iteration bounds.
+    pub lowered: Lowered,
+    /// Every independent check of the design's sets, all passed.
+    pub checks: Vec<Check>,
+}
+
+/// The design of `spec` at the deviation scale the spec fixes, or else at the
+/// one of [`DEVIATION_SCALES`] with the largest start set
+/// ([`SCALE_MIN_GAIN`]); not yet lowered.
+pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignError> {
+    let basis = design::basis(spec, progress)?;
+    let (subsystems, choice) = match spec.design.deviation_scale {
+        Some(c) => (
+            design::design_sets(spec, &basis, c, progress)?,
+            ScaleChoice::fixed(c),
+        ),
+        None => choose_scale(spec, &basis, progress)?,
+    };
+    Ok(design::assemble(spec, &basis, subsystems, choice, progress))
+}
+
+/// Try every deviation scale: design the sets, lower them, estimate the start
+/// share; keep the largest start set (a smaller scale only if it gains
+/// [`SCALE_MIN_GAIN`]). The deviation sets trade the start set (and the
+/// tightening) for the nodes' room to re-optimize.
+fn choose_scale(
+    spec: &Spec,
+    basis: &design::Basis,
+    progress: &dyn Progress,
+) -> Result<(Vec<SubsystemDesign>, ScaleChoice), DesignError> {
+    let mut best: Option<(f64, f64, Vec<SubsystemDesign>)> = None;
+    let mut first_error = None;
+    let mut candidates = Vec::new();
+    for &c in &DEVIATION_SCALES {
+        let t0 = std::time::Instant::now();
+        let share = design::design_sets(spec, basis, c, progress).and_then(|subs| {
+            let data = lower::unbounded(spec, &subs)?;
+            Ok((crate::startup::start_share(spec, &data, SHARE_POINTS), subs))
+        });
+        match share {
+            Ok((s, subs)) => {
+                progress.note(&format!(
+                    "deviation scale {c}: start set {:.1}% of X ({:.1} s)",
+                    100.0 * s,
+                    t0.elapsed().as_secs_f64()
+                ));
+                candidates.push((c, Ok(s)));
+                if best.as_ref().is_none_or(|b| s >= b.1 + SCALE_MIN_GAIN) {
+                    best = Some((c, s, subs));
+                }
+            }
+            Err(e) => {
+                progress.note(&format!("deviation scale {c}: {e}"));
+                candidates.push((c, Err(e.to_string())));
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    match (best, first_error) {
+        (Some((c, _, subs)), _) => Ok((
+            subs,
+            ScaleChoice {
+                chosen: c,
+                candidates,
+                admissible: Some(crate::startup::admissible_share(spec, SHARE_POINTS)),
+            },
+        )),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(DesignError::at(
+            None,
+            None,
+            "E",
+            "no deviation scale to try",
+        )),
+    }
+}
+
+/// Design a spec, lower it (sampling the iteration bounds) and verify every
+/// set; a failed check is an error naming the subsystem, the mode and the
+/// check.
+pub fn design_and_verify(spec: &Spec, progress: &dyn Progress) -> Result<Verified, DesignError> {
+    let design = design(spec, progress)?;
+    progress.step("QP iteration bounds (sampling)", 1);
+    let lowered = lower::lower(&design)?;
+    progress.tick();
+    progress.done();
+    progress.step("verification (independent checks)", 1);
+    let checks = verify::verify(&design);
+    progress.tick();
+    progress.done();
+    if let Some(c) = checks.iter().find(|c| !c.passed()) {
+        return Err(DesignError::Infeasible {
+            subsystem: c.subsystem.map(|i| i + 1),
+            mode: c.mode.clone(),
+            set: "check".into(),
+            message: format!("verification failed: {} (margin {:.3e})", c.name, c.margin),
+        });
+    }
+    Ok(Verified {
+        design,
+        lowered,
+        checks,
+    })
+}
