@@ -16,8 +16,50 @@ pub enum DesignError {
         set: String,
         message: String,
     },
+    /// The lowered tables exceed the capacities of the host's sampling
+    /// controller (`lower::HOST_CAPACITY`), so no iteration bound can be
+    /// sampled.
+    Capacity {
+        /// 1-based subsystem index; None for a plant-wide capacity (the window).
+        subsystem: Option<usize>,
+        /// Which tables (e.g. "DeSwMPC"); None for the DSwMPC's.
+        tables: Option<&'static str>,
+        /// The capacity exceeded.
+        capacity: Capacity,
+        /// What the tables need.
+        need: usize,
+        /// The host's limit.
+        limit: usize,
+    },
     /// Writing the outputs failed.
     Io(String),
+}
+
+/// One of the kernel's node capacities (`dswmpc_kernel::tables::Capacity`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Capacity {
+    /// States of a subsystem.
+    Nx,
+    /// Inputs of a subsystem.
+    Nu,
+    /// Potential neighbours of a subsystem.
+    Neighbours,
+    /// QP variables nx + N nu of a subsystem.
+    Nz,
+    /// Reference window N + 1.
+    Window,
+}
+
+impl std::fmt::Display for Capacity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Capacity::Nx => "nx (states)",
+            Capacity::Nu => "nu (inputs)",
+            Capacity::Neighbours => "neighbours (potential neighbours)",
+            Capacity::Nz => "nz (QP variables nx + N nu)",
+            Capacity::Window => "window (horizon N + 1)",
+        })
+    }
 }
 
 impl DesignError {
@@ -38,7 +80,7 @@ impl DesignError {
     pub fn exit_code(&self) -> u8 {
         match self {
             DesignError::Spec(_) => 2,
-            DesignError::Infeasible { .. } => 3,
+            DesignError::Infeasible { .. } | DesignError::Capacity { .. } => 3,
             DesignError::Io(_) => 4,
         }
     }
@@ -62,6 +104,25 @@ impl std::fmt::Display for DesignError {
                     write!(f, " mode {m},")?;
                 }
                 write!(f, " set {set}: {message}")
+            }
+            DesignError::Capacity {
+                subsystem,
+                tables,
+                capacity,
+                need,
+                limit,
+            } => {
+                write!(f, "tables exceed the host capacity:")?;
+                if let Some(i) = subsystem {
+                    write!(f, " subsystem {i},")?;
+                }
+                if let Some(t) = tables {
+                    write!(f, " {t} tables,")?;
+                }
+                write!(
+                    f,
+                    " {capacity} = {need} exceeds the limit {limit} of the controller that samples the QP iteration bound (lower::HOST_CAPACITY)"
+                )
             }
             DesignError::Io(m) => write!(f, "cannot write the outputs: {m}"),
         }

@@ -18,18 +18,16 @@
 //! in sampling with other seeds and in the closed loops, exceeds it.
 
 use super::sample::{Draw, Sampler};
-use super::PlantData;
+use super::{HostController, PlantData, HOST_CAPACITY};
 use crate::design::Design;
-use crate::error::DesignError;
-use dswmpc_kernel::controller::Controller;
+use crate::error::{Capacity, DesignError};
+use dswmpc_kernel::controller::SetupError;
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 
 /// Samples per subsystem.
 pub const SAMPLES: usize = 1500;
-/// Bound used when sampling is impossible (capacities exceeded).
-pub const FALLBACK_BOUND: u16 = 200;
 /// Cap during sampling (also the tables' `max_iterations` before the bound
 /// is sampled).
 pub(crate) const SAMPLING_CAP: u16 = 1000;
@@ -45,19 +43,16 @@ pub struct IterationBound {
     pub bound: u16,
 }
 
-/// Capacities of the sampling controller (host only; large).
-pub type HostController<'t, T> = Controller<'t, T, 6, 3, 12, 48, 24>;
-
 /// Load a draw into a fresh controller and step twice: a cold start at t = 0
 /// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
-/// each QP's status and iteration count, or None if the plant exceeds the host
-/// capacities.
+/// each QP's status and iteration count, or why the kernel refused the tables
+/// (they exceed [`HOST_CAPACITY`] or are inconsistent).
 pub fn solve_draw<'t, T: Real>(
     sampler: &mut Sampler,
     plant: &'t PlantTable<'t, T>,
     draw: &Draw,
     cap: Option<u16>,
-) -> Option<Vec<(QpStatus, u16)>> {
+) -> Result<Vec<(QpStatus, u16)>, SetupError> {
     let mut c: HostController<'t, T> = draw.controller(plant, cap)?;
     let out = c.step(0, draw.topology, &draw.state::<T>());
     let mut solves = vec![(out.qp.status, out.qp.iterations)];
@@ -68,62 +63,92 @@ pub fn solve_draw<'t, T: Real>(
             solves.push((out1.qp.status, out1.qp.iterations));
         }
     }
-    Some(solves)
+    Ok(solves)
+}
+
+/// A hard error, before any sampling, if some subsystem of `data` exceeds
+/// [`HOST_CAPACITY`] (the sampling controller could not be built, and no
+/// bound can be sampled): it names the subsystem, the capacity and its limit.
+pub fn check_host_capacity(
+    data: &PlantData,
+    tables: Option<&'static str>,
+) -> Result<(), DesignError> {
+    let cap = HOST_CAPACITY;
+    let exceeded = |subsystem, capacity, need, limit| DesignError::Capacity {
+        subsystem,
+        tables,
+        capacity,
+        need,
+        limit,
+    };
+    if data.horizon + 1 > cap.nk {
+        return Err(exceeded(None, Capacity::Window, data.horizon + 1, cap.nk));
+    }
+    for (i, s) in data.subsystems.iter().enumerate() {
+        for (what, need, limit) in [
+            (Capacity::Nx, s.nx, cap.nx),
+            (Capacity::Nu, s.nu, cap.nu),
+            (Capacity::Neighbours, s.potential_neighbors.len(), cap.nb),
+            (Capacity::Nz, s.nz, cap.nz),
+        ] {
+            if need > limit {
+                return Err(exceeded(Some(i + 1), what, need, limit));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The iteration bound of every subsystem of `data`, tables lowered from the
 /// design `d` (the DSwMPC's of [`super::lower`], or the DeSwMPC's of
 /// [`super::plant_data_decentralized`]), by the method of this module;
-/// `label` names the tables in errors (e.g. `DeSwMPC`).
+/// `label` names the tables in errors (e.g. `DeSwMPC`). Tables that exceed
+/// [`HOST_CAPACITY`] are an error ([`check_host_capacity`]), as is a sampled
+/// QP that hits the sampling cap.
 pub fn sample_bounds(
     d: &Design,
     data: &PlantData,
     seed: u64,
-    label: Option<&str>,
+    label: Option<&'static str>,
 ) -> Result<Vec<IterationBound>, DesignError> {
+    check_host_capacity(data, label)?;
     let arena = bumpalo::Bump::new();
     let p64: &PlantTable<f64> = data.tables_in(&arena);
     let p32: &PlantTable<f32> = data.tables_in(&arena);
     let mut sampler = Sampler::new(d, seed);
     let mut out = Vec::new();
     for i in 0..p64.subsystems.len() {
+        let refused = |e: SetupError| {
+            DesignError::at(
+                Some(i),
+                label,
+                "tables",
+                format!("the sampling controller refuses the tables: {e}"),
+            )
+        };
         let mut max_seen = 0u16;
-        let mut ok = true;
         for inst in 0..SAMPLES {
             let draw = sampler.draw(p64, i, inst);
-            for r in [
-                solve_draw(&mut sampler, p64, &draw, Some(SAMPLING_CAP)),
-                solve_draw(&mut sampler, p32, &draw, Some(SAMPLING_CAP)),
-            ] {
-                let Some(solves) = r else {
-                    ok = false;
-                    continue;
-                };
-                for (status, it) in solves {
-                    if status == QpStatus::IterationCap {
-                        return Err(DesignError::at(
-                            Some(i),
-                            label,
-                            "QP",
-                            format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
-                        ));
-                    }
-                    max_seen = max_seen.max(it);
+            let solves64 =
+                solve_draw(&mut sampler, p64, &draw, Some(SAMPLING_CAP)).map_err(refused)?;
+            let solves32 =
+                solve_draw(&mut sampler, p32, &draw, Some(SAMPLING_CAP)).map_err(refused)?;
+            for (status, it) in solves64.into_iter().chain(solves32) {
+                if status == QpStatus::IterationCap {
+                    return Err(DesignError::at(
+                        Some(i),
+                        label,
+                        "QP",
+                        format!("a sampled QP needed more than {SAMPLING_CAP} iterations"),
+                    ));
                 }
-            }
-            if !ok {
-                break;
+                max_seen = max_seen.max(it);
             }
         }
-        let bound = if ok {
-            max_seen.saturating_mul(2).saturating_add(5)
-        } else {
-            FALLBACK_BOUND
-        };
         out.push(IterationBound {
-            samples: if ok { SAMPLES } else { 0 },
+            samples: SAMPLES,
             max_seen,
-            bound,
+            bound: max_seen.saturating_mul(2).saturating_add(5),
         });
     }
     Ok(out)

@@ -27,8 +27,8 @@ fn no_rows(cols: usize) -> SetData {
 /// `max_iterations` is sampled with the kernel as for the DSwMPC
 /// ([`super::bound`]: the same draws of states and dwell times, on these
 /// tables, f64 and f32, cold and warm, bound = twice the largest count seen
-/// plus 5), or [`bound::FALLBACK_BOUND`] if the host capacities of the
-/// sampling controller are exceeded.
+/// plus 5); tables that exceed the sampling controller's capacities
+/// ([`super::HOST_CAPACITY`]) are an error.
 ///
 /// Returns the design's error if the DeSwMPC is infeasible (Example 3).
 pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {

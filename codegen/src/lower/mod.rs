@@ -19,6 +19,44 @@ pub mod sample;
 pub use bound::IterationBound;
 pub use decentralized::plant_data_decentralized;
 
+use dswmpc_kernel::controller::Controller;
+use dswmpc_kernel::node::Node;
+use dswmpc_kernel::tables::Capacity;
+
+/// The capacities of the host's controllers and nodes: the controller that
+/// samples the iteration bound ([`bound`]) and the simulator's nodes. Large,
+/// so that any plant a host tool designs fits; a plant that does not fit is a
+/// [`DesignError::Capacity`].
+pub const HOST_CAPACITY: Capacity = Capacity {
+    nx: 6,
+    nu: 3,
+    nb: 12,
+    nz: 48,
+    nk: 24,
+};
+
+/// A kernel controller at [`HOST_CAPACITY`].
+pub type HostController<'t, T> = Controller<
+    't,
+    T,
+    { HOST_CAPACITY.nx },
+    { HOST_CAPACITY.nu },
+    { HOST_CAPACITY.nb },
+    { HOST_CAPACITY.nz },
+    { HOST_CAPACITY.nk },
+>;
+
+/// A kernel node at [`HOST_CAPACITY`].
+pub type HostNode<'t, T> = Node<
+    't,
+    T,
+    { HOST_CAPACITY.nx },
+    { HOST_CAPACITY.nu },
+    { HOST_CAPACITY.nb },
+    { HOST_CAPACITY.nz },
+    { HOST_CAPACITY.nk },
+>;
+
 use crate::design::qp::condensed;
 use crate::design::{Design, SubsystemDesign};
 use crate::error::DesignError;

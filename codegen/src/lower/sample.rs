@@ -3,7 +3,7 @@
 //! ([`super::bound`]); the QP parity test and the benchmark draw from it too.
 
 use crate::design::Design;
-use dswmpc_kernel::controller::{Controller, Settings};
+use dswmpc_kernel::controller::{Controller, Settings, SetupError};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 
@@ -189,7 +189,7 @@ fn mul<T: Real>(m: &[T], rows: usize, cols: usize, v: &[f64]) -> Vec<f64> {
 impl Draw {
     /// A fresh controller of the drawn subsystem with the drawn dwell time and
     /// reference windows loaded, ready for `step(0, self.topology, &self.state())`;
-    /// None if the plant exceeds the capacities.
+    /// the kernel's error if the plant exceeds the capacities.
     pub fn controller<
         't,
         T: Real,
@@ -202,17 +202,17 @@ impl Draw {
         &self,
         plant: &'t PlantTable<'t, T>,
         cap: Option<u16>,
-    ) -> Option<Controller<'t, T, NX, NU, NB, NZ, NK>> {
+    ) -> Result<Controller<'t, T, NX, NU, NB, NZ, NK>, SetupError> {
         let settings = Settings {
             initial_dwell: Some(self.dwell),
             max_iterations: cap,
             ..Settings::default()
         };
-        let mut c = Controller::new(plant, self.subsystem, settings).ok()?;
+        let mut c = Controller::new(plant, self.subsystem, settings)?;
         for (owner, k, x, u) in &self.references {
             load_reference(&mut c, *owner, *k, x, u);
         }
-        Some(c)
+        Ok(c)
     }
 
     /// Prepare a second, warm-started step after `c.step(0, ..)` applied `u`:
