@@ -127,7 +127,7 @@ pub fn design_and_verify(spec: &Spec, progress: &dyn Progress) -> Result<Verifie
         return Err(DesignError::Infeasible {
             subsystem: c.subsystem.map(|i| i + 1),
             mode: c.mode.clone(),
-            set: "check".into(),
+            set: "check",
             message: format!("verification failed: {} (margin {:.3e})", c.name, c.margin),
         });
     }

@@ -130,7 +130,7 @@ fn assert_modes(
 
 fn infeasible_parts(e: &DesignError) -> (Option<usize>, String) {
     match e {
-        DesignError::Infeasible { subsystem, set, .. } => (*subsystem, set.clone()),
+        DesignError::Infeasible { subsystem, set, .. } => (*subsystem, set.to_string()),
         other => panic!("expected DesignError::Infeasible, got {other:?}"),
     }
 }

@@ -390,10 +390,7 @@ fn deswmpc_is_infeasible_on_example3_with_the_design_error() {
             ..
         } => {
             assert!(subsystem.is_some() && mode.is_some(), "{err:?}");
-            assert!(
-                ["Z", "Xhat", "Uhat", "Xf", "T"].contains(&set.as_str()),
-                "{err:?}"
-            );
+            assert!(["Z", "Xhat", "Uhat", "Xf", "T"].contains(set), "{err:?}");
         }
         other => panic!("not an infeasible design: {other:?}"),
     }

@@ -137,7 +137,12 @@ pub fn rpi_outer(
 }
 
 /// A tightened set must keep the origin in its interior.
-pub fn check_interior(p: &Polytope, i: usize, mode: &str, set: &str) -> Result<(), DesignError> {
+pub fn check_interior(
+    p: &Polytope,
+    i: usize,
+    mode: &str,
+    set: &'static str,
+) -> Result<(), DesignError> {
     let pn = p.normalized();
     if let Some(r) = (0..pn.len()).find(|&r| pn.h[r] <= 1e-9) {
         return Err(DesignError::at(

@@ -50,7 +50,10 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
             cols,
             &panels,
         )
-        .map_err(DesignError::Io)?;
+        .map_err(|message| DesignError::Plot {
+            path: path.clone(),
+            message,
+        })?;
         out.push(path);
     }
     Ok(out)
@@ -59,7 +62,7 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
 /// Refuse an output directory that exists, is not empty and holds no design
 /// (checked before designing, and again before writing).
 pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
-    let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
+    let io = |e: std::io::Error, p: &Path| DesignError::io(p, e);
     if out.exists() {
         let marker = out.join("design.json");
         let empty = std::fs::read_dir(out)
@@ -67,10 +70,9 @@ pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
             .next()
             .is_none();
         if !marker.exists() && !empty {
-            return Err(DesignError::Io(format!(
-                "{} exists and is not a design output directory (no design.json); refusing to replace it",
-                out.display()
-            )));
+            return Err(DesignError::NotADesignDirectory {
+                path: out.to_path_buf(),
+            });
         }
     }
     Ok(())
@@ -79,7 +81,7 @@ pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
 /// Write every output of a verified design into `out` (atomically).
 pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), DesignError> {
     let (d, lowered, checks) = (&v.design, &v.lowered, &v.checks);
-    let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
+    let io = |e: std::io::Error, p: &Path| DesignError::io(p, e);
     check_output_dir(out)?;
     let parent = out
         .parent()
@@ -95,13 +97,17 @@ pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), D
     std::fs::create_dir_all(&tmp).map_err(|e| io(e, &tmp))?;
     let result = (|| {
         let json = json::design_json(d, lowered, checks)?;
-        let text =
-            serde_json::to_string_pretty(&json).map_err(|e| DesignError::Io(e.to_string()))? + "\n";
-        std::fs::write(tmp.join("design.json"), text).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("tables.rs"), tables::tables_rs(d, lowered)?)
-            .map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("report.md"), report::report_md(d, lowered, checks))
-            .map_err(|e| io(e, &tmp))?;
+        let text = serde_json::to_string_pretty(&json).map_err(|e| DesignError::Json {
+            path: tmp.join("design.json"),
+            source: std::sync::Arc::new(e),
+        })? + "\n";
+        let write = |file: &str, text: String| {
+            let path = tmp.join(file);
+            std::fs::write(&path, text).map_err(|e| io(e, &path))
+        };
+        write("design.json", text)?;
+        write("tables.rs", tables::tables_rs(d, lowered)?)?;
+        write("report.md", report::report_md(d, lowered, checks))?;
         if with_plots {
             plots(d, &tmp)?;
         }

@@ -12,24 +12,25 @@ use crate::poly::Polytope;
 use nalgebra::{DMatrix, DVector};
 
 /// An error in a spec file: names the file and the field (a TOML path).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {}{message}", in_field(.field))]
 pub struct SpecError {
+    /// The spec file.
     pub file: String,
+    /// The field at fault (a TOML path), empty if the whole file is.
     pub field: String,
+    /// What is wrong with it.
     pub message: String,
 }
 
-impl std::fmt::Display for SpecError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.field.is_empty() {
-            write!(f, "{}: {}", self.file, self.message)
-        } else {
-            write!(f, "{}: field `{}`: {}", self.file, self.field, self.message)
-        }
+/// "field `f`: " or nothing for an empty field.
+fn in_field(field: &str) -> String {
+    if field.is_empty() {
+        String::new()
+    } else {
+        format!("field `{field}`: ")
     }
 }
-
-impl std::error::Error for SpecError {}
 
 /// How a deviation set E_i or E_i^u is chosen.
 #[derive(Debug, Clone)]
