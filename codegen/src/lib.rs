@@ -20,6 +20,7 @@ pub mod lower;
 pub mod lp;
 pub mod pipeline;
 pub mod poly;
+pub mod qp;
 pub mod qpdump;
 pub mod spec;
 pub mod startup;

@@ -61,15 +61,6 @@ pub fn is_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> bool {
     dlqr(a, b, &q, &r).is_some()
 }
 
-/// Integer power of a square matrix.
-pub fn mat_pow(m: &DMatrix<f64>, k: usize) -> DMatrix<f64> {
-    let mut out = DMatrix::identity(m.nrows(), m.ncols());
-    for _ in 0..k {
-        out = &out * m;
-    }
-    out
-}
-
 /// Block-diagonal matrix of the given blocks.
 pub fn block_diag(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
     let r: usize = blocks.iter().map(|b| b.nrows()).sum();

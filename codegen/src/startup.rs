@@ -28,7 +28,8 @@
 //!
 //! [`SYNC_FLAG_START_PLAN`]: dswmpc_kernel::frames::SYNC_FLAG_START_PLAN
 
-use crate::lp::{LpStatus, SparseQp};
+use crate::lp::LpStatus;
+use crate::qp::SparseQp;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::{PlantTable, SetTable};
 use nalgebra::DVector;

@@ -10,7 +10,7 @@
 
 use dswmpc_codegen::design::NoProgress;
 use dswmpc_codegen::lower::sample::Sampler;
-use dswmpc_codegen::lp::reference_qp;
+use dswmpc_codegen::qp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_codegen::Verified;
 use dswmpc_kernel::controller::Controller;

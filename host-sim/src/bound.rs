@@ -16,7 +16,8 @@
 
 use crate::signal::Signal;
 use dswmpc_codegen::design::gains::{collective, offsets};
-use dswmpc_codegen::lp::{LpStatus, SparseQp};
+use dswmpc_codegen::lp::LpStatus;
+use dswmpc_codegen::qp::SparseQp;
 use dswmpc_codegen::spec::Spec;
 use nalgebra::DVector;
 
