@@ -97,14 +97,7 @@ pub fn verify(d: &Design) -> Vec<Check> {
     let k: Vec<DMatrix<f64>> = d.subsystems.iter().map(|s| s.k.clone()).collect();
     let kbig = block_diag(&k);
     let pbig = block_diag(&d.subsystems.iter().map(|s| s.p.clone()).collect::<Vec<_>>());
-    let qbar = block_diag(
-        &spec
-            .subsystems
-            .iter()
-            .zip(&k)
-            .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
-            .collect::<Vec<_>>(),
-    );
+    let qbar = crate::design::gains::closed_loop_weight(spec, &k);
     for (i, s) in spec.subsystems.iter().enumerate() {
         let rho = spectral_radius(&(&s.a + &s.b * &k[i]));
         push(

@@ -56,6 +56,23 @@ pub fn offsets(spec: &Spec) -> (Vec<usize>, Vec<usize>) {
     (xo, uo)
 }
 
+/// Q + K'RK of the whole plant (block-diagonal over the subsystems, Q_i +
+/// K_i' R_i K_i each): the stage cost under the terminal law u = K x, the
+/// right-hand side of the Lyapunov inequality F'PF - P <= -(Q + K'RK) that
+/// the terminal weights P satisfy in every topology (Assumption 1).
+pub fn closed_loop_weight(spec: &Spec, k: &[DMatrix<f64>]) -> DMatrix<f64> {
+    block_diag(
+        &spec
+            .subsystems
+            .iter()
+            .zip(k)
+            .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// The local gains K_i (discrete LQR of each subsystem), the terminal weights
+/// P_i (one block-diagonal P for every topology) and the collective spectral radii.
 pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, DesignError> {
     let mut k = Vec::new();
     for (i, s) in spec.subsystems.iter().enumerate() {
@@ -87,14 +104,7 @@ pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, Desig
         progress.tick();
     }
     progress.done();
-    let qbar = block_diag(
-        &spec
-            .subsystems
-            .iter()
-            .zip(&k)
-            .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
-            .collect::<Vec<_>>(),
-    );
+    let qbar = closed_loop_weight(spec, &k);
     progress.step("terminal weights P (SDP)", 1);
     let p = lyapunov_cutting_planes(spec, &fs, &qbar)?;
     progress.tick();

@@ -6,24 +6,25 @@
 use crate::error::DesignError;
 use nalgebra::DMatrix;
 
+/// The condensed QP of one subsystem (the tables' `prediction`, `hessian`,
+/// `hessian_chol`).
 pub struct CondensedQp {
+    /// Decision variables nx + N nu.
     pub nz: usize,
     /// Phi_0 .. Phi_N (each nx x nz).
     pub prediction: Vec<DMatrix<f64>>,
+    /// H, with 0.5 z' H z the cost.
     pub hessian: DMatrix<f64>,
     /// Lower factor L, H = L L'.
     pub chol: DMatrix<f64>,
 }
 
-pub fn condensed(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    p: &DMatrix<f64>,
-    horizon: usize,
-    subsystem: usize,
-) -> Result<CondensedQp, DesignError> {
+/// The condensed prediction of x(k+1) = A x(k) + B u(k) over the horizon N:
+/// Phi_0 .. Phi_N (each n x (n + N m)) with x(k) = Phi_k z for
+/// z = (x(0), u(0), ..., u(N-1)). The one condenser of the code: the nodes'
+/// QP (Eq. 35, the neighbours' reference terms added by the kernel) and the
+/// CSwMPC baseline (Eq. 27 on the collective model, x(0) measured) both use it.
+pub fn predictions(a: &DMatrix<f64>, b: &DMatrix<f64>, horizon: usize) -> Vec<DMatrix<f64>> {
     let (n, m) = (a.nrows(), b.ncols());
     let nz = n + horizon * m;
     let mut phi = Vec::with_capacity(horizon + 1);
@@ -38,6 +39,22 @@ pub fn condensed(
         cur = next;
         phi.push(cur.clone());
     }
+    phi
+}
+
+/// S with z' S z = sum_{k<N} (|x(k)|_Q^2 + |u(k)|_R^2) + |x(N)|_P^2 on the
+/// [`predictions`] `phi` (z = (x(0), u(0..N-1)), R of size m): not
+/// symmetrized, so that each caller forms its Hessian S + S' (and the CSwMPC
+/// its linear term 2 S_ux) from the same sums.
+pub fn cost_matrix(
+    phi: &[DMatrix<f64>],
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let horizon = phi.len().saturating_sub(1);
+    let m = r.nrows();
+    let (n, nz) = phi.first().map_or((0, 0), |f| (f.nrows(), f.ncols()));
     let mut h = DMatrix::zeros(nz, nz);
     for (k, ph) in phi.iter().enumerate() {
         let w = if k < horizon { q } else { p };
@@ -47,6 +64,22 @@ pub fn condensed(
         let mut blk = h.view_mut((n + k * m, n + k * m), (m, m));
         blk += r;
     }
+    h
+}
+
+/// The condensed QP of one subsystem with horizon `horizon` (Eq. 35's cost).
+pub fn condensed(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+    horizon: usize,
+    subsystem: usize,
+) -> Result<CondensedQp, DesignError> {
+    let nz = a.nrows() + horizon * b.ncols();
+    let phi = predictions(a, b, horizon);
+    let h = cost_matrix(&phi, q, r, p);
     let h = (&h + h.transpose()) * 1.0; // 2 x (symmetrized half-sum): 0.5 z'Hz = cost
     let Some(ch) = h.clone().cholesky() else {
         return Err(DesignError::at(

@@ -27,6 +27,7 @@
 //! status says which.
 
 use dswmpc_codegen::design::gains::offsets;
+use dswmpc_codegen::design::qp::{cost_matrix, predictions};
 use dswmpc_codegen::design::Design;
 use dswmpc_codegen::poly::Polytope;
 use dswmpc_kernel::controller::StepStatus;
@@ -210,30 +211,23 @@ impl Centralized {
                 .topologies
                 .get(m)
                 .map_or_else(|| format!("#{}", m + 1), |t| t.name.clone());
-            let mut ax = vec![DMatrix::identity(nx_all, nx_all)];
-            let mut bu = vec![DMatrix::zeros(nx_all, nz)];
-            for k in 0..n {
-                let next_a = a * &ax[k];
-                let mut next_b = a * &bu[k];
-                let mut blk = next_b.view_mut((0, k * nu_all), (nx_all, nu_all));
-                blk += b;
-                ax.push(next_a);
-                bu.push(next_b);
-            }
-            let mut h = DMatrix::zeros(nz, nz);
-            let mut lin = DMatrix::zeros(nz, nx_all);
-            for k in 1..=n {
-                let w = if k < n { &c.q } else { &c.p };
-                let gw = bu[k].transpose() * w;
-                h += &gw * &bu[k];
-                lin += &gw * &ax[k];
-            }
-            for k in 0..n {
-                let mut blk = h.view_mut((k * nu_all, k * nu_all), (nu_all, nu_all));
-                blk += &c.r;
-            }
+            // x(k) = ax[k] x(0) + bu[k] z: the codegen's condenser on the
+            // collective model, its columns split into x(0) and the inputs
+            let phi = predictions(a, b, n);
+            let ax: Vec<DMatrix<f64>> = phi
+                .iter()
+                .map(|f| f.columns(0, nx_all).into_owned())
+                .collect();
+            let bu: Vec<DMatrix<f64>> = phi
+                .iter()
+                .map(|f| f.columns(nx_all, nz).into_owned())
+                .collect();
+            // the cost z' S z over (x(0), u): x(0) is measured, so the QP keeps
+            // the input block as its Hessian and the cross block as f = lin x(0)
+            let s = cost_matrix(&phi, &c.q, &c.r, &c.p);
+            let h = s.view((nx_all, nx_all), (nz, nz)).into_owned();
             let h = &h + h.transpose(); // 2 x the symmetric part: 0.5 z'Hz = cost
-            let lin = lin * 2.0;
+            let lin = s.view((nx_all, 0), (nz, nx_all)).into_owned() * 2.0;
             let chol = h
                 .clone()
                 .cholesky()
