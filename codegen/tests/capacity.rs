@@ -47,8 +47,7 @@ fn more_potential_neighbours_than_the_host_capacity_is_an_error() {
     let leaves = HOST_CAPACITY.nb + 1;
     let spec = parse_spec(&star_spec(leaves), "star.toml").expect("the star spec parses");
     let err = design_and_verify(&spec, &NoProgress)
-        .err()
-        .expect("a plant over the host capacity must not get a bound");
+        .expect_err("a plant over the host capacity must not get a bound");
     match &err {
         DesignError::Capacity {
             subsystem,

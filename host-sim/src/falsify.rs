@@ -206,7 +206,7 @@ fn depth(qp: &serde_json::Value) -> f64 {
 
 /// Step `lp` in `topology` on a fresh bus; the smallest depth of the QPs the
 /// nodes solved (subsystem 0-based) and how many there were.
-fn judged_step<'t, T: Real>(
+fn judged_step<T: Real>(
     lp: &mut NodeLoop<'_, T>,
     topology: usize,
 ) -> Result<(f64, usize, usize), AppError> {

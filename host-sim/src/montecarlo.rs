@@ -246,7 +246,7 @@ fn one_run<'t, T: Real>(
 /// plan in `topology`): x(0) pushed out along its ray from the origin by
 /// bisection, to within 1% of the last scaling with a plan (uniform draws
 /// rarely come near it). None if `x0` itself has no plan.
-pub fn boundary_start<'t, T: Real>(
+pub fn boundary_start<T: Real>(
     tables: &PlantTable<T>,
     topology: usize,
     x0: &[DVector<f64>],
