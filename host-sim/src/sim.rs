@@ -16,21 +16,20 @@ use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, SetupError, StepStatus};
-use dswmpc_kernel::coordinator::{Coordinator, CoordinatorError};
-use dswmpc_kernel::node::Node;
+use dswmpc_kernel::coordinator::CoordinatorError;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
 use std::time::Instant;
 
-/// Capacities of the simulator's nodes: states, inputs, neighbours, QP
-/// variables, window (any plant within them runs; the firmware uses exact sizes).
-pub type SimNode<'t, T> = Node<'t, T, 6, 3, 12, 48, 24>;
+/// The simulator's nodes: the kernel node at the host capacities
+/// (`dswmpc_codegen::lower::HOST_CAPACITY`; any plant a host tool designs fits;
+/// the firmware uses the exact sizes of its tables).
+pub type SimNode<'t, T> = dswmpc_codegen::lower::HostNode<'t, T>;
 
-/// The plant side of the simulator's bus: the kernel's coordinator at the
-/// simulator's state and input capacities, for up to 128 subsystems (every
-/// node id of the frame format).
-pub type SimCoordinator<'t, T> = Coordinator<'t, T, 6, 3, 128>;
+/// The plant side of the simulator's bus: the kernel's coordinator at the host
+/// capacities, for every node id of the frame format.
+pub type SimCoordinator<'t, T> = dswmpc_codegen::lower::HostCoordinator<'t, T>;
 
 /// Rounds of delivery per tick before the deadline, beyond the N rounds of a
 /// re-plan at a switch (start plan, steps, actuations, and slack).

@@ -6,9 +6,10 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use dswmpc_codegen::design::{design, Design, NoProgress};
-use dswmpc_codegen::emit::plant::plant_data_decentralized;
-use dswmpc_codegen::lp::reference_qp;
+use dswmpc_codegen::design::{Design, NoProgress};
+use dswmpc_codegen::lower::plant_data_decentralized;
+use dswmpc_codegen::pipeline::design;
+use dswmpc_codegen::qp::reference_qp;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::DesignError;
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
@@ -389,10 +390,7 @@ fn deswmpc_is_infeasible_on_example3_with_the_design_error() {
             ..
         } => {
             assert!(subsystem.is_some() && mode.is_some(), "{err:?}");
-            assert!(
-                ["Z", "Xhat", "Uhat", "Xf", "T"].contains(&set.as_str()),
-                "{err:?}"
-            );
+            assert!(["Z", "Xhat", "Uhat", "Xf", "T"].contains(set), "{err:?}");
         }
         other => panic!("not an infeasible design: {other:?}"),
     }

@@ -12,6 +12,8 @@ const NX: usize = CAPACITY.nx;
 const NU: usize = CAPACITY.nu;
 
 type Bus = Vec<(u16, Vec<u8>)>;
+/// Sees every node frame before delivery; false drops it.
+type Tamper<'a> = &'a mut dyn FnMut(&mut (u16, Vec<u8>)) -> bool;
 
 /// One tick of the loop on a broadcast bus: the coordinator's frames, the
 /// start plan at t = 0, rounds of node polls until quiet, then the deadline.
@@ -21,7 +23,7 @@ fn tick(
     nodes: &mut [Node<'static, f32>],
     t: u32,
     x: &[[f32; NX]; SUBSYSTEMS],
-    tamper: &mut dyn FnMut(&mut (u16, Vec<u8>)) -> bool,
+    tamper: Tamper<'_>,
 ) -> [Option<[f32; NU]>; SUBSYSTEMS] {
     let top = PLANT_F32.scheduled_topology(t);
     let mut bus: Bus = Vec::new();
@@ -35,7 +37,7 @@ fn tick(
     }
     let rounds = PLANT_F32.horizon + 4;
     for round in 0..rounds {
-        for (id, data) in bus.drain(..).collect::<Vec<_>>() {
+        for (id, data) in std::mem::take(&mut bus) {
             for n in nodes.iter_mut() {
                 n.receive(u32::from(id), &data);
             }

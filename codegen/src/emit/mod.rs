@@ -3,14 +3,13 @@
 //! leaves nothing half-written.
 
 pub mod json;
-pub mod plant;
 pub mod plot;
 pub mod report;
 pub mod tables;
 
 use crate::design::Design;
 use crate::error::DesignError;
-use crate::verify::Check;
+use crate::pipeline::Verified;
 use std::path::{Path, PathBuf};
 
 /// Plots of the 2-D sets: one PNG per subsystem, one panel per local mode.
@@ -51,7 +50,10 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
             cols,
             &panels,
         )
-        .map_err(DesignError::Io)?;
+        .map_err(|message| DesignError::Plot {
+            path: path.clone(),
+            message,
+        })?;
         out.push(path);
     }
     Ok(out)
@@ -60,7 +62,7 @@ pub fn plots(d: &Design, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
 /// Refuse an output directory that exists, is not empty and holds no design
 /// (checked before designing, and again before writing).
 pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
-    let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
+    let io = |e: std::io::Error, p: &Path| DesignError::io(p, e);
     if out.exists() {
         let marker = out.join("design.json");
         let empty = std::fs::read_dir(out)
@@ -68,23 +70,18 @@ pub fn check_output_dir(out: &Path) -> Result<(), DesignError> {
             .next()
             .is_none();
         if !marker.exists() && !empty {
-            return Err(DesignError::Io(format!(
-                "{} exists and is not a design output directory (no design.json); refusing to replace it",
-                out.display()
-            )));
+            return Err(DesignError::NotADesignDirectory {
+                path: out.to_path_buf(),
+            });
         }
     }
     Ok(())
 }
 
 /// Write every output of a verified design into `out` (atomically).
-pub fn write_outputs(
-    d: &Design,
-    checks: &[Check],
-    out: &Path,
-    with_plots: bool,
-) -> Result<(), DesignError> {
-    let io = |e: std::io::Error, p: &Path| DesignError::Io(format!("{}: {e}", p.display()));
+pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), DesignError> {
+    let (d, lowered, checks) = (&v.design, &v.lowered, &v.checks);
+    let io = |e: std::io::Error, p: &Path| DesignError::io(p, e);
     check_output_dir(out)?;
     let parent = out
         .parent()
@@ -99,13 +96,18 @@ pub fn write_outputs(
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| io(e, &tmp))?;
     let result = (|| {
-        let json = json::design_json(d, checks)?;
-        let text =
-            serde_json::to_string_pretty(&json).map_err(|e| DesignError::Io(e.to_string()))? + "\n";
-        std::fs::write(tmp.join("design.json"), text).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("tables.rs"), tables::tables_rs(d)?).map_err(|e| io(e, &tmp))?;
-        std::fs::write(tmp.join("report.md"), report::report_md(d, checks))
-            .map_err(|e| io(e, &tmp))?;
+        let json = json::design_json(d, lowered, checks)?;
+        let text = serde_json::to_string_pretty(&json).map_err(|e| DesignError::Json {
+            path: tmp.join("design.json"),
+            source: std::sync::Arc::new(e),
+        })? + "\n";
+        let write = |file: &str, text: String| {
+            let path = tmp.join(file);
+            std::fs::write(&path, text).map_err(|e| io(e, &path))
+        };
+        write("design.json", text)?;
+        write("tables.rs", tables::tables_rs(d, lowered)?)?;
+        write("report.md", report::report_md(d, lowered, checks))?;
         if with_plots {
             plots(d, &tmp)?;
         }

@@ -2,9 +2,9 @@
 //! `dswmpc_kernel::tables`, once in f64 and once in f32. Deterministic: the same
 //! design gives the same bytes (numbers printed in their shortest exact form).
 
-use super::plant::{plant_data, PlantData, SetData};
 use crate::design::Design;
 use crate::error::DesignError;
+use crate::lower::{Lowered, PlantData, SetData};
 use std::fmt::Write;
 
 #[derive(Clone, Copy)]
@@ -221,7 +221,7 @@ pub static {name}: Option<StartTable<'static, {t}>> = None;
 /// subsystem), the node type a target builds from them, and a compile-time
 /// check that the tables fit.
 fn capacity(p: &PlantData) -> String {
-    let c = super::plant::capacity(p);
+    let c = crate::lower::capacity(p);
     format!(
         "/// The least node capacities that hold every subsystem of this plant.
 pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk} }};
@@ -245,9 +245,10 @@ const _: () = assert!(PLANT_F32.subsystems.len() == SUBSYSTEMS);
     )
 }
 
-/// The whole generated file.
-pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
-    let p = plant_data(d)?;
+/// The whole generated file: the lowered tables of `d`, the start-up plan
+/// from the spec's x0 and the capacities.
+pub fn tables_rs(d: &Design, lowered: &Lowered) -> Result<String, DesignError> {
+    let p = &lowered.plant;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -264,11 +265,11 @@ pub fn tables_rs(d: &Design) -> Result<String, DesignError> {
     );
     let _ = writeln!(s, "pub mod generated {{");
     let _ = writeln!(s, "use dswmpc_kernel::tables::*;");
-    s.push_str(&plant(&p, Float::F64));
-    s.push_str(&plant(&p, Float::F32));
-    s.push_str(&start(d, &p, Float::F64));
-    s.push_str(&start(d, &p, Float::F32));
-    s.push_str(&capacity(&p));
+    s.push_str(&plant(p, Float::F64));
+    s.push_str(&plant(p, Float::F32));
+    s.push_str(&start(d, p, Float::F64));
+    s.push_str(&start(d, p, Float::F32));
+    s.push_str(&capacity(p));
     let _ = writeln!(s, "}}");
     Ok(s)
 }

@@ -1,0 +1,328 @@
+//! Lowering: a design turned into the kernel's view of it (the content of
+//! `dswmpc_kernel::tables`) as owned data. A stage of its own between
+//! [`crate::design`] and [`crate::emit`]: written out as `tables.rs` by
+//! [`crate::emit::tables`], or laid out in an arena at run time by
+//! [`PlantData::tables_in`] (host tools and tests that run the kernel on any
+//! spec without a build step).
+
+//!
+//! The pipeline ([`crate::pipeline`]) lowers a design with [`lower`]: the
+//! tables, then the kernel QP's iteration bound sampled on them
+//! ([`bound`]), written into them. [`plant_data_decentralized`] lowers the
+//! DeSwMPC baseline the same way.
+
+mod arena;
+pub mod bound;
+mod decentralized;
+pub mod sample;
+
+pub use bound::IterationBound;
+pub use decentralized::plant_data_decentralized;
+
+use dswmpc_kernel::controller::Controller;
+use dswmpc_kernel::node::Node;
+use dswmpc_kernel::tables::Capacity;
+
+/// The capacities of the host's controllers and nodes: the controller that
+/// samples the iteration bound ([`bound`]) and the simulator's nodes. Large,
+/// so that any plant a host tool designs fits; a plant that does not fit is a
+/// [`DesignError::Capacity`].
+pub const HOST_CAPACITY: Capacity = Capacity {
+    nx: 6,
+    nu: 3,
+    nb: 12,
+    nz: 48,
+    nk: 24,
+};
+
+/// A kernel controller at [`HOST_CAPACITY`].
+pub type HostController<'t, T> = Controller<
+    't,
+    T,
+    { HOST_CAPACITY.nx },
+    { HOST_CAPACITY.nu },
+    { HOST_CAPACITY.nb },
+    { HOST_CAPACITY.nz },
+    { HOST_CAPACITY.nk },
+>;
+
+/// A kernel node at [`HOST_CAPACITY`].
+pub type HostNode<'t, T> = Node<
+    't,
+    T,
+    { HOST_CAPACITY.nx },
+    { HOST_CAPACITY.nu },
+    { HOST_CAPACITY.nb },
+    { HOST_CAPACITY.nz },
+    { HOST_CAPACITY.nk },
+>;
+
+/// The most subsystems a host tool runs: every node id of the frame format
+/// (`dswmpc_kernel::frames::MAX_NODE` + 1).
+pub const HOST_SUBSYSTEMS: usize = dswmpc_kernel::frames::MAX_NODE as usize + 1;
+
+/// The plant side of the bus at [`HOST_CAPACITY`], for [`HOST_SUBSYSTEMS`].
+pub type HostCoordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<
+    't,
+    T,
+    { HOST_CAPACITY.nx },
+    { HOST_CAPACITY.nu },
+    HOST_SUBSYSTEMS,
+>;
+
+use crate::design::qp::condensed;
+use crate::design::{Design, SubsystemDesign};
+use crate::error::DesignError;
+use crate::poly::Polytope;
+use crate::spec::Spec;
+use nalgebra::DMatrix;
+
+/// A polytope {x : H x <= h} as the tables hold it (H row-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetData {
+    pub rows: usize,
+    pub cols: usize,
+    pub h_mat: Vec<f64>,
+    pub h: Vec<f64>,
+}
+
+/// A neighbour's coupling into a subsystem in one local mode (A_ij, B_ij).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeighborData {
+    pub index: usize,
+    pub nx: usize,
+    pub nu: usize,
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+}
+
+/// One local mode of a subsystem: its topologies, coupled neighbours and sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeData {
+    pub name: String,
+    pub topologies: Vec<u16>,
+    pub neighbors: Vec<NeighborData>,
+    pub z: SetData,
+    pub de: SetData,
+    pub du: SetData,
+    pub xhat: SetData,
+    pub uhat: SetData,
+    pub t: SetData,
+}
+
+/// One subsystem's tables: model, weights, gain, sets, modes and condensed QP.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubsystemData {
+    pub index: usize,
+    pub nx: usize,
+    pub nu: usize,
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub k: Vec<f64>,
+    pub q: Vec<f64>,
+    pub r: Vec<f64>,
+    pub p: Vec<f64>,
+    pub x_set: SetData,
+    pub u_set: SetData,
+    pub modes: Vec<ModeData>,
+    pub mode_of_topology: Vec<u8>,
+    pub transitions: Vec<(u8, u8)>,
+    pub potential_neighbors: Vec<u8>,
+    pub nz: usize,
+    pub prediction: Vec<f64>,
+    pub hessian: Vec<f64>,
+    pub hessian_chol: Vec<f64>,
+    pub max_iterations: u16,
+}
+
+/// The whole plant's tables as owned data (`dswmpc_kernel::tables::PlantTable`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantData {
+    pub name: String,
+    pub horizon: usize,
+    pub dwell_time: usize,
+    pub next_known: bool,
+    pub topologies: Vec<String>,
+    pub subsystems: Vec<SubsystemData>,
+    /// The spec's switching signal: (t, topology index), empty if it has none.
+    pub switching: Vec<(u32, u16)>,
+}
+
+/// Row-major entries of a matrix.
+pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
+        .collect()
+}
+
+pub(crate) fn set(p: &Polytope) -> SetData {
+    SetData {
+        rows: p.len(),
+        cols: p.dim(),
+        h_mat: row_major(&p.hm),
+        h: p.h.iter().copied().collect(),
+    }
+}
+
+pub(crate) fn small(v: usize, what: &str) -> Result<u8, DesignError> {
+    u8::try_from(v).map_err(|_| {
+        DesignError::at(
+            None,
+            None,
+            "tables",
+            format!("{what} = {v} does not fit the tables' u8"),
+        )
+    })
+}
+
+/// A design lowered into the kernel's tables, with the kernel QP's
+/// iteration bound sampled on them: what every target is built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lowered {
+    /// The DSwMPC's tables; each subsystem's `max_iterations` is its sampled
+    /// bound.
+    pub plant: PlantData,
+    /// Per subsystem, how the bound was sampled (report.md, design.json).
+    pub iteration_bounds: Vec<IterationBound>,
+}
+
+/// Lower a design: its tables, then the iteration bound sampled on them
+/// ([`bound`], seed 1) and written into them.
+pub fn lower(d: &Design) -> Result<Lowered, DesignError> {
+    let mut plant = unbounded(&d.spec, &d.subsystems)?;
+    let iteration_bounds = bound::sample_bounds(d, &plant, 1, None)?;
+    for (sub, b) in plant.subsystems.iter_mut().zip(&iteration_bounds) {
+        sub.max_iterations = b.bound;
+    }
+    Ok(Lowered {
+        plant,
+        iteration_bounds,
+    })
+}
+
+/// The tables of a design before the iteration bound is sampled: every
+/// `max_iterations` is the sampling cap. Enough for what does not run the
+/// QP to its bound (the start-up plan, the sampling itself); a target takes
+/// [`Lowered::plant`].
+pub(crate) fn unbounded(
+    spec: &Spec,
+    designs: &[SubsystemDesign],
+) -> Result<PlantData, DesignError> {
+    if spec.topologies.len() > u16::MAX as usize {
+        return Err(DesignError::at(
+            None,
+            None,
+            "tables",
+            "more than 65535 topologies",
+        ));
+    }
+    let mut subsystems = Vec::new();
+    for (i, (sub, sd)) in spec.subsystems.iter().zip(designs).enumerate() {
+        let qp = condensed(&sub.a, &sub.b, &sub.q, &sub.r, &sd.p, spec.horizon, i)?;
+        let modes = sd
+            .modes
+            .iter()
+            .map(|m| ModeData {
+                name: m.name.clone(),
+                topologies: m.topologies.iter().map(|&t| t as u16).collect(),
+                neighbors: m
+                    .active
+                    .iter()
+                    .map(|&j| {
+                        let (nxj, nuj) = (spec.subsystems[j].nx(), spec.subsystems[j].nu());
+                        let c = spec.coupling(i, j);
+                        NeighborData {
+                            index: j,
+                            nx: nxj,
+                            nu: nuj,
+                            a: c.map(|c| row_major(&c.a))
+                                .unwrap_or_else(|| vec![0.0; sub.nx() * nxj]),
+                            b: c.map(|c| row_major(&c.b))
+                                .unwrap_or_else(|| vec![0.0; sub.nx() * nuj]),
+                        }
+                    })
+                    .collect(),
+                z: set(&m.z),
+                de: set(&m.de),
+                du: set(&m.du),
+                xhat: set(&m.xhat),
+                uhat: set(&m.uhat),
+                t: set(&m.t),
+            })
+            .collect();
+        subsystems.push(SubsystemData {
+            index: i,
+            nx: sub.nx(),
+            nu: sub.nu(),
+            a: row_major(&sub.a),
+            b: row_major(&sub.b),
+            k: row_major(&sd.k),
+            q: row_major(&sub.q),
+            r: row_major(&sub.r),
+            p: row_major(&sd.p),
+            x_set: set(&sub.x),
+            u_set: set(&sub.u),
+            modes,
+            mode_of_topology: sd
+                .mode_of_topology
+                .iter()
+                .map(|&k| small(k, "local mode index"))
+                .collect::<Result<_, _>>()?,
+            transitions: sd
+                .transitions
+                .iter()
+                .map(|&(a, b)| Ok((small(a, "local mode index")?, small(b, "local mode index")?)))
+                .collect::<Result<_, DesignError>>()?,
+            potential_neighbors: spec.possible_neighbors[i]
+                .iter()
+                .map(|&j| small(j, "subsystem index"))
+                .collect::<Result<_, _>>()?,
+            nz: qp.nz,
+            prediction: qp.prediction.iter().flat_map(row_major).collect(),
+            hessian: row_major(&qp.hessian),
+            hessian_chol: row_major(&qp.chol),
+            max_iterations: bound::SAMPLING_CAP,
+        });
+    }
+    Ok(PlantData {
+        name: spec.name.clone(),
+        horizon: spec.horizon,
+        dwell_time: spec.dwell_time,
+        next_known: spec.next_known,
+        topologies: spec.topologies.iter().map(|t| t.name.clone()).collect(),
+        subsystems,
+        switching: spec
+            .switching
+            .iter()
+            .flatten()
+            .map(|&(t, k)| {
+                let t = u32::try_from(t).map_err(|_| {
+                    DesignError::at(
+                        None,
+                        None,
+                        "tables",
+                        format!("switching step {t} does not fit a u32"),
+                    )
+                })?;
+                Ok((t, k as u16))
+            })
+            .collect::<Result<_, DesignError>>()?,
+    })
+}
+
+/// The least node capacity that holds every subsystem of `p` (what
+/// `PlantTable::capacity` computes on the laid-out tables).
+pub fn capacity(p: &PlantData) -> dswmpc_kernel::tables::Capacity {
+    dswmpc_kernel::tables::Capacity {
+        nx: p.subsystems.iter().map(|s| s.nx).max().unwrap_or(0),
+        nu: p.subsystems.iter().map(|s| s.nu).max().unwrap_or(0),
+        nb: p
+            .subsystems
+            .iter()
+            .map(|s| s.potential_neighbors.len())
+            .max()
+            .unwrap_or(0),
+        nz: p.subsystems.iter().map(|s| s.nz).max().unwrap_or(0),
+        nk: p.horizon + 1,
+    }
+}
