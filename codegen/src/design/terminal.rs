@@ -265,7 +265,7 @@ pub fn design_terminal(
         "terminal sets Xf and switch-robust sets T (Fig. 1)",
         candidates.len() as u64,
     );
-    let mut best: Option<(Vec<f64>, f64, Vec<SubsystemDesign>)> = None;
+    let mut best: Option<(f64, Vec<SubsystemDesign>)> = None;
     let mut last_err = None;
     for rho in candidates {
         let r_sets: Vec<Vec<Polytope>> = full
@@ -273,7 +273,7 @@ pub fn design_terminal(
             .zip(&rho)
             .map(|(v, r)| v.iter().map(|p| p.scale(*r)).collect())
             .collect();
-        match terminal_with(spec, g, local, e, eu, &tubes, r_sets, progress) {
+        match terminal_with(spec, g, local, e, eu, &tubes, &rho, r_sets, progress) {
             Ok(subs) => {
                 let score: f64 = subs
                     .iter()
@@ -288,8 +288,8 @@ pub fn design_terminal(
                 progress.note(&format!(
                     "reference bound rho = {rho:.3?}: terminal-set score {score:.4}"
                 ));
-                if best.as_ref().is_none_or(|b| score > b.1) {
-                    best = Some((rho, score, subs));
+                if best.as_ref().is_none_or(|b| score > b.0) {
+                    best = Some((score, subs));
                 }
             }
             Err(err) => {
@@ -301,12 +301,7 @@ pub fn design_terminal(
     }
     progress.done();
     match best {
-        Some((rho, _, mut subs)) => {
-            for (sd, r) in subs.iter_mut().zip(rho) {
-                sd.reference_scale = r;
-            }
-            Ok(subs)
-        }
+        Some((_, subs)) => Ok(subs),
         None => Err(last_err
             .unwrap_or_else(|| DesignError::at(None, None, "T", "no reference bound tried"))),
     }
@@ -321,6 +316,7 @@ fn terminal_with(
     e: &[Polytope],
     eu: &[Polytope],
     tubes: &[Vec<Tube>],
+    rho: &[f64],
     r_sets: Vec<Vec<Polytope>>,
     progress: &dyn Progress,
 ) -> Result<Vec<SubsystemDesign>, DesignError> {
@@ -458,7 +454,7 @@ fn terminal_with(
             mode_of_topology: local.of_topology[i].clone(),
             transitions: local.transitions[i].clone(),
             rci_iterations: iterations,
-            reference_scale: 1.0,
+            reference_scale: rho[i],
         });
         progress.note(&format!(
             "subsystem {}: Xf in {:?} iterations, T in {} (Fig. 1), {:.2} s",
