@@ -85,7 +85,7 @@ pub struct SubsystemTable<'t, T> {
     /// Lower Cholesky factor L of the Hessian, H = L L' (nz x nz, row-major).
     pub hessian_chol: &'t [T],
     /// Bound on the QP's active-set changes, from the offline sampling of
-    /// `dswmpc-codegen` (see its `design::certify`); the controller's default cap.
+    /// `dswmpc-codegen` (see its `lower::bound`: sampled, not certified); the controller's default cap.
     pub max_iterations: u16,
 }
 

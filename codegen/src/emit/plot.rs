@@ -180,24 +180,33 @@ fn load_font() -> Result<(), String> {
     load_font_from(&tried)
 }
 
+/// Font files read for the plots, kept for the life of the process in
+/// statics: plotters keeps `&'static` font data. One slot per file read (the
+/// candidates tried, then a bold face); the fonts are loaded once per process.
+const FONT_SLOTS: usize = 16;
+static FONT_DATA: [OnceLock<Vec<u8>>; FONT_SLOTS] = [const { OnceLock::new() }; FONT_SLOTS];
+
+/// The bytes of `path` in the next free slot of [`FONT_DATA`]; None if it
+/// cannot be read or every slot is taken.
+fn keep_font_file(path: &str) -> Option<&'static [u8]> {
+    let bytes = std::fs::read(path).ok()?;
+    let slot = FONT_DATA.iter().find(|s| s.get().is_none())?;
+    Some(slot.get_or_init(|| bytes).as_slice())
+}
+
 /// Register the first readable, parseable font of `tried`.
 fn load_font_from(tried: &[String]) -> Result<(), String> {
     for candidate in tried {
-        let Ok(bytes) = std::fs::read(candidate) else {
+        let Some(bytes) = keep_font_file(candidate) else {
             continue;
         };
-        // plotters keeps `&'static` font data; this happens once per process.
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         if register_font(SANS.as_str(), FontStyle::Normal, bytes).is_err() {
             continue;
         }
         // Bold for titles if a sibling "-Bold" file exists; otherwise the
         // regular face is used for bold too (plotters falls back to Normal).
-        if let Some(bold) = bold_sibling(candidate) {
-            if let Ok(b) = std::fs::read(&bold) {
-                let b: &'static [u8] = Box::leak(b.into_boxed_slice());
-                let _ = register_font(SANS.as_str(), FontStyle::Bold, b);
-            }
+        if let Some(b) = bold_sibling(candidate).and_then(|p| keep_font_file(&p)) {
+            let _ = register_font(SANS.as_str(), FontStyle::Bold, b);
         }
         return Ok(());
     }
