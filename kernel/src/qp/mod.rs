@@ -18,110 +18,9 @@
 
 use crate::real::Real;
 
-/// Read access to the rows of A z <= b.
-pub trait Constraints<T: Real, const NZ: usize> {
-    /// Number of rows m.
-    fn count(&self) -> usize;
-    /// Write row i of A into `row` (first n entries) and return b_i. Rows out of
-    /// range must return a trivially satisfied row (zero row, b = 0).
-    fn row(&self, i: usize, row: &mut [T; NZ]) -> T;
+mod constraints;
 
-    /// The most violated row at `z` (the first n entries), judged by
-    /// [`Judge`]. The default reads every row; an implementation that can tell
-    /// cheaply which rows hold (the MPC evaluates whole predicted states at once)
-    /// may override it, passing only the rows that may be violated to `Judge`.
-    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
-        let mut judge = Judge::new();
-        for i in 0..self.count() {
-            let b = self.row(i, row);
-            if let Some(scan) = judge.offer(i, b, row, z, n) {
-                return scan;
-            }
-        }
-        judge.verdict()
-    }
-}
-
-/// Result of a scan of the constraints at a point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scan {
-    /// Every row holds to the tolerance.
-    Satisfied,
-    /// Row i is the most violated (by the slack scaled by the row's norm).
-    Violated(usize),
-    /// A zero row with a negative right-hand side.
-    Infeasible,
-    /// A non-finite right-hand side or product.
-    BadInput,
-}
-
-/// The one rule by which a row counts as violated: (a'z - b) / |a| above
-/// TOL (1 + |b| / |a|). The norm is only computed for rows with a'z > b, so a
-/// scan costs one dot product per row.
-#[derive(Debug, Clone, Copy)]
-pub struct Judge<T: Real> {
-    worst: T,
-    index: usize,
-}
-
-impl<T: Real> Default for Judge<T> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<T: Real> Judge<T> {
-    pub fn new() -> Self {
-        Judge {
-            worst: T::ZERO,
-            index: usize::MAX,
-        }
-    }
-
-    /// Judge row `i` (a in `row`, b); `Some` ends the scan early.
-    pub fn offer<const NZ: usize>(
-        &mut self,
-        i: usize,
-        b: T,
-        row: &[T; NZ],
-        z: &[T; NZ],
-        n: usize,
-    ) -> Option<Scan> {
-        let n = n.min(NZ);
-        let mut az = T::ZERO;
-        for k in 0..n {
-            az += row[k] * z[k];
-        }
-        if !b.is_finite() || !az.is_finite() {
-            return Some(Scan::BadInput);
-        }
-        if az <= b {
-            return None;
-        }
-        let mut norm = T::ZERO;
-        for k in 0..n {
-            norm += row[k] * row[k];
-        }
-        let norm = norm.sqrt();
-        if norm == T::ZERO {
-            return (b < -T::TOL).then_some(Scan::Infeasible);
-        }
-        let viol = (az - b) / norm;
-        if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > self.worst {
-            self.worst = viol;
-            self.index = i;
-        }
-        None
-    }
-
-    pub fn verdict(&self) -> Scan {
-        if self.index == usize::MAX {
-            Scan::Satisfied
-        } else {
-            Scan::Violated(self.index)
-        }
-    }
-}
+pub use constraints::{Constraints, DenseConstraints, Judge, Scan};
 
 /// Outcome of a solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -518,34 +417,6 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     break;
                 }
                 self.drop(kdrop);
-            }
-        }
-    }
-}
-
-/// Constraints held as a dense row-major matrix (for tests and tools).
-pub struct DenseConstraints<'a, T> {
-    pub a: &'a [T],
-    pub b: &'a [T],
-    pub n: usize,
-}
-
-impl<T: Real, const NZ: usize> Constraints<T, NZ> for DenseConstraints<'_, T> {
-    fn count(&self) -> usize {
-        self.b.len()
-    }
-    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
-        let n = self.n.min(NZ);
-        match (self.a.get(i * self.n..i * self.n + n), self.b.get(i)) {
-            (Some(r), Some(b)) => {
-                for (dst, src) in row.iter_mut().zip(r) {
-                    *dst = *src;
-                }
-                *b
-            }
-            _ => {
-                *row = [T::ZERO; NZ];
-                T::ZERO
             }
         }
     }
