@@ -61,8 +61,9 @@ use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::coordinator::plant_step;
 #[cfg(feature = "one-node")]
 use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
+use dswmpc_kernel::linalg::matvec;
 use dswmpc_kernel::qp::QpStatus;
-use dswmpc_kernel::tables::{PlantTable, SetTable, SubsystemTable};
+use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
 use dswmpc_tables::{Coordinator, Node, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
 
 use line::Line;
@@ -240,25 +241,12 @@ unsafe fn HardFault(_: &ExceptionFrame) -> ! {
 }
 
 // ---------------------------------------------------------------------------
-// Small linear algebra on the table slices (never panics: out-of-range reads are 0)
-
-fn at(m: &[f32], i: usize) -> f32 {
-    m.get(i).copied().unwrap_or(0.0)
-}
-
-/// y += M v, M rows x cols row-major.
-fn mul_add(m: &[f32], rows: usize, cols: usize, v: &[f32], y: &mut [f32]) {
-    for (r, yr) in y.iter_mut().enumerate().take(rows) {
-        for (c, vc) in v.iter().enumerate().take(cols) {
-            *yr += at(m, r * cols + c) * *vc;
-        }
-    }
-}
+// The terminal law of the simulated neighbours (linear algebra: dswmpc_kernel::linalg)
 
 /// The terminal law u = K x of subsystem `s`.
 fn terminal_law(s: &SubsystemTable<f32>, x: &[f32; NX]) -> [f32; NU] {
     let mut u = [0.0; NU];
-    mul_add(s.k, s.nu, s.nx, x, &mut u);
+    matvec(s.k, s.nu, s.nx, x, &mut u);
     u
 }
 
@@ -270,19 +258,6 @@ fn nominal_step(plant: &PlantTable<f32>, top: usize, x: &[[f32; NX]; M]) -> [[f3
         *ui = terminal_law(s, xi);
     }
     plant_step(plant, top, x, &u)
-}
-
-/// True if H v <= h + TOL for every row of `set`.
-fn inside(set: &SetTable<f32>, v: &[f32]) -> bool {
-    (0..set.rows).all(|r| {
-        let hv: f32 = v
-            .iter()
-            .enumerate()
-            .take(set.cols)
-            .map(|(c, vc)| at(set.h_mat, r * set.cols + c) * *vc)
-            .sum();
-        hv.is_finite() && hv <= at(set.h, r) + TOL
-    })
 }
 
 fn status_name(s: StepStatus) -> &'static str {
@@ -636,7 +611,7 @@ fn main() -> ! {
                 if !plant
                     .subsystems
                     .get(i)
-                    .is_some_and(|s| inside(&s.u_set, &ui))
+                    .is_some_and(|s| s.u_set.contains(&ui, TOL))
                 {
                     fail("input out of U", t, i);
                 }
@@ -655,7 +630,7 @@ fn main() -> ! {
             if !plant
                 .subsystems
                 .get(i)
-                .is_some_and(|s| inside(&s.x_set, xi))
+                .is_some_and(|s| s.x_set.contains(xi, TOL))
             {
                 fail("state out of X", t.wrapping_add(1), i);
             }

@@ -21,6 +21,7 @@ use crate::frames::{
     Dims, Frame, FrameError, Measurement, Reference, SyncFrame, TxCounter, MAX_PAYLOAD,
     SYNC_FLAG_START_PLAN,
 };
+use crate::linalg::mul_add;
 use crate::node::STATE_STATUS_MASK;
 use crate::real::Real;
 use crate::tables::{PlantTable, StartTable, StartWindow};
@@ -218,7 +219,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         tx: &mut impl FnMut(u16, &[u8]),
     ) {
         let (nx, nu) = (self.dims(node).nx, self.dims(node).nu);
-        let f = |v: &T| v.to_f64() as f32;
+        let f = |v: &T| v.to_f64() as f32; // the wire's f32
         for k in 0..self.plant.horizon {
             let x = w.x.get(k * nx..(k + 1) * nx).unwrap_or(&[]);
             let u = w.u.get(k * nu..(k + 1) * nu).unwrap_or(&[]);
@@ -324,13 +325,4 @@ pub fn plant_step<T: Real, const NX: usize, const NU: usize, const M: usize>(
         }
     }
     next
-}
-
-/// y += M v, M rows x cols row-major; entries out of range read as 0.
-fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
-    for (r, yr) in y.iter_mut().enumerate().take(rows) {
-        for (c, vc) in v.iter().enumerate().take(cols) {
-            *yr += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
-        }
-    }
 }

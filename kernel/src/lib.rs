@@ -9,6 +9,7 @@
 pub mod controller;
 pub mod coordinator;
 pub mod frames;
+pub mod linalg;
 pub mod node;
 pub mod qp;
 pub mod real;

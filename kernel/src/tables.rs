@@ -142,6 +142,31 @@ pub struct Capacity {
     pub nk: usize,
 }
 
+impl<T: crate::real::Real> SetTable<'_, T> {
+    /// H_r v, row r of H times v (entries out of range read as 0).
+    #[inline]
+    pub fn row_dot(&self, r: usize, v: &[T]) -> T {
+        let mut acc = T::ZERO;
+        for (i, vi) in v.iter().enumerate().take(self.cols) {
+            acc += self
+                .h_mat
+                .get(r * self.cols + i)
+                .copied()
+                .unwrap_or(T::ZERO)
+                * *vi;
+        }
+        acc
+    }
+
+    /// True if H v <= h + tol in every row (and every product is finite).
+    pub fn contains(&self, v: &[T], tol: T) -> bool {
+        (0..self.rows).all(|r| {
+            let hv = self.row_dot(r, v);
+            hv.is_finite() && hv <= self.h.get(r).copied().unwrap_or(T::ZERO) + tol
+        })
+    }
+}
+
 impl<T> PlantTable<'_, T> {
     /// The topology the spec's switching signal puts in force at step t (the
     /// first topology when the spec has no signal).

@@ -84,7 +84,7 @@ fn the_coordinated_loop_keeps_x_and_u_and_counts_nothing_bad() {
         for (i, s) in PLANT_F32.subsystems.iter().enumerate() {
             let node = nodes[i].last_output().unwrap();
             assert_eq!(node.u, u[i], "t {t}: the decoded input is the node's");
-            assert!(contains(&s.u_set, &u[i]), "t {t}: u_{} out of U", i + 1);
+            assert!(s.u_set.contains(&u[i], 1e-4), "t {t}: u_{} out of U", i + 1);
             let r = coord.report(i);
             assert_eq!(r.alarm, 0, "t {t}: node {} alarm", i + 1);
             assert_eq!(
@@ -97,7 +97,7 @@ fn the_coordinated_loop_keeps_x_and_u_and_counts_nothing_bad() {
         x = plant_step(&PLANT_F32, PLANT_F32.scheduled_topology(t), &x, &u);
         for (i, s) in PLANT_F32.subsystems.iter().enumerate() {
             assert!(
-                contains(&s.x_set, &x[i]),
+                s.x_set.contains(&x[i], 1e-4),
                 "t {}: x_{} out of X",
                 t + 1,
                 i + 1
@@ -164,14 +164,4 @@ fn lost_late_duplicated_and_corrupted_actuations_are_counted_by_reason() {
     coord.receive(stale.can_id().unwrap(), &buf[..len]);
     assert_eq!(coord.stats().late, 1);
     assert_eq!(coord.report(0).u, Some(nodes[0].last_output().unwrap().u));
-}
-
-/// H v <= h + 1e-4 (the f32 tolerance of the self-test).
-fn contains(set: &dswmpc_kernel::tables::SetTable<f32>, v: &[f32]) -> bool {
-    (0..set.rows).all(|r| {
-        let hv: f32 = (0..set.cols)
-            .map(|c| set.h_mat[r * set.cols + c] * v[c])
-            .sum();
-        hv <= set.h[r] + 1e-4
-    })
 }

@@ -218,10 +218,14 @@ pub static {name}: Option<StartTable<'static, {t}>> = None;
 }
 
 /// The capacities of the plant's nodes (the least that hold every
-/// subsystem), the node type a target builds from them, and a compile-time
-/// check that the tables fit.
+/// subsystem, by the kernel's own `PlantTable::capacity`), the node type a
+/// target builds from them, and a compile-time check that the tables fit.
+/// That check holds by construction for the generated `CAPACITY`; it is the
+/// guard for a target that fixes its own capacities
+/// (`const _: () = assert!(PLANT_F32.fits(MY_CAPACITY));`).
 fn capacity(p: &PlantData) -> String {
-    let c = crate::lower::capacity(p);
+    let arena = bumpalo::Bump::new();
+    let c = p.tables_in::<f64>(&arena).capacity();
     format!(
         "/// The least node capacities that hold every subsystem of this plant.
 pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk} }};

@@ -309,20 +309,3 @@ pub(crate) fn unbounded(
             .collect::<Result<_, DesignError>>()?,
     })
 }
-
-/// The least node capacity that holds every subsystem of `p` (what
-/// `PlantTable::capacity` computes on the laid-out tables).
-pub fn capacity(p: &PlantData) -> dswmpc_kernel::tables::Capacity {
-    dswmpc_kernel::tables::Capacity {
-        nx: p.subsystems.iter().map(|s| s.nx).max().unwrap_or(0),
-        nu: p.subsystems.iter().map(|s| s.nu).max().unwrap_or(0),
-        nb: p
-            .subsystems
-            .iter()
-            .map(|s| s.potential_neighbors.len())
-            .max()
-            .unwrap_or(0),
-        nz: p.subsystems.iter().map(|s| s.nz).max().unwrap_or(0),
-        nk: p.horizon + 1,
-    }
-}

@@ -1,9 +1,9 @@
 //! Reference bookkeeping of a controller: the start-up window, the re-plan at
 //! a switch, the neighbours' windows and the coupling term of Eq. 32.
 
-use super::rows::matvec;
 use super::window::Window;
 use super::{Controller, ReplanOrigin};
+use crate::linalg::matvec;
 use crate::real::Real;
 use crate::tables::ModeTable;
 

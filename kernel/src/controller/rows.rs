@@ -42,17 +42,6 @@ pub(super) struct RowKey {
     pub(super) r: u16,
 }
 
-/// Row-major matrix-vector product y = M v (M rows x cols) into the first rows of y.
-pub(super) fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
-    for (r, yr) in y.iter_mut().enumerate().take(rows) {
-        let mut s = T::ZERO;
-        for (c, vc) in v.iter().enumerate().take(cols) {
-            s += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
-        }
-        *yr = s;
-    }
-}
-
 /// The constraint rows of Eq. 35c-g, generated from the set tables on the fly.
 pub(super) struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
     pub(super) sub: &'a SubsystemTable<'a, T>,
@@ -204,7 +193,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         row: &mut [T; NZ],
     ) -> Option<Scan> {
         for r in 0..s.rows {
-            let raw = Self::dot(s, r, v) - s.h.get(r).copied().unwrap_or(T::ZERO);
+            let raw = s.row_dot(r, v) - s.h.get(r).copied().unwrap_or(T::ZERO);
             if !raw.is_finite() {
                 return Some(Scan::BadInput);
             }
@@ -217,14 +206,6 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
             }
         }
         None
-    }
-
-    fn dot(s: &SetTable<'_, T>, r: usize, v: &[T]) -> T {
-        let mut acc = T::ZERO;
-        for (i, vi) in v.iter().enumerate().take(s.cols) {
-            acc += s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO) * *vi;
-        }
-        acc
     }
 }
 
@@ -332,26 +313,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
                 for v in row.iter_mut() {
                     *v = -*v;
                 }
-                h - Self::dot(s, r, self.x)
+                h - s.row_dot(r, self.x)
             }
             // (35d) x^(k) - x~(t+k) in dE
             Block::De => {
                 let (h, hpsi) = self.state_row(s, r, k, row);
-                let xr = self
-                    .xref
-                    .get(k)
-                    .map(|v| Self::dot(s, r, v))
-                    .unwrap_or(T::ZERO);
+                let xr = self.xref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO);
                 h + xr - hpsi
             }
             // (35e) u^(k) - u~(t+k) in dU
             Block::Du => {
                 let h = self.input_row(s, r, k, row);
-                let ur = self
-                    .uref
-                    .get(k)
-                    .map(|v| Self::dot(s, r, v))
-                    .unwrap_or(T::ZERO);
+                let ur = self.uref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO);
                 h + ur
             }
             // (35f) x^(k) in X^, (35g) x^(k) in T for k >= delta

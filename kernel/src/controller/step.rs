@@ -2,8 +2,9 @@
 //! the reference entry published.
 
 use super::export::LastQpData;
-use super::rows::{matvec, Block, Eq35, RowKey};
+use super::rows::{Block, Eq35, RowKey};
 use super::{Controller, StepOutput, StepStatus};
+use crate::linalg::matvec;
 use crate::qp::{QpResult, QpStatus};
 use crate::real::Real;
 

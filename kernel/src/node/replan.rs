@@ -1,8 +1,8 @@
 //! The node's re-plan rounds at a switch tick (docs/frames.md, "Re-plan at
 //! a switch").
 
-use super::tx::to_f32;
 use super::*;
+use crate::linalg::to_f32;
 
 impl<
         't,

@@ -1,16 +1,8 @@
 //! Encoding and sending a node's frames; what cannot be encoded is counted.
 
 use crate::frames::{Dims, Frame, Reference, TxCounter, MAX_PAYLOAD};
+use crate::linalg::to_f32;
 use crate::real::Real;
-
-/// A vector as the f32 of the frames.
-pub(super) fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
-    let mut out = [0f32; N];
-    for (d, x) in out.iter_mut().zip(v) {
-        *d = x.to_f64() as f32;
-    }
-    out
-}
 
 /// Encode and send one Reference frame (plan tick `plan`: the samples are for plan + N).
 #[allow(clippy::too_many_arguments)]

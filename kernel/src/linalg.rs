@@ -1,0 +1,37 @@
+//! The kernel's small linear algebra on the tables' row-major slices, in one
+//! place: the controller, the coordinator's plant step and the firmware use
+//! these. Nothing panics: an entry out of range reads as 0.
+
+use crate::real::Real;
+
+/// y = M v: M is `rows` x `cols` row-major; the first `rows` entries of y.
+#[inline]
+pub fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    for yr in y.iter_mut().take(rows) {
+        *yr = T::ZERO;
+    }
+    mul_add(m, rows, cols, v, y);
+}
+
+/// y += M v: M is `rows` x `cols` row-major, each product added into y in
+/// column order.
+#[inline]
+pub fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    for (r, yr) in y.iter_mut().enumerate().take(rows) {
+        // a local accumulator (the same sums as adding into y term by term)
+        let mut s = *yr;
+        for (c, vc) in v.iter().enumerate().take(cols) {
+            s += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
+        }
+        *yr = s;
+    }
+}
+
+/// A vector as the f32 of the frames.
+pub fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
+    let mut out = [0f32; N];
+    for (d, x) in out.iter_mut().zip(v) {
+        *d = x.to_f64() as f32;
+    }
+    out
+}
