@@ -76,6 +76,76 @@ impl design::Progress for Bars {
     }
 }
 
+/// Progress as plain lines on stderr, for when it is not a terminal (CI, a
+/// pipe, a log file): each step's start, a line per tick at most every
+/// [`Lines::EVERY`] (and always the last), each note, with the time since the
+/// design began.
+pub struct Lines {
+    start: std::time::Instant,
+    state: std::cell::RefCell<LineState>,
+}
+
+#[derive(Default)]
+struct LineState {
+    name: String,
+    total: u64,
+    pos: u64,
+    last: Option<std::time::Instant>,
+}
+
+impl Lines {
+    /// The most time between two tick lines of a step.
+    pub const EVERY: std::time::Duration = std::time::Duration::from_secs(2);
+
+    pub fn new() -> Self {
+        Lines {
+            start: std::time::Instant::now(),
+            state: std::cell::RefCell::new(LineState::default()),
+        }
+    }
+    fn line(&self, text: &str) {
+        eprintln!("[{:8.2} s] {text}", self.start.elapsed().as_secs_f64());
+    }
+}
+
+impl Default for Lines {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl design::Progress for Lines {
+    fn step(&self, name: &str, total: u64) {
+        {
+            let mut st = self.state.borrow_mut();
+            *st = LineState {
+                name: name.to_string(),
+                total,
+                pos: 0,
+                last: Some(std::time::Instant::now()),
+            };
+        }
+        self.line(&format!("{name}: 0/{total}"));
+    }
+    fn tick(&self) {
+        let text = {
+            let mut st = self.state.borrow_mut();
+            st.pos += 1;
+            let due = st.last.is_none_or(|t| t.elapsed() >= Self::EVERY) || st.pos == st.total;
+            if !due {
+                return;
+            }
+            st.last = Some(std::time::Instant::now());
+            format!("{}: {}/{}", st.name, st.pos, st.total)
+        };
+        self.line(&text);
+    }
+    fn done(&self) {}
+    fn note(&self, line: &str) {
+        self.line(&format!("  {line}"));
+    }
+}
+
 /// Design the spec at `spec_path`, verify it and write every output into `out`.
 /// Returns a short summary for the terminal.
 pub fn run_design(
@@ -87,8 +157,11 @@ pub fn run_design(
     let spec = spec::read_spec(spec_path)?;
     emit::check_output_dir(out)?;
     let t0 = std::time::Instant::now();
-    let v = if progress {
+    use std::io::IsTerminal;
+    let v = if progress && std::io::stderr().is_terminal() {
         design_and_verify(&spec, &Bars::new())?
+    } else if progress {
+        design_and_verify(&spec, &Lines::new())?
     } else {
         design_and_verify(&spec, &design::NoProgress)?
     };

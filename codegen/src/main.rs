@@ -32,6 +32,45 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Print a random plant spec (seeded) on stdout: subsystems on a ring with
+    /// nx, nu drawn from the ranges, state and input couplings.
+    Generate {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 5)]
+        subsystems: usize,
+        /// State dimensions, MIN..MAX or one value.
+        #[arg(long, default_value = "2..6", value_parser = parse_range)]
+        nx: (usize, usize),
+        /// Input dimensions, MIN..MAX or one value (at most nx).
+        #[arg(long, default_value = "1..3", value_parser = parse_range)]
+        nu: (usize, usize),
+        /// Number of topologies (known next topology, cyclic mode graph).
+        #[arg(long, default_value_t = 3)]
+        topologies: usize,
+        /// Unknown next topology: every combination of the ring neighbours.
+        #[arg(long)]
+        unknown: bool,
+        /// Largest coupling entry.
+        #[arg(long, default_value_t = 0.03)]
+        coupling: f64,
+        /// No input couplings B_ij.
+        #[arg(long)]
+        no_input_coupling: bool,
+    },
+}
+
+/// "A..B" or "A" as an inclusive range.
+fn parse_range(s: &str) -> Result<(usize, usize), String> {
+    let parse = |t: &str| t.trim().parse::<usize>().map_err(|e| format!("`{t}`: {e}"));
+    let (a, b) = match s.split_once("..") {
+        Some((a, b)) => (parse(a)?, parse(b.trim_start_matches('='))?),
+        None => (parse(s)?, parse(s)?),
+    };
+    if a == 0 || a > b {
+        return Err(format!("`{s}`: need 1 <= MIN <= MAX"));
+    }
+    Ok((a, b))
 }
 
 fn main() -> ExitCode {
@@ -56,6 +95,30 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Command::Generate {
+            seed,
+            subsystems,
+            nx,
+            nu,
+            topologies,
+            unknown,
+            coupling,
+            no_input_coupling,
+        } => {
+            let shape = dswmpc_codegen::spec::generate::RandomPlant {
+                seed,
+                subsystems,
+                nx,
+                nu,
+                coupling,
+                input_coupling: !no_input_coupling,
+                topologies,
+                next_known: !unknown,
+                ..Default::default()
+            };
+            print!("{}", dswmpc_codegen::spec::generate::random_spec(&shape));
+            ExitCode::SUCCESS
+        }
         Command::Design {
             spec,
             out,

@@ -48,6 +48,14 @@ fn sum_inside(outer: &Polytope, parts: &[(&DMatrix<f64>, &Polytope)]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// `a` followed by `b`: a sum's terms, for [`sum_inside`].
+fn with<'a>(
+    a: &[(&'a DMatrix<f64>, &'a Polytope)],
+    b: &[(&'a DMatrix<f64>, &'a Polytope)],
+) -> Vec<(&'a DMatrix<f64>, &'a Polytope)> {
+    a.iter().chain(b).copied().collect()
+}
+
 /// Smallest offset of the normalized rows: > 0 iff the origin is interior.
 fn origin_margin(p: &Polytope) -> f64 {
     let n = p.normalized();
@@ -208,7 +216,7 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 Some(i),
                 mode,
                 "Z is RPI: F Z + W inside Z",
-                sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]),
+                sum_inside(&md.z, &with(&[(&f, &md.z)], &pr)),
             );
             // (35c) across a switch: the error of mode mi, in F Z + W, must
             // lie in the tube of every mode that may follow
@@ -221,7 +229,7 @@ pub fn verify(d: &Design) -> Vec<Check> {
                         "the tube survives the switch to {}: F Z + W inside its Z",
                         sd.modes[to].name
                     ),
-                    sum_inside(&sd.modes[to].z, &[(&f, &md.z), (&id(n), &md.w)]),
+                    sum_inside(&sd.modes[to].z, &with(&[(&f, &md.z)], &pr)),
                 );
             }
             push(
@@ -402,12 +410,22 @@ pub fn verify(d: &Design) -> Vec<Check> {
             let n = s.nx();
             for md in modes {
                 let mode = format!("DeSwMPC {}", md.name);
+                // W = sum_j A_ij X_j + B_ij U_j over the cover, term by term
+                let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
+                for &j in &md.cover {
+                    if let Some(c) = spec.coupling(i, j) {
+                        parts.push((c.a.clone(), &spec.subsystems[j].x));
+                        parts.push((c.b.clone(), &spec.subsystems[j].u));
+                    }
+                }
+                let pr: Vec<(&DMatrix<f64>, &Polytope)> =
+                    parts.iter().map(|(m, p)| (m, *p)).collect();
                 push(
                     &mut out,
                     Some(i),
                     Some(&mode),
                     "Z is RPI: F Z + W inside Z",
-                    sum_inside(&md.z, &[(&f, &md.z), (&id(n), &md.w)]),
+                    sum_inside(&md.z, &with(&[(&f, &md.z)], &pr)),
                 );
                 push(
                     &mut out,

@@ -14,7 +14,9 @@
 use super::gains::{collective, Gains};
 use super::modes::{local_modes, mode_name};
 use super::terminal::pre;
-use super::tube::{check_interior, rpi_outer, tightened};
+use super::tube::{
+    check_interior, disturbance, disturbance_polytope, tightened, tube_directions, tube_set,
+};
 use super::{mt_a, Progress, Support};
 use crate::error::DesignError;
 use crate::linalg::block_diag;
@@ -169,8 +171,10 @@ pub fn decentralized(
             let label = format!("{} (DeSwMPC)", mode_name(set));
             let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
             let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();
-            let w = super::tube::disturbance_set(spec, i, &cover, &e, &eu);
-            let (z, _, _) = rpi_outer(&f, &w, spec.design.rpi_epsilon, spec.design.rpi_max_terms)
+            let dirs = tube_directions(&s.x, &s.x, &s.u, &s.u, &g.k[i]);
+            let w_sum = disturbance(spec, i, &cover, &e, &eu);
+            let w = disturbance_polytope(spec, i, &cover, &e, &eu, &w_sum, &dirs);
+            let (z, _) = tube_set(&f, &w_sum, &w, &dirs, &spec.design)
                 .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
             let sz = Support::new(&z);
             let xhat = tightened(&s.x, |a| sz.eval(a));
@@ -202,8 +206,26 @@ pub fn decentralized(
                 xf,
             });
         }
-        // Fig. 1 for the uncoupled nominal model (no reference terms)
+        // Fig. 1 for the uncoupled nominal model (no reference terms). In the
+        // plane Pre is exact ("some input in U^", a projection); from
+        // dimension 3 it is the terminal law's Pre (u = K x in U^, a preimage),
+        // a subset of the exact one, so the sets stay sound and the
+        // projection, exponential in the dimension, is avoided.
         let zero = |_: &[f64]| 0.0;
+        let law = s.nx() > 2;
+        let pre = |a: &DMatrix<f64>,
+                   b: &DMatrix<f64>,
+                   t: &Polytope,
+                   hd: &dyn Fn(&[f64]) -> f64,
+                   xhat: &Polytope,
+                   uhat: &Polytope| {
+            if law {
+                let r = xhat.intersect(&uhat.preimage(&g.k[i]));
+                super::terminal::law_pre(&(a + b * &g.k[i]), t, hd, &r)
+            } else {
+                pre(a, b, t, hd, xhat, uhat)
+            }
+        };
         let mut converged = false;
         for _ in 0..spec.design.rci_max_iterations {
             let reach: Vec<Polytope> = list

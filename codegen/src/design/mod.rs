@@ -37,13 +37,15 @@ pub struct ModeDesign {
     /// The neighbours the disturbance set covers: `active` if the next topology is
     /// known, every possible neighbour otherwise.
     pub cover: Vec<usize>,
-    /// W_i^m: disturbance set (Eq. 31).
+    /// W_i^m: disturbance set (Eq. 31), by its support (exact).
+    pub w_sum: crate::poly::ImageSum,
+    /// W_i^m in half-space form: exact in the plane, an outer approximation
+    /// in the tube's template directions from dimension 3.
     pub w: Polytope,
-    /// Z_i^m: RPI tube (outer epsilon-approximation of the minimal RPI set).
+    /// Z_i^m: RPI tube (outer approximation of the minimal RPI set).
     pub z: Polytope,
-    /// Number of terms s and contraction alpha of the RPI approximation.
-    pub z_terms: usize,
-    pub z_alpha: f64,
+    /// How Z was computed (exact epsilon-approximation or template).
+    pub z_form: tube::TubeForm,
     /// dE_i^m, dU_i^m: consistency sets (Eqs. 35d, 35e).
     pub de: Polytope,
     pub du: Polytope,
@@ -114,37 +116,7 @@ impl Progress for NoProgress {
     fn done(&self) {}
 }
 
-/// Support function of a fixed polytope: by its vertices in low dimension (fast,
-/// exact), by LP otherwise.
-#[derive(Debug, Clone)]
-pub struct Support {
-    poly: Polytope,
-    verts: Option<Vec<Vec<f64>>>,
-}
-
-impl Support {
-    pub fn new(p: &Polytope) -> Self {
-        let verts = if p.dim() <= 3 {
-            let v = crate::poly::vertices_of(&p.minimal());
-            (!v.is_empty()).then_some(v)
-        } else {
-            None
-        };
-        Support {
-            poly: p.clone(),
-            verts,
-        }
-    }
-    pub fn eval(&self, a: &[f64]) -> f64 {
-        match &self.verts {
-            Some(v) => v
-                .iter()
-                .map(|x| x.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
-                .fold(f64::NEG_INFINITY, f64::max),
-            None => self.poly.support(a),
-        }
-    }
-}
+pub use crate::poly::Support;
 
 /// h_{M P}(a) = h_P(M' a).
 pub fn mt_a(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {

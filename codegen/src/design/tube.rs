@@ -7,25 +7,162 @@ use super::gains::Gains;
 use super::modes::LocalModes;
 use super::{mt_a, Progress, Support};
 use crate::error::DesignError;
-use crate::poly::Polytope;
-use crate::spec::Spec;
+use crate::poly::{template_rpi, ImageSum, Polytope};
+use crate::spec::{DesignParams, Spec};
 use nalgebra::DMatrix;
+
+/// How a tube Z was computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TubeForm {
+    /// In the plane: the exact half-space form of the outer epsilon-approximation
+    /// (1 - alpha)^-1 (W + F W + ... + F^(terms-1) W) of Rakovic et al. 2005.
+    Exact { terms: usize, alpha: f64 },
+    /// From dimension 3: a template RPI set with rows D_0 F^k, k < blocks
+    /// ([`crate::poly::template_rpi`]); `excess` is its largest relative excess
+    /// over the minimal RPI set's support in the directions D_0, `capped` says
+    /// the row cap (design.max_tube_rows) stopped it before rpi_epsilon.
+    Template {
+        blocks: usize,
+        excess: f64,
+        capped: bool,
+    },
+}
 
 /// The sets of one (subsystem, cover set).
 #[derive(Debug, Clone)]
 pub struct Tube {
     pub cover: Vec<usize>,
+    /// W by its support (Eq. 31): the exact set the tube is robust to.
+    pub w_sum: ImageSum,
+    /// W in half-space form: exact in the plane, else its outer approximation
+    /// in the template directions (for reports; every check uses `w_sum`'s terms).
     pub w: Polytope,
     pub z: Polytope,
-    pub terms: usize,
-    pub alpha: f64,
+    pub form: TubeForm,
     pub de: Polytope,
     pub du: Polytope,
     pub xhat: Polytope,
     pub uhat: Polytope,
 }
 
-/// W = sum over j in cover of (A_ij E_j + B_ij E_j^u).
+/// W = sum over j in cover of (A_ij E_j + B_ij E_j^u), by its support.
+pub fn disturbance(
+    spec: &Spec,
+    i: usize,
+    cover: &[usize],
+    e: &[Polytope],
+    eu: &[Polytope],
+) -> ImageSum {
+    let mut w = ImageSum::zero(spec.subsystems[i].nx());
+    for &j in cover {
+        if let Some(c) = spec.coupling(i, j) {
+            w.add(&c.a, &e[j]);
+            w.add(&c.b, &eu[j]);
+        }
+    }
+    w
+}
+
+/// The directions D_0 whose supports of Z the design needs exactly: the
+/// facets of X and E (X^ = X - Z, dE = E - Z), of K'U and K'Eu (U^, dU), and
+/// the axes (so the template is bounded); unit rows, without repeats.
+pub fn tube_directions(
+    x: &Polytope,
+    e: &Polytope,
+    u: &Polytope,
+    eu: &Polytope,
+    k: &DMatrix<f64>,
+) -> Vec<Vec<f64>> {
+    let n = x.dim();
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut push = |v: Vec<f64>| {
+        let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if norm < 1e-12 {
+            return;
+        }
+        let v: Vec<f64> = v.iter().map(|a| a / norm).collect();
+        if !out
+            .iter()
+            .any(|o| o.iter().zip(&v).all(|(a, b)| (a - b).abs() < 1e-9))
+        {
+            out.push(v);
+        }
+    };
+    for kk in 0..n {
+        for sign in [1.0, -1.0] {
+            let mut v = vec![0.0; n];
+            v[kk] = sign;
+            push(v);
+        }
+    }
+    for p in [x, e] {
+        for r in 0..p.len() {
+            push(p.row(r));
+        }
+    }
+    for p in [u, eu] {
+        for r in 0..p.len() {
+            push(mt_a(k, &p.row(r)));
+        }
+    }
+    out
+}
+
+/// The tube Z of x+ = F x + w, w in W: exact in the plane ([`rpi_outer`]),
+/// a template RPI set in the directions `dirs` from dimension 3.
+pub fn tube_set(
+    f: &DMatrix<f64>,
+    w_sum: &ImageSum,
+    w: &Polytope,
+    dirs: &[Vec<f64>],
+    prm: &DesignParams,
+) -> Result<(Polytope, TubeForm), String> {
+    if f.nrows() <= 2 {
+        let (z, terms, alpha) = rpi_outer(f, w, prm.rpi_epsilon, prm.rpi_max_terms)?;
+        return Ok((z, TubeForm::Exact { terms, alpha }));
+    }
+    if w_sum.is_zero() {
+        return Ok((
+            Polytope::origin(f.nrows()),
+            TubeForm::Exact {
+                terms: 0,
+                alpha: 0.0,
+            },
+        ));
+    }
+    let t = template_rpi(f, w_sum, dirs, prm.rpi_epsilon, prm.max_tube_rows)?;
+    Ok((
+        t.set,
+        TubeForm::Template {
+            blocks: t.blocks,
+            excess: t.excess,
+            capped: t.capped,
+        },
+    ))
+}
+
+/// W's half-space form: exact in the plane ([`disturbance_set`]), else the
+/// outer approximation of `w_sum` in the directions `dirs`.
+pub fn disturbance_polytope(
+    spec: &Spec,
+    i: usize,
+    cover: &[usize],
+    e: &[Polytope],
+    eu: &[Polytope],
+    w_sum: &ImageSum,
+    dirs: &[Vec<f64>],
+) -> Polytope {
+    if spec.subsystems[i].nx() <= 2 {
+        disturbance_set(spec, i, cover, e, eu)
+    } else if w_sum.is_zero() {
+        Polytope::origin(spec.subsystems[i].nx())
+    } else {
+        w_sum.outer(dirs).minimal()
+    }
+}
+
+/// W = sum over j in cover of (A_ij E_j + B_ij E_j^u), in half-space form by
+/// exact Minkowski sums (the plane; exponential in the dimension).
 pub fn disturbance_set(
     spec: &Spec,
     i: usize,
@@ -204,12 +341,14 @@ pub fn design_tubes(
         for cover in &covers[i] {
             let mode = super::modes::mode_name(cover);
             let label = format!("covering neighbours {mode}");
-            let w = disturbance_set(spec, i, cover, e, eu);
-            let (z, terms, alpha) =
-                rpi_outer(&f, &w, spec.design.rpi_epsilon, spec.design.rpi_max_terms)
-                    .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
-            let sz = Support::new(&z);
+            let t0 = std::time::Instant::now();
             let k = &g.k[i];
+            let dirs = tube_directions(&s.x, &e[i], &s.u, &eu[i], k);
+            let w_sum = disturbance(spec, i, cover, e, eu);
+            let w = disturbance_polytope(spec, i, cover, e, eu, &w_sum, &dirs);
+            let (z, form) = tube_set(&f, &w_sum, &w, &dirs, &spec.design)
+                .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
+            let sz = Support::new(&z);
             let hz = |a: &[f64]| sz.eval(a);
             let hkz = |c: &[f64]| sz.eval(&mt_a(k, c));
             let de = tightened(&e[i], hz);
@@ -219,12 +358,18 @@ pub fn design_tubes(
             for (set, name) in [(&de, "dE"), (&du, "dU"), (&xhat, "Xhat"), (&uhat, "Uhat")] {
                 check_interior(set, i, &label, name)?;
             }
+            progress.note(&format!(
+                "subsystem {} {label}: Z {} rows ({form:?}), {:.2} s",
+                i + 1,
+                z.len(),
+                t0.elapsed().as_secs_f64()
+            ));
             tubes.push(Tube {
                 cover: cover.clone(),
+                w_sum,
                 w,
                 z,
-                terms,
-                alpha,
+                form,
                 de,
                 du,
                 xhat,

@@ -87,7 +87,7 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
                     "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
                     "R": set(&m.law), "xf_iterations": m.xf_iterations,
                     "t_last_shrink": m.t_shrunk_until,
-                    "rpi_terms": m.z_terms, "rpi_alpha": m.z_alpha,
+                    "tube": tube_form(&m.z_form),
                 })
             })
             .collect();
@@ -189,4 +189,22 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
         "baselines": {"cswmpc": centralized, "deswmpc": decentralized},
         "checks": checks,
     }))
+}
+
+/// How Z was computed: the exact epsilon-approximation's (terms, alpha), or
+/// the template's blocks and excess over the minimal RPI set.
+fn tube_form(f: &crate::design::tube::TubeForm) -> Value {
+    use crate::design::tube::TubeForm;
+    match *f {
+        TubeForm::Exact { terms, alpha } => {
+            json!({"form": "exact", "rpi_terms": terms, "rpi_alpha": alpha})
+        }
+        TubeForm::Template {
+            blocks,
+            excess,
+            capped,
+        } => json!({
+            "form": "template", "blocks": blocks, "excess": excess, "capped": capped
+        }),
+    }
 }

@@ -96,20 +96,19 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
         );
         let _ = writeln!(
             w,
-            "| mode | topologies | W | Z (s, alpha) | dE | dU | X^ | U^ | R | Xf (iterations) | T (last Fig. 1 shrink) |"
+            "| mode | topologies | W | Z (s, alpha; or template blocks, excess) | dE | dU | X^ | U^ | R | Xf (iterations) | T (last Fig. 1 shrink) |"
         );
         let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
         for m in &sd.modes {
             let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
             let _ = writeln!(
                 w,
-                "| {} | {} | {} | {} ({}, {:.1e}) | {} | {} | {} | {} | {} | {} ({}) | {} ({}) |",
+                "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} ({}) | {} ({}) |",
                 m.name,
                 m.topologies.len(),
                 cell(&m.w),
                 cell(&m.z),
-                m.z_terms,
-                m.z_alpha,
+                tube_cell(&m.z_form),
                 cell(&m.de),
                 cell(&m.du),
                 cell(&m.xhat),
@@ -170,4 +169,21 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
         );
     }
     s
+}
+
+/// "s, alpha" of an exact tube, "template L, +excess" of a template one.
+fn tube_cell(f: &crate::design::tube::TubeForm) -> String {
+    use crate::design::tube::TubeForm;
+    match *f {
+        TubeForm::Exact { terms, alpha } => format!("{terms}, {alpha:.1e}"),
+        TubeForm::Template {
+            blocks,
+            excess,
+            capped,
+        } => format!(
+            "template {blocks}, +{:.2}%{}",
+            100.0 * excess,
+            if capped { ", row cap" } else { "" }
+        ),
+    }
 }

@@ -6,9 +6,15 @@
 //! ([`vertices`]) for plots and for the independent checks of [`crate::verify`].
 
 mod project;
+mod sum;
+mod support;
+mod template;
 mod vertices;
 
 pub use project::fourier_motzkin;
+pub use sum::ImageSum;
+pub use support::Support;
+pub use template::{template_rpi, TemplateRpi};
 pub use vertices::{order_2d, vertices_of};
 
 use crate::lp::{maximize, LpStatus};

@@ -121,6 +121,13 @@ pub struct DesignParams {
     pub rpi_max_terms: usize,
     /// Bound on the iterations of the switch-RCI algorithm (paper Fig. 1).
     pub rci_max_iterations: usize,
+    /// Most rows of a tube Z in dimension 3 and up (the template RPI set of
+    /// `poly::template_rpi`; the QP's Eq. 35c block has this many rows at most).
+    pub max_tube_rows: usize,
+    /// Most rows of a terminal set Xf or T: where the invariant-set iteration
+    /// would exceed it, the set is replaced by a sound inner approximation with
+    /// at most this many rows, and the report says so.
+    pub max_set_rows: usize,
     /// Bound on the iterations of the centralized invariant-set computation.
     pub centralized_max_iterations: usize,
     /// The centralized baseline is designed only up to this many states in all
@@ -138,6 +145,8 @@ impl Default for DesignParams {
             rpi_epsilon: 1e-3,
             rpi_max_terms: 200,
             rci_max_iterations: 50,
+            max_tube_rows: 64,
+            max_set_rows: 96,
             centralized_max_iterations: 200,
             centralized_max_states: 16,
         }

@@ -92,6 +92,8 @@ pub struct RawDesign {
     pub rpi_epsilon: Option<f64>,
     pub rpi_max_terms: Option<i64>,
     pub rci_max_iterations: Option<i64>,
+    pub max_tube_rows: Option<i64>,
+    pub max_set_rows: Option<i64>,
     pub centralized_max_iterations: Option<i64>,
     pub centralized_max_states: Option<i64>,
 }

@@ -742,6 +742,8 @@ impl Checker<'_> {
                 d.rci_max_iterations,
                 def.rci_max_iterations,
             )?,
+            max_tube_rows: count("max_tube_rows", d.max_tube_rows, def.max_tube_rows)?,
+            max_set_rows: count("max_set_rows", d.max_set_rows, def.max_set_rows)?,
             centralized_max_iterations: count(
                 "centralized_max_iterations",
                 d.centralized_max_iterations,
