@@ -41,6 +41,20 @@ pub enum DesignError {
         /// The host's limit.
         limit: usize,
     },
+    /// The design ran past its time budget (`--max-seconds`).
+    #[error(
+        "time budget exceeded: {elapsed:.1} s of {limit:.0} s spent, stopped in {phase}; {hint}"
+    )]
+    Budget {
+        /// The phase (progress step) the budget ran out in.
+        phase: String,
+        /// Seconds spent.
+        elapsed: f64,
+        /// The budget in seconds.
+        limit: f64,
+        /// What to change to get a design in the budget.
+        hint: String,
+    },
     /// Reading or writing a file of the outputs failed.
     #[error("cannot write the outputs: {}: {source}", .path.display())]
     Io {
@@ -132,7 +146,8 @@ impl DesignError {
         }
     }
 
-    /// The process exit code of the CLI: 2 bad spec, 3 design, 4 outputs.
+    /// The process exit code of the CLI: 2 bad spec, 3 design, 4 outputs,
+    /// 5 time budget.
     pub fn exit_code(&self) -> u8 {
         match self {
             DesignError::Spec(_) => 2,
@@ -141,6 +156,7 @@ impl DesignError {
             | DesignError::NotADesignDirectory { .. }
             | DesignError::Plot { .. }
             | DesignError::Json { .. } => 4,
+            DesignError::Budget { .. } => 5,
         }
     }
 }

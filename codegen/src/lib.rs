@@ -153,17 +153,26 @@ pub fn run_design(
     out: &std::path::Path,
     plots: bool,
     progress: bool,
+    max_seconds: Option<f64>,
 ) -> Result<String, DesignError> {
     let spec = spec::read_spec(spec_path)?;
     emit::check_output_dir(out)?;
     let t0 = std::time::Instant::now();
     use std::io::IsTerminal;
-    let v = if progress && std::io::stderr().is_terminal() {
-        design_and_verify(&spec, &Bars::new())?
+    let (bars, lines, none) = (Bars::new(), Lines::new(), design::NoProgress);
+    let shown: &dyn design::Progress = if progress && std::io::stderr().is_terminal() {
+        &bars
     } else if progress {
-        design_and_verify(&spec, &Lines::new())?
+        &lines
     } else {
-        design_and_verify(&spec, &design::NoProgress)?
+        &none
+    };
+    let v = match max_seconds {
+        Some(s) => design_and_verify(
+            &spec,
+            &design::Budgeted::new(shown, std::time::Duration::from_secs_f64(s)),
+        )?,
+        None => design_and_verify(&spec, shown)?,
     };
     let elapsed = t0.elapsed();
     emit::write_outputs(&v, out, plots)?;

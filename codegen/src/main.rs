@@ -28,9 +28,13 @@ enum Command {
         /// Skip the plots (faster).
         #[arg(long)]
         no_plots: bool,
-        /// No progress bars.
+        /// No progress bars (or lines, when stderr is not a terminal).
         #[arg(long, short)]
         quiet: bool,
+        /// Stop the design after this many seconds (exit 5), naming the
+        /// phase it was in and what to change.
+        #[arg(long, value_parser = parse_seconds)]
+        max_seconds: Option<f64>,
     },
     /// Print a random plant spec (seeded) on stdout: subsystems on a ring with
     /// nx, nu drawn from the ranges, state and input couplings.
@@ -58,6 +62,14 @@ enum Command {
         #[arg(long)]
         no_input_coupling: bool,
     },
+}
+
+/// A positive, finite number of seconds.
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{s}`: need a positive number of seconds")),
+    }
 }
 
 /// "A..B" or "A" as an inclusive range.
@@ -124,7 +136,8 @@ fn main() -> ExitCode {
             out,
             no_plots,
             quiet,
-        } => match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet) {
+            max_seconds,
+        } => match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet, max_seconds) {
             Ok(summary) => {
                 println!("{summary}");
                 ExitCode::SUCCESS

@@ -51,7 +51,10 @@ pub fn design(spec: &Spec, progress: &dyn Progress) -> Result<Design, DesignErro
         ),
         None => choose_scale(spec, &basis, progress)?,
     };
-    Ok(design::assemble(spec, &basis, subsystems, choice, progress))
+    let d = design::assemble(spec, &basis, subsystems, choice, progress);
+    // a baseline that ran out of time is kept as its error: stop here
+    progress.budget()?;
+    Ok(d)
 }
 
 /// Try every deviation scale: design the sets, lower them, estimate the start
@@ -67,6 +70,7 @@ fn choose_scale(
     let mut first_error = None;
     let mut candidates = Vec::new();
     for &c in &DEVIATION_SCALES {
+        progress.budget()?;
         let t0 = std::time::Instant::now();
         let share = design::design_sets(spec, basis, c, progress).and_then(|subs| {
             let data = lower::unbounded(spec, &subs)?;
@@ -84,6 +88,7 @@ fn choose_scale(
                     best = Some((c, s, subs));
                 }
             }
+            Err(e @ DesignError::Budget { .. }) => return Err(e),
             Err(e) => {
                 progress.note(&format!("deviation scale {c}: {e}"));
                 candidates.push((c, Err(e.to_string())));
@@ -115,14 +120,18 @@ fn choose_scale(
 /// check.
 pub fn design_and_verify(spec: &Spec, progress: &dyn Progress) -> Result<Verified, DesignError> {
     let design = design(spec, progress)?;
-    progress.step("QP iteration bounds (sampling)", 1);
-    let lowered = lower::lower(&design)?;
-    progress.tick();
+    progress.step(
+        "QP iteration bounds (sampling)",
+        design.subsystems.len() as u64,
+    );
+    let lowered = lower::lower(&design, progress)?;
     progress.done();
+    progress.budget()?;
     progress.step("verification (independent checks)", 1);
     let checks = verify::verify(&design);
     progress.tick();
     progress.done();
+    progress.budget()?;
     if let Some(c) = checks.iter().find(|c| !c.passed()) {
         return Err(DesignError::Infeasible {
             subsystem: c.subsystem.map(|i| i + 1),

@@ -228,6 +228,7 @@ pub fn decentralized(
         };
         let mut converged = false;
         for _ in 0..spec.design.rci_max_iterations {
+            progress.budget()?;
             let reach: Vec<Polytope> = list
                 .iter()
                 .map(|md| {

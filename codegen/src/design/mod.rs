@@ -107,6 +107,11 @@ pub trait Progress {
     fn done(&self);
     /// A line about the step in progress (what was just finished, with sizes and times).
     fn note(&self, _line: &str) {}
+    /// Err once the design's time budget is spent ([`Budgeted`]); the long
+    /// loops call it between their steps.
+    fn budget(&self) -> Result<(), DesignError> {
+        Ok(())
+    }
 }
 
 pub struct NoProgress;
@@ -114,6 +119,103 @@ impl Progress for NoProgress {
     fn step(&self, _: &str, _: u64) {}
     fn tick(&self) {}
     fn done(&self) {}
+}
+
+/// A time budget around another [`Progress`]: [`Progress::budget`] fails
+/// once `limit` has passed since [`Budgeted::new`], naming the step in
+/// progress and what to change.
+pub struct Budgeted<'a> {
+    inner: &'a dyn Progress,
+    start: std::time::Instant,
+    limit: std::time::Duration,
+    phase: std::cell::RefCell<String>,
+    /// Seconds spent per step name, and when the current step began.
+    spent: std::cell::RefCell<(Vec<(String, f64)>, std::time::Instant)>,
+}
+
+impl<'a> Budgeted<'a> {
+    pub fn new(inner: &'a dyn Progress, limit: std::time::Duration) -> Self {
+        Budgeted {
+            inner,
+            start: std::time::Instant::now(),
+            limit,
+            phase: std::cell::RefCell::new("set-up".into()),
+            spent: std::cell::RefCell::new((Vec::new(), std::time::Instant::now())),
+        }
+    }
+
+    /// Charge the time since the current step began to it.
+    fn charge(&self) {
+        let phase = self.phase.borrow().clone();
+        let mut spent = self.spent.borrow_mut();
+        let dt = spent.1.elapsed().as_secs_f64();
+        spent.1 = std::time::Instant::now();
+        match spent.0.iter_mut().find(|(p, _)| *p == phase) {
+            Some(e) => e.1 += dt,
+            None => spent.0.push((phase, dt)),
+        }
+    }
+}
+
+/// What to change when the budget runs out in a step (by the step's name).
+fn budget_hint(phase: &str) -> &'static str {
+    if phase.starts_with("tubes") {
+        "lower design.max_tube_rows or raise design.rpi_epsilon (a coarser tube)"
+    } else if phase.starts_with("terminal sets") {
+        "lower design.max_set_rows or design.rci_max_iterations, or fix design.deviation_scale so that one scale is designed instead of four"
+    } else if phase.starts_with("CSwMPC") {
+        "lower design.centralized_max_states to skip the centralized baseline"
+    } else if phase.starts_with("DeSwMPC") {
+        "lower design.max_set_rows (the decentralized baseline's sets)"
+    } else if phase.starts_with("QP iteration") || phase.starts_with("verification") {
+        "these steps grow with the rows of the sets: lower design.max_tube_rows and design.max_set_rows"
+    } else {
+        "fix design.deviation_scale (one scale instead of four), or raise --max-seconds"
+    }
+}
+
+impl Progress for Budgeted<'_> {
+    fn step(&self, name: &str, total: u64) {
+        self.charge();
+        *self.phase.borrow_mut() = name.to_string();
+        self.inner.step(name, total);
+    }
+    fn tick(&self) {
+        self.inner.tick();
+    }
+    fn done(&self) {
+        self.inner.done();
+    }
+    fn note(&self, line: &str) {
+        self.inner.note(line);
+    }
+    fn budget(&self) -> Result<(), DesignError> {
+        let elapsed = self.start.elapsed();
+        if elapsed <= self.limit {
+            return Ok(());
+        }
+        self.charge();
+        let phase = self.phase.borrow().clone();
+        let spent = self.spent.borrow();
+        let mut by_time = spent.0.clone();
+        by_time.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let heaviest = by_time.first().map_or(phase.clone(), |(p, _)| p.clone());
+        let times: Vec<String> = by_time
+            .iter()
+            .take(4)
+            .map(|(p, t)| format!("{p} {t:.1} s"))
+            .collect();
+        Err(DesignError::Budget {
+            hint: format!(
+                "most time went to: {}; {}",
+                times.join(", "),
+                budget_hint(&heaviest)
+            ),
+            phase,
+            elapsed: elapsed.as_secs_f64(),
+            limit: self.limit.as_secs_f64(),
+        })
+    }
 }
 
 pub use crate::poly::Support;
@@ -194,7 +296,9 @@ pub fn assemble(
 ) -> Design {
     let (g, local) = (&basis.gains, &basis.local);
     let centralized = baselines::centralized(spec, g, progress);
-    let decentralized = baselines::decentralized(spec, g, local, progress);
+    let decentralized = progress
+        .budget()
+        .and_then(|()| baselines::decentralized(spec, g, local, progress));
     Design {
         spec: spec.clone(),
         subsystems,

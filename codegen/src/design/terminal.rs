@@ -268,6 +268,7 @@ pub fn design_terminal(
     let mut best: Option<(f64, Vec<SubsystemDesign>)> = None;
     let mut last_err = None;
     for rho in candidates {
+        progress.budget()?;
         let r_sets: Vec<Vec<Polytope>> = full
             .iter()
             .zip(&rho)
@@ -292,6 +293,7 @@ pub fn design_terminal(
                     best = Some((score, subs));
                 }
             }
+            Err(err @ DesignError::Budget { .. }) => return Err(err),
             Err(err) => {
                 progress.note(&format!("reference bound rho = {rho:.3?}: {err}"));
                 last_err = Some(err);
@@ -359,6 +361,7 @@ fn terminal_with(
             let mut it = 0;
             loop {
                 it += 1;
+                progress.budget()?;
                 if it > cap {
                     return Err(DesignError::at(
                         Some(i),
@@ -385,6 +388,7 @@ fn terminal_with(
         let mut iterations = 0;
         loop {
             iterations += 1;
+            progress.budget()?;
             if iterations > cap {
                 return Err(DesignError::at(
                     Some(i),

@@ -341,6 +341,7 @@ pub fn design_tubes(
         for cover in &covers[i] {
             let mode = super::modes::mode_name(cover);
             let label = format!("covering neighbours {mode}");
+            progress.budget()?;
             let t0 = std::time::Instant::now();
             let k = &g.k[i];
             let dirs = tube_directions(&s.x, &e[i], &s.u, &eu[i], k);

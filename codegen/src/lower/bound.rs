@@ -19,7 +19,7 @@
 
 use super::sample::{Draw, Sampler};
 use super::{HostController, PlantData, HOST_CAPACITY};
-use crate::design::Design;
+use crate::design::{Design, Progress};
 use crate::error::{Capacity, DesignError};
 use dswmpc_kernel::controller::SetupError;
 use dswmpc_kernel::qp::QpStatus;
@@ -110,6 +110,7 @@ pub fn sample_bounds(
     data: &PlantData,
     seed: u64,
     label: Option<&'static str>,
+    progress: &dyn Progress,
 ) -> Result<Vec<IterationBound>, DesignError> {
     check_host_capacity(data, label)?;
     let arena = bumpalo::Bump::new();
@@ -127,7 +128,11 @@ pub fn sample_bounds(
             )
         };
         let mut max_seen = 0u16;
+        let t0 = std::time::Instant::now();
         for inst in 0..SAMPLES {
+            if inst % 100 == 0 {
+                progress.budget()?;
+            }
             let draw = sampler.draw(p64, i, inst);
             let solves64 =
                 solve_draw(&mut sampler, p64, &draw, Some(SAMPLING_CAP)).map_err(refused)?;
@@ -145,6 +150,13 @@ pub fn sample_bounds(
                 max_seen = max_seen.max(it);
             }
         }
+        progress.note(&format!(
+            "subsystem {}: {} sampled QPs, largest count {max_seen}, {:.2} s",
+            i + 1,
+            SAMPLES,
+            t0.elapsed().as_secs_f64()
+        ));
+        progress.tick();
         out.push(IterationBound {
             samples: SAMPLES,
             max_seen,

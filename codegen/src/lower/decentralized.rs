@@ -81,7 +81,7 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
             .collect::<Result<_, DesignError>>()?;
         sub.potential_neighbors = Vec::new();
     }
-    let bounds = bound::sample_bounds(d, &data, 2, Some("DeSwMPC"))?;
+    let bounds = bound::sample_bounds(d, &data, 2, Some("DeSwMPC"), &crate::design::NoProgress)?;
     for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
         sub.max_iterations = b.bound;
     }

@@ -189,9 +189,9 @@ pub struct Lowered {
 
 /// Lower a design: its tables, then the iteration bound sampled on them
 /// ([`bound`], seed 1) and written into them.
-pub fn lower(d: &Design) -> Result<Lowered, DesignError> {
+pub fn lower(d: &Design, progress: &dyn crate::design::Progress) -> Result<Lowered, DesignError> {
     let mut plant = unbounded(&d.spec, &d.subsystems)?;
-    let iteration_bounds = bound::sample_bounds(d, &plant, 1, None)?;
+    let iteration_bounds = bound::sample_bounds(d, &plant, 1, None, progress)?;
     for (sub, b) in plant.subsystems.iter_mut().zip(&iteration_bounds) {
         sub.max_iterations = b.bound;
     }

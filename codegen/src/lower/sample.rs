@@ -11,6 +11,8 @@ use dswmpc_kernel::tables::PlantTable;
 /// benchmark, so they all draw from the same distribution).
 pub struct Sampler {
     state: u64,
+    /// Extreme points ([`crate::poly::Polytope::extreme_points`]) of the sets
+    /// the draws are convex combinations of.
     xf: Vec<Vec<Vec<Vec<f64>>>>,
     z: Vec<Vec<Vec<Vec<f64>>>>,
     de: Vec<Vec<Vec<Vec<f64>>>>,
@@ -35,18 +37,18 @@ impl Sampler {
             xf: d
                 .subsystems
                 .iter()
-                .map(|s| s.modes.iter().map(|m| m.xf.vertices()).collect())
+                .map(|s| s.modes.iter().map(|m| m.xf.extreme_points()).collect())
                 .collect(),
             z: d.subsystems
                 .iter()
-                .map(|s| s.modes.iter().map(|m| m.z.vertices()).collect())
+                .map(|s| s.modes.iter().map(|m| m.z.extreme_points()).collect())
                 .collect(),
             de: d
                 .subsystems
                 .iter()
-                .map(|s| s.modes.iter().map(|m| m.de.vertices()).collect())
+                .map(|s| s.modes.iter().map(|m| m.de.extreme_points()).collect())
                 .collect(),
-            e: d.subsystems.iter().map(|s| s.e.vertices()).collect(),
+            e: d.subsystems.iter().map(|s| s.e.extreme_points()).collect(),
         }
     }
 

@@ -310,6 +310,39 @@ impl Polytope {
         (lo, hi)
     }
 
+    /// Points of P whose convex hull covers it well, for sampling: the
+    /// vertices up to dimension 3, else the maximizers of the facet normals and
+    /// of the axes (each a point of the boundary; one LP each, so the count
+    /// grows with the rows, not exponentially in the dimension).
+    pub fn extreme_points(&self) -> Vec<Vec<f64>> {
+        let n = self.dim();
+        if n <= 3 {
+            return self.vertices();
+        }
+        let p = self.normalized();
+        let mut dirs: Vec<Vec<f64>> = (0..p.len()).map(|r| p.row(r)).collect();
+        for k in 0..n {
+            for sign in [1.0, -1.0] {
+                let mut e = vec![0.0; n];
+                e[k] = sign;
+                dirs.push(e);
+            }
+        }
+        let scale = 1.0 + p.h.amax();
+        let mut out: Vec<Vec<f64>> = Vec::new();
+        for d in &dirs {
+            if let Some(x) = p.support_point(d) {
+                if !out
+                    .iter()
+                    .any(|w| w.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-9 * scale))
+                {
+                    out.push(x);
+                }
+            }
+        }
+        out
+    }
+
     /// Vertices (low dimension only; see [`vertices_of`]). In 2-D they come in
     /// counter-clockwise order.
     pub fn vertices(&self) -> Vec<Vec<f64>> {

@@ -70,7 +70,8 @@ pub struct RandomPlant {
     /// Spectral radius of each A_ii is drawn from this range (about 1: open-loop
     /// marginal, as the paper's subsystems).
     pub radius: (f64, f64),
-    /// Largest magnitude of a coupling entry (state and input couplings).
+    /// Largest magnitude of a coupling entry (state and input couplings) of a
+    /// neighbour with 2 states or inputs; scaled by 2 / their number otherwise.
     pub coupling: f64,
     /// Input couplings B_ij besides the state couplings A_ij.
     pub input_coupling: bool,
@@ -202,12 +203,15 @@ pub fn random_spec(shape: &RandomPlant) -> String {
         for j in ring(i) {
             let (nxi, _) = dims[i];
             let (nxj, nuj) = dims[j];
-            let c = shape.coupling;
+            // entries scaled by 2 / columns: the coupling's row sums, and so its
+            // gain, about those of a 2-state plant with entries of `coupling`
+            let c = shape.coupling * 2.0 / nxj as f64;
             let a = DMatrix::from_fn(nxi, nxj, |_, _| rng.random_range(-c..c));
             let _ = writeln!(s, "\n[[coupling]]\nto = {}\nfrom = {}", i + 1, j + 1);
             let _ = writeln!(s, "A = {}", fmt_mat(&a));
             if shape.input_coupling {
-                let b = DMatrix::from_fn(nxi, nuj, |_, _| rng.random_range(-c..c));
+                let cu = shape.coupling * 2.0 / (nuj as f64).max(2.0);
+                let b = DMatrix::from_fn(nxi, nuj, |_, _| rng.random_range(-cu..cu));
                 let _ = writeln!(s, "B = {}", fmt_mat(&b));
             }
         }
