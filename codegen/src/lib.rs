@@ -12,6 +12,7 @@
 
 extern crate openblas_src;
 
+pub mod campaign;
 pub mod design;
 pub mod emit;
 pub mod error;
@@ -79,32 +80,81 @@ impl design::Progress for Bars {
 /// Progress as plain lines on stderr, for when it is not a terminal (CI, a
 /// pipe, a log file): each step's start, a line per tick at most every
 /// [`Lines::EVERY`] (and always the last), each note, with the time since the
-/// design began.
+/// design began; and, from a watcher thread, a "still in" line whenever
+/// nothing was printed for [`Lines::QUIET`] (a long SDP or LP batch).
 pub struct Lines {
-    start: std::time::Instant,
-    state: std::cell::RefCell<LineState>,
+    shared: std::sync::Arc<std::sync::Mutex<LineState>>,
+    stop: Option<std::sync::mpsc::Sender<()>>,
+    watcher: Option<std::thread::JoinHandle<()>>,
 }
 
-#[derive(Default)]
 struct LineState {
+    start: std::time::Instant,
     name: String,
     total: u64,
     pos: u64,
-    last: Option<std::time::Instant>,
+    /// The last tick line, and the last line of any kind.
+    last_tick: std::time::Instant,
+    last_line: std::time::Instant,
+}
+
+impl LineState {
+    fn line(&mut self, text: &str) {
+        eprintln!("[{:8.2} s] {text}", self.start.elapsed().as_secs_f64());
+        self.last_line = std::time::Instant::now();
+    }
 }
 
 impl Lines {
     /// The most time between two tick lines of a step.
     pub const EVERY: std::time::Duration = std::time::Duration::from_secs(2);
+    /// The most time without any line.
+    pub const QUIET: std::time::Duration = std::time::Duration::from_secs(10);
 
     pub fn new() -> Self {
+        let now = std::time::Instant::now();
+        let shared = std::sync::Arc::new(std::sync::Mutex::new(LineState {
+            start: now,
+            name: "set-up".into(),
+            total: 0,
+            pos: 0,
+            last_tick: now,
+            last_line: now,
+        }));
+        let (stop, rx) = std::sync::mpsc::channel::<()>();
+        let watched = std::sync::Arc::clone(&shared);
+        let watcher = std::thread::spawn(move || {
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                rx.recv_timeout(std::time::Duration::from_secs(1))
+            {
+                if let Ok(mut st) = watched.lock() {
+                    if st.last_line.elapsed() >= Self::QUIET {
+                        let text = format!("  still in {} ({}/{})", st.name, st.pos, st.total);
+                        st.line(&text);
+                    }
+                }
+            }
+        });
         Lines {
-            start: std::time::Instant::now(),
-            state: std::cell::RefCell::new(LineState::default()),
+            shared,
+            stop: Some(stop),
+            watcher: Some(watcher),
         }
     }
-    fn line(&self, text: &str) {
-        eprintln!("[{:8.2} s] {text}", self.start.elapsed().as_secs_f64());
+
+    fn with(&self, f: impl FnOnce(&mut LineState)) {
+        if let Ok(mut st) = self.shared.lock() {
+            f(&mut st);
+        }
+    }
+}
+
+impl Drop for Lines {
+    fn drop(&mut self) {
+        drop(self.stop.take());
+        if let Some(w) = self.watcher.take() {
+            let _ = w.join();
+        }
     }
 }
 
@@ -116,33 +166,27 @@ impl Default for Lines {
 
 impl design::Progress for Lines {
     fn step(&self, name: &str, total: u64) {
-        {
-            let mut st = self.state.borrow_mut();
-            *st = LineState {
-                name: name.to_string(),
-                total,
-                pos: 0,
-                last: Some(std::time::Instant::now()),
-            };
-        }
-        self.line(&format!("{name}: 0/{total}"));
+        self.with(|st| {
+            st.name = name.to_string();
+            st.total = total;
+            st.pos = 0;
+            st.last_tick = std::time::Instant::now();
+            st.line(&format!("{name}: 0/{total}"));
+        });
     }
     fn tick(&self) {
-        let text = {
-            let mut st = self.state.borrow_mut();
+        self.with(|st| {
             st.pos += 1;
-            let due = st.last.is_none_or(|t| t.elapsed() >= Self::EVERY) || st.pos == st.total;
-            if !due {
-                return;
+            if st.last_tick.elapsed() >= Self::EVERY || st.pos == st.total {
+                st.last_tick = std::time::Instant::now();
+                let text = format!("{}: {}/{}", st.name, st.pos, st.total);
+                st.line(&text);
             }
-            st.last = Some(std::time::Instant::now());
-            format!("{}: {}/{}", st.name, st.pos, st.total)
-        };
-        self.line(&text);
+        });
     }
     fn done(&self) {}
     fn note(&self, line: &str) {
-        self.line(&format!("  {line}"));
+        self.with(|st| st.line(&format!("  {line}")));
     }
 }
 
@@ -178,8 +222,14 @@ pub fn run_design(
     emit::write_outputs(&v, out, plots)?;
     let (d, checks) = (&v.design, &v.checks);
     let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
+    let rows = d
+        .subsystems
+        .iter()
+        .map(|s| s.qp_rows(spec.horizon))
+        .max()
+        .unwrap_or(0);
     Ok(format!(
-        "{}: designed {} subsystems, {} local modes, {} topologies in {:.2} s; {} checks passed (smallest margin {:.2e}); CSwMPC {}, DeSwMPC {}; outputs in {}",
+        "{}: designed {} subsystems, {} local modes, {} topologies in {:.2} s; QP rows at most {rows}; {} checks passed (smallest margin {:.2e}); CSwMPC {}, DeSwMPC {}; outputs in {}",
         spec.name,
         spec.subsystems.len(),
         modes,

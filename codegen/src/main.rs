@@ -36,6 +36,25 @@ enum Command {
         #[arg(long, value_parser = parse_seconds)]
         max_seconds: Option<f64>,
     },
+    /// Design and verify generated plants (seeds 1..=SEEDS for every nx of the
+    /// range) under a budget each; print how many designed, how many were
+    /// infeasible and why, the time per subsystem and the QP rows against nx.
+    Campaign {
+        #[arg(long, default_value = "2..6", value_parser = parse_range)]
+        nx: (usize, usize),
+        #[arg(long, default_value = "1..3", value_parser = parse_range)]
+        nu: (usize, usize),
+        #[arg(long, default_value_t = 3)]
+        subsystems: usize,
+        #[arg(long, default_value_t = 5)]
+        seeds: u64,
+        /// Budget per plant.
+        #[arg(long, default_value_t = 300.0, value_parser = parse_seconds)]
+        max_seconds: f64,
+        /// Unknown next topology.
+        #[arg(long)]
+        unknown: bool,
+    },
     /// Print a random plant spec (seeded) on stdout: subsystems on a ring with
     /// nx, nu drawn from the ranges, state and input couplings.
     Generate {
@@ -107,6 +126,39 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Command::Campaign {
+            nx,
+            nu,
+            subsystems,
+            seeds,
+            max_seconds,
+            unknown,
+        } => {
+            let set = dswmpc_codegen::campaign::CampaignSettings {
+                nx,
+                nu,
+                subsystems,
+                seeds,
+                max_seconds,
+                unknown,
+            };
+            let t0 = std::time::Instant::now();
+            let out = dswmpc_codegen::campaign::run_campaign(&set, &mut |l| {
+                eprintln!("[{:8.1} s] {l}", t0.elapsed().as_secs_f64())
+            });
+            println!(
+                "Design campaign: {} subsystems per plant on a ring (2 neighbours each), nu {}..{}, {} topologies, next topology {}, seeds 1..{}, budget {} s per plant\n",
+                subsystems,
+                nu.0,
+                nu.1,
+                if unknown { "all".to_string() } else { "3".to_string() },
+                if unknown { "unknown" } else { "known" },
+                seeds,
+                max_seconds
+            );
+            print!("{}", dswmpc_codegen::campaign::table(&set, &out));
+            ExitCode::SUCCESS
+        }
         Command::Generate {
             seed,
             subsystems,

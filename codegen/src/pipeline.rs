@@ -24,6 +24,12 @@ pub const DEVIATION_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.1];
 /// leaves the nodes' QPs more room (dE, dU) to re-optimize.
 pub const SCALE_MIN_GAIN: f64 = 0.01;
 
+/// Above this many states in all the start share is not estimated: uniform
+/// draws in the box X of a plant this large almost never hold a start point
+/// (a 64-subsystem plant of 256 states gave 0% at every scale, 130 s each),
+/// so it cannot tell the scales apart.
+pub const SHARE_MAX_STATES: usize = 32;
+
 /// Points of the start-share estimate per topology ([`crate::startup::start_share`]).
 pub const SHARE_POINTS: usize = 200;
 
@@ -66,6 +72,39 @@ fn choose_scale(
     basis: &design::Basis,
     progress: &dyn Progress,
 ) -> Result<(Vec<SubsystemDesign>, ScaleChoice), DesignError> {
+    let states: usize = spec.subsystems.iter().map(|s| s.nx()).sum();
+    if states > SHARE_MAX_STATES {
+        let why = format!(
+            "{states} states, above {SHARE_MAX_STATES}: uniform draws in X find no start point"
+        );
+        let mut first_error = None;
+        for &c in &DEVIATION_SCALES {
+            progress.budget()?;
+            match design::design_sets(spec, basis, c, progress) {
+                Ok(subs) => {
+                    progress.note(&format!(
+                        "deviation scale {c}: designed (start share not estimated: {why})"
+                    ));
+                    return Ok((
+                        subs,
+                        ScaleChoice {
+                            chosen: c,
+                            candidates: Vec::new(),
+                            admissible: None,
+                            unestimated: Some(why),
+                        },
+                    ));
+                }
+                Err(e @ DesignError::Budget { .. }) => return Err(e),
+                Err(e) => {
+                    progress.note(&format!("deviation scale {c}: {e}"));
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        return Err(first_error
+            .unwrap_or_else(|| DesignError::at(None, None, "E", "no deviation scale to try")));
+    }
     let mut best: Option<(f64, f64, Vec<SubsystemDesign>)> = None;
     let mut first_error = None;
     let mut candidates = Vec::new();
@@ -103,6 +142,7 @@ fn choose_scale(
                 chosen: c,
                 candidates,
                 admissible: Some(crate::startup::admissible_share(spec, SHARE_POINTS)),
+                unestimated: None,
             },
         )),
         (None, Some(e)) => Err(e),

@@ -266,19 +266,35 @@ fn share_topologies(spec: &crate::spec::Spec) -> std::ops::Range<usize> {
 /// figure. An estimate, used to choose among designs (the Monte Carlo command
 /// measures the share on random draws).
 pub fn start_share(spec: &crate::spec::Spec, data: &crate::lower::PlantData, points: usize) -> f64 {
-    let arena = bumpalo::Bump::new();
-    let tables = data.tables_in::<f64>(&arena);
     let pts = share_points(spec, points);
-    let (mut tried, mut feasible) = (0usize, 0usize);
-    for topology in share_topologies(spec) {
-        for x0 in &pts {
-            tried += 1;
-            if plan(tables, topology, x0, tables.dwell_time).is_ok() {
-                feasible += 1;
-            }
-        }
-    }
-    feasible as f64 / tried.max(1) as f64
+    let jobs: Vec<(usize, &Vec<DVector<f64>>)> = share_topologies(spec)
+        .flat_map(|t| pts.iter().map(move |x0| (t, x0)))
+        .collect();
+    // one plan per job, independent: split over the cores (a count, so the
+    // figure is the same on any number of threads)
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
+    let chunk = jobs.len().div_ceil(threads).max(1);
+    let feasible: usize = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    let arena = bumpalo::Bump::new();
+                    let tables = data.tables_in::<f64>(&arena);
+                    part.iter()
+                        .filter(|(t, x0)| plan(tables, *t, x0, tables.dwell_time).is_ok())
+                        .count()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .sum()
+    });
+    feasible as f64 / jobs.len().max(1) as f64
 }
 
 /// The share of X from which any controller with the horizon N can keep the

@@ -171,10 +171,10 @@ pub fn decentralized(
             let label = format!("{} (DeSwMPC)", mode_name(set));
             let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
             let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();
-            let dirs = tube_directions(&s.x, &s.x, &s.u, &s.u, &g.k[i]);
+            let (dirs, scales) = tube_directions(&s.x, &s.x, &s.u, &s.u, &g.k[i]);
             let w_sum = disturbance(spec, i, &cover, &e, &eu);
             let w = disturbance_polytope(spec, i, &cover, &e, &eu, &w_sum, &dirs);
-            let (z, _) = tube_set(&f, &w_sum, &w, &dirs, &spec.design)
+            let (z, _) = tube_set(&f, &w_sum, &w, (&dirs, &scales), &spec.design)
                 .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
             let sz = Support::new(&z);
             let xhat = tightened(&s.x, |a| sz.eval(a));

@@ -66,6 +66,29 @@ pub struct ModeDesign {
     pub t_shrunk_until: usize,
 }
 
+impl ModeDesign {
+    /// Rows of this mode's QP (Eq. 35c-g) at its largest, with the terminal
+    /// constraint (35g) on every step k = 0..N (remaining dwell time 0): Z
+    /// once, dE, dU, X^, U^ on N steps, T on N + 1. What the kernel scans per
+    /// iteration; bounded by the row caps of the sets.
+    pub fn qp_rows(&self, horizon: usize) -> usize {
+        self.z.len()
+            + horizon * (self.de.len() + self.du.len() + self.xhat.len() + self.uhat.len())
+            + (horizon + 1) * self.t.len()
+    }
+}
+
+impl SubsystemDesign {
+    /// The largest [`ModeDesign::qp_rows`] over the modes.
+    pub fn qp_rows(&self, horizon: usize) -> usize {
+        self.modes
+            .iter()
+            .map(|m| m.qp_rows(horizon))
+            .max()
+            .unwrap_or(0)
+    }
+}
+
 /// Everything designed for one subsystem.
 #[derive(Debug, Clone)]
 pub struct SubsystemDesign {
@@ -243,6 +266,9 @@ pub struct ScaleChoice {
     /// (`startup::admissible_share`): what a centralized MPC is limited by.
     /// None if the spec fixed the scale.
     pub admissible: Option<f64>,
+    /// Why the start shares were not estimated, if they were not (a plant too
+    /// large for uniform draws in X): the first scale that designs was kept.
+    pub unestimated: Option<String>,
 }
 
 impl ScaleChoice {
@@ -252,6 +278,7 @@ impl ScaleChoice {
             chosen: scale,
             candidates: Vec::new(),
             admissible: None,
+            unestimated: None,
         }
     }
 }

@@ -287,7 +287,8 @@ pub fn design_terminal(
                     })
                     .sum();
                 progress.note(&format!(
-                    "reference bound rho = {rho:.3?}: terminal-set score {score:.4}"
+                    "reference bound rho = {}: terminal-set score {score:.4}",
+                    show_rho(&rho)
                 ));
                 if best.as_ref().is_none_or(|b| score > b.0) {
                     best = Some((score, subs));
@@ -295,7 +296,7 @@ pub fn design_terminal(
             }
             Err(err @ DesignError::Budget { .. }) => return Err(err),
             Err(err) => {
-                progress.note(&format!("reference bound rho = {rho:.3?}: {err}"));
+                progress.note(&format!("reference bound rho = {}: {err}", show_rho(&rho)));
                 last_err = Some(err);
             }
         }
@@ -307,6 +308,17 @@ pub fn design_terminal(
         None => Err(last_err
             .unwrap_or_else(|| DesignError::at(None, None, "T", "no reference bound tried"))),
     }
+}
+
+/// The reference scalings for a progress line: all of them for a small
+/// plant, a summary for a large one.
+fn show_rho(rho: &[f64]) -> String {
+    if rho.len() <= 8 {
+        return format!("{rho:.3?}");
+    }
+    let below = rho.iter().filter(|r| **r < 1.0).count();
+    let min = rho.iter().copied().fold(f64::INFINITY, f64::min);
+    format!("{below} of {} below 1, smallest {min:.3}", rho.len())
 }
 
 #[allow(clippy::too_many_arguments)]

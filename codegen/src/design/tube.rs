@@ -65,47 +65,58 @@ pub fn disturbance(
 
 /// The directions D_0 whose supports of Z the design needs exactly: the
 /// facets of X and E (X^ = X - Z, dE = E - Z), of K'U and K'Eu (U^, dU), and
-/// the axes (so the template is bounded); unit rows, without repeats.
+/// the axes (so the template is bounded); unit rows, without repeats. Each
+/// comes with its scale, the offset of the constraint it tightens in the
+/// same units (E's, or Eu's through K, for a row of both; X's support for an
+/// axis), by which the template's accuracy is measured.
 pub fn tube_directions(
     x: &Polytope,
     e: &Polytope,
     u: &Polytope,
     eu: &Polytope,
     k: &DMatrix<f64>,
-) -> Vec<Vec<f64>> {
+) -> (Vec<Vec<f64>>, Vec<f64>) {
     let n = x.dim();
     let mut out: Vec<Vec<f64>> = Vec::new();
-    let mut push = |v: Vec<f64>| {
+    let mut scales: Vec<f64> = Vec::new();
+    let mut push = |v: Vec<f64>, offset: f64| {
         let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
         if norm < 1e-12 {
             return;
         }
         let v: Vec<f64> = v.iter().map(|a| a / norm).collect();
-        if !out
+        let scale = (offset / norm).max(1e-12);
+        match out
             .iter()
-            .any(|o| o.iter().zip(&v).all(|(a, b)| (a - b).abs() < 1e-9))
+            .position(|o| o.iter().zip(&v).all(|(a, b)| (a - b).abs() < 1e-9))
         {
-            out.push(v);
+            Some(i) => scales[i] = scales[i].min(scale),
+            None => {
+                out.push(v);
+                scales.push(scale);
+            }
         }
     };
+    let sx = super::Support::new(x);
     for kk in 0..n {
         for sign in [1.0, -1.0] {
             let mut v = vec![0.0; n];
             v[kk] = sign;
-            push(v);
+            let h = sx.eval(&v);
+            push(v, h);
         }
     }
     for p in [x, e] {
         for r in 0..p.len() {
-            push(p.row(r));
+            push(p.row(r), p.h[r]);
         }
     }
     for p in [u, eu] {
         for r in 0..p.len() {
-            push(mt_a(k, &p.row(r)));
+            push(mt_a(k, &p.row(r)), p.h[r]);
         }
     }
-    out
+    (out, scales)
 }
 
 /// The tube Z of x+ = F x + w, w in W: exact in the plane ([`rpi_outer`]),
@@ -114,7 +125,7 @@ pub fn tube_set(
     f: &DMatrix<f64>,
     w_sum: &ImageSum,
     w: &Polytope,
-    dirs: &[Vec<f64>],
+    (dirs, scales): (&[Vec<f64>], &[f64]),
     prm: &DesignParams,
 ) -> Result<(Polytope, TubeForm), String> {
     if f.nrows() <= 2 {
@@ -130,7 +141,7 @@ pub fn tube_set(
             },
         ));
     }
-    let t = template_rpi(f, w_sum, dirs, prm.rpi_epsilon, prm.max_tube_rows)?;
+    let t = template_rpi(f, w_sum, dirs, scales, prm.rpi_epsilon, prm.max_tube_rows)?;
     Ok((
         t.set,
         TubeForm::Template {
@@ -344,10 +355,10 @@ pub fn design_tubes(
             progress.budget()?;
             let t0 = std::time::Instant::now();
             let k = &g.k[i];
-            let dirs = tube_directions(&s.x, &e[i], &s.u, &eu[i], k);
+            let (dirs, scales) = tube_directions(&s.x, &e[i], &s.u, &eu[i], k);
             let w_sum = disturbance(spec, i, cover, e, eu);
             let w = disturbance_polytope(spec, i, cover, e, eu, &w_sum, &dirs);
-            let (z, form) = tube_set(&f, &w_sum, &w, &dirs, &spec.design)
+            let (z, form) = tube_set(&f, &w_sum, &w, (&dirs, &scales), &spec.design)
                 .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
             let sz = Support::new(&z);
             let hz = |a: &[f64]| sz.eval(a);

@@ -109,6 +109,7 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
             "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
             "switch_rci_iterations": sd.rci_iterations,
             "reference_scale": sd.reference_scale,
+            "qp_rows": sd.qp_rows(d.spec.horizon),
             "qp_iteration_bound": lowered.iteration_bounds.get(i).map(|b| json!({
                 "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
                 "method": "sampled: kernel QP on random states and references over every mode and dwell time, f64 and f32; bound = 2 max_seen + 5",
@@ -175,6 +176,7 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
             "deviation_margin": p.deviation_margin,
             "deviation_scale": d.deviation_scale.chosen,
             "admissible_share": d.deviation_scale.admissible,
+            "start_share_unestimated": d.deviation_scale.unestimated,
             "deviation_scale_candidates": d.deviation_scale.candidates.iter().map(|(c, r)| json!({
                 "scale": c,
                 "start_share": r.as_ref().ok(),

@@ -45,7 +45,14 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
         d.lyapunov_margin
     );
     let sc = &d.deviation_scale;
-    if sc.candidates.is_empty() {
+    if let Some(why) = &sc.unestimated {
+        let _ = writeln!(
+            w,
+            "Deviation sets: the design LP's scalings times {}, the first of {:?} that designs; the start shares were not estimated ({why}).\n",
+            sc.chosen,
+            crate::pipeline::DEVIATION_SCALES
+        );
+    } else if sc.candidates.is_empty() {
         let _ = writeln!(
             w,
             "Deviation sets: the design LP's scalings times {} (design.deviation_scale).\n",
@@ -121,6 +128,12 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
             );
         }
         let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
+        let _ = writeln!(
+            w,
+            "QP rows (Eq. 35c-g, largest over the modes, remaining dwell 0): {} ({} variables).\n",
+            sd.qp_rows(d.spec.horizon),
+            d.spec.subsystems[i].nx() + d.spec.horizon * d.spec.subsystems[i].nu()
+        );
         if let Some(b) = lowered.iteration_bounds.get(i) {
             let _ = writeln!(
                 w,
@@ -181,7 +194,7 @@ fn tube_cell(f: &crate::design::tube::TubeForm) -> String {
             excess,
             capped,
         } => format!(
-            "template {blocks}, +{:.2}%{}",
+            "template {blocks}, +{:.2}% of the constraint{}",
             100.0 * excess,
             if capped { ", row cap" } else { "" }
         ),

@@ -31,8 +31,9 @@ pub struct TemplateRpi {
     pub set: Polytope,
     /// Blocks of the template (rows D_0 F^k, k < blocks).
     pub blocks: usize,
-    /// Largest relative excess of the set's support over the minimal RPI
-    /// set's in the directions D_0: c / h_mRPI - 1.
+    /// Largest excess of the set's support over the minimal RPI set's in the
+    /// directions D_0, as a share of each direction's scale (the offset of the
+    /// constraint it tightens): max (c - h_mRPI) / scale.
     pub excess: f64,
     /// True if the row cap stopped the growth of the template before the
     /// excess reached the target.
@@ -74,14 +75,17 @@ fn template(f: &DMatrix<f64>, d0: &[Vec<f64>], blocks: usize) -> Template {
 }
 
 /// The RPI template set of x+ = F x + w, w in `w`, over the directions `d0`
-/// (unit rows that positively span the space, e.g. including the axes).
+/// (unit rows that positively span the space, e.g. including the axes), each
+/// with a positive scale (the offset of the constraint its support tightens).
 /// Grows the template until the excess over the minimal RPI set is at most
-/// `eps` or the template would exceed `max_rows` rows. Err if no template
-/// within the cap gives a certificate (F not contractive enough on it).
+/// `eps` of every scale or the template would exceed `max_rows` rows. Err if
+/// no template within the cap gives a certificate (F not contractive enough
+/// on it).
 pub fn template_rpi(
     f: &DMatrix<f64>,
     w: &ImageSum,
     d0: &[Vec<f64>],
+    scales: &[f64],
     eps: f64,
     max_rows: usize,
 ) -> Result<TemplateRpi, String> {
@@ -113,8 +117,11 @@ pub fn template_rpi(
         match certify(f, w, &t, &h_mrpi) {
             Ok(c) => {
                 let excess = (0..t.rows.len())
-                    .filter(|&r| t.block[r] == 0 && reference[t.base[r]] > 1e-12)
-                    .map(|r| c[r] / reference[t.base[r]] - 1.0)
+                    .filter(|&r| t.block[r] == 0)
+                    .map(|r| {
+                        let b = t.base[r];
+                        (c[r] - reference[b]) / scales.get(b).copied().unwrap_or(1.0).max(1e-12)
+                    })
                     .fold(0.0, f64::max);
                 let better = best.as_ref().is_none_or(|b| excess < b.excess);
                 if better {

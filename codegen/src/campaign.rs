@@ -1,0 +1,201 @@
+//! The design campaign on generated plants (`dswmpc-codegen campaign`): for
+//! every state dimension of a range and every seed, a random plant
+//! ([`crate::spec::generate::random_spec`]) is designed and verified under a
+//! time budget; the table says how many designed, how many were found
+//! infeasible (and why), and the time per subsystem and the QP rows against nx.
+
+use crate::design::{Budgeted, NoProgress, Progress};
+use crate::error::DesignError;
+use crate::spec::generate::{random_spec, RandomPlant};
+use crate::spec::parse_spec;
+use std::fmt::Write;
+use std::time::{Duration, Instant};
+
+/// What the campaign runs.
+#[derive(Debug, Clone)]
+pub struct CampaignSettings {
+    /// State dimensions, each plant's subsystems all of one.
+    pub nx: (usize, usize),
+    /// Input dimensions drawn per subsystem.
+    pub nu: (usize, usize),
+    pub subsystems: usize,
+    /// Seeds 1..=seeds per dimension.
+    pub seeds: u64,
+    /// Budget per plant.
+    pub max_seconds: f64,
+    /// Unknown next topology (every combination of the ring neighbours).
+    pub unknown: bool,
+}
+
+impl Default for CampaignSettings {
+    fn default() -> Self {
+        CampaignSettings {
+            nx: (2, 6),
+            nu: (1, 3),
+            subsystems: 3,
+            seeds: 5,
+            max_seconds: 300.0,
+            unknown: false,
+        }
+    }
+}
+
+/// The outcome of one plant.
+#[derive(Debug, Clone)]
+pub struct PlantOutcome {
+    pub nx: usize,
+    pub seed: u64,
+    pub seconds: f64,
+    /// Ok(largest QP rows, largest tube rows, largest template excess), or the
+    /// error.
+    pub result: Result<(usize, usize, f64), DesignError>,
+}
+
+/// Design every plant of the campaign; `log` gets one line per plant.
+pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<PlantOutcome> {
+    let mut out = Vec::new();
+    for nx in set.nx.0..=set.nx.1 {
+        for seed in 1..=set.seeds {
+            let shape = RandomPlant {
+                seed,
+                subsystems: set.subsystems,
+                nx: (nx, nx),
+                nu: (set.nu.0.min(nx), set.nu.1.min(nx)),
+                next_known: !set.unknown,
+                ..Default::default()
+            };
+            let text = random_spec(&shape);
+            let name = format!("nx={nx} seed={seed}");
+            let t0 = Instant::now();
+            let result = parse_spec(&text, &name)
+                .map_err(DesignError::from)
+                .and_then(|spec| {
+                    let budget =
+                        Budgeted::new(&NoProgress, Duration::from_secs_f64(set.max_seconds));
+                    let p: &dyn Progress = &budget;
+                    crate::pipeline::design_and_verify(&spec, p).map(|v| {
+                        let d = &v.design;
+                        let rows = d
+                            .subsystems
+                            .iter()
+                            .map(|s| s.qp_rows(spec.horizon))
+                            .max()
+                            .unwrap_or(0);
+                        let tube = d
+                            .subsystems
+                            .iter()
+                            .flat_map(|s| s.modes.iter().map(|m| m.z.len()))
+                            .max()
+                            .unwrap_or(0);
+                        let excess = d
+                            .subsystems
+                            .iter()
+                            .flat_map(|s| s.modes.iter())
+                            .map(|m| match m.z_form {
+                                crate::design::tube::TubeForm::Template { excess, .. } => excess,
+                                crate::design::tube::TubeForm::Exact { .. } => 0.0,
+                            })
+                            .fold(0.0, f64::max);
+                        (rows, tube, excess)
+                    })
+                });
+            let seconds = t0.elapsed().as_secs_f64();
+            log(&match &result {
+                Ok((rows, tube, _)) => format!(
+                    "{name}: designed in {seconds:.1} s ({:.1} s per subsystem), QP rows {rows}, tube rows {tube}",
+                    seconds / set.subsystems as f64
+                ),
+                Err(e) => format!("{name}: {} after {seconds:.1} s: {e}", kind(e)),
+            });
+            out.push(PlantOutcome {
+                nx,
+                seed,
+                seconds,
+                result,
+            });
+        }
+    }
+    out
+}
+
+/// "infeasible", "over budget" or "error".
+fn kind(e: &DesignError) -> &'static str {
+    match e {
+        DesignError::Infeasible { .. } => "infeasible",
+        DesignError::Budget { .. } => "over budget",
+        _ => "error",
+    }
+}
+
+/// The reason class of an infeasible design: its set (for example "E" for
+/// the small-gain condition, "Xf", "T").
+fn reason(e: &DesignError) -> String {
+    match e {
+        DesignError::Infeasible { set, .. } => set.to_string(),
+        DesignError::Budget { phase, .. } => format!("budget in {phase}"),
+        other => other.to_string(),
+    }
+}
+
+/// The campaign's table (markdown), one row per state dimension.
+pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| nx | plants | designed | infeasible (set at fault) | over budget | time per subsystem, median / max (s) | QP rows, max | tube rows, max | template excess, max |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for nx in set.nx.0..=set.nx.1 {
+        let rows: Vec<&PlantOutcome> = outcomes.iter().filter(|o| o.nx == nx).collect();
+        let ok: Vec<&PlantOutcome> = rows.iter().copied().filter(|o| o.result.is_ok()).collect();
+        let mut infeasible: Vec<String> = Vec::new();
+        let mut budget = 0;
+        for o in &rows {
+            match &o.result {
+                Err(DesignError::Budget { .. }) => budget += 1,
+                Err(e) => infeasible.push(reason(e)),
+                Ok(_) => {}
+            }
+        }
+        infeasible.sort();
+        let mut counted: Vec<(String, usize)> = Vec::new();
+        for r in infeasible {
+            match counted.iter_mut().find(|(x, _)| *x == r) {
+                Some(c) => c.1 += 1,
+                None => counted.push((r, 1)),
+            }
+        }
+        let inf_cell = if counted.is_empty() {
+            "0".to_string()
+        } else {
+            let n: usize = counted.iter().map(|c| c.1).sum();
+            let parts: Vec<String> = counted.iter().map(|(r, c)| format!("{c} {r}")).collect();
+            format!("{n} ({})", parts.join(", "))
+        };
+        let mut per: Vec<f64> = ok
+            .iter()
+            .map(|o| o.seconds / set.subsystems as f64)
+            .collect();
+        per.sort_by(f64::total_cmp);
+        let med = per.get(per.len() / 2).copied();
+        let max = per.last().copied();
+        let fmt = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+        let get = |f: &dyn Fn(&(usize, usize, f64)) -> f64| {
+            ok.iter()
+                .filter_map(|o| o.result.as_ref().ok().map(f))
+                .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
+        };
+        let _ = writeln!(
+            s,
+            "| {nx} | {} | {} | {inf_cell} | {budget} | {} / {} | {} | {} | {} |",
+            rows.len(),
+            ok.len(),
+            fmt(med),
+            fmt(max),
+            get(&|r| r.0 as f64).map_or("-".into(), |v| format!("{v:.0}")),
+            get(&|r| r.1 as f64).map_or("-".into(), |v| format!("{v:.0}")),
+            get(&|r| r.2).map_or("-".into(), |v| format!("{:.2}%", 100.0 * v)),
+        );
+    }
+    s
+}
