@@ -46,6 +46,9 @@ pub struct PlantOutcome {
     pub nx: usize,
     pub seed: u64,
     pub seconds: f64,
+    /// Seconds of the steps that run once per subsystem (tubes, terminal
+    /// sets, the sampled iteration bound, the checks), summed over the plant.
+    pub local_seconds: f64,
     /// Ok(largest QP rows, largest tube rows, largest template excess), or the
     /// error.
     pub result: Result<(usize, usize, f64), DesignError>,
@@ -67,11 +70,10 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
             let text = random_spec(&shape);
             let name = format!("nx={nx} seed={seed}");
             let t0 = Instant::now();
+            let budget = Budgeted::new(&NoProgress, Duration::from_secs_f64(set.max_seconds));
             let result = parse_spec(&text, &name)
                 .map_err(DesignError::from)
                 .and_then(|spec| {
-                    let budget =
-                        Budgeted::new(&NoProgress, Duration::from_secs_f64(set.max_seconds));
                     let p: &dyn Progress = &budget;
                     crate::pipeline::design_and_verify(&spec, p).map(|v| {
                         let d = &v.design;
@@ -100,10 +102,17 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
                     })
                 });
             let seconds = t0.elapsed().as_secs_f64();
+            let local_seconds: f64 = budget
+                .spent()
+                .iter()
+                .filter(|(p, _)| is_local(p))
+                .map(|(_, t)| t)
+                .sum();
             log(&match &result {
                 Ok((rows, tube, _)) => format!(
-                    "{name}: designed in {seconds:.1} s ({:.1} s per subsystem), QP rows {rows}, tube rows {tube}",
-                    seconds / set.subsystems as f64
+                    "{name}: designed in {seconds:.1} s ({:.1} s per subsystem, of which {:.1} s in its own steps), QP rows {rows}, tube rows {tube}",
+                    seconds / set.subsystems as f64,
+                    local_seconds / set.subsystems as f64
                 ),
                 Err(e) => format!("{name}: {} after {seconds:.1} s: {e}", kind(e)),
             });
@@ -111,11 +120,21 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
                 nx,
                 seed,
                 seconds,
+                local_seconds,
                 result,
             });
         }
     }
     out
+}
+
+/// The steps that run once per subsystem (their time grows with the
+/// subsystem's size); the others (gains and the SDP, start shares, the
+/// baselines) are plant-wide.
+fn is_local(step: &str) -> bool {
+    ["tubes", "terminal sets", "QP iteration", "verification"]
+        .iter()
+        .any(|p| step.starts_with(p))
 }
 
 /// "infeasible", "over budget" or "error".
@@ -142,9 +161,9 @@ pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| nx | plants | designed | infeasible (set at fault) | over budget | time per subsystem, median / max (s) | QP rows, max | tube rows, max | template excess, max |"
+        "| nx | plants | designed | infeasible (set at fault) | over budget | per subsystem: own steps, median / max (s) | per subsystem: plant total / subsystems, median / max (s) | QP rows, max | tube rows, max | template excess, max |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for nx in set.nx.0..=set.nx.1 {
         let rows: Vec<&PlantOutcome> = outcomes.iter().filter(|o| o.nx == nx).collect();
         let ok: Vec<&PlantOutcome> = rows.iter().copied().filter(|o| o.result.is_ok()).collect();
@@ -172,14 +191,16 @@ pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
             let parts: Vec<String> = counted.iter().map(|(r, c)| format!("{c} {r}")).collect();
             format!("{n} ({})", parts.join(", "))
         };
-        let mut per: Vec<f64> = ok
-            .iter()
-            .map(|o| o.seconds / set.subsystems as f64)
-            .collect();
-        per.sort_by(f64::total_cmp);
-        let med = per.get(per.len() / 2).copied();
-        let max = per.last().copied();
         let fmt = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+        let med_max = |f: &dyn Fn(&PlantOutcome) -> f64| {
+            let mut per: Vec<f64> = ok.iter().map(|o| f(o) / set.subsystems as f64).collect();
+            per.sort_by(f64::total_cmp);
+            format!(
+                "{} / {}",
+                fmt(per.get(per.len() / 2).copied()),
+                fmt(per.last().copied())
+            )
+        };
         let get = |f: &dyn Fn(&(usize, usize, f64)) -> f64| {
             ok.iter()
                 .filter_map(|o| o.result.as_ref().ok().map(f))
@@ -187,11 +208,11 @@ pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {nx} | {} | {} | {inf_cell} | {budget} | {} / {} | {} | {} | {} |",
+            "| {nx} | {} | {} | {inf_cell} | {budget} | {} | {} | {} | {} | {} |",
             rows.len(),
             ok.len(),
-            fmt(med),
-            fmt(max),
+            med_max(&|o| o.local_seconds),
+            med_max(&|o| o.seconds),
             get(&|r| r.0 as f64).map_or("-".into(), |v| format!("{v:.0}")),
             get(&|r| r.1 as f64).map_or("-".into(), |v| format!("{v:.0}")),
             get(&|r| r.2).map_or("-".into(), |v| format!("{:.2}%", 100.0 * v)),

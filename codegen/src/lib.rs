@@ -203,13 +203,13 @@ pub fn run_design(
     emit::check_output_dir(out)?;
     let t0 = std::time::Instant::now();
     use std::io::IsTerminal;
-    let (bars, lines, none) = (Bars::new(), Lines::new(), design::NoProgress);
-    let shown: &dyn design::Progress = if progress && std::io::stderr().is_terminal() {
-        &bars
-    } else if progress {
-        &lines
-    } else {
-        &none
+    // Lines has a watcher thread: made only when it is the one shown
+    let (bars, none) = (Bars::new(), design::NoProgress);
+    let lines = (progress && !std::io::stderr().is_terminal()).then(Lines::new);
+    let shown: &dyn design::Progress = match &lines {
+        Some(l) => l,
+        None if progress => &bars,
+        None => &none,
     };
     let v = match max_seconds {
         Some(s) => design_and_verify(

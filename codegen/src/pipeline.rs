@@ -30,6 +30,9 @@ pub const SCALE_MIN_GAIN: f64 = 0.01;
 /// so it cannot tell the scales apart.
 pub const SHARE_MAX_STATES: usize = 32;
 
+/// The progress step of the start-share estimates (a plant-wide step).
+pub const START_SHARE_STEP: &str = "start share (start-up plans on sample points)";
+
 /// Points of the start-share estimate per topology ([`crate::startup::start_share`]).
 pub const SHARE_POINTS: usize = 200;
 
@@ -113,7 +116,11 @@ fn choose_scale(
         let t0 = std::time::Instant::now();
         let share = design::design_sets(spec, basis, c, progress).and_then(|subs| {
             let data = lower::unbounded(spec, &subs)?;
-            Ok((crate::startup::start_share(spec, &data, SHARE_POINTS), subs))
+            progress.step(START_SHARE_STEP, 1);
+            let share = crate::startup::start_share(spec, &data, SHARE_POINTS);
+            progress.tick();
+            progress.done();
+            Ok((share, subs))
         });
         match share {
             Ok((s, subs)) => {
@@ -141,7 +148,13 @@ fn choose_scale(
             ScaleChoice {
                 chosen: c,
                 candidates,
-                admissible: Some(crate::startup::admissible_share(spec, SHARE_POINTS)),
+                admissible: {
+                    progress.step("admissible share (LPs on sample points)", 1);
+                    let a = crate::startup::admissible_share(spec, SHARE_POINTS);
+                    progress.tick();
+                    progress.done();
+                    Some(a)
+                },
                 unestimated: None,
             },
         )),

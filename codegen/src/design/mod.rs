@@ -60,6 +60,9 @@ pub struct ModeDesign {
     pub xf: Polytope,
     /// Iterations the invariant-set recursion of Xf took.
     pub xf_iterations: usize,
+    /// True if the recursion would have exceeded design.max_set_rows and Xf
+    /// is the template inner approximation (`poly::template_invariant_inner`).
+    pub xf_capped: bool,
     /// Switch-robust terminal set (paper Fig. 1 started from Xf), Eq. 35g.
     pub t: Polytope,
     /// The last Fig. 1 iteration that shrank this mode's set (0: T = Xf).
@@ -165,6 +168,12 @@ impl<'a> Budgeted<'a> {
             phase: std::cell::RefCell::new("set-up".into()),
             spent: std::cell::RefCell::new((Vec::new(), std::time::Instant::now())),
         }
+    }
+
+    /// Seconds spent per step name so far, in the order the steps began.
+    pub fn spent(&self) -> Vec<(String, f64)> {
+        self.charge();
+        self.spent.borrow().0.clone()
     }
 
     /// Charge the time since the current step began to it.

@@ -36,7 +36,7 @@ use super::tube::{check_interior, Tube};
 use super::{mt_a, ModeDesign, Progress, SubsystemDesign, Support};
 use crate::error::DesignError;
 use crate::lp::{maximize, LpStatus};
-use crate::poly::{fourier_motzkin, Polytope};
+use crate::poly::{fourier_motzkin, template_invariant_inner, Polytope};
 use crate::spec::Spec;
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
@@ -368,9 +368,12 @@ fn terminal_with(
         // Xf^m: the maximal robust positively invariant set of mode m inside R_i
         let mut xf = Vec::new();
         let mut xf_iterations = Vec::new();
+        let mut xf_capped = Vec::new();
+        let row_cap = spec.design.max_set_rows;
         for k in 0..nmodes {
             let mut omega = op(k).r.clone();
             let mut it = 0;
+            let mut capped = false;
             loop {
                 it += 1;
                 progress.budget()?;
@@ -385,6 +388,32 @@ fn terminal_with(
                 let next = omega.intersect(&op(k).pre(k, &omega)).minimal();
                 check_interior(&next, i, &names[k], "Xf")
                     .map_err(|e| with_iteration(e, "invariant-set", it))?;
+                if next.len() > row_cap {
+                    // the exact set needs more rows than the cap: a sound inner
+                    // approximation, invariant by its multiplier certificate
+                    let hd = |a: &[f64]| op(k).hd(k, a);
+                    let inner =
+                        template_invariant_inner(&op(k).f, &hd, &omega).ok_or_else(
+                            || {
+                                DesignError::at(
+                                    Some(i),
+                                    Some(&names[k]),
+                                    "Xf",
+                                    format!("the invariant set needs more than {row_cap} rows at iteration {it}, and no set with the rows of iteration {} is certified invariant (raise design.max_set_rows)", it - 1),
+                                )
+                            },
+                        )?;
+                    check_interior(&inner, i, &names[k], "Xf")?;
+                    progress.note(&format!(
+                        "subsystem {} mode {}: Xf would exceed {row_cap} rows at iteration {it}: template inner set of {} rows",
+                        i + 1,
+                        names[k],
+                        inner.len()
+                    ));
+                    omega = inner;
+                    capped = true;
+                    break;
+                }
                 let same = next.containment_margin(&omega) >= -RCI_TOL;
                 omega = next;
                 if same {
@@ -393,6 +422,7 @@ fn terminal_with(
             }
             xf.push(omega);
             xf_iterations.push(it);
+            xf_capped.push(capped);
         }
         // T^m by Fig. 1, started from Omega^0 = Xf^m
         let mut omega = xf.clone();
@@ -421,6 +451,14 @@ fn terminal_with(
                 let set = set.minimal();
                 check_interior(&set, i, &names[k], "T")
                     .map_err(|e| with_iteration(e, "switch-RCI", iterations))?;
+                if set.len() > row_cap {
+                    return Err(DesignError::at(
+                        Some(i),
+                        Some(&names[k]),
+                        "T",
+                        format!("switch-RCI iteration {iterations}: T needs {} rows, more than design.max_set_rows = {row_cap} (raise it)", set.len()),
+                    ));
+                }
                 next.push(set);
             }
             let mut same = true;
@@ -456,6 +494,7 @@ fn terminal_with(
                     law: op(k).r.clone(),
                     xf: xf[k].clone(),
                     xf_iterations: xf_iterations[k],
+                    xf_capped: xf_capped[k],
                     t: omega[k].clone(),
                     t_shrunk_until: last_change[k],
                 }

@@ -17,7 +17,8 @@ pub enum TubeForm {
     /// In the plane: the exact half-space form of the outer epsilon-approximation
     /// (1 - alpha)^-1 (W + F W + ... + F^(terms-1) W) of Rakovic et al. 2005.
     Exact { terms: usize, alpha: f64 },
-    /// From dimension 3: a template RPI set with rows D_0 F^k, k < blocks
+    /// From dimension 3, or where the exact form has more than
+    /// design.max_tube_rows rows: a template RPI set with rows D_0 F^k, k < blocks
     /// ([`crate::poly::template_rpi`]); `excess` is its largest relative excess
     /// over the minimal RPI set's support in the directions D_0, `capped` says
     /// the row cap (design.max_tube_rows) stopped it before rpi_epsilon.
@@ -119,8 +120,9 @@ pub fn tube_directions(
     (out, scales)
 }
 
-/// The tube Z of x+ = F x + w, w in W: exact in the plane ([`rpi_outer`]),
-/// a template RPI set in the directions `dirs` from dimension 3.
+/// The tube Z of x+ = F x + w, w in W: exact in the plane ([`rpi_outer`])
+/// while that has at most design.max_tube_rows rows, else (and from
+/// dimension 3) a template RPI set in the directions `dirs`.
 pub fn tube_set(
     f: &DMatrix<f64>,
     w_sum: &ImageSum,
@@ -130,7 +132,11 @@ pub fn tube_set(
 ) -> Result<(Polytope, TubeForm), String> {
     if f.nrows() <= 2 {
         let (z, terms, alpha) = rpi_outer(f, w, prm.rpi_epsilon, prm.rpi_max_terms)?;
-        return Ok((z, TubeForm::Exact { terms, alpha }));
+        // the exact form of a slow F has as many edges as the sum has terms
+        // (a generated 2-state plant gave 184): above the cap, the template
+        if z.len() <= prm.max_tube_rows {
+            return Ok((z, TubeForm::Exact { terms, alpha }));
+        }
     }
     if w_sum.is_zero() {
         return Ok((

@@ -85,7 +85,7 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
                     "active_neighbors": one_based(&m.active),
                     "W": set(&m.w), "Z": set(&m.z), "dE": set(&m.de), "dU": set(&m.du),
                     "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
-                    "R": set(&m.law), "xf_iterations": m.xf_iterations,
+                    "R": set(&m.law), "xf_iterations": m.xf_iterations, "xf_capped": m.xf_capped,
                     "t_last_shrink": m.t_shrunk_until,
                     "tube": tube_form(&m.z_form),
                 })

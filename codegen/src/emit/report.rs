@@ -122,7 +122,11 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
                 cell(&m.uhat),
                 cell(&m.law),
                 cell(&m.xf),
-                m.xf_iterations,
+                if m.xf_capped {
+                    format!("{}, row cap: template", m.xf_iterations)
+                } else {
+                    m.xf_iterations.to_string()
+                },
                 cell(&m.t),
                 m.t_shrunk_until
             );

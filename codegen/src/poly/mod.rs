@@ -14,7 +14,7 @@ mod vertices;
 pub use project::fourier_motzkin;
 pub use sum::ImageSum;
 pub use support::Support;
-pub use template::{template_rpi, TemplateRpi};
+pub use template::{template_invariant_inner, template_rpi, TemplateRpi};
 pub use vertices::{order_2d, vertices_of};
 
 use crate::lp::{maximize, LpStatus};

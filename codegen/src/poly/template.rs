@@ -171,11 +171,36 @@ fn certify(
     h_mrpi: &dyn Fn(&[f64]) -> f64,
 ) -> Result<Vec<f64>, String> {
     let m = t.rows.len();
+    let lambda = multipliers(f, t, h_mrpi)?;
+    let hw = DVector::from_iterator(m, t.rows.iter().map(|d| w.support(d)));
+    let c = (DMatrix::<f64>::identity(m, m) - &lambda)
+        .lu()
+        .solve(&hw)
+        .ok_or_else(|| "I - Lambda is singular".to_string())?;
+    // c = Lambda c + h_W with Lambda >= 0, h_W >= 0: a true least solution is >= h_W
+    if c.iter()
+        .zip(hw.iter())
+        .any(|(ci, wi)| !ci.is_finite() || *ci < wi - 1e-9 * (1.0 + wi.abs()))
+    {
+        return Err("F is not contractive on this template (I - Lambda is not an M-matrix)".into());
+    }
+    Ok(c.iter().copied().collect())
+}
+
+/// The multipliers Lambda >= 0 with Lambda D = D F: a row of block k maps
+/// onto the same row of block k+1; a last row d by the LP
+/// min weights' lambda s.t. D' lambda = F' d, lambda >= 0.
+fn multipliers(
+    f: &DMatrix<f64>,
+    t: &Template,
+    weight: &dyn Fn(&[f64]) -> f64,
+) -> Result<DMatrix<f64>, String> {
+    let m = t.rows.len();
     let n = f.nrows();
     let mut lambda = DMatrix::<f64>::zeros(m, m);
     // the rows as the columns of D'
     let dt = DMatrix::from_fn(n, m, |c, r| t.rows[r][c]);
-    let weights: Vec<f64> = t.rows.iter().map(|d| h_mrpi(d).max(1e-9)).collect();
+    let weights: Vec<f64> = t.rows.iter().map(|d| weight(d).max(1e-9)).collect();
     for r in 0..m {
         let next = (r + 1 < m && t.base[r + 1] == t.base[r] && t.block[r + 1] == t.block[r] + 1)
             .then_some(r + 1);
@@ -188,7 +213,6 @@ fn certify(
         if g.iter().map(|x| x.abs()).fold(0.0, f64::max) < 1e-13 {
             continue; // d F = 0: no multiplier needed
         }
-        // min weights' lambda s.t. D' lambda = F' d, lambda >= 0
         let neg_eye = -DMatrix::<f64>::identity(m, m);
         let cost: Vec<f64> = weights.iter().map(|v| -v).collect();
         let res = maximize(&cost, &neg_eye, &vec![0.0; m], Some((&dt, &g)));
@@ -208,17 +232,78 @@ fn certify(
             return Err(format!("multiplier residual {resid:.2e}"));
         }
     }
-    let hw = DVector::from_iterator(m, t.rows.iter().map(|d| w.support(d)));
-    let c = (DMatrix::<f64>::identity(m, m) - &lambda)
-        .lu()
-        .solve(&hw)
-        .ok_or_else(|| "I - Lambda is singular".to_string())?;
-    // c = Lambda c + h_W with Lambda >= 0, h_W >= 0: a true least solution is >= h_W
-    if c.iter()
-        .zip(hw.iter())
-        .any(|(ci, wi)| !ci.is_finite() || *ci < wi - 1e-9 * (1.0 + wi.abs()))
-    {
-        return Err("F is not contractive on this template (I - Lambda is not an M-matrix)".into());
+    Ok(lambda)
+}
+
+/// A robust positively invariant set of x+ = F x + d, d in D (support `hd`),
+/// inside `shape` (an iterate of the invariant-set recursion that still fits
+/// the row cap, so inside R) and with its rows: {x : H x <= c} with the
+/// largest offsets c <= h, relative to h, that the fixed-multiplier
+/// certificate of [`template_rpi`] proves invariant: (Lambda - I) c <=
+/// -h_D(H), with each row's multipliers from the LP dual of
+/// max {h_i' F x : x in shape}. One LP for c. A sound inner approximation of
+/// the maximal RPI set where the exact one needs more rows; None if the LP
+/// finds no set with the origin inside.
+pub fn template_invariant_inner(
+    f: &DMatrix<f64>,
+    hd: &dyn Fn(&[f64]) -> f64,
+    shape: &Polytope,
+) -> Option<Polytope> {
+    let sn = shape.normalized();
+    let m = sn.len();
+    let n = f.nrows();
+    if m == 0 || sn.h.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+        return None;
     }
-    Ok(c.iter().copied().collect())
+    let t = Template {
+        rows: (0..m).map(|i| sn.row(i)).collect(),
+        norm: vec![1.0; m],
+        base: (0..m).collect(),
+        block: vec![0; m],
+    };
+    // every row is a "last" row: its multipliers from the LP, weighted by
+    // the shape's offsets (the dual of the support of F' h_i over the shape)
+    let offset = |d: &[f64]| {
+        (0..m)
+            .find(|&i| t.rows[i].iter().zip(d).all(|(a, b)| a == b))
+            .map_or(1.0, |i| sn.h[i])
+    };
+    let lambda = multipliers(f, &t, &offset).ok()?;
+    // variables (c, s): maximize s subject to the invariance, s h <= c <= h, s <= 1
+    let nv = m + 1;
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut rhs: Vec<f64> = Vec::new();
+    for i in 0..m {
+        let mut row = vec![0.0; nv];
+        for j in 0..m {
+            row[j] = lambda[(i, j)];
+        }
+        row[i] -= 1.0;
+        rows.push(row);
+        // a small slack, so LP round-off cannot break the invariance
+        rhs.push(-hd(&t.rows[i]) - 1e-9 * (1.0 + sn.h[i]));
+        let mut low = vec![0.0; nv];
+        low[m] = sn.h[i];
+        low[i] = -1.0;
+        rows.push(low);
+        rhs.push(0.0);
+        let mut up = vec![0.0; nv];
+        up[i] = 1.0;
+        rows.push(up);
+        rhs.push(sn.h[i]);
+    }
+    let mut top = vec![0.0; nv];
+    top[m] = 1.0;
+    rows.push(top);
+    rhs.push(1.0);
+    let a = DMatrix::from_fn(rows.len(), nv, |i, j| rows[i][j]);
+    let mut cost = vec![0.0; nv];
+    cost[m] = 1.0;
+    let res = maximize(&cost, &a, &rhs, None);
+    if res.status != LpStatus::Optimal || res.x[m] <= 1e-6 {
+        return None;
+    }
+    let hm = DMatrix::from_fn(m, n, |i, j| t.rows[i][j]);
+    let h = DVector::from_iterator(m, res.x[..m].iter().copied());
+    Some(Polytope::new(hm, h).minimal())
 }

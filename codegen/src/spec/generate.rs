@@ -124,7 +124,8 @@ pub fn random_spec(shape: &RandomPlant) -> String {
             .map(|t| format!("[\"{}\", \"{}\"]", names[t], names[(t + 1) % nt]))
             .collect();
         let _ = writeln!(s, "transitions = [{}]", edges.join(", "));
-    } else if !shape.next_known {
+    } else {
+        // one topology (no switching), or an unknown next topology
         let _ = writeln!(s, "transitions = \"any\"");
     }
     let fmt_row = |r: &[f64]| {
