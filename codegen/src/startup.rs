@@ -272,29 +272,31 @@ pub fn start_share(spec: &crate::spec::Spec, data: &crate::lower::PlantData, poi
         .collect();
     // one plan per job, independent: split over the cores (a count, so the
     // figure is the same on any number of threads)
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f64>(&arena);
+    let feasible = parallel_count(&jobs, &|(t, x0): &(usize, &Vec<DVector<f64>>)| {
+        plan(tables, *t, x0, tables.dwell_time).is_ok()
+    });
+    feasible as f64 / jobs.len().max(1) as f64
+}
+
+/// How many of `items` satisfy `test`, the items split over the cores (a
+/// count: the same on any number of threads).
+fn parallel_count<I: Sync>(items: &[I], test: &(dyn Fn(&I) -> bool + Sync)) -> usize {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, 8);
-    let chunk = jobs.len().div_ceil(threads).max(1);
-    let feasible: usize = std::thread::scope(|scope| {
-        let handles: Vec<_> = jobs
+    let chunk = items.len().div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items
             .chunks(chunk)
-            .map(|part| {
-                scope.spawn(move || {
-                    let arena = bumpalo::Bump::new();
-                    let tables = data.tables_in::<f64>(&arena);
-                    part.iter()
-                        .filter(|(t, x0)| plan(tables, *t, x0, tables.dwell_time).is_ok())
-                        .count()
-                })
-            })
+            .map(|part| scope.spawn(move || part.iter().filter(|i| test(i)).count()))
             .collect();
         handles
             .into_iter()
             .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             .sum()
-    });
-    feasible as f64 / jobs.len().max(1) as f64
+    })
 }
 
 /// The share of X from which any controller with the horizon N can keep the
@@ -359,18 +361,18 @@ pub fn admissible_share(spec: &crate::spec::Spec, points: usize) -> f64 {
                 }
             }
         }
-        for x0 in &pts {
+        // one feasibility LP per point, independent: over the cores (a count)
+        let admissible = |x0: &Vec<DVector<f64>>| {
             let x: Vec<f64> = x0.iter().flat_map(|v| v.iter().copied()).collect();
             let mut rhs = h.clone();
             for (row, v) in rhs.iter_mut().enumerate().take(rows_x) {
                 *v -= (0..nx).map(|j| on_x0[(row, j)] * x[j]).sum::<f64>();
             }
-            tried += 1;
             let res = crate::lp::maximize(&vec![0.0; n * nu], &m, &rhs, None);
-            if res.status == crate::lp::LpStatus::Optimal {
-                feasible += 1;
-            }
-        }
+            res.status == crate::lp::LpStatus::Optimal
+        };
+        tried += pts.len();
+        feasible += parallel_count(&pts, &admissible);
     }
     feasible as f64 / tried.max(1) as f64
 }

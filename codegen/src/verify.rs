@@ -167,16 +167,6 @@ pub fn verify(d: &Design) -> Vec<Check> {
         .iter()
         .map(|sd| sd.modes.iter().map(|md| md.law.clone()).collect())
         .collect();
-    let mut r_cache: HashMap<(usize, Vec<u64>), f64> = HashMap::new();
-    let mut h_r = |j: usize, a: &[f64]| -> f64 {
-        let key = (j, a.iter().map(|v| v.to_bits()).collect());
-        *r_cache.entry(key).or_insert_with(|| {
-            r_sets[j]
-                .iter()
-                .map(|r| r.support(a))
-                .fold(f64::NEG_INFINITY, f64::max)
-        })
-    };
     let coupled = |i: usize, j: usize| -> DMatrix<f64> {
         match spec.coupling(i, j) {
             Some(c) => &c.a + &c.b * &k[j],
@@ -184,7 +174,22 @@ pub fn verify(d: &Design) -> Vec<Check> {
         }
     };
 
-    for i in 0..msub {
+    // The checks of each subsystem are independent: one worker per core, each
+    // a contiguous run of subsystems with its own support cache, the checks
+    // in subsystem order (the same list on any number of threads).
+    let one = |i: usize| -> Vec<Check> {
+        let mut out = Vec::new();
+        let mut r_cache: HashMap<(usize, Vec<u64>), f64> = HashMap::new();
+        let mut h_r = |j: usize, a: &[f64]| -> f64 {
+            let key = (j, a.iter().map(|v| v.to_bits()).collect());
+            *r_cache.entry(key).or_insert_with(|| {
+                r_sets[j]
+                    .iter()
+                    .map(|r| r.support(a))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+        };
+
         let s = &spec.subsystems[i];
         let sd = &d.subsystems[i];
         let f = &s.a + &s.b * &k[i];
@@ -373,7 +378,28 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 margin,
             );
         }
-    }
+        out
+    };
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8)
+        .min(msub.max(1));
+    let chunk = msub.div_ceil(threads).max(1);
+    let indices: Vec<usize> = (0..msub).collect();
+    let local: Vec<Check> = std::thread::scope(|scope| {
+        let handles: Vec<_> = indices
+            .chunks(chunk)
+            .map(|part| {
+                let one = &one;
+                scope.spawn(move || part.iter().flat_map(|&i| one(i)).collect::<Vec<_>>())
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    out.extend(local);
     // baselines
     if let Ok(c) = &d.centralized {
         let mut m = f64::INFINITY;

@@ -255,3 +255,43 @@ fn random_plants_are_deterministic_and_valid() {
         );
     }
 }
+
+#[test]
+fn the_capped_terminal_set_is_invariant_and_inside_its_shape() {
+    use dswmpc_codegen::poly::template_invariant_inner;
+    let mut rng = Pcg64::seed_from_u64(13);
+    let mut found = 0;
+    for n in 3..=5 {
+        let f = schur(&mut rng, n, 0.7);
+        let r = unit_box(n, 1.0);
+        let dm = DMatrix::from_fn(n, n, |_, _| rng.random_range(-0.02..0.02));
+        let hd = |a: &[f64]| image_box_support(&dm, 1.0, a);
+        // two steps of the exact recursion Omega <- Omega & Pre(Omega): not yet
+        // invariant, the shape whose rows the template keeps
+        let mut shape = r.clone();
+        for _ in 0..2 {
+            let pre = shape.normalized().tighten(hd).preimage(&f);
+            shape = shape.intersect(&pre).minimal();
+        }
+        let Some(p) = template_invariant_inner(&f, &hd, &shape) else {
+            continue;
+        };
+        found += 1;
+        let p = p.normalized();
+        assert!(p.len() <= shape.len(), "no more rows than the shape");
+        // F P + D inside P: supports by LP and by the disturbance's vertices
+        for i in 0..p.len() {
+            let a = p.row(i);
+            let fa: Vec<f64> = (0..n)
+                .map(|c| (0..n).map(|k| f[(k, c)] * a[k]).sum())
+                .collect();
+            assert!(p.support(&fa) + hd(&a) <= p.h[i] + 1e-7, "n = {n}, row {i}");
+        }
+        assert!(shape.contains(&p), "inside its shape");
+        assert!(p.chebyshev().is_some_and(|(_, rad)| rad > 1e-3), "not flat");
+    }
+    assert!(
+        found >= 2,
+        "the template set exists on most of these contractive cases ({found} of 3)"
+    );
+}

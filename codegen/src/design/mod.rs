@@ -138,6 +138,11 @@ pub trait Progress {
     fn budget(&self) -> Result<(), DesignError> {
         Ok(())
     }
+    /// When the budget runs out, for work on other threads (which cannot
+    /// call [`Progress::budget`]); None without a budget.
+    fn deadline(&self) -> Option<std::time::Instant> {
+        None
+    }
 }
 
 pub struct NoProgress;
@@ -220,6 +225,9 @@ impl Progress for Budgeted<'_> {
     }
     fn note(&self, line: &str) {
         self.inner.note(line);
+    }
+    fn deadline(&self) -> Option<std::time::Instant> {
+        Some(self.start + self.limit)
     }
     fn budget(&self) -> Result<(), DesignError> {
         let elapsed = self.start.elapsed();

@@ -342,8 +342,14 @@ fn terminal_with(
         .iter()
         .map(|v| v.iter().map(Support::new).collect())
         .collect();
-    let mut out = Vec::new();
-    for i in 0..m {
+    // The subsystems' sets are independent given the reference bounds: one
+    // worker per core, each a contiguous run of subsystems, results in order
+    // (the same sets on any number of threads). A worker sees the budget only
+    // as a deadline; the full budget error is made here, after the join.
+    let deadline = progress.deadline();
+    let over = || deadline.is_some_and(|dl| Instant::now() > dl);
+    let one = |i: usize| -> Result<(SubsystemDesign, Vec<String>), DesignError> {
+        let mut notes: Vec<String> = Vec::new();
         let started = Instant::now();
         let s = &spec.subsystems[i];
         let tom = tube_of_mode(spec, local, &tubes[i], i);
@@ -376,7 +382,9 @@ fn terminal_with(
             let mut capped = false;
             loop {
                 it += 1;
-                progress.budget()?;
+                if over() {
+                    return Err(budget_marker());
+                }
                 if it > cap {
                     return Err(DesignError::at(
                         Some(i),
@@ -404,7 +412,7 @@ fn terminal_with(
                             },
                         )?;
                     check_interior(&inner, i, &names[k], "Xf")?;
-                    progress.note(&format!(
+                    notes.push(format!(
                         "subsystem {} mode {}: Xf would exceed {row_cap} rows at iteration {it}: template inner set of {} rows",
                         i + 1,
                         names[k],
@@ -430,7 +438,9 @@ fn terminal_with(
         let mut iterations = 0;
         loop {
             iterations += 1;
-            progress.budget()?;
+            if over() {
+                return Err(budget_marker());
+            }
             if iterations > cap {
                 return Err(DesignError::at(
                     Some(i),
@@ -500,7 +510,7 @@ fn terminal_with(
                 }
             })
             .collect();
-        out.push(SubsystemDesign {
+        let sd = SubsystemDesign {
             k: g.k[i].clone(),
             p: g.p[i].clone(),
             e: e[i].clone(),
@@ -510,14 +520,62 @@ fn terminal_with(
             transitions: local.transitions[i].clone(),
             rci_iterations: iterations,
             reference_scale: rho[i],
-        });
-        progress.note(&format!(
+        };
+        notes.push(format!(
             "subsystem {}: Xf in {:?} iterations, T in {} (Fig. 1), {:.2} s",
             i + 1,
             xf_iterations,
             iterations,
             started.elapsed().as_secs_f64()
         ));
+        Ok((sd, notes))
+    };
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8)
+        .min(m.max(1));
+    let chunk = m.div_ceil(threads).max(1);
+    let indices: Vec<usize> = (0..m).collect();
+    let results: Vec<Result<(SubsystemDesign, Vec<String>), DesignError>> =
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = indices
+                .chunks(chunk)
+                .map(|part| {
+                    let one = &one;
+                    scope.spawn(move || part.iter().map(|&i| one(i)).collect::<Vec<_>>())
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+    let mut out = Vec::with_capacity(m);
+    for r in results {
+        match r {
+            Ok((sd, notes)) => {
+                for n in notes {
+                    progress.note(&n);
+                }
+                out.push(sd);
+            }
+            Err(DesignError::Budget { .. }) => {
+                progress.budget()?;
+                return Err(budget_marker());
+            }
+            Err(e) => return Err(e),
+        }
     }
     Ok(out)
+}
+
+/// What a worker returns when the deadline passed (replaced by the full
+/// [`Progress::budget`] error after the join).
+fn budget_marker() -> DesignError {
+    DesignError::Budget {
+        phase: "terminal sets".into(),
+        elapsed: 0.0,
+        limit: 0.0,
+        hint: String::new(),
+    }
 }

@@ -6,8 +6,21 @@
 use super::{vertices_of, Polytope};
 
 /// Vertex enumeration visits every choice of `dim` rows: in the plane always,
-/// in dimension 3 up to this many rows.
-const VERTEX_ROWS_3D: usize = 60;
+/// above it while there are at most this many choices (60 rows in 3-D, 16 in
+/// 6-D; a law set R of 4 states and 12 rows has 495).
+const VERTEX_CHOICES: u64 = 40_000;
+
+/// C(rows, dim), saturating.
+fn choices(rows: usize, dim: usize) -> u64 {
+    let mut c: u64 = 1;
+    for k in 0..dim.min(rows) {
+        c = c.saturating_mul((rows - k) as u64) / (k as u64 + 1);
+        if c > VERTEX_CHOICES {
+            return c;
+        }
+    }
+    c
+}
 
 #[derive(Debug, Clone)]
 enum Form {
@@ -29,17 +42,22 @@ pub struct Support {
 
 impl Support {
     pub fn new(p: &Polytope) -> Self {
-        // Low dimension keeps the vertex form even for a box: the designs of
-        // the paper's 2-state examples stay bit for bit what they were.
-        let form = if p.dim() <= 2 || (p.dim() == 3 && p.len() <= VERTEX_ROWS_3D) {
+        // The plane keeps the vertex form even for a box: the designs of the
+        // paper's 2-state examples stay bit for bit what they were.
+        let vertices = || {
             let v = vertices_of(&p.minimal());
             if v.is_empty() {
                 Form::Lp
             } else {
                 Form::Vertices(v)
             }
+        };
+        let form = if p.dim() <= 2 {
+            vertices()
         } else if let Some((lo, hi)) = as_box(p) {
             Form::Box { lo, hi }
+        } else if choices(p.len(), p.dim()) <= VERTEX_CHOICES {
+            vertices()
         } else {
             Form::Lp
         };
