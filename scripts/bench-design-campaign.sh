@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The design campaign on generated plants (README, "Plants beyond 2 states"):
+# designed / infeasible (set at fault) / over budget, time per subsystem and
+# QP rows against nx. Arguments, if any, replace the defaults below.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build -q --release -p dswmpc-codegen
+if [ "$#" -eq 0 ]; then
+  set -- --nx 2..6 --seeds 4 --max-seconds 120
+fi
+exec target/release/dswmpc-codegen campaign "$@"
