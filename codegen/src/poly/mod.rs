@@ -1,9 +1,14 @@
 //! The polytope engine: convex polytopes in half-space form {x : H x <= h}.
 //!
-//! One type, [`Polytope`], for every set of the design (X, U, E, W, Z, dE, X^, Xf,
-//! T, ...). LPs go through [`crate::lp`]. Projection is Fourier-Motzkin with LP
-//! redundancy removal ([`project`]); vertices are enumerated in low dimension
-//! ([`vertices`]) for plots and for the independent checks of [`crate::verify`].
+//! One type, [`Polytope`], for every set of the design (X, U, E, W, Z, dE, X^,
+//! Xf, T, ...). LPs go through [`crate::lp`]. Projection is Fourier-Motzkin with
+//! LP redundancy removal ([`project`]); vertices are enumerated in low
+//! dimension ([`vertices`]) for plots and for the independent checks of
+//! [`crate::verify`]. What scales with the dimension: [`Support`] (supports of
+//! a fixed set: boxes in closed form, vertices while few, LP), [`ImageSum`]
+//! (Minkowski sums of linear images by their support, for W) and the template
+//! sets of [`template`] (the tube Z and the capped Xf, with rows bounded and
+//! invariance certified by fixed dual multipliers).
 
 mod project;
 mod sum;

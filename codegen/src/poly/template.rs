@@ -78,7 +78,8 @@ fn template(f: &DMatrix<f64>, d0: &[Vec<f64>], blocks: usize) -> Template {
 /// (unit rows that positively span the space, e.g. including the axes), each
 /// with a positive scale (the offset of the constraint its support tightens).
 /// Grows the template until the excess over the minimal RPI set is at most
-/// `eps` of every scale or the template would exceed `max_rows` rows. Err if
+/// `eps` of every scale or the template would exceed `max_rows` rows (one
+/// block, D_0 itself, is always tried, even if it alone is larger). Err if
 /// no template within the cap gives a certificate (F not contractive enough
 /// on it).
 pub fn template_rpi(
@@ -89,7 +90,6 @@ pub fn template_rpi(
     eps: f64,
     max_rows: usize,
 ) -> Result<TemplateRpi, String> {
-    let n = f.nrows();
     // the minimal RPI set's support sum_k h_W(F^k' d), until the terms vanish
     let h_mrpi = |d: &[f64]| -> f64 {
         let mut v = d.to_vec();
@@ -154,7 +154,6 @@ pub fn template_rpi(
         Some(mut b) => {
             b.capped = b.excess > eps;
             b.set = b.set.minimal();
-            let _ = n;
             Ok(b)
         }
         None => Err(format!(
