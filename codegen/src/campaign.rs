@@ -77,12 +77,7 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
                     let p: &dyn Progress = &budget;
                     crate::pipeline::design_and_verify(&spec, p).map(|v| {
                         let d = &v.design;
-                        let rows = d
-                            .subsystems
-                            .iter()
-                            .map(|s| s.qp_rows(spec.horizon))
-                            .max()
-                            .unwrap_or(0);
+                        let rows = d.qp_rows();
                         let tube = d
                             .subsystems
                             .iter()

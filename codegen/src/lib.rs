@@ -19,6 +19,7 @@ pub mod error;
 pub mod linalg;
 pub mod lower;
 pub mod lp;
+pub mod parallel;
 pub mod pipeline;
 pub mod poly;
 pub mod qp;
@@ -222,12 +223,7 @@ pub fn run_design(
     emit::write_outputs(&v, out, plots)?;
     let (d, checks) = (&v.design, &v.checks);
     let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
-    let rows = d
-        .subsystems
-        .iter()
-        .map(|s| s.qp_rows(spec.horizon))
-        .max()
-        .unwrap_or(0);
+    let rows = d.qp_rows();
     Ok(format!(
         "{}: designed {} subsystems, {} local modes, {} topologies in {:.2} s; QP rows at most {rows}; {} checks passed (smallest margin {:.2e}); CSwMPC {}, DeSwMPC {}; outputs in {}",
         spec.name,

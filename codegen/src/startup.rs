@@ -280,23 +280,13 @@ pub fn start_share(spec: &crate::spec::Spec, data: &crate::lower::PlantData, poi
     feasible as f64 / jobs.len().max(1) as f64
 }
 
-/// How many of `items` satisfy `test`, the items split over the cores (a
-/// count: the same on any number of threads).
+/// How many of `items` satisfy `test`, over the cores
+/// ([`crate::parallel::map_ordered`]; a count, the same on any thread count).
 fn parallel_count<I: Sync>(items: &[I], test: &(dyn Fn(&I) -> bool + Sync)) -> usize {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8);
-    let chunk = items.len().div_ceil(threads).max(1);
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = items
-            .chunks(chunk)
-            .map(|part| scope.spawn(move || part.iter().filter(|i| test(i)).count()))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-            .sum()
-    })
+    crate::parallel::map_ordered(items, test)
+        .into_iter()
+        .filter(|ok| *ok)
+        .count()
 }
 
 /// The share of X from which any controller with the horizon N can keep the

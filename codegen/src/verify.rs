@@ -380,25 +380,11 @@ pub fn verify(d: &Design) -> Vec<Check> {
         }
         out
     };
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8)
-        .min(msub.max(1));
-    let chunk = msub.div_ceil(threads).max(1);
     let indices: Vec<usize> = (0..msub).collect();
-    let local: Vec<Check> = std::thread::scope(|scope| {
-        let handles: Vec<_> = indices
-            .chunks(chunk)
-            .map(|part| {
-                let one = &one;
-                scope.spawn(move || part.iter().flat_map(|&i| one(i)).collect::<Vec<_>>())
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-            .collect()
-    });
+    let local: Vec<Check> = crate::parallel::map_ordered(&indices, &|&i| one(i))
+        .into_iter()
+        .flatten()
+        .collect();
     out.extend(local);
     // baselines
     if let Ok(c) = &d.centralized {

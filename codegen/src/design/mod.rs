@@ -92,6 +92,17 @@ impl SubsystemDesign {
     }
 }
 
+impl Design {
+    /// The largest [`SubsystemDesign::qp_rows`] of the plant.
+    pub fn qp_rows(&self) -> usize {
+        self.subsystems
+            .iter()
+            .map(|s| s.qp_rows(self.spec.horizon))
+            .max()
+            .unwrap_or(0)
+    }
+}
+
 /// Everything designed for one subsystem.
 #[derive(Debug, Clone)]
 pub struct SubsystemDesign {

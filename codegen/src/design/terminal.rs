@@ -530,26 +530,8 @@ fn terminal_with(
         ));
         Ok((sd, notes))
     };
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8)
-        .min(m.max(1));
-    let chunk = m.div_ceil(threads).max(1);
     let indices: Vec<usize> = (0..m).collect();
-    let results: Vec<Result<(SubsystemDesign, Vec<String>), DesignError>> =
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = indices
-                .chunks(chunk)
-                .map(|part| {
-                    let one = &one;
-                    scope.spawn(move || part.iter().map(|&i| one(i)).collect::<Vec<_>>())
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
-        });
+    let results = crate::parallel::map_ordered(&indices, &|&i| one(i));
     let mut out = Vec::with_capacity(m);
     for r in results {
         match r {
