@@ -45,6 +45,13 @@ pub struct ModeTable<'t, T> {
     pub uhat: SetTable<'t, T>,
     /// Switch-RCI terminal set T (Eq. 35g).
     pub t: SetTable<'t, T>,
+    /// |a_r|, the Euclidean norm of every row of Eq. 35c-g in the decision
+    /// variable z, precomputed offline (a scan then judges a row from one short
+    /// dot product, without building it): Z's rows (k = 0), then dE's, dU's,
+    /// X^'s and U^'s at k = 0..N-1, then T's at k = 0..N (a remaining dwell
+    /// time delta uses k = delta..N); each block step by step, row by row.
+    /// Empty: the controller builds each candidate row to take its norm.
+    pub row_norms: &'t [T],
 }
 
 /// One subsystem: model, gains, weights, modes and the condensed QP data.

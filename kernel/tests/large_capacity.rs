@@ -35,6 +35,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         xhat: set(4, 2),
         uhat: set(2, 1),
         t: set(4, 2),
+        row_norms: &[],
     }];
     let sub = |i: usize| SubsystemTable {
         index: i,

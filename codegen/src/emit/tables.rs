@@ -114,6 +114,11 @@ fn plant(p: &PlantData, f: Float) -> String {
             ] {
                 let _ = writeln!(w, "                    {name}: {},", f.set(set));
             }
+            let _ = writeln!(
+                w,
+                "                    row_norms: {},",
+                f.slice(&m.row_norms)
+            );
             let _ = writeln!(w, "                }},");
         }
         let _ = writeln!(w, "            ],");

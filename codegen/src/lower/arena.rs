@@ -43,6 +43,7 @@ impl PlantData {
                 xhat: set_in(arena, &m.xhat),
                 uhat: set_in(arena, &m.uhat),
                 t: set_in(arena, &m.t),
+                row_norms: slice_in(arena, &m.row_norms),
             }));
             SubsystemTable {
                 index: s.index,

@@ -69,6 +69,7 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
                 xhat: set(&m.xhat),
                 uhat: set(&m.uhat),
                 t: set(&m.t),
+                row_norms: Vec::new(),
             })
             .collect();
         sub.mode_of_topology = of_topology
@@ -81,6 +82,7 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
             .collect::<Result<_, DesignError>>()?;
         sub.potential_neighbors = Vec::new();
     }
+    super::fill_row_norms(&mut data)?;
     let bounds = bound::sample_bounds(d, &data, 2, Some("DeSwMPC"), &crate::design::NoProgress)?;
     for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
         sub.max_iterations = b.bound;

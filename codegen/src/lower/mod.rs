@@ -13,6 +13,7 @@
 
 mod arena;
 pub mod bound;
+pub mod certify;
 mod decentralized;
 pub mod file;
 pub mod sample;
@@ -109,6 +110,9 @@ pub struct ModeData {
     pub xhat: SetData,
     pub uhat: SetData,
     pub t: SetData,
+    /// |a_r| of every row of Eq. 35c-g at every step, in the layout of
+    /// `dswmpc_kernel::tables::ModeTable::row_norms` ([`fill_row_norms`]).
+    pub row_norms: Vec<f64>,
 }
 
 /// One subsystem's tables: model, weights, gain, sets, modes and condensed QP.
@@ -249,6 +253,7 @@ pub(crate) fn unbounded(
                 xhat: set(&m.xhat),
                 uhat: set(&m.uhat),
                 t: set(&m.t),
+                row_norms: Vec::new(),
             })
             .collect();
         subsystems.push(SubsystemData {
@@ -285,7 +290,7 @@ pub(crate) fn unbounded(
             max_iterations: bound::SAMPLING_CAP,
         });
     }
-    Ok(PlantData {
+    let mut plant = PlantData {
         name: spec.name.clone(),
         horizon: spec.horizon,
         dwell_time: spec.dwell_time,
@@ -308,5 +313,60 @@ pub(crate) fn unbounded(
                 Ok((t, k as u16))
             })
             .collect::<Result<_, DesignError>>()?,
-    })
+    };
+    fill_row_norms(&mut plant)?;
+    Ok(plant)
+}
+
+/// Fill every mode's `row_norms`: the norms of the rows of Eq. 35c-g as the
+/// kernel's own row generator builds them (`Controller::with_qp_at` at a
+/// remaining dwell time of 0, whose rows are exactly the layout: T from
+/// k = 0). The rows do not depend on the parameters, so zero ones do.
+pub fn fill_row_norms(plant: &mut PlantData) -> Result<(), DesignError> {
+    use dswmpc_kernel::controller::Settings;
+    use dswmpc_kernel::qp::Constraints;
+    let mut all = Vec::new();
+    {
+        let arena = bumpalo::Bump::new();
+        for m in plant.subsystems.iter_mut().flat_map(|s| s.modes.iter_mut()) {
+            m.row_norms.clear();
+        }
+        let tables: &dswmpc_kernel::tables::PlantTable<f64> = plant.tables_in(&arena);
+        for (i, sub) in tables.subsystems.iter().enumerate() {
+            let ctl: HostController<'_, f64> = Controller::new(tables, i, Settings::default())
+                .map_err(|e| {
+                    DesignError::at(
+                        Some(i),
+                        None,
+                        "tables",
+                        format!("the kernel refuses the tables: {e}"),
+                    )
+                })?;
+            let zx = [0.0; HOST_CAPACITY.nx];
+            let zc = [[0.0; HOST_CAPACITY.nx]; HOST_CAPACITY.nk];
+            let zu = [[0.0; HOST_CAPACITY.nu]; HOST_CAPACITY.nk];
+            let mut per_mode = Vec::new();
+            for mode in 0..sub.modes.len() {
+                let norms = ctl
+                    .with_qp_at(mode, 0, &zx, &zc, &zc, &zu, |qp| {
+                        let mut row = [0.0; HOST_CAPACITY.nz];
+                        (0..Constraints::<f64, { HOST_CAPACITY.nz }>::count(qp))
+                            .map(|r| {
+                                qp.row(r, &mut row);
+                                row.iter().map(|v| v * v).sum::<f64>().sqrt()
+                            })
+                            .collect::<Vec<f64>>()
+                    })
+                    .unwrap_or_default();
+                per_mode.push(norms);
+            }
+            all.push(per_mode);
+        }
+    }
+    for (s, per_mode) in plant.subsystems.iter_mut().zip(all) {
+        for (m, norms) in s.modes.iter_mut().zip(per_mode) {
+            m.row_norms = norms;
+        }
+    }
+    Ok(())
 }

@@ -92,3 +92,62 @@ impl<
         })
     }
 }
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Controller<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// Hand `visit` the QP this controller builds in local mode `mode` with
+    /// remaining dwell time `delta` for the measured state `x`, the couplings
+    /// `coupling[k]` = sum_j A_ij x~_j(t+k) + B_ij u~_j(t+k) and its own
+    /// references x~_i(t+k), u~_i(t+k), k < N: the same rows and linear term
+    /// as [`Controller::step`] (the offline iteration-count certificate reads
+    /// the QP's data as affine functions of these parameters). `None` if the
+    /// mode is not in the tables.
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_qp_at<R>(
+        &self,
+        mode: usize,
+        delta: usize,
+        x: &[T; NX],
+        coupling: &[[T; NX]; NK],
+        xref: &[[T; NX]; NK],
+        uref: &[[T; NU]; NK],
+        visit: impl FnOnce(&LastQp<'_, T, NX, NU, NZ, NK>) -> R,
+    ) -> Option<R> {
+        let m = self.sub.modes.get(mode)?;
+        let psi = self.reference_part(coupling);
+        let f = self.linear_term(&psi);
+        let z = [T::ZERO; NZ];
+        let qp = LastQp {
+            rows: Eq35 {
+                sub: self.sub,
+                mode: m,
+                horizon: self.plant.horizon,
+                delta,
+                x,
+                psi: &psi,
+                xref,
+                uref,
+            },
+            hessian: self.sub.hessian,
+            nz: self.sub.nz,
+            f: &f,
+            z: &z,
+            result: QpResult {
+                status: crate::qp::QpStatus::BadInput,
+                iterations: 0,
+                active: 0,
+            },
+            mode,
+            delta,
+        };
+        Some(visit(&qp))
+    }
+}

@@ -215,11 +215,12 @@ impl<
                     s.cols == sub.nx && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
                 }) && [&m.du, &m.uhat].iter().all(|s| {
                     s.cols == sub.nu && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
-                }) && m.neighbors.iter().all(|nb| {
-                    sub.potential_neighbors.contains(&(nb.index as u8))
-                        && nb.a.len() == sub.nx * nb.nx
-                        && nb.b.len() == sub.nx * nb.nu
-                })
+                }) && (m.row_norms.is_empty() || m.row_norms.len() == rows::row_norms_len(m, n))
+                    && m.neighbors.iter().all(|nb| {
+                        sub.potential_neighbors.contains(&(nb.index as u8))
+                            && nb.a.len() == sub.nx * nb.nx
+                            && nb.b.len() == sub.nx * nb.nu
+                    })
             });
         if !tables_ok {
             return Err(SetupError::Tables);

@@ -177,35 +177,109 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         s.h.get(r).copied().unwrap_or(T::ZERO)
     }
 
-    /// Judge the rows `first..first + s.rows` (set `s` applied to `v`): a row
-    /// holds when H_r v <= h_r, which costs one short dot product; only rows
-    /// that may be violated are built in full (through [`Constraints::row`]) and
-    /// passed to the judge, so the verdict is the default scan's.
+    /// Offset of (block, k) in [`ModeTable::row_norms`] (steps from k = 0 for
+    /// every block, so one layout serves every remaining dwell time).
+    fn norm_offset(&self, block: Block, k: usize) -> usize {
+        let n = self.horizon;
+        let mut off = 0;
+        for b in Block::ALL {
+            let rows = self.set(b).rows;
+            if b == block {
+                return off + k * rows;
+            }
+            off += rows
+                * match b {
+                    Block::Z => 1,
+                    Block::T => n + 1,
+                    _ => n,
+                };
+        }
+        off
+    }
+
+    /// Length of [`ModeTable::row_norms`] for this mode and horizon.
+    pub(super) fn norms_len(&self) -> usize {
+        row_norms_len(self.mode, self.horizon)
+    }
+
+    /// Judge the rows of set `s` applied to `v` (the block's rows at step k,
+    /// QP rows `first..first + s.rows`): the excess of row r is
+    /// H_r v - h_r = a_r'z - b_r, one dot product of length nx or nu; a row in
+    /// excess goes to the judge with its precomputed norm and its right-hand
+    /// side b_r (for the judge's relative tolerance). Without precomputed
+    /// norms the row is built to take its norm.
     #[allow(clippy::too_many_arguments)]
     fn judge_set<const NZ: usize>(
         &self,
-        s: &SetTable<'_, T>,
+        block: Block,
+        k: usize,
         v: &[T],
         first: usize,
         judge: &mut Judge<T>,
-        z: &[T; NZ],
-        n: usize,
         row: &mut [T; NZ],
     ) -> Option<Scan> {
-        for r in 0..s.rows {
-            let raw = s.row_dot(r, v) - s.h.get(r).copied().unwrap_or(T::ZERO);
-            if !raw.is_finite() {
+        let s = self.set(block);
+        let cols = s.cols;
+        let norms = self
+            .mode
+            .row_norms
+            .get(self.norm_offset(block, k)..)
+            .filter(|_| self.mode.row_norms.len() == self.norms_len());
+        for (r, (hr, h)) in s.h_mat.chunks_exact(cols.max(1)).zip(s.h).enumerate() {
+            let mut acc = T::ZERO;
+            for (a, b) in hr.iter().zip(v) {
+                acc += *a * *b;
+            }
+            let excess = acc - *h;
+            if !excess.is_finite() {
                 return Some(Scan::BadInput);
             }
-            // rounding margin: the full row is judged wherever the cheap test is close
-            if raw > -T::TOL {
-                let b = <Self as Constraints<T, NZ>>::row(self, first + r, row);
-                if let Some(scan) = judge.offer(first + r, b, row, z, n) {
+            if excess > T::ZERO {
+                let i = first + r;
+                let (b, norm) = match norms.and_then(|n| n.get(r)) {
+                    Some(norm) => (excess_rhs(self, block, k, r, *h), *norm),
+                    None => {
+                        let b = <Self as Constraints<T, NZ>>::row(self, i, row);
+                        let mut nn = T::ZERO;
+                        for a in row.iter() {
+                            nn += *a * *a;
+                        }
+                        (b, nn.sqrt())
+                    }
+                };
+                if let Some(scan) = judge.judge(i, excess, b, norm) {
                     return Some(scan);
                 }
             }
         }
         None
+    }
+}
+
+/// Length of [`ModeTable::row_norms`] of `mode` at horizon `n` (its layout).
+pub fn row_norms_len<T>(mode: &ModeTable<'_, T>, n: usize) -> usize {
+    mode.z.rows
+        + n * (mode.de.rows + mode.du.rows + mode.xhat.rows + mode.uhat.rows)
+        + (n + 1) * mode.t.rows
+}
+
+/// The right-hand side b_r of the QP row of (block, k, r) whose set offset is
+/// h (what [`Constraints::row`] returns, without building the row).
+fn excess_rhs<T: Real, const NX: usize, const NU: usize, const NK: usize>(
+    q: &Eq35<'_, T, NX, NU, NK>,
+    block: Block,
+    k: usize,
+    r: usize,
+    h: T,
+) -> T {
+    let s = q.set(block);
+    let psi = |k: usize| q.psi.get(k).map(|p| s.row_dot(r, p)).unwrap_or(T::ZERO);
+    match block {
+        Block::Z => h - s.row_dot(r, q.x),
+        Block::De => h + q.xref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO) - psi(k),
+        Block::Du => h + q.uref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO),
+        Block::Xhat | Block::T => h - psi(k),
+        Block::Uhat => h,
     }
 }
 
@@ -251,15 +325,15 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             }
             u
         };
-        let m = self.mode;
         let mut judge = Judge::new();
         let mut first = 0;
+        let _ = (z, n);
         macro_rules! judge {
-            ($set:expr, $v:expr) => {
-                if let Some(scan) = self.judge_set($set, $v, first, &mut judge, z, n, row) {
+            ($block:expr, $k:expr, $v:expr) => {
+                if let Some(scan) = self.judge_set($block, $k, $v, first, &mut judge, row) {
                     return scan;
                 }
-                first += $set.rows;
+                first += self.set($block).rows;
             };
         }
         // (35c) x - x^(0) in Z
@@ -267,14 +341,14 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         for i in 0..nx {
             e[i] = self.x[i] - xk[0][i];
         }
-        judge!(&m.z, &e);
+        judge!(Block::Z, 0, &e);
         // (35d) x^(k) - x~(t+k) in dE
         for k in 0..horizon {
             let mut v = xk[k];
             for i in 0..nx {
                 v[i] -= self.xref[k][i];
             }
-            judge!(&m.de, &v);
+            judge!(Block::De, k, &v);
         }
         // (35e) u^(k) - u~(t+k) in dU
         for k in 0..horizon {
@@ -282,18 +356,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             for i in 0..nu {
                 v[i] -= self.uref[k][i];
             }
-            judge!(&m.du, &v);
+            judge!(Block::Du, k, &v);
         }
         // (35f) x^(k) in X^, u^(k) in U^
         for k in 0..horizon {
-            judge!(&m.xhat, &xk[k]);
+            judge!(Block::Xhat, k, &xk[k]);
         }
         for k in 0..horizon {
-            judge!(&m.uhat, &input(k));
+            judge!(Block::Uhat, k, &input(k));
         }
         // (35g) x^(k) in T for k >= delta
         for k in self.delta..horizon + 1 {
-            judge!(&m.t, &xk[k]);
+            judge!(Block::T, k, &xk[k]);
         }
         let _ = first;
         judge.verdict()

@@ -70,12 +70,12 @@ impl<
         // the warm-start rows are those of the last step's QP only
         let warm_len = core::mem::take(&mut self.warm_len);
 
-        // references over the horizon and the reference part psi of the prediction
-        let mut psi = [[T::ZERO; NX]; NK];
+        // references over the horizon, the couplings and the reference part psi
+        // of the prediction
         let mut xref = [[T::ZERO; NX]; NK];
         let mut uref = [[T::ZERO; NU]; NK];
         let mut refs_ok = true;
-        let mut c = [T::ZERO; NX];
+        let mut coupling = [[T::ZERO; NX]; NK];
         for k in 0..n.min(NK.saturating_sub(1)) {
             let t = tick.wrapping_add(k as u32);
             match self.own.get(t) {
@@ -85,38 +85,14 @@ impl<
                 }
                 None => refs_ok = false,
             }
-            if self.coupling(mode, t, &mut c).is_none() {
+            if self.coupling(mode, t, &mut coupling[k]).is_none() {
                 refs_ok = false;
             }
-            let mut next = [T::ZERO; NX];
-            matvec(sub.a, nx, nx, &psi[k], &mut next);
-            for (p, (a, cc)) in psi[k + 1].iter_mut().zip(next.iter().zip(&c)) {
-                *p = *a + *cc;
-            }
         }
+        let psi = self.reference_part(&coupling);
+        let mut c = [T::ZERO; NX];
         if refs_ok {
-            // linear term f = 2 sum_k Phi_k' W_k psi_k
-            let nz = sub.nz.min(NZ);
-            let mut f = [T::ZERO; NZ];
-            let two = T::ONE + T::ONE;
-            for k in 1..n.min(NK.saturating_sub(1)) + 1 {
-                let w = if k < n { sub.q } else { sub.p };
-                let mut wpsi = [T::ZERO; NX];
-                matvec(w, nx, nx, &psi[k], &mut wpsi);
-                let base = k * sub.nx * sub.nz;
-                for (col, fc) in f.iter_mut().enumerate().take(nz) {
-                    let mut s = T::ZERO;
-                    for (i, wp) in wpsi.iter().enumerate().take(nx) {
-                        s += sub
-                            .prediction
-                            .get(base + i * sub.nz + col)
-                            .copied()
-                            .unwrap_or(T::ZERO)
-                            * *wp;
-                    }
-                    *fc += two * s;
-                }
-            }
+            let f = self.linear_term(&psi);
             let cons = Eq35 {
                 sub,
                 mode,
@@ -269,6 +245,52 @@ impl<
         out.status = StepStatus::NoPlan;
         self.plan_tick = None;
         out
+    }
+
+    /// psi_k, the reference part of the predicted state: psi_0 = 0,
+    /// psi_{k+1} = A psi_k + c_k with c_k = sum_j A_ij x~_j(t+k) + B_ij u~_j(t+k)
+    /// (Eq. 32's coupling through the neighbours' references).
+    pub(super) fn reference_part(&self, coupling: &[[T; NX]; NK]) -> [[T; NX]; NK] {
+        let sub = self.sub;
+        let nx = sub.nx.min(NX);
+        let mut psi = [[T::ZERO; NX]; NK];
+        for k in 0..self.plant.horizon.min(NK.saturating_sub(1)) {
+            let mut next = [T::ZERO; NX];
+            matvec(sub.a, nx, nx, &psi[k], &mut next);
+            for (p, (a, cc)) in psi[k + 1].iter_mut().zip(next.iter().zip(&coupling[k])) {
+                *p = *a + *cc;
+            }
+        }
+        psi
+    }
+
+    /// The linear term of the condensed cost, f = 2 sum_k Phi_k' W_k psi_k
+    /// (W_k = Q for k < N, P at k = N).
+    pub(super) fn linear_term(&self, psi: &[[T; NX]; NK]) -> [T; NZ] {
+        let sub = self.sub;
+        let (nx, n) = (sub.nx.min(NX), self.plant.horizon);
+        let nz = sub.nz.min(NZ);
+        let mut f = [T::ZERO; NZ];
+        let two = T::ONE + T::ONE;
+        for k in 1..n.min(NK.saturating_sub(1)) + 1 {
+            let w = if k < n { sub.q } else { sub.p };
+            let mut wpsi = [T::ZERO; NX];
+            matvec(w, nx, nx, &psi[k], &mut wpsi);
+            let base = k * sub.nx * sub.nz;
+            for (col, fc) in f.iter_mut().enumerate().take(nz) {
+                let mut s = T::ZERO;
+                for (i, wp) in wpsi.iter().enumerate().take(nx) {
+                    s += sub
+                        .prediction
+                        .get(base + i * sub.nz + col)
+                        .copied()
+                        .unwrap_or(T::ZERO)
+                        * *wp;
+                }
+                *fc += two * s;
+            }
+        }
+        f
     }
 
     /// Apply u = u^(0) + K (x - x^(0)) and publish x~(t+N) = x^(N), u~(t+N) = K x^(N).

@@ -49,6 +49,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         xhat: interval(&xhat),
         uhat: interval(&uhat),
         t: interval(&t),
+        row_norms: &[],
     }];
     let subs = [SubsystemTable {
         index: 0,

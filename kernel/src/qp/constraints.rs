@@ -88,11 +88,22 @@ impl<T: Real> Judge<T> {
         for k in 0..n {
             norm += row[k] * row[k];
         }
-        let norm = norm.sqrt();
+        self.judge(i, az - b, b, norm.sqrt())
+    }
+
+    /// Judge row `i` from its excess a'z - b (> 0), its right-hand side b and
+    /// its norm |a| (for scans that have the norm precomputed and the excess
+    /// from a shorter product); `Some` ends the scan early. The same rule as
+    /// [`Judge::offer`].
+    #[inline]
+    pub fn judge(&mut self, i: usize, excess: T, b: T, norm: T) -> Option<Scan> {
+        if !b.is_finite() || !excess.is_finite() {
+            return Some(Scan::BadInput);
+        }
         if norm == T::ZERO {
             return (b < -T::TOL).then_some(Scan::Infeasible);
         }
-        let viol = (az - b) / norm;
+        let viol = excess / norm;
         if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > self.worst {
             self.worst = viol;
             self.index = i;

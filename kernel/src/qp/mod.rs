@@ -36,6 +36,15 @@ pub enum QpStatus {
     BadInput = 3,
 }
 
+/// One active-set change of a solve, as [`QpSolver::solve_traced`] reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpEvent {
+    /// Row i joined the active set (a full step).
+    Add(usize),
+    /// Row i left the active set (a partial step).
+    Drop(usize),
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct QpResult {
     pub status: QpStatus,
@@ -263,6 +272,22 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         z: &mut [T; NZ],
         hint: &[usize],
     ) -> QpResult {
+        self.solve_traced(f, cons, max_iter, z, hint, &mut |_| {})
+    }
+
+    /// [`Self::solve_warm`], reporting every active-set change to `event` in
+    /// order (the path the iteration-count certificate follows; see
+    /// `dswmpc_codegen::lower::certify`). The no-op closure of `solve_warm`
+    /// compiles away.
+    pub fn solve_traced<C: Constraints<T, NZ>, E: FnMut(QpEvent)>(
+        &mut self,
+        f: &[T; NZ],
+        cons: &C,
+        max_iter: u16,
+        z: &mut [T; NZ],
+        hint: &[usize],
+        event: &mut E,
+    ) -> QpResult {
         let n = self.n.min(NZ);
         self.j = self.jinv;
         self.q = 0;
@@ -400,6 +425,9 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                         self.u[i] -= t * rr[i];
                     }
                     u_plus += t;
+                    event(QpEvent::Drop(
+                        self.act.get(kdrop).copied().unwrap_or(usize::MAX),
+                    ));
                     self.drop(kdrop);
                     continue;
                 }
@@ -414,8 +442,12 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     if !self.add(&mut d, p, u_plus) {
                         return done(QpStatus::Infeasible, iterations, self.q);
                     }
+                    event(QpEvent::Add(p));
                     break;
                 }
+                event(QpEvent::Drop(
+                    self.act.get(kdrop).copied().unwrap_or(usize::MAX),
+                ));
                 self.drop(kdrop);
             }
         }

@@ -1,0 +1,272 @@
+//! The certified iteration bound of the kernel's QP: for every subsystem,
+//! local mode and remaining dwell time, the exact worst-case number of
+//! active-set changes of the kernel's cold-start Goldfarb-Idnani method over
+//! the parameters the design guarantees ([`tree`] does the partition).
+//!
+//! The parameters of subsystem i's QP in mode m at remaining dwell delta
+//! (every other datum is a table constant) are its measured state x, its own
+//! reference window x~_i(t+k), u~_i(t+k) and the couplings c_k = sum_j A_ij
+//! x~_j(t+k) + B_ij u~_j(t+k), k < N. The QP's linear term and right-hand sides
+//! are affine in them; they are read off the kernel's own row generator
+//! (`Controller::with_qp_at`) at the zero parameter and the unit vectors, and
+//! checked to be affine at random points.
+//!
+//! The parameter set, Theta, holds every parameter of a fault-free closed loop
+//! (a superset: the certificate bounds more than is used):
+//! - x - x~_i(t) in Z_m: the tube (35c) and its invariance F Z + W in Z,
+//!   across switches too (the verifier's checks);
+//! - the window is a nominal trajectory of the previous plan: x~_i(t+k+1) =
+//!   A x~_i(t+k) + B u~_i(t+k) + c_k for k < N-1 (x~_i(t+k) = x^_i(k+1|t-1), and
+//!   the neighbours' entries at a given time never change once published);
+//!   so the free parameters are e = x - x~_i(t), x~_i(t), u~_i(t..t+N-1), c;
+//! - x~_i(t+k) in X_i and u~_i(t+k) in U_i (a former plan satisfies (35f),
+//!   and (35g) with K T in U^ at its end; X^ in X, U^ in U);
+//! - c_k in the box of sum_j A_ij X_j + B_ij U_j over the mode's neighbours
+//!   (their references lie in their own X_j, U_j).
+//!
+//! Outside Theta (a lost frame, a restart, a state outside the start set) the
+//! cap still ends every solve and the kernel's fallback takes over.
+
+pub mod tree;
+
+pub use tree::{certify, Certificate, CertifyError, CertifySettings, MpQp};
+
+use super::HostController;
+use crate::lp::{maximize, LpStatus};
+use crate::qpdump::dense;
+use dswmpc_kernel::controller::Settings;
+use dswmpc_kernel::tables::{PlantTable, SetTable};
+use nalgebra::DMatrix;
+
+/// Where each kind of parameter sits in the certificate's parameter vector.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    pub nx: usize,
+    pub nu: usize,
+    pub horizon: usize,
+    /// Coupling components that are free (the others are fixed at zero: no
+    /// neighbour acts on them in this mode), as (k, row).
+    pub coupling: Vec<(usize, usize)>,
+}
+
+impl Layout {
+    /// e, x~(t), u~(t..t+N-1), then the free couplings.
+    pub fn dim(&self) -> usize {
+        2 * self.nx + self.horizon * self.nu + self.coupling.len()
+    }
+
+    /// The kernel's parameters (x, x~(t+k), u~(t+k), c_k) of `th`: the window
+    /// rolled forward by the nominal model (A, B row-major).
+    #[allow(clippy::type_complexity)]
+    pub fn expand(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        th: &[f64],
+    ) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let (nx, nu, n) = (self.nx, self.nu, self.horizon);
+        let e = &th[..nx];
+        let x0 = &th[nx..2 * nx];
+        let mut uref = vec![vec![0.0; nu]; n];
+        for k in 0..n {
+            for j in 0..nu {
+                uref[k][j] = th[2 * nx + k * nu + j];
+            }
+        }
+        let mut c = vec![vec![0.0; nx]; n];
+        for (idx, &(k, r)) in self.coupling.iter().enumerate() {
+            c[k][r] = th[2 * nx + n * nu + idx];
+        }
+        let mut xref = vec![x0.to_vec()];
+        for k in 0..n.saturating_sub(1) {
+            let prev = &xref[k];
+            let next: Vec<f64> = (0..nx)
+                .map(|r| {
+                    (0..nx).map(|s| a[r * nx + s] * prev[s]).sum::<f64>()
+                        + (0..nu).map(|s| b[r * nu + s] * uref[k][s]).sum::<f64>()
+                        + c[k][r]
+                })
+                .collect();
+            xref.push(next);
+        }
+        let x: Vec<f64> = (0..nx).map(|r| x0[r] + e[r]).collect();
+        (x, xref, uref, c)
+    }
+}
+
+/// The QP of subsystem `i` in its local mode `mode` at remaining dwell
+/// `delta`, as a multiparametric QP over Theta (module doc).
+pub fn mpqp_of(
+    plant: &PlantTable<'_, f64>,
+    i: usize,
+    mode: usize,
+    delta: usize,
+) -> Result<(MpQp, Layout), String> {
+    let sub = plant.subsystems.get(i).ok_or("no such subsystem")?;
+    let m = sub.modes.get(mode).ok_or("no such mode")?;
+    let (nx, nu, n) = (sub.nx, sub.nu, plant.horizon);
+    let ctl: HostController<'_, f64> =
+        HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
+    // the coupling box: support of sum_j A_ij X_j + B_ij U_j in +-e_r
+    let mut lo = vec![0.0; nx];
+    let mut hi = vec![0.0; nx];
+    for nb in m.neighbors {
+        let other = plant
+            .subsystems
+            .get(nb.index)
+            .ok_or("a neighbour outside the plant")?;
+        for r in 0..nx {
+            for (sign, out) in [(1.0, &mut hi), (-1.0, &mut lo)] {
+                let dir_x: Vec<f64> = (0..nb.nx).map(|s| sign * nb.a[r * nb.nx + s]).collect();
+                let dir_u: Vec<f64> = (0..nb.nu).map(|s| sign * nb.b[r * nb.nu + s]).collect();
+                let h = support(&other.x_set, &dir_x)? + support(&other.u_set, &dir_u)?;
+                out[r] += sign * h;
+            }
+        }
+    }
+    let coupling: Vec<(usize, usize)> = (0..n)
+        .flat_map(|k| (0..nx).map(move |r| (k, r)))
+        .filter(|&(_, r)| hi[r] - lo[r] > 1e-12)
+        .collect();
+    let layout = Layout {
+        nx,
+        nu,
+        horizon: n,
+        coupling,
+    };
+    let p = layout.dim();
+    let cap = super::HOST_CAPACITY;
+    let probe = |th: &[f64]| -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+        let (x, xref, uref, c) = layout.expand(sub.a, sub.b, th);
+        let mut xa = [0.0; { super::HOST_CAPACITY.nx }];
+        xa[..nx].copy_from_slice(&x);
+        let mut ca = [[0.0; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
+        let mut xr = ca;
+        let mut ur = [[0.0; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
+        if n + 1 > cap.nk {
+            return Err("horizon above the host capacity".into());
+        }
+        for k in 0..n {
+            ca[k][..nx].copy_from_slice(&c[k]);
+            xr[k][..nx].copy_from_slice(&xref[k]);
+            ur[k][..nu].copy_from_slice(&uref[k]);
+        }
+        let (_, f, a, b) = ctl
+            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, |qp| dense(qp))
+            .ok_or("no such mode")?;
+        Ok((f, a, b))
+    };
+    let (f0, a0, b0) = probe(&vec![0.0; p])?;
+    let nz = sub.nz;
+    let rows = b0.len();
+    let mut fm = DMatrix::zeros(nz, p + 1);
+    let mut bm = DMatrix::zeros(rows, p + 1);
+    for r in 0..nz {
+        fm[(r, p)] = f0[r];
+    }
+    for r in 0..rows {
+        bm[(r, p)] = b0[r];
+    }
+    for j in 0..p {
+        let mut th = vec![0.0; p];
+        th[j] = 1.0;
+        let (f, a, b) = probe(&th)?;
+        if a != a0 {
+            return Err(format!("the rows of the QP depend on parameter {j}"));
+        }
+        for r in 0..nz {
+            fm[(r, j)] = f[r] - f0[r];
+        }
+        for r in 0..rows {
+            bm[(r, j)] = b[r] - b0[r];
+        }
+    }
+    // affine, checked at a point with every parameter nonzero
+    let th: Vec<f64> = (0..p).map(|j| 0.3 + 0.1 * (j % 7) as f64).collect();
+    let (f, _, b) = probe(&th)?;
+    let eval = |mat: &DMatrix<f64>, r: usize| -> f64 {
+        (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
+    };
+    for r in 0..nz {
+        if (eval(&fm, r) - f[r]).abs() > 1e-9 * (1.0 + f[r].abs()) {
+            return Err(format!(
+                "the linear term is not affine in the parameters (row {r})"
+            ));
+        }
+    }
+    for r in 0..rows {
+        if (eval(&bm, r) - b[r]).abs() > 1e-9 * (1.0 + b[r].abs()) {
+            return Err(format!(
+                "a right-hand side is not affine in the parameters (row {r})"
+            ));
+        }
+    }
+    // Theta
+    let lin = |th: &[f64]| layout.expand(sub.a, sub.b, th);
+    let basis: Vec<_> = (0..p)
+        .map(|j| {
+            let mut th = vec![0.0; p];
+            th[j] = 1.0;
+            lin(&th)
+        })
+        .collect();
+    let mut g_rows: Vec<Vec<f64>> = Vec::new();
+    let mut g0: Vec<f64> = Vec::new();
+    // a set row h_r' v <= h_r with v linear in th: v = sum_j th_j v(e_j)
+    let mut push_set = |set: &SetTable<'_, f64>, pick: &dyn Fn(usize) -> Vec<f64>| {
+        for r in 0..set.rows {
+            let row: Vec<f64> = (0..p).map(|j| set.row_dot(r, &pick(j))).collect();
+            g_rows.push(row);
+            g0.push(set.h[r]);
+        }
+    };
+    push_set(&m.z, &|j| {
+        basis[j]
+            .0
+            .iter()
+            .zip(&basis[j].1[0])
+            .map(|(x, r)| x - r)
+            .collect()
+    });
+    for k in 0..n {
+        push_set(&sub.x_set, &|j| basis[j].1[k].clone());
+        push_set(&sub.u_set, &|j| basis[j].2[k].clone());
+    }
+    for (idx, &(k, r)) in layout.coupling.iter().enumerate() {
+        let col = 2 * nx + n * nu + idx;
+        let mut up = vec![0.0; p];
+        up[col] = 1.0;
+        g_rows.push(up.clone());
+        g0.push(hi[r]);
+        let down: Vec<f64> = up.iter().map(|v| -v).collect();
+        g_rows.push(down);
+        g0.push(-lo[r]);
+        let _ = k;
+    }
+    let g = DMatrix::from_fn(g_rows.len(), p, |r, c| g_rows[r][c]);
+    let h = DMatrix::from_row_slice(nz, nz, &sub.hessian[..nz * nz]);
+    let a = DMatrix::from_row_slice(rows, nz, &a0);
+    Ok((
+        MpQp {
+            h,
+            f: fm,
+            a,
+            b: bm,
+            g,
+            g0,
+        },
+        layout,
+    ))
+}
+
+fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {
+    if dir.iter().all(|v| *v == 0.0) {
+        return Ok(0.0);
+    }
+    let a = DMatrix::from_row_slice(set.rows, set.cols, set.h_mat);
+    let res = maximize(dir, &a, set.h, None);
+    match res.status {
+        LpStatus::Optimal => Ok(res.value),
+        _ => Err("a neighbour's constraint set is unbounded or empty".into()),
+    }
+}

@@ -1,0 +1,503 @@
+//! The exact worst-case iteration count of the kernel's QP algorithm over a
+//! parameter polytope, by partitioning the parameter space along the
+//! algorithm's decisions (the idea of Arnstrom and Axehill's complexity
+//! certification of DAQP, applied to the kernel's own Goldfarb-Idnani method,
+//! `dswmpc_kernel::qp::QpSolver::solve`, cold start).
+//!
+//! The multiparametric QP: minimize 0.5 z'Hz + f(th)'z subject to A z <= b(th),
+//! th in Theta = {G th <= g}, with f and b affine in th. For a fixed sequence of
+//! decisions every quantity of the method is affine in th: after a full step the
+//! iterate is the minimizer on the active rows as equalities, the multipliers
+//! are affine, and the step lengths are affine because the directions (zd, rr)
+//! depend only on the active set. Each decision is a comparison of affine
+//! functions:
+//! - which row is added: the largest normalized violation
+//!   (a_i'z - b_i) / |a_i| (or none: optimal);
+//! - full step or partial step: t2 = (a_p'z - b_p) / (zd'n_p) against
+//!   t1 = min u_k / rr_k over rr_k > 0, and which k attains t1.
+//!
+//! A decision splits the current region (a polytope) into the regions where each
+//! outcome holds; empty ones are cut by an LP. The search visits every
+//! realizable sequence, so the largest count at a leaf is the exact worst case
+//! of the method in exact arithmetic over Theta (ties are resolved both ways,
+//! which can only add sequences: the bound stays an upper bound). Each leaf
+//! region's Chebyshev center is a witness the kernel can be run at.
+//!
+//! What this is not: a statement about rounding. The kernel runs in f32/f64
+//! with tolerances (a row counts as violated only above TOL); near region
+//! boundaries rounding can take the other branch. The tests compare the
+//! certified paths with the kernel's on the witnesses and on random points.
+
+use crate::lp::{maximize, LpStatus};
+use dswmpc_kernel::qp::QpEvent;
+use nalgebra::{DMatrix, DVector};
+
+/// minimize 0.5 z'Hz + f(th)'z s.t. A z <= b(th), th in {G th <= g}; f(th) =
+/// F [th; 1], b(th) = S [th; 1] (the last column is the constant part).
+#[derive(Debug, Clone)]
+pub struct MpQp {
+    pub h: DMatrix<f64>,
+    pub f: DMatrix<f64>,
+    pub a: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    pub g: DMatrix<f64>,
+    pub g0: Vec<f64>,
+}
+
+impl MpQp {
+    pub fn n(&self) -> usize {
+        self.h.nrows()
+    }
+    /// Parameter dimension.
+    pub fn p(&self) -> usize {
+        self.g.ncols()
+    }
+    pub fn m(&self) -> usize {
+        self.a.nrows()
+    }
+}
+
+/// Limits of the search (plain data with defaults).
+#[derive(Debug, Clone, Copy)]
+pub struct CertifySettings {
+    /// Regions visited before the search gives up ([`CertifyError::Budget`]).
+    pub max_nodes: usize,
+    /// An iteration count above this ends the search ([`CertifyError::Cap`]).
+    pub max_iterations: u16,
+    /// Feasibility margin: a region counts as non-empty when an LP finds a
+    /// point within this distance of all its half-spaces (so near-empty slivers
+    /// are kept: that can only raise the bound).
+    pub lp_tol: f64,
+}
+
+impl Default for CertifySettings {
+    fn default() -> Self {
+        CertifySettings {
+            max_nodes: 200_000,
+            max_iterations: 500,
+            lp_tol: 1e-9,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CertifyError {
+    /// The parameter set itself is empty.
+    EmptyParameterSet,
+    /// More regions than `max_nodes`.
+    Budget { nodes: usize },
+    /// A sequence longer than `max_iterations`.
+    Cap { iterations: u16 },
+    /// An LP that should have had an answer did not.
+    Lp,
+}
+
+impl std::fmt::Display for CertifyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CertifyError::EmptyParameterSet => f.write_str("the parameter set is empty"),
+            CertifyError::Budget { nodes } => {
+                write!(f, "the partition exceeded {nodes} regions")
+            }
+            CertifyError::Cap { iterations } => {
+                write!(f, "a sequence of more than {iterations} iterations")
+            }
+            CertifyError::Lp => f.write_str("an LP of the partition failed"),
+        }
+    }
+}
+
+/// How a sequence of the method ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    Optimal,
+    Infeasible,
+}
+
+/// The outcome: the worst case and how it was found.
+#[derive(Debug, Clone)]
+pub struct Certificate {
+    /// The largest iteration count (active-set changes) of any sequence.
+    pub worst: u16,
+    /// Its sequence of active-set changes.
+    pub worst_path: Vec<QpEvent>,
+    /// A parameter in its region (the region's Chebyshev center).
+    pub witness: Vec<f64>,
+    /// Radius of the largest ball in that region (0: a sliver or a tie).
+    pub witness_radius: f64,
+    /// Regions visited, sequences (leaves) and LPs solved.
+    pub nodes: usize,
+    pub leaves: usize,
+    pub lps: usize,
+    /// Leaves by ending.
+    pub optimal_leaves: usize,
+    pub infeasible_leaves: usize,
+}
+
+/// An affine function of th: coefficients (p) and the constant.
+type Affine = DVector<f64>;
+
+struct Search<'a> {
+    qp: &'a MpQp,
+    settings: CertifySettings,
+    hinv: DMatrix<f64>,
+    norms: Vec<f64>,
+    /// Rows whose violation function equals an earlier row's (duplicates): the
+    /// kernel's scan keeps the first of equal violations, so they never enter.
+    shadowed: Vec<bool>,
+    /// Region: Theta plus these half-spaces c'th + c0 <= 0.
+    cuts: Vec<Affine>,
+    path: Vec<QpEvent>,
+    best: Option<Certificate>,
+    nodes: usize,
+    leaves: usize,
+    lps: usize,
+    optimal_leaves: usize,
+    infeasible_leaves: usize,
+}
+
+/// The exact worst case of the kernel's method over the parameter set (see the
+/// module doc), or why the search stopped.
+pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, CertifyError> {
+    let n = qp.n();
+    let hinv =
+        qp.h.clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or(CertifyError::Lp)?;
+    let norms: Vec<f64> = (0..qp.m()).map(|i| qp.a.row(i).norm()).collect();
+    let mut s = Search {
+        qp,
+        settings,
+        hinv,
+        norms,
+        shadowed: vec![false; qp.m()],
+        cuts: Vec::new(),
+        path: Vec::new(),
+        best: None,
+        nodes: 0,
+        leaves: 0,
+        lps: 0,
+        optimal_leaves: 0,
+        infeasible_leaves: 0,
+    };
+    if s.center().is_none() {
+        return Err(CertifyError::EmptyParameterSet);
+    }
+    // z0(th) = -H^-1 f(th)
+    let z0 = -(&s.hinv * &qp.f);
+    s.mark_duplicates(&z0);
+    let _ = n;
+    s.select(&[], z0, Vec::new(), 0)?;
+    let mut c = s.best.take().ok_or(CertifyError::Lp)?;
+    c.nodes = s.nodes;
+    c.leaves = s.leaves;
+    c.lps = s.lps;
+    c.optimal_leaves = s.optimal_leaves;
+    c.infeasible_leaves = s.infeasible_leaves;
+    Ok(c)
+}
+
+impl Search<'_> {
+    fn p(&self) -> usize {
+        self.qp.p()
+    }
+
+    /// Rows i > j with the same normalized row and right-hand side as row j:
+    /// equal violation for every z and th.
+    fn mark_duplicates(&mut self, _z0: &DMatrix<f64>) {
+        let m = self.qp.m();
+        for i in 0..m {
+            for j in 0..i {
+                if self.shadowed[j] || self.norms[i] == 0.0 || self.norms[j] == 0.0 {
+                    continue;
+                }
+                let same_a = (0..self.qp.n()).all(|c| {
+                    (self.qp.a[(i, c)] / self.norms[i] - self.qp.a[(j, c)] / self.norms[j]).abs()
+                        <= 1e-12
+                });
+                let same_b = (0..self.p() + 1).all(|c| {
+                    (self.qp.b[(i, c)] / self.norms[i] - self.qp.b[(j, c)] / self.norms[j]).abs()
+                        <= 1e-12
+                });
+                if same_a && same_b {
+                    self.shadowed[i] = true;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// The Chebyshev center and radius of Theta cut by `self.cuts` plus
+    /// `extra` (None: empty within the tolerance).
+    fn center_with(&mut self, extra: &[Affine]) -> Option<(Vec<f64>, f64)> {
+        let p = self.p();
+        let theta = &self.qp.g;
+        let rows = theta.nrows() + self.cuts.len() + extra.len() + 1;
+        let mut a = DMatrix::zeros(rows, p + 1);
+        let mut b = vec![0.0; rows];
+        let mut r = 0;
+        for i in 0..theta.nrows() {
+            let norm = theta.row(i).norm();
+            for c in 0..p {
+                a[(r, c)] = theta[(i, c)];
+            }
+            a[(r, p)] = norm;
+            b[r] = self.qp.g0[i];
+            r += 1;
+        }
+        for cut in self.cuts.iter().chain(extra) {
+            let norm = cut.rows(0, p).norm();
+            for c in 0..p {
+                a[(r, c)] = cut[c];
+            }
+            a[(r, p)] = norm;
+            b[r] = -cut[p];
+            r += 1;
+        }
+        // the radius is capped (an unbounded parameter set still has a center)
+        a[(r, p)] = 1.0;
+        b[r] = 1.0;
+        let mut c = vec![0.0; p + 1];
+        c[p] = 1.0;
+        self.lps += 1;
+        let res = maximize(&c, &a, &b, None);
+        match res.status {
+            LpStatus::Optimal if res.value >= -self.settings.lp_tol => {
+                Some((res.x[..p].to_vec(), res.value.max(0.0)))
+            }
+            _ => None,
+        }
+    }
+
+    fn center(&mut self) -> Option<(Vec<f64>, f64)> {
+        self.center_with(&[])
+    }
+
+    /// max of `fun` over the current region (None: the LP failed).
+    fn max_over(&mut self, fun: &Affine) -> Option<f64> {
+        let p = self.p();
+        let theta = &self.qp.g;
+        let rows = theta.nrows() + self.cuts.len();
+        let mut a = DMatrix::zeros(rows, p);
+        let mut b = vec![0.0; rows];
+        for i in 0..theta.nrows() {
+            for c in 0..p {
+                a[(i, c)] = theta[(i, c)];
+            }
+            b[i] = self.qp.g0[i];
+        }
+        for (k, cut) in self.cuts.iter().enumerate() {
+            let r = theta.nrows() + k;
+            for c in 0..p {
+                a[(r, c)] = cut[c];
+            }
+            b[r] = -cut[p];
+        }
+        let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
+        self.lps += 1;
+        let res = maximize(&c, &a, &b, None);
+        match res.status {
+            LpStatus::Optimal => Some(res.value + fun[p]),
+            LpStatus::Unbounded => Some(f64::INFINITY),
+            _ => None,
+        }
+    }
+
+    fn visit(&mut self) -> Result<(), CertifyError> {
+        self.nodes += 1;
+        if self.nodes > self.settings.max_nodes {
+            return Err(CertifyError::Budget {
+                nodes: self.settings.max_nodes,
+            });
+        }
+        Ok(())
+    }
+
+    fn leaf(&mut self, iterations: u16, ending: Ending) {
+        self.leaves += 1;
+        match ending {
+            Ending::Optimal => self.optimal_leaves += 1,
+            Ending::Infeasible => self.infeasible_leaves += 1,
+        }
+        if self.best.as_ref().is_some_and(|b| b.worst >= iterations) {
+            return;
+        }
+        let (witness, witness_radius) = self.center().unwrap_or_default();
+        self.best = Some(Certificate {
+            worst: iterations,
+            worst_path: self.path.clone(),
+            witness,
+            witness_radius,
+            nodes: 0,
+            leaves: 0,
+            lps: 0,
+            optimal_leaves: 0,
+            infeasible_leaves: 0,
+        });
+    }
+
+    /// Normalized violation (a_i'z - b_i) / |a_i| as an affine function.
+    fn violation(&self, i: usize, z: &DMatrix<f64>) -> Affine {
+        let ai = self.qp.a.row(i).transpose();
+        let v = z.transpose() * ai - self.qp.b.row(i).transpose();
+        v / self.norms[i]
+    }
+
+    /// The scan at the iterate z (active rows `act`, multipliers `u`):
+    /// optimal, or the most violated row, each outcome in its region.
+    fn select(
+        &mut self,
+        act: &[usize],
+        z: DMatrix<f64>,
+        u: Vec<Affine>,
+        iterations: u16,
+    ) -> Result<(), CertifyError> {
+        self.visit()?;
+        // rows that can be violated somewhere in the region
+        let mut cand: Vec<(usize, Affine)> = Vec::new();
+        for i in 0..self.qp.m() {
+            if act.contains(&i) || self.shadowed[i] || self.norms[i] == 0.0 {
+                continue;
+            }
+            let v = self.violation(i, &z);
+            let max = self.max_over(&v).ok_or(CertifyError::Lp)?;
+            if max > self.settings.lp_tol {
+                cand.push((i, v));
+            }
+        }
+        // optimal where no candidate is violated
+        let none: Vec<Affine> = cand.iter().map(|(_, v)| v.clone()).collect();
+        if self.center_with(&none).is_some() {
+            self.leaf(iterations, Ending::Optimal);
+        }
+        for (k, (i, vi)) in cand.iter().enumerate() {
+            // v_i >= 0 and v_i >= v_j (j before i: > in the kernel, closed here)
+            let mut cuts: Vec<Affine> = vec![-vi.clone()];
+            for (l, (_, vj)) in cand.iter().enumerate() {
+                if l != k {
+                    cuts.push(vj - vi);
+                }
+            }
+            if self.center_with(&cuts).is_none() {
+                continue;
+            }
+            let depth = self.cuts.len();
+            self.cuts.extend(cuts);
+            let r = self.add(
+                act,
+                z.clone(),
+                u.clone(),
+                *i,
+                Affine::zeros(self.p() + 1),
+                iterations,
+            );
+            self.cuts.truncate(depth);
+            r?;
+        }
+        Ok(())
+    }
+
+    /// The inner loop of the method for the violated row p: partial steps
+    /// (drops) until p is added, or the QP is found infeasible.
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        act: &[usize],
+        z: DMatrix<f64>,
+        u: Vec<Affine>,
+        p_row: usize,
+        u_plus: Affine,
+        iterations: u16,
+    ) -> Result<(), CertifyError> {
+        self.visit()?;
+        if iterations >= self.settings.max_iterations {
+            return Err(CertifyError::Cap {
+                iterations: self.settings.max_iterations,
+            });
+        }
+        let n = self.qp.n();
+        let q = act.len();
+        // >= normals n_i = -a_i of the active rows and of p
+        let np: DVector<f64> = -self.qp.a.row(p_row).transpose();
+        let mut nmat = DMatrix::zeros(n, q);
+        for (c, &i) in act.iter().enumerate() {
+            nmat.set_column(c, &(-self.qp.a.row(i).transpose()));
+        }
+        let hn = &self.hinv * &nmat;
+        let rr: DVector<f64> = if q > 0 {
+            let m = nmat.transpose() * &hn;
+            let rhs = hn.transpose() * &np;
+            m.cholesky().ok_or(CertifyError::Lp)?.solve(&rhs)
+        } else {
+            DVector::zeros(0)
+        };
+        let zd: DVector<f64> = &self.hinv * &np - &hn * &rr;
+        let zn = zd.dot(&np);
+        let scale = np.norm_squared() * self.hinv.norm();
+        let primal = zd.norm() > 1e-12 * np.norm() && zn > 1e-12 * scale;
+        let drops: Vec<usize> = (0..q).filter(|&k| rr[k] > 1e-12).collect();
+        // t_k = u_k / rr_k, affine
+        let t: Vec<Affine> = drops.iter().map(|&k| &u[k] / rr[k]).collect();
+        let it1 = iterations.saturating_add(1);
+        if primal {
+            // t2 = (a_p'z - b_p) / zn
+            let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
+            // full step where t2 <= every t_k
+            let cuts: Vec<Affine> = t.iter().map(|tk| &t2 - tk).collect();
+            if self.center_with(&cuts).is_some() {
+                let depth = self.cuts.len();
+                self.cuts.extend(cuts);
+                let z2 = &z + &zd * t2.transpose();
+                let mut u2: Vec<Affine> = (0..q).map(|k| &u[k] - &t2 * rr[k]).collect();
+                u2.push(&u_plus + &t2);
+                let mut act2 = act.to_vec();
+                act2.push(p_row);
+                self.path.push(QpEvent::Add(p_row));
+                let r = self.select(&act2, z2, u2, it1);
+                self.path.pop();
+                self.cuts.truncate(depth);
+                r?;
+            }
+        } else if drops.is_empty() {
+            // no primal step and nothing to drop: infeasible
+            self.leaf(iterations, Ending::Infeasible);
+            return Ok(());
+        }
+        // partial steps: t_k is the smallest step (and below t2 if primal)
+        for (a, &k) in drops.iter().enumerate() {
+            let mut cuts: Vec<Affine> = Vec::new();
+            if primal {
+                let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
+                cuts.push(&t[a] - &t2);
+            }
+            for (b, _) in drops.iter().enumerate() {
+                if b != a {
+                    cuts.push(&t[a] - &t[b]);
+                }
+            }
+            // a step of zero length is still a step (t_k >= 0 holds: u >= 0)
+            if self.center_with(&cuts).is_none() {
+                continue;
+            }
+            let depth = self.cuts.len();
+            self.cuts.extend(cuts);
+            let tk = &t[a];
+            let z2 = if primal {
+                &z + &zd * tk.transpose()
+            } else {
+                z.clone()
+            };
+            let mut u2: Vec<Affine> = (0..q).map(|j| &u[j] - tk * rr[j]).collect();
+            u2.remove(k);
+            let mut act2 = act.to_vec();
+            let dropped = act2.remove(k);
+            self.path.push(QpEvent::Drop(dropped));
+            let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1);
+            self.path.pop();
+            self.cuts.truncate(depth);
+            r?;
+        }
+        Ok(())
+    }
+}
