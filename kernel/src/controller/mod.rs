@@ -36,7 +36,11 @@ pub struct Settings {
     /// just begun".
     pub initial_dwell: Option<usize>,
     /// Warm-start each QP with the previous step's active set, shifted by one
-    /// step of the horizon (same local mode only). Default on.
+    /// step of the horizon (same local mode only). Default off: the cold
+    /// start is the method whose paths the offline analysis follows, and on
+    /// the paper's examples it is also the faster (the hinted rows are built
+    /// in full and often added only to be dropped again: Example 1's loop
+    /// takes 1.15 active-set changes per step cold, 1.35 warm).
     pub warm_start: bool,
 }
 
@@ -45,7 +49,7 @@ impl Default for Settings {
         Settings {
             max_iterations: None,
             initial_dwell: None,
-            warm_start: true,
+            warm_start: false,
         }
     }
 }

@@ -209,51 +209,110 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     /// side b_r (for the judge's relative tolerance). Without precomputed
     /// norms the row is built to take its norm.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn judge_set<const NZ: usize>(
         &self,
         block: Block,
         k: usize,
         v: &[T],
-        first: usize,
+        at: &mut Cursor,
+        norms_ok: bool,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
     ) -> Option<Scan> {
         let s = self.set(block);
         let cols = s.cols;
-        let norms = self
-            .mode
-            .row_norms
-            .get(self.norm_offset(block, k)..)
-            .filter(|_| self.mode.row_norms.len() == self.norms_len());
-        for (r, (hr, h)) in s.h_mat.chunks_exact(cols.max(1)).zip(s.h).enumerate() {
-            let mut acc = T::ZERO;
-            for (a, b) in hr.iter().zip(v) {
-                acc += *a * *b;
-            }
-            let excess = acc - *h;
+        let first = at.first;
+        let norms = if norms_ok {
+            self.mode.row_norms.get(at.norm..)
+        } else {
+            None
+        };
+        at.first += s.rows;
+        at.norm += s.rows;
+        // a row in excess: judged with its norm and right-hand side
+        let mut hit = |r: usize, excess: T| -> Option<Scan> {
             if !excess.is_finite() {
                 return Some(Scan::BadInput);
             }
-            if excess > T::ZERO {
-                let i = first + r;
-                let (b, norm) = match norms.and_then(|n| n.get(r)) {
-                    Some(norm) => (excess_rhs(self, block, k, r, *h), *norm),
-                    None => {
-                        let b = <Self as Constraints<T, NZ>>::row(self, i, row);
-                        let mut nn = T::ZERO;
-                        for a in row.iter() {
-                            nn += *a * *a;
-                        }
-                        (b, nn.sqrt())
+            let i = first + r;
+            let h = s.h.get(r).copied().unwrap_or(T::ZERO);
+            let (b, norm) = match norms.and_then(|n| n.get(r)) {
+                Some(norm) => (excess_rhs(self, block, k, r, h), *norm),
+                None => {
+                    let b = <Self as Constraints<T, NZ>>::row(self, i, row);
+                    let mut nn = T::ZERO;
+                    for a in row.iter() {
+                        nn += *a * *a;
                     }
-                };
-                if let Some(scan) = judge.judge(i, excess, b, norm) {
-                    return Some(scan);
+                    (b, nn.sqrt())
                 }
+            };
+            judge.judge(i, excess, b, norm)
+        };
+        // the set's width fixed at compile time for the common sizes: the
+        // row loop is then a few loads, multiplies and one comparison
+        match cols {
+            1 => excesses::<T, 1>(s.h_mat, s.h, v, &mut hit),
+            2 => excesses::<T, 2>(s.h_mat, s.h, v, &mut hit),
+            3 => excesses::<T, 3>(s.h_mat, s.h, v, &mut hit),
+            4 => excesses::<T, 4>(s.h_mat, s.h, v, &mut hit),
+            _ => {
+                for (r, (hr, h)) in s.h_mat.chunks_exact(cols.max(1)).zip(s.h).enumerate() {
+                    let mut acc = T::ZERO;
+                    for (a, b) in hr.iter().zip(v) {
+                        acc += *a * *b;
+                    }
+                    let excess = acc - *h;
+                    // most rows hold by a margin: one comparison (NaN falls through)
+                    if excess <= T::ZERO {
+                        continue;
+                    }
+                    if let Some(scan) = hit(r, excess) {
+                        return Some(scan);
+                    }
+                }
+                None
             }
         }
-        None
     }
+}
+
+/// The rows of {w : H w <= h} (C columns, row-major) at v: `hit(r, excess)`
+/// for each row with H_r v - h_r > 0 (or NaN), in order, until it answers.
+#[inline(always)]
+fn excesses<T: Real, const C: usize>(
+    h_mat: &[T],
+    h: &[T],
+    v: &[T],
+    hit: &mut impl FnMut(usize, T) -> Option<Scan>,
+) -> Option<Scan> {
+    let mut w = [T::ZERO; C];
+    for (d, x) in w.iter_mut().zip(v) {
+        *d = *x;
+    }
+    for (r, (hr, hh)) in h_mat.chunks_exact(C).zip(h).enumerate() {
+        let mut acc = T::ZERO;
+        for (a, b) in hr.iter().zip(&w) {
+            acc += *a * *b;
+        }
+        let excess = acc - *hh;
+        // most rows hold by a margin: one comparison (NaN falls through)
+        if excess <= T::ZERO {
+            continue;
+        }
+        if let Some(scan) = hit(r, excess) {
+            return Some(scan);
+        }
+    }
+    None
+}
+
+/// Where a scan is: the QP row of the next block and its offset in the
+/// mode's row norms.
+struct Cursor {
+    first: usize,
+    norm: usize,
 }
 
 /// Length of [`ModeTable::row_norms`] of `mode` at horizon `n` (its layout).
@@ -298,24 +357,24 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
         let horizon = self.horizon.min(NK.saturating_sub(1));
         let mut xk = [[T::ZERO; NX]; NK];
-        for k in 0..horizon + 1 {
-            let base = k * sub.nx * sub.nz;
-            for r in 0..nx {
-                let mut acc = self
-                    .psi
-                    .get(k)
-                    .and_then(|p| p.get(r))
-                    .copied()
-                    .unwrap_or(T::ZERO);
-                for c in 0..nz {
-                    acc += sub
-                        .prediction
-                        .get(base + r * sub.nz + c)
-                        .copied()
-                        .unwrap_or(T::ZERO)
-                        * z[c];
+        // x^(k) = Phi_k z + psi_k: Phi_k's rows are consecutive chunks of nz
+        for ((xr, ps), phi) in xk
+            .iter_mut()
+            .zip(self.psi)
+            .zip(sub.prediction.chunks_exact((sub.nx * sub.nz).max(1)))
+            .take(horizon + 1)
+        {
+            for ((x, p), phi_r) in xr
+                .iter_mut()
+                .zip(ps)
+                .zip(phi.chunks_exact(sub.nz.max(1)))
+                .take(nx)
+            {
+                let mut acc = *p;
+                for (a, zc) in phi_r.iter().zip(z).take(nz) {
+                    acc += *a * *zc;
                 }
-                xk[k][r] = acc;
+                *x = acc;
             }
         }
         let input = |k: usize| -> [T; NU] {
@@ -326,14 +385,19 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             u
         };
         let mut judge = Judge::new();
-        let mut first = 0;
-        let _ = (z, n);
+        let _ = n;
+        // the QP row index and the offset in the mode's row norms, advanced
+        // block by block (the norms hold T from k = 0: the T blocks start at
+        // k = delta)
+        let norms_ok = self.mode.row_norms.len() == self.norms_len();
+        let mut at = Cursor { first: 0, norm: 0 };
         macro_rules! judge {
             ($block:expr, $k:expr, $v:expr) => {
-                if let Some(scan) = self.judge_set($block, $k, $v, first, &mut judge, row) {
+                if let Some(scan) =
+                    self.judge_set($block, $k, $v, &mut at, norms_ok, &mut judge, row)
+                {
                     return scan;
                 }
-                first += self.set($block).rows;
             };
         }
         // (35c) x - x^(0) in Z
@@ -366,10 +430,10 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             judge!(Block::Uhat, k, &input(k));
         }
         // (35g) x^(k) in T for k >= delta
+        at.norm = self.norm_offset(Block::T, self.delta);
         for k in self.delta..horizon + 1 {
             judge!(Block::T, k, &xk[k]);
         }
-        let _ = first;
         judge.verdict()
     }
 

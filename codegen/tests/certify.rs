@@ -1,0 +1,139 @@
+//! The exact iteration-count certificate (`lower::certify::tree`) against the
+//! kernel's own solver on small random multiparametric QPs: the certified
+//! worst case is never below a count the kernel takes on a dense grid of the
+//! parameter set, the kernel at the worst region's witness takes exactly the
+//! certified path, and on grids fine enough the worst case is attained.
+
+use dswmpc_codegen::lower::certify::{certify, CertifySettings, MpQp};
+use dswmpc_kernel::qp::{DenseConstraints, QpEvent, QpSolver, QpStatus};
+use nalgebra::DMatrix;
+
+/// A deterministic generator (no dependency on a crate's stream).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// n variables, m rows, 2 parameters in the box [-1, 1]^2.
+fn random_mpqp(seed: u64, n: usize, m: usize) -> MpQp {
+    let mut g = Lcg(seed);
+    let l = DMatrix::from_fn(n, n, |r, c| {
+        if r == c {
+            1.0 + g.next().abs()
+        } else if r > c {
+            0.5 * g.next()
+        } else {
+            0.0
+        }
+    });
+    let h = &l * l.transpose();
+    let p = 2;
+    let f = DMatrix::from_fn(n, p + 1, |_, _| 2.0 * g.next());
+    let a = DMatrix::from_fn(m, n, |_, _| g.next());
+    // b = b0 + S th with b0 > 0: the origin z = 0 is feasible at th = 0
+    let b = DMatrix::from_fn(m, p + 1, |_, c| {
+        if c == p {
+            0.3 + g.next().abs()
+        } else {
+            0.4 * g.next()
+        }
+    });
+    let gm = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, -1.0]);
+    MpQp {
+        h,
+        f,
+        a,
+        b,
+        g: gm,
+        g0: vec![1.0; 4],
+    }
+}
+
+/// The kernel's cold solve at th: (status, iterations, path).
+fn kernel_at(qp: &MpQp, th: &[f64]) -> (QpStatus, u16, Vec<QpEvent>) {
+    let (n, m, p) = (qp.n(), qp.m(), qp.p());
+    let chol = qp.h.clone().cholesky().unwrap().l();
+    let lrow: Vec<f64> = (0..n)
+        .flat_map(|r| (0..n).map(move |c| (r, c)))
+        .map(|(r, c)| chol[(r, c)])
+        .collect();
+    let mut s = QpSolver::<f64, 8>::new(n, &lrow).unwrap();
+    let eval = |mat: &DMatrix<f64>, r: usize| {
+        (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
+    };
+    let mut f = [0.0; 8];
+    for (r, fr) in f.iter_mut().enumerate().take(n) {
+        *fr = eval(&qp.f, r);
+    }
+    let a: Vec<f64> = (0..m)
+        .flat_map(|r| (0..n).map(move |c| (r, c)))
+        .map(|(r, c)| qp.a[(r, c)])
+        .collect();
+    let b: Vec<f64> = (0..m).map(|r| eval(&qp.b, r)).collect();
+    let cons = DenseConstraints { a: &a, b: &b, n };
+    let mut z = [0.0; 8];
+    let mut path = Vec::new();
+    let r = s.solve_traced(&f, &cons, 500, &mut z, &[], &mut |e| path.push(e));
+    (r.status, r.iterations, path)
+}
+
+#[test]
+fn certified_worst_case_bounds_the_kernel_and_is_attained() {
+    let mut attained = 0;
+    let mut nontrivial = 0;
+    for seed in 1..=12u64 {
+        let qp = random_mpqp(seed, 4, 9);
+        let cert = certify(&qp, CertifySettings::default()).expect("certificate");
+        // the kernel on a 41 x 41 grid never exceeds the certificate
+        let mut seen = 0;
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let th = [-1.0 + i as f64 / 20.0, -1.0 + j as f64 / 20.0];
+                let (_, it, _) = kernel_at(&qp, &th);
+                assert!(
+                    it <= cert.worst,
+                    "seed {seed}: the kernel took {it} > certified {} at {th:?}",
+                    cert.worst
+                );
+                seen = seen.max(it);
+            }
+        }
+        if cert.worst > 2 {
+            nontrivial += 1;
+        }
+        // at the witness (an interior point of the worst region) the kernel
+        // takes the certified path itself
+        if cert.witness_radius > 1e-7 {
+            let (_, it, path) = kernel_at(&qp, &cert.witness);
+            assert_eq!(it, cert.worst, "seed {seed}: witness count");
+            assert_eq!(path, cert.worst_path, "seed {seed}: witness path");
+        }
+        if seen == cert.worst {
+            attained += 1;
+        }
+        assert!(cert.leaves >= 1 && cert.nodes >= cert.leaves);
+    }
+    // not a vacuous test: most instances need drops or several additions, and
+    // the grid finds the certified worst case on most of them
+    assert!(
+        nontrivial >= 6,
+        "only {nontrivial} instances with more than 2 iterations"
+    );
+    assert!(
+        attained >= 8,
+        "the grid attained the certified worst case on {attained} of 12"
+    );
+}
+
+#[test]
+fn an_empty_parameter_set_is_an_error() {
+    let mut qp = random_mpqp(3, 3, 5);
+    qp.g0 = vec![-1.0; 4]; // th_1 <= -1 and -th_1 <= -1: empty
+    assert!(certify(&qp, CertifySettings::default()).is_err());
+}
