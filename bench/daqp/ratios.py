@@ -126,6 +126,12 @@ def table(example, daqp_log, kernel_log):
         out.append(f"    {'DAQP (update f, b + solve)':34} {dm:>9.0f} {dw:>9}")
         out.append(f"    {'kernel / DAQP':34} {km / dm:>8.2f}x {kw / dw:>8.2f}x")
         out.append(f"    {'median of per-QP kernel / DAQP':34} {per_qp:>8.2f}x")
+        differ = [k for k in keys if "kernel_iterations" in dq[k] and dq[k]["kernel_iterations"] != kern[k]["iterations"]]
+        if differ and tag == "daqp":
+            out.append(
+                f"    note: at {len(differ)} of {len(keys)} (t, node) the kernel's iterations in the two logs differ "
+                f"(e.g. {differ[:3]}): there the two runs did not solve the same QP"
+            )
         kit = [int(kern[k]["iterations"]) for k in keys]
         dit = [int(dq[k]["iterations"]) for k in keys]
         out.append(

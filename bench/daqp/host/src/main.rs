@@ -1,0 +1,774 @@
+//! DAQP and the kernel's QP solver on the host, on the same QPs, in one run.
+//!
+//! The QPs are the ones the simulator's nodes solved (`dswmpc-sim run SPEC
+//! --dump-qp FILE.jsonl`): minimize 0.5 z'Hz + f'z subject to A z <= b, with
+//! the kernel's z, status and iterations. H depends on the subsystem and A on
+//! (subsystem, mode, delta).
+//!
+//! - DAQP (its C, built by build.rs, f64 and f32): one workspace per distinct
+//!   (subsystem, mode, delta), set up once (the setup is timed on its own and
+//!   not counted in a solve); per QP only f and b are updated
+//!   (`daqp_update_ldp` with v and d) and solved. "warm": before each timed
+//!   solve the workspace is put in the state the sequence of the dump leaves it
+//!   in (emptied, then the previous QP of the same key solved, untimed), so it
+//!   starts from that QP's working set; the first QP of a key starts from the
+//!   empty set. "cold": the working set emptied before each solve.
+//! - The kernel (`dswmpc_kernel::qp::QpSolver` over `DenseConstraints`, f64 and
+//!   f32, NZ = 7 as on the target): "cold" is `solve` (from the unconstrained
+//!   minimum); "hint" is `solve_warm` with the final active set of its own cold
+//!   solve of the same QP as the hint: the best a warm start can do. The
+//!   controller's own hint (the previous step's active set, shifted by one
+//!   step) needs the rows' keys, which a dense dump does not have; its cost
+//!   lies between the two.
+//!
+//! Each variant is timed `--reps` times per QP (the repetitions interleaved
+//! across the variants), the QP's time is the median; the tables give the
+//! median and the worst over the QPs. Hot: the data stay in cache.
+//!
+//! Usage: dswmpc-bench-daqp [--reps N] EXAMPLE=DUMP.jsonl...
+//! Exits 1 if a status or a solution disagrees.
+
+use std::collections::HashMap;
+use std::hint::black_box;
+use std::os::raw::c_int;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use dswmpc_kernel::qp::{DenseConstraints, QpSolver, QpStatus};
+use dswmpc_kernel::real::Real;
+use serde_json::Value;
+
+/// Decision variables of the paper examples' QPs (the firmware's Node<.., 7, ..>).
+const NZ: usize = 7;
+/// Iteration cap of the kernel's solves (the dumped QPs need at most a dozen).
+const MAX_ITER: u16 = 1000;
+/// DAQP's primal tolerance in f64, as the kernel's f64 tolerance (1e-10; DAQP's
+/// default 1e-6 moves z by up to ~3e-5 on these QPs, see scripts/bench_daqp.py).
+/// In f32 DAQP keeps its default, as on the target.
+const DAQP_PRIMAL_TOL_F64: f64 = 1e-10;
+/// Timed setups per DAQP workspace (the median is reported).
+const SETUP_REPS: usize = 21;
+
+mod ffi {
+    use std::os::raw::c_int;
+
+    /// The shim's handle (shim.c): a DAQP problem, workspace and settings.
+    #[repr(C)]
+    pub struct Bq {
+        _private: [u8; 0],
+    }
+
+    extern "C" {
+        pub fn bq_new(
+            n: c_int,
+            m: c_int,
+            h: *const f64,
+            a: *const f64,
+            f: *const f64,
+            b: *const f64,
+            primal_tol: f64,
+            flag: *mut c_int,
+        ) -> *mut Bq;
+        pub fn bq_cold(h: *mut Bq);
+        pub fn bq_free(h: *mut Bq);
+        pub fn bq_solve(
+            h: *mut Bq,
+            f: *const f64,
+            b: *const f64,
+            x: *mut f64,
+            iter: *mut c_int,
+        ) -> c_int;
+    }
+
+    #[cfg(daqp_f32)]
+    extern "C" {
+        #[link_name = "daqp32_bq_new"]
+        pub fn bq32_new(
+            n: c_int,
+            m: c_int,
+            h: *const f32,
+            a: *const f32,
+            f: *const f32,
+            b: *const f32,
+            primal_tol: f64,
+            flag: *mut c_int,
+        ) -> *mut Bq;
+        #[link_name = "daqp32_bq_cold"]
+        pub fn bq32_cold(h: *mut Bq);
+        #[link_name = "daqp32_bq_free"]
+        pub fn bq32_free(h: *mut Bq);
+        #[link_name = "daqp32_bq_solve"]
+        pub fn bq32_solve(
+            h: *mut Bq,
+            f: *const f32,
+            b: *const f32,
+            x: *mut f32,
+            iter: *mut c_int,
+        ) -> c_int;
+    }
+}
+
+/// DAQP in one precision.
+trait Daqp {
+    type F: Real;
+    const PRIMAL_TOL: f64;
+    /// # Safety
+    /// The slices have the sizes n x n, m x n, n and m.
+    unsafe fn setup(
+        n: usize,
+        m: usize,
+        h: &[Self::F],
+        a: &[Self::F],
+        f: &[Self::F],
+        b: &[Self::F],
+    ) -> Result<*mut ffi::Bq, c_int>;
+    /// # Safety
+    /// `h` comes from `setup`.
+    unsafe fn cold(h: *mut ffi::Bq);
+    /// # Safety
+    /// `h` comes from `setup` and is not used afterwards.
+    unsafe fn free(h: *mut ffi::Bq);
+    /// # Safety
+    /// `h` comes from `setup`; f, b and x have the sizes of its QP.
+    unsafe fn solve(
+        h: *mut ffi::Bq,
+        f: &[Self::F],
+        b: &[Self::F],
+        x: &mut [Self::F],
+        iter: &mut c_int,
+    ) -> c_int;
+}
+
+struct D64;
+impl Daqp for D64 {
+    type F = f64;
+    const PRIMAL_TOL: f64 = DAQP_PRIMAL_TOL_F64;
+    unsafe fn setup(
+        n: usize,
+        m: usize,
+        h: &[f64],
+        a: &[f64],
+        f: &[f64],
+        b: &[f64],
+    ) -> Result<*mut ffi::Bq, c_int> {
+        let mut flag = 0;
+        let p = ffi::bq_new(
+            n as c_int,
+            m as c_int,
+            h.as_ptr(),
+            a.as_ptr(),
+            f.as_ptr(),
+            b.as_ptr(),
+            Self::PRIMAL_TOL,
+            &mut flag,
+        );
+        if p.is_null() {
+            Err(flag)
+        } else {
+            Ok(p)
+        }
+    }
+    unsafe fn cold(h: *mut ffi::Bq) {
+        ffi::bq_cold(h)
+    }
+    unsafe fn free(h: *mut ffi::Bq) {
+        ffi::bq_free(h)
+    }
+    unsafe fn solve(
+        h: *mut ffi::Bq,
+        f: &[f64],
+        b: &[f64],
+        x: &mut [f64],
+        iter: &mut c_int,
+    ) -> c_int {
+        ffi::bq_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
+    }
+}
+
+#[cfg(daqp_f32)]
+struct D32;
+#[cfg(daqp_f32)]
+impl Daqp for D32 {
+    type F = f32;
+    const PRIMAL_TOL: f64 = 0.0; // DAQP's default (1e-6)
+    unsafe fn setup(
+        n: usize,
+        m: usize,
+        h: &[f32],
+        a: &[f32],
+        f: &[f32],
+        b: &[f32],
+    ) -> Result<*mut ffi::Bq, c_int> {
+        let mut flag = 0;
+        let p = ffi::bq32_new(
+            n as c_int,
+            m as c_int,
+            h.as_ptr(),
+            a.as_ptr(),
+            f.as_ptr(),
+            b.as_ptr(),
+            Self::PRIMAL_TOL,
+            &mut flag,
+        );
+        if p.is_null() {
+            Err(flag)
+        } else {
+            Ok(p)
+        }
+    }
+    unsafe fn cold(h: *mut ffi::Bq) {
+        ffi::bq32_cold(h)
+    }
+    unsafe fn free(h: *mut ffi::Bq) {
+        ffi::bq32_free(h)
+    }
+    unsafe fn solve(
+        h: *mut ffi::Bq,
+        f: &[f32],
+        b: &[f32],
+        x: &mut [f32],
+        iter: &mut c_int,
+    ) -> c_int {
+        ffi::bq32_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
+    }
+}
+
+/// One dumped QP.
+struct Qp {
+    t: i64,
+    node: i64,
+    key: usize,
+    m: usize,
+    h: Vec<f64>,
+    f: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    z: Vec<f64>,
+    status: String,
+    iterations: u64,
+}
+
+fn floats(v: &Value, what: &str) -> Result<Vec<f64>, String> {
+    let mut out = Vec::new();
+    let mut push = |x: &Value| {
+        x.as_f64()
+            .map(|x| out.push(x))
+            .ok_or(format!("{what}: not a number"))
+    };
+    match v {
+        Value::Array(items) => {
+            for it in items {
+                match it {
+                    Value::Array(row) => row.iter().try_for_each(&mut push)?,
+                    x => push(x)?,
+                }
+            }
+        }
+        _ => return Err(format!("{what}: not an array")),
+    }
+    Ok(out)
+}
+
+/// The QPs of a dump and the number of distinct (subsystem, mode, delta).
+fn load(path: &str) -> Result<(Vec<Qp>, usize), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let mut keys: HashMap<(i64, i64, i64), (usize, Vec<f64>)> = HashMap::new();
+    let mut qps = Vec::new();
+    for (i, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let at = |e: String| format!("{path}:{}: {e}", i + 1);
+        let v: Value = serde_json::from_str(line).map_err(|e| at(e.to_string()))?;
+        let int = |k: &str, v: &Value| {
+            v.get(k)
+                .and_then(Value::as_i64)
+                .ok_or(at(format!("no integer {k}")))
+        };
+        let extra = v.get("extra").ok_or(at("no extra".into()))?;
+        let (t, node) = (int("t", extra)?, int("subsystem", extra)?);
+        let (mode, delta) = (int("mode", &v)?, int("delta", &v)?);
+        let get = |k: &str| floats(v.get(k).unwrap_or(&Value::Null), k).map_err(at);
+        let (h, f, a, b, z) = (get("H")?, get("f")?, get("A")?, get("b")?, get("z")?);
+        let n = f.len();
+        if n == 0 || n > NZ || h.len() != n * n || a.len() != b.len() * n || z.len() != n {
+            return Err(at(format!(
+                "sizes: n {n} (at most {NZ}), H {}, A {}, b {}",
+                h.len(),
+                a.len(),
+                b.len()
+            )));
+        }
+        let next = keys.len();
+        let entry = keys
+            .entry((node, mode, delta))
+            .or_insert_with(|| (next, a.clone()));
+        if entry.1 != a {
+            return Err(at(format!(
+                "A differs within (subsystem, mode, delta) = ({node}, {mode}, {delta})"
+            )));
+        }
+        qps.push(Qp {
+            t,
+            node,
+            key: entry.0,
+            m: b.len(),
+            h,
+            f,
+            a,
+            b,
+            z,
+            status: v
+                .get("status")
+                .and_then(Value::as_str)
+                .unwrap_or("?")
+                .to_string(),
+            iterations: v.get("iterations").and_then(Value::as_u64).unwrap_or(0),
+        });
+    }
+    Ok((qps, keys.len()))
+}
+
+/// Lower Cholesky factor of H (n x n, row-major), in f64.
+fn cholesky(h: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; n * n];
+    for r in 0..n {
+        for c in 0..=r {
+            let mut s = h[r * n + c];
+            for k in 0..c {
+                s -= l[r * n + k] * l[c * n + k];
+            }
+            if r == c {
+                if s <= 0.0 {
+                    return None;
+                }
+                l[r * n + c] = s.sqrt();
+            } else {
+                l[r * n + c] = s / l[c * n + c];
+            }
+        }
+    }
+    Some(l)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k == 0 {
+        f64::NAN
+    } else if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        0.5 * (v[k / 2 - 1] + v[k / 2])
+    }
+}
+
+fn worst(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::NAN, f64::max)
+}
+
+fn cast<T: Real>(v: &[f64]) -> Vec<T> {
+    v.iter().map(|&x| T::from_f64(x)).collect()
+}
+
+fn max_diff<T: Real>(x: &[T], z: &[f64]) -> f64 {
+    x.iter()
+        .zip(z)
+        .map(|(a, b)| (a.to_f64() - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Per QP: the median times (ns) of the variants, iterations, the solutions.
+#[derive(Default)]
+struct Timed {
+    cold_ns: Vec<f64>,
+    warm_ns: Vec<f64>,
+    cold_iter: Vec<u64>,
+    warm_iter: Vec<u64>,
+    z: Vec<Vec<f64>>,
+    ok: Vec<bool>,
+    setup_ns: Vec<f64>,
+}
+
+/// The kernel in precision T: "cold" (solve) and "warm" (solve_warm with the
+/// ideal hint) per QP.
+fn kernel<T: Real>(qps: &[Qp], reps: usize) -> Result<Timed, String> {
+    let mut out = Timed::default();
+    for qp in qps {
+        let n = qp.f.len();
+        let l = cholesky(&qp.h, n).ok_or(format!(
+            "t={} node={}: H not positive definite",
+            qp.t, qp.node
+        ))?;
+        let mut solver = QpSolver::<T, NZ>::new(n, &cast::<T>(&l))
+            .map_err(|e| format!("t={} node={}: {e}", qp.t, qp.node))?;
+        let mut f = [T::ZERO; NZ];
+        for (d, s) in f.iter_mut().zip(&qp.f) {
+            *d = T::from_f64(*s);
+        }
+        let (a, b) = (cast::<T>(&qp.a), cast::<T>(&qp.b));
+        let cons = DenseConstraints { a: &a, b: &b, n };
+        let mut z = [T::ZERO; NZ];
+        let res = solver.solve(&f, &cons, MAX_ITER, &mut z);
+        let hint: Vec<usize> = solver.active_set().to_vec();
+        let mut zw = [T::ZERO; NZ];
+        let resw = solver.solve_warm(&f, &cons, MAX_ITER, &mut zw, &hint);
+        let (mut tc, mut tw) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            black_box(solver.solve(black_box(&f), &cons, MAX_ITER, &mut z));
+            tc.push(t0.elapsed().as_nanos() as f64);
+            let t0 = Instant::now();
+            black_box(solver.solve_warm(black_box(&f), &cons, MAX_ITER, &mut zw, &hint));
+            tw.push(t0.elapsed().as_nanos() as f64);
+        }
+        out.cold_ns.push(median(&mut tc));
+        out.warm_ns.push(median(&mut tw));
+        out.cold_iter.push(res.iterations as u64);
+        out.warm_iter.push(resw.iterations as u64);
+        let status_ok = match qp.status.as_str() {
+            "Optimal" => res.status == QpStatus::Optimal && resw.status == QpStatus::Optimal,
+            "Infeasible" => {
+                res.status == QpStatus::Infeasible && resw.status == QpStatus::Infeasible
+            }
+            _ => true,
+        };
+        out.ok.push(
+            status_ok
+                && max_diff(
+                    &z[..n],
+                    &zw[..n].iter().map(|v| v.to_f64()).collect::<Vec<_>>(),
+                ) <= 1e-4,
+        );
+        out.z.push(z[..n].iter().map(|v| v.to_f64()).collect());
+    }
+    Ok(out)
+}
+
+/// A QP's f and b in one precision.
+type FB<F> = (Vec<F>, Vec<F>);
+
+/// DAQP in precision D per QP: "warm" (the working set the dump's sequence
+/// leaves in the workspace) and "cold".
+fn daqp<D: Daqp>(qps: &[Qp], nkeys: usize, reps: usize) -> Result<Timed, String> {
+    let mut out = Timed::default();
+    let mut handles: Vec<Option<*mut ffi::Bq>> = vec![None; nkeys];
+    let mut prev: Vec<Option<usize>> = vec![None; qps.len()];
+    let mut last: Vec<Option<usize>> = vec![None; nkeys];
+    let data: Vec<FB<D::F>> = qps.iter().map(|q| (cast(&q.f), cast(&q.b))).collect();
+    for (j, qp) in qps.iter().enumerate() {
+        prev[j] = last[qp.key];
+        last[qp.key] = Some(j);
+        if handles[qp.key].is_none() {
+            // the setup timed SETUP_REPS times (median), the last one kept
+            let n = qp.f.len();
+            let (h, a) = (cast::<D::F>(&qp.h), cast::<D::F>(&qp.a));
+            let mut times = Vec::with_capacity(SETUP_REPS);
+            for rep in 0..SETUP_REPS {
+                let t0 = Instant::now();
+                // SAFETY: sizes n x n, m x n, n, m as the QP's
+                let p = unsafe { D::setup(n, qp.m, &h, &a, &data[j].0, &data[j].1) };
+                times.push(t0.elapsed().as_nanos() as f64);
+                let p = p.map_err(|flag| {
+                    format!("t={} node={}: DAQP setup flag {flag}", qp.t, qp.node)
+                })?;
+                if rep + 1 < SETUP_REPS {
+                    // SAFETY: from D::setup, not used again
+                    unsafe { D::free(p) };
+                } else {
+                    handles[qp.key] = Some(p);
+                }
+            }
+            out.setup_ns.push(median(&mut times));
+        }
+    }
+    for (j, qp) in qps.iter().enumerate() {
+        let h = handles[qp.key].expect("set up above");
+        let n = qp.f.len();
+        let mut x = vec![D::F::ZERO; n];
+        let mut xp = vec![D::F::ZERO; n];
+        let (mut it_c, mut it_w, mut it_p) = (0, 0, 0);
+        let (mut flag_c, mut flag_w) = (0, 0);
+        let (mut tc, mut tw) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
+        let (f, b) = (&data[j].0, &data[j].1);
+        for _ in 0..reps.max(1) {
+            // SAFETY: h from D::setup for this key; f, b, x sized as its QP
+            unsafe {
+                D::cold(h);
+                let t0 = Instant::now();
+                flag_c = D::solve(h, black_box(f), black_box(b), &mut x, &mut it_c);
+                tc.push(t0.elapsed().as_nanos() as f64);
+                D::cold(h);
+                if let Some(p) = prev[j] {
+                    D::solve(h, &data[p].0, &data[p].1, &mut xp, &mut it_p);
+                }
+                let t0 = Instant::now();
+                flag_w = D::solve(h, black_box(f), black_box(b), &mut x, &mut it_w);
+                tw.push(t0.elapsed().as_nanos() as f64);
+            }
+        }
+        out.cold_ns.push(median(&mut tc));
+        out.warm_ns.push(median(&mut tw));
+        out.cold_iter.push(it_c as u64);
+        out.warm_iter.push(it_w as u64);
+        let optimal = |fl: c_int| fl == 1 || fl == 2;
+        out.ok.push(match qp.status.as_str() {
+            "Optimal" => optimal(flag_c) && optimal(flag_w),
+            "Infeasible" => flag_c == -1 && flag_w == -1,
+            _ => true,
+        });
+        out.z.push(x.iter().map(|v| v.to_f64()).collect());
+    }
+    for h in handles.into_iter().flatten() {
+        // SAFETY: from D::setup, not used again
+        unsafe { D::free(h) };
+    }
+    Ok(out)
+}
+
+struct Row {
+    label: String,
+    ns: Vec<f64>,
+    iters: Vec<u64>,
+}
+
+fn us(v: f64) -> String {
+    format!("{:.3}", v / 1000.0)
+}
+
+fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
+    let (qps, nkeys) = load(path)?;
+    if qps.is_empty() {
+        return Err(format!("{path}: no QP"));
+    }
+    let k64 = kernel::<f64>(&qps, reps)?;
+    let k32 = kernel::<f32>(&qps, reps)?;
+    let d64 = daqp::<D64>(&qps, nkeys, reps)?;
+    #[cfg(daqp_f32)]
+    let d32 = Some(daqp::<D32>(&qps, nkeys, reps)?);
+    #[cfg(not(daqp_f32))]
+    let d32: Option<Timed> = None;
+
+    println!(
+        "\nExample {ex}: {} QPs from {path}, {nkeys} distinct (subsystem, mode, delta) = DAQP workspaces; \
+         per QP the median of {reps} timed solves",
+        qps.len()
+    );
+    let mut rows = vec![
+        Row {
+            label: "DAQP f64, warm (update f, b + solve)".into(),
+            ns: d64.warm_ns.clone(),
+            iters: d64.warm_iter.clone(),
+        },
+        Row {
+            label: "DAQP f64, cold".into(),
+            ns: d64.cold_ns.clone(),
+            iters: d64.cold_iter.clone(),
+        },
+    ];
+    if let Some(d) = &d32 {
+        rows.push(Row {
+            label: "DAQP f32, warm (update f, b + solve)".into(),
+            ns: d.warm_ns.clone(),
+            iters: d.warm_iter.clone(),
+        });
+        rows.push(Row {
+            label: "DAQP f32, cold".into(),
+            ns: d.cold_ns.clone(),
+            iters: d.cold_iter.clone(),
+        });
+    }
+    rows.push(Row {
+        label: "kernel f64, cold (solve)".into(),
+        ns: k64.cold_ns.clone(),
+        iters: k64.cold_iter.clone(),
+    });
+    rows.push(Row {
+        label: "kernel f64, ideal hint (solve_warm)".into(),
+        ns: k64.warm_ns.clone(),
+        iters: k64.warm_iter.clone(),
+    });
+    rows.push(Row {
+        label: "kernel f32, cold (solve)".into(),
+        ns: k32.cold_ns.clone(),
+        iters: k32.cold_iter.clone(),
+    });
+    rows.push(Row {
+        label: "kernel f32, ideal hint (solve_warm)".into(),
+        ns: k32.warm_ns.clone(),
+        iters: k32.warm_iter.clone(),
+    });
+    println!(
+        "  {:40} {:>10} {:>10} {:>14}",
+        "time per QP (us)", "median", "worst", "iterations max"
+    );
+    for r in &mut rows {
+        let w = worst(&r.ns);
+        let m = median(&mut r.ns.clone());
+        println!(
+            "  {:40} {:>10} {:>10} {:>14}",
+            r.label,
+            us(m),
+            us(w),
+            r.iters.iter().max().unwrap_or(&0)
+        );
+    }
+    let as_used = qps.iter().map(|q| q.iterations).max().unwrap_or(0);
+    println!("  (the kernel as the controller used it, from the dump: iterations max {as_used})");
+    let mut setup = d64.setup_ns.clone();
+    let sw = worst(&setup);
+    print!("  DAQP setup per workspace (median of {SETUP_REPS}; not in the solves): f64 median {} worst {} us", us(median(&mut setup)), us(sw));
+    if let Some(d) = &d32 {
+        let mut s = d.setup_ns.clone();
+        let w = worst(&s);
+        print!("; f32 median {} worst {} us", us(median(&mut s)), us(w));
+    }
+    println!();
+
+    let ratio = |label: &str, k: &[f64], d: &[f64]| {
+        let per: Vec<f64> = k.iter().zip(d).map(|(a, b)| a / b).collect();
+        println!(
+            "  {:40} {:>9.2}x {:>9.2}x {:>13.2}x",
+            label,
+            median(&mut k.to_vec()) / median(&mut d.to_vec()),
+            worst(k) / worst(d),
+            median(&mut per.clone())
+        );
+    };
+    println!(
+        "  {:40} {:>10} {:>10} {:>14}",
+        "kernel / DAQP warm", "medians", "worsts", "median per QP"
+    );
+    ratio("f64: kernel cold / DAQP warm", &k64.cold_ns, &d64.warm_ns);
+    ratio(
+        "f64: kernel ideal hint / DAQP warm",
+        &k64.warm_ns,
+        &d64.warm_ns,
+    );
+    if let Some(d) = &d32 {
+        ratio("f32: kernel cold / DAQP warm", &k32.cold_ns, &d.warm_ns);
+        ratio(
+            "f32: kernel ideal hint / DAQP warm",
+            &k32.warm_ns,
+            &d.warm_ns,
+        );
+    }
+
+    // agreement
+    let diff = |a: &Timed, b: &[Vec<f64>]| -> f64 {
+        qps.iter()
+            .zip(a.z.iter().zip(b))
+            .filter(|(q, _)| q.status == "Optimal")
+            .map(|(_, (x, y))| max_diff(x, y))
+            .fold(0.0, f64::max)
+    };
+    let dump: Vec<Vec<f64>> = qps.iter().map(|q| q.z.clone()).collect();
+    print!(
+        "  max |z difference| over the optimal QPs: DAQP f64 - kernel f64 {:.2e}; kernel f64 - dump (f32 nodes) {:.2e}; \
+         kernel f32 - dump {:.2e}",
+        diff(&d64, &k64.z),
+        diff(&k64, &dump),
+        diff(&k32, &dump)
+    );
+    if let Some(d) = &d32 {
+        print!("; DAQP f32 - dump {:.2e}", diff(d, &dump));
+    }
+    println!();
+    let tol64 = 1e-6;
+    let tol32 = 1e-3;
+    let mut bad = Vec::new();
+    for (j, q) in qps.iter().enumerate() {
+        let scale = 1.0 + q.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut check = |what: &str, ok: bool| {
+            if !ok {
+                bad.push(format!("t={} node={}: {what}", q.t, q.node));
+            }
+        };
+        check("kernel f64 status", k64.ok[j]);
+        check("kernel f32 status", k32.ok[j]);
+        check("DAQP f64 status", d64.ok[j]);
+        if q.status == "Optimal" {
+            check(
+                "DAQP f64 z vs kernel f64",
+                max_diff(&d64.z[j], &k64.z[j]) <= tol64 * scale,
+            );
+            check(
+                "kernel f32 z vs dump",
+                max_diff(&k32.z[j], &q.z) <= tol32 * scale,
+            );
+        }
+        if let Some(d) = &d32 {
+            check("DAQP f32 status", d.ok[j]);
+            if q.status == "Optimal" {
+                check(
+                    "DAQP f32 z vs dump",
+                    max_diff(&d.z[j], &q.z) <= tol32 * scale,
+                );
+            }
+        }
+    }
+    if bad.is_empty() {
+        println!("  statuses agree; solutions agree (f64 to {tol64:e}, f32 to {tol32:e}, times 1 + max |z|)");
+    } else {
+        println!("  DISAGREEMENTS ({}):", bad.len());
+        for b in bad.iter().take(20) {
+            println!("    {b}");
+        }
+    }
+    Ok(bad.is_empty())
+}
+
+fn main() -> ExitCode {
+    let mut reps = 301;
+    let mut inputs = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--reps" {
+            match args.next().and_then(|v| v.parse().ok()) {
+                Some(r) if r > 0 => reps = r,
+                _ => {
+                    eprintln!("dswmpc-bench-daqp: --reps needs a positive integer");
+                    return ExitCode::from(2);
+                }
+            }
+        } else if let Some((ex, path)) = a.split_once('=') {
+            inputs.push((ex.to_string(), path.to_string()));
+        } else {
+            eprintln!("usage: dswmpc-bench-daqp [--reps N] EXAMPLE=DUMP.jsonl...");
+            return ExitCode::from(2);
+        }
+    }
+    if inputs.is_empty() {
+        eprintln!("usage: dswmpc-bench-daqp [--reps N] EXAMPLE=DUMP.jsonl...");
+        return ExitCode::from(2);
+    }
+    // the timer's own cost, in every figure below
+    let mut empty: Vec<f64> = (0..1001)
+        .map(|_| {
+            let t0 = Instant::now();
+            black_box(());
+            t0.elapsed().as_nanos() as f64
+        })
+        .collect();
+    println!(
+        "DAQP 0.11.0 (C, cc crate{}) and the kernel's QP on the host, hot; Instant's own cost: {:.0} ns per reading pair",
+        if cfg!(daqp_f32) { ", f64 and f32" } else { ", f64 only (no nm for the f32 build)" },
+        median(&mut empty)
+    );
+    let mut ok = true;
+    for (ex, path) in &inputs {
+        match run_example(ex, path, reps) {
+            Ok(good) => ok &= good,
+            Err(e) => {
+                eprintln!("dswmpc-bench-daqp: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
