@@ -12,7 +12,18 @@
 #     high-water mark;
 #  4. the panic-free link: the images built with `--features panic-never`
 #     (a panic handler that references an undefined symbol) must link; if not,
-#     the panicking call sites are listed (firmware/panic_sites.py).
+#     the panicking call sites are listed (firmware/panic_sites.py);
+#  5. the replay harness (firmware/src/bin/replay.rs) on Examples 1-3: each
+#     example's closed loop recorded on the host (`dswmpc-sim trace`: every
+#     frame each f32 node received, every poll, every frame sent and step
+#     output; with switches, a lost frame and fallbacks), replayed through the
+#     firmware's nodes built from that example's tables (DSWMPC_SPEC,
+#     DSWMPC_REPLAY): exit status, the summary line (no mismatch, every
+#     recorded step), instructions per step; a recording with one ulp flipped
+#     must fail; the replay image links panic-free too;
+#  6. footprint per example: the one-node image of each example's tables
+#     (flash, static RAM, and the stack high-water mark of its run and of the
+#     replay), within 64 KiB flash and 8 KiB RAM (Example 3: see below).
 #
 # Needs: the Debian package qemu-system-arm, the rustup target
 # thumbv7em-none-eabihf and the rustup component llvm-tools (llvm-size,
@@ -62,7 +73,7 @@ build() { # name features...
     echo "$*"
   )")
   # explicit returns: set -e does not apply inside `if build ...`
-  cargo build -q --release "${feat[@]}" || return 1
+  cargo build -q --release --bin dswmpc-firmware "${feat[@]}" || return 1
   cp "$elf" "$images/$name.elf" || return 1
 }
 
@@ -208,4 +219,138 @@ for v in "selftest panic-never" "node one-node panic-never"; do
   fi
 done
 [ "$panic_free" -eq 1 ] || exit 1
+
+# --- 5. replay harness: recorded host runs of Examples 1-3 -----------------------
+# Example 1 last, with DSWMPC_SPEC unset (its spec is the tables' default):
+# the tables are left as sections 1-4 want them, so a rerun rebuilds nothing.
+echo "== replay: host runs of Examples 1-3, frame by frame, through the firmware nodes"
+replay_started=$SECONDS
+repo=$(cd .. && pwd)
+(cd .. && cargo build -q --release -p dswmpc-sim)
+sim=$repo/target/release/dswmpc-sim
+recordings=$PWD/target/replay # under firmware/
+mkdir -p "$recordings"
+replay_elf=target/$target/release/dswmpc-replay
+node_elf=$elf
+
+with_spec() { # example command...: the command with that example's tables
+  local e=$1
+  shift
+  if [ "$e" = 1 ]; then
+    env -u DSWMPC_SPEC "$@"
+  else
+    DSWMPC_SPEC="$repo/examples/paper/example$e.toml" "$@"
+  fi
+}
+build_replay() { # example recording image [features]
+  local feat=()
+  [ -n "${4:-}" ] && feat=(--features "$4")
+  with_spec "$1" env DSWMPC_REPLAY="$2" cargo build -q --release --bin dswmpc-replay "${feat[@]}" || return 1
+  cp "$replay_elf" "$images/$3.elf"
+}
+# run a replay image: its exit status, the summary; `want_fail` for the
+# corrupted recording (it must exit non-zero with exactly one mismatch)
+run_replay() { # name [want_fail]
+  local name=$1 log=$images/$1.log rc=0
+  qemu "$images/$name.elf" "$log" || rc=$?
+  local summary recorded lines
+  summary=$(grep -E '^steps=[0-9]+ mismatches=[0-9]+ worst_instructions=[0-9]+ median_instructions=[0-9]+$' "$log" || true)
+  recorded=$(sed -n 's/^replay recording .* steps=\([0-9]*\) .*/\1/p' "$log")
+  lines=$(grep -c '^replay t=[0-9]* node=[0-9]* instructions=[0-9]* iterations=[0-9]* status=[A-Za-z]* match=[01]$' "$log" || true)
+  if [ -n "${2:-}" ]; then
+    if [ "$rc" -eq 0 ] || ! grep -q ' mismatches=1 ' <<<"$summary"; then
+      echo "FAIL: $name: a recording with one ulp flipped must fail with one mismatch (status $rc, '$summary'; $log)" >&2
+      return 1
+    fi
+    echo "$name: exit status $rc, $summary: the flipped bit is caught"
+    return 0
+  fi
+  if [ "$rc" -ne 0 ] || [ -z "$summary" ] || [ -z "$recorded" ]; then
+    [ "$rc" -eq 124 ] && echo "FAIL: $name did not finish within ${run_timeout}s" >&2
+    echo "FAIL: $name exited with status $rc; its output ($log):" >&2
+    grep -v '^replay t=.* match=1$' "$log" | tail -n 20 >&2
+    return 1
+  fi
+  local steps mismatches
+  steps=$(sed 's/^steps=\([0-9]*\) .*/\1/' <<<"$summary")
+  mismatches=$(sed 's/.* mismatches=\([0-9]*\) .*/\1/' <<<"$summary")
+  if [ "$mismatches" -ne 0 ] || [ "$steps" -ne "$recorded" ] || [ "$lines" -ne "$steps" ]; then
+    echo "FAIL: $name: $summary, $recorded steps recorded, $lines step lines ($log)" >&2
+    return 1
+  fi
+  awk -v name="$name" '
+    /^replay recording / { rec = $0; sub(/^replay recording /, "", rec) }
+    /^replay t=/ { for (i = 2; i <= NF; i++) { split($i, kv, "="); f[kv[1]] = kv[2] }; st[f["status"]]++ }
+    /^stack / { stack = $0 }
+    /^steps=/ { summary = $0 }
+    END {
+      s = ""; for (k in st) s = s sprintf("%s%s %d", s == "" ? "" : ", ", k, st[k])
+      printf "%s: %s\n  recorded: %s\n  statuses: %s; %s\n", name, summary, rec, s, stack
+    }' "$log"
+}
+declare -A foot
+for e in 2 3 1; do
+  rec=$recordings/example$e.bin
+  corrupt=()
+  [ "$e" = 1 ] && corrupt=(--corrupt-out "$recordings/example1-corrupt.bin")
+  "$sim" trace "$repo/examples/paper/example$e.toml" --out "$rec" "${corrupt[@]}"
+  build_replay "$e" "$rec" "replay-example$e"
+  run_replay "replay-example$e"
+  replay_stack=$(sed -n 's/^stack used=\([0-9]*\) .*/\1/p' "$images/replay-example$e.log")
+  # 6. the one-node image of this example (Example 1's is section 1's node.elf)
+  if [ "$e" = 1 ]; then
+    node_log=$images/node.log
+    cp "$images/node.elf" "$images/node-example1.elf"
+  else
+    with_spec "$e" cargo build -q --release --bin dswmpc-firmware --features one-node
+    cp "$node_elf" "$images/node-example$e.elf"
+    node_log=$images/node-example$e.log
+    qemu "$images/node-example$e.elf" "$node_log" ||
+      echo "note: the one-node self-test of Example $e exited non-zero ($node_log); its stack figure is the replay's" >&2
+  fi
+  node_stack=$(sed -n 's/^stack used=\([0-9]*\) .*/\1/p' "$node_log")
+  foot[$e]="$(footprint "$images/node-example$e.elf") ${node_stack:-0} ${replay_stack:-0}"
+done
+build_replay 1 "$recordings/example1-corrupt.bin" replay-example1-corrupt
+run_replay replay-example1-corrupt want_fail
+if build_replay 1 "$recordings/example1.bin" replay-example1-panic-never panic-never 2>"$images/replay-panic-never.err"; then
+  echo "replay: links with the panic-never handler: no panic path is reachable"
+else
+  echo "FAIL: replay: a panic path is reachable (the panic-never link failed):" >&2
+  grep -E 'ERROR|error:' "$images/replay-panic-never.err" | head -n 5 >&2 || true
+  exit 1
+fi
+echo "replay: $((SECONDS - replay_started)) s (3 recordings, 3 table designs, 7 images)"
+
+# --- 6. footprint per example ---------------------------------------------------
+# Example 3 (2401 topologies) is reported, not held to the flash budget: the
+# one-node image embeds the whole plant's tables (every subsystem's, and every
+# topology's name and mode lists: the kernel's PlantTable, which a node needs
+# for the topology count, the frames' dimensions and its own subsystem), and
+# that .rodata alone is over 64 KiB; a table of one node's own needs is a
+# change of the emitted tables (codegen/src/emit), not of the firmware.
+echo "== footprint per example (one-node image; stack: high-water mark of its run, of the replay)"
+printf '%-9s %8s %8s %8s %8s %8s %8s\n' example flash code tables ram stack replay
+fail=0
+for e in 1 2 3; do
+  read -r flash ram v t r d b u s node_stack replay_stack <<<"${foot[$e]}"
+  printf '%-9s %8d %8d %8d %8d %8d %8d\n' "example$e" "$flash" "$((v + t))" "$r" "$ram" "$node_stack" "$replay_stack"
+  if [ "$ram" -gt "$limit_ram" ]; then
+    echo "FAIL: example$e: one node needs $ram bytes of static RAM (limit $limit_ram)" >&2
+    fail=1
+  fi
+  if [ "$node_stack" -ge "$s" ] || [ "$replay_stack" -ge "$s" ]; then
+    echo "FAIL: example$e: the stack reserve ($s bytes) was exhausted" >&2
+    fail=1
+  fi
+  if [ "$flash" -gt "$limit_flash" ]; then
+    if [ "$e" = 3 ]; then
+      echo "note: example3: flash $flash > $limit_flash: its tables ($r bytes of .rodata) hold all 2401 topologies of the plant; not held to the budget (see scripts/firmware.sh, section 6)"
+    else
+      echo "FAIL: example$e: one node needs $flash bytes of flash (limit $limit_flash)" >&2
+      fail=1
+    fi
+  fi
+done
+[ "$fail" -eq 0 ] || exit 1
 echo "firmware checks passed"

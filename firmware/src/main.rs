@@ -48,28 +48,27 @@
 #![no_main]
 
 mod line;
+mod support;
 
 use core::mem::MaybeUninit;
-use core::panic::PanicInfo;
 
-use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
-use cortex_m_rt::{entry, exception, ExceptionFrame};
-use cortex_m_semihosting::{debug, hio};
+use cortex_m_rt::entry;
 
-use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::controller::StepStatus;
 use dswmpc_kernel::coordinator::plant_step;
 #[cfg(feature = "one-node")]
 use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
 use dswmpc_kernel::linalg::matvec;
-use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
-use dswmpc_tables::{Coordinator, Node, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
+use dswmpc_tables::{Coordinator, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
 
 use line::Line;
+use support::{
+    calibrate, exit, fail, init_nodes, qp_name, repaint_stack, report_stack, stack_used,
+    start_systick, status_name, ticks, Console, Ctl,
+};
 
-/// The kernel's node at the capacities the tables were generated for.
-type Ctl = Node<'static, f32>;
 /// The plant side of the bus, the same coordinator as the host simulator's.
 type Coord = Coordinator<'static, f32>;
 
@@ -157,89 +156,6 @@ const DIMS: Dims = Dims { nx: NX, nu: NU };
 /// not as stack). Written once by `main` before any use.
 static mut NODES_MEM: MaybeUninit<[Ctl; NODES]> = MaybeUninit::uninit();
 
-// Bounds of the stack reserve (memory.x), painted with 0xCCCC_CCCC by cortex-m-rt.
-extern "C" {
-    static _stack_end: u32;
-    static _stack_start: u32;
-}
-
-// ---------------------------------------------------------------------------
-// Output and exit
-
-/// The host's stdout through semihosting, opened on first use.
-struct Console(Option<hio::HostStream>);
-
-impl Console {
-    fn write(&mut self, line: &Line) {
-        if self.0.is_none() {
-            self.0 = hio::hstdout().ok();
-        }
-        if let Some(out) = self.0.as_mut() {
-            let _ = out.write_all(line.as_bytes());
-            let _ = out.write_all(b"\n");
-        }
-    }
-}
-
-/// One line on a fresh console (the failure paths: panic, fault, `fail`).
-fn say(line: &Line) {
-    Console(None).write(line);
-}
-
-fn say_str(s: &str) {
-    let mut l = Line::new();
-    l.str(s);
-    say(&l);
-}
-
-fn exit(ok: bool) -> ! {
-    debug::exit(if ok {
-        debug::EXIT_SUCCESS
-    } else {
-        debug::EXIT_FAILURE
-    });
-    loop {
-        cortex_m::asm::wfi();
-    }
-}
-
-fn fail(what: &str, t: u32, node: usize) -> ! {
-    let mut l = Line::new();
-    l.str("FAIL ")
-        .str(what)
-        .str(" t=")
-        .u32(t)
-        .str(" node=")
-        .u32(node as u32 + 1);
-    say(&l);
-    exit(false)
-}
-
-#[cfg(not(feature = "panic-never"))]
-#[panic_handler]
-fn panic(_: &PanicInfo) -> ! {
-    say_str("FAIL panic");
-    exit(false)
-}
-
-#[cfg(feature = "panic-never")]
-#[panic_handler]
-fn panic(_: &PanicInfo) -> ! {
-    extern "Rust" {
-        // No such symbol exists: the link fails if this handler is reachable.
-        #[link_name = "\n\nERROR: dswmpc-firmware: a panic path is reachable in the optimized image\n\n"]
-        fn panic_path_is_reachable() -> !;
-    }
-    // SAFETY: never runs; the symbol does not exist, so an image that calls this does not link.
-    unsafe { panic_path_is_reachable() }
-}
-
-#[exception]
-unsafe fn HardFault(_: &ExceptionFrame) -> ! {
-    say_str("FAIL hard fault");
-    exit(false)
-}
-
 // ---------------------------------------------------------------------------
 // The terminal law of the simulated neighbours (linear algebra: dswmpc_kernel::linalg)
 
@@ -260,91 +176,6 @@ fn nominal_step(plant: &PlantTable<f32>, top: usize, x: &[[f32; NX]; M]) -> [[f3
     plant_step(plant, top, x, &u)
 }
 
-fn status_name(s: StepStatus) -> &'static str {
-    match s {
-        StepStatus::Optimal => "Optimal",
-        StepStatus::FallbackQp => "FallbackQp",
-        StepStatus::FallbackReference => "FallbackReference",
-        StepStatus::NoPlan => "NoPlan",
-        StepStatus::BadInput => "BadInput",
-    }
-}
-
-fn qp_name(s: QpStatus) -> &'static str {
-    match s {
-        QpStatus::Optimal => "Optimal",
-        QpStatus::IterationCap => "IterationCap",
-        QpStatus::Infeasible => "Infeasible",
-        QpStatus::BadInput => "BadInput",
-    }
-}
-
-/// Iterations of [`calibration_loop`]; it runs two instructions per iteration.
-const CALIBRATION_ITERATIONS: u32 = 100_000;
-const CALIBRATION_INSNS: u32 = 2 * CALIBRATION_ITERATIONS;
-
-/// `subs` + `bne` CALIBRATION_ITERATIONS times: a known instruction count, to
-/// relate SysTick ticks to instructions under `qemu -icount`.
-#[inline(always)]
-fn calibration_loop() {
-    // SAFETY: a register-only countdown loop; no memory, no stack.
-    unsafe {
-        core::arch::asm!(
-            "2:",
-            "subs {n}, {n}, #1",
-            "bne 2b",
-            n = inout(reg) CALIBRATION_ITERATIONS => _,
-            options(nomem, nostack),
-        );
-    }
-}
-
-/// Elapsed SysTick ticks between two readings of the 24-bit down-counter.
-fn ticks(before: u32, after: u32) -> u32 {
-    before.wrapping_sub(after) & 0x00ff_ffff
-}
-
-/// The stack reserve of memory.x: [_stack_end, _stack_start).
-fn stack_bounds() -> (usize, usize) {
-    (
-        &raw const _stack_end as usize,
-        &raw const _stack_start as usize,
-    )
-}
-
-/// Bytes of the stack reserve that were ever used: from the top down to the
-/// lowest word whose paint was scrubbed off.
-fn stack_used() -> usize {
-    let (lo, hi) = stack_bounds();
-    let mut addr = lo;
-    while addr < hi {
-        // SAFETY: [lo, hi) is the stack reserve of memory.x, mapped RAM, word aligned.
-        let w = unsafe { core::ptr::read_volatile(addr as *const u32) };
-        if w != cortex_m_rt::STACK_PAINT_VALUE {
-            break;
-        }
-        addr += 4;
-    }
-    hi - addr
-}
-
-/// Paint the free part of the stack again (below the stack pointer, minus a
-/// margin for this function's own frame), so that a later [`stack_used`]
-/// measures what ran after this call.
-#[inline(never)]
-fn repaint_stack() {
-    let (lo, hi) = stack_bounds();
-    let sp = cortex_m::register::msp::read() as usize;
-    let top = sp.saturating_sub(128).min(hi) & !3;
-    let mut addr = lo;
-    while addr < top {
-        // SAFETY: [lo, top) is in the stack reserve and below the live stack;
-        // no interrupt is enabled, so nothing else uses it meanwhile.
-        unsafe { core::ptr::write_volatile(addr as *mut u32, cortex_m_rt::STACK_PAINT_VALUE) };
-        addr += 4;
-    }
-}
-
 /// Hand every frame of `out` to every node (a broadcast bus) and to the
 /// coordinator, which takes the inputs of this tick's Actuation frames.
 fn deliver(out: &Outbox, nodes: &mut [Ctl; NODES], coord: &mut Coord) {
@@ -356,24 +187,6 @@ fn deliver(out: &Outbox, nodes: &mut [Ctl; NODES], coord: &mut Coord) {
     }
 }
 
-/// Build the nodes in place in .bss (`Node::new_in`: no copy of a node
-/// through the 6 KiB stack).
-#[inline(never)]
-fn init_nodes(
-    mem: &'static mut MaybeUninit<[Ctl; NODES]>,
-    plant: &'static PlantTable<f32>,
-) -> Option<&'static mut [Ctl; NODES]> {
-    // SAFETY: `[Ctl; NODES]` and `[MaybeUninit<Ctl>; NODES]` have the same
-    // layout; every element is written before the array is used as initialized.
-    unsafe {
-        let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
-        for k in 0..NODES {
-            Ctl::new_in(&mut *base.add(k), plant, k, Settings::default()).ok()?;
-        }
-        Some(mem.assume_init_mut())
-    }
-}
-
 // ---------------------------------------------------------------------------
 
 #[entry]
@@ -381,22 +194,12 @@ fn main() -> ! {
     let Some(mut cp) = cortex_m::Peripherals::take() else {
         fail("peripherals", 0, 0)
     };
-    cp.SYST.set_clock_source(SystClkSource::Core);
-    cp.SYST.set_reload(0x00ff_ffff);
-    cp.SYST.clear_current();
-    cp.SYST.enable_counter();
+    start_systick(&mut cp.SYST);
 
-    // calibration: a loop of exactly CALIBRATION_INSNS instructions (subs + bne)
-    let c0 = SYST::get_current();
-    calibration_loop();
-    let c1 = SYST::get_current();
+    // calibration: a loop of a known instruction count (subs + bne)
     let mut con = Console(None);
+    calibrate(&mut con);
     let mut line = Line::new();
-    line.str("calibration instructions=")
-        .u32(CALIBRATION_INSNS)
-        .str(" systick=")
-        .u32(ticks(c0, c1));
-    con.write(&line);
 
     let plant: &'static PlantTable<f32> = &PLANT_F32;
     #[cfg(feature = "one-node")]
@@ -638,20 +441,7 @@ fn main() -> ! {
     }
 
     let loop_stack = stack_used();
-    let (lo, hi) = stack_bounds();
-    let reserve = hi - lo;
-    let used = setup_stack.max(loop_stack);
-    line.clear();
-    line.str("stack used=")
-        .u32(used as u32)
-        .str(" setup=")
-        .u32(setup_stack as u32)
-        .str(" loop=")
-        .u32(loop_stack as u32)
-        .str(" reserve=")
-        .u32(reserve as u32);
-    con.write(&line);
-    if used >= reserve {
+    if !report_stack(&mut con, setup_stack, loop_stack) {
         fail("stack reserve exhausted", STEPS, 0);
     }
     // every node re-planned at each switch of the signal in the run

@@ -26,3 +26,4 @@ pub mod scale;
 pub mod signal;
 pub mod sim;
 pub mod stations;
+pub mod trace;

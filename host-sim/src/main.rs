@@ -77,6 +77,33 @@ enum Command {
     /// where their outputs differ from the logged ones. Exit code 5 if any
     /// differ, 2 for a bad log line (named FILE:LINE).
     Replay(ReplayArgs),
+    /// Record a closed-loop run of the f32 nodes frame by frame (every frame
+    /// each node received, every poll, every frame sent and step output) under
+    /// the spec's switching signal with one frame lost, for the firmware
+    /// replay harness (postcard). Refused unless the run has a switch, a
+    /// fallback and the lost frame.
+    Trace(TraceArgs),
+}
+
+#[derive(Args)]
+struct TraceArgs {
+    spec: PathBuf,
+    /// The recording (written atomically).
+    #[arg(long)]
+    out: PathBuf,
+    /// Steps (ticks) of the run.
+    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
+    steps: usize,
+    /// Seed of the random switching signal of a spec that scripts none.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The frame lost: KIND:NODE@TICK (node from 1; KIND sync, measurement,
+    /// actuation, reference, replan, heartbeat) or sync@TICK.
+    #[arg(long, default_value = "reference:1@1")]
+    lose: String,
+    /// Also write a copy with one step's u one ulp off (the replay must fail on it).
+    #[arg(long, value_name = "FILE")]
+    corrupt_out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -578,6 +605,19 @@ fn main() -> ExitCode {
             period_ms: a.period_ms,
         })
         .map(|r| (r, true)),
+        Command::Trace(a) => dswmpc_sim::trace::Loss::parse(&a.lose)
+            .map_err(dswmpc_sim::app::AppError::input)
+            .and_then(|loss| {
+                dswmpc_sim::trace::trace_command(&dswmpc_sim::trace::TraceOptions {
+                    spec: a.spec,
+                    out: a.out,
+                    steps: a.steps,
+                    seed: a.seed,
+                    loss,
+                    corrupt_out: a.corrupt_out,
+                })
+            })
+            .map(|r| (r, true)),
         Command::Replay(a) => {
             let o = dswmpc_sim::replay::ReplayOptions {
                 log: a.log,

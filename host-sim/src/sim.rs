@@ -14,8 +14,9 @@ use crate::bus::{Bus, CanFrame};
 use crate::plant::Plant;
 use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
+use dswmpc_codegen::lower::HOST_CAPACITY;
 use dswmpc_codegen::startup::StartPlan;
-use dswmpc_kernel::controller::{Settings, SetupError, StepStatus};
+use dswmpc_kernel::controller::{Settings, SetupError, StepOutput, StepStatus};
 use dswmpc_kernel::coordinator::CoordinatorError;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -60,6 +61,31 @@ impl From<SimError> for String {
         e.to_string()
     }
 }
+
+/// The step output of a [`SimNode`].
+pub type SimStep<T> = StepOutput<T, { HOST_CAPACITY.nx }, { HOST_CAPACITY.nu }>;
+
+/// A view into the nodes of a [`NodeLoop`] tick: every frame handed to a node
+/// and every poll with the frames it sent and its step. The firmware replay's
+/// recorder (`crate::trace`) is one; `()` sees nothing.
+pub trait Tap<T: Real> {
+    /// Tick `t` opens in `topology` (before the plant's Sync).
+    fn tick(&mut self, _t: usize, _topology: usize) {}
+    /// Node `node` (0-based) was handed a frame its acceptance filter takes.
+    fn received(&mut self, _node: usize, _id: u32, _data: &[u8]) {}
+    /// Node `node` was polled: the frames it sent, in order, and its step's
+    /// output if a step ran.
+    fn polled(
+        &mut self,
+        _node: usize,
+        _deadline: bool,
+        _sent: &[CanFrame],
+        _out: Option<&SimStep<T>>,
+    ) {
+    }
+}
+
+impl<T: Real> Tap<T> for () {}
 
 /// Each QP a node solved, for `--dump-qp` (JSON lines in the kernel issue's format).
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
@@ -197,6 +223,19 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         bus: &mut dyn Bus,
         dump: &mut QpSink<'_>,
     ) -> Result<(), SimError> {
+        self.step_tapped(topology, bus, dump, &mut ())
+    }
+
+    /// [`NodeLoop::step`], showing `tap` every frame handed to a node and
+    /// every poll with what it sent (the recorder of `crate::trace`).
+    pub fn step_tapped(
+        &mut self,
+        topology: usize,
+        bus: &mut dyn Bus,
+        dump: &mut QpSink<'_>,
+        tap: &mut dyn Tap<T>,
+    ) -> Result<(), SimError> {
+        tap.tick(self.t, topology);
         let began = Instant::now();
         let (t, m, tables) = (self.t, self.nodes.len(), self.tables);
         let controller = self.controller.clone();
@@ -232,21 +271,32 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             }
             for f in &frames {
                 // each node's acceptance filter, as on CAN hardware
-                for node in self.nodes.iter_mut().filter(|n| n.accepts(f.id)) {
-                    node.receive(f.id, &f.data);
+                for (i, node) in self.nodes.iter_mut().enumerate() {
+                    if node.accepts(f.id) {
+                        tap.received(i, f.id, &f.data);
+                        node.receive(f.id, &f.data);
+                    }
                 }
                 self.coord.receive(f.id, &f.data);
             }
             for (i, node) in self.nodes.iter_mut().enumerate() {
+                // what the node sends goes on the bus in its order, after the
+                // poll (the same queue as sending from inside it)
+                let mut sent = Vec::new();
                 let t0 = Instant::now();
                 let out = node.poll(deadline, &mut |id, data| {
-                    bus.send(CanFrame {
+                    sent.push(CanFrame {
                         id: u32::from(id),
                         data: data.to_vec(),
                     })
                 });
+                let elapsed = t0.elapsed().as_nanos() as u64;
+                tap.polled(i, deadline, &sent, out.as_ref());
+                for f in sent {
+                    bus.send(f);
+                }
                 if let Some(out) = out {
-                    step_ns[i] = t0.elapsed().as_nanos() as u64;
+                    step_ns[i] = elapsed;
                     outputs[i] = Some(out);
                     if let (Some(sink), Some(qp)) = (dump.as_mut(), node.controller().last_qp()) {
                         let mut rec = dswmpc_codegen::qpdump::record(

@@ -1,0 +1,583 @@
+//! The replay harness image: the firmware's nodes checked against the host
+//! kernel, step by step, on a recorded closed-loop run (issue 13).
+//!
+//! The recording (`dswmpc-sim trace SPEC --out FILE`, host-sim/src/trace.rs)
+//! holds, in the order the host's in-process loop did them, every frame each
+//! f32 node of the host was handed, every poll of it (with the deadline flag),
+//! every frame it sent in that poll and its step's output. The run switches
+//! topology (the spec's schedule), loses one frame on the bus (so that a
+//! neighbour steps on a fallback) and every subsystem steps at every tick.
+//! It is embedded here with `include_bytes!` (firmware/build.rs copies the
+//! file named by `DSWMPC_REPLAY`), built against the tables of the same spec
+//! (`DSWMPC_SPEC`).
+//!
+//! The image builds every subsystem's node from the tables
+//! (`dswmpc_tables::Node`, the self-test's node type, at the tables' exact
+//! capacities, not the host's), hands each node the recorded frames in order
+//! and polls it as recorded: open loop, so each node sees exactly its
+//! recorded inputs. It checks, for every poll:
+//! - the frames the node sent: the same ids, in the same order, byte for byte;
+//! - whether it stepped, and the step's output bit for bit: status, QP status
+//!   and iterations, u, x~(t+N), u~(t+N), x^(0|t) (f32 bits), the
+//!   reference's tick, the mode and the dwell time.
+//!
+//! Bit-equality holds because both sides run the same Rust code on IEEE f32
+//! (no FMA contraction: rustc never fuses; `libm::sqrtf` is correctly rounded
+//! on both) in the same order of operations; the capacities only size the
+//! arrays. No tolerance is allowed.
+//!
+//! Output (semihosting), one line per step, then the stack and the summary:
+//!
+//! ```text
+//! calibration instructions=<n> systick=<ticks>
+//! replay recording spec=<name> ticks=<n> steps=<n> switches=<n> replans=<n> fallbacks=<n> lost=<n> bytes=<n>
+//! replay t=<t> node=<i> instructions=<node poll instructions> iterations=<QP iterations> status=<StepStatus> match=<0|1>
+//! mismatch t=<t> node=<i> what=<...>          (the first few mismatches)
+//! stack used=<bytes> setup=<bytes> loop=<bytes> reserve=<bytes>
+//! steps=N mismatches=M worst_instructions=W median_instructions=D
+//! ```
+//!
+//! `instructions` is the SysTick time of the node's poll that ran the step
+//! (the step, the QP and the encoding of its frames; not the decoding of the
+//! frames it received), in instructions: under `qemu-system-arm -icount
+//! shift=0` one tick is 40 instructions, measured by the calibration loop.
+//! `node` is 1-based. `status` is the firmware node's. `match=0` if any poll
+//! of that node since its previous step differed. M counts the polls that
+//! differed (and a recording that cannot be read, or is for other tables,
+//! counts as one); N the recorded steps replayed. The median is the lower
+//! median over the firmware's steps.
+//!
+//! The image exits through semihosting with success only if M = 0 and N is
+//! the recording's step count. It holds no panic path (`--features
+//! panic-never` links it).
+#![no_std]
+#![no_main]
+
+// shared with the self-test (src/main.rs), which uses all of them
+#[allow(dead_code)]
+#[path = "../line.rs"]
+mod line;
+#[allow(dead_code)]
+#[path = "../support.rs"]
+mod support;
+
+use core::mem::MaybeUninit;
+
+use cortex_m::peripheral::SYST;
+use cortex_m_rt::entry;
+
+use dswmpc_kernel::controller::StepOutput;
+use dswmpc_kernel::frames::MAX_PAYLOAD;
+use dswmpc_tables::{CAPACITY, PLANT_F32, SUBSYSTEMS};
+
+use line::Line;
+use support::{
+    calibrate, exit, fail, init_nodes, repaint_stack, report_stack, stack_used, start_systick,
+    status_name, ticks, Console, Ctl, CALIBRATION_INSNS,
+};
+
+/// The recording (firmware/build.rs: the file named by `DSWMPC_REPLAY`, or
+/// nothing).
+static RECORDING: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/replay.bin"));
+
+/// The recording's magic and format version (host-sim/src/trace.rs).
+const MAGIC: &[u8; 4] = b"DSWR";
+const VERSION: u8 = 1;
+
+const NX: usize = CAPACITY.nx;
+const NU: usize = CAPACITY.nu;
+const M: usize = SUBSYSTEMS;
+
+/// Frames one poll may send: N start-up references or N re-plan samples, then
+/// actuation, reference, heartbeat, with room for a horizon of 16.
+const OUT_CAP: usize = 20;
+/// Steps whose instruction counts are kept for the median.
+const MAX_STEPS: usize = 2048;
+/// Mismatches described in detail (the rest are only counted).
+const MAX_DETAILS: u32 = 8;
+
+type Output = StepOutput<f32, NX, NU>;
+
+/// The nodes, in .bss. Written once by `main` before any use.
+static mut NODES_MEM: MaybeUninit<[Ctl; M]> = MaybeUninit::uninit();
+/// Instructions of every step's poll, for the median.
+static mut STEP_INSNS: [u32; MAX_STEPS] = [0; MAX_STEPS];
+
+// ---------------------------------------------------------------------------
+// The recording's wire format: postcard's (varint integers and lengths,
+// little-endian f32, one byte for u8, bool and an Option's tag).
+
+/// Why the recording cannot be read.
+#[derive(Clone, Copy)]
+struct Bad(&'static str);
+
+struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn u8(&mut self) -> Result<u8, Bad> {
+        let b = *self.buf.get(self.pos).ok_or(Bad("truncated"))?;
+        self.pos += 1;
+        Ok(b)
+    }
+
+    /// A varint of at most 32 bits (postcard's u16 and u32, lengths, enum tags).
+    fn varint(&mut self) -> Result<u32, Bad> {
+        let mut v: u32 = 0;
+        for k in 0..5u32 {
+            let b = self.u8()?;
+            let low = u32::from(b & 0x7f);
+            if k == 4 && low > 0x0f {
+                return Err(Bad("varint overflow"));
+            }
+            v |= low << (7 * k);
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(Bad("varint overflow"))
+    }
+
+    fn u16(&mut self) -> Result<u16, Bad> {
+        u16::try_from(self.varint()?).map_err(|_| Bad("u16 out of range"))
+    }
+
+    fn bool(&mut self) -> Result<bool, Bad> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            _ => Err(Bad("bad bool")),
+        }
+    }
+
+    fn take(&mut self, n: usize) -> Result<&'a [u8], Bad> {
+        let end = self.pos.checked_add(n).ok_or(Bad("truncated"))?;
+        let s = self.buf.get(self.pos..end).ok_or(Bad("truncated"))?;
+        self.pos = end;
+        Ok(s)
+    }
+
+    /// A length-prefixed byte string (`Vec<u8>`, `String`).
+    fn bytes(&mut self) -> Result<&'a [u8], Bad> {
+        let n = self.varint()? as usize;
+        self.take(n)
+    }
+
+    fn f32(&mut self) -> Result<f32, Bad> {
+        let b = self.take(4)?;
+        match b {
+            [a, b, c, d] => Ok(f32::from_le_bytes([*a, *b, *c, *d])),
+            _ => Err(Bad("truncated")),
+        }
+    }
+
+    /// A `Vec<f32>` compared with `want`: false if its length or any bit differs.
+    fn f32s_equal(&mut self, want: &[f32]) -> Result<bool, Bad> {
+        let n = self.varint()? as usize;
+        let mut equal = n == want.len();
+        for k in 0..n {
+            let v = self.f32()?;
+            equal &= want.get(k).is_some_and(|w| w.to_bits() == v.to_bits());
+        }
+        Ok(equal)
+    }
+
+    fn done(&self) -> bool {
+        self.pos == self.buf.len()
+    }
+}
+
+/// The recording's header (host-sim/src/trace.rs, `Recording` up to `events`).
+struct Header<'a> {
+    spec: &'a [u8],
+    ticks: u32,
+    steps: u32,
+    switches: u32,
+    replans: u32,
+    fallbacks: u32,
+    lost: u32,
+    events: u32,
+}
+
+/// Read the header and check it is for these tables.
+fn header<'a>(r: &mut Reader<'a>) -> Result<Header<'a>, Bad> {
+    if r.take(4)? != MAGIC {
+        return Err(Bad("not a recording (magic)"));
+    }
+    if r.u8()? != VERSION {
+        return Err(Bad("recording format version"));
+    }
+    let spec = r.bytes()?;
+    if spec != PLANT_F32.name.as_bytes() {
+        return Err(Bad("recorded for another plant than these tables"));
+    }
+    if usize::from(r.u8()?) != PLANT_F32.horizon {
+        return Err(Bad("horizon differs from the tables'"));
+    }
+    if r.varint()? as usize != M {
+        return Err(Bad("subsystem count differs from the tables'"));
+    }
+    for s in PLANT_F32.subsystems.iter() {
+        let (nx, nu) = (usize::from(r.u8()?), usize::from(r.u8()?));
+        if nx != s.nx || nu != s.nu {
+            return Err(Bad("subsystem dimensions differ from the tables'"));
+        }
+    }
+    Ok(Header {
+        ticks: r.varint()?,
+        steps: r.varint()?,
+        switches: r.varint()?,
+        replans: r.varint()?,
+        fallbacks: r.varint()?,
+        lost: r.varint()?,
+        events: r.varint()?,
+        spec,
+    })
+}
+
+/// Compare the recorded step (after its Option tag) with the node's output;
+/// the record is read whole either way.
+fn step_equal(r: &mut Reader, out: Option<&Output>, nx: usize, nu: usize) -> Result<bool, Bad> {
+    let status = r.u8()?;
+    let qp = r.u8()?;
+    let iterations = r.u16()?;
+    let ref_tick = r.varint()?;
+    let mode = r.u8()?;
+    let dwell = r.u8()?;
+    let Some(o) = out else {
+        // nothing to compare with: skip the vectors
+        for _ in 0..4 {
+            let n = r.varint()? as usize;
+            r.take(n.checked_mul(4).ok_or(Bad("truncated"))?)?;
+        }
+        return Ok(false);
+    };
+    let mut equal = status == o.status as u8
+        && qp == o.qp.status as u8
+        && iterations == o.qp.iterations
+        && ref_tick == o.ref_tick
+        && mode == o.mode
+        && dwell == o.dwell;
+    equal &= r.f32s_equal(o.u.get(..nu).unwrap_or(&[]))?;
+    equal &= r.f32s_equal(o.x_ref.get(..nx).unwrap_or(&[]))?;
+    equal &= r.f32s_equal(o.u_ref.get(..nu).unwrap_or(&[]))?;
+    equal &= r.f32s_equal(o.x_nominal.get(..nx).unwrap_or(&[]))?;
+    Ok(equal)
+}
+
+// ---------------------------------------------------------------------------
+
+/// The frames one poll sent, as sent.
+struct Outbox {
+    n: usize,
+    id: [u16; OUT_CAP],
+    len: [u8; OUT_CAP],
+    data: [[u8; MAX_PAYLOAD]; OUT_CAP],
+    overflow: bool,
+}
+
+impl Outbox {
+    const fn new() -> Self {
+        Outbox {
+            n: 0,
+            id: [0; OUT_CAP],
+            len: [0; OUT_CAP],
+            data: [[0; MAX_PAYLOAD]; OUT_CAP],
+            overflow: false,
+        }
+    }
+
+    fn push(&mut self, id: u16, payload: &[u8]) {
+        match (
+            self.id.get_mut(self.n),
+            self.len.get_mut(self.n),
+            self.data.get_mut(self.n),
+        ) {
+            (Some(i), Some(l), Some(d)) if payload.len() <= MAX_PAYLOAD => {
+                *i = id;
+                *l = payload.len() as u8;
+                for (dst, src) in d.iter_mut().zip(payload) {
+                    *dst = *src;
+                }
+                self.n += 1;
+            }
+            _ => self.overflow = true,
+        }
+    }
+
+    fn frame(&self, k: usize) -> Option<(u16, &[u8])> {
+        if k >= self.n {
+            return None;
+        }
+        let id = *self.id.get(k)?;
+        let len = usize::from(*self.len.get(k)?);
+        Some((id, self.data.get(k)?.get(..len)?))
+    }
+}
+
+/// Sort in place (insertion sort: a few hundred values, no panic path).
+fn sort(v: &mut [u32]) {
+    for i in 1..v.len() {
+        let mut j = i;
+        while j > 0 {
+            match v.get_mut(j - 1..=j) {
+                Some([a, b]) if *a > *b => core::mem::swap(a, b),
+                _ => break,
+            }
+            j -= 1;
+        }
+    }
+}
+
+/// What the replay counted.
+struct Tally {
+    steps: u32,
+    mismatches: u32,
+    worst: u32,
+    /// Instructions of the firmware's steps (`STEP_INSNS`), kept.
+    kept: usize,
+}
+
+/// Replay the events; Err for a recording that cannot be read.
+fn replay(
+    r: &mut Reader,
+    h: &Header,
+    nodes: &mut [Ctl; M],
+    insns: &mut [u32; MAX_STEPS],
+    per_tick: u64,
+    con: &mut Console,
+    tally: &mut Tally,
+) -> Result<(), Bad> {
+    let mut t: u32 = 0;
+    // per node: a poll since its previous step differed
+    let mut dirty = [false; M];
+    let mut line = Line::new();
+    let mut details = 0u32;
+    let mut mismatch = |line: &mut Line, con: &mut Console, t: u32, node: usize, what: &str| {
+        if details < MAX_DETAILS {
+            details += 1;
+            line.clear();
+            line.str("mismatch t=")
+                .u32(t)
+                .str(" node=")
+                .u32(node as u32 + 1)
+                .str(" what=")
+                .str(what);
+            con.write(line);
+        }
+    };
+    for _ in 0..h.events {
+        match r.varint()? {
+            // Tick { t, topology }
+            0 => {
+                t = r.varint()?;
+                r.varint()?;
+            }
+            // Rx { node, id, data }
+            1 => {
+                let i = usize::from(r.u8()?);
+                let id = r.u16()?;
+                let data = r.bytes()?;
+                let node = nodes.get_mut(i).ok_or(Bad("node index"))?;
+                node.receive(u32::from(id), data);
+            }
+            // Poll { node, deadline, sent, step }
+            2 => {
+                let i = usize::from(r.u8()?);
+                let deadline = r.bool()?;
+                let node = nodes.get_mut(i).ok_or(Bad("node index"))?;
+                let sub = PLANT_F32.subsystems.get(i).ok_or(Bad("node index"))?;
+                let mut out = Outbox::new();
+                let t0 = SYST::get_current();
+                let step = node.poll(deadline, &mut |id, d| out.push(id, d));
+                let t1 = SYST::get_current();
+                let mut ok = true;
+                let mut what = "";
+                if out.overflow {
+                    ok = false;
+                    what = "more frames than the outbox holds";
+                }
+                let sent = r.varint()? as usize;
+                if sent != out.n && ok {
+                    ok = false;
+                    what = "number of frames sent";
+                }
+                for k in 0..sent {
+                    let id = r.u16()?;
+                    let data = r.bytes()?;
+                    if out.frame(k) != Some((id, data)) && ok {
+                        ok = false;
+                        what = "a frame sent (id or bytes)";
+                    }
+                }
+                let recorded = match r.u8()? {
+                    0 => false,
+                    1 => true,
+                    _ => return Err(Bad("bad option tag")),
+                };
+                if recorded {
+                    tally.steps += 1;
+                    if !step_equal(r, step.as_ref(), sub.nx, sub.nu)? && ok {
+                        ok = false;
+                        what = if step.is_some() {
+                            "the step's output (status, QP, bits of u, x_ref, u_ref, x_nominal, tick, mode, dwell)"
+                        } else {
+                            "no step where the host stepped"
+                        };
+                    }
+                } else if step.is_some() && ok {
+                    ok = false;
+                    what = "a step where the host did not step";
+                }
+                let flag = dirty.get_mut(i).ok_or(Bad("node index"))?;
+                if !ok {
+                    tally.mismatches += 1;
+                    *flag = true;
+                    mismatch(&mut line, con, t, i, what);
+                }
+                if recorded || step.is_some() {
+                    let n = ticks(t0, t1);
+                    let instructions =
+                        u32::try_from(u64::from(n) * u64::from(CALIBRATION_INSNS) / per_tick)
+                            .unwrap_or(u32::MAX);
+                    if step.is_some() {
+                        tally.worst = tally.worst.max(instructions);
+                        let slot = insns
+                            .get_mut(tally.kept)
+                            .ok_or(Bad("more steps than the image keeps for the median"))?;
+                        *slot = instructions;
+                        tally.kept += 1;
+                    }
+                    line.clear();
+                    line.str("replay t=")
+                        .u32(t)
+                        .str(" node=")
+                        .u32(i as u32 + 1)
+                        .str(" instructions=")
+                        .u32(instructions)
+                        .str(" iterations=")
+                        .u32(step.map_or(0, |s| u32::from(s.qp.iterations)))
+                        .str(" status=")
+                        .str(step.map_or("None", |s| status_name(s.status)))
+                        .str(" match=")
+                        .u32(u32::from(!*flag));
+                    con.write(&line);
+                    *flag = false;
+                }
+            }
+            _ => return Err(Bad("unknown event")),
+        }
+    }
+    if !r.done() {
+        return Err(Bad("bytes after the last event"));
+    }
+    Ok(())
+}
+
+#[entry]
+fn main() -> ! {
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
+        fail("peripherals", 0, 0)
+    };
+    start_systick(&mut cp.SYST);
+    let mut con = Console(None);
+    let calibration = calibrate(&mut con);
+    if calibration == 0 {
+        fail("calibration: SysTick did not count", 0, 0);
+    }
+
+    let mut line = Line::new();
+    let mut tally = Tally {
+        steps: 0,
+        mismatches: 0,
+        worst: 0,
+        kept: 0,
+    };
+    let mut r = Reader {
+        buf: RECORDING,
+        pos: 0,
+    };
+    let mut expected_steps = None;
+    let mut setup_stack = 0;
+    let result = if RECORDING.is_empty() {
+        Err(Bad("no recording (build with DSWMPC_REPLAY=FILE)"))
+    } else {
+        header(&mut r).and_then(|h| {
+            line.str("replay recording spec=")
+                .str(core::str::from_utf8(h.spec).unwrap_or("?"))
+                .str(" ticks=")
+                .u32(h.ticks)
+                .str(" steps=")
+                .u32(h.steps)
+                .str(" switches=")
+                .u32(h.switches)
+                .str(" replans=")
+                .u32(h.replans)
+                .str(" fallbacks=")
+                .u32(h.fallbacks)
+                .str(" lost=")
+                .u32(h.lost)
+                .str(" bytes=")
+                .u32(RECORDING.len() as u32);
+            con.write(&line);
+            expected_steps = Some(h.steps);
+
+            let mem = &raw mut NODES_MEM;
+            // SAFETY: main runs once and is the only user of NODES_MEM.
+            let mem = unsafe { &mut *mem };
+            let Some(nodes) = init_nodes(mem, &PLANT_F32) else {
+                fail("controller setup", 0, 0)
+            };
+            let insns = &raw mut STEP_INSNS;
+            // SAFETY: main runs once and is the only user of STEP_INSNS.
+            let insns = unsafe { &mut *insns };
+            setup_stack = stack_used();
+            repaint_stack();
+            replay(
+                &mut r,
+                &h,
+                nodes,
+                insns,
+                u64::from(calibration),
+                &mut con,
+                &mut tally,
+            )
+        })
+    };
+    if let Err(Bad(why)) = result {
+        tally.mismatches += 1;
+        line.clear();
+        line.str("FAIL recording: ")
+            .str(why)
+            .str(" at byte ")
+            .u32(r.pos as u32);
+        con.write(&line);
+    }
+    let loop_stack = stack_used();
+    let stack_ok = report_stack(&mut con, setup_stack, loop_stack);
+
+    let insns = &raw mut STEP_INSNS;
+    // SAFETY: the replay is over; main is the only user of STEP_INSNS.
+    let insns = unsafe { &mut *insns };
+    let kept = insns.get_mut(..tally.kept).unwrap_or(&mut []);
+    sort(kept);
+    let median = kept
+        .get(kept.len().saturating_sub(1) / 2)
+        .copied()
+        .unwrap_or(0);
+    line.clear();
+    line.str("steps=")
+        .u32(tally.steps)
+        .str(" mismatches=")
+        .u32(tally.mismatches)
+        .str(" worst_instructions=")
+        .u32(tally.worst)
+        .str(" median_instructions=")
+        .u32(median);
+    con.write(&line);
+    let ok =
+        tally.mismatches == 0 && expected_steps == Some(tally.steps) && stack_ok && !line.truncated;
+    exit(ok)
+}

@@ -1,0 +1,261 @@
+//! What the firmware images share (`src/main.rs`, the self-test, and
+//! `src/bin/replay.rs`, the replay harness): the semihosting console and exit,
+//! the panic and fault handlers, the SysTick calibration, the painted-stack
+//! high-water mark, the nodes built in place, and the names of the statuses.
+//! Nothing here can panic (the panic-free link covers both images).
+
+use core::mem::MaybeUninit;
+use core::panic::PanicInfo;
+
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::SYST;
+use cortex_m_rt::{exception, ExceptionFrame};
+use cortex_m_semihosting::{debug, hio};
+
+use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::tables::PlantTable;
+use dswmpc_tables::Node;
+
+use crate::line::Line;
+
+/// The kernel's node at the capacities the tables were generated for.
+pub type Ctl = Node<'static, f32>;
+
+// Bounds of the stack reserve (memory.x), painted with 0xCCCC_CCCC by cortex-m-rt.
+extern "C" {
+    static _stack_end: u32;
+    static _stack_start: u32;
+}
+
+// ---------------------------------------------------------------------------
+// Output and exit
+
+/// The host's stdout through semihosting, opened on first use.
+pub struct Console(pub Option<hio::HostStream>);
+
+impl Console {
+    pub fn write(&mut self, line: &Line) {
+        if self.0.is_none() {
+            self.0 = hio::hstdout().ok();
+        }
+        if let Some(out) = self.0.as_mut() {
+            let _ = out.write_all(line.as_bytes());
+            let _ = out.write_all(b"\n");
+        }
+    }
+}
+
+/// One line on a fresh console (the failure paths: panic, fault, `fail`).
+pub fn say(line: &Line) {
+    Console(None).write(line);
+}
+
+pub fn say_str(s: &str) {
+    let mut l = Line::new();
+    l.str(s);
+    say(&l);
+}
+
+pub fn exit(ok: bool) -> ! {
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+/// A `FAIL <what> t=<t> node=<node + 1>` line, and exit with failure.
+pub fn fail(what: &str, t: u32, node: usize) -> ! {
+    let mut l = Line::new();
+    l.str("FAIL ")
+        .str(what)
+        .str(" t=")
+        .u32(t)
+        .str(" node=")
+        .u32(node as u32 + 1);
+    say(&l);
+    exit(false)
+}
+
+#[cfg(not(feature = "panic-never"))]
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    say_str("FAIL panic");
+    exit(false)
+}
+
+#[cfg(feature = "panic-never")]
+#[panic_handler]
+fn panic(_: &PanicInfo) -> ! {
+    extern "Rust" {
+        // No such symbol exists: the link fails if this handler is reachable.
+        #[link_name = "\n\nERROR: dswmpc-firmware: a panic path is reachable in the optimized image\n\n"]
+        fn panic_path_is_reachable() -> !;
+    }
+    // SAFETY: never runs; the symbol does not exist, so an image that calls this does not link.
+    unsafe { panic_path_is_reachable() }
+}
+
+#[exception]
+unsafe fn HardFault(_: &ExceptionFrame) -> ! {
+    say_str("FAIL hard fault");
+    exit(false)
+}
+
+pub fn status_name(s: StepStatus) -> &'static str {
+    match s {
+        StepStatus::Optimal => "Optimal",
+        StepStatus::FallbackQp => "FallbackQp",
+        StepStatus::FallbackReference => "FallbackReference",
+        StepStatus::NoPlan => "NoPlan",
+        StepStatus::BadInput => "BadInput",
+    }
+}
+
+pub fn qp_name(s: QpStatus) -> &'static str {
+    match s {
+        QpStatus::Optimal => "Optimal",
+        QpStatus::IterationCap => "IterationCap",
+        QpStatus::Infeasible => "Infeasible",
+        QpStatus::BadInput => "BadInput",
+    }
+}
+
+// ---------------------------------------------------------------------------
+// SysTick
+
+/// Iterations of [`calibration_loop`]; it runs two instructions per iteration.
+const CALIBRATION_ITERATIONS: u32 = 100_000;
+pub const CALIBRATION_INSNS: u32 = 2 * CALIBRATION_ITERATIONS;
+
+/// `subs` + `bne` CALIBRATION_ITERATIONS times: a known instruction count, to
+/// relate SysTick ticks to instructions under `qemu -icount`.
+#[inline(always)]
+fn calibration_loop() {
+    // SAFETY: a register-only countdown loop; no memory, no stack.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, {n}, #1",
+            "bne 2b",
+            n = inout(reg) CALIBRATION_ITERATIONS => _,
+            options(nomem, nostack),
+        );
+    }
+}
+
+/// Start SysTick as a free-running 24-bit down-counter on the core clock.
+pub fn start_systick(syst: &mut SYST) {
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(0x00ff_ffff);
+    syst.clear_current();
+    syst.enable_counter();
+}
+
+/// Run the calibration loop, print `calibration instructions=<n> systick=<ticks>`
+/// and return the ticks it took.
+pub fn calibrate(con: &mut Console) -> u32 {
+    let c0 = SYST::get_current();
+    calibration_loop();
+    let c1 = SYST::get_current();
+    let t = ticks(c0, c1);
+    let mut line = Line::new();
+    line.str("calibration instructions=")
+        .u32(CALIBRATION_INSNS)
+        .str(" systick=")
+        .u32(t);
+    con.write(&line);
+    t
+}
+
+/// Elapsed SysTick ticks between two readings of the 24-bit down-counter.
+pub fn ticks(before: u32, after: u32) -> u32 {
+    before.wrapping_sub(after) & 0x00ff_ffff
+}
+
+// ---------------------------------------------------------------------------
+// The stack high-water mark
+
+/// The stack reserve of memory.x: [_stack_end, _stack_start).
+pub fn stack_bounds() -> (usize, usize) {
+    (
+        &raw const _stack_end as usize,
+        &raw const _stack_start as usize,
+    )
+}
+
+/// Bytes of the stack reserve that were ever used: from the top down to the
+/// lowest word whose paint was scrubbed off.
+pub fn stack_used() -> usize {
+    let (lo, hi) = stack_bounds();
+    let mut addr = lo;
+    while addr < hi {
+        // SAFETY: [lo, hi) is the stack reserve of memory.x, mapped RAM, word aligned.
+        let w = unsafe { core::ptr::read_volatile(addr as *const u32) };
+        if w != cortex_m_rt::STACK_PAINT_VALUE {
+            break;
+        }
+        addr += 4;
+    }
+    hi - addr
+}
+
+/// Paint the free part of the stack again (below the stack pointer, minus a
+/// margin for this function's own frame), so that a later [`stack_used`]
+/// measures what ran after this call.
+#[inline(never)]
+pub fn repaint_stack() {
+    let (lo, hi) = stack_bounds();
+    let sp = cortex_m::register::msp::read() as usize;
+    let top = sp.saturating_sub(128).min(hi) & !3;
+    let mut addr = lo;
+    while addr < top {
+        // SAFETY: [lo, top) is in the stack reserve and below the live stack;
+        // no interrupt is enabled, so nothing else uses it meanwhile.
+        unsafe { core::ptr::write_volatile(addr as *mut u32, cortex_m_rt::STACK_PAINT_VALUE) };
+        addr += 4;
+    }
+}
+
+/// The `stack used=<max> setup=<setup> loop=<loop> reserve=<bytes>` line; false
+/// if the reserve was exhausted.
+pub fn report_stack(con: &mut Console, setup: usize, looped: usize) -> bool {
+    let (lo, hi) = stack_bounds();
+    let reserve = hi - lo;
+    let used = setup.max(looped);
+    let mut line = Line::new();
+    line.str("stack used=")
+        .u32(used as u32)
+        .str(" setup=")
+        .u32(setup as u32)
+        .str(" loop=")
+        .u32(looped as u32)
+        .str(" reserve=")
+        .u32(reserve as u32);
+    con.write(&line);
+    used < reserve
+}
+
+// ---------------------------------------------------------------------------
+
+/// Build the nodes of subsystems 0..K in place (`Node::new_in`: no copy of a
+/// node through the 6 KiB stack).
+#[inline(never)]
+pub fn init_nodes<const K: usize>(
+    mem: &'static mut MaybeUninit<[Ctl; K]>,
+    plant: &'static PlantTable<f32>,
+) -> Option<&'static mut [Ctl; K]> {
+    // SAFETY: `[Ctl; K]` and `[MaybeUninit<Ctl>; K]` have the same layout;
+    // every element is written before the array is used as initialized.
+    unsafe {
+        let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
+        for k in 0..K {
+            Ctl::new_in(&mut *base.add(k), plant, k, Settings::default()).ok()?;
+        }
+        Some(mem.assume_init_mut())
+    }
+}
