@@ -5,7 +5,7 @@
 # clippy run of the test command.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for manifest in Cargo.toml firmware/Cargo.toml; do
+for manifest in Cargo.toml firmware/Cargo.toml firmware/boards/nucleo-g474re/Cargo.toml; do
   cargo metadata --format-version 1 --locked --manifest-path "$manifest" | python3 -c '
 import json, sys
 m = json.load(sys.stdin)

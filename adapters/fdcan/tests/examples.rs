@@ -1,0 +1,184 @@
+//! The adapter's derivations on the paper's Examples 1-3, from their tables:
+//!
+//! - for every subsystem's node, the FDCAN filter elements (as the `fdcan`
+//!   crate writes them, evaluated as RM0440 says) store exactly the standard
+//!   ids `Node::accepts` says true for, and nothing else;
+//! - the bit rates and bit timing the board derives, with Example 1's bus
+//!   load equal to the figures of `dswmpc-sim busload` in the README;
+//! - the same through `dswmpc-tables` (the board's own tables and `Node`
+//!   type, Example 1).
+//!
+//! The examples are designed and lowered here (about 15 s each in release;
+//! the independent verification is skipped: only the tables matter).
+
+use dswmpc_codegen::design::NoProgress;
+use dswmpc_codegen::lower::{lower, HostNode};
+use dswmpc_codegen::spec::read_spec;
+use dswmpc_fdcan::filter::{hardware_verdict, Element, FilterSet, Verdict};
+use dswmpc_fdcan::timing::{
+    bus_timing, choose_rates, tick_load, BitTiming, BusRates, TickKind, DATA_RATE,
+};
+use dswmpc_fdcan::{bus_setup, BusSetup};
+use dswmpc_kernel::controller::Settings;
+use dswmpc_kernel::tables::PlantTable;
+use std::path::PathBuf;
+
+/// The board's FDCAN kernel clock (PLL Q) and deadline after the Sync.
+const CLOCK_HZ: u32 = 80_000_000;
+const BUDGET_US: u32 = 8_000;
+
+fn check_node<'t>(node: &HostNode<'t, f32>, plant: &PlantTable<'t, f32>, what: &str) -> BusSetup {
+    let setup =
+        bus_setup(node, plant, CLOCK_HZ, BUDGET_US).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let hw = setup.filters.standard_filters();
+    let mut accepted = 0;
+    for id in 0..=0x7FFu16 {
+        let want = node.accepts(u32::from(id));
+        accepted += usize::from(want);
+        let v = hardware_verdict(&hw, id);
+        assert_eq!(
+            matches!(v, Verdict::Stored { fifo: 0, .. }),
+            want,
+            "{what}: id {id:#05x}: {v:?}"
+        );
+        // never by the global filter: the last element rejects the rest
+        assert!(!matches!(v, Verdict::Stored { element: None, .. }));
+    }
+    // Sync, Measurement, own Reference, and two ids per potential neighbour
+    let p = plant.subsystems[usize::from(node.index())]
+        .potential_neighbors
+        .len();
+    assert_eq!(accepted, 3 + 2 * p, "{what}");
+    assert!(setup.filters.elements().len() <= p + 2, "{what}");
+    setup
+}
+
+fn example(n: usize) -> (String, Vec<BusSetup>) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/paper")
+        .join(format!("example{n}.toml"));
+    let spec = read_spec(&path).unwrap();
+    let design = dswmpc_codegen::pipeline::design(&spec, &NoProgress).unwrap();
+    let lowered = lower(&design, &NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant: &PlantTable<f32> = lowered.plant.tables_in(&arena);
+    let mut setups = Vec::new();
+    for i in 0..plant.subsystems.len() {
+        let node = HostNode::<f32>::new(plant, i, Settings::default()).unwrap();
+        setups.push(check_node(
+            &node,
+            plant,
+            &format!("example {n}, node {}", i + 1),
+        ));
+    }
+    (plant.name.to_string(), setups)
+}
+
+/// Example 1's figures, as the README's bus-load table has them at 500
+/// kbit/s / 2 Mbit/s (`scripts/bench-bus.sh`): 17 frames and 3,289 bits in
+/// a steady tick (3.06 ms), 37 frames and 8,729 bits at a switch (6.77 ms).
+fn example1_load(plant: &PlantTable<f32>) {
+    let r = BusRates {
+        nominal: 500_000,
+        data: DATA_RATE,
+    };
+    let steady = tick_load(plant, TickKind::Steady, r).unwrap();
+    let switch = tick_load(plant, TickKind::Switch, r).unwrap();
+    assert_eq!((steady.frames, steady.bits), (17, 3_289));
+    assert_eq!((switch.frames, switch.bits), (37, 8_729));
+    assert_eq!(steady.ns.div_ceil(10_000), 306);
+    assert_eq!(switch.ns.div_ceil(10_000), 677);
+    // at 250 kbit/s the switch tick is over the 8 ms budget: 500 kbit/s it is
+    let slow = tick_load(
+        plant,
+        TickKind::Switch,
+        BusRates {
+            nominal: 250_000,
+            data: DATA_RATE,
+        },
+    )
+    .unwrap();
+    assert!(slow.ns > u64::from(BUDGET_US) * 1000, "{slow:?}");
+}
+
+#[test]
+fn example1() {
+    let (_, setups) = example(1);
+    let s = &setups[0];
+    assert_eq!(s.plan.rates.nominal, 500_000);
+    assert_eq!(s.plan.worst.kind, TickKind::Switch);
+    assert_eq!(
+        (s.timing.nominal, s.timing.data),
+        (
+            BitTiming {
+                prescaler: 1,
+                seg1: 127,
+                seg2: 32,
+                sjw: 32
+            },
+            BitTiming {
+                prescaler: 1,
+                seg1: 29,
+                seg2: 10,
+                sjw: 10
+            }
+        )
+    );
+    // every node of a plant gets the same rates and timing
+    assert!(setups
+        .iter()
+        .all(|x| x.plan == s.plan && x.timing == s.timing));
+    // node 1 (0-based 0): Sync, 0x180, and Reference/Replan of itself and its neighbours
+    for (i, x) in setups.iter().enumerate() {
+        eprintln!("example 1, node {}: {:x?}", i + 1, x.filters.elements());
+    }
+}
+
+#[test]
+fn example2() {
+    let (name, setups) = example(2);
+    for s in &setups {
+        assert_eq!(s.timing, bus_timing(CLOCK_HZ, s.plan.rates).unwrap());
+    }
+    eprintln!(
+        "{name}: {:?}, worst {:?}",
+        setups[0].plan.rates, setups[0].plan.worst
+    );
+}
+
+#[test]
+fn example3() {
+    let (name, setups) = example(3);
+    eprintln!(
+        "{name}: {:?}, worst {:?}",
+        setups[0].plan.rates, setups[0].plan.worst
+    );
+}
+
+/// The board's own path: the tables crate's static tables and `Node` type.
+#[test]
+fn the_tables_crate() {
+    use dswmpc_tables::{Node, PLANT_F32, SUBSYSTEMS};
+    let plant: &'static PlantTable<'static, f32> = &PLANT_F32;
+    example1_load(plant);
+    let plan = choose_rates(plant, BUDGET_US).unwrap();
+    assert_eq!(plan.rates.nominal, 500_000);
+    for i in 0..SUBSYSTEMS {
+        let node = Node::<f32>::new(plant, i, Settings::default()).unwrap();
+        let s = bus_setup(&node, plant, CLOCK_HZ, BUDGET_US).unwrap();
+        let set = FilterSet::from_accepts(|id| node.accepts(id)).unwrap();
+        assert_eq!(s.filters, set);
+        for id in 0..0x800u32 {
+            assert_eq!(
+                set.accepts(id),
+                node.accepts(id),
+                "node {} id {id:#x}",
+                i + 1
+            );
+        }
+        assert!(set
+            .elements()
+            .iter()
+            .all(|e| matches!(e, Element::Dual(..) | Element::Mask { .. })));
+    }
+}
