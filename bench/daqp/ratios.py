@@ -41,6 +41,8 @@ def read(path, tag):
         for line in fh:
             if line.split(" ", 1)[0] == tag:
                 f = fields(line)
+                if "t" not in f or "node" not in f:
+                    continue  # e.g. `replay recording ...`
                 rows[(int(f["t"]), int(f["node"]))] = f
     return rows
 
@@ -131,6 +133,14 @@ def table(example, daqp_log, kernel_log):
             out.append(
                 f"    note: at {len(differ)} of {len(keys)} (t, node) the kernel's iterations in the two logs differ "
                 f"(e.g. {differ[:3]}): there the two runs did not solve the same QP"
+            )
+            same = [i for i, k in enumerate(keys) if k not in set(differ)]
+            ks, ds = [ki[i] for i in same], [di[i] for i in same]
+            out.append(
+                f"    without them ({len(same)} QPs): kernel median {statistics.median(ks):.0f} worst {max(ks)}, "
+                f"DAQP median {statistics.median(ds):.0f} worst {max(ds)}; kernel / DAQP "
+                f"{statistics.median(ks) / statistics.median(ds):.2f}x at the median, {max(ks) / max(ds):.2f}x at worst, "
+                f"{statistics.median(a / b for a, b in zip(ks, ds)):.2f}x median per QP"
             )
         kit = [int(kern[k]["iterations"]) for k in keys]
         dit = [int(dq[k]["iterations"]) for k in keys]

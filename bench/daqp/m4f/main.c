@@ -27,6 +27,7 @@
      daqp-setup example=<e> key=<k> node=<s> mode=<m> delta=<d> rows=<m> instructions=<n> t=<t>
      daqp example=<e> t=<t> node=<s> instructions=<n> iterations=<n> exitflag=<f> match=<0|1> dz=<max |z - z_kernel|> key=<k> kernel_iterations=<n>
      daqp-cold ... (the same fields)
+     daqp-heap example=<e> workspaces=<k> bytes=<heap taken by DAQP's setups>
      DONE example=<e> qps=<n> mismatches=<n> maxdz=<..>
    Exit status 0, or 1 if a status or a solution disagrees with the kernel's. */
 #include <math.h>
@@ -50,6 +51,8 @@
 
 /* |z - z_kernel| <= ZTOL (1 + |z_kernel|): both solves are in f32 */
 #define ZTOL 1e-3f
+
+unsigned long heap_used(void);
 
 static inline uint32_t ticks(uint32_t before, uint32_t after) { return (before - after) & 0x00FFFFFFu; }
 
@@ -164,6 +167,7 @@ int main(void) {
 
     pass("daqp", 0, per);
     pass("daqp-cold", 1, per);
+    printf("daqp-heap example=%d workspaces=%d bytes=%lu\n", QP_EXAMPLE, QP_NKEY, heap_used());
     printf("DONE example=%d qps=%d mismatches=%d maxdz=%.3e\n", QP_EXAMPLE, QP_COUNT, mismatches, (double)maxdz);
     return mismatches ? 1 : 0;
 }

@@ -6,6 +6,7 @@
 # arm-none-eabi-gcc (Debian gcc-arm-none-eabi 12.2, newlib-nano from
 # libnewlib-arm-none-eabi) -O2 for cortex-m4 with the FPU (hard float), DAQP
 # in single precision (DAQP_SINGLE_PRECISION), without its PROFILING timer.
+# DAQP_M4F_OPT=-Os (say) builds at another level (the firmware is at "s").
 set -euo pipefail
 [ "$#" -eq 4 ] || { echo "usage: $0 EXAMPLE DUMP.jsonl CSRC OUTDIR" >&2; exit 2; }
 ex=$1 dump=$2 csrc=$3 out=$4
@@ -13,7 +14,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$out"
 python3 "$here/../qps_to_c.py" "$ex" "$dump" "$out/qps-ex$ex.h" >&2
 
-cflags=(-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2
+cflags=(-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 "${DAQP_M4F_OPT:--O2}"
   -DDAQP_SINGLE_PRECISION -ffunction-sections -fdata-sections -Wall)
 arm-none-eabi-gcc "${cflags[@]}" -I"$csrc/include" -I"$out" -DQP_HEADER="\"qps-ex$ex.h\"" \
   -o "$out/daqp-ex$ex.elf" "$here/main.c" "$here/startup.c" "$here/semihost.c" "$csrc"/src/*.c \

@@ -62,3 +62,6 @@ int _lseek(int fd, int off, int whence) { (void)fd; (void)off; (void)whence; ret
 int _read(int fd, char *buf, int len) { (void)fd; (void)buf; (void)len; return 0; }
 int _kill(int pid, int sig) { (void)pid; (void)sig; errno = EINVAL; return -1; }
 int _getpid(void) { return 1; }
+
+/* Bytes of heap handed out so far (newlib's malloc takes them through _sbrk). */
+unsigned long heap_used(void) { return (unsigned long)(heap_end - &_heap_start); }
