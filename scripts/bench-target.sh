@@ -131,8 +131,10 @@ python3 bench/daqp/ratios.py "${join[@]}" || ratios_rc=$?
 echo
 echo "== on the host ($(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg))"
 host_rc=0
+dumps=()
+for e in "${examples[@]}"; do dumps+=("$e=$out/ex$e.jsonl"); done
 DAQP_CSRC=$PWD/$csrc cargo run -q --release --manifest-path bench/daqp/host/Cargo.toml -- --reps "$reps" \
-  $(for e in "${examples[@]}"; do printf '%s=%s ' "$e" "$out/ex$e.jsonl"; done) || host_rc=$?
+  "${dumps[@]}" || host_rc=$?
 
 echo
 echo "logs: $out/m4f/daqp-exN.log (the M4F), $out/exN.jsonl (the QPs)"
