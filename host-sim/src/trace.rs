@@ -284,7 +284,15 @@ pub fn record(o: &TraceOptions) -> Result<Recording, AppError> {
     ro.seed = o.seed;
     let inputs = read_inputs(&ro)?;
     let (spec, signal, x0) = (&inputs.spec, &inputs.signal, &inputs.x0);
-    let data = crate::app::design(spec, false)?.lowered.plant;
+    // designed and lowered, not verified: the firmware's tables of the same
+    // spec (tables/build.rs) are, and the test command builds them for the
+    // replay; skipping it here saves a third of a design
+    let nop = &dswmpc_codegen::design::NoProgress;
+    let design =
+        dswmpc_codegen::pipeline::design(spec, nop).map_err(|e| AppError::design(e.to_string()))?;
+    let data = dswmpc_codegen::lower::lower(&design, nop)
+        .map_err(|e| AppError::design(e.to_string()))?
+        .plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let plant = Plant::new(spec);
