@@ -22,12 +22,14 @@
 //! for the lowest id not yet covered, the cube through it that covers the
 //! most ids not yet covered (the smallest such); single ids are paired into
 //! dual-id elements, larger cubes become mask elements. The cover is exact:
-//! every cube lies inside the accepted set. For a node, the accepted set is
-//! Sync, its Measurement and Reference ids, and the Reference and Replan ids
-//! of each potential neighbour j (`0x200 + j` and `0x280 + j`: one cube of
-//! two), so a node with P potential neighbours needs at most P + 2 elements
-//! plus the reject: up to 25 neighbours fit, and neighbours with adjacent
-//! indices share elements.
+//! every cube lies inside the accepted set. If plain pairs of ids need fewer
+//! elements (ceil(n / 2) for n ids), they are taken instead, so n ids never
+//! need more than that. For a node, the accepted set is Sync, its
+//! Measurement and Reference ids, and the Reference and Replan ids of each
+//! potential neighbour j (`0x200 + j` and `0x280 + j`), 3 + 2 P ids for P
+//! potential neighbours: at most P + 2 elements plus the reject, so up to 25
+//! neighbours always fit, and neighbours with adjacent indices share
+//! elements.
 //!
 //! [`Node::accepts`]: dswmpc_kernel::node::Node::accepts
 
@@ -147,22 +149,65 @@ impl FilterSet {
     /// separately, [`extended_reject_all`]).
     pub fn from_accepts(accepts: impl Fn(u32) -> bool) -> Result<Self, FilterError> {
         let mut set = IdSet::empty();
+        let mut ids = 0usize;
         for id in 0..=STANDARD_ID_MAX {
             if accepts(u32::from(id)) {
                 set.insert(id);
+                ids += 1;
             }
         }
-        let mut covered = IdSet::empty();
-        let mut elements = [Element::Dual(0, 0); ACCEPT_ELEMENTS];
-        let (mut cubes, mut singles) = (0usize, 0usize);
-        let mut pending_single: Option<u16> = None;
-        let mut push = |e: Element, n: &mut usize| {
-            if let Some(slot) = elements.get_mut(*n) {
-                *slot = e;
-            }
-            *n += 1;
+        // the cube cover, unless plain pairs of ids (ceil(ids / 2) dual-id
+        // elements, always possible) need fewer
+        let mut out = Self::cubes(&set);
+        if out.len > ids.div_ceil(2) {
+            out = Self::pairs(&set);
+        }
+        if out.len > ACCEPT_ELEMENTS {
+            return Err(FilterError::TooMany {
+                needed: out.len,
+                available: ACCEPT_ELEMENTS,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Append an element (counted beyond the capacity, so that `len` says
+    /// how many were needed).
+    fn push(&mut self, e: Element) {
+        if let Some(slot) = self.elements.get_mut(self.len) {
+            *slot = e;
+        }
+        self.len += 1;
+    }
+
+    /// Every id of `set` in dual-id elements, two at a time.
+    fn pairs(set: &IdSet) -> Self {
+        let mut out = FilterSet {
+            elements: [Element::Dual(0, 0); ACCEPT_ELEMENTS],
+            len: 0,
         };
-        let mut len = 0usize;
+        let mut pending: Option<u16> = None;
+        for id in (0..=STANDARD_ID_MAX).filter(|&id| set.has(id)) {
+            match pending.take() {
+                Some(a) => out.push(Element::Dual(a, id)),
+                None => pending = Some(id),
+            }
+        }
+        if let Some(a) = pending {
+            out.push(Element::Dual(a, a));
+        }
+        out
+    }
+
+    /// The greedy cube cover of `set`: mask elements for cubes of two ids
+    /// or more, single ids paired into dual-id elements.
+    fn cubes(set: &IdSet) -> Self {
+        let mut out = FilterSet {
+            elements: [Element::Dual(0, 0); ACCEPT_ELEMENTS],
+            len: 0,
+        };
+        let mut covered = IdSet::empty();
+        let mut pending: Option<u16> = None;
         for x in 0..=STANDARD_ID_MAX {
             if !set.has(x) || covered.has(x) {
                 continue;
@@ -196,34 +241,21 @@ impl FilterSet {
                 true
             });
             if best == 0 {
-                singles += 1;
-                match pending_single.take() {
-                    Some(a) => push(Element::Dual(a, x), &mut len),
-                    None => pending_single = Some(x),
+                match pending.take() {
+                    Some(a) => out.push(Element::Dual(a, x)),
+                    None => pending = Some(x),
                 }
             } else {
-                cubes += 1;
-                push(
-                    Element::Mask {
-                        filter: x & !best,
-                        mask: STANDARD_ID_MAX & !best,
-                    },
-                    &mut len,
-                );
+                out.push(Element::Mask {
+                    filter: x & !best,
+                    mask: STANDARD_ID_MAX & !best,
+                });
             }
         }
-        if let Some(a) = pending_single {
-            push(Element::Dual(a, a), &mut len);
+        if let Some(a) = pending {
+            out.push(Element::Dual(a, a));
         }
-        let needed = cubes + singles.div_ceil(2);
-        debug_assert_eq!(needed, len);
-        if needed > ACCEPT_ELEMENTS {
-            return Err(FilterError::TooMany {
-                needed,
-                available: ACCEPT_ELEMENTS,
-            });
-        }
-        Ok(FilterSet { elements, len })
+        out
     }
 
     /// The accepting elements, in the order they are written.
@@ -379,6 +411,46 @@ mod tests {
             }
         );
         assert!(e.to_string().contains("28 FDCAN standard filter elements"));
+    }
+
+    /// Random nodes of a 128-node bus (a deterministic LCG): exact, and at
+    /// most P + 2 elements for P potential neighbours; 25 always fit.
+    #[test]
+    fn random_nodes() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move |n: u64| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 33) % n
+        };
+        for _ in 0..400 {
+            let me = next(128) as u32;
+            let p = next(26) as usize;
+            let mut nb = [false; 128];
+            let mut k = 0;
+            while k < p {
+                let j = next(128) as usize;
+                if j != me as usize && !nb[j] {
+                    nb[j] = true;
+                    k += 1;
+                }
+            }
+            let accepts = move |id: u32| {
+                let per = |base: u32| id.checked_sub(base).filter(|&j| j < 128);
+                id == 0x080
+                    || id == 0x180 + me
+                    || id == 0x200 + me
+                    || per(0x200).is_some_and(|j| nb[j as usize])
+                    || per(0x280).is_some_and(|j| nb[j as usize])
+            };
+            let set = exact(accepts);
+            assert!(
+                set.elements().len() <= p + 2,
+                "{me} {p}: {:?}",
+                set.elements()
+            );
+        }
     }
 
     /// Without the final reject, the driver's global filter takes every id.
