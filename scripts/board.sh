@@ -12,6 +12,11 @@
 # The image is built, never run: there is no board here (nor an emulator of
 # the STM32G4's FDCAN). DSWMPC_NODE=<0-based subsystem> picks the node.
 #
+# The board's lock file holds the tables' build dependencies (dswmpc-codegen
+# and its crates) as firmware/Cargo.lock does: when they change, update both
+# (`cargo update -w` in each; scripts/check-msrv.sh reads both --locked), and
+# keep their versions equal, or the design is built and run a second time.
+#
 # Needs: the rustup target thumbv7em-none-eabihf and the component
 # llvm-tools (scripts/setup.sh installs both).
 set -euo pipefail
