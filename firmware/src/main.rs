@@ -44,6 +44,9 @@
 //! `--features panic-never` replaces the panic handler by a reference to an
 //! undefined symbol: that image links only if no panic path is reachable in the
 //! optimized code (the technique of the `panic-never` crate). It need not run.
+//!
+//! `src/support.rs` holds what this image shares with the replay harness
+//! (`src/bin/replay.rs`): console, exit, handlers, SysTick, the stack mark.
 #![no_std]
 #![no_main]
 
