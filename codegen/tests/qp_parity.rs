@@ -14,7 +14,7 @@ use dswmpc_codegen::qp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_codegen::Verified;
 use dswmpc_kernel::controller::Controller;
-use dswmpc_kernel::qp::{Constraints, QpStatus};
+use dswmpc_kernel::qp::{Constraints, QpStatus, Scan};
 use dswmpc_kernel::tables::PlantTable;
 
 type C64<'t> = Controller<'t, f64, 2, 1, 3, 7, 8>;
@@ -44,10 +44,35 @@ fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampl
         }
         points.push(p);
     }
+    // the violation (a'z - b) / |a| of row i at p, from the full row
+    let viol = |i: usize, p: &[f64; 7], row: &mut [f64; 7]| {
+        let b = qp.row(i, row);
+        let az: f64 = row.iter().zip(p).map(|(a, x)| a * x).sum();
+        let norm = row.iter().map(|a| a * a).sum::<f64>().sqrt();
+        ((az - b) / norm, (az.abs() + b.abs()) / norm)
+    };
     for p in &points {
         let fast = qp.most_violated(p, 7, &mut row);
         let full = FullScan(qp).most_violated(p, 7, &mut row);
-        assert_eq!(fast, full, "{what}: scans differ at {p:?}");
+        if fast == full {
+            continue;
+        }
+        // the fast scan takes each row's excess from the predicted state
+        // (H_r x^(k) - h_r), the full scan from the built row (a'z - b): equal
+        // but for rounding, so a different row may win a near tie; it must be
+        // as violated as the full scan's choice, to rounding of the products
+        match (fast, full) {
+            (Scan::Violated(i), Scan::Violated(j)) => {
+                let (vi, si) = viol(i, p, &mut row);
+                let (vj, sj) = viol(j, p, &mut row);
+                let eps = 1e-12 * (si + sj + 1.0);
+                assert!(
+                    vi >= vj - eps,
+                    "{what}: the fast scan took row {i} ({vi}), the full scan row {j} ({vj}) at {p:?}"
+                );
+            }
+            _ => panic!("{what}: scans differ at {p:?}: {fast:?} against {full:?}"),
+        }
     }
 }
 type C32<'t> = Controller<'t, f32, 2, 1, 3, 7, 8>;

@@ -52,6 +52,12 @@ pub struct ModeTable<'t, T> {
     /// time delta uses k = delta..N); each block step by step, row by row.
     /// Empty: the controller builds each candidate row to take its norm.
     pub row_norms: &'t [T],
+    /// For each set of the mode in block order (Z, dE, dU, X^, U^, T): the
+    /// squared radius of a ball about the origin inside the set (the largest,
+    /// min_r h_r / |H_r|, shrunk by 0.1 %), negative if the origin is not
+    /// inside. A scan skips the rows of a set whose argument lies in its ball:
+    /// none of them can be violated, so the verdict is unchanged.
+    pub origin_ball: [T; 6],
 }
 
 /// One subsystem: model, gains, weights, modes and the condensed QP data.

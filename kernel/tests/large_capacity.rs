@@ -36,6 +36,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         uhat: set(2, 1),
         t: set(4, 2),
         row_norms: &[],
+        origin_ball: [-1.0; 6],
     }];
     let sub = |i: usize| SubsystemTable {
         index: i,

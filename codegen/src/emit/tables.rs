@@ -31,6 +31,10 @@ impl Float {
         let items: Vec<String> = v.iter().map(|x| self.lit(*x)).collect();
         format!("&[{}]", items.join(", "))
     }
+    fn array(self, v: &[f64]) -> String {
+        let items: Vec<String> = v.iter().map(|x| self.lit(*x)).collect();
+        format!("[{}]", items.join(", "))
+    }
     fn set(self, s: &SetData) -> String {
         format!(
             "SetTable {{ rows: {}, cols: {}, h_mat: {}, h: {} }}",
@@ -118,6 +122,11 @@ fn plant(p: &PlantData, f: Float) -> String {
                 w,
                 "                    row_norms: {},",
                 f.slice(&m.row_norms)
+            );
+            let _ = writeln!(
+                w,
+                "                    origin_ball: {},",
+                f.array(&m.origin_ball)
             );
             let _ = writeln!(w, "                }},");
         }

@@ -44,6 +44,7 @@ impl PlantData {
                 uhat: set_in(arena, &m.uhat),
                 t: set_in(arena, &m.t),
                 row_norms: slice_in(arena, &m.row_norms),
+                origin_ball: m.origin_ball.map(T::from_f64),
             }));
             SubsystemTable {
                 index: s.index,

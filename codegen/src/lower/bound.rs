@@ -1,5 +1,8 @@
 //! The kernel QP's iteration bound, sampled on the lowered tables (not
-//! certified: a bound seen on samples, with a margin).
+//! certified: a bound seen on samples, with a margin). The exact certificate
+//! of [`super::certify`] is the method that would replace it; over the full
+//! parameter set of Eq. 35 (19 parameters for the paper's subsystems) its
+//! partition is far too large (see that module).
 //!
 //! Method (stated, not an exact certification): for every subsystem, draw
 //! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
@@ -11,9 +14,10 @@
 //! by a point of 0.3 dE. The state is the first reference plus a point of 1.2 Z
 //! (one draw in six far away, in a corner of E, which is mostly infeasible;
 //! the draws are [`super::sample`]'s). The kernel controller itself (the same code as the firmware) then
-//! builds and solves each QP in f64 and in f32, with a generous cap, cold at
-//! t = 0 and, where that was optimal, warm-started at t = 1 from the advanced
-//! state ([`Draw::advance`]), so the bound covers both starts. The stored
+//! builds and solves each QP in f64 and in f32, with a generous cap, at t = 0
+//! and, where that was optimal, again at t = 1 from the advanced state
+//! ([`Draw::advance`]; with the default settings both are cold starts, and a
+//! warm start at t = 1 when `Settings::warm_start` is on). The stored
 //! bound is twice the largest count seen plus 5; the tests check that no solve,
 //! in sampling with other seeds and in the closed loops, exceeds it.
 
@@ -44,7 +48,7 @@ pub struct IterationBound {
 }
 
 /// Load a draw into a fresh controller and step twice: a cold start at t = 0
-/// and, if it was optimal, a warm start at t = 1 ([`Draw::advance`]). Returns
+/// and, if it was optimal, a second step at t = 1 ([`Draw::advance`]). Returns
 /// each QP's status and iteration count, or why the kernel refused the tables
 /// (they exceed [`HOST_CAPACITY`] or are inconsistent).
 pub fn solve_draw<'t, T: Real>(

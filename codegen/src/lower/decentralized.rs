@@ -70,6 +70,7 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
                 uhat: set(&m.uhat),
                 t: set(&m.t),
                 row_norms: Vec::new(),
+                origin_ball: [0.0; 6],
             })
             .collect();
         sub.mode_of_topology = of_topology
@@ -82,7 +83,7 @@ pub fn plant_data_decentralized(d: &Design) -> Result<PlantData, DesignError> {
             .collect::<Result<_, DesignError>>()?;
         sub.potential_neighbors = Vec::new();
     }
-    super::fill_row_norms(&mut data)?;
+    super::fill_row_norms(&mut data, Some("DeSwMPC"))?;
     let bounds = bound::sample_bounds(d, &data, 2, Some("DeSwMPC"), &crate::design::NoProgress)?;
     for (sub, b) in data.subsystems.iter_mut().zip(bounds) {
         sub.max_iterations = b.bound;

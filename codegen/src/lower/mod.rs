@@ -113,6 +113,9 @@ pub struct ModeData {
     /// |a_r| of every row of Eq. 35c-g at every step, in the layout of
     /// `dswmpc_kernel::tables::ModeTable::row_norms` ([`fill_row_norms`]).
     pub row_norms: Vec<f64>,
+    /// `ModeTable::origin_ball`: per set (Z, dE, dU, X^, U^, T) the squared
+    /// radius of a ball about the origin inside it ([`origin_ball`]).
+    pub origin_ball: [f64; 6],
 }
 
 /// One subsystem's tables: model, weights, gain, sets, modes and condensed QP.
@@ -254,6 +257,7 @@ pub(crate) fn unbounded(
                 uhat: set(&m.uhat),
                 t: set(&m.t),
                 row_norms: Vec::new(),
+                origin_ball: [0.0; 6],
             })
             .collect();
         subsystems.push(SubsystemData {
@@ -314,15 +318,51 @@ pub(crate) fn unbounded(
             })
             .collect::<Result<_, DesignError>>()?,
     };
-    fill_row_norms(&mut plant)?;
+    fill_row_norms(&mut plant, None)?;
     Ok(plant)
 }
 
-/// Fill every mode's `row_norms`: the norms of the rows of Eq. 35c-g as the
+/// The squared radius of the largest ball about the origin inside
+/// {x : H x <= h}, min_r h_r / |H_r|, shrunk by 0.1 % (the scan's skip test
+/// squares its argument in the kernel's float type: the margin covers that
+/// rounding); -1 if the origin is not strictly inside.
+/// A set without rows is the whole space: its ball is 1e30 (finite in f32).
+pub fn origin_ball(s: &SetData) -> f64 {
+    let mut r = f64::INFINITY;
+    for (row, h) in s.h_mat.chunks(s.cols.max(1)).zip(&s.h).take(s.rows) {
+        let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            if *h < 0.0 {
+                return -1.0;
+            }
+            continue;
+        }
+        r = r.min(h / norm);
+    }
+    if r == f64::INFINITY {
+        1e30
+    } else if r > 0.0 {
+        (0.999 * r).powi(2)
+    } else {
+        -1.0
+    }
+}
+
+pub(crate) fn origin_balls(sets: [&SetData; 6]) -> [f64; 6] {
+    sets.map(origin_ball)
+}
+
+/// Fill every mode's `row_norms` (and `origin_ball`): the norms of the rows of Eq. 35c-g as the
 /// kernel's own row generator builds them (`Controller::with_qp_at` at a
 /// remaining dwell time of 0, whose rows are exactly the layout: T from
 /// k = 0). The rows do not depend on the parameters, so zero ones do.
-pub fn fill_row_norms(plant: &mut PlantData) -> Result<(), DesignError> {
+/// Tables beyond [`HOST_CAPACITY`] are the capacity error of
+/// [`bound::check_host_capacity`] (`label` names them).
+pub fn fill_row_norms(
+    plant: &mut PlantData,
+    label: Option<&'static str>,
+) -> Result<(), DesignError> {
+    bound::check_host_capacity(plant, label)?;
     use dswmpc_kernel::controller::Settings;
     use dswmpc_kernel::qp::Constraints;
     let mut all = Vec::new();
@@ -337,7 +377,7 @@ pub fn fill_row_norms(plant: &mut PlantData) -> Result<(), DesignError> {
                 .map_err(|e| {
                     DesignError::at(
                         Some(i),
-                        None,
+                        label,
                         "tables",
                         format!("the kernel refuses the tables: {e}"),
                     )
@@ -366,6 +406,7 @@ pub fn fill_row_norms(plant: &mut PlantData) -> Result<(), DesignError> {
     for (s, per_mode) in plant.subsystems.iter_mut().zip(all) {
         for (m, norms) in s.modes.iter_mut().zip(per_mode) {
             m.row_norms = norms;
+            m.origin_ball = origin_balls([&m.z, &m.de, &m.du, &m.xhat, &m.uhat, &m.t]);
         }
     }
     Ok(())

@@ -27,8 +27,8 @@ use export::LastQpData;
 use rows::{Block, RowKey};
 use window::Window;
 
-/// Settings of a controller (plain data, with defaults).
-#[derive(Debug, Clone, Copy)]
+/// Settings of a controller (plain data, with defaults: every field's own).
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Settings {
     /// Cap on the QP's active-set changes; `None`: the bound stored in the tables.
     pub max_iterations: Option<u16>,
@@ -44,15 +44,6 @@ pub struct Settings {
     pub warm_start: bool,
 }
 
-impl Default for Settings {
-    fn default() -> Self {
-        Settings {
-            max_iterations: None,
-            initial_dwell: None,
-            warm_start: false,
-        }
-    }
-}
 
 /// Setup errors (a small `Copy` enum; the step itself never fails).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,8 +5,10 @@ use crate::qp::{Constraints, Judge, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
 
-/// The six blocks of rows of Eq. 35, in QP order.
+/// The six blocks of rows of Eq. 35, in QP order (the order of
+/// [`ModeTable::origin_ball`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
 pub(super) enum Block {
     /// (35c) x - x^(0) in Z, at k = 0 only.
     Z,
@@ -230,6 +232,17 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         };
         at.first += s.rows;
         at.norm += s.rows;
+        // inside the set's ball about the origin no row can be violated
+        let ball = self.mode.origin_ball[block as usize];
+        if ball >= T::ZERO {
+            let mut r2 = T::ZERO;
+            for x in v.iter().take(cols) {
+                r2 += *x * *x;
+            }
+            if r2 <= ball {
+                return None;
+            }
+        }
         // a row in excess: judged with its norm and right-hand side
         let mut hit = |r: usize, excess: T| -> Option<Scan> {
             if !excess.is_finite() {
@@ -292,6 +305,10 @@ fn excesses<T: Real, const C: usize>(
         *d = *x;
     }
     for (r, (hr, hh)) in h_mat.chunks_exact(C).zip(h).enumerate() {
+        // a chunk of exactly C: as an array the product below is unrolled
+        let Ok(hr) = <&[T; C]>::try_from(hr) else {
+            continue;
+        };
         let mut acc = T::ZERO;
         for (a, b) in hr.iter().zip(&w) {
             acc += *a * *b;

@@ -50,6 +50,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         uhat: interval(&uhat),
         t: interval(&t),
         row_norms: &[],
+        origin_ball: [-1.0; 6],
     }];
     let subs = [SubsystemTable {
         index: 0,

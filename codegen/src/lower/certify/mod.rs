@@ -26,6 +26,18 @@
 //!
 //! Outside Theta (a lost frame, a restart, a state outside the start set) the
 //! cap still ends every solve and the kernel's fallback takes over.
+//!
+//! Status: the partition is exact and tested against the kernel on small
+//! random mp-QPs (codegen/tests/certify.rs), but Theta of the paper's
+//! subsystems has 19 dimensions and about 130 rows, and the partition there is
+//! far too large: 500 sampled parameters of one (mode, delta) of Example 1
+//! follow about 400 distinct active-set sequences (the count grows linearly
+//! with the samples, so the partition has many more regions than any run
+//! could visit), and each region costs up to a row count of LPs. The tables'
+//! cap therefore stays the sampled bound of [`super::bound`].
+
+// Index loops mirror the matrices' rows and columns.
+#![allow(clippy::needless_range_loop)]
 
 pub mod tree;
 
@@ -94,6 +106,9 @@ impl Layout {
     }
 }
 
+/// (f, A row-major, b) of the QP at one parameter.
+type Probe = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// The QP of subsystem `i` in its local mode `mode` at remaining dwell
 /// `delta`, as a multiparametric QP over Theta (module doc).
 pub fn mpqp_of(
@@ -136,7 +151,7 @@ pub fn mpqp_of(
     };
     let p = layout.dim();
     let cap = super::HOST_CAPACITY;
-    let probe = |th: &[f64]| -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+    let probe = |th: &[f64]| -> Result<Probe, String> {
         let (x, xref, uref, c) = layout.expand(sub.a, sub.b, th);
         let mut xa = [0.0; { super::HOST_CAPACITY.nx }];
         xa[..nx].copy_from_slice(&x);
@@ -152,7 +167,7 @@ pub fn mpqp_of(
             ur[k][..nu].copy_from_slice(&uref[k]);
         }
         let (_, f, a, b) = ctl
-            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, |qp| dense(qp))
+            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, dense)
             .ok_or("no such mode")?;
         Ok((f, a, b))
     };
