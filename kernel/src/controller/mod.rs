@@ -44,7 +44,6 @@ pub struct Settings {
     pub warm_start: bool,
 }
 
-
 /// Setup errors (a small `Copy` enum; the step itself never fails).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SetupError {
