@@ -38,9 +38,10 @@ pub struct Settings {
     /// Warm-start each QP with the previous step's active set, shifted by one
     /// step of the horizon (same local mode only). Default off: the cold
     /// start is the method whose paths the offline analysis follows, and on
-    /// the paper's examples it is also the faster (the hinted rows are built
-    /// in full and often added only to be dropped again: Example 1's loop
-    /// takes 1.15 active-set changes per step cold, 1.35 warm).
+    /// the paper's examples it costs about the same (hinted rows are often
+    /// added only to be dropped again: Example 1's loop takes 1.15
+    /// active-set changes per step cold, 1.35 warm, and within 5 % of the
+    /// instructions on the host).
     pub warm_start: bool,
 }
 
