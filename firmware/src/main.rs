@@ -99,41 +99,10 @@ const FRAME_BYTES: usize = 24;
 const OUT_CAP: usize = 12;
 
 /// The frames one node (or the plant) sends at once, before they are delivered.
-struct Outbox {
-    n: usize,
-    id: [u16; OUT_CAP],
-    len: [u8; OUT_CAP],
-    data: [[u8; FRAME_BYTES]; OUT_CAP],
-    overflow: bool,
-}
+type Outbox = support::Outbox<OUT_CAP, FRAME_BYTES>;
 
+#[cfg(feature = "one-node")]
 impl Outbox {
-    const fn new() -> Self {
-        Outbox {
-            n: 0,
-            id: [0; OUT_CAP],
-            len: [0; OUT_CAP],
-            data: [[0; FRAME_BYTES]; OUT_CAP],
-            overflow: false,
-        }
-    }
-    fn push(&mut self, id: u16, payload: &[u8]) {
-        match (
-            self.id.get_mut(self.n),
-            self.len.get_mut(self.n),
-            self.data.get_mut(self.n),
-        ) {
-            (Some(i), Some(l), Some(d)) if payload.len() <= FRAME_BYTES => {
-                *i = id;
-                *l = payload.len() as u8;
-                for (dst, src) in d.iter_mut().zip(payload) {
-                    *dst = *src;
-                }
-                self.n += 1;
-            }
-            _ => self.overflow = true,
-        }
-    }
     /// Encode a frame of the simulated neighbours and queue it.
     #[cfg(feature = "one-node")]
     fn send(&mut self, frame: &Frame<NX, NU>) {
@@ -142,13 +111,6 @@ impl Outbox {
             (Ok(id), Ok(len)) => self.push(id, buf.get(..len).unwrap_or(&[])),
             _ => self.overflow = true,
         }
-    }
-    fn frames(&self) -> impl Iterator<Item = (u16, &[u8])> {
-        self.id
-            .iter()
-            .zip(self.len.iter().zip(self.data.iter()))
-            .take(self.n)
-            .map(|(id, (len, d))| (*id, d.get(..usize::from(*len)).unwrap_or(&[])))
     }
 }
 

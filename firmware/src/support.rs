@@ -259,3 +259,66 @@ pub fn init_nodes<const K: usize>(
         Some(mem.assume_init_mut())
     }
 }
+
+// ---------------------------------------------------------------------------
+
+/// Frames queued before delivery: up to CAP frames of up to BYTES bytes each,
+/// as they were pushed; `overflow` records a frame that did not fit.
+pub struct Outbox<const CAP: usize, const BYTES: usize> {
+    pub n: usize,
+    id: [u16; CAP],
+    len: [u8; CAP],
+    data: [[u8; BYTES]; CAP],
+    pub overflow: bool,
+}
+
+impl<const CAP: usize, const BYTES: usize> Outbox<CAP, BYTES> {
+    pub const fn new() -> Self {
+        Outbox {
+            n: 0,
+            id: [0; CAP],
+            len: [0; CAP],
+            data: [[0; BYTES]; CAP],
+            overflow: false,
+        }
+    }
+
+    pub fn push(&mut self, id: u16, payload: &[u8]) {
+        match (
+            self.id.get_mut(self.n),
+            self.len.get_mut(self.n),
+            self.data.get_mut(self.n),
+        ) {
+            (Some(i), Some(l), Some(d)) if payload.len() <= BYTES => {
+                *i = id;
+                *l = payload.len() as u8;
+                for (dst, src) in d.iter_mut().zip(payload) {
+                    *dst = *src;
+                }
+                self.n += 1;
+            }
+            _ => self.overflow = true,
+        }
+    }
+
+    /// The queued frames, in order.
+    #[allow(dead_code)] // the self-test's, not the replay's
+    pub fn frames(&self) -> impl Iterator<Item = (u16, &[u8])> {
+        self.id
+            .iter()
+            .zip(self.len.iter().zip(self.data.iter()))
+            .take(self.n)
+            .map(|(id, (len, d))| (*id, d.get(..usize::from(*len)).unwrap_or(&[])))
+    }
+
+    /// Frame k, if queued.
+    #[allow(dead_code)] // the replay's, not the self-test's
+    pub fn frame(&self, k: usize) -> Option<(u16, &[u8])> {
+        if k >= self.n {
+            return None;
+        }
+        let id = *self.id.get(k)?;
+        let len = usize::from(*self.len.get(k)?);
+        Some((id, self.data.get(k)?.get(..len)?))
+    }
+}

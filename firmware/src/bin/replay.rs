@@ -106,52 +106,7 @@ static mut STEP_INSNS: [u32; MAX_STEPS] = [0; MAX_STEPS];
 // ---------------------------------------------------------------------------
 
 /// The frames one poll sent, as sent.
-struct Outbox {
-    n: usize,
-    id: [u16; OUT_CAP],
-    len: [u8; OUT_CAP],
-    data: [[u8; MAX_PAYLOAD]; OUT_CAP],
-    overflow: bool,
-}
-
-impl Outbox {
-    const fn new() -> Self {
-        Outbox {
-            n: 0,
-            id: [0; OUT_CAP],
-            len: [0; OUT_CAP],
-            data: [[0; MAX_PAYLOAD]; OUT_CAP],
-            overflow: false,
-        }
-    }
-
-    fn push(&mut self, id: u16, payload: &[u8]) {
-        match (
-            self.id.get_mut(self.n),
-            self.len.get_mut(self.n),
-            self.data.get_mut(self.n),
-        ) {
-            (Some(i), Some(l), Some(d)) if payload.len() <= MAX_PAYLOAD => {
-                *i = id;
-                *l = payload.len() as u8;
-                for (dst, src) in d.iter_mut().zip(payload) {
-                    *dst = *src;
-                }
-                self.n += 1;
-            }
-            _ => self.overflow = true,
-        }
-    }
-
-    fn frame(&self, k: usize) -> Option<(u16, &[u8])> {
-        if k >= self.n {
-            return None;
-        }
-        let id = *self.id.get(k)?;
-        let len = usize::from(*self.len.get(k)?);
-        Some((id, self.data.get(k)?.get(..len)?))
-    }
-}
+type Outbox = support::Outbox<OUT_CAP, MAX_PAYLOAD>;
 
 /// Sort in place (insertion sort: a few hundred values, no panic path).
 fn sort(v: &mut [u32]) {

@@ -66,10 +66,18 @@ impl<
 {
     /// The last QP solved by [`Controller::step`], if the last step solved one.
     pub fn last_qp(&self) -> Option<LastQp<'_, T, NX, NU, NZ, NK>> {
-        let l = &self.last;
-        if !l.valid {
+        if !self.last.valid {
             return None;
         }
+        self.view(&self.last)
+    }
+
+    /// The QP of `l` (its mode, dwell and parameters) read through the
+    /// controller's tables.
+    fn view<'a>(
+        &'a self,
+        l: &'a LastQpData<T, NX, NU, NZ, NK>,
+    ) -> Option<LastQp<'a, T, NX, NU, NZ, NK>> {
         let mode = self.sub.modes.get(l.mode)?;
         Some(LastQp {
             rows: Eq35 {
@@ -91,18 +99,7 @@ impl<
             delta: l.delta,
         })
     }
-}
 
-impl<
-        't,
-        T: Real,
-        const NX: usize,
-        const NU: usize,
-        const NB: usize,
-        const NZ: usize,
-        const NK: usize,
-    > Controller<'t, T, NX, NU, NB, NZ, NK>
-{
     /// Hand `visit` the QP this controller builds in local mode `mode` with
     /// remaining dwell time `delta` for the measured state `x`, the couplings
     /// `coupling[k]` = sum_j A_ij x~_j(t+k) + B_ij u~_j(t+k) and its own
@@ -121,33 +118,23 @@ impl<
         uref: &[[T; NU]; NK],
         visit: impl FnOnce(&LastQp<'_, T, NX, NU, NZ, NK>) -> R,
     ) -> Option<R> {
-        let m = self.sub.modes.get(mode)?;
         let psi = self.reference_part(coupling);
-        let f = self.linear_term(&psi);
-        let z = [T::ZERO; NZ];
-        let qp = LastQp {
-            rows: Eq35 {
-                sub: self.sub,
-                mode: m,
-                horizon: self.plant.horizon,
-                delta,
-                x,
-                psi: &psi,
-                xref,
-                uref,
-            },
-            hessian: self.sub.hessian,
-            nz: self.sub.nz,
-            f: &f,
-            z: &z,
+        let l = LastQpData {
+            valid: true,
+            mode,
+            delta,
+            x: *x,
+            psi,
+            xref: *xref,
+            uref: *uref,
+            f: self.linear_term(&psi),
+            z: [T::ZERO; NZ],
             result: QpResult {
                 status: crate::qp::QpStatus::BadInput,
                 iterations: 0,
                 active: 0,
             },
-            mode,
-            delta,
         };
-        Some(visit(&qp))
+        self.view(&l).map(|qp| visit(&qp))
     }
 }

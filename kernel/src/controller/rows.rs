@@ -369,7 +369,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
     /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
     /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
     /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
-    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+    fn most_violated(&self, z: &[T; NZ], _n: usize, row: &mut [T; NZ]) -> Scan {
         let sub = self.sub;
         let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
         let horizon = self.horizon.min(NK.saturating_sub(1));
@@ -402,7 +402,6 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             u
         };
         let mut judge = Judge::new();
-        let _ = n;
         // the QP row index and the offset in the mode's row norms, advanced
         // block by block (the norms hold T from k = 0: the T blocks start at
         // k = delta)

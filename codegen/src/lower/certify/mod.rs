@@ -247,7 +247,7 @@ pub fn mpqp_of(
         push_set(&sub.x_set, &|j| basis[j].1[k].clone());
         push_set(&sub.u_set, &|j| basis[j].2[k].clone());
     }
-    for (idx, &(k, r)) in layout.coupling.iter().enumerate() {
+    for (idx, &(_, r)) in layout.coupling.iter().enumerate() {
         let col = 2 * nx + n * nu + idx;
         let mut up = vec![0.0; p];
         up[col] = 1.0;
@@ -256,7 +256,6 @@ pub fn mpqp_of(
         let down: Vec<f64> = up.iter().map(|v| -v).collect();
         g_rows.push(down);
         g0.push(-lo[r]);
-        let _ = k;
     }
     let g = DMatrix::from_fn(g_rows.len(), p, |r, c| g_rows[r][c]);
     let h = DMatrix::from_row_slice(nz, nz, &sub.hessian[..nz * nz]);

@@ -159,7 +159,6 @@ struct Search<'a> {
 /// The exact worst case of the kernel's method over the parameter set (see the
 /// module doc), or why the search stopped.
 pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, CertifyError> {
-    let n = qp.n();
     let hinv =
         qp.h.clone()
             .cholesky()
@@ -186,8 +185,7 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
     }
     // z0(th) = -H^-1 f(th)
     let z0 = -(&s.hinv * &qp.f);
-    s.mark_duplicates(&z0);
-    let _ = n;
+    s.mark_duplicates();
     s.select(&[], z0, Vec::new(), 0)?;
     let mut c = s.best.take().ok_or(CertifyError::Lp)?;
     c.nodes = s.nodes;
@@ -205,7 +203,7 @@ impl Search<'_> {
 
     /// Rows i > j with the same normalized row and right-hand side as row j:
     /// equal violation for every z and th.
-    fn mark_duplicates(&mut self, _z0: &DMatrix<f64>) {
+    fn mark_duplicates(&mut self) {
         let m = self.qp.m();
         for i in 0..m {
             for j in 0..i {
