@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # The CAN FD board adapter (docs/bus.md, "The CAN FD board adapter"):
-#  1. the adapter's host tests (adapters/fdcan, dswmpc-fdcan): frame headers
-#     and DLCs against the codec's padding, the filter compression against
-#     the FDCAN's filter semantics, the bit-timing solver, and for every node
-#     of Examples 1-3 (designed and lowered in the test) the filter elements
-#     against Node::accepts, the bit rates and the bit timing;
-#  2. the NUCLEO-G474RE image (firmware/boards/nucleo-g474re, its own
+#  1. the NUCLEO-G474RE image (firmware/boards/nucleo-g474re, its own
 #     workspace and lock file) for thumbv7em-none-eabihf, --locked, built in
 #     firmware/target with firmware/'s profile, so that the tables' design
-#     and the kernel built by scripts/firmware.sh are reused; its size.
+#     and the kernel built by scripts/firmware.sh are reused;
+#  2. the footprint of a node: that image for every node of Examples 1-3,
+#     each linking its own tables alone (NODES_F32[i]); flash held to 64 KiB.
+#     Its static RAM is printed beside the node's own part (the controller);
+#     the node's stack is measured under emulation by scripts/firmware.sh
+#     (its `stack ... node=` lines).
+# The adapter's host tests (adapters/fdcan: frame headers and DLCs against the
+# codec's padding, the filter compression against the FDCAN's semantics, the
+# bit-timing solver, and the filters, rates and timing of every node of
+# Examples 1-3 against Node::accepts) run in `cargo test --workspace`.
 # The image is built, never run: there is no board here (nor an emulator of
 # the STM32G4's FDCAN). DSWMPC_NODE=<0-based subsystem> picks the node.
 #
@@ -27,26 +31,57 @@ if command -v rustup >/dev/null 2>&1 && ! rustup target list --installed | grep 
   exit 1
 fi
 
-echo "== board adapter: host tests (dswmpc-fdcan; Examples 1-3 are designed in the test)"
-start=$SECONDS
-cargo test -q --release --locked -p dswmpc-fdcan
-echo "board adapter tests: $((SECONDS - start)) s"
+target_dir=$PWD/firmware/target
+board=firmware/boards/nucleo-g474re
+elf=$target_dir/$target/release/dswmpc-board-nucleo-g474re
+build() { # example node: the board image of that node of that example's tables
+  local e=$1 n=$2
+  if [ "$e" = 1 ]; then
+    (cd "$board" && env -u DSWMPC_SPEC DSWMPC_NODE="$n" CARGO_TARGET_DIR="$target_dir" \
+      cargo build -q --release --locked --target "$target")
+  else
+    (cd "$board" && DSWMPC_SPEC="$PWD/../../../examples/paper/example$e.toml" DSWMPC_NODE="$n" \
+      CARGO_TARGET_DIR="$target_dir" cargo build -q --release --locked --target "$target")
+  fi
+}
+host=$(rustc -vV | sed -n 's/^host: //p')
+bin="$(rustc --print sysroot)/lib/rustlib/$host/bin"
+if [ ! -x "$bin/llvm-size" ] || [ ! -x "$bin/llvm-nm" ]; then
+  echo "board: missing llvm-size/llvm-nm (rustup component add llvm-tools, or scripts/setup.sh)" >&2
+  exit 1
+fi
+sizes() { # elf -> "flash ram tables node"
+  "$bin/llvm-size" -A "$1" | awk '
+    $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" || $1 == ".data" { flash += $2 }
+    $1 == ".rodata" { tables = $2 }
+    $1 == ".data" || $1 == ".bss" || $1 == ".uninit" { ram += $2 }
+    END { printf "%d %d %d", flash, ram, tables }'
+  # the node itself: the static that holds the controller (main's singleton)
+  "$bin/llvm-nm" -S -C --radix=d "$1" | awk '$3 ~ /^[bB]$/ && $4 ~ /__cortex_m_rt_main/ { n += $2 } END { printf " %d\n", n }'
+}
 
 echo "== board image: NUCLEO-G474RE ($target, --locked; built, not run)"
 start=$SECONDS
-board=firmware/boards/nucleo-g474re
-(
-  cd "$board"
-  cargo fmt --check
-  CARGO_TARGET_DIR="$PWD/../../target" cargo build -q --release --locked --target "$target"
-)
-elf=firmware/target/$target/release/dswmpc-board-nucleo-g474re
-echo "board image: $elf, built in $((SECONDS - start)) s"
-host=$(rustc -vV | sed -n 's/^host: //p')
-size="$(rustc --print sysroot)/lib/rustlib/$host/bin/llvm-size"
-if [ -x "$size" ]; then
-  "$size" -A "$elf" | awk '
-    $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" || $1 == ".data" { flash += $2 }
-    $1 == ".data" || $1 == ".bss" || $1 == ".uninit" { ram += $2 }
-    END { printf "board image: flash %d B of 512 KiB, static RAM %d B of 96 KiB (the rest is stack)\n", flash, ram }'
-fi
+(cd "$board" && cargo fmt --check)
+limit_flash=$((64 * 1024))
+fail=0
+images=0
+printf '%-9s %5s %8s %8s %10s %8s\n' example node flash rodata static_ram node_ram
+for e in 2 3 1; do
+  nodes=$(grep -c '^\[\[subsystem' "examples/paper/example$e.toml")
+  for ((n = nodes - 1; n >= 0; n--)); do
+    build "$e" "$n"
+    images=$((images + 1))
+    read -r flash ram rodata node <<<"$(sizes "$elf")"
+    printf '%-9s %5d %8d %8d %10d %8d\n' "example$e" "$((n + 1))" "$flash" "$rodata" "$ram" "$node"
+    if [ "$flash" -gt "$limit_flash" ]; then
+      echo "FAIL: example$e node $((n + 1)): the board image needs $flash bytes of flash (limit $limit_flash)" >&2
+      fail=1
+    fi
+  done
+done
+echo "board image: $elf (Example 1, node 1); $images images built in $((SECONDS - start)) s"
+echo "(flash = vector_table + text + rodata + data; static_ram = data + bss + uninit, of the"
+echo " STM32G474RE's 96 KiB, the rest is stack; node_ram = the controller; rodata = the node's tables"
+echo " and constants; the node's stack high-water is scripts/firmware.sh's 'node=' figure)"
+[ "$fail" -eq 0 ] || exit 1

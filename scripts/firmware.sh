@@ -22,8 +22,9 @@
 #     recorded step), instructions per step; a recording with one ulp flipped
 #     must fail; the replay image links panic-free too;
 #  6. footprint per example: the one-node image of each example's tables
-#     (flash, static RAM, and the stack high-water mark of its run and of the
-#     replay), within 64 KiB flash and 8 KiB RAM (Example 3: see below).
+#     (flash, static RAM, the stack high-water mark of its run and of the
+#     replay, and a node poll's own stack), RAM within 8 KiB; the flash of a
+#     node is the board image's (scripts/board.sh: every node of Examples 1-3).
 #
 # Needs: the Debian package qemu-system-arm, the rustup target
 # thumbv7em-none-eabihf and the rustup component llvm-tools (llvm-size,
@@ -309,7 +310,8 @@ for e in 2 3 1; do
       echo "note: the one-node self-test of Example $e exited non-zero ($node_log); its stack figure is the replay's" >&2
   fi
   node_stack=$(sed -n 's/^stack used=\([0-9]*\) .*/\1/p' "$node_log")
-  foot[$e]="$(footprint "$images/node-example$e.elf") ${node_stack:-0} ${replay_stack:-0}"
+  poll_stack=$(sed -n 's/^stack used=.* node=\([0-9]*\).*/\1/p' "$node_log" "$images/replay-example$e.log" | sort -n | tail -n 1)
+  foot[$e]="$(footprint "$images/node-example$e.elf") ${node_stack:-0} ${replay_stack:-0} ${poll_stack:-0}"
 done
 build_replay 1 "$recordings/example1-corrupt.bin" replay-example1-corrupt
 run_replay replay-example1-corrupt want_fail
@@ -323,33 +325,31 @@ fi
 echo "replay: $((SECONDS - replay_started)) s (3 recordings, 3 table designs, 7 images)"
 
 # --- 6. footprint per example ---------------------------------------------------
-# Example 3 (2401 topologies) is reported, not held to the flash budget: the
-# one-node image embeds the whole plant's tables (every subsystem's, and every
-# topology's name and mode lists: the kernel's PlantTable, which a node needs
-# for the topology count, the frames' dimensions and its own subsystem), and
-# that .rodata alone is over 64 KiB; a table of one node's own needs is a
-# change of the emitted tables (codegen/src/emit), not of the firmware.
-echo "== footprint per example (one-node image; stack: high-water mark of its run, of the replay)"
-printf '%-9s %8s %8s %8s %8s %8s %8s\n' example flash code tables ram stack replay
+# The one-node image of each example: its node reads its own tables
+# (NODES_F32[0]) but its simulation of the plant and of the other three nodes
+# reads the whole plant's (PLANT_F32: Example 3's 2401 topologies), so its
+# flash is the harness's, not a node's: a node's flash is that of the board
+# image, which links one node's tables alone, held to the budget for every
+# node of Examples 1-3 by scripts/board.sh. Held here: static RAM plus the
+# stack reserve within 8 KiB, the stack within its reserve; `node` is the
+# deepest a node's poll went (the StackProbe of the run and of the replay).
+echo "== footprint per example (one-node harness image; stack: high-water mark of its run, of the replay; node: a poll's own)"
+printf '%-9s %8s %8s %8s %8s %8s %8s %8s\n' example flash code tables ram stack replay node
 fail=0
 for e in 1 2 3; do
-  read -r flash ram v t r d b u s node_stack replay_stack <<<"${foot[$e]}"
-  printf '%-9s %8d %8d %8d %8d %8d %8d\n' "example$e" "$flash" "$((v + t))" "$r" "$ram" "$node_stack" "$replay_stack"
+  read -r flash ram v t r d b u s node_stack replay_stack poll_stack <<<"${foot[$e]}"
+  printf '%-9s %8d %8d %8d %8d %8d %8d %8d\n' "example$e" "$flash" "$((v + t))" "$r" "$ram" "$node_stack" "$replay_stack" "$poll_stack"
   if [ "$ram" -gt "$limit_ram" ]; then
-    echo "FAIL: example$e: one node needs $ram bytes of static RAM (limit $limit_ram)" >&2
+    echo "FAIL: example$e: one node needs $ram bytes of static RAM and stack reserve (limit $limit_ram)" >&2
     fail=1
   fi
   if [ "$node_stack" -ge "$s" ] || [ "$replay_stack" -ge "$s" ]; then
     echo "FAIL: example$e: the stack reserve ($s bytes) was exhausted" >&2
     fail=1
   fi
-  if [ "$flash" -gt "$limit_flash" ]; then
-    if [ "$e" = 3 ]; then
-      echo "note: example3: flash $flash > $limit_flash: its tables ($r bytes of .rodata) hold all 2401 topologies of the plant; not held to the budget (see scripts/firmware.sh, section 6)"
-    else
-      echo "FAIL: example$e: one node needs $flash bytes of flash (limit $limit_flash)" >&2
-      fail=1
-    fi
+  if [ "$poll_stack" -le 0 ]; then
+    echo "FAIL: example$e: no node stack figure (stack ... node=) in the logs" >&2
+    fail=1
   fi
 done
 [ "$fail" -eq 0 ] || exit 1

@@ -112,7 +112,7 @@ pub fn plan<T: Real>(
 ) -> Result<StartPlan, StartError> {
     let subs = tables.subsystems;
     let n = tables.horizon;
-    if x0.len() != subs.len() || topology >= tables.topologies.len() {
+    if x0.len() != subs.len() || topology >= tables.topology_count {
         return Err(StartError::BadInput);
     }
     // variable layout: per subsystem x(0..N) then u(0..N-1)

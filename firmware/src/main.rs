@@ -64,12 +64,12 @@ use dswmpc_kernel::coordinator::plant_step;
 use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
 use dswmpc_kernel::linalg::matvec;
 use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
-use dswmpc_tables::{Coordinator, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
+use dswmpc_tables::{Coordinator, CAPACITY, NODES_F32, PLANT_F32, START_F32, SUBSYSTEMS};
 
 use line::Line;
 use support::{
     calibrate, exit, fail, init_nodes, qp_name, repaint_stack, report_stack, stack_used,
-    start_systick, status_name, ticks, Console, Ctl,
+    start_systick, status_name, ticks, Console, Ctl, StackProbe,
 };
 
 /// The plant side of the bus, the same coordinator as the host simulator's.
@@ -84,6 +84,14 @@ const M: usize = SUBSYSTEMS;
 const NODES: usize = M;
 #[cfg(feature = "one-node")]
 const NODES: usize = 1;
+/// Each node reads its own tables (`NODES_F32[i]`: the others by their
+/// dimensions), as a board's node does; the simulated plant (and the simulated
+/// neighbours of the one-node image) read the whole plant's, `PLANT_F32`.
+/// Indexed by constants: the one-node image links node 0's table alone.
+#[cfg(not(feature = "one-node"))]
+const NODE_TABLES: [&PlantTable<'static, f32>; NODES] = NODES_F32;
+#[cfg(feature = "one-node")]
+const NODE_TABLES: [&PlantTable<'static, f32>; NODES] = [NODES_F32[0]];
 /// Steps of the closed loop (the paper's simulation of Example 1).
 const STEPS: u32 = 15;
 /// Tolerance on the constraint checks (f32 arithmetic).
@@ -176,13 +184,14 @@ fn main() -> ! {
     let mem = &raw mut NODES_MEM;
     // SAFETY: main runs once and is the only user of NODES_MEM.
     let mem = unsafe { &mut *mem };
-    let Some(nodes) = init_nodes(mem, plant) else {
+    let Some(nodes) = init_nodes(mem, &NODE_TABLES) else {
         fail("controller setup", 0, 0)
     };
 
     // the stack the setup needed; then measure the closed loop alone
     let setup_stack = stack_used();
     repaint_stack();
+    let mut probe = StackProbe::default();
 
     // the coordinator's start-up plan from X0 (the spec's x0), in the tables
     let Some(start) = START_F32.as_ref() else {
@@ -319,9 +328,11 @@ fn main() -> ! {
                 let Some(node) = nodes.get_mut(i) else {
                     continue;
                 };
-                let t0 = SYST::get_current();
-                let step = node.poll(round + 1 == rounds, &mut |id, d| out.push(id, d));
-                let t1 = SYST::get_current();
+                let (step, t0, t1) = probe.measure(|| {
+                    let t0 = SYST::get_current();
+                    let step = node.poll(round + 1 == rounds, &mut |id, d| out.push(id, d));
+                    (step, t0, SYST::get_current())
+                });
                 if out.overflow {
                     fail("outbox overflow", t, i);
                 }
@@ -349,7 +360,7 @@ fn main() -> ! {
                     .str(" node=")
                     .u32(i as u32 + 1)
                     .str(" topology=")
-                    .str(plant.topologies.get(top).copied().unwrap_or("?"))
+                    .str(plant.topology_names.get(top).copied().unwrap_or("?"))
                     .str(" x=")
                     .f32s(&xi)
                     .str(" u=")
@@ -405,8 +416,8 @@ fn main() -> ! {
         }
     }
 
-    let loop_stack = stack_used();
-    if !report_stack(&mut con, setup_stack, loop_stack) {
+    let loop_stack = stack_used().max(probe.high);
+    if !report_stack(&mut con, setup_stack, loop_stack, probe.node) {
         fail("stack reserve exhausted", STEPS, 0);
     }
     // every node re-planned at each switch of the signal in the run

@@ -204,6 +204,32 @@ pub fn stack_used() -> usize {
     hi - addr
 }
 
+/// The stack a node's poll needs: the deepest it went below the caller's
+/// frame (`node`), apart from the harness around it; and the high-water mark of
+/// the whole run (`high`), which the repainting before each call would
+/// otherwise forget.
+#[derive(Default)]
+pub struct StackProbe {
+    pub node: usize,
+    pub high: usize,
+}
+
+impl StackProbe {
+    /// Run `f` on a freshly painted stack and fold what it used into the figures.
+    #[inline(never)]
+    pub fn measure<R>(&mut self, f: impl FnOnce() -> R) -> R {
+        let (_, hi) = stack_bounds();
+        self.high = self.high.max(stack_used());
+        let sp = cortex_m::register::msp::read() as usize;
+        repaint_stack();
+        let r = f();
+        let used = stack_used();
+        self.high = self.high.max(used);
+        self.node = self.node.max(used.saturating_sub(hi.saturating_sub(sp)));
+        r
+    }
+}
+
 /// Paint the free part of the stack again (below the stack pointer, minus a
 /// margin for this function's own frame), so that a later [`stack_used`]
 /// measures what ran after this call.
@@ -221,9 +247,10 @@ pub fn repaint_stack() {
     }
 }
 
-/// The `stack used=<max> setup=<setup> loop=<loop> reserve=<bytes>` line; false
-/// if the reserve was exhausted.
-pub fn report_stack(con: &mut Console, setup: usize, looped: usize) -> bool {
+/// The `stack used=<max> setup=<setup> loop=<loop> reserve=<bytes> node=<bytes>`
+/// line (`node`: the deepest a node's poll went, [`StackProbe`]); false if the
+/// reserve was exhausted.
+pub fn report_stack(con: &mut Console, setup: usize, looped: usize, node: usize) -> bool {
     let (lo, hi) = stack_bounds();
     let reserve = hi - lo;
     let used = setup.max(looped);
@@ -235,7 +262,9 @@ pub fn report_stack(con: &mut Console, setup: usize, looped: usize) -> bool {
         .str(" loop=")
         .u32(looped as u32)
         .str(" reserve=")
-        .u32(reserve as u32);
+        .u32(reserve as u32)
+        .str(" node=")
+        .u32(node as u32);
     con.write(&line);
     used < reserve
 }
@@ -247,14 +276,14 @@ pub fn report_stack(con: &mut Console, setup: usize, looped: usize) -> bool {
 #[inline(never)]
 pub fn init_nodes<const K: usize>(
     mem: &'static mut MaybeUninit<[Ctl; K]>,
-    plant: &'static PlantTable<f32>,
+    tables: &[&'static PlantTable<'static, f32>; K],
 ) -> Option<&'static mut [Ctl; K]> {
     // SAFETY: `[Ctl; K]` and `[MaybeUninit<Ctl>; K]` have the same layout;
     // every element is written before the array is used as initialized.
     unsafe {
         let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
-        for k in 0..K {
-            Ctl::new_in(&mut *base.add(k), plant, k, Settings::default()).ok()?;
+        for (k, t) in tables.iter().enumerate() {
+            Ctl::new_in(&mut *base.add(k), t, k, Settings::default()).ok()?;
         }
         Some(mem.assume_init_mut())
     }

@@ -203,7 +203,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             spec_name: self.tables.name.to_string(),
             topology_names: self
                 .tables
-                .topologies
+                .topology_names
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),

@@ -97,6 +97,9 @@ pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: u
 pub enum CoordinatorError {
     /// More subsystems than M, or a subsystem larger than NX or NU.
     Capacity,
+    /// A node's tables (another subsystem by its dimensions only): the plant
+    /// side simulates every subsystem and needs the whole plant's tables.
+    NotWhole,
 }
 
 impl core::fmt::Display for CoordinatorError {
@@ -105,6 +108,9 @@ impl core::fmt::Display for CoordinatorError {
             CoordinatorError::Capacity => {
                 f.write_str("the plant exceeds the coordinator's capacities")
             }
+            CoordinatorError::NotWhole => f.write_str(
+                "a node's tables, not the whole plant's: some subsystem has no model or modes",
+            ),
         }
     }
 }
@@ -116,6 +122,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
     pub fn new(plant: &'t PlantTable<'t, T>) -> Result<Self, CoordinatorError> {
         if plant.subsystems.len() > M || plant.subsystems.iter().any(|s| s.nx > NX || s.nu > NU) {
             return Err(CoordinatorError::Capacity);
+        }
+        if !plant.is_whole() {
+            return Err(CoordinatorError::NotWhole);
         }
         Ok(Coordinator {
             plant,

@@ -31,8 +31,6 @@ pub struct NeighborTable<'t, T> {
 pub struct ModeTable<'t, T> {
     /// The neighbour set, 1-based, as `{2,3}`.
     pub name: &'t str,
-    /// Topology indices (into `PlantTable::topologies`) in which the mode is in force.
-    pub topologies: &'t [u16],
     /// The neighbours of the nominal model (Eq. 32).
     pub neighbors: &'t [NeighborTable<'t, T>],
     /// Tube Z (Eq. 35c).
@@ -61,6 +59,13 @@ pub struct ModeTable<'t, T> {
 }
 
 /// One subsystem: model, gains, weights, modes and the condensed QP data.
+///
+/// In a node's tables (`NODES_F32[i]` of the generated tables) only subsystem
+/// i is full; every other subsystem is its index and dimensions alone (no
+/// model, no modes, empty slices): what node i needs of it to decode its
+/// frames and check the capacities. [`SubsystemTable::is_full`] tells them
+/// apart, and the coordinator, which simulates every subsystem, refuses tables
+/// that are not full.
 #[derive(Debug, Clone, Copy)]
 pub struct SubsystemTable<'t, T> {
     /// 0-based index i.
@@ -110,7 +115,12 @@ pub struct PlantTable<'t, T> {
     pub dwell_time: usize,
     /// True when the next topology is known in advance.
     pub next_known: bool,
-    pub topologies: &'t [&'t str],
+    /// Number of topologies: the Sync frame's topology index is below it, and
+    /// every full subsystem's `mode_of_topology` has this length.
+    pub topology_count: usize,
+    /// The topologies' names, for display (as `1:2/2:1`); empty in a node's
+    /// tables (see [`SubsystemTable::is_full`]).
+    pub topology_names: &'t [&'t str],
     pub subsystems: &'t [SubsystemTable<'t, T>],
     /// The spec's switching signal: (t, topology index), the topology in force
     /// from step t on, t increasing from 0; empty when the spec has none.
@@ -136,7 +146,7 @@ pub struct StartWindow<'t, T> {
 /// does exactly that.
 #[derive(Debug, Clone, Copy)]
 pub struct StartTable<'t, T> {
-    /// Index into `PlantTable::topologies` of the topology in force at t0.
+    /// Index (below `PlantTable::topology_count`) of the topology in force at t0.
     pub topology: usize,
     /// One window per subsystem.
     pub windows: &'t [StartWindow<'t, T>],
@@ -180,7 +190,22 @@ impl<T: crate::real::Real> SetTable<'_, T> {
     }
 }
 
+impl<T> SubsystemTable<'_, T> {
+    /// False for a subsystem given by its dimensions alone (another node's
+    /// subsystem in a node's tables): no modes, no model.
+    pub fn is_full(&self) -> bool {
+        !self.modes.is_empty() && self.a.len() == self.nx * self.nx
+    }
+}
+
 impl<T> PlantTable<'_, T> {
+    /// True when every subsystem is full: the whole plant's tables, not a node's.
+    pub fn is_whole(&self) -> bool {
+        self.subsystems
+            .iter()
+            .all(|s| s.is_full() && s.mode_of_topology.len() == self.topology_count)
+    }
+
     /// The topology the spec's switching signal puts in force at step t (the
     /// first topology when the spec has no signal).
     pub fn scheduled_topology(&self, t: u32) -> usize {

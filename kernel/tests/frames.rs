@@ -913,7 +913,8 @@ fn plant_tables_give_the_senders_dimensions() {
         horizon: 5,
         dwell_time: 3,
         next_known: true,
-        topologies: &[],
+        topology_count: 0,
+        topology_names: &[],
         subsystems,
         switching: &[],
     };

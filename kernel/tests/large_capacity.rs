@@ -27,7 +27,6 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
     };
     let modes = [ModeTable {
         name: "m",
-        topologies: &[0u16],
         neighbors: &[],
         z: set(4, 2),
         de: set(4, 2),
@@ -66,7 +65,8 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         horizon: N,
         dwell_time: 3,
         next_known: true,
-        topologies: &["T"],
+        topology_count: 1,
+        topology_names: &["T"],
         subsystems: &subs,
         switching: &[],
     };

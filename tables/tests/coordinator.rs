@@ -9,8 +9,9 @@ use dswmpc_kernel::node::STATE_STATUS_MASK;
 #[path = "support/loopback.rs"]
 mod loopback;
 
-use dswmpc_tables::{Coordinator, PLANT_F32, SUBSYSTEMS};
-use loopback::{nodes, tick, x0, Bus, NU, NX};
+use dswmpc_kernel::coordinator::CoordinatorError;
+use dswmpc_tables::{Coordinator, NODES_F32, PLANT_F32, SUBSYSTEMS};
+use loopback::{nodes, own_table_nodes, tick, x0, Bus, NU, NX};
 
 #[test]
 fn the_coordinated_loop_keeps_x_and_u_and_counts_nothing_bad() {
@@ -105,4 +106,38 @@ fn lost_late_duplicated_and_corrupted_actuations_are_counted_by_reason() {
     coord.receive(stale.can_id().unwrap(), &buf[..len]);
     assert_eq!(coord.stats().late, 1);
     assert_eq!(coord.report(0).u, Some(nodes[0].last_output().unwrap().u));
+}
+
+/// Nodes on their own tables (`NODES_F32[i]`: the other subsystems by their
+/// dimensions only) send the same frames, bit for bit, as nodes on the whole
+/// plant's tables, over the whole coordinated loop; the coordinator refuses a
+/// node's tables.
+#[test]
+fn nodes_on_their_own_tables_run_the_same_loop() {
+    for (i, t) in NODES_F32.iter().enumerate() {
+        assert_eq!(
+            Coordinator::new(t).err(),
+            Some(CoordinatorError::NotWhole),
+            "node {i}'s tables accepted as a plant"
+        );
+    }
+    let run = |mut nodes: Vec<dswmpc_tables::Node<'static, f32>>| {
+        let mut coord = Coordinator::new(&PLANT_F32).unwrap();
+        let mut x = x0();
+        let mut frames = Vec::new();
+        for t in 0..15 {
+            let u = tick(&mut coord, &mut nodes, t, &x, &mut |f| {
+                frames.push(f.clone());
+                true
+            });
+            let u: [[f32; NU]; SUBSYSTEMS] = core::array::from_fn(|i| u[i].expect("every input"));
+            x = plant_step(&PLANT_F32, PLANT_F32.scheduled_topology(t), &x, &u);
+        }
+        (frames, x)
+    };
+    let (whole, x_whole) = run(nodes());
+    let (own, x_own) = run(own_table_nodes());
+    assert!(whole.len() > 15 * SUBSYSTEMS, "{} frames", whole.len());
+    assert_eq!(whole, own, "the frames differ");
+    assert_eq!(x_whole, x_own);
 }

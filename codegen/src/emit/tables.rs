@@ -53,23 +53,74 @@ fn join<T: ToString>(v: &[T]) -> String {
         .join(", ")
 }
 
-fn plant(p: &PlantData, f: Float) -> String {
+/// Which subsystems a table holds in full.
+#[derive(Clone, Copy)]
+enum View {
+    /// The whole plant (`PLANT_F32`, `PLANT_F64`): the coordinator, the
+    /// simulators and the self-tests.
+    Whole,
+    /// Node i's tables (`NODE_<i>_F32`): subsystem i in full, the others by
+    /// their index and dimensions, no topology names. A node's image links only
+    /// its own table, which keeps a plant of many modes or topologies
+    /// (Example 3: 2401) within a node's flash.
+    Node(usize),
+}
+
+impl View {
+    fn holds(self, i: usize) -> bool {
+        match self {
+            View::Whole => true,
+            View::Node(n) => n == i,
+        }
+    }
+}
+
+/// Another node's subsystem in a node's tables: index and dimensions only
+/// (`SubsystemTable::is_full` is false).
+fn stub(w: &mut String, index: usize, nx: usize, nu: usize) {
+    let empty = "SetTable { rows: 0, cols: 0, h_mat: &[], h: &[] }";
+    let _ = writeln!(
+        w,
+        "        SubsystemTable {{ index: {index}, nx: {nx}, nu: {nu}, a: &[], b: &[], k: &[], q: &[], r: &[], p: &[], \
+x_set: {empty}, u_set: {empty}, modes: &[], mode_of_topology: &[], transitions: &[], potential_neighbors: &[], \
+nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], max_iterations: 0 }},"
+    );
+}
+
+fn plant(p: &PlantData, f: Float, view: View) -> String {
     let t = f.name();
     let mut s = String::new();
     let w = &mut s;
+    let name = match view {
+        View::Whole => format!("PLANT_{}", t.to_uppercase()),
+        View::Node(i) => format!("NODE_{i}_{}", t.to_uppercase()),
+    };
+    if let View::Node(i) = view {
+        let _ = writeln!(
+            w,
+            "/// Node {i}'s tables: subsystem {i} in full, the others by their dimensions."
+        );
+    }
     let _ = writeln!(
         w,
-        "pub static PLANT_{}: PlantTable<'static, {t}> = PlantTable {{",
-        t.to_uppercase()
+        "pub static {name}: PlantTable<'static, {t}> = PlantTable {{"
     );
     let _ = writeln!(w, "    name: {:?},", p.name);
     let _ = writeln!(w, "    horizon: {},", p.horizon);
     let _ = writeln!(w, "    dwell_time: {},", p.dwell_time);
     let _ = writeln!(w, "    next_known: {},", p.next_known);
-    let names: Vec<String> = p.topologies.iter().map(|t| format!("{t:?}")).collect();
-    let _ = writeln!(w, "    topologies: &[{}],", names.join(", "));
+    let _ = writeln!(w, "    topology_count: {},", p.topologies.len());
+    let names: Vec<String> = match view {
+        View::Whole => p.topologies.iter().map(|t| format!("{t:?}")).collect(),
+        View::Node(_) => Vec::new(),
+    };
+    let _ = writeln!(w, "    topology_names: &[{}],", names.join(", "));
     let _ = writeln!(w, "    subsystems: &[");
     for sub in &p.subsystems {
+        if !view.holds(sub.index) {
+            stub(w, sub.index, sub.nx, sub.nu);
+            continue;
+        }
         let _ = writeln!(w, "        SubsystemTable {{");
         let _ = writeln!(w, "            index: {},", sub.index);
         let _ = writeln!(w, "            nx: {},", sub.nx);
@@ -90,11 +141,6 @@ fn plant(p: &PlantData, f: Float) -> String {
         for m in &sub.modes {
             let _ = writeln!(w, "                ModeTable {{");
             let _ = writeln!(w, "                    name: {:?},", m.name);
-            let _ = writeln!(
-                w,
-                "                    topologies: &[{}],",
-                join(&m.topologies)
-            );
             let _ = writeln!(w, "                    neighbors: &[");
             for nb in &m.neighbors {
                 let _ = writeln!(
@@ -283,8 +329,22 @@ pub fn tables_rs(d: &Design, lowered: &Lowered) -> Result<String, DesignError> {
     );
     let _ = writeln!(s, "pub mod generated {{");
     let _ = writeln!(s, "use dswmpc_kernel::tables::*;");
-    s.push_str(&plant(p, Float::F64));
-    s.push_str(&plant(p, Float::F32));
+    s.push_str(&plant(p, Float::F64, View::Whole));
+    s.push_str(&plant(p, Float::F32, View::Whole));
+    for i in 0..p.subsystems.len() {
+        s.push_str(&plant(p, Float::F32, View::Node(i)));
+    }
+    let nodes: Vec<String> = (0..p.subsystems.len())
+        .map(|i| format!("&NODE_{i}_F32"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "/// Every node's tables, by subsystem (0-based): an image that indexes this
+/// with a constant links that node's table alone.
+pub const NODES_F32: [&PlantTable<'static, f32>; {}] = [{}];",
+        nodes.len(),
+        nodes.join(", ")
+    );
     s.push_str(&start(d, p, Float::F64));
     s.push_str(&start(d, p, Float::F32));
     s.push_str(&capacity(p));

@@ -29,7 +29,6 @@ impl PlantData {
         let subsystems = arena.alloc_slice_fill_iter(self.subsystems.iter().map(|s| {
             let modes = arena.alloc_slice_fill_iter(s.modes.iter().map(|m| ModeTable {
                 name: arena.alloc_str(&m.name),
-                topologies: arena.alloc_slice_copy(&m.topologies),
                 neighbors: arena.alloc_slice_fill_iter(m.neighbors.iter().map(|n| NeighborTable {
                     index: n.index,
                     nx: n.nx,
@@ -69,14 +68,15 @@ impl PlantData {
                 max_iterations: s.max_iterations,
             }
         }));
-        let topologies: &'a [&'a str] =
+        let topology_names: &'a [&'a str] =
             arena.alloc_slice_fill_iter(self.topologies.iter().map(|t| &*arena.alloc_str(t)));
         arena.alloc(PlantTable {
             name: arena.alloc_str(&self.name),
             horizon: self.horizon,
             dwell_time: self.dwell_time,
             next_known: self.next_known,
-            topologies,
+            topology_count: self.topologies.len(),
+            topology_names,
             subsystems,
             switching: arena.alloc_slice_copy(&self.switching),
         })

@@ -80,7 +80,7 @@ impl Sampler {
     /// Draw a parameter set for `subsystem`; `inst` picks near (5 in 6) or far.
     pub fn draw<T: Real>(&mut self, plant: &PlantTable<T>, subsystem: usize, inst: usize) -> Draw {
         let sub = &plant.subsystems[subsystem];
-        let topology = self.below(plant.topologies.len());
+        let topology = self.below(plant.topology_count);
         let mode = sub.mode_of_topology[topology] as usize;
         let dwell = self.below(plant.dwell_time + 1);
         let scale = 0.3 + 1.1 * self.uniform();

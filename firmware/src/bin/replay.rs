@@ -71,13 +71,13 @@ use cortex_m_rt::entry;
 
 use dswmpc_kernel::controller::StepOutput;
 use dswmpc_kernel::frames::MAX_PAYLOAD;
-use dswmpc_tables::{CAPACITY, PLANT_F32, SUBSYSTEMS};
+use dswmpc_tables::{CAPACITY, NODES_F32, PLANT_F32, SUBSYSTEMS};
 
 use line::Line;
 use recording::{header, step_equal, Bad, Header, Reader};
 use support::{
     calibrate, exit, fail, init_nodes, repaint_stack, report_stack, stack_used, start_systick,
-    status_name, ticks, Console, Ctl, CALIBRATION_INSNS,
+    status_name, ticks, Console, Ctl, StackProbe, CALIBRATION_INSNS,
 };
 
 /// The recording (firmware/build.rs: the file named by `DSWMPC_REPLAY`, or
@@ -129,6 +129,8 @@ struct Tally {
     worst: u32,
     /// Instructions of the firmware's steps (`STEP_INSNS`), kept.
     kept: usize,
+    /// The stack of the nodes' polls, and of the whole run.
+    stack: StackProbe,
 }
 
 /// Replay the events; Err for a recording that cannot be read.
@@ -181,9 +183,11 @@ fn replay(
                 let node = nodes.get_mut(i).ok_or(Bad("node index"))?;
                 let sub = PLANT_F32.subsystems.get(i).ok_or(Bad("node index"))?;
                 let mut out = Outbox::new();
-                let t0 = SYST::get_current();
-                let step = node.poll(deadline, &mut |id, d| out.push(id, d));
-                let t1 = SYST::get_current();
+                let (step, t0, t1) = tally.stack.measure(|| {
+                    let t0 = SYST::get_current();
+                    let step = node.poll(deadline, &mut |id, d| out.push(id, d));
+                    (step, t0, SYST::get_current())
+                });
                 let mut ok = true;
                 let mut what = "";
                 if out.overflow {
@@ -285,6 +289,7 @@ fn main() -> ! {
         mismatches: 0,
         worst: 0,
         kept: 0,
+        stack: StackProbe::default(),
     };
     let mut r = Reader {
         buf: RECORDING,
@@ -318,7 +323,7 @@ fn main() -> ! {
             let mem = &raw mut NODES_MEM;
             // SAFETY: main runs once and is the only user of NODES_MEM.
             let mem = unsafe { &mut *mem };
-            let Some(nodes) = init_nodes(mem, &PLANT_F32) else {
+            let Some(nodes) = init_nodes(mem, &NODES_F32) else {
                 fail("controller setup", 0, 0)
             };
             let insns = &raw mut STEP_INSNS;
@@ -346,8 +351,8 @@ fn main() -> ! {
             .u32(r.pos as u32);
         con.write(&line);
     }
-    let loop_stack = stack_used();
-    let stack_ok = report_stack(&mut con, setup_stack, loop_stack);
+    let loop_stack = stack_used().max(tally.stack.high);
+    let stack_ok = report_stack(&mut con, setup_stack, loop_stack, tally.stack.node);
 
     let insns = &raw mut STEP_INSNS;
     // SAFETY: the replay is over; main is the only user of STEP_INSNS.

@@ -186,7 +186,11 @@ pub fn run_plant<T: Real>(
         }
         .to_string(),
         spec_name: tables.name.to_string(),
-        topology_names: tables.topologies.iter().map(|s| s.to_string()).collect(),
+        topology_names: tables
+            .topology_names
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         dims,
         rows,
         final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),

@@ -200,7 +200,7 @@ impl<
             && sub.k.len() == sub.nu * sub.nx
             && sub.nz == sub.nx + n * sub.nu
             && sub.prediction.len() == (n + 1) * sub.nx * sub.nz
-            && sub.mode_of_topology.len() == plant.topologies.len()
+            && sub.mode_of_topology.len() == plant.topology_count
             && sub
                 .mode_of_topology
                 .iter()

@@ -41,7 +41,6 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
     );
     let modes = [ModeTable {
         name: "{}",
-        topologies: &[0],
         neighbors: &[],
         z: interval(&z),
         de: interval(&de),
@@ -79,7 +78,8 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         horizon: 2,
         dwell_time: 1,
         next_known: true,
-        topologies: &["T"],
+        topology_count: 1,
+        topology_names: &["T"],
         subsystems: &subs,
         switching: &[],
     })

@@ -13,7 +13,7 @@ pub struct SyncFrame {
     /// The tick (sampling instant t) that starts now; wraps at 2^16.
     #[serde(with = "postcard::fixint::le")]
     pub tick: u16,
-    /// Index into `PlantTable::topologies` of the topology in force at this tick.
+    /// Index (below `PlantTable::topology_count`) of the topology in force at this tick.
     #[serde(with = "postcard::fixint::le")]
     pub topology: u16,
     /// Loop flags, a bit field (the sender defines the bits; 0 if none).

@@ -1,7 +1,7 @@
 //! The loopback bus of the Example 1 tables' nodes and coordinator, shared by
 //! tests/coordinator.rs and examples/node_profile.rs.
 
-use dswmpc_tables::{Coordinator, Node, CAPACITY, PLANT_F32, START_F32, SUBSYSTEMS};
+use dswmpc_tables::{Coordinator, Node, CAPACITY, NODES_F32, PLANT_F32, START_F32, SUBSYSTEMS};
 
 pub const NX: usize = CAPACITY.nx;
 pub const NU: usize = CAPACITY.nu;
@@ -55,9 +55,18 @@ pub fn tick(
     core::array::from_fn(|i| reports[i].u)
 }
 
+/// The nodes on the whole plant's tables.
 pub fn nodes() -> Vec<Node<'static, f32>> {
     (0..SUBSYSTEMS)
         .map(|i| Node::new(&PLANT_F32, i, Default::default()).unwrap())
+        .collect()
+}
+
+/// The nodes each on its own tables (`NODES_F32[i]`), as a board's node is.
+#[allow(dead_code)] // used by tests/coordinator.rs, not by the profiling example
+pub fn own_table_nodes() -> Vec<Node<'static, f32>> {
+    (0..SUBSYSTEMS)
+        .map(|i| Node::new(NODES_F32[i], i, Default::default()).unwrap())
         .collect()
 }
 

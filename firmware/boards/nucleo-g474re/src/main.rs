@@ -49,7 +49,8 @@ use fdcan::{FdCanControl, Fifo0, NormalOperationMode, Rx};
 
 use dswmpc_fdcan::{bus_setup, configure, drain_fifo0, Queue, RxStats, Station};
 use dswmpc_kernel::controller::Settings;
-use dswmpc_tables::{Node, PLANT_F32, SUBSYSTEMS};
+use dswmpc_kernel::tables::PlantTable;
+use dswmpc_tables::{Node, NODES_F32, SUBSYSTEMS};
 
 /// The node of this board: subsystem `DSWMPC_NODE` (0-based) of the plant.
 const NODE: usize = match option_env!("DSWMPC_NODE") {
@@ -60,6 +61,9 @@ const _: () = assert!(
     NODE < SUBSYSTEMS,
     "DSWMPC_NODE is not a subsystem of the tables' plant"
 );
+/// This node's own tables (its subsystem in full, the others by their
+/// dimensions): indexed by a constant, so the image links no other node's.
+const TABLES: &PlantTable<'static, f32> = NODES_F32[NODE];
 
 /// The node steps with what it has this long after its tick's Sync; the
 /// tick's frames must fit the bus in that time (the rule of
@@ -167,13 +171,13 @@ fn main() -> ! {
     let Some(slot) = cortex_m::singleton!(: MaybeUninit<Ctl> = MaybeUninit::uninit()) else {
         panic!("node slot taken")
     };
-    let node = match Ctl::new_in(slot, &PLANT_F32, NODE, Settings::default()) {
+    let node = match Ctl::new_in(slot, TABLES, NODE, Settings::default()) {
         Ok(n) => n,
         Err(e) => halt(&mut toggle, &e),
     };
 
     // rates, timing and filters from the tables and the clock
-    let setup = match bus_setup(node, &PLANT_F32, fdcan_hz, DEADLINE_US) {
+    let setup = match bus_setup(node, TABLES, fdcan_hz, DEADLINE_US) {
         Ok(s) => s,
         Err(e) => halt(&mut toggle, &e),
     };
