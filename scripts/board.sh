@@ -13,6 +13,7 @@
 # codec's padding, the filter compression against the FDCAN's semantics, the
 # bit-timing solver, and the filters, rates and timing of every node of
 # Examples 1-3 against Node::accepts) run in `cargo test --workspace`.
+# `--larger` adds a generated plant of 6 states and 3 inputs per subsystem.
 # The image is built, never run: there is no board here (nor an emulator of
 # the STM32G4's FDCAN). DSWMPC_NODE=<0-based subsystem> picks the node.
 #
@@ -25,6 +26,13 @@
 # llvm-tools (scripts/setup.sh installs both).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+larger=0
+for a in "$@"; do
+  case $a in
+    --larger) larger=1 ;;
+    *) echo "usage: scripts/board.sh [--larger]" >&2; exit 2 ;;
+  esac
+done
 target=thumbv7em-none-eabihf
 if command -v rustup >/dev/null 2>&1 && ! rustup target list --installed | grep -qx "$target"; then
   echo "board: missing the rustup target $target (rustup target add $target, or scripts/setup.sh)" >&2
@@ -80,6 +88,21 @@ for e in 2 3 1; do
     fi
   done
 done
+# --larger: a larger node too, reported (not held): a generated plant of 4
+# subsystems with 6 states and 3 inputs each (nz = 21, 426 QP rows), node 1.
+# Not in the test command (its design takes about 30 s); the last build
+# leaves Example 1's node 1.
+if [ "$larger" = 1 ]; then
+  gen=$target_dir/board/generated-nx6-nu3.toml
+  mkdir -p "$(dirname "$gen")"
+  cargo run -q --release --locked -p dswmpc-codegen -- generate --seed 1 --subsystems 4 --nx 6 --nu 3 >"$gen"
+  (cd "$board" && DSWMPC_SPEC="$gen" DSWMPC_NODE=0 CARGO_TARGET_DIR="$target_dir" \
+    cargo build -q --release --locked --target "$target")
+  read -r flash ram rodata node <<<"$(sizes "$elf")"
+  printf '%-9s %5d %8d %8d %10d %8d   (generated: nx 6, nu 3, nz 21; reported, not held)\n' nx6-nu3 1 "$flash" "$rodata" "$ram" "$node"
+  build 1 0
+  images=$((images + 2))
+fi
 echo "board image: $elf (Example 1, node 1); $images images built in $((SECONDS - start)) s"
 echo "(flash = vector_table + text + rodata + data; static_ram = data + bss + uninit, of the"
 echo " STM32G474RE's 96 KiB, the rest is stack; node_ram = the controller; rodata = the node's tables"
