@@ -56,7 +56,7 @@ fn random_mpqp(seed: u64, n: usize, m: usize) -> MpQp {
 }
 
 /// The kernel's cold solve at th: (status, iterations, path).
-fn kernel_at(qp: &MpQp, th: &[f64]) -> (QpStatus, u16, Vec<QpEvent>) {
+fn kernel_at_dense(qp: &MpQp, th: &[f64]) -> (QpStatus, u16, Vec<QpEvent>) {
     let (n, m, p) = (qp.n(), qp.m(), qp.p());
     let chol = qp.h.clone().cholesky().unwrap().l();
     let lrow: Vec<f64> = (0..n)
@@ -95,7 +95,7 @@ fn certified_worst_case_bounds_the_kernel_and_is_attained() {
         for i in 0..=40 {
             for j in 0..=40 {
                 let th = [-1.0 + i as f64 / 20.0, -1.0 + j as f64 / 20.0];
-                let (_, it, _) = kernel_at(&qp, &th);
+                let (_, it, _) = kernel_at_dense(&qp, &th);
                 assert!(
                     it <= cert.worst,
                     "seed {seed}: the kernel took {it} > certified {} at {th:?}",
@@ -110,7 +110,7 @@ fn certified_worst_case_bounds_the_kernel_and_is_attained() {
         // at the witness (an interior point of the worst region) the kernel
         // takes the certified path itself
         if cert.witness_radius > 1e-7 {
-            let (_, it, path) = kernel_at(&qp, &cert.witness);
+            let (_, it, path) = kernel_at_dense(&qp, &cert.witness);
             assert_eq!(it, cert.worst, "seed {seed}: witness count");
             assert_eq!(path, cert.worst_path, "seed {seed}: witness path");
         }
@@ -136,4 +136,56 @@ fn an_empty_parameter_set_is_an_error() {
     let mut qp = random_mpqp(3, 3, 5);
     qp.g0 = vec![-1.0; 4]; // th_1 <= -1 and -th_1 <= -1: empty
     assert!(certify(&qp, CertifySettings::default()).is_err());
+}
+
+/// The multiparametric QP that `mpqp_of` reads off the controller is the
+/// controller's own QP: on Example 1, at parameters drawn from Theta, the
+/// kernel's solve of the mp-QP's dense rows takes as many active-set changes,
+/// with the same status, as the controller's rows and scan (`kernel_at`), on
+/// every (subsystem, mode) at delta 0 and d. Ties between rows can order a
+/// solve differently in the two, so a few draws may differ; most must not.
+#[test]
+fn the_mpqp_of_a_mode_is_the_controllers_qp() {
+    use dswmpc_codegen::design::NoProgress;
+    use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, ThetaSampler};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
+    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant = v.lowered.plant.tables_in::<f64>(&arena);
+    let (mut same, mut total, mut nontrivial) = (0, 0, 0);
+    for (i, s) in plant.subsystems.iter().enumerate() {
+        for mode in 0..s.modes.len() {
+            for delta in [0, plant.dwell_time] {
+                let (qp, layout) = mpqp_of(plant, i, mode, delta).unwrap();
+                assert_eq!(qp.p(), layout.dim());
+                assert!(qp.n() <= 8, "nz {}", qp.n());
+                let mut draws = ThetaSampler::new(&qp, 7 + i as u64).unwrap();
+                for _ in 0..60 {
+                    let th = draws.draw().to_vec();
+                    assert!(draws.contains(&th));
+                    let (st, it, _) = kernel_at_dense(&qp, &th);
+                    let (st_c, it_c) = kernel_at(plant, i, mode, delta, &layout, &th, 500).unwrap();
+                    assert_eq!(
+                        st,
+                        st_c,
+                        "subsystem {} mode {mode} delta {delta}: status",
+                        i + 1
+                    );
+                    total += 1;
+                    nontrivial += usize::from(it > 2);
+                    same += usize::from(it == it_c);
+                }
+            }
+        }
+    }
+    assert!(
+        nontrivial * 2 > total,
+        "{nontrivial} of {total} draws need more than 2 changes"
+    );
+    assert!(
+        same * 100 >= total * 95,
+        "{same} of {total} draws agree on the count"
+    );
 }

@@ -37,7 +37,7 @@ pub enum QpStatus {
 }
 
 /// One active-set change of a solve, as [`QpSolver::solve_traced`] reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum QpEvent {
     /// Row i joined the active set (a full step).
     Add(usize),

@@ -29,12 +29,23 @@
 //!
 //! Status: the partition is exact and tested against the kernel on small
 //! random mp-QPs (codegen/tests/certify.rs), but Theta of the paper's
-//! subsystems has 19 dimensions and about 130 rows, and the partition there is
-//! far too large: 500 sampled parameters of one (mode, delta) of Example 1
-//! follow about 400 distinct active-set sequences (the count grows linearly
-//! with the samples, so the partition has many more regions than any run
-//! could visit), and each region costs up to a row count of LPs. The tables'
-//! cap therefore stays the sampled bound of [`super::bound`].
+//! subsystems has 19 dimensions and about 100-170 rows, and the partition
+//! there is far too large. `scripts/bench-certify.sh` (the example
+//! `certify_census`) measures it: 20,000 uniform parameters of one (mode,
+//! delta) of Examples 1-3 follow 11,000-19,000 distinct active-set
+//! sequences, and Chao1's estimate of their number is 36,000-266,000 and
+//! still rising with the samples; every sequence is at least one leaf, and a
+//! leaf costs up to a row count of LPs (the first run did 20,000 regions in 5
+//! minutes). The tables' cap therefore stays the sampled bound of
+//! [`super::bound`], and that bound does not hold on Theta: a local search
+//! from the longest samples finds parameters of Theta that the controller's
+//! own scan ([`kernel_at`]) solves in more changes than the cap (63 against
+//! 43 on Example 1; exceeded on 10 of Example 1's 48 (subsystem, mode,
+//! delta) and 32 of Example 2's 64), while the closed loops never come near
+//! it (at most 24-26 in the Monte Carlo runs). Beyond the cap the kernel
+//! falls back to its previous plan shifted by one step and closed with the
+//! terminal law: the candidate of the recursive-feasibility argument. The cap
+//! bounds the time of a step; a step that reaches it is not Optimal.
 
 // Index loops mirror the matrices' rows and columns.
 #![allow(clippy::needless_range_loop)]
@@ -282,5 +293,136 @@ fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {
     match res.status {
         LpStatus::Optimal => Ok(res.value),
         _ => Err("a neighbour's constraint set is unbounded or empty".into()),
+    }
+}
+
+/// The kernel's own cold solve of subsystem `i`'s QP in `mode` at remaining
+/// dwell `delta` at the parameter `th` of `layout` (as [`mpqp_of`] made it):
+/// the controller's rows and scan (`Controller::with_qp_at`), in the float type
+/// of `plant`, with the cap `cap`. (status, active-set changes).
+pub fn kernel_at<T: dswmpc_kernel::real::Real>(
+    plant: &PlantTable<'_, T>,
+    i: usize,
+    mode: usize,
+    delta: usize,
+    layout: &Layout,
+    th: &[f64],
+    cap: u16,
+) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
+    use dswmpc_kernel::qp::QpSolver;
+    let c = super::HOST_CAPACITY;
+    let sub = plant.subsystems.get(i).ok_or("no such subsystem")?;
+    let (nx, nu, n) = (sub.nx, sub.nu, plant.horizon);
+    if n + 1 > c.nk {
+        return Err("horizon above the host capacity".into());
+    }
+    let to64 = |v: &[T]| v.iter().map(|x| x.to_f64()).collect::<Vec<f64>>();
+    let (x, xref, uref, cp) = layout.expand(&to64(sub.a), &to64(sub.b), th);
+    let ctl: HostController<'_, T> =
+        HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
+    let mut xa = [T::ZERO; { super::HOST_CAPACITY.nx }];
+    let mut ca = [[T::ZERO; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
+    let mut xr = ca;
+    let mut ur = [[T::ZERO; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
+    for r in 0..nx {
+        xa[r] = T::from_f64(x[r]);
+    }
+    for k in 0..n {
+        for r in 0..nx {
+            ca[k][r] = T::from_f64(cp[k][r]);
+            xr[k][r] = T::from_f64(xref[k][r]);
+        }
+        for r in 0..nu {
+            ur[k][r] = T::from_f64(uref[k][r]);
+        }
+    }
+    let mut solver: QpSolver<T, { super::HOST_CAPACITY.nz }> =
+        QpSolver::new(sub.nz, sub.hessian_chol).map_err(|e| format!("{e:?}"))?;
+    let r = ctl
+        .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, |qp| {
+            let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
+            solver.solve(qp.f, qp, cap, &mut z)
+        })
+        .ok_or("no such mode")?;
+    Ok((r.status, r.iterations))
+}
+
+/// Draws from Theta = {th : G th <= g0} of an [`MpQp`], nearly uniform: a
+/// hit-and-run chain from the zero parameter (interior for the Theta of
+/// [`mpqp_of`]: every set holds the origin inside), five moves per draw after
+/// a burn-in of 1000. Deterministic for a seed.
+pub struct ThetaSampler<'a> {
+    qp: &'a MpQp,
+    th: Vec<f64>,
+    state: u64,
+}
+
+impl<'a> ThetaSampler<'a> {
+    pub fn new(qp: &'a MpQp, seed: u64) -> Result<Self, String> {
+        if qp.g0.iter().any(|&v| v <= 0.0) {
+            return Err("the zero parameter is not interior to Theta".into());
+        }
+        let mut s = ThetaSampler {
+            qp,
+            th: vec![0.0; qp.p()],
+            state: seed | 1,
+        };
+        for _ in 0..1000 {
+            s.step();
+        }
+        Ok(s)
+    }
+
+    /// Uniform in [0, 1) (xorshift64*).
+    pub fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        (self.state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// True if `th` is in Theta.
+    pub fn contains(&self, th: &[f64]) -> bool {
+        let g = &self.qp.g;
+        (0..g.nrows())
+            .all(|r| (0..th.len()).map(|j| g[(r, j)] * th[j]).sum::<f64>() <= self.qp.g0[r])
+    }
+
+    /// One move: a uniform point of the chord through the current point in a
+    /// random direction.
+    fn step(&mut self) {
+        let p = self.th.len();
+        let d: Vec<f64> = (0..p).map(|_| self.normal()).collect();
+        let g = &self.qp.g;
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for r in 0..g.nrows() {
+            let gd: f64 = (0..p).map(|j| g[(r, j)] * d[j]).sum();
+            let slack = self.qp.g0[r] - (0..p).map(|j| g[(r, j)] * self.th[j]).sum::<f64>();
+            if gd > 1e-14 {
+                hi = hi.min(slack / gd);
+            } else if gd < -1e-14 {
+                lo = lo.max(slack / gd);
+            }
+        }
+        if lo < hi && lo.is_finite() && hi.is_finite() {
+            let t = lo + (hi - lo) * self.uniform();
+            for (x, dj) in self.th.iter_mut().zip(&d) {
+                *x += t * dj;
+            }
+        }
+    }
+
+    /// The next draw.
+    pub fn draw(&mut self) -> &[f64] {
+        for _ in 0..5 {
+            self.step();
+        }
+        &self.th
     }
 }

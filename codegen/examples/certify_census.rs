@@ -1,0 +1,215 @@
+//! A census of the kernel's active-set sequences over a mode's parameter set
+//! Theta (`lower::certify::mpqp_of`): how many distinct sequences (paths) a
+//! number of uniform samples follows, how many were seen once and twice, and
+//! Chao1's estimate of how many there are at least, D + f1^2 / (2 f2). Every
+//! path is at least one leaf of the exact partition (`certify::tree`), so the
+//! estimate says how large that partition is, which is why the tables' cap
+//! stays sampled (codegen/src/lower/certify/mod.rs).
+//!
+//! `cargo run --release -p dswmpc-codegen --example certify_census -- SPEC [SUBSYSTEM MODE DELTA SAMPLES]`
+//! (1-based subsystem, 0-based mode and remaining dwell delta).
+
+use std::collections::HashMap;
+
+use dswmpc_codegen::design::NoProgress;
+use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, MpQp, ThetaSampler};
+use dswmpc_kernel::qp::{DenseConstraints, QpEvent, QpSolver};
+use dswmpc_kernel::tables::PlantTable;
+use nalgebra::DMatrix;
+
+fn kernel_path(qp: &MpQp, solver: &mut QpSolver<f64, 32>, a: &[f64], th: &[f64]) -> Vec<QpEvent> {
+    let (n, m, p) = (qp.n(), qp.m(), qp.p());
+    let eval = |mat: &DMatrix<f64>, r: usize| {
+        (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
+    };
+    let mut f = [0.0; 32];
+    for (r, fr) in f.iter_mut().enumerate().take(n) {
+        *fr = eval(&qp.f, r);
+    }
+    let b: Vec<f64> = (0..m).map(|r| eval(&qp.b, r)).collect();
+    let cons = DenseConstraints { a, b: &b, n };
+    let mut z = [0.0; 32];
+    let mut path = Vec::new();
+    solver.solve_traced(&f, &cons, 500, &mut z, &[], &mut |e| path.push(e));
+    path
+}
+
+/// The census of one (subsystem, mode, delta): samples, then a local search
+/// from the longest paths found (steps of shrinking length inside Theta, kept
+/// when the path is at least as long).
+fn census(
+    plant: &PlantTable<'_, f64>,
+    plant32: &PlantTable<'_, f32>,
+    i: usize,
+    mode: usize,
+    delta: usize,
+    samples: usize,
+    verbose: bool,
+) -> Result<Census, String> {
+    let (qp, layout) = mpqp_of(plant, i, mode, delta)?;
+    let (n, m) = (qp.n(), qp.m());
+    if n > 32 {
+        return Err(format!("nz = {n} > 32"));
+    }
+    let chol =
+        qp.h.clone()
+            .cholesky()
+            .ok_or("H not positive definite")?
+            .l();
+    let lrow: Vec<f64> = (0..n * n).map(|k| chol[(k / n, k % n)]).collect();
+    let mut solver = QpSolver::<f64, 32>::new(n, &lrow).map_err(|e| format!("{e:?}"))?;
+    let a: Vec<f64> = (0..m * n).map(|k| qp.a[(k / n, k % n)]).collect();
+    let mut rng = ThetaSampler::new(
+        &qp,
+        0x9e37_79b9_7f4a_7c15 ^ ((i * 1000 + mode * 10 + delta) as u64),
+    )?;
+    let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
+    let mut top: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut next_report = 1000;
+    if verbose {
+        println!(
+            "subsystem {} mode {mode} delta {delta}: nz {n}, {m} rows, Theta of {} parameters and {} half-spaces",
+            i + 1,
+            qp.p(),
+            qp.g.nrows()
+        );
+        println!(
+            "{:>8} {:>8} {:>8} {:>8} {:>10} {:>6}",
+            "samples", "paths", "once", "twice", "chao1", "worst"
+        );
+    }
+    let stats = |seen: &HashMap<Vec<QpEvent>, u32>| {
+        let f1 = seen.values().filter(|&&c| c == 1).count();
+        let f2 = seen.values().filter(|&&c| c == 2).count();
+        (
+            f1,
+            f2,
+            seen.len() as f64 + (f1 * f1) as f64 / (2.0 * f2.max(1) as f64),
+        )
+    };
+    for s in 1..=samples {
+        let th = rng.draw().to_vec();
+        let path = kernel_path(&qp, &mut solver, &a, &th);
+        let len = path.len();
+        if top.len() < 16 || len > top[top.len() - 1].0 {
+            top.push((len, th));
+            top.sort_by_key(|t| std::cmp::Reverse(t.0));
+            top.truncate(16);
+        }
+        *seen.entry(path).or_insert(0) += 1;
+        if verbose && (s == next_report || s == samples) {
+            let (f1, f2, chao1) = stats(&seen);
+            println!(
+                "{s:>8} {:>8} {f1:>8} {f2:>8} {chao1:>10.0} {:>6}",
+                seen.len(),
+                top[0].0
+            );
+            next_report *= 2;
+        }
+    }
+    let sampled = top.first().map_or(0, |t| t.0);
+    // local search: random directions, steps shrinking, staying in Theta
+    let mut searched = sampled;
+    let mut worst_th = top.first().map(|t| t.1.clone()).unwrap_or_default();
+    for (len0, th0) in top.iter_mut() {
+        let mut len = *len0;
+        let mut step = 0.05;
+        for _ in 0..400 {
+            let cand: Vec<f64> = th0.iter().map(|v| v + step * rng.normal()).collect();
+            if !rng.contains(&cand) {
+                step *= 0.97;
+                continue;
+            }
+            let l = kernel_path(&qp, &mut solver, &a, &cand).len();
+            if l >= len {
+                len = l;
+                *th0 = cand;
+            } else {
+                step *= 0.99;
+            }
+        }
+        if len > searched {
+            searched = len;
+            worst_th = th0.clone();
+        }
+    }
+    let (_, _, chao1) = stats(&seen);
+    let cap = plant.subsystems[i].max_iterations;
+    // the longest path, solved again by the controller's own rows and scan
+    let (_, k64) = kernel_at(plant, i, mode, delta, &layout, &worst_th, 1000)?;
+    let (_, k32) = kernel_at(plant32, i, mode, delta, &layout, &worst_th, 1000)?;
+    let exceeds = k64.max(k32) > cap;
+    println!(
+        "subsystem {} mode {mode} delta {delta}: rows {m}, samples {samples}, paths {}, chao1 {chao1:.0}, longest sampled {sampled}, after local search {searched} (controller f64 {k64}, f32 {k32}), tables' cap {cap}{}",
+        i + 1,
+        seen.len(),
+        if exceeds { "  EXCEEDS THE CAP" } else { "" }
+    );
+    Ok(Census {
+        paths: seen.len(),
+        chao1,
+        sampled,
+        k64,
+        k32,
+        cap,
+        exceeds,
+    })
+}
+
+/// One (subsystem, mode, delta)'s figures.
+struct Census {
+    paths: usize,
+    chao1: f64,
+    sampled: usize,
+    k64: u16,
+    k32: u16,
+    cap: u16,
+    exceeds: bool,
+}
+
+fn main() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let spec_path = args.first().ok_or(
+        "usage: certify_census SPEC [SUBSYSTEM MODE DELTA SAMPLES] (SUBSYSTEM 0: every one)",
+    )?;
+    let num = |k: usize, d: usize| {
+        args.get(k)
+            .map_or(Ok(d), |s| s.parse::<usize>().map_err(|e| e.to_string()))
+    };
+    let (sub, mode, delta, samples) = (num(1, 0)?, num(2, 0)?, num(3, 0)?, num(4, 20_000)?);
+    let spec = dswmpc_codegen::spec::read_spec(std::path::Path::new(spec_path))
+        .map_err(|e| e.to_string())?;
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).map_err(|e| e.to_string())?;
+    let arena = bumpalo::Bump::new();
+    let plant = v.lowered.plant.tables_in::<f64>(&arena);
+    let plant32 = v.lowered.plant.tables_in::<f32>(&arena);
+    if sub > 0 {
+        return census(plant, plant32, sub - 1, mode, delta, samples, true).map(|_| ());
+    }
+    let mut all = Vec::new();
+    for (i, s) in plant.subsystems.iter().enumerate() {
+        for mode in 0..s.modes.len() {
+            for delta in 0..=plant.dwell_time {
+                all.push(census(plant, plant32, i, mode, delta, samples, false)?);
+            }
+        }
+    }
+    let max = |f: &dyn Fn(&Census) -> f64| all.iter().map(f).fold(f64::NAN, f64::max);
+    let min = |f: &dyn Fn(&Census) -> f64| all.iter().map(f).fold(f64::NAN, f64::min);
+    println!(
+        "summary {}: {} (subsystem, mode, delta); {samples} samples each: distinct paths {:.0}..{:.0}, chao1 {:.0}..{:.0}; longest sampled {:.0}; after local search, by the controller: f64 {:.0}, f32 {:.0}; tables' caps {:.0}..{:.0}; exceeded on {}",
+        spec.name,
+        all.len(),
+        min(&|c| c.paths as f64),
+        max(&|c| c.paths as f64),
+        min(&|c| c.chao1),
+        max(&|c| c.chao1),
+        max(&|c| c.sampled as f64),
+        max(&|c| f64::from(c.k64)),
+        max(&|c| f64::from(c.k32)),
+        min(&|c| f64::from(c.cap)),
+        max(&|c| f64::from(c.cap)),
+        all.iter().filter(|c| c.exceeds).count()
+    );
+    Ok(())
+}
