@@ -75,11 +75,12 @@ limit_flash=$((64 * 1024))
 fail=0
 images=0
 printf '%-9s %5s %8s %8s %10s %8s\n' example node flash rodata static_ram node_ram
-for e in 2 3 1; do
+for e in 1 2 3; do # Example 1's tables first: scripts/firmware.sh left them built
   nodes=$(grep -c '^\[\[subsystem' "examples/paper/example$e.toml")
   for ((n = nodes - 1; n >= 0; n--)); do
     build "$e" "$n"
     images=$((images + 1))
+    last="Example $e, node $((n + 1))"
     read -r flash ram rodata node <<<"$(sizes "$elf")"
     printf '%-9s %5d %8d %8d %10d %8d\n' "example$e" "$((n + 1))" "$flash" "$rodata" "$ram" "$node"
     if [ "$flash" -gt "$limit_flash" ]; then
@@ -90,8 +91,7 @@ for e in 2 3 1; do
 done
 # --larger: a larger node too, reported (not held): a generated plant of 4
 # subsystems with 6 states and 3 inputs each (nz = 21, 426 QP rows), node 1.
-# Not in the test command (its design takes about 30 s); the last build
-# leaves Example 1's node 1.
+# Not in the test command (its design takes about 30 s).
 if [ "$larger" = 1 ]; then
   gen=$target_dir/board/generated-nx6-nu3.toml
   mkdir -p "$(dirname "$gen")"
@@ -100,10 +100,10 @@ if [ "$larger" = 1 ]; then
     cargo build -q --release --locked --target "$target")
   read -r flash ram rodata node <<<"$(sizes "$elf")"
   printf '%-9s %5d %8d %8d %10d %8d   (generated: nx 6, nu 3, nz 21; reported, not held)\n' nx6-nu3 1 "$flash" "$rodata" "$ram" "$node"
-  build 1 0
-  images=$((images + 2))
+  images=$((images + 1))
+  last="the generated plant, node 1"
 fi
-echo "board image: $elf (Example 1, node 1); $images images built in $((SECONDS - start)) s"
+echo "board image: $elf ($last); $images images built in $((SECONDS - start)) s"
 echo "(flash = vector_table + text + rodata + data; static_ram = data + bss + uninit, of the"
 echo " STM32G474RE's 96 KiB, the rest is stack; node_ram = the controller; rodata = the node's tables"
 echo " and constants; the node's stack high-water is scripts/firmware.sh's 'node=' figure)"

@@ -22,7 +22,7 @@ echo "== firmware cross-build (thumbv7em-none-eabihf)"
 cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
 echo "== firmware image: footprint, Cortex-M4 emulation, panic-free link"
 scripts/firmware.sh
-scripts/board.sh # the CAN FD board adapter: its host tests, the NUCLEO-G474RE image (built, not run)
+scripts/board.sh # the NUCLEO-G474RE node image for every node of Examples 1-3 (built, not run; flash <= 64 KiB)
 echo "== build.rs regeneration"
 scripts/check-regeneration.sh
 echo "== paper examples through the CLI"
