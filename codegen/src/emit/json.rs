@@ -112,7 +112,8 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
             "qp_rows": sd.qp_rows(d.spec.horizon),
             "qp_iteration_bound": lowered.iteration_bounds.get(i).map(|b| json!({
                 "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
-                "method": "sampled: kernel QP on random states and references over every mode and dwell time, f64 and f32; bound = 2 max_seen + 5",
+                "theta_max_seen": b.theta_max_seen, "theta_samples": b.theta_samples,
+                "method": "sampled, not certified: kernel QP on random states and references over every mode and dwell time (samples), and on uniform draws of the certificate's parameter set Theta per mode and dwell time (theta_samples), f64 and f32; bound = 2 max(max_seen, theta_max_seen) + 5",
             })),
             "qp": {
                 "nz": qp.nz,

@@ -141,8 +141,8 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
         if let Some(b) = lowered.iteration_bounds.get(i) {
             let _ = writeln!(
                 w,
-                "QP iteration bound: {} (largest of {} sampled solves in f64 and f32: {}; bound = 2 x largest + 5).\n",
-                b.bound, 2 * b.samples, b.max_seen
+                "QP iteration bound: {} (sampled, not certified: largest of {} closed-loop-like solves in f64 and f32: {}; of {} solves at uniform draws of the parameter set Theta: {}; bound = 2 x largest + 5).\n",
+                b.bound, 2 * b.samples, b.max_seen, 2 * b.theta_samples, b.theta_max_seen
             );
         }
     }

@@ -19,9 +19,16 @@
 //! builds and solves each QP in f64 and in f32, with a generous cap, at t = 0
 //! and, where that was optimal, again at t = 1 from the advanced state
 //! ([`Draw::advance`]; with the default settings both are cold starts, and a
-//! warm start at t = 1 when `Settings::warm_start` is on). The stored
-//! bound is twice the largest count seen plus 5; the tests check that no solve,
-//! in sampling with other seeds and in the closed loops, exceeds it.
+//! warm start at t = 1 when `Settings::warm_start` is on). Then, for every
+//! local mode and remaining dwell time, [`THETA_SAMPLES`] uniform draws of
+//! the certificate's parameter set Theta (`certify::mpqp_of`: the set the
+//! design guarantees, a superset of what the closed loop presents), solved
+//! cold by the controller's own rows and scan in f64 and f32: Theta's draws
+//! need about twice what the closed-loop-like draws do (a cap from those
+//! alone was exceeded in Theta on 11 of Example 1's 48 (subsystem, mode,
+//! delta): `scripts/bench-certify.sh`). The stored bound is twice the largest
+//! count seen plus 5; the tests check that no solve, in sampling with other
+//! seeds and in the closed loops, exceeds it.
 
 use super::sample::{Draw, Sampler};
 use super::{HostController, PlantData, HOST_CAPACITY};
@@ -45,8 +52,66 @@ pub struct IterationBound {
     pub samples: usize,
     /// The largest iteration count seen.
     pub max_seen: u16,
-    /// The bound stored in the tables: 2 `max_seen` + 5.
+    /// Draws of Theta, the parameter set of `lower::certify` (uniform, every
+    /// mode and remaining dwell time; each solved in f64 and in f32).
+    pub theta_samples: usize,
+    /// The largest iteration count seen on them.
+    pub theta_max_seen: u16,
+    /// The bound stored in the tables: 2 max(`max_seen`, `theta_max_seen`) + 5.
     pub bound: u16,
+}
+
+/// Draws of Theta per (mode, remaining dwell time) of a subsystem.
+pub const THETA_SAMPLES: usize = 300;
+
+/// The kernel's cold solves, in f64 and in f32, at [`THETA_SAMPLES`] draws of
+/// Theta (`certify::mpqp_of`, `certify::ThetaSampler`) for every local mode
+/// and remaining dwell time 0..=d of subsystem `i`: (draws, largest count).
+fn sample_theta(
+    p64: &PlantTable<'_, f64>,
+    p32: &PlantTable<'_, f32>,
+    i: usize,
+    seed: u64,
+    label: Option<&'static str>,
+    progress: &dyn Progress,
+) -> Result<(usize, u16), DesignError> {
+    use super::certify::{mpqp_of, KernelAt, ThetaSampler};
+    let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
+    let (mut draws, mut max_seen) = (0usize, 0u16);
+    for mode in 0..modes {
+        for delta in 0..=p64.dwell_time {
+            progress.budget()?;
+            let err = |e: String| {
+                DesignError::at(
+                    Some(i),
+                    label,
+                    "QP",
+                    format!("the parameter set of mode {mode}, remaining dwell {delta}: {e}"),
+                )
+            };
+            let (qp, layout) = mpqp_of(p64, i, mode, delta).map_err(err)?;
+            let key = seed ^ ((i as u64) << 40) ^ ((mode as u64) << 20) ^ delta as u64;
+            let mut theta = ThetaSampler::new(&qp, key).map_err(err)?;
+            let mut k64 = KernelAt::new(p64, i, mode, delta, layout.clone()).map_err(err)?;
+            let mut k32 = KernelAt::new(p32, i, mode, delta, layout).map_err(err)?;
+            for _ in 0..THETA_SAMPLES {
+                let th = theta.draw();
+                for (status, it) in [
+                    k64.solve(th, SAMPLING_CAP).map_err(err)?,
+                    k32.solve(th, SAMPLING_CAP).map_err(err)?,
+                ] {
+                    if status == QpStatus::IterationCap {
+                        return Err(err(format!(
+                            "a QP of a draw needed more than {SAMPLING_CAP} iterations"
+                        )));
+                    }
+                    max_seen = max_seen.max(it);
+                }
+                draws += 1;
+            }
+        }
+    }
+    Ok((draws, max_seen))
 }
 
 /// Load a draw into a fresh controller and step twice: a cold start at t = 0
@@ -156,8 +221,9 @@ pub fn sample_bounds(
                 max_seen = max_seen.max(it);
             }
         }
+        let (theta_samples, theta_max_seen) = sample_theta(p64, p32, i, seed, label, progress)?;
         progress.note(&format!(
-            "subsystem {}: {} sampled QPs, largest count {max_seen}, {:.2} s",
+            "subsystem {}: {} sampled QPs, largest count {max_seen}; {theta_samples} draws of Theta, largest {theta_max_seen}; {:.2} s",
             i + 1,
             SAMPLES,
             t0.elapsed().as_secs_f64()
@@ -166,7 +232,12 @@ pub fn sample_bounds(
         out.push(IterationBound {
             samples: SAMPLES,
             max_seen,
-            bound: max_seen.saturating_mul(2).saturating_add(5),
+            theta_samples,
+            theta_max_seen,
+            bound: max_seen
+                .max(theta_max_seen)
+                .saturating_mul(2)
+                .saturating_add(5),
         });
     }
     Ok(out)

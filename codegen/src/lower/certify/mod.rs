@@ -297,9 +297,87 @@ fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {
 }
 
 /// The kernel's own cold solve of subsystem `i`'s QP in `mode` at remaining
-/// dwell `delta` at the parameter `th` of `layout` (as [`mpqp_of`] made it):
-/// the controller's rows and scan (`Controller::with_qp_at`), in the float type
-/// of `plant`, with the cap `cap`. (status, active-set changes).
+/// dwell `delta` at parameters of `layout` (as [`mpqp_of`] made it): the
+/// controller's rows and scan (`Controller::with_qp_at`), in the float type of
+/// the tables. Built once per (subsystem, mode, delta), solved per parameter.
+pub struct KernelAt<'t, T: dswmpc_kernel::real::Real> {
+    ctl: HostController<'t, T>,
+    solver: Box<dswmpc_kernel::qp::QpSolver<T, { super::HOST_CAPACITY.nz }>>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    mode: usize,
+    delta: usize,
+    layout: Layout,
+}
+
+impl<'t, T: dswmpc_kernel::real::Real> KernelAt<'t, T> {
+    pub fn new(
+        plant: &'t PlantTable<'t, T>,
+        i: usize,
+        mode: usize,
+        delta: usize,
+        layout: Layout,
+    ) -> Result<Self, String> {
+        let c = super::HOST_CAPACITY;
+        let sub = plant.subsystems.get(i).ok_or("no such subsystem")?;
+        if plant.horizon + 1 > c.nk || sub.nx > c.nx || sub.nu > c.nu {
+            return Err("the subsystem exceeds the host capacity".into());
+        }
+        let ctl: HostController<'t, T> =
+            HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
+        let solver = Box::new(
+            dswmpc_kernel::qp::QpSolver::new(sub.nz, sub.hessian_chol)
+                .map_err(|e| format!("{e:?}"))?,
+        );
+        let to64 = |v: &[T]| v.iter().map(|x| x.to_f64()).collect::<Vec<f64>>();
+        Ok(KernelAt {
+            ctl,
+            solver,
+            a: to64(sub.a),
+            b: to64(sub.b),
+            mode,
+            delta,
+            layout,
+        })
+    }
+
+    /// (status, active-set changes) of the cold solve at `th`, capped at `cap`.
+    pub fn solve(
+        &mut self,
+        th: &[f64],
+        cap: u16,
+    ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
+        let (nx, nu, n) = (self.layout.nx, self.layout.nu, self.layout.horizon);
+        let (x, xref, uref, cp) = self.layout.expand(&self.a, &self.b, th);
+        let mut xa = [T::ZERO; { super::HOST_CAPACITY.nx }];
+        let mut ca = [[T::ZERO; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
+        let mut xr = ca;
+        let mut ur = [[T::ZERO; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
+        for r in 0..nx {
+            xa[r] = T::from_f64(x[r]);
+        }
+        for k in 0..n {
+            for r in 0..nx {
+                ca[k][r] = T::from_f64(cp[k][r]);
+                xr[k][r] = T::from_f64(xref[k][r]);
+            }
+            for r in 0..nu {
+                ur[k][r] = T::from_f64(uref[k][r]);
+            }
+        }
+        let solver = &mut self.solver;
+        let r = self
+            .ctl
+            .with_qp_at(self.mode, self.delta, &xa, &ca, &xr, &ur, |qp| {
+                let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
+                solver.solve(qp.f, qp, cap, &mut z)
+            })
+            .ok_or("no such mode")?;
+        Ok((r.status, r.iterations))
+    }
+}
+
+/// [`KernelAt`] for one parameter.
 pub fn kernel_at<T: dswmpc_kernel::real::Real>(
     plant: &PlantTable<'_, T>,
     i: usize,
@@ -309,42 +387,7 @@ pub fn kernel_at<T: dswmpc_kernel::real::Real>(
     th: &[f64],
     cap: u16,
 ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
-    use dswmpc_kernel::qp::QpSolver;
-    let c = super::HOST_CAPACITY;
-    let sub = plant.subsystems.get(i).ok_or("no such subsystem")?;
-    let (nx, nu, n) = (sub.nx, sub.nu, plant.horizon);
-    if n + 1 > c.nk {
-        return Err("horizon above the host capacity".into());
-    }
-    let to64 = |v: &[T]| v.iter().map(|x| x.to_f64()).collect::<Vec<f64>>();
-    let (x, xref, uref, cp) = layout.expand(&to64(sub.a), &to64(sub.b), th);
-    let ctl: HostController<'_, T> =
-        HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
-    let mut xa = [T::ZERO; { super::HOST_CAPACITY.nx }];
-    let mut ca = [[T::ZERO; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
-    let mut xr = ca;
-    let mut ur = [[T::ZERO; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
-    for r in 0..nx {
-        xa[r] = T::from_f64(x[r]);
-    }
-    for k in 0..n {
-        for r in 0..nx {
-            ca[k][r] = T::from_f64(cp[k][r]);
-            xr[k][r] = T::from_f64(xref[k][r]);
-        }
-        for r in 0..nu {
-            ur[k][r] = T::from_f64(uref[k][r]);
-        }
-    }
-    let mut solver: QpSolver<T, { super::HOST_CAPACITY.nz }> =
-        QpSolver::new(sub.nz, sub.hessian_chol).map_err(|e| format!("{e:?}"))?;
-    let r = ctl
-        .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, |qp| {
-            let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
-            solver.solve(qp.f, qp, cap, &mut z)
-        })
-        .ok_or("no such mode")?;
-    Ok((r.status, r.iterations))
+    KernelAt::new(plant, i, mode, delta, layout.clone())?.solve(th, cap)
 }
 
 /// Draws from Theta = {th : G th <= g0} of an [`MpQp`], nearly uniform: a
