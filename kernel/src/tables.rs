@@ -103,9 +103,9 @@ pub struct SubsystemTable<'t, T> {
     /// Lower Cholesky factor L of the Hessian, H = L L' (nz x nz, row-major).
     pub hessian_chol: &'t [T],
     /// Bound on the QP's active-set changes, from the offline sampling of
-    /// `dswmpc-codegen` (see its `lower::bound`: sampled, not certified, and
-    /// exceeded by some parameters of the design's parameter set, though not
-    /// by the closed loops); the controller's default cap. Beyond it the
+    /// `dswmpc-codegen` (see its `lower::bound`: sampled on closed-loop-like
+    /// draws and on the design's parameter set, not certified); the
+    /// controller's default cap. Beyond it the
     /// controller falls back to its previous plan (`StepStatus::FallbackQp`).
     pub max_iterations: u16,
 }

@@ -2,9 +2,9 @@
 //! certified: a bound seen on samples, with a margin). The exact certificate
 //! of [`super::certify`] is the method that would replace it; over the full
 //! parameter set of Eq. 35 (19 parameters for the paper's subsystems) its
-//! partition is far too large (see that module), and parameters of that set
-//! need more than this bound (`scripts/bench-certify.sh`): it bounds what the
-//! closed loop was seen to need, with a margin, not the parameter set.
+//! partition is far too large (see that module). This bound is what draws of
+//! the closed loop and of that parameter set were seen to need, with a
+//! margin: evidence, not proof (`scripts/bench-certify.sh` searches for more).
 //!
 //! Method (stated, not an exact certification): for every subsystem, draw
 //! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
