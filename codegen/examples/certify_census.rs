@@ -12,27 +12,9 @@
 use std::collections::HashMap;
 
 use dswmpc_codegen::design::NoProgress;
-use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, MpQp, ThetaSampler};
-use dswmpc_kernel::qp::{DenseConstraints, QpEvent, QpSolver};
+use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, DenseKernel, ThetaSampler};
+use dswmpc_kernel::qp::QpEvent;
 use dswmpc_kernel::tables::PlantTable;
-use nalgebra::DMatrix;
-
-fn kernel_path(qp: &MpQp, solver: &mut QpSolver<f64, 32>, a: &[f64], th: &[f64]) -> Vec<QpEvent> {
-    let (n, m, p) = (qp.n(), qp.m(), qp.p());
-    let eval = |mat: &DMatrix<f64>, r: usize| {
-        (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
-    };
-    let mut f = [0.0; 32];
-    for (r, fr) in f.iter_mut().enumerate().take(n) {
-        *fr = eval(&qp.f, r);
-    }
-    let b: Vec<f64> = (0..m).map(|r| eval(&qp.b, r)).collect();
-    let cons = DenseConstraints { a, b: &b, n };
-    let mut z = [0.0; 32];
-    let mut path = Vec::new();
-    solver.solve_traced(&f, &cons, 500, &mut z, &[], &mut |e| path.push(e));
-    path
-}
 
 /// The census of one (subsystem, mode, delta): samples, then a local search
 /// from the longest paths found (steps of shrinking length inside Theta, kept
@@ -48,17 +30,7 @@ fn census(
 ) -> Result<Census, String> {
     let (qp, layout) = mpqp_of(plant, i, mode, delta)?;
     let (n, m) = (qp.n(), qp.m());
-    if n > 32 {
-        return Err(format!("nz = {n} > 32"));
-    }
-    let chol =
-        qp.h.clone()
-            .cholesky()
-            .ok_or("H not positive definite")?
-            .l();
-    let lrow: Vec<f64> = (0..n * n).map(|k| chol[(k / n, k % n)]).collect();
-    let mut solver = QpSolver::<f64, 32>::new(n, &lrow).map_err(|e| format!("{e:?}"))?;
-    let a: Vec<f64> = (0..m * n).map(|k| qp.a[(k / n, k % n)]).collect();
+    let mut dense = DenseKernel::new(&qp)?;
     let mut rng = ThetaSampler::new(
         &qp,
         0x9e37_79b9_7f4a_7c15 ^ ((i * 1000 + mode * 10 + delta) as u64),
@@ -89,7 +61,7 @@ fn census(
     };
     for s in 1..=samples {
         let th = rng.draw().to_vec();
-        let path = kernel_path(&qp, &mut solver, &a, &th);
+        let (_, _, path) = dense.solve(&qp, &th, 1000);
         let len = path.len();
         if top.len() < 16 || len > top[top.len() - 1].0 {
             top.push((len, th));
@@ -120,7 +92,7 @@ fn census(
                 step *= 0.97;
                 continue;
             }
-            let l = kernel_path(&qp, &mut solver, &a, &cand).len();
+            let l = dense.solve(&qp, &cand, 1000).2.len();
             if l >= len {
                 len = l;
                 *th0 = cand;

@@ -4,8 +4,8 @@
 //! parameter set, the kernel at the worst region's witness takes exactly the
 //! certified path, and on grids fine enough the worst case is attained.
 
-use dswmpc_codegen::lower::certify::{certify, CertifySettings, MpQp};
-use dswmpc_kernel::qp::{DenseConstraints, QpEvent, QpSolver, QpStatus};
+use dswmpc_codegen::lower::certify::{certify, CertifySettings, DenseKernel, MpQp};
+use dswmpc_kernel::qp::{QpEvent, QpStatus};
 use nalgebra::DMatrix;
 
 /// A deterministic generator (no dependency on a crate's stream).
@@ -57,30 +57,7 @@ fn random_mpqp(seed: u64, n: usize, m: usize) -> MpQp {
 
 /// The kernel's cold solve at th: (status, iterations, path).
 fn kernel_at_dense(qp: &MpQp, th: &[f64]) -> (QpStatus, u16, Vec<QpEvent>) {
-    let (n, m, p) = (qp.n(), qp.m(), qp.p());
-    let chol = qp.h.clone().cholesky().unwrap().l();
-    let lrow: Vec<f64> = (0..n)
-        .flat_map(|r| (0..n).map(move |c| (r, c)))
-        .map(|(r, c)| chol[(r, c)])
-        .collect();
-    let mut s = QpSolver::<f64, 8>::new(n, &lrow).unwrap();
-    let eval = |mat: &DMatrix<f64>, r: usize| {
-        (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
-    };
-    let mut f = [0.0; 8];
-    for (r, fr) in f.iter_mut().enumerate().take(n) {
-        *fr = eval(&qp.f, r);
-    }
-    let a: Vec<f64> = (0..m)
-        .flat_map(|r| (0..n).map(move |c| (r, c)))
-        .map(|(r, c)| qp.a[(r, c)])
-        .collect();
-    let b: Vec<f64> = (0..m).map(|r| eval(&qp.b, r)).collect();
-    let cons = DenseConstraints { a: &a, b: &b, n };
-    let mut z = [0.0; 8];
-    let mut path = Vec::new();
-    let r = s.solve_traced(&f, &cons, 500, &mut z, &[], &mut |e| path.push(e));
-    (r.status, r.iterations, path)
+    DenseKernel::new(qp).unwrap().solve(qp, th, 500)
 }
 
 #[test]

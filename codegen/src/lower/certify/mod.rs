@@ -118,6 +118,49 @@ impl Layout {
     }
 }
 
+/// The controller's arguments (x, couplings, x~, u~) at host capacity, in T.
+type KernelParams<T> = (
+    [T; super::HOST_CAPACITY.nx],
+    [[T; super::HOST_CAPACITY.nx]; super::HOST_CAPACITY.nk],
+    [[T; super::HOST_CAPACITY.nx]; super::HOST_CAPACITY.nk],
+    [[T; super::HOST_CAPACITY.nu]; super::HOST_CAPACITY.nk],
+);
+
+impl Layout {
+    /// [`Layout::expand`] into the fixed arrays `Controller::with_qp_at` takes
+    /// at host capacity; Err if the subsystem does not fit them.
+    fn kernel_params<T: dswmpc_kernel::real::Real>(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        th: &[f64],
+    ) -> Result<KernelParams<T>, String> {
+        let c = super::HOST_CAPACITY;
+        let (nx, nu, n) = (self.nx, self.nu, self.horizon);
+        if n + 1 > c.nk || nx > c.nx || nu > c.nu {
+            return Err("the subsystem exceeds the host capacity".into());
+        }
+        let (x, xref, uref, cp) = self.expand(a, b, th);
+        let mut xa = [T::ZERO; { super::HOST_CAPACITY.nx }];
+        let mut ca = [[T::ZERO; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
+        let mut xr = ca;
+        let mut ur = [[T::ZERO; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
+        for r in 0..nx {
+            xa[r] = T::from_f64(x[r]);
+        }
+        for k in 0..n {
+            for r in 0..nx {
+                ca[k][r] = T::from_f64(cp[k][r]);
+                xr[k][r] = T::from_f64(xref[k][r]);
+            }
+            for r in 0..nu {
+                ur[k][r] = T::from_f64(uref[k][r]);
+            }
+        }
+        Ok((xa, ca, xr, ur))
+    }
+}
+
 /// (f, A row-major, b) of the QP at one parameter.
 type Probe = (Vec<f64>, Vec<f64>, Vec<f64>);
 
@@ -162,22 +205,8 @@ pub fn mpqp_of(
         coupling,
     };
     let p = layout.dim();
-    let cap = super::HOST_CAPACITY;
     let probe = |th: &[f64]| -> Result<Probe, String> {
-        let (x, xref, uref, c) = layout.expand(sub.a, sub.b, th);
-        let mut xa = [0.0; { super::HOST_CAPACITY.nx }];
-        xa[..nx].copy_from_slice(&x);
-        let mut ca = [[0.0; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
-        let mut xr = ca;
-        let mut ur = [[0.0; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
-        if n + 1 > cap.nk {
-            return Err("horizon above the host capacity".into());
-        }
-        for k in 0..n {
-            ca[k][..nx].copy_from_slice(&c[k]);
-            xr[k][..nx].copy_from_slice(&xref[k]);
-            ur[k][..nu].copy_from_slice(&uref[k]);
-        }
+        let (xa, ca, xr, ur) = layout.kernel_params::<f64>(sub.a, sub.b, th)?;
         let (_, f, a, b) = ctl
             .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, dense)
             .ok_or("no such mode")?;
@@ -319,11 +348,7 @@ impl<'t, T: dswmpc_kernel::real::Real> KernelAt<'t, T> {
         delta: usize,
         layout: Layout,
     ) -> Result<Self, String> {
-        let c = super::HOST_CAPACITY;
         let sub = plant.subsystems.get(i).ok_or("no such subsystem")?;
-        if plant.horizon + 1 > c.nk || sub.nx > c.nx || sub.nu > c.nu {
-            return Err("the subsystem exceeds the host capacity".into());
-        }
         let ctl: HostController<'t, T> =
             HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
         let solver = Box::new(
@@ -348,24 +373,7 @@ impl<'t, T: dswmpc_kernel::real::Real> KernelAt<'t, T> {
         th: &[f64],
         cap: u16,
     ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
-        let (nx, nu, n) = (self.layout.nx, self.layout.nu, self.layout.horizon);
-        let (x, xref, uref, cp) = self.layout.expand(&self.a, &self.b, th);
-        let mut xa = [T::ZERO; { super::HOST_CAPACITY.nx }];
-        let mut ca = [[T::ZERO; { super::HOST_CAPACITY.nx }]; { super::HOST_CAPACITY.nk }];
-        let mut xr = ca;
-        let mut ur = [[T::ZERO; { super::HOST_CAPACITY.nu }]; { super::HOST_CAPACITY.nk }];
-        for r in 0..nx {
-            xa[r] = T::from_f64(x[r]);
-        }
-        for k in 0..n {
-            for r in 0..nx {
-                ca[k][r] = T::from_f64(cp[k][r]);
-                xr[k][r] = T::from_f64(xref[k][r]);
-            }
-            for r in 0..nu {
-                ur[k][r] = T::from_f64(uref[k][r]);
-            }
-        }
+        let (xa, ca, xr, ur) = self.layout.kernel_params::<T>(&self.a, &self.b, th)?;
         let solver = &mut self.solver;
         let r = self
             .ctl
@@ -389,6 +397,63 @@ pub fn kernel_at<T: dswmpc_kernel::real::Real>(
     cap: u16,
 ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
     KernelAt::new(plant, i, mode, delta, layout.clone())?.solve(th, cap)
+}
+
+/// The kernel's cold solve of an [`MpQp`]'s dense rows at a parameter (the
+/// method [`certify`] follows, on the rows as given), with a solver built once.
+pub struct DenseKernel {
+    solver: Box<dswmpc_kernel::qp::QpSolver<f64, { super::HOST_CAPACITY.nz }>>,
+    /// A, row-major.
+    a: Vec<f64>,
+}
+
+impl DenseKernel {
+    pub fn new(qp: &MpQp) -> Result<Self, String> {
+        let n = qp.n();
+        let chol =
+            qp.h.clone()
+                .cholesky()
+                .ok_or("H is not positive definite")?
+                .l();
+        let lrow: Vec<f64> = (0..n * n).map(|k| chol[(k / n, k % n)]).collect();
+        let solver =
+            Box::new(dswmpc_kernel::qp::QpSolver::new(n, &lrow).map_err(|e| format!("{e:?}"))?);
+        let a = (0..qp.m() * n).map(|k| qp.a[(k / n, k % n)]).collect();
+        Ok(DenseKernel { solver, a })
+    }
+
+    /// (status, active-set changes, the changes) at `th`, capped at `cap`.
+    pub fn solve(
+        &mut self,
+        qp: &MpQp,
+        th: &[f64],
+        cap: u16,
+    ) -> (
+        dswmpc_kernel::qp::QpStatus,
+        u16,
+        Vec<dswmpc_kernel::qp::QpEvent>,
+    ) {
+        let (n, p) = (qp.n(), qp.p());
+        let eval = |mat: &DMatrix<f64>, r: usize| {
+            (0..p).map(|j| mat[(r, j)] * th[j]).sum::<f64>() + mat[(r, p)]
+        };
+        let mut f = [0.0; { super::HOST_CAPACITY.nz }];
+        for (r, fr) in f.iter_mut().enumerate().take(n) {
+            *fr = eval(&qp.f, r);
+        }
+        let b: Vec<f64> = (0..qp.m()).map(|r| eval(&qp.b, r)).collect();
+        let cons = dswmpc_kernel::qp::DenseConstraints {
+            a: &self.a,
+            b: &b,
+            n,
+        };
+        let mut z = [0.0; { super::HOST_CAPACITY.nz }];
+        let mut path = Vec::new();
+        let r = self
+            .solver
+            .solve_traced(&f, &cons, cap, &mut z, &[], &mut |e| path.push(e));
+        (r.status, r.iterations, path)
+    }
 }
 
 /// Draws from Theta = {th : G th <= g0} of an [`MpQp`], nearly uniform: a
