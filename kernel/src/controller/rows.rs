@@ -243,25 +243,24 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 return None;
             }
         }
-        // a row in excess: judged with its norm and right-hand side
+        // a row in excess: judged with its norm, and with its right-hand side
+        // only if it is the most violated so far
         let mut hit = |r: usize, excess: T| -> Option<Scan> {
-            if !excess.is_finite() {
-                return Some(Scan::BadInput);
-            }
             let i = first + r;
-            let h = s.h.get(r).copied().unwrap_or(T::ZERO);
-            let (b, norm) = match norms.and_then(|n| n.get(r)) {
-                Some(norm) => (excess_rhs(self, block, k, r, h), *norm),
+            match norms.and_then(|n| n.get(r)) {
+                Some(norm) => judge.judge_with(i, excess, *norm, || {
+                    let h = s.h.get(r).copied().unwrap_or(T::ZERO);
+                    excess_rhs(self, block, k, r, h)
+                }),
                 None => {
                     let b = <Self as Constraints<T, NZ>>::row(self, i, row);
                     let mut nn = T::ZERO;
                     for a in row.iter() {
                         nn += *a * *a;
                     }
-                    (b, nn.sqrt())
+                    judge.judge(i, excess, b, nn.sqrt())
                 }
-            };
-            judge.judge(i, excess, b, norm)
+            }
         };
         // the set's width fixed at compile time for the common sizes: the
         // row loop is then a few loads, multiplies and one comparison

@@ -97,14 +97,41 @@ impl<T: Real> Judge<T> {
     /// [`Judge::offer`].
     #[inline]
     pub fn judge(&mut self, i: usize, excess: T, b: T, norm: T) -> Option<Scan> {
-        if !b.is_finite() || !excess.is_finite() {
+        self.judge_with(i, excess, norm, || b)
+    }
+
+    /// [`Judge::judge`] with b computed only when it decides: for a row
+    /// (with |a| > 0) no more violated than the worst so far, the
+    /// verdict cannot change whatever b is, and b is not computed. A scan
+    /// whose b costs products (the MPC's rows) saves them for most rows.
+    #[inline]
+    pub fn judge_with(
+        &mut self,
+        i: usize,
+        excess: T,
+        norm: T,
+        b: impl FnOnce() -> T,
+    ) -> Option<Scan> {
+        if !excess.is_finite() {
             return Some(Scan::BadInput);
         }
         if norm == T::ZERO {
+            let b = b();
+            if !b.is_finite() {
+                return Some(Scan::BadInput);
+            }
             return (b < -T::TOL).then_some(Scan::Infeasible);
         }
         let viol = excess / norm;
-        if viol > T::TOL * (T::ONE + b.abs() / norm) && viol > self.worst {
+        // the same test as `viol > tol && viol > worst`, the cheap half first
+        if viol <= self.worst {
+            return None;
+        }
+        let b = b();
+        if !b.is_finite() {
+            return Some(Scan::BadInput);
+        }
+        if viol > T::TOL * (T::ONE + b.abs() / norm) {
             self.worst = viol;
             self.index = i;
         }

@@ -83,9 +83,11 @@ impl core::error::Error for QpSetupError {}
 #[derive(Debug, Clone)]
 pub struct QpSolver<T: Real, const NZ: usize> {
     n: usize,
-    /// L^-T, the initial J (J J' = H^-1).
+    /// L^-1 = (L^-T)', the initial J' (J J' = H^-1).
     jinv: [[T; NZ]; NZ],
-    /// J = L^-T Q, updated by Givens rotations.
+    /// J' where J = L^-T Q, updated by Givens rotations. Stored transposed:
+    /// every product with J or J' and every rotation of two columns of J
+    /// then runs along contiguous rows.
     j: [[T; NZ]; NZ],
     /// R, upper triangular, q x q: J' N = [R; 0] for the active normals N.
     r: [[T; NZ]; NZ],
@@ -105,6 +107,16 @@ fn shift_left<U: Copy>(v: &mut [U], from: usize, to: usize) {
             }
         }
     }
+}
+
+/// The dot product of the first n entries.
+#[inline]
+fn dot<T: Real, const NZ: usize>(a: &[T; NZ], b: &[T; NZ], n: usize) -> T {
+    let mut s = T::ZERO;
+    for (x, y) in a.iter().zip(b).take(n) {
+        s += *x * *y;
+    }
+    s
 }
 
 /// Zero row for out-of-range reads.
@@ -129,16 +141,17 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 return Err(QpSetupError::NotPositiveDefinite);
             }
         }
-        // jinv = L^-T: solve L' X = I column by column (X upper triangular)
+        // X = L^-T: solve L' X = I column by column (X upper triangular);
+        // jinv = X' = L^-1 holds column c of X as its row c
         let mut jinv = [[T::ZERO; NZ]; NZ];
         for c in 0..n.min(NZ) {
             // column c of X: L' x = e_c, back substitution
             for r in (0..c + 1).rev() {
                 let mut s = if r == c { T::ONE } else { T::ZERO };
-                for (k, row) in jinv.iter().enumerate().take(c + 1).skip(r + 1) {
-                    s -= l(k, r) * row[c];
+                for k in r + 1..c + 1 {
+                    s -= l(k, r) * jinv[c][k];
                 }
-                jinv[r][c] = s / l(r, r);
+                jinv[c][r] = s / l(r, r);
             }
         }
         Ok(QpSolver {
@@ -175,16 +188,20 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         }
     }
 
-    /// Rotate columns k-1, k of J by (c, s).
+    /// Rotate columns k0, k1 of J (rows of the stored J') by (c, s).
     fn rotate_j(&mut self, k0: usize, k1: usize, c: T, s: T) {
         let n = self.n.min(NZ);
-        if k0 >= NZ || k1 >= NZ {
+        if k0 >= k1 {
             return;
         }
-        for row in self.j.iter_mut().take(n) {
-            let (a, b) = (row[k0], row[k1]);
-            row[k0] = c * a + s * b;
-            row[k1] = c * b - s * a;
+        let (head, tail) = self.j.split_at_mut(k1);
+        let (Some(r0), Some(r1)) = (head.get_mut(k0), tail.first_mut()) else {
+            return;
+        };
+        for (a, b) in r0.iter_mut().zip(r1.iter_mut()).take(n) {
+            let (x, y) = (*a, *b);
+            *a = c * x + s * y;
+            *b = c * y - s * x;
         }
     }
 
@@ -302,21 +319,12 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             return done(QpStatus::BadInput, 0, 0);
         }
         // unconstrained minimum z = -J J' f
-        let mut jtf: [T; NZ] = zero();
-        for (jr, fr) in self.j.iter().zip(f).take(n) {
-            for (out, jrc) in jtf.iter_mut().zip(jr).take(n) {
-                *out += *jrc * *fr;
+        *z = zero();
+        for jc in self.j.iter().take(n) {
+            let jtf = dot(jc, f, n);
+            for (zr, jcr) in z.iter_mut().zip(jc).take(n) {
+                *zr -= *jcr * jtf;
             }
-        }
-        for (jr, zr) in self.j.iter().zip(z.iter_mut()).take(n) {
-            let mut s = T::ZERO;
-            for (jrc, jc) in jr.iter().zip(&jtf).take(n) {
-                s += *jrc * *jc;
-            }
-            *zr = -s;
-        }
-        for zr in z.iter_mut().skip(n) {
-            *zr = T::ZERO;
         }
         let mut row: [T; NZ] = zero();
         let mut next_hint = 0;
@@ -367,19 +375,15 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 let q = self.q.min(n);
                 // d = J' np
                 let mut d: [T; NZ] = zero();
-                for (jr, npr) in self.j.iter().zip(&np).take(n) {
-                    for (dc, jrc) in d.iter_mut().zip(jr).take(n) {
-                        *dc += *jrc * *npr;
-                    }
+                for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
+                    *dc = dot(jc, &np, n);
                 }
                 // primal direction zd = J2 d2, dual direction rr = R^-1 d1
                 let mut zd: [T; NZ] = zero();
-                for (jr, out) in self.j.iter().zip(zd.iter_mut()).take(n) {
-                    let mut s = T::ZERO;
-                    for (jrc, dc) in jr.iter().zip(&d).take(n).skip(q) {
-                        s += *jrc * *dc;
+                for (jc, dc) in self.j.iter().zip(&d).take(n).skip(q) {
+                    for (out, jcr) in zd.iter_mut().zip(jc).take(n) {
+                        *out += *jcr * *dc;
                     }
-                    *out = s;
                 }
                 let mut rr: [T; NZ] = zero();
                 for i in (0..q).rev() {
