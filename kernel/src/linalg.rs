@@ -14,14 +14,19 @@ pub fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) 
 }
 
 /// y += M v: M is `rows` x `cols` row-major, each product added into y in
-/// column order.
+/// column order. Rows of M beyond its length add nothing (a table shorter
+/// than its dimensions is refused at load; this only keeps the step total).
 #[inline]
 pub fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
-    for (r, yr) in y.iter_mut().enumerate().take(rows) {
+    if cols == 0 {
+        return;
+    }
+    // whole rows of M as chunks: no index to check in the products
+    for (yr, mr) in y.iter_mut().zip(m.chunks_exact(cols)).take(rows) {
         // a local accumulator (the same sums as adding into y term by term)
         let mut s = *yr;
-        for (c, vc) in v.iter().enumerate().take(cols) {
-            s += m.get(r * cols + c).copied().unwrap_or(T::ZERO) * *vc;
+        for (a, vc) in mr.iter().zip(v) {
+            s += *a * *vc;
         }
         *yr = s;
     }

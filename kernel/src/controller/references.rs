@@ -5,7 +5,7 @@ use super::window::Window;
 use super::{Controller, ReplanOrigin};
 use crate::linalg::matvec;
 use crate::real::Real;
-use crate::tables::ModeTable;
+use crate::tables::{ModeTable, NeighborTable};
 
 impl<
         't,
@@ -233,20 +233,54 @@ impl<
         out: &mut [T; NX],
     ) -> Option<()> {
         *out = [T::ZERO; NX];
-        let nx = self.sub.nx;
-        let mut tmp = [T::ZERO; NX];
         for nb in mode.neighbors {
             let (xj, uj) = self.neighbor_window(nb.index)?.get(tick)?;
-            matvec(nb.a, nx, nb.nx, xj, &mut tmp);
-            for (o, v) in out.iter_mut().zip(&tmp) {
-                *o += *v;
-            }
-            let mut tmpu = [T::ZERO; NX];
-            matvec(nb.b, nx, nb.nu, uj, &mut tmpu);
-            for (o, v) in out.iter_mut().zip(&tmpu) {
-                *o += *v;
+            self.add_coupling(nb, xj, uj, out);
+        }
+        Some(())
+    }
+
+    /// The coupling terms of `mode` at `tick`, `tick + 1`, ..., for the first
+    /// n entries of `out` (the same sums as [`Self::coupling`] at each tick,
+    /// with each neighbour's window found once); None if a reference is
+    /// missing.
+    pub(super) fn couplings(
+        &self,
+        mode: &ModeTable<'_, T>,
+        tick: u32,
+        n: usize,
+        out: &mut [[T; NX]; NK],
+    ) -> Option<()> {
+        *out = [[T::ZERO; NX]; NK];
+        for nb in mode.neighbors {
+            let w = self.neighbor_window(nb.index)?;
+            for (k, o) in out.iter_mut().enumerate().take(n) {
+                let (xj, uj) = w.get(tick.wrapping_add(k as u32))?;
+                self.add_coupling(nb, xj, uj, o);
             }
         }
         Some(())
+    }
+
+    /// out += A_ij x~_j + B_ij u~_j, the two products added one after the other.
+    #[inline]
+    fn add_coupling(
+        &self,
+        nb: &NeighborTable<'_, T>,
+        xj: &[T; NX],
+        uj: &[T; NU],
+        out: &mut [T; NX],
+    ) {
+        let nx = self.sub.nx;
+        let mut tmp = [T::ZERO; NX];
+        matvec(nb.a, nx, nb.nx, xj, &mut tmp);
+        for (o, v) in out.iter_mut().zip(&tmp) {
+            *o += *v;
+        }
+        let mut tmpu = [T::ZERO; NX];
+        matvec(nb.b, nx, nb.nu, uj, &mut tmpu);
+        for (o, v) in out.iter_mut().zip(&tmpu) {
+            *o += *v;
+        }
     }
 }

@@ -76,18 +76,18 @@ impl<
         let mut uref = [[T::ZERO; NU]; NK];
         let mut refs_ok = true;
         let mut coupling = [[T::ZERO; NX]; NK];
-        for k in 0..n.min(NK.saturating_sub(1)) {
-            let t = tick.wrapping_add(k as u32);
-            match self.own.get(t) {
-                Some((xr, ur)) => {
-                    xref[k] = *xr;
-                    uref[k] = *ur;
+        let steps = n.min(NK.saturating_sub(1));
+        for (k, (xr, ur)) in xref.iter_mut().zip(uref.iter_mut()).enumerate().take(steps) {
+            match self.own.get(tick.wrapping_add(k as u32)) {
+                Some((x, u)) => {
+                    *xr = *x;
+                    *ur = *u;
                 }
                 None => refs_ok = false,
             }
-            if self.coupling(mode, t, &mut coupling[k]).is_none() {
-                refs_ok = false;
-            }
+        }
+        if self.couplings(mode, tick, steps, &mut coupling).is_none() {
+            refs_ok = false;
         }
         let psi = self.reference_part(&coupling);
         let mut c = [T::ZERO; NX];
@@ -276,18 +276,16 @@ impl<
             let w = if k < n { sub.q } else { sub.p };
             let mut wpsi = [T::ZERO; NX];
             matvec(w, nx, nx, &psi[k], &mut wpsi);
-            let base = k * sub.nx * sub.nz;
-            for (col, fc) in f.iter_mut().enumerate().take(nz) {
-                let mut s = T::ZERO;
-                for (i, wp) in wpsi.iter().enumerate().take(nx) {
-                    s += sub
-                        .prediction
-                        .get(base + i * sub.nz + col)
-                        .copied()
-                        .unwrap_or(T::ZERO)
-                        * *wp;
+            // Phi_k' W psi_k, row by row of Phi_k (the rows are chunks of nz)
+            let mut s = [T::ZERO; NZ];
+            let phi = sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]);
+            for (phi_r, wp) in phi.chunks_exact(sub.nz.max(1)).zip(&wpsi).take(nx) {
+                for (sc, a) in s.iter_mut().zip(phi_r).take(nz) {
+                    *sc += *a * *wp;
                 }
-                *fc += two * s;
+            }
+            for (fc, sc) in f.iter_mut().zip(&s).take(nz) {
+                *fc += two * *sc;
             }
         }
         f
