@@ -7,10 +7,17 @@ use crate::real::Real;
 /// y = M v: M is `rows` x `cols` row-major; the first `rows` entries of y.
 #[inline]
 pub fn matvec<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T]) {
+    // each entry written once (a loop of zeros first costs a memset call)
+    let mut chunks = m.chunks_exact(cols.max(1));
     for yr in y.iter_mut().take(rows) {
-        *yr = T::ZERO;
+        let mut s = T::ZERO;
+        if let Some(mr) = chunks.next().filter(|_| cols > 0) {
+            for (a, vc) in mr.iter().zip(v) {
+                s += *a * *vc;
+            }
+        }
+        *yr = s;
     }
-    mul_add(m, rows, cols, v, y);
 }
 
 /// y += M v: M is `rows` x `cols` row-major, each product added into y in

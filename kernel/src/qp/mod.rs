@@ -374,10 +374,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 }
                 let q = self.q.min(n);
                 // d = J' np
-                let mut d: [T; NZ] = zero();
-                for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
-                    *dc = dot(jc, &np, n);
-                }
+                let mut d: [T; NZ] = core::array::from_fn(|c| match self.j.get(c) {
+                    Some(jc) if c < n => dot(jc, &np, n),
+                    _ => T::ZERO,
+                });
                 // primal direction zd = J2 d2, dual direction rr = R^-1 d1
                 let mut zd: [T; NZ] = zero();
                 for (jc, dc) in self.j.iter().zip(&d).take(n).skip(q) {
