@@ -413,7 +413,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     slack += np[k] * z[k];
                     zdn += zd[k] * zd[k];
                 }
-                let t2 = if zdn.sqrt() > T::TOL * T::TOL && zn > T::ZERO {
+                // |zd| > TOL^2, compared squared (a square root costs a call on
+                // a target without one in hardware)
+                let tol2 = T::TOL * T::TOL;
+                let t2 = if zdn > tol2 * tol2 && zn > T::ZERO {
                     -slack / zn
                 } else {
                     T::INFINITY
