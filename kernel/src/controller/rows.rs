@@ -230,6 +230,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         } else {
             None
         };
+        let bar = judge.worst();
         at.first += s.rows;
         at.norm += s.rows;
         // inside the set's ball about the origin no row can be violated
@@ -243,11 +244,12 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 return None;
             }
         }
-        // a row in excess: judged with its norm, and with its right-hand side
-        // only if it is the most violated so far
-        let mut hit = |r: usize, excess: T| -> Option<Scan> {
+        // a row in excess (and, with its norm known, more violated than the
+        // worst so far): judged with its norm, and with its right-hand side
+        // only if it is the most violated so far; answers the judge's new worst
+        let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
             let i = first + r;
-            match norms.and_then(|n| n.get(r)) {
+            let verdict = match norms.and_then(|n| n.get(r)) {
                 Some(norm) => judge.judge_with(i, excess, *norm, || {
                     let h = s.h.get(r).copied().unwrap_or(T::ZERO);
                     excess_rhs(self, block, k, r, h)
@@ -260,28 +262,34 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                     }
                     judge.judge(i, excess, b, nn.sqrt())
                 }
+            };
+            match verdict {
+                Some(scan) => Err(scan),
+                None => Ok(judge.worst()),
             }
         };
+        let norms = norms.unwrap_or(&[]);
         // the set's width fixed at compile time for the common sizes: the
         // row loop is then a few loads, multiplies and one comparison
         match cols {
-            1 => excesses::<T, 1>(s.h_mat, s.h, v, &mut hit),
-            2 => excesses::<T, 2>(s.h_mat, s.h, v, &mut hit),
-            3 => excesses::<T, 3>(s.h_mat, s.h, v, &mut hit),
-            4 => excesses::<T, 4>(s.h_mat, s.h, v, &mut hit),
+            1 => excesses::<T, 1>(s.h_mat, s.h, v, norms, bar, &mut hit),
+            2 => excesses::<T, 2>(s.h_mat, s.h, v, norms, bar, &mut hit),
+            3 => excesses::<T, 3>(s.h_mat, s.h, v, norms, bar, &mut hit),
+            4 => excesses::<T, 4>(s.h_mat, s.h, v, norms, bar, &mut hit),
             _ => {
+                let mut bar = bar;
                 for (r, (hr, h)) in s.h_mat.chunks_exact(cols.max(1)).zip(s.h).enumerate() {
                     let mut acc = T::ZERO;
                     for (a, b) in hr.iter().zip(v) {
                         acc += *a * *b;
                     }
                     let excess = acc - *h;
-                    // most rows hold by a margin: one comparison (NaN falls through)
-                    if excess <= T::ZERO {
+                    if !may_beat(excess, norms.get(r), bar) {
                         continue;
                     }
-                    if let Some(scan) = hit(r, excess) {
-                        return Some(scan);
+                    match hit(r, excess) {
+                        Ok(worst) => bar = worst,
+                        Err(scan) => return Some(scan),
                     }
                 }
                 None
@@ -290,15 +298,38 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     }
 }
 
+/// False if row r's excess a'z - b cannot change the judge's verdict: the row
+/// holds (excess <= 0), or its violation excess / |a| (the judge's own
+/// quotient) is no more than `bar`, the worst so far. NaN falls through to
+/// the judge, as does a row whose norm is not known.
+#[inline(always)]
+// `!(a <= b)` on purpose: true for NaN, which the judge must see
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn may_beat<T: Real>(excess: T, norm: Option<&T>, bar: T) -> bool {
+    // most rows hold by a margin: one comparison
+    if excess <= T::ZERO {
+        return false;
+    }
+    match norm {
+        Some(norm) => !(excess / *norm <= bar),
+        None => true,
+    }
+}
+
 /// The rows of {w : H w <= h} (C columns, row-major) at v: `hit(r, excess)`
-/// for each row with H_r v - h_r > 0 (or NaN), in order, until it answers.
+/// for each row with H_r v - h_r > 0 (or NaN) that may beat the worst so far
+/// (`bar`, then each answer of `hit`; see [`may_beat`]), in order, until it
+/// answers with a scan.
 #[inline(always)]
 fn excesses<T: Real, const C: usize>(
     h_mat: &[T],
     h: &[T],
     v: &[T],
-    hit: &mut impl FnMut(usize, T) -> Option<Scan>,
+    norms: &[T],
+    bar: T,
+    hit: &mut impl FnMut(usize, T) -> Result<T, Scan>,
 ) -> Option<Scan> {
+    let mut bar = bar;
     let mut w = [T::ZERO; C];
     for (d, x) in w.iter_mut().zip(v) {
         *d = *x;
@@ -313,12 +344,12 @@ fn excesses<T: Real, const C: usize>(
             acc += *a * *b;
         }
         let excess = acc - *hh;
-        // most rows hold by a margin: one comparison (NaN falls through)
-        if excess <= T::ZERO {
+        if !may_beat(excess, norms.get(r), bar) {
             continue;
         }
-        if let Some(scan) = hit(r, excess) {
-            return Some(scan);
+        match hit(r, excess) {
+            Ok(worst) => bar = worst,
+            Err(scan) => return Some(scan),
         }
     }
     None

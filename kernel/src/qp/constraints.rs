@@ -138,6 +138,11 @@ impl<T: Real> Judge<T> {
         None
     }
 
+    /// The violation of the most violated row so far (0 before any).
+    pub fn worst(&self) -> T {
+        self.worst
+    }
+
     pub fn verdict(&self) -> Scan {
         if self.index == usize::MAX {
             Scan::Satisfied
