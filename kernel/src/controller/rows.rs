@@ -298,6 +298,26 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     }
 }
 
+/// H_r w for a row of exactly C entries, written out for the common widths
+/// (a loop is not unrolled at the firmware's opt-level "s"): the same
+/// products added in the same order as the loop from zero.
+#[inline(always)]
+fn dot_fixed<T: Real, const C: usize>(a: &[T; C], w: &[T; C]) -> T {
+    match (a.as_slice(), w.as_slice()) {
+        ([a0], [w0]) => *a0 * *w0,
+        ([a0, a1], [w0, w1]) => *a0 * *w0 + *a1 * *w1,
+        ([a0, a1, a2], [w0, w1, w2]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2,
+        ([a0, a1, a2, a3], [w0, w1, w2, w3]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2 + *a3 * *w3,
+        _ => {
+            let mut acc = T::ZERO;
+            for (x, y) in a.iter().zip(w) {
+                acc += *x * *y;
+            }
+            acc
+        }
+    }
+}
+
 /// False if row r's excess a'z - b cannot change the judge's verdict: the row
 /// holds (excess <= 0), or its violation excess / |a| (the judge's own
 /// quotient) is no more than `bar`, the worst so far. NaN falls through to
@@ -339,11 +359,7 @@ fn excesses<T: Real, const C: usize>(
         let Ok(hr) = <&[T; C]>::try_from(hr) else {
             continue;
         };
-        let mut acc = T::ZERO;
-        for (a, b) in hr.iter().zip(&w) {
-            acc += *a * *b;
-        }
-        let excess = acc - *hh;
+        let excess = dot_fixed(hr, &w) - *hh;
         if !may_beat(excess, norms.get(r), bar) {
             continue;
         }
