@@ -39,6 +39,30 @@ pub fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T])
     }
 }
 
+/// init + a[0] b[0] + a[1] b[1] + ... over the shorter of a and b, added in
+/// that order (the same sum as the plain loop), four products per round: the
+/// firmware's opt-level "s" does not unroll the plain loop.
+#[inline]
+pub fn dot_from<T: Real>(init: T, a: &[T], b: &[T]) -> T {
+    let len = a.len().min(b.len());
+    let (a, b) = (a.get(..len).unwrap_or(&[]), b.get(..len).unwrap_or(&[]));
+    let mut acc = init;
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (a4.remainder(), b4.remainder());
+    for (x, y) in a4.zip(b4) {
+        if let ([x0, x1, x2, x3], [y0, y1, y2, y3]) = (x, y) {
+            acc += *x0 * *y0;
+            acc += *x1 * *y1;
+            acc += *x2 * *y2;
+            acc += *x3 * *y3;
+        }
+    }
+    for (x, y) in ra.iter().zip(rb) {
+        acc += *x * *y;
+    }
+    acc
+}
+
 /// A vector as the f32 of the frames.
 pub fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
     let mut out = [0f32; N];

@@ -1,6 +1,7 @@
 //! The constraint rows of Eq. 35c-g, generated from the set tables on the fly,
 //! behind the QP's [`Constraints`] seam.
 
+use crate::linalg::dot_from;
 use crate::qp::{Constraints, Judge, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
@@ -433,11 +434,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
                 .zip(phi.chunks_exact(sub.nz.max(1)))
                 .take(nx)
             {
-                let mut acc = *p;
-                for (a, zc) in phi_r.iter().zip(z).take(nz) {
-                    acc += *a * *zc;
-                }
-                *x = acc;
+                *x = dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z);
             }
         }
         let input = |k: usize| -> [T; NU] {

@@ -112,11 +112,8 @@ fn shift_left<U: Copy>(v: &mut [U], from: usize, to: usize) {
 /// The dot product of the first n entries.
 #[inline]
 fn dot<T: Real, const NZ: usize>(a: &[T; NZ], b: &[T; NZ], n: usize) -> T {
-    let mut s = T::ZERO;
-    for (x, y) in a.iter().zip(b).take(n) {
-        s += *x * *y;
-    }
-    s
+    let n = n.min(NZ);
+    crate::linalg::dot_from(T::ZERO, &a[..n], &b[..n])
 }
 
 /// Zero row for out-of-range reads.
