@@ -309,13 +309,7 @@ fn dot_fixed<T: Real, const C: usize>(a: &[T; C], w: &[T; C]) -> T {
         ([a0, a1], [w0, w1]) => *a0 * *w0 + *a1 * *w1,
         ([a0, a1, a2], [w0, w1, w2]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2,
         ([a0, a1, a2, a3], [w0, w1, w2, w3]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2 + *a3 * *w3,
-        _ => {
-            let mut acc = T::ZERO;
-            for (x, y) in a.iter().zip(w) {
-                acc += *x * *y;
-            }
-            acc
-        }
+        _ => dot_from(T::ZERO, a, w),
     }
 }
 

@@ -191,7 +191,9 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         if k0 >= k1 {
             return;
         }
-        let (head, tail) = self.j.split_at_mut(k1);
+        let Some((head, tail)) = self.j.split_at_mut_checked(k1) else {
+            return;
+        };
         let (Some(r0), Some(r1)) = (head.get_mut(k0), tail.first_mut()) else {
             return;
         };
