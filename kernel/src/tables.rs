@@ -102,6 +102,11 @@ pub struct SubsystemTable<'t, T> {
     pub hessian: &'t [T],
     /// Lower Cholesky factor L of the Hessian, H = L L' (nz x nz, row-major).
     pub hessian_chol: &'t [T],
+    /// The linear term of the cost as a map of the couplings (nz x N nx,
+    /// row-major): f = G (c_0; ...; c_{N-1}) with c_k = sum_j A_ij x~_j(t+k) +
+    /// B_ij u~_j(t+k) (Eq. 32), i.e. f = 2 sum_k Phi_k' W_k psi_k with
+    /// psi_{k+1} = A psi_k + c_k (`dswmpc-codegen`'s `design::qp::linear_map`).
+    pub f_map: &'t [T],
     /// Bound on the QP's active-set changes, from the offline sampling of
     /// `dswmpc-codegen` (see its `lower::bound`: sampled on closed-loop-like
     /// draws and on the design's parameter set, not certified); the

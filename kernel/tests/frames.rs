@@ -901,6 +901,7 @@ fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<'static, f32>
         prediction: &EMPTY,
         hessian: &EMPTY,
         hessian_chol: &EMPTY,
+        f_map: &EMPTY,
         max_iterations: 0,
     }
 }

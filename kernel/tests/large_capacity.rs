@@ -57,6 +57,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         prediction: &zeros,
         hessian: &zeros[..NZ * NZ],
         hessian_chol: &chol,
+        f_map: &zeros[..NZ * N * 2],
         max_iterations: 10,
     };
     let subs = [sub(0), sub(1), sub(2), sub(3)];

@@ -111,3 +111,79 @@ fn node_tables_hold_their_own_subsystem_and_the_others_dimensions() {
         }
     }
 }
+
+/// The linear term the controller builds from the couplings (its map made at
+/// setup) equals the condensed cost's gradient at z = 0 computed here the
+/// direct way: psi_0 = 0, psi_{k+1} = A psi_k + c_k, f = 2 sum_k Phi_k' W_k psi_k
+/// (W_k = Q, and P at k = N), for pseudo-random couplings, every subsystem
+/// and mode, in f64 and in f32.
+#[test]
+#[allow(clippy::needless_range_loop)] // index loops mirror the formulas
+fn linear_term_is_the_cost_gradient_of_the_couplings() {
+    use dswmpc_kernel::controller::{Controller, Settings};
+    const NK: usize = 8; // more than N + 1: the padding must add nothing
+    fn check<T: dswmpc_kernel::real::Real>(p: &PlantTable<T>, tol: f64) {
+        let n = p.horizon;
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for (i, s) in p.subsystems.iter().enumerate() {
+            let ctl = Controller::<T, 2, 1, 3, 7, NK>::new(p, i, Settings::default()).unwrap();
+            let (nx, nz) = (s.nx, s.nz);
+            let g = |m: &[T], i: usize| m[i].to_f64();
+            for mode in 0..s.modes.len() {
+                for _ in 0..20 {
+                    let mut c = [[T::ZERO; 2]; NK];
+                    for ck in c.iter_mut().take(n) {
+                        for v in ck.iter_mut().take(nx) {
+                            *v = T::from_f64(rnd());
+                        }
+                    }
+                    let mut psi = vec![vec![0.0; nx]; n + 1];
+                    for k in 0..n {
+                        for r in 0..nx {
+                            psi[k + 1][r] =
+                                (0..nx).map(|l| g(s.a, r * nx + l) * psi[k][l]).sum::<f64>()
+                                    + c[k][r].to_f64();
+                        }
+                    }
+                    let mut want = vec![0.0; nz];
+                    for k in 1..=n {
+                        let w = if k < n { s.q } else { s.p };
+                        let phi = &s.prediction[k * nx * nz..];
+                        for r in 0..nz {
+                            for l in 0..nx {
+                                let wpsi: f64 = (0..nx).map(|m| g(w, l * nx + m) * psi[k][m]).sum();
+                                want[r] += 2.0 * g(phi, l * nz + r) * wpsi;
+                            }
+                        }
+                    }
+                    let zero = [[T::ZERO; 2]; NK];
+                    let x = [T::ZERO; 2];
+                    let u = [[T::ZERO; 1]; NK];
+                    let got = ctl
+                        .with_qp_at(mode, 0, &x, &c, &zero, &u, |qp| {
+                            qp.f.iter().map(|v| v.to_f64()).collect::<Vec<_>>()
+                        })
+                        .unwrap();
+                    let scale = want.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+                    for r in 0..nz {
+                        assert!(
+                            (got[r] - want[r]).abs() <= tol * scale,
+                            "subsystem {} mode {mode}: f[{r}] = {} against {}",
+                            i + 1,
+                            got[r],
+                            want[r]
+                        );
+                    }
+                }
+            }
+        }
+    }
+    check::<f64>(&PLANT_F64, 1e-12);
+    check::<f32>(&PLANT_F32, 1e-5);
+}

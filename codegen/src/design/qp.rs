@@ -17,6 +17,8 @@ pub struct CondensedQp {
     pub hessian: DMatrix<f64>,
     /// Lower factor L, H = L L'.
     pub chol: DMatrix<f64>,
+    /// The linear term as a map of the couplings ([`linear_map`]).
+    pub f_map: DMatrix<f64>,
 }
 
 /// The condensed prediction of x(k+1) = A x(k) + B u(k) over the horizon N:
@@ -89,12 +91,42 @@ pub fn condensed(
             "the condensed Hessian is not positive definite (check Q, R)",
         ));
     };
+    let f_map = linear_map(&phi, a, q, p);
     Ok(CondensedQp {
         nz,
         prediction: phi,
         hessian: h,
         chol: ch.l(),
+        f_map,
     })
+}
+
+/// The linear term f = 2 sum_{k=1..N} Phi_k' W_k psi_k of the cost (W_k = Q,
+/// P at k = N) as a map of the couplings c_0..c_{N-1} of Eq. 32 (psi_0 = 0,
+/// psi_{k+1} = A psi_k + c_k): f = G (c_0; ...; c_{N-1}), G nz x N n with
+/// block G_j = 2 sum_{k>j} Phi_k' W_k A^(k-1-j), by G_{N-1} = 2 Phi_N' P and
+/// G_j = 2 Phi_{j+1}' Q + G_{j+1} A. Constant per subsystem: the node's step
+/// takes f as one product with it instead of the sum over the horizon.
+pub fn linear_map(
+    phi: &[DMatrix<f64>],
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let horizon = phi.len().saturating_sub(1);
+    let (n, nz) = phi.first().map_or((0, 0), |f| (f.nrows(), f.ncols()));
+    let mut g = DMatrix::zeros(nz, horizon * n);
+    let mut next: Option<DMatrix<f64>> = None;
+    for j in (0..horizon).rev() {
+        let w = if j + 1 < horizon { q } else { p };
+        let mut gj = phi[j + 1].transpose() * w * 2.0;
+        if let Some(prev) = &next {
+            gj += prev * a;
+        }
+        g.view_mut((0, j * n), (nz, n)).copy_from(&gj);
+        next = Some(gj);
+    }
+    g
 }
 
 #[cfg(test)]

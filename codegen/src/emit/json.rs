@@ -121,6 +121,7 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
                 "prediction": qp.prediction.iter().map(matrix).collect::<Vec<_>>(),
                 "hessian": matrix(&qp.hessian),
                 "hessian_chol": matrix(&qp.chol),
+                "f_map": matrix(&qp.f_map),
             },
         }));
     }

@@ -83,7 +83,7 @@ fn stub(w: &mut String, index: usize, nx: usize, nu: usize) {
         w,
         "        SubsystemTable {{ index: {index}, nx: {nx}, nu: {nu}, a: &[], b: &[], k: &[], q: &[], r: &[], p: &[], \
 x_set: {empty}, u_set: {empty}, modes: &[], mode_of_topology: &[], transitions: &[], potential_neighbors: &[], \
-nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], max_iterations: 0 }},"
+nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], f_map: &[], max_iterations: 0 }},"
     );
 }
 
@@ -201,6 +201,7 @@ fn plant(p: &PlantData, f: Float, view: View) -> String {
             "            hessian_chol: {},",
             f.slice(&sub.hessian_chol)
         );
+        let _ = writeln!(w, "            f_map: {},", f.slice(&sub.f_map));
         let _ = writeln!(w, "            max_iterations: {},", sub.max_iterations);
         let _ = writeln!(w, "        }},");
     }

@@ -65,6 +65,7 @@ impl PlantData {
                 prediction: slice_in(arena, &s.prediction),
                 hessian: slice_in(arena, &s.hessian),
                 hessian_chol: slice_in(arena, &s.hessian_chol),
+                f_map: slice_in(arena, &s.f_map),
                 max_iterations: s.max_iterations,
             }
         }));

@@ -140,6 +140,7 @@ pub struct SubsystemData {
     pub prediction: Vec<f64>,
     pub hessian: Vec<f64>,
     pub hessian_chol: Vec<f64>,
+    pub f_map: Vec<f64>,
     pub max_iterations: u16,
 }
 
@@ -291,6 +292,7 @@ pub(crate) fn unbounded(
             prediction: qp.prediction.iter().flat_map(row_major).collect(),
             hessian: row_major(&qp.hessian),
             hessian_chol: row_major(&qp.chol),
+            f_map: row_major(&qp.f_map),
             max_iterations: bound::SAMPLING_CAP,
         });
     }

@@ -127,7 +127,7 @@ impl<
             psi,
             xref: *xref,
             uref: *uref,
-            f: self.linear_term(&psi),
+            f: self.linear_term(coupling),
             z: [T::ZERO; NZ],
             result: QpResult {
                 status: crate::qp::QpStatus::BadInput,

@@ -200,6 +200,7 @@ impl<
             && sub.k.len() == sub.nu * sub.nx
             && sub.nz == sub.nx + n * sub.nu
             && sub.prediction.len() == (n + 1) * sub.nx * sub.nz
+            && sub.f_map.len() == sub.nz * n * sub.nx
             && sub.mode_of_topology.len() == plant.topology_count
             && sub
                 .mode_of_topology

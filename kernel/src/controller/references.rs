@@ -240,10 +240,10 @@ impl<
         Some(())
     }
 
-    /// The coupling terms of `mode` at `tick`, `tick + 1`, ..., for the first
-    /// n entries of `out` (the same sums as [`Self::coupling`] at each tick,
-    /// with each neighbour's window found once); None if a reference is
-    /// missing.
+    /// The coupling terms of `mode` at `tick`, `tick + 1`, ..., added into
+    /// the first n entries of `out`, which the caller has zeroed (the same
+    /// sums as [`Self::coupling`] at each tick, with each neighbour's window
+    /// found once); None if a reference is missing.
     pub(super) fn couplings(
         &self,
         mode: &ModeTable<'_, T>,
@@ -251,7 +251,6 @@ impl<
         n: usize,
         out: &mut [[T; NX]; NK],
     ) -> Option<()> {
-        *out = [[T::ZERO; NX]; NK];
         for nb in mode.neighbors {
             let w = self.neighbor_window(nb.index)?;
             for (k, o) in out.iter_mut().enumerate().take(n) {

@@ -4,7 +4,7 @@
 use super::export::LastQpData;
 use super::rows::{Block, Eq35, RowKey};
 use super::{Controller, StepOutput, StepStatus};
-use crate::linalg::matvec;
+use crate::linalg::{dot_from, matvec};
 use crate::qp::{QpResult, QpStatus};
 use crate::real::Real;
 
@@ -92,7 +92,7 @@ impl<
         let psi = self.reference_part(&coupling);
         let mut c = [T::ZERO; NX];
         if refs_ok {
-            let f = self.linear_term(&psi);
+            let f = self.linear_term(&coupling);
             let cons = Eq35 {
                 sub,
                 mode,
@@ -265,28 +265,40 @@ impl<
     }
 
     /// The linear term of the condensed cost, f = 2 sum_k Phi_k' W_k psi_k
-    /// (W_k = Q for k < N, P at k = N).
-    pub(super) fn linear_term(&self, psi: &[[T; NX]; NK]) -> [T; NZ] {
+    /// (W_k = Q for k < N, P at k = N), as the product of the tables' map
+    /// `f_map` (made offline, constant per subsystem) with the couplings
+    /// c_0..c_{N-1} stacked: one dot product of length N nx per entry.
+    pub(super) fn linear_term(&self, coupling: &[[T; NX]; NK]) -> [T; NZ] {
         let sub = self.sub;
-        let (nx, n) = (sub.nx.min(NX), self.plant.horizon);
-        let nz = sub.nz.min(NZ);
-        let mut f = [T::ZERO; NZ];
-        let two = T::ONE + T::ONE;
-        for k in 1..n.min(NK.saturating_sub(1)) + 1 {
-            let w = if k < n { sub.q } else { sub.p };
-            let mut wpsi = [T::ZERO; NX];
-            matvec(w, nx, nx, &psi[k], &mut wpsi);
-            // Phi_k' W psi_k, row by row of Phi_k (the rows are chunks of nz)
-            let mut s = [T::ZERO; NZ];
-            let phi = sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]);
-            for (phi_r, wp) in phi.chunks_exact(sub.nz.max(1)).zip(&wpsi).take(nx) {
-                for (sc, a) in s.iter_mut().zip(phi_r).take(nz) {
-                    *sc += *a * *wp;
+        let (nx, nz) = (sub.nx.min(NX), sub.nz.min(NZ));
+        let len = self.plant.horizon.min(NK.saturating_sub(1)) * nx;
+        // c stacked without the capacity's padding (a copy only where the
+        // subsystem has fewer states than the capacity NX)
+        let mut stacked;
+        let c = if nx == NX {
+            coupling.as_flattened()
+        } else {
+            stacked = [[T::ZERO; NX]; NK];
+            let flat = stacked.as_flattened_mut();
+            let mut i = 0;
+            for ck in coupling.iter() {
+                for v in ck.iter().take(nx) {
+                    if let Some(d) = flat.get_mut(i) {
+                        *d = *v;
+                    }
+                    i += 1;
                 }
             }
-            for (fc, sc) in f.iter_mut().zip(&s).take(nz) {
-                *fc += two * *sc;
-            }
+            stacked.as_flattened()
+        };
+        let c = c.get(..len).unwrap_or(&[]);
+        let mut f = [T::ZERO; NZ];
+        for (fr, g) in f
+            .iter_mut()
+            .zip(sub.f_map.chunks_exact(len.max(1)))
+            .take(nz)
+        {
+            *fr = dot_from(T::ZERO, g, c);
         }
         f
     }

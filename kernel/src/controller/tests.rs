@@ -71,6 +71,8 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         prediction: &prediction,
         hessian: &eye,
         hessian_chol: &eye,
+        // G_1 = 2 Phi_2' P = (2, 2, 2)', G_0 = 2 Phi_1' Q + G_1 A = (4, 4, 2)'
+        f_map: &[4.0, 2.0, 4.0, 2.0, 2.0, 2.0],
         max_iterations: 20,
     }];
     f(&PlantTable {
