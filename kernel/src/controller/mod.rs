@@ -214,6 +214,8 @@ impl<
                 }) && (m.row_norms.is_empty() || m.row_norms.len() == rows::row_norms_len(m, n))
                     && m.neighbors.iter().all(|nb| {
                         sub.potential_neighbors.contains(&(nb.index as u8))
+                            && nb.nx > 0
+                            && nb.nu > 0
                             && nb.a.len() == sub.nx * nb.nx
                             && nb.b.len() == sub.nx * nb.nu
                     })

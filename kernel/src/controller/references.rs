@@ -261,7 +261,10 @@ impl<
         Some(())
     }
 
-    /// out += A_ij x~_j + B_ij u~_j, the two products added one after the other.
+    /// out += A_ij x~_j + B_ij u~_j, the two products added one after the other
+    /// (row by row: each row's two sums are formed from 0 and added in turn).
+    /// Rows of A_ij and B_ij in pairs: `validate` has checked that both have
+    /// the subsystem's nx rows and that nb.nx, nb.nu > 0.
     #[inline]
     fn add_coupling(
         &self,
@@ -270,16 +273,20 @@ impl<
         uj: &[T; NU],
         out: &mut [T; NX],
     ) {
-        let nx = self.sub.nx;
-        let mut tmp = [T::ZERO; NX];
-        matvec(nb.a, nx, nb.nx, xj, &mut tmp);
-        for (o, v) in out.iter_mut().zip(&tmp) {
-            *o += *v;
-        }
-        let mut tmpu = [T::ZERO; NX];
-        matvec(nb.b, nx, nb.nu, uj, &mut tmpu);
-        for (o, v) in out.iter_mut().zip(&tmpu) {
-            *o += *v;
+        let rows =
+            nb.a.chunks_exact(nb.nx.max(1))
+                .zip(nb.b.chunks_exact(nb.nu.max(1)));
+        for (o, (ar, br)) in out.iter_mut().zip(rows) {
+            let mut sa = T::ZERO;
+            for (a, v) in ar.iter().zip(xj) {
+                sa += *a * *v;
+            }
+            let mut sb = T::ZERO;
+            for (b, v) in br.iter().zip(uj) {
+                sb += *b * *v;
+            }
+            *o += sa;
+            *o += sb;
         }
     }
 }
