@@ -63,6 +63,24 @@ pub fn dot_from<T: Real>(init: T, a: &[T], b: &[T]) -> T {
     acc
 }
 
+/// a[0] b[0] + a[1] b[1] + ... over the shorter of a and b, written out for
+/// lengths 1-4 (the firmware's opt-level "s" does not unroll a loop, and at
+/// these lengths the loop's set-up costs more than its products), else
+/// [`dot_from`] from 0: the same products added in the same order as the
+/// loop from zero. Inlined always, so that a length known at compile time
+/// (an array's) folds the choice away.
+#[inline(always)]
+pub fn dot_short<T: Real>(a: &[T], b: &[T]) -> T {
+    let len = a.len().min(b.len());
+    match (a.get(..len).unwrap_or(&[]), b.get(..len).unwrap_or(&[])) {
+        ([a0], [b0]) => *a0 * *b0,
+        ([a0, a1], [b0, b1]) => *a0 * *b0 + *a1 * *b1,
+        ([a0, a1, a2], [b0, b1, b2]) => *a0 * *b0 + *a1 * *b1 + *a2 * *b2,
+        ([a0, a1, a2, a3], [b0, b1, b2, b3]) => *a0 * *b0 + *a1 * *b1 + *a2 * *b2 + *a3 * *b3,
+        (a, b) => dot_from(T::ZERO, a, b),
+    }
+}
+
 /// A vector as the f32 of the frames.
 pub fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
     let mut out = [0f32; N];

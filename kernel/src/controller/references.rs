@@ -3,7 +3,7 @@
 
 use super::window::Window;
 use super::{Controller, ReplanOrigin};
-use crate::linalg::matvec;
+use crate::linalg::{dot_short, matvec};
 use crate::real::Real;
 use crate::tables::{ModeTable, NeighborTable};
 
@@ -277,14 +277,8 @@ impl<
             nb.a.chunks_exact(nb.nx.max(1))
                 .zip(nb.b.chunks_exact(nb.nu.max(1)));
         for (o, (ar, br)) in out.iter_mut().zip(rows) {
-            let mut sa = T::ZERO;
-            for (a, v) in ar.iter().zip(xj) {
-                sa += *a * *v;
-            }
-            let mut sb = T::ZERO;
-            for (b, v) in br.iter().zip(uj) {
-                sb += *b * *v;
-            }
+            let sa = dot_short(ar, xj);
+            let sb = dot_short(br, uj);
             *o += sa;
             *o += sb;
         }

@@ -1,7 +1,7 @@
 //! The constraint rows of Eq. 35c-g, generated from the set tables on the fly,
 //! behind the QP's [`Constraints`] seam.
 
-use crate::linalg::dot_from;
+use crate::linalg::{dot_from, dot_short};
 use crate::qp::{Constraints, Judge, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
@@ -299,18 +299,11 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     }
 }
 
-/// H_r w for a row of exactly C entries, written out for the common widths
-/// (a loop is not unrolled at the firmware's opt-level "s"): the same
-/// products added in the same order as the loop from zero.
+/// H_r w for a row of exactly C entries ([`dot_short`]: written out for the
+/// common widths, the choice folded away at compile time).
 #[inline(always)]
 fn dot_fixed<T: Real, const C: usize>(a: &[T; C], w: &[T; C]) -> T {
-    match (a.as_slice(), w.as_slice()) {
-        ([a0], [w0]) => *a0 * *w0,
-        ([a0, a1], [w0, w1]) => *a0 * *w0 + *a1 * *w1,
-        ([a0, a1, a2], [w0, w1, w2]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2,
-        ([a0, a1, a2, a3], [w0, w1, w2, w3]) => *a0 * *w0 + *a1 * *w1 + *a2 * *w2 + *a3 * *w3,
-        _ => dot_from(T::ZERO, a, w),
-    }
+    dot_short(a, w)
 }
 
 /// False if row r's excess a'z - b cannot change the judge's verdict: the row

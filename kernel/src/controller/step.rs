@@ -4,7 +4,7 @@
 use super::export::LastQpData;
 use super::rows::{Block, Eq35, RowKey};
 use super::{Controller, StepOutput, StepStatus};
-use crate::linalg::{dot_from, matvec};
+use crate::linalg::{dot_from, dot_short, matvec};
 use crate::qp::{QpResult, QpStatus};
 use crate::real::Real;
 
@@ -255,10 +255,10 @@ impl<
         let nx = sub.nx.min(NX);
         let mut psi = [[T::ZERO; NX]; NK];
         for k in 0..self.plant.horizon.min(NK.saturating_sub(1)) {
-            let mut next = [T::ZERO; NX];
-            matvec(sub.a, nx, nx, &psi[k], &mut next);
-            for (p, (a, cc)) in psi[k + 1].iter_mut().zip(next.iter().zip(&coupling[k])) {
-                *p = *a + *cc;
+            let prev = psi[k];
+            let rows = sub.a.chunks_exact(nx.max(1));
+            for (p, (ar, cc)) in psi[k + 1].iter_mut().zip(rows.zip(&coupling[k])) {
+                *p = dot_short(ar, &prev) + *cc;
             }
         }
         psi
