@@ -181,7 +181,8 @@ pub fn design_and_verify(spec: &Spec, progress: &dyn Progress) -> Result<Verifie
     progress.done();
     progress.budget()?;
     progress.step("verification (independent checks)", 1);
-    let checks = verify::verify(&design);
+    let mut checks = verify::verify(&design);
+    checks.extend(verify::verify_tables(&design, &lowered.plant));
     progress.tick();
     progress.done();
     progress.budget()?;

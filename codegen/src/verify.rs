@@ -465,3 +465,82 @@ pub fn verify(d: &Design) -> Vec<Check> {
     }
     out
 }
+
+/// Checks of the lowered tables that the set checks above do not reach: each
+/// subsystem's `f_map`, the linear term of the QP as a map of the couplings
+/// (`design::qp::linear_map`), against the cost's gradient at z = 0 found by
+/// simulating the model, not from the prediction matrices: column (j, i) of
+/// the map must be f for the unit coupling c_j = e_i, i.e.
+/// 2 sum_k x_k(e_r)' W_k psi_k for each unit decision e_r, where x_k(e_r)
+/// runs x+ = A x + B u from z = e_r and psi_k runs psi+ = A psi + c from 0.
+/// The margin is minus the largest error, relative to the largest entry.
+pub fn verify_tables(d: &Design, plant: &crate::lower::PlantData) -> Vec<Check> {
+    let spec = &d.spec;
+    let n = spec.horizon;
+    let mut out = Vec::new();
+    for (i, (s, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
+        let (nx, nu) = (s.nx(), s.nu());
+        let nz = nx + n * nu;
+        let Some(table) = plant.subsystems.get(i) else {
+            push(
+                &mut out,
+                Some(i),
+                None,
+                "f_map: subsystem in the tables",
+                -1.0,
+            );
+            continue;
+        };
+        if table.f_map.len() != nz * n * nx {
+            push(&mut out, Some(i), None, "f_map: size nz x N nx", -1.0);
+            continue;
+        }
+        // x_k(e_r), k = 0..N, for every unit decision e_r
+        let sens: Vec<Vec<nalgebra::DVector<f64>>> = (0..nz)
+            .map(|r| {
+                let mut z = nalgebra::DVector::zeros(nz);
+                z[r] = 1.0;
+                let mut x = z.rows(0, nx).into_owned();
+                let mut xs = vec![x.clone()];
+                for k in 0..n {
+                    x = &s.a * &x + &s.b * z.rows(nx + k * nu, nu);
+                    xs.push(x.clone());
+                }
+                xs
+            })
+            .collect();
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for j in 0..n {
+            for c in 0..nx {
+                let mut psi = nalgebra::DVector::zeros(nx);
+                let mut grad = vec![0.0; nz];
+                for k in 0..n {
+                    psi = &s.a * &psi;
+                    if k == j {
+                        psi[c] += 1.0;
+                    }
+                    // psi is now psi_{k+1}
+                    let w = if k + 1 < n { &s.q } else { &sd.p };
+                    let wpsi = w * &psi;
+                    for (r, g) in grad.iter_mut().enumerate() {
+                        *g += 2.0 * sens[r][k + 1].dot(&wpsi);
+                    }
+                }
+                for (r, g) in grad.iter().enumerate() {
+                    let got = table.f_map[r * n * nx + j * nx + c];
+                    worst = worst.max((got - g).abs());
+                    scale = scale.max(g.abs());
+                }
+            }
+        }
+        push(
+            &mut out,
+            Some(i),
+            None,
+            "f_map is the cost's gradient in the couplings (by simulation)",
+            -worst / scale.max(1.0),
+        );
+    }
+    out
+}

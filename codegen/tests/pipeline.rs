@@ -1214,3 +1214,23 @@ fn the_deviation_scale_is_chosen_for_the_start_set() {
     assert_eq!(d.deviation_scale.chosen, 1.0);
     assert!(d.deviation_scale.candidates.is_empty());
 }
+
+/// The tables' map of the couplings to the linear term is checked by
+/// simulation (`verify::verify_tables`): it passes on the design, and an
+/// entry moved by 1e-4 fails it, on the subsystem moved.
+#[test]
+fn verify_tables_checks_the_linear_term_map() {
+    let v = example(2);
+    let checks = dswmpc_codegen::verify::verify_tables(&v.design, &v.lowered.plant);
+    assert_eq!(checks.len(), v.design.subsystems.len());
+    assert_all_passed("example 2 tables", &checks);
+    let mut plant = v.lowered.plant.clone();
+    plant.subsystems[1].f_map[5] += 1e-4;
+    let failed: Vec<_> = dswmpc_codegen::verify::verify_tables(&v.design, &plant)
+        .into_iter()
+        .filter(|c| !c.passed())
+        .collect();
+    assert_eq!(failed.len(), 1, "{failed:#?}");
+    assert_eq!(failed[0].subsystem, Some(1));
+    assert!(failed[0].name.contains("f_map"));
+}
