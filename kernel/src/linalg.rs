@@ -67,8 +67,10 @@ pub fn dot_from<T: Real>(init: T, a: &[T], b: &[T]) -> T {
 /// lengths 1-4 (the firmware's opt-level "s" does not unroll a loop, and at
 /// these lengths the loop's set-up costs more than its products), else
 /// [`dot_from`] from 0: the same products added in the same order as the
-/// loop from zero. Inlined always, so that a length known at compile time
-/// (an array's) folds the choice away.
+/// loop from zero, so the same value (a zero result may differ in its sign,
+/// 0 + (-0) being +0; host and firmware run this same code, so the replay
+/// still compares bit for bit). Inlined always, so that a length known at
+/// compile time (an array's) folds the choice away.
 #[inline(always)]
 pub fn dot_short<T: Real>(a: &[T], b: &[T]) -> T {
     let len = a.len().min(b.len());
