@@ -26,6 +26,7 @@
 //!
 //! ```text
 //! calibration instructions=<n> systick=<ticks>
+//! sqrt checked=<n> mismatches=0
 //! step t=<t> node=<i> topology=<T> x=<x1>,<x2> u=<u> status=<StepStatus> qp=<QpStatus> iterations=<n> systick=<ticks> codec=<ticks>
 //! stack used=<bytes> setup=<bytes> loop=<bytes> reserve=<bytes>
 //! DONE sse=<sum over t = 0..14 and the subsystems of |x_i(t)|^2>
@@ -162,6 +163,32 @@ fn deliver(out: &Outbox, nodes: &mut [Ctl; NODES], coord: &mut Coord) {
 
 // ---------------------------------------------------------------------------
 
+/// The FPU's square root (`dswmpc_fpu::sqrtf`, VSQRT.F32, what the QP's
+/// Givens rotations use on this target) against libm's software one, bit for
+/// bit: both are correctly rounded, so they must agree. A sweep of the
+/// positive floats from the subnormals up, zeros and infinity. Prints
+/// `sqrt checked=<n> mismatches=0`, or fails.
+fn check_sqrt(con: &mut Console) {
+    let mut checked = 0u32;
+    let mut check = |v: f32| {
+        if dswmpc_fpu::sqrtf(v).to_bits() != libm::sqrtf(v).to_bits() {
+            fail("FPU square root differs from libm's", v.to_bits(), 0);
+        }
+        checked += 1;
+    };
+    // every 65,521st positive float (a prime stride, so the mantissas vary),
+    // from the subnormals to the largest finite one
+    for bits in (1u32..0x7f80_0000).step_by(65_521) {
+        check(f32::from_bits(bits));
+    }
+    for v in [0.0, -0.0, f32::INFINITY, f32::MIN_POSITIVE, f32::MAX] {
+        check(v);
+    }
+    let mut line = Line::new();
+    line.str("sqrt checked=").u32(checked).str(" mismatches=0");
+    con.write(&line);
+}
+
 #[entry]
 fn main() -> ! {
     let Some(mut cp) = cortex_m::Peripherals::take() else {
@@ -173,6 +200,7 @@ fn main() -> ! {
     let mut con = Console(None);
     calibrate(&mut con);
     let mut line = Line::new();
+    check_sqrt(&mut con);
 
     let plant: &'static PlantTable<f32> = &PLANT_F32;
     #[cfg(feature = "one-node")]

@@ -50,7 +50,7 @@ impl Real for f32 {
     const TOL: Self = 1e-5;
     const INFINITY: Self = f32::INFINITY;
     fn sqrt(self) -> Self {
-        libm::sqrtf(self)
+        dswmpc_fpu::sqrtf(self)
     }
     fn abs(self) -> Self {
         libm::fabsf(self)

@@ -57,9 +57,13 @@ impl<T: Real> Default for Judge<T> {
 }
 
 impl<T: Real> Judge<T> {
+    /// A judge with no row yet. Its bar starts at TOL, not at zero: a row
+    /// counts only with (a'z - b) / |a| > TOL (1 + |b| / |a|) >= TOL, so a row
+    /// no more violated than TOL can never count, and its b (products, in the
+    /// MPC's rows) is not computed. The verdict is the same as from zero.
     pub fn new() -> Self {
         Judge {
-            worst: T::ZERO,
+            worst: T::TOL,
             index: usize::MAX,
         }
     }
@@ -138,7 +142,8 @@ impl<T: Real> Judge<T> {
         None
     }
 
-    /// The violation of the most violated row so far (0 before any).
+    /// The violation of the most violated row so far (TOL before any: the
+    /// bar a row must beat).
     pub fn worst(&self) -> T {
         self.worst
     }
