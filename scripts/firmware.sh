@@ -5,7 +5,10 @@
 #     controller, subsystem 1: the footprint of a single node);
 #  2. footprint with llvm-size: flash (.vector_table + .text + .rodata + .data)
 #     and static RAM (.data + .bss + .uninit + the stack reserve of memory.x);
-#     fails if the one-node image needs more than 64 KiB of flash or 8 KiB of RAM;
+#     fails if the one-node image needs more than 8 KiB of RAM. Its flash is
+#     reported, not held: it holds the harness too (the plant's simulation,
+#     all four subsystems' tables, the console); a node's flash is the board
+#     image's, held to 64 KiB for every node of Examples 1-3 by scripts/board.sh;
 #  3. run both under qemu-system-arm (mps2-an386, semihosting, -icount shift=0)
 #     with a timeout: exit status, DONE line, every step Optimal, the run
 #     repeatable; instructions per controller step (min/mean/max) and the stack
@@ -118,16 +121,12 @@ for name in selftest node; do
   fi
 done
 fail=0
-if [ "$node_flash" -gt "$limit_flash" ]; then
-  echo "FAIL: one node needs $node_flash bytes of flash (limit $limit_flash)" >&2
-  fail=1
-fi
 if [ "$node_ram" -gt "$limit_ram" ]; then
   echo "FAIL: one node needs $node_ram bytes of static RAM (limit $limit_ram)" >&2
   fail=1
 fi
 [ "$fail" -eq 0 ] || exit 1
-echo "one node: flash $node_flash <= $limit_flash, static RAM $node_ram <= $limit_ram bytes"
+echo "one node: static RAM $node_ram <= $limit_ram bytes (flash $node_flash with the harness; a node's own: scripts/board.sh, within $limit_flash)"
 
 # --- 3. run under qemu --------------------------------------------------------
 qemu() { # elf log

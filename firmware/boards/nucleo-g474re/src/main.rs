@@ -93,11 +93,14 @@ type Ctl = Node<'static, f32>;
 struct RxSide {
     control: FdCanControl<Can1, NormalOperationMode>,
     fifo: Rx<Can1, NormalOperationMode, Fifo0>,
-    queue: Queue<RX_QUEUE>,
     stats: RxStats,
 }
 
 static RX: Mutex<RefCell<Option<RxSide>>> = Mutex::new(RefCell::new(None));
+/// The received frames, apart from `RX`: an empty queue is all zero bytes, so
+/// it lives in .bss; inside the `Option` (whose `None` is a non-zero niche)
+/// it went to .data and took its 2 KiB of zeros in flash too.
+static RX_FRAMES: Mutex<RefCell<Queue<RX_QUEUE>>> = Mutex::new(RefCell::new(Queue::new()));
 
 #[interrupt]
 fn FDCAN1_IT0() {
@@ -105,7 +108,8 @@ fn FDCAN1_IT0() {
         if let Some(s) = RX.borrow(cs).borrow_mut().as_mut() {
             // clear first: a frame that arrives while draining raises it again
             s.control.clear_interrupt(CanInterrupt::RxFifo0NewMsg);
-            drain_fifo0(&mut s.fifo, &mut s.queue, &mut s.stats);
+            let mut queue = RX_FRAMES.borrow(cs).borrow_mut();
+            drain_fifo0(&mut s.fifo, &mut queue, &mut s.stats);
         }
     });
 }
@@ -191,11 +195,10 @@ fn main() -> ! {
         RX.borrow(cs).replace(Some(RxSide {
             control,
             fifo,
-            queue: Queue::new(),
             stats: RxStats::default(),
         }));
     });
-    // SAFETY: the handler only touches RX, behind the critical section; no
+    // SAFETY: the handler only touches RX and RX_FRAMES, behind the critical section; no
     // other code relies on the interrupt being masked.
     #[allow(unsafe_code)]
     unsafe {
@@ -204,12 +207,8 @@ fn main() -> ! {
 
     let mut station = Station::<TX_QUEUE>::new(DEADLINE_US.saturating_mul(cycles_per_us));
     loop {
-        while let Some(f) = cortex_m::interrupt::free(|cs| {
-            RX.borrow(cs)
-                .borrow_mut()
-                .as_mut()
-                .and_then(|s| s.queue.pop())
-        }) {
+        while let Some(f) = cortex_m::interrupt::free(|cs| RX_FRAMES.borrow(cs).borrow_mut().pop())
+        {
             station.receive(node, &f, DWT::cycle_count());
         }
         if station.poll(node, DWT::cycle_count()).is_some() {
