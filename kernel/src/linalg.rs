@@ -40,8 +40,9 @@ pub fn mul_add<T: Real>(m: &[T], rows: usize, cols: usize, v: &[T], y: &mut [T])
 }
 
 /// init + a[0] b[0] + a[1] b[1] + ... over the shorter of a and b, added in
-/// that order (the same sum as the plain loop), four products per round: the
-/// firmware's opt-level "s" does not unroll the plain loop.
+/// that order (the same sum as the plain loop), four products per round
+/// (written when the firmware was built at opt-level "s", which unrolls no
+/// loop; at a length known at compile time opt-level 2 unrolls it whole).
 #[inline]
 pub fn dot_from<T: Real>(init: T, a: &[T], b: &[T]) -> T {
     let len = a.len().min(b.len());
@@ -64,8 +65,8 @@ pub fn dot_from<T: Real>(init: T, a: &[T], b: &[T]) -> T {
 }
 
 /// a[0] b[0] + a[1] b[1] + ... over the shorter of a and b, written out for
-/// lengths 1-4 (the firmware's opt-level "s" does not unroll a loop, and at
-/// these lengths the loop's set-up costs more than its products), else
+/// lengths 1-4 (at these lengths a loop's set-up costs more than its
+/// products, and a runtime length is not unrolled), else
 /// [`dot_from`] from 0: the same products added in the same order as the
 /// loop from zero, so the same value (a zero result may differ in its sign,
 /// 0 + (-0) being +0; host and firmware run this same code, so the replay

@@ -133,31 +133,30 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         k: usize,
         row: &mut [T; NZ],
     ) -> (T, T) {
-        let nx = self.sub.nx;
-        let nz = self.sub.nz;
+        let (nx, nz) = (self.sub.nx, self.sub.nz);
         let mut hpsi = T::ZERO;
         *row = [T::ZERO; NZ];
-        let base = k * nx * nz;
-        for i in 0..nx.min(NX) {
-            let hri = s.h_mat.get(r * s.cols + i).copied().unwrap_or(T::ZERO);
+        // Phi_k: nx consecutive rows of nz entries from k nx nz on
+        let phi = self
+            .sub
+            .prediction
+            .get(k * nx * nz..(k + 1) * nx * nz)
+            .unwrap_or(&[]);
+        let hr = s.h_mat.get(r * s.cols..(r + 1) * s.cols).unwrap_or(&[]);
+        let psi = self.psi.get(k);
+        for (i, (hri, phi_i)) in hr
+            .iter()
+            .zip(phi.chunks_exact(nz.max(1)))
+            .enumerate()
+            .take(NX)
+        {
+            let hri = *hri;
             if hri == T::ZERO {
                 continue;
             }
-            hpsi += hri
-                * self
-                    .psi
-                    .get(k)
-                    .and_then(|p| p.get(i))
-                    .copied()
-                    .unwrap_or(T::ZERO);
-            for (c, out) in row.iter_mut().enumerate().take(nz) {
-                *out += hri
-                    * self
-                        .sub
-                        .prediction
-                        .get(base + i * nz + c)
-                        .copied()
-                        .unwrap_or(T::ZERO);
+            hpsi += hri * psi.and_then(|p| p.get(i)).copied().unwrap_or(T::ZERO);
+            for (out, p) in row.iter_mut().zip(phi_i) {
+                *out += hri * *p;
             }
         }
         (s.h.get(r).copied().unwrap_or(T::ZERO), hpsi)
@@ -421,7 +420,13 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
                 .zip(phi.chunks_exact(sub.nz.max(1)))
                 .take(nx)
             {
-                *x = dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z);
+                // a row of exactly NZ entries (nz = NZ, as on a node built
+                // for its own tables): a product of a length known at
+                // compile time, unrolled
+                *x = match <&[T; NZ]>::try_from(phi_r) {
+                    Ok(phi_r) => dot_from(*p, phi_r, z),
+                    Err(_) => dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z),
+                };
             }
         }
         let input = |k: usize| -> [T; NU] {

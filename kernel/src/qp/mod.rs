@@ -116,6 +116,15 @@ fn dot<T: Real, const NZ: usize>(a: &[T; NZ], b: &[T; NZ], n: usize) -> T {
     crate::linalg::dot_from(T::ZERO, &a[..n], &b[..n])
 }
 
+/// The dot product over all NZ entries: for vectors whose entries from n on
+/// are zero (the rows of J', the normals, z, the directions), the same sum
+/// as [`dot`] up to the sign of a zero result, with a length known at compile
+/// time (the loop unrolled, no bound to test).
+#[inline]
+fn dot_all<T: Real, const NZ: usize>(a: &[T; NZ], b: &[T; NZ]) -> T {
+    crate::linalg::dot_from(T::ZERO, a, b)
+}
+
 /// Zero row for out-of-range reads.
 #[inline]
 fn zero<T: Real, const NZ: usize>() -> [T; NZ] {
@@ -186,8 +195,9 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
     }
 
     /// Rotate columns k0, k1 of J (rows of the stored J') by (c, s).
+    /// The rows are zero from n on (so they stay zero): the loop runs over
+    /// all NZ entries, a length known at compile time.
     fn rotate_j(&mut self, k0: usize, k1: usize, c: T, s: T) {
-        let n = self.n.min(NZ);
         if k0 >= k1 {
             return;
         }
@@ -197,7 +207,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         let (Some(r0), Some(r1)) = (head.get_mut(k0), tail.first_mut()) else {
             return;
         };
-        for (a, b) in r0.iter_mut().zip(r1.iter_mut()).take(n) {
+        for (a, b) in r0.iter_mut().zip(r1.iter_mut()) {
             let (x, y) = (*a, *b);
             *a = c * x + s * y;
             *b = c * y - s * x;
@@ -372,15 +382,15 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     return done(QpStatus::IterationCap, iterations, self.q);
                 }
                 let q = self.q.min(n);
-                // d = J' np
+                // d = J' np (J' and np zero from n on: full-length products)
                 let mut d: [T; NZ] = core::array::from_fn(|c| match self.j.get(c) {
-                    Some(jc) if c < n => dot(jc, &np, n),
+                    Some(jc) if c < n => dot_all(jc, &np),
                     _ => T::ZERO,
                 });
                 // primal direction zd = J2 d2, dual direction rr = R^-1 d1
                 let mut zd: [T; NZ] = zero();
                 for (jc, dc) in self.j.iter().zip(&d).take(n).skip(q) {
-                    for (out, jcr) in zd.iter_mut().zip(jc).take(n) {
+                    for (out, jcr) in zd.iter_mut().zip(jc) {
                         *out += *jcr * *dc;
                     }
                 }
@@ -404,14 +414,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                         }
                     }
                 }
-                let mut zn = T::ZERO;
-                let mut slack = -beta;
-                let mut zdn = T::ZERO;
-                for k in 0..n {
-                    zn += zd[k] * np[k];
-                    slack += np[k] * z[k];
-                    zdn += zd[k] * zd[k];
-                }
+                // z, zd and np are zero from n on: full-length sums
+                let zn = dot_all(&zd, &np);
+                let slack = crate::linalg::dot_from(-beta, &np, z);
+                let zdn = dot_all(&zd, &zd);
                 // |zd| > TOL^2, compared squared (a square root costs a call on
                 // a target without one in hardware)
                 let tol2 = T::TOL * T::TOL;
@@ -437,8 +443,8 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     self.drop(kdrop);
                     continue;
                 }
-                for k in 0..n {
-                    z[k] += t * zd[k];
+                for (zk, dk) in z.iter_mut().zip(&zd) {
+                    *zk += t * *dk;
                 }
                 for i in 0..q {
                     self.u[i] -= t * rr[i];
