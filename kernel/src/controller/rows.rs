@@ -224,16 +224,11 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     ) -> Option<Scan> {
         let s = self.set(block);
         let cols = s.cols;
-        let first = at.first;
-        let norms = if norms_ok {
-            self.mode.row_norms.get(at.norm..)
-        } else {
-            None
-        };
-        let bar = judge.worst();
+        let (first, norm_at) = (at.first, at.norm);
         at.first += s.rows;
         at.norm += s.rows;
-        // inside the set's ball about the origin no row can be violated
+        // inside the set's ball about the origin no row can be violated (most
+        // sets, near the origin: tested before anything else is set up)
         let ball = self.mode.origin_ball[block as usize];
         if ball >= T::ZERO {
             let mut r2 = T::ZERO;
@@ -244,6 +239,12 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 return None;
             }
         }
+        let norms = if norms_ok {
+            self.mode.row_norms.get(norm_at..)
+        } else {
+            None
+        };
+        let bar = judge.worst();
         // a row in excess (and, with its norm known, more violated than the
         // worst so far): judged with its norm, and with its right-hand side
         // only if it is the most violated so far; answers the judge's new worst
