@@ -166,3 +166,67 @@ fn the_mpqp_of_a_mode_is_the_controllers_qp() {
         "{same} of {total} draws agree on the count"
     );
 }
+
+/// The design certifies a small plant's bound: examples/small/scalar-pair.toml
+/// at horizon 2 (its partition is a few hundred regions per mode and dwell
+/// time). Every subsystem's outcome is `Certified`, the tables' cap is the
+/// certified worst case (or a larger count seen), and the controller, at
+/// draws of Theta for every (mode, delta), never exceeds the certificate on a
+/// QP it solves (an infeasible QP may take more in f32: its detection at a
+/// degenerate vertex is where rounding adds a change, and it falls back
+/// either way). Example 1, by contrast, is screened out (its partition is
+/// far beyond the budget) and keeps the sampled cap.
+#[test]
+fn the_design_certifies_a_small_plant_and_screens_out_a_large_one() {
+    use dswmpc_codegen::design::NoProgress;
+    use dswmpc_codegen::lower::certify::{mpqp_of, KernelAt, Outcome, ThetaSampler};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+    let text = std::fs::read_to_string(dir.join("small/scalar-pair.toml")).unwrap();
+    let text = text.replace("horizon = 3", "horizon = 2");
+    let spec = dswmpc_codegen::spec::parse_spec(&text, "scalar-pair.toml").unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant = v.lowered.plant.tables_in::<f64>(&arena);
+    let mut optimal = 0;
+    for (i, b) in v.lowered.iteration_bounds.iter().enumerate() {
+        let Outcome::Certified { worst, leaves, .. } = b.certificate else {
+            panic!("subsystem {}: {}", i + 1, b.certificate.describe());
+        };
+        assert!(
+            worst >= 2 && leaves > 10,
+            "a trivial certificate: {worst}, {leaves} leaves"
+        );
+        assert_eq!(b.bound, worst.max(b.max_seen).max(b.theta_max_seen));
+        assert_eq!(plant.subsystems[i].max_iterations, b.bound);
+        let s = &plant.subsystems[i];
+        for mode in 0..s.modes.len() {
+            for delta in 0..=plant.dwell_time {
+                let (qp, layout) = mpqp_of(plant, i, mode, delta).unwrap();
+                let mut k = KernelAt::new(plant, i, mode, delta, layout).unwrap();
+                let mut theta = ThetaSampler::new(&qp, 11 + delta as u64).unwrap();
+                for _ in 0..2000 {
+                    let (status, it) = k.solve(theta.draw(), 1000).unwrap();
+                    if status == dswmpc_kernel::qp::QpStatus::Optimal {
+                        optimal += 1;
+                        assert!(
+                            it <= worst,
+                            "subsystem {}, mode {mode}, delta {delta}: {it} > certified {worst}",
+                            i + 1
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert!(optimal > 10_000, "only {optimal} optimal draws");
+    let spec = dswmpc_codegen::spec::read_spec(&dir.join("paper/example1.toml")).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    for b in &v.lowered.iteration_bounds {
+        assert!(
+            matches!(b.certificate, Outcome::OutOfReach { .. }),
+            "{}",
+            b.certificate.describe()
+        );
+        assert_eq!(b.bound, 2 * b.max_seen.max(b.theta_max_seen) + 5);
+    }
+}

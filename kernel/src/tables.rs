@@ -107,10 +107,11 @@ pub struct SubsystemTable<'t, T> {
     /// B_ij u~_j(t+k) (Eq. 32), i.e. f = 2 sum_k Phi_k' W_k psi_k with
     /// psi_{k+1} = A psi_k + c_k (`dswmpc-codegen`'s `design::qp::linear_map`).
     pub f_map: &'t [T],
-    /// Bound on the QP's active-set changes, from the offline sampling of
-    /// `dswmpc-codegen` (see its `lower::bound`: sampled on closed-loop-like
-    /// draws and on the design's parameter set, not certified); the
-    /// controller's default cap. Beyond it the
+    /// Bound on the QP's active-set changes from the offline design of
+    /// `dswmpc-codegen` (its `lower::bound`): the exact worst case over the
+    /// design's parameter set where its partition was within reach
+    /// (`lower::certify`), else sampled; the controller's default cap.
+    /// Beyond it the
     /// controller falls back to its previous plan (`StepStatus::FallbackQp`).
     pub max_iterations: u16,
 }

@@ -113,7 +113,13 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
             "qp_iteration_bound": lowered.iteration_bounds.get(i).map(|b| json!({
                 "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
                 "theta_max_seen": b.theta_max_seen, "theta_samples": b.theta_samples,
-                "method": "sampled, not certified: kernel QP on random states and references over every mode and dwell time (samples), and on uniform draws of the certificate's parameter set Theta per mode and dwell time (theta_samples), f64 and f32; bound = 2 max(max_seen, theta_max_seen) + 5",
+                "certified": b.certificate.certified(),
+                "certificate": b.certificate.describe(),
+                "method": if b.certificate.certified().is_some() {
+                    "certified: the exact worst case of the kernel's cold-start method over the parameter set Theta of every mode and dwell time (lower::certify, exact arithmetic); bound = max(certified, max_seen, theta_max_seen), max_seen and theta_max_seen from the kernel's solves in f64 and f32 on random states and references (samples) and on uniform draws of Theta (theta_samples)"
+                } else {
+                    "sampled, not certified: kernel QP on random states and references over every mode and dwell time (samples), and on uniform draws of the certificate's parameter set Theta per mode and dwell time (theta_samples), f64 and f32; bound = 2 max(max_seen, theta_max_seen) + 5"
+                },
             })),
             "qp": {
                 "nz": qp.nz,

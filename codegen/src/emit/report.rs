@@ -139,10 +139,20 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
             d.spec.subsystems[i].nx() + d.spec.horizon * d.spec.subsystems[i].nu()
         );
         if let Some(b) = lowered.iteration_bounds.get(i) {
+            let rule = if b.certificate.certified().is_some() {
+                "bound = the larger of the certified worst case and the largest seen"
+            } else {
+                "bound = 2 x largest + 5"
+            };
             let _ = writeln!(
                 w,
-                "QP iteration bound: {} (sampled, not certified: largest of {} closed-loop-like solves in f64 and f32: {}; of {} solves at uniform draws of the parameter set Theta: {}; bound = 2 x largest + 5).\n",
-                b.bound, 2 * b.samples, b.max_seen, 2 * b.theta_samples, b.theta_max_seen
+                "QP iteration bound: {} ({}; largest of {} closed-loop-like solves in f64 and f32: {}; of {} solves at uniform draws of the parameter set Theta: {}; {rule}).\n",
+                b.bound,
+                b.certificate.describe(),
+                2 * b.samples,
+                b.max_seen,
+                2 * b.theta_samples,
+                b.theta_max_seen
             );
         }
     }

@@ -30,6 +30,7 @@
 //! count seen plus 5; the tests check that no solve, in sampling with other
 //! seeds and in the closed loops, exceeds it.
 
+use super::certify::{certify_subsystem, Outcome};
 use super::sample::{Draw, Sampler};
 use super::{HostController, PlantData, HOST_CAPACITY};
 use crate::design::{Design, Progress};
@@ -57,8 +58,23 @@ pub struct IterationBound {
     pub theta_samples: usize,
     /// The largest iteration count seen on them.
     pub theta_max_seen: u16,
-    /// The bound stored in the tables: 2 max(`max_seen`, `theta_max_seen`) + 5.
+    /// The exact certificate's outcome ([`super::certify::attempt`]).
+    pub certificate: Outcome,
+    /// The bound stored in the tables: where the certificate holds, the
+    /// certified worst case (or the largest count seen, if a draw outside
+    /// Theta needed more); else 2 max(`max_seen`, `theta_max_seen`) + 5.
     pub bound: u16,
+}
+
+impl IterationBound {
+    /// The tables' cap from the counts seen and the certificate.
+    fn cap(max_seen: u16, theta_max_seen: u16, certificate: &Outcome) -> u16 {
+        let seen = max_seen.max(theta_max_seen);
+        match certificate.certified() {
+            Some(worst) => worst.max(seen),
+            None => seen.saturating_mul(2).saturating_add(5),
+        }
+    }
 }
 
 /// Draws of Theta per (mode, remaining dwell time) of a subsystem.
@@ -222,10 +238,19 @@ pub fn sample_bounds(
             }
         }
         let (theta_samples, theta_max_seen) = sample_theta(p64, p32, i, seed, label, progress)?;
+        let certificate = certify_subsystem(
+            p64,
+            i,
+            d.spec.design.certify_max_regions,
+            seed,
+            label,
+            progress,
+        )?;
         progress.note(&format!(
-            "subsystem {}: {} sampled QPs, largest count {max_seen}; {theta_samples} draws of Theta, largest {theta_max_seen}; {:.2} s",
+            "subsystem {}: {} sampled QPs, largest count {max_seen}; {theta_samples} draws of Theta, largest {theta_max_seen}; {}; {:.2} s",
             i + 1,
             SAMPLES,
+            certificate.describe(),
             t0.elapsed().as_secs_f64()
         ));
         progress.tick();
@@ -234,10 +259,8 @@ pub fn sample_bounds(
             max_seen,
             theta_samples,
             theta_max_seen,
-            bound: max_seen
-                .max(theta_max_seen)
-                .saturating_mul(2)
-                .saturating_add(5),
+            bound: IterationBound::cap(max_seen, theta_max_seen, &certificate),
+            certificate,
         });
     }
     Ok(out)

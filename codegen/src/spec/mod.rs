@@ -133,6 +133,10 @@ pub struct DesignParams {
     /// The centralized baseline is designed only up to this many states in all
     /// (its terminal set lives in the collective state space).
     pub centralized_max_states: usize,
+    /// Most regions of the exact iteration-count certificate per local mode
+    /// and remaining dwell time (`lower::certify::tree`); where a subsystem's
+    /// partition needs more, its QP cap stays sampled. 0: not attempted.
+    pub certify_max_regions: usize,
 }
 
 impl Default for DesignParams {
@@ -149,6 +153,7 @@ impl Default for DesignParams {
             max_set_rows: 96,
             centralized_max_iterations: 200,
             centralized_max_states: 16,
+            certify_max_regions: 20_000,
         }
     }
 }

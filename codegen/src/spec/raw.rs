@@ -96,6 +96,7 @@ pub struct RawDesign {
     pub max_set_rows: Option<i64>,
     pub centralized_max_iterations: Option<i64>,
     pub centralized_max_states: Option<i64>,
+    pub certify_max_regions: Option<i64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -754,6 +754,16 @@ impl Checker<'_> {
                 d.centralized_max_states,
                 def.centralized_max_states,
             )?,
+            certify_max_regions: match d.certify_max_regions {
+                None => def.certify_max_regions,
+                Some(x) if (0..=10_000_000).contains(&x) => x as usize,
+                Some(x) => {
+                    return self.err(
+                        "design.certify_max_regions",
+                        format!("must be in 0..=10000000, is {x}"),
+                    )
+                }
+            },
         })
     }
 }

@@ -51,8 +51,10 @@
 // Index loops mirror the matrices' rows and columns.
 #![allow(clippy::needless_range_loop)]
 
+pub mod attempt;
 pub mod tree;
 
+pub use attempt::{certify_subsystem, Outcome};
 pub use tree::{certify, Certificate, CertifyError, CertifySettings, MpQp};
 
 use super::HostController;

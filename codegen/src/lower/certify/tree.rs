@@ -137,6 +137,25 @@ pub struct Certificate {
 /// An affine function of th: coefficients (p) and the constant.
 type Affine = DVector<f64>;
 
+/// A half-space of a region: f(th) <= 0, or f(th) < 0 where the kernel's
+/// comparison is strict (its ties go one way: the first of equal violations,
+/// the first of equal step lengths, the full step when t2 = t1), so that the
+/// leaves partition Theta instead of covering it with overlapping slivers.
+#[derive(Debug, Clone)]
+struct Cut {
+    f: Affine,
+    strict: bool,
+}
+
+impl Cut {
+    fn closed(f: Affine) -> Self {
+        Cut { f, strict: false }
+    }
+    fn open(f: Affine) -> Self {
+        Cut { f, strict: true }
+    }
+}
+
 struct Search<'a> {
     qp: &'a MpQp,
     settings: CertifySettings,
@@ -145,8 +164,8 @@ struct Search<'a> {
     /// Rows whose violation function equals an earlier row's (duplicates): the
     /// kernel's scan keeps the first of equal violations, so they never enter.
     shadowed: Vec<bool>,
-    /// Region: Theta plus these half-spaces c'th + c0 <= 0.
-    cuts: Vec<Affine>,
+    /// Region: Theta plus these half-spaces c'th + c0 <= 0 (or < 0).
+    cuts: Vec<Cut>,
     path: Vec<QpEvent>,
     best: Option<Certificate>,
     nodes: usize,
@@ -180,7 +199,7 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
         optimal_leaves: 0,
         infeasible_leaves: 0,
     };
-    if s.center().is_none() {
+    if !s.nonempty(&[]) {
         return Err(CertifyError::EmptyParameterSet);
     }
     // z0(th) = -H^-1 f(th)
@@ -226,9 +245,54 @@ impl Search<'_> {
         }
     }
 
+    /// True if Theta cut by `self.cuts` plus `extra` has a point: one within
+    /// `lp_tol` of the closed half-spaces and at least `lp_tol` inside the
+    /// strict ones (an LP in (th, s): s is the margin of the strict rows).
+    fn nonempty(&mut self, extra: &[Cut]) -> bool {
+        let p = self.p();
+        let theta = &self.qp.g;
+        let rows = theta.nrows() + self.cuts.len() + extra.len() + 1;
+        let mut a = DMatrix::zeros(rows, p + 1);
+        let mut b = vec![0.0; rows];
+        let mut r = 0;
+        let mut any_strict = false;
+        for i in 0..theta.nrows() {
+            for c in 0..p {
+                a[(r, c)] = theta[(i, c)];
+            }
+            b[r] = self.qp.g0[i] + self.settings.lp_tol;
+            r += 1;
+        }
+        for cut in self.cuts.iter().chain(extra) {
+            let f = &cut.f;
+            let norm = f.rows(0, p).norm();
+            for c in 0..p {
+                a[(r, c)] = f[c];
+            }
+            if cut.strict {
+                a[(r, p)] = norm;
+                b[r] = -f[p];
+                any_strict = true;
+            } else {
+                b[r] = -f[p] + self.settings.lp_tol * norm;
+            }
+            r += 1;
+        }
+        a[(r, p)] = 1.0;
+        b[r] = 1.0;
+        let mut c = vec![0.0; p + 1];
+        c[p] = 1.0;
+        self.lps += 1;
+        let res = maximize(&c, &a, &b, None);
+        match res.status {
+            LpStatus::Optimal => !any_strict || res.value > self.settings.lp_tol,
+            _ => false,
+        }
+    }
+
     /// The Chebyshev center and radius of Theta cut by `self.cuts` plus
-    /// `extra` (None: empty within the tolerance).
-    fn center_with(&mut self, extra: &[Affine]) -> Option<(Vec<f64>, f64)> {
+    /// `extra`, strict or not (None: empty within the tolerance).
+    fn center_with(&mut self, extra: &[Cut]) -> Option<(Vec<f64>, f64)> {
         let p = self.p();
         let theta = &self.qp.g;
         let rows = theta.nrows() + self.cuts.len() + extra.len() + 1;
@@ -245,6 +309,7 @@ impl Search<'_> {
             r += 1;
         }
         for cut in self.cuts.iter().chain(extra) {
+            let cut = &cut.f;
             let norm = cut.rows(0, p).norm();
             for c in 0..p {
                 a[(r, c)] = cut[c];
@@ -286,6 +351,7 @@ impl Search<'_> {
             b[i] = self.qp.g0[i];
         }
         for (k, cut) in self.cuts.iter().enumerate() {
+            let cut = &cut.f;
             let r = theta.nrows() + k;
             for c in 0..p {
                 a[(r, c)] = cut[c];
@@ -365,19 +431,22 @@ impl Search<'_> {
             }
         }
         // optimal where no candidate is violated
-        let none: Vec<Affine> = cand.iter().map(|(_, v)| v.clone()).collect();
-        if self.center_with(&none).is_some() {
+        let none: Vec<Cut> = cand.iter().map(|(_, v)| Cut::closed(v.clone())).collect();
+        if self.nonempty(&none) {
             self.leaf(iterations, Ending::Optimal);
         }
         for (k, (i, vi)) in cand.iter().enumerate() {
-            // v_i >= 0 and v_i >= v_j (j before i: > in the kernel, closed here)
-            let mut cuts: Vec<Affine> = vec![-vi.clone()];
+            // v_i > 0, v_i > v_j for rows j before i (the kernel's scan keeps
+            // the first of equal violations) and v_i >= v_j after it
+            let mut cuts: Vec<Cut> = vec![Cut::open(-vi.clone())];
             for (l, (_, vj)) in cand.iter().enumerate() {
-                if l != k {
-                    cuts.push(vj - vi);
+                if l < k {
+                    cuts.push(Cut::open(vj - vi));
+                } else if l > k {
+                    cuts.push(Cut::closed(vj - vi));
                 }
             }
-            if self.center_with(&cuts).is_none() {
+            if !self.nonempty(&cuts) {
                 continue;
             }
             let depth = self.cuts.len();
@@ -441,9 +510,9 @@ impl Search<'_> {
         if primal {
             // t2 = (a_p'z - b_p) / zn
             let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
-            // full step where t2 <= every t_k
-            let cuts: Vec<Affine> = t.iter().map(|tk| &t2 - tk).collect();
-            if self.center_with(&cuts).is_some() {
+            // full step where t2 <= every t_k (the kernel: t2 <= t1)
+            let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(&t2 - tk)).collect();
+            if self.nonempty(&cuts) {
                 let depth = self.cuts.len();
                 self.cuts.extend(cuts);
                 let z2 = &z + &zd * t2.transpose();
@@ -464,18 +533,22 @@ impl Search<'_> {
         }
         // partial steps: t_k is the smallest step (and below t2 if primal)
         for (a, &k) in drops.iter().enumerate() {
-            let mut cuts: Vec<Affine> = Vec::new();
+            // t_k < t2, t_k < t_j for drops j before k (the kernel keeps the
+            // first of equal step lengths), t_k <= t_j after it
+            let mut cuts: Vec<Cut> = Vec::new();
             if primal {
                 let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
-                cuts.push(&t[a] - &t2);
+                cuts.push(Cut::open(&t[a] - &t2));
             }
             for (b, _) in drops.iter().enumerate() {
-                if b != a {
-                    cuts.push(&t[a] - &t[b]);
+                if b < a {
+                    cuts.push(Cut::open(&t[a] - &t[b]));
+                } else if b > a {
+                    cuts.push(Cut::closed(&t[a] - &t[b]));
                 }
             }
             // a step of zero length is still a step (t_k >= 0 holds: u >= 0)
-            if self.center_with(&cuts).is_none() {
+            if !self.nonempty(&cuts) {
                 continue;
             }
             let depth = self.cuts.len();

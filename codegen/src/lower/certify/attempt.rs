@@ -1,0 +1,226 @@
+//! The certificate attempted on a subsystem: the exact partition of
+//! [`super::tree`] for every local mode and remaining dwell time, within a
+//! budget of regions, after a screen that skips partitions plainly out of
+//! reach. Where every (mode, delta) is partitioned, the subsystem's worst case
+//! over Theta is proved (in exact arithmetic; see [`super::tree`] on
+//! rounding) and [`crate::lower::bound`] makes it the tables' cap.
+
+use super::tree::{certify, CertifyError, CertifySettings};
+use super::{mpqp_of, DenseKernel, KernelAt, ThetaSampler};
+use crate::design::Progress;
+use crate::error::DesignError;
+use dswmpc_kernel::qp::QpEvent;
+use dswmpc_kernel::tables::PlantTable;
+use std::collections::HashMap;
+
+/// Draws of Theta per (mode, delta) for the screen.
+pub const SCREEN_DRAWS: usize = 300;
+
+/// How a subsystem's QP stands against the exact certificate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every (mode, delta) partitioned: `worst` is the largest number of
+    /// active-set changes of the kernel's method anywhere in Theta.
+    Certified {
+        worst: u16,
+        /// Regions visited, leaves (sequences) and LPs, over every (mode, delta).
+        regions: usize,
+        leaves: usize,
+        lps: usize,
+        /// The controller's own f64 solve at the worst region's witness (its
+        /// Chebyshev center) takes exactly `worst` changes: the bound is
+        /// attained, not only an upper bound. False where the worst region is
+        /// a sliver (radius 0), which the kernel's tolerance may step around.
+        attained: bool,
+    },
+    /// Not attempted: most draws of Theta follow an active-set sequence that
+    /// no other draw follows, so the partition (at least one leaf per
+    /// sequence) is far larger than the budget (`scripts/bench-certify.sh`).
+    OutOfReach {
+        mode: usize,
+        delta: usize,
+        unique: usize,
+        draws: usize,
+    },
+    /// Attempted; the partition of (mode, delta) needed more regions than
+    /// `design.certify_max_regions` (or an LP of it failed: `lp_failed`).
+    Budget {
+        mode: usize,
+        delta: usize,
+        regions: usize,
+        lp_failed: bool,
+    },
+    /// `design.certify_max_regions = 0`.
+    Off,
+}
+
+impl Outcome {
+    /// The certified worst case, if there is one.
+    pub fn certified(&self) -> Option<u16> {
+        match self {
+            Outcome::Certified { worst, .. } => Some(*worst),
+            _ => None,
+        }
+    }
+
+    /// One line for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Outcome::Certified {
+                worst,
+                regions,
+                leaves,
+                lps,
+                attained,
+            } => format!(
+                "certified: at most {worst} active-set changes over Theta ({regions} regions, {leaves} sequences, {lps} LPs; {})",
+                if *attained {
+                    "attained by the controller at the worst region's center"
+                } else {
+                    "the worst region is a sliver: an upper bound"
+                }
+            ),
+            Outcome::OutOfReach {
+                mode,
+                delta,
+                unique,
+                draws,
+            } => format!(
+                "not certified: out of reach (mode {mode}, remaining dwell {delta}: {unique} of {draws} draws of Theta follow a sequence no other draw follows)"
+            ),
+            Outcome::Budget {
+                mode,
+                delta,
+                regions,
+                lp_failed,
+            } => {
+                if *lp_failed {
+                    format!("not certified: an LP of the partition failed (mode {mode}, remaining dwell {delta}, after {regions} regions)")
+                } else {
+                    format!("not certified: the partition of mode {mode}, remaining dwell {delta} exceeded {regions} regions (design.certify_max_regions)")
+                }
+            }
+            Outcome::Off => "not certified: not attempted (design.certify_max_regions = 0)".into(),
+        }
+    }
+}
+
+/// The screen: for every (mode, delta), [`SCREEN_DRAWS`] draws of Theta
+/// solved by the kernel's method on the dense rows, traced. The first
+/// (mode, delta) where more than half the draws follow a sequence of their
+/// own, if any.
+fn screen(
+    p64: &PlantTable<'_, f64>,
+    i: usize,
+    seed: u64,
+) -> Result<Option<(usize, usize, usize)>, String> {
+    let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
+    for mode in 0..modes {
+        for delta in 0..=p64.dwell_time {
+            let (qp, _) = mpqp_of(p64, i, mode, delta)?;
+            let mut dense = DenseKernel::new(&qp)?;
+            let key = seed ^ 0x5ce3 ^ ((i as u64) << 40) ^ ((mode as u64) << 20) ^ delta as u64;
+            let mut theta = ThetaSampler::new(&qp, key)?;
+            let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
+            for _ in 0..SCREEN_DRAWS {
+                let th = theta.draw().to_vec();
+                *seen.entry(dense.solve(&qp, &th, 1000).2).or_insert(0) += 1;
+            }
+            let unique = seen.values().filter(|&&c| c == 1).count();
+            if 2 * unique > SCREEN_DRAWS {
+                return Ok(Some((mode, delta, unique)));
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// The certificate of subsystem `i` (module doc), within `max_regions`
+/// regions per (mode, delta).
+pub fn certify_subsystem(
+    p64: &PlantTable<'_, f64>,
+    i: usize,
+    max_regions: usize,
+    seed: u64,
+    label: Option<&'static str>,
+    progress: &dyn Progress,
+) -> Result<Outcome, DesignError> {
+    if max_regions == 0 {
+        return Ok(Outcome::Off);
+    }
+    let err = |e: String| DesignError::at(Some(i), label, "QP certificate", e);
+    if let Some((mode, delta, unique)) = screen(p64, i, seed).map_err(err)? {
+        return Ok(Outcome::OutOfReach {
+            mode,
+            delta,
+            unique,
+            draws: SCREEN_DRAWS,
+        });
+    }
+    let settings = CertifySettings {
+        max_nodes: max_regions,
+        ..CertifySettings::default()
+    };
+    let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
+    let (mut worst, mut regions, mut leaves, mut lps) = (0u16, 0, 0, 0);
+    let mut attained = false;
+    for mode in 0..modes {
+        for delta in 0..=p64.dwell_time {
+            progress.budget()?;
+            let t0 = std::time::Instant::now();
+            let (qp, layout) = mpqp_of(p64, i, mode, delta).map_err(err)?;
+            let c = match certify(&qp, settings) {
+                Ok(c) => c,
+                Err(CertifyError::Budget { nodes }) => {
+                    return Ok(Outcome::Budget {
+                        mode,
+                        delta,
+                        regions: nodes,
+                        lp_failed: false,
+                    })
+                }
+                Err(e) => {
+                    progress.note(&format!(
+                        "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: {e}",
+                        i + 1
+                    ));
+                    return Ok(Outcome::Budget {
+                        mode,
+                        delta,
+                        regions: max_regions,
+                        lp_failed: true,
+                    });
+                }
+            };
+            // the controller's own rows and scan at the worst region's center
+            let (_, at_witness) = KernelAt::new(p64, i, mode, delta, layout)
+                .and_then(|mut k| k.solve(&c.witness, 1000))
+                .map_err(err)?;
+            if c.worst > worst {
+                worst = c.worst;
+                attained = false;
+            }
+            if c.worst == worst && at_witness == c.worst {
+                attained = true;
+            }
+            regions += c.nodes;
+            leaves += c.leaves;
+            lps += c.lps;
+            progress.note(&format!(
+                "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: worst {} ({} at the witness), {} regions, {:.2} s",
+                i + 1,
+                c.worst,
+                at_witness,
+                c.nodes,
+                t0.elapsed().as_secs_f64()
+            ));
+        }
+    }
+    Ok(Outcome::Certified {
+        worst,
+        regions,
+        leaves,
+        lps,
+        attained,
+    })
+}
