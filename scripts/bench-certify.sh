@@ -9,17 +9,29 @@
 # for longer ones, solved again by the controller's own rows and scan in f64
 # and f32 (lower::certify::kernel_at), against the tables' sampled cap.
 # Prints one line per (subsystem, mode, delta) and a summary per example.
+# First, the small plant examples/small/scalar-pair.toml with the exact
+# certificate (`--exact`, the partition the design makes, within 20,000
+# regions per (mode, delta)): the certified worst case beside the largest
+# counts the draws and the local search found and the controller's count at
+# the worst region's witness (about 2 minutes). The paper's examples are out
+# of the partition's reach (their census says why) and get the census alone.
 # A benchmark, not a test: about 1 minute for Example 1, 3 for Example 3.
 #
 # usage: scripts/bench-certify.sh [SAMPLES (default 20000)] [EXAMPLE...]
+#   (EXAMPLE: 1, 2, 3 or small; default: small 1 2 3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 samples=${1:-20000}
 shift || true
 examples=("$@")
-[ ${#examples[@]} -gt 0 ] || examples=(1 2 3)
+[ ${#examples[@]} -gt 0 ] || examples=(small 1 2 3)
 cargo build -q --release --locked -p dswmpc-codegen --example certify_census
 for e in "${examples[@]}"; do
-  echo "== Example $e"
-  target/release/examples/certify_census "examples/paper/example$e.toml" 0 0 0 "$samples"
+  if [ "$e" = small ]; then
+    echo "== examples/small/scalar-pair.toml, with the exact certificate"
+    target/release/examples/certify_census examples/small/scalar-pair.toml 0 0 0 "$samples" --exact 20000
+  else
+    echo "== Example $e"
+    target/release/examples/certify_census "examples/paper/example$e.toml" 0 0 0 "$samples"
+  fi
 done

@@ -6,13 +6,21 @@
 //! estimate says how large that partition is, which is why the tables' cap
 //! stays sampled (codegen/src/lower/certify/mod.rs).
 //!
-//! `cargo run --release -p dswmpc-codegen --example certify_census -- SPEC [SUBSYSTEM MODE DELTA SAMPLES]`
-//! (1-based subsystem, 0-based mode and remaining dwell delta).
+//! With `--exact REGIONS` it also computes the exact certificate of each
+//! (subsystem, mode, delta) within REGIONS regions (`certify::tree`, as the
+//! design does on plants small enough) and prints it beside the largest
+//! counts the draws and the local search found, and the controller's own
+//! count at the worst region's witness.
+//!
+//! `cargo run --release -p dswmpc-codegen --example certify_census -- SPEC [SUBSYSTEM MODE DELTA SAMPLES] [--exact REGIONS]`
+//! (1-based subsystem, 0 for every one; 0-based mode and remaining dwell delta).
 
 use std::collections::HashMap;
 
 use dswmpc_codegen::design::NoProgress;
-use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, DenseKernel, ThetaSampler};
+use dswmpc_codegen::lower::certify::{
+    certify, kernel_at, mpqp_of, CertifySettings, DenseKernel, ThetaSampler,
+};
 use dswmpc_kernel::qp::QpEvent;
 use dswmpc_kernel::tables::PlantTable;
 
@@ -27,9 +35,24 @@ fn census(
     delta: usize,
     samples: usize,
     verbose: bool,
+    exact: Option<usize>,
 ) -> Result<Census, String> {
     let (qp, layout) = mpqp_of(plant, i, mode, delta)?;
     let (n, m) = (qp.n(), qp.m());
+    // the exact certificate first (its figures are printed with the census')
+    let cert = match exact {
+        None => None,
+        Some(regions) => {
+            let t0 = std::time::Instant::now();
+            let settings = CertifySettings {
+                max_nodes: regions,
+                ..CertifySettings::default()
+            };
+            Some((certify(&qp, settings), t0.elapsed().as_secs_f64()))
+        }
+    };
+    // the largest count of a draw the controller solves (Optimal) and of any
+    let mut optimal_seen = 0u16;
     let mut dense = DenseKernel::new(&qp)?;
     let mut rng = ThetaSampler::new(
         &qp,
@@ -61,8 +84,11 @@ fn census(
     };
     for s in 1..=samples {
         let th = rng.draw().to_vec();
-        let (_, _, path) = dense.solve(&qp, &th, 1000);
+        let (status, _, path) = dense.solve(&qp, &th, 1000);
         let len = path.len();
+        if status == dswmpc_kernel::qp::QpStatus::Optimal {
+            optimal_seen = optimal_seen.max(len as u16);
+        }
         if top.len() < 16 || len > top[top.len() - 1].0 {
             top.push((len, th));
             top.sort_by_key(|t| std::cmp::Reverse(t.0));
@@ -117,7 +143,23 @@ fn census(
         seen.len(),
         if exceeds { "  EXCEEDS THE CAP" } else { "" }
     );
+    let mut certified = None;
+    if let Some((c, secs)) = cert {
+        match c {
+            Ok(c) => {
+                let (_, w64) = kernel_at(plant, i, mode, delta, &layout, &c.witness, 1000)?;
+                let (_, w32) = kernel_at(plant32, i, mode, delta, &layout, &c.witness, 1000)?;
+                println!(
+                    "  certified {} ({} regions, {} sequences, {} LPs, {secs:.1} s); the controller at the worst region's center (radius {:.1e}): f64 {w64}, f32 {w32}; largest drawn {sampled} (on QPs solved to optimality {optimal_seen}), after the local search {searched}",
+                    c.worst, c.nodes, c.leaves, c.lps, c.witness_radius
+                );
+                certified = Some((c.worst, w64 == c.worst));
+            }
+            Err(e) => println!("  not certified: {e} ({secs:.1} s)"),
+        }
+    }
     Ok(Census {
+        certified,
         paths: seen.len(),
         chao1,
         sampled,
@@ -130,6 +172,9 @@ fn census(
 
 /// One (subsystem, mode, delta)'s figures.
 struct Census {
+    /// The certified worst case and whether the controller attains it at the
+    /// witness (with `--exact`).
+    certified: Option<(u16, bool)>,
     paths: usize,
     chao1: f64,
     sampled: usize,
@@ -140,7 +185,19 @@ struct Census {
 }
 
 fn main() -> Result<(), String> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let exact = match args.iter().position(|a| a == "--exact") {
+        Some(k) => {
+            let v = args
+                .get(k + 1)
+                .ok_or("--exact needs a number of regions")?
+                .parse::<usize>()
+                .map_err(|e| format!("--exact: {e}"))?;
+            args.drain(k..k + 2);
+            Some(v)
+        }
+        None => None,
+    };
     let spec_path = args.first().ok_or(
         "usage: certify_census SPEC [SUBSYSTEM MODE DELTA SAMPLES] (SUBSYSTEM 0: every one)",
     )?;
@@ -156,13 +213,15 @@ fn main() -> Result<(), String> {
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let plant32 = v.lowered.plant.tables_in::<f32>(&arena);
     if sub > 0 {
-        return census(plant, plant32, sub - 1, mode, delta, samples, true).map(|_| ());
+        return census(plant, plant32, sub - 1, mode, delta, samples, true, exact).map(|_| ());
     }
     let mut all = Vec::new();
     for (i, s) in plant.subsystems.iter().enumerate() {
         for mode in 0..s.modes.len() {
             for delta in 0..=plant.dwell_time {
-                all.push(census(plant, plant32, i, mode, delta, samples, false)?);
+                all.push(census(
+                    plant, plant32, i, mode, delta, samples, false, exact,
+                )?);
             }
         }
     }
@@ -183,5 +242,26 @@ fn main() -> Result<(), String> {
         max(&|c| f64::from(c.cap)),
         all.iter().filter(|c| c.exceeds).count()
     );
+    if exact.is_some() {
+        let certified: Vec<(u16, bool)> = all.iter().filter_map(|c| c.certified).collect();
+        if certified.len() == all.len() {
+            let worst = certified.iter().map(|c| c.0).max().unwrap_or(0);
+            println!(
+                "certified {}: every (subsystem, mode, delta) partitioned; worst case {worst} active-set changes (attained by the controller at a witness on {} of {}), against {:.0} the largest drawn and {:.0} after the local search",
+                spec.name,
+                certified.iter().filter(|c| c.1).count(),
+                certified.len(),
+                max(&|c| c.sampled as f64),
+                max(&|c| f64::from(c.k64.max(c.k32))),
+            );
+        } else {
+            println!(
+                "certified {}: {} of {} (subsystem, mode, delta) partitioned within the budget",
+                spec.name,
+                certified.len(),
+                all.len()
+            );
+        }
+    }
     Ok(())
 }
