@@ -27,6 +27,7 @@ use dswmpc_kernel::tables::PlantTable;
 /// The census of one (subsystem, mode, delta): samples, then a local search
 /// from the longest paths found (steps of shrinking length inside Theta, kept
 /// when the path is at least as long).
+#[allow(clippy::too_many_arguments)]
 fn census(
     plant: &PlantTable<'_, f64>,
     plant32: &PlantTable<'_, f32>,
