@@ -1095,6 +1095,12 @@ fn cases() -> Vec<Case> {
             "design.rci_max_iterations",
             &["1..=100000"],
         ),
+        field(
+            "certify_max_regions negative",
+            known(|b| b.tail += "\n[design]\ncertify_max_regions = -3\n"),
+            "design.certify_max_regions",
+            &["0..=10000000", "-3"],
+        ),
         // ---- the paper's Example 1 with one thing broken
         field(
             "example1: N < d",

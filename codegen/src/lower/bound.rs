@@ -1,12 +1,13 @@
-//! The kernel QP's iteration bound, sampled on the lowered tables (not
-//! certified: a bound seen on samples, with a margin). The exact certificate
-//! of [`super::certify`] is the method that would replace it; over the full
-//! parameter set of Eq. 35 (19 parameters for the paper's subsystems) its
-//! partition is far too large (see that module). This bound is what draws of
-//! the closed loop and of that parameter set were seen to need, with a
-//! margin: evidence, not proof (`scripts/bench-certify.sh` searches for more).
+//! The kernel QP's iteration bound on the lowered tables: the exact
+//! certificate of [`super::certify`] where its partition is within reach
+//! ([`super::certify::attempt`]: the certified worst case, or a larger count
+//! seen on a draw outside Theta), else sampled, with a margin. Over the full
+//! parameter set of Eq. 35 (19 parameters for the paper's subsystems) the
+//! partition is far too large (see that module), and the sampled bound is
+//! what draws of the closed loop and of that parameter set were seen to
+//! need: evidence, not proof (`scripts/bench-certify.sh` searches for more).
 //!
-//! Method (stated, not an exact certification): for every subsystem, draw
+//! Sampling (always run; the cap where the certificate is not): for every subsystem, draw
 //! `SAMPLES` parameter sets over all its local modes, every remaining dwell time
 //! 0..=d and every topology of the mode. Each reference window is a nominal
 //! trajectory, as a former plan is: it starts at a point of a terminal set

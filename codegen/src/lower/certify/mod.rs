@@ -28,25 +28,25 @@
 //! cap still ends every solve and the kernel's fallback takes over.
 //!
 //! Status: the partition is exact and tested against the kernel on small
-//! random mp-QPs (codegen/tests/certify.rs), but Theta of the paper's
-//! subsystems has 19 dimensions and 96-172 rows, and the partition there is
-//! far too large. `scripts/bench-certify.sh` (the example `certify_census`)
-//! measures it: 20,000 uniform parameters of one (mode, delta) of Examples
-//! 1-3 follow 7,800-18,700 distinct active-set sequences, and Chao1's
-//! estimate of their number is 29,000-243,000 and still rising with the
-//! samples; every sequence is at least one leaf, and a leaf costs up to a row
-//! count of LPs (the first run did 20,000 regions in 5 minutes). The tables'
-//! cap therefore stays sampled ([`super::bound`]). Sampled on closed-loop-like
-//! draws alone it did not hold on Theta: a local search from the longest
-//! samples found parameters that the controller's own scan ([`KernelAt`])
-//! solves in more changes than that cap (63 against 43 on Example 1; exceeded
-//! on 11, 34 and 49 (subsystem, mode, delta) of Examples 1-3). The bound now
-//! also samples Theta itself ([`ThetaSampler`]), and the same search finds
-//! none exceeded; the closed loops never come near it (at most 24-26 in the
-//! Monte Carlo runs). Beyond the cap the kernel falls back to its previous
-//! plan shifted by one step and closed with the terminal law: the candidate
-//! of the recursive-feasibility argument. The cap bounds the time of a step;
-//! a step that reaches it is not Optimal.
+//! random mp-QPs and on a small plant (codegen/tests/certify.rs). The design
+//! attempts it on every subsystem ([`attempt`]) and, where every (mode,
+//! delta) is partitioned within `design.certify_max_regions`, makes the
+//! certified worst case the tables' cap (`examples/small/scalar-pair.toml`:
+//! 10 and 6 changes, attained by the controller at the worst regions'
+//! centers, where 20,000 uniform draws per (mode, delta) saw 5 and 4). On
+//! the paper's subsystems Theta has 19 dimensions and 96-172 rows and the
+//! partition is far out of reach: `scripts/bench-certify.sh` (the example
+//! `certify_census`) finds 7,800-18,700 distinct active-set sequences among
+//! 20,000 uniform parameters of one (mode, delta) of Examples 1-3, with
+//! Chao1's estimate of their number at 29,000-243,000 and still rising; every
+//! sequence is at least one leaf (on the small plant the leaves were 10-30
+//! times the estimate). Their caps stay sampled ([`super::bound`]); sampled
+//! on closed-loop-like draws alone, a cap did not hold on Theta (a local
+//! search found 63 changes against 43 on Example 1), so the bound also
+//! samples Theta itself ([`ThetaSampler`]). Beyond the cap the kernel falls
+//! back to its previous plan shifted by one step and closed with the
+//! terminal law: the candidate of the recursive-feasibility argument. The cap
+//! bounds the time of a step; a step that reaches it is not Optimal.
 
 // Index loops mirror the matrices' rows and columns.
 #![allow(clippy::needless_range_loop)]
