@@ -105,6 +105,14 @@ impl Outcome {
     }
 }
 
+/// One (mode, delta)'s partition, the controller's count at its worst
+/// region's center and the time it took.
+struct Partitioned {
+    result: Result<super::tree::Certificate, CertifyError>,
+    witness_count: u16,
+    seconds: f64,
+}
+
 /// The screen: for every (mode, delta), [`SCREEN_DRAWS`] draws of Theta
 /// solved by the kernel's method on the dense rows, traced. The first
 /// (mode, delta) where more than half the draws follow a sequence of their
@@ -161,60 +169,95 @@ pub fn certify_subsystem(
         max_nodes: max_regions,
         ..CertifySettings::default()
     };
+    progress.budget()?;
     let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
+    let items: Vec<(usize, usize)> = (0..modes)
+        .flat_map(|mode| (0..=p64.dwell_time).map(move |delta| (mode, delta)))
+        .collect();
+    // the (mode, delta) on the cores (`parallel::map_ordered`); an item after
+    // one that failed is skipped. Every item before the first that fails is
+    // then computed, and that one is, on any timing: the outcome is the same
+    // on every run.
+    let first_failed = std::sync::atomic::AtomicUsize::new(usize::MAX);
+    let indexed: Vec<(usize, (usize, usize))> = items.iter().copied().enumerate().collect();
+    let one =
+        |&(k, (mode, delta)): &(usize, (usize, usize))| -> Option<Result<Partitioned, String>> {
+            if first_failed.load(std::sync::atomic::Ordering::Relaxed) < k {
+                return None;
+            }
+            let t0 = std::time::Instant::now();
+            let r = (|| {
+                let (qp, layout) = mpqp_of(p64, i, mode, delta)?;
+                let c = certify(&qp, settings);
+                let witness_count = match &c {
+                    // the controller's own rows and scan at the worst region's center
+                    Ok(c) => {
+                        KernelAt::new(p64, i, mode, delta, layout)
+                            .and_then(|mut k| k.solve(&c.witness, 1000))?
+                            .1
+                    }
+                    Err(_) => 0,
+                };
+                Ok(Partitioned {
+                    result: c,
+                    witness_count,
+                    seconds: t0.elapsed().as_secs_f64(),
+                })
+            })();
+            if !matches!(r, Ok(Partitioned { result: Ok(_), .. })) {
+                first_failed.fetch_min(k, std::sync::atomic::Ordering::Relaxed);
+            }
+            Some(r)
+        };
+    let results = crate::parallel::map_ordered(&indexed, &one);
     let (mut worst, mut regions, mut leaves, mut lps) = (0u16, 0, 0, 0);
     let mut attained = false;
-    for mode in 0..modes {
-        for delta in 0..=p64.dwell_time {
-            progress.budget()?;
-            let t0 = std::time::Instant::now();
-            let (qp, layout) = mpqp_of(p64, i, mode, delta).map_err(err)?;
-            let c = match certify(&qp, settings) {
-                Ok(c) => c,
-                Err(CertifyError::Budget { nodes }) => {
-                    return Ok(Outcome::Budget {
-                        mode,
-                        delta,
-                        regions: nodes,
-                        lp_failed: false,
-                    })
-                }
-                Err(e) => {
-                    progress.note(&format!(
-                        "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: {e}",
-                        i + 1
-                    ));
-                    return Ok(Outcome::Budget {
-                        mode,
-                        delta,
-                        regions: max_regions,
-                        lp_failed: true,
-                    });
-                }
-            };
-            // the controller's own rows and scan at the worst region's center
-            let (_, at_witness) = KernelAt::new(p64, i, mode, delta, layout)
-                .and_then(|mut k| k.solve(&c.witness, 1000))
-                .map_err(err)?;
-            if c.worst > worst {
-                worst = c.worst;
-                attained = false;
+    for (&(mode, delta), r) in items.iter().zip(results) {
+        let Some(r) = r else {
+            continue;
+        };
+        let p = r.map_err(err)?;
+        let c = match p.result {
+            Ok(c) => c,
+            Err(CertifyError::Budget { nodes }) => {
+                return Ok(Outcome::Budget {
+                    mode,
+                    delta,
+                    regions: nodes,
+                    lp_failed: false,
+                })
             }
-            if c.worst == worst && at_witness == c.worst {
-                attained = true;
+            Err(e) => {
+                progress.note(&format!(
+                    "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: {e}",
+                    i + 1
+                ));
+                return Ok(Outcome::Budget {
+                    mode,
+                    delta,
+                    regions: max_regions,
+                    lp_failed: true,
+                });
             }
-            regions += c.nodes;
-            leaves += c.leaves;
-            lps += c.lps;
-            progress.note(&format!(
-                "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: worst {} ({} at the witness), {} regions, {:.2} s",
-                i + 1,
-                c.worst,
-                at_witness,
-                c.nodes,
-                t0.elapsed().as_secs_f64()
-            ));
+        };
+        if c.worst > worst {
+            worst = c.worst;
+            attained = false;
         }
+        if c.worst == worst && p.witness_count == c.worst {
+            attained = true;
+        }
+        regions += c.nodes;
+        leaves += c.leaves;
+        lps += c.lps;
+        progress.note(&format!(
+            "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: worst {} ({} at the witness), {} regions, {:.2} s",
+            i + 1,
+            c.worst,
+            p.witness_count,
+            c.nodes,
+            p.seconds
+        ));
     }
     Ok(Outcome::Certified {
         worst,
