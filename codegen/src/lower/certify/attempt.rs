@@ -33,9 +33,12 @@ pub enum Outcome {
         /// a sliver (radius 0), which the kernel's tolerance may step around.
         attained: bool,
     },
-    /// Not attempted: most draws of Theta follow an active-set sequence that
-    /// no other draw follows, so the partition (at least one leaf per
-    /// sequence) is far larger than the budget (`scripts/bench-certify.sh`).
+    /// Not attempted: more than a tenth of the draws of Theta follow an
+    /// active-set sequence that no other draw follows, so the partition (at
+    /// least one leaf per sequence) is far larger than the budget. On
+    /// `examples/small/scalar-pair.toml`, whose partitions take 1,700-5,500
+    /// regions, at most 19 of 300 draws do; on Example 1's subsystems 91 to
+    /// 255 (`scripts/bench-certify.sh` counts them on 20,000 draws).
     OutOfReach {
         mode: usize,
         delta: usize,
@@ -50,8 +53,9 @@ pub enum Outcome {
         regions: usize,
         lp_failed: bool,
     },
-    /// `design.certify_max_regions = 0`.
-    Off,
+    /// Not attempted: `design.certify_max_regions = 0`, or the tables of a
+    /// baseline (their caps stay sampled).
+    NotAttempted { why: &'static str },
 }
 
 impl Outcome {
@@ -100,7 +104,7 @@ impl Outcome {
                     format!("not certified: the partition of mode {mode}, remaining dwell {delta} exceeded {regions} regions (design.certify_max_regions)")
                 }
             }
-            Outcome::Off => "not certified: not attempted (design.certify_max_regions = 0)".into(),
+            Outcome::NotAttempted { why } => format!("not certified: not attempted ({why})"),
         }
     }
 }
@@ -115,8 +119,8 @@ struct Partitioned {
 
 /// The screen: for every (mode, delta), [`SCREEN_DRAWS`] draws of Theta
 /// solved by the kernel's method on the dense rows, traced. The first
-/// (mode, delta) where more than half the draws follow a sequence of their
-/// own, if any.
+/// (mode, delta) where more than a tenth of the draws follow a sequence of
+/// their own, if any.
 fn screen(
     p64: &PlantTable<'_, f64>,
     i: usize,
@@ -135,7 +139,7 @@ fn screen(
                 *seen.entry(dense.solve(&qp, &th, 1000).2).or_insert(0) += 1;
             }
             let unique = seen.values().filter(|&&c| c == 1).count();
-            if 2 * unique > SCREEN_DRAWS {
+            if 10 * unique > SCREEN_DRAWS {
                 return Ok(Some((mode, delta, unique)));
             }
         }
@@ -154,7 +158,14 @@ pub fn certify_subsystem(
     progress: &dyn Progress,
 ) -> Result<Outcome, DesignError> {
     if max_regions == 0 {
-        return Ok(Outcome::Off);
+        return Ok(Outcome::NotAttempted {
+            why: "design.certify_max_regions = 0",
+        });
+    }
+    if label.is_some() {
+        return Ok(Outcome::NotAttempted {
+            why: "the tables of a baseline",
+        });
     }
     let err = |e: String| DesignError::at(Some(i), label, "QP certificate", e);
     if let Some((mode, delta, unique)) = screen(p64, i, seed).map_err(err)? {
