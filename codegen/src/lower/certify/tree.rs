@@ -28,7 +28,7 @@
 //! boundaries rounding can take the other branch. The tests compare the
 //! certified paths with the kernel's on the witnesses and on random points.
 
-use crate::lp::{maximize, LpStatus};
+use crate::lp::{maximize, LpResult, LpStatus};
 use dswmpc_kernel::qp::QpEvent;
 use nalgebra::{DMatrix, DVector};
 
@@ -245,96 +245,76 @@ impl Search<'_> {
         }
     }
 
-    /// True if Theta cut by `self.cuts` plus `extra` has a point: one within
-    /// `lp_tol` of the closed half-spaces and at least `lp_tol` inside the
-    /// strict ones (an LP in (th, s): s is the margin of the strict rows).
-    fn nonempty(&mut self, extra: &[Cut]) -> bool {
+    /// The LP over (th, s) on Theta cut by `self.cuts` plus `extra`:
+    /// maximize s <= 1, where s is the margin of the rows that `margined`
+    /// picks (c'th + |c| s <= -c0: a ball of radius s inside them); the
+    /// other rows are relaxed by `lp_tol` (Theta's by lp_tol, a cut's by its
+    /// norm times lp_tol). `margined(None)` decides for Theta's rows,
+    /// `margined(Some(cut))` for a cut.
+    fn margin_lp(&mut self, extra: &[Cut], margined: &dyn Fn(Option<&Cut>) -> bool) -> LpResult {
         let p = self.p();
+        let tol = self.settings.lp_tol;
         let theta = &self.qp.g;
         let rows = theta.nrows() + self.cuts.len() + extra.len() + 1;
         let mut a = DMatrix::zeros(rows, p + 1);
         let mut b = vec![0.0; rows];
-        let mut r = 0;
-        let mut any_strict = false;
+        let theta_margin = margined(None);
         for i in 0..theta.nrows() {
             for c in 0..p {
-                a[(r, c)] = theta[(i, c)];
+                a[(i, c)] = theta[(i, c)];
             }
-            b[r] = self.qp.g0[i] + self.settings.lp_tol;
-            r += 1;
+            if theta_margin {
+                a[(i, p)] = theta.row(i).norm();
+                b[i] = self.qp.g0[i];
+            } else {
+                b[i] = self.qp.g0[i] + tol;
+            }
         }
-        for cut in self.cuts.iter().chain(extra) {
-            let f = &cut.f;
+        for (k, cut) in self.cuts.iter().chain(extra).enumerate() {
+            let (r, f) = (theta.nrows() + k, &cut.f);
             let norm = f.rows(0, p).norm();
             for c in 0..p {
                 a[(r, c)] = f[c];
             }
-            if cut.strict {
+            if margined(Some(cut)) {
                 a[(r, p)] = norm;
                 b[r] = -f[p];
-                any_strict = true;
             } else {
-                b[r] = -f[p] + self.settings.lp_tol * norm;
+                b[r] = -f[p] + tol * norm;
             }
-            r += 1;
         }
-        a[(r, p)] = 1.0;
-        b[r] = 1.0;
+        // s is capped (an unbounded parameter set still has a center)
+        a[(rows - 1, p)] = 1.0;
+        b[rows - 1] = 1.0;
         let mut c = vec![0.0; p + 1];
         c[p] = 1.0;
         self.lps += 1;
-        let res = maximize(&c, &a, &b, None);
+        maximize(&c, &a, &b, None)
+    }
+
+    /// True if Theta cut by `self.cuts` plus `extra` has a point: one within
+    /// `lp_tol` of the closed half-spaces and at least `lp_tol` inside the
+    /// strict ones (s is the margin of the strict rows).
+    fn nonempty(&mut self, extra: &[Cut]) -> bool {
+        let any_strict = self.cuts.iter().chain(extra).any(|c| c.strict);
+        let res = self.margin_lp(extra, &|cut| cut.is_some_and(|c| c.strict));
         match res.status {
             LpStatus::Optimal => !any_strict || res.value > self.settings.lp_tol,
             _ => false,
         }
     }
 
-    /// The Chebyshev center and radius of Theta cut by `self.cuts` plus
-    /// `extra`, strict or not (None: empty within the tolerance).
-    fn center_with(&mut self, extra: &[Cut]) -> Option<(Vec<f64>, f64)> {
+    /// The Chebyshev center and radius of the current region (its cuts
+    /// strict or not; None: empty within the tolerance): the witness of a leaf.
+    fn center(&mut self) -> Option<(Vec<f64>, f64)> {
         let p = self.p();
-        let theta = &self.qp.g;
-        let rows = theta.nrows() + self.cuts.len() + extra.len() + 1;
-        let mut a = DMatrix::zeros(rows, p + 1);
-        let mut b = vec![0.0; rows];
-        let mut r = 0;
-        for i in 0..theta.nrows() {
-            let norm = theta.row(i).norm();
-            for c in 0..p {
-                a[(r, c)] = theta[(i, c)];
-            }
-            a[(r, p)] = norm;
-            b[r] = self.qp.g0[i];
-            r += 1;
-        }
-        for cut in self.cuts.iter().chain(extra) {
-            let cut = &cut.f;
-            let norm = cut.rows(0, p).norm();
-            for c in 0..p {
-                a[(r, c)] = cut[c];
-            }
-            a[(r, p)] = norm;
-            b[r] = -cut[p];
-            r += 1;
-        }
-        // the radius is capped (an unbounded parameter set still has a center)
-        a[(r, p)] = 1.0;
-        b[r] = 1.0;
-        let mut c = vec![0.0; p + 1];
-        c[p] = 1.0;
-        self.lps += 1;
-        let res = maximize(&c, &a, &b, None);
+        let res = self.margin_lp(&[], &|_| true);
         match res.status {
             LpStatus::Optimal if res.value >= -self.settings.lp_tol => {
                 Some((res.x[..p].to_vec(), res.value.max(0.0)))
             }
             _ => None,
         }
-    }
-
-    fn center(&mut self) -> Option<(Vec<f64>, f64)> {
-        self.center_with(&[])
     }
 
     /// max of `fun` over the current region (None: the LP failed).
