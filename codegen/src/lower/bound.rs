@@ -31,13 +31,14 @@
 //! count seen plus 5; the tests check that no solve, in sampling with other
 //! seeds and in the closed loops, exceeds it.
 
-use super::certify::{certify_subsystem, Outcome};
+use super::certify::attempt::Crowded;
+use super::certify::{certify_subsystem, crowded, Outcome};
 use super::sample::{Draw, Sampler};
 use super::{HostController, PlantData, HOST_CAPACITY};
 use crate::design::{Design, Progress};
 use crate::error::{Capacity, DesignError};
 use dswmpc_kernel::controller::SetupError;
-use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::qp::{QpEvent, QpStatus};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 
@@ -83,7 +84,9 @@ pub const THETA_SAMPLES: usize = 300;
 
 /// The kernel's cold solves, in f64 and in f32, at [`THETA_SAMPLES`] draws of
 /// Theta (`certify::mpqp_of`, `certify::ThetaSampler`) for every local mode
-/// and remaining dwell time 0..=d of subsystem `i`: (draws, largest count).
+/// and remaining dwell time 0..=d of subsystem `i`: (draws, largest count,
+/// the certificate's screen: the first (mode, delta) whose f64 solves follow
+/// too many sequences of their own, [`crowded`], with that number).
 fn sample_theta(
     p64: &PlantTable<'_, f64>,
     p32: &PlantTable<'_, f32>,
@@ -91,8 +94,10 @@ fn sample_theta(
     seed: u64,
     label: Option<&'static str>,
     progress: &dyn Progress,
-) -> Result<(usize, u16), DesignError> {
+) -> Result<(usize, u16, Option<Crowded>), DesignError> {
     use super::certify::{mpqp_of, KernelAt, ThetaSampler};
+    use std::collections::HashMap;
+    let mut screen = None;
     let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
     let (mut draws, mut max_seen) = (0usize, 0u16);
     for mode in 0..modes {
@@ -111,12 +116,15 @@ fn sample_theta(
             let mut theta = ThetaSampler::new(&qp, key).map_err(err)?;
             let mut k64 = KernelAt::new(p64, i, mode, delta, layout.clone()).map_err(err)?;
             let mut k32 = KernelAt::new(p32, i, mode, delta, layout).map_err(err)?;
+            let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
             for _ in 0..THETA_SAMPLES {
                 let th = theta.draw();
-                for (status, it) in [
-                    k64.solve(th, SAMPLING_CAP).map_err(err)?,
-                    k32.solve(th, SAMPLING_CAP).map_err(err)?,
-                ] {
+                let mut path = Vec::new();
+                let s64 = k64
+                    .solve_traced(th, SAMPLING_CAP, &mut |e| path.push(e))
+                    .map_err(err)?;
+                *seen.entry(path).or_insert(0) += 1;
+                for (status, it) in [s64, k32.solve(th, SAMPLING_CAP).map_err(err)?] {
                     if status == QpStatus::IterationCap {
                         return Err(err(format!(
                             "a QP of a draw needed more than {SAMPLING_CAP} iterations"
@@ -126,9 +134,17 @@ fn sample_theta(
                 }
                 draws += 1;
             }
+            let unique = seen.values().filter(|&&c| c == 1).count();
+            if screen.is_none() && crowded(unique, THETA_SAMPLES) {
+                screen = Some(Crowded {
+                    mode,
+                    delta,
+                    unique,
+                });
+            }
         }
     }
-    Ok((draws, max_seen))
+    Ok((draws, max_seen, screen))
 }
 
 /// Load a draw into a fresh controller and step twice: a cold start at t = 0
@@ -238,12 +254,13 @@ pub fn sample_bounds(
                 max_seen = max_seen.max(it);
             }
         }
-        let (theta_samples, theta_max_seen) = sample_theta(p64, p32, i, seed, label, progress)?;
+        let (theta_samples, theta_max_seen, screen) =
+            sample_theta(p64, p32, i, seed, label, progress)?;
         let certificate = certify_subsystem(
             p64,
             i,
             d.spec.design.certify_max_regions,
-            seed,
+            screen,
             label,
             progress,
         )?;

@@ -6,15 +6,10 @@
 //! rounding) and [`crate::lower::bound`] makes it the tables' cap.
 
 use super::tree::{certify, CertifyError, CertifySettings};
-use super::{mpqp_of, DenseKernel, KernelAt, ThetaSampler};
+use super::{mpqp_of, KernelAt};
 use crate::design::Progress;
 use crate::error::DesignError;
-use dswmpc_kernel::qp::QpEvent;
 use dswmpc_kernel::tables::PlantTable;
-use std::collections::HashMap;
-
-/// Draws of Theta per (mode, delta) for the screen.
-pub const SCREEN_DRAWS: usize = 300;
 
 /// How a subsystem's QP stands against the exact certificate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,10 +30,11 @@ pub enum Outcome {
     },
     /// Not attempted: more than a tenth of the draws of Theta follow an
     /// active-set sequence that no other draw follows, so the partition (at
-    /// least one leaf per sequence) is far larger than the budget. On
+    /// least one leaf per sequence) is far larger than the budget.
     /// `examples/small/scalar-pair.toml`, whose partitions take 1,700-5,500
-    /// regions, at most 19 of 300 draws do; on Example 1's subsystems 91 to
-    /// 255 (`scripts/bench-certify.sh` counts them on 20,000 draws).
+    /// regions, passes; the paper's subsystems have 82-261 of 300 on their
+    /// first (mode, delta) (`scripts/bench-certify.sh` counts them on 20,000
+    /// draws).
     OutOfReach {
         mode: usize,
         delta: usize,
@@ -117,43 +113,32 @@ struct Partitioned {
     seconds: f64,
 }
 
-/// The screen: for every (mode, delta), [`SCREEN_DRAWS`] draws of Theta
-/// solved by the kernel's method on the dense rows, traced. The first
-/// (mode, delta) where more than a tenth of the draws follow a sequence of
-/// their own, if any.
-fn screen(
-    p64: &PlantTable<'_, f64>,
-    i: usize,
-    seed: u64,
-) -> Result<Option<(usize, usize, usize)>, String> {
-    let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
-    for mode in 0..modes {
-        for delta in 0..=p64.dwell_time {
-            let (qp, _) = mpqp_of(p64, i, mode, delta)?;
-            let mut dense = DenseKernel::new(&qp)?;
-            let key = seed ^ 0x5ce3 ^ ((i as u64) << 40) ^ ((mode as u64) << 20) ^ delta as u64;
-            let mut theta = ThetaSampler::new(&qp, key)?;
-            let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
-            for _ in 0..SCREEN_DRAWS {
-                let th = theta.draw().to_vec();
-                *seen.entry(dense.solve(&qp, &th, 1000).2).or_insert(0) += 1;
-            }
-            let unique = seen.values().filter(|&&c| c == 1).count();
-            if 10 * unique > SCREEN_DRAWS {
-                return Ok(Some((mode, delta, unique)));
-            }
-        }
-    }
-    Ok(None)
+/// The screen: true if more than a tenth of `draws` draws of Theta follow
+/// an active-set sequence that no other draw follows (`unique` of them). The
+/// draws are the bound's own ([`crate::lower::bound`], `THETA_SAMPLES` per
+/// (mode, delta), solved by the controller in f64, traced).
+pub fn crowded(unique: usize, draws: usize) -> bool {
+    10 * unique > draws
+}
+
+/// A (mode, delta) the screen found [`crowded`]: `unique` of its draws
+/// followed a sequence of their own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Crowded {
+    pub mode: usize,
+    pub delta: usize,
+    pub unique: usize,
 }
 
 /// The certificate of subsystem `i` (module doc), within `max_regions`
-/// regions per (mode, delta).
+/// regions per (mode, delta); `screen` is the first (mode, delta) that the
+/// bound's draws of Theta found [`crowded`], with its count of draws on
+/// sequences of their own.
 pub fn certify_subsystem(
     p64: &PlantTable<'_, f64>,
     i: usize,
     max_regions: usize,
-    seed: u64,
+    screen: Option<Crowded>,
     label: Option<&'static str>,
     progress: &dyn Progress,
 ) -> Result<Outcome, DesignError> {
@@ -168,12 +153,17 @@ pub fn certify_subsystem(
         });
     }
     let err = |e: String| DesignError::at(Some(i), label, "QP certificate", e);
-    if let Some((mode, delta, unique)) = screen(p64, i, seed).map_err(err)? {
+    if let Some(Crowded {
+        mode,
+        delta,
+        unique,
+    }) = screen
+    {
         return Ok(Outcome::OutOfReach {
             mode,
             delta,
             unique,
-            draws: SCREEN_DRAWS,
+            draws: crate::lower::bound::THETA_SAMPLES,
         });
     }
     let settings = CertifySettings {

@@ -54,7 +54,7 @@
 pub mod attempt;
 pub mod tree;
 
-pub use attempt::{certify_subsystem, Outcome};
+pub use attempt::{certify_subsystem, crowded, Outcome};
 pub use tree::{certify, Certificate, CertifyError, CertifySettings, MpQp};
 
 use super::HostController;
@@ -375,13 +375,23 @@ impl<'t, T: dswmpc_kernel::real::Real> KernelAt<'t, T> {
         th: &[f64],
         cap: u16,
     ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
+        self.solve_traced(th, cap, &mut |_| {})
+    }
+
+    /// [`Self::solve`], reporting each active-set change to `event`.
+    pub fn solve_traced(
+        &mut self,
+        th: &[f64],
+        cap: u16,
+        event: &mut dyn FnMut(dswmpc_kernel::qp::QpEvent),
+    ) -> Result<(dswmpc_kernel::qp::QpStatus, u16), String> {
         let (xa, ca, xr, ur) = self.layout.kernel_params::<T>(&self.a, &self.b, th)?;
         let solver = &mut self.solver;
         let r = self
             .ctl
             .with_qp_at(self.mode, self.delta, &xa, &ca, &xr, &ur, |qp| {
                 let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
-                solver.solve(qp.f, qp, cap, &mut z)
+                solver.solve_traced(qp.f, qp, cap, &mut z, &[], &mut |e| event(e))
             })
             .ok_or("no such mode")?;
         Ok((r.status, r.iterations))
