@@ -13,6 +13,11 @@ pub struct SetTable<'t, T> {
     pub h_mat: &'t [T],
     /// h, rows.
     pub h: &'t [T],
+    /// Rows 2j and 2j + 1, j < `pairs`, are opposite: H_{2j+1} = -H_{2j}
+    /// exactly (a symmetric set's, or a box's, facets; h may differ). A scan
+    /// then takes one product per pair: the second row's is exactly its
+    /// negative. Checked when a controller is built ([`SetTable::pairs_hold`]).
+    pub pairs: usize,
 }
 
 /// A neighbour coupled in a mode: A_ij (nx_i x nx_j) and B_ij (nx_i x nu_j).
@@ -188,6 +193,24 @@ impl<T: crate::real::Real> SetTable<'_, T> {
                 * *vi;
         }
         acc
+    }
+
+    /// True if the first `pairs` pairs of rows are exactly opposite (and
+    /// there are that many rows), as [`SetTable::pairs`] claims.
+    pub fn pairs_hold(&self) -> bool {
+        let cols = self.cols;
+        let Some(paired) = self.pairs.checked_mul(2) else {
+            return false;
+        };
+        if paired > self.rows || cols == 0 {
+            return self.pairs == 0;
+        }
+        self.h_mat.get(..paired * cols).is_some_and(|m| {
+            m.chunks_exact(2 * cols).all(|pair| {
+                let (a, b) = pair.split_at(cols);
+                a.iter().zip(b).all(|(x, y)| *y == -*x)
+            })
+        })
     }
 
     /// True if H v <= h + tol in every row (and every product is finite).

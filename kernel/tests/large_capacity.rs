@@ -24,6 +24,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         cols,
         h_mat: &ones[..rows * cols],
         h: &ones[..rows],
+        pairs: 0,
     };
     let modes = [ModeTable {
         name: "m",

@@ -12,6 +12,28 @@ fn check_set(s: &SetTable<f64>, what: &str) {
         "{what}: a bounded set needs more rows than dimensions"
     );
     assert!(s.h.iter().all(|&v| v > 0.0), "{what}: origin not interior");
+    assert!(s.pairs_hold(), "{what}: rows not the opposite pairs claimed");
+}
+
+/// The share of the modes' rows that the scans take in opposite pairs (one
+/// product for two rows), as `SetTable::pairs` claims and checks.
+#[test]
+fn the_symmetric_sets_rows_come_in_opposite_pairs() {
+    let (mut paired, mut all) = (0, 0);
+    for s in PLANT_F64.subsystems {
+        for m in s.modes {
+            for set in [&m.z, &m.de, &m.du, &m.xhat, &m.uhat, &m.t] {
+                assert!(set.pairs_hold(), "{}: pairs", m.name);
+                paired += 2 * set.pairs;
+                all += set.rows;
+            }
+            // Z = the tube of a symmetric W, U^ an interval: every row paired
+            assert_eq!(2 * m.z.pairs, m.z.rows, "{}: Z", m.name);
+            assert_eq!(2 * m.uhat.pairs, m.uhat.rows, "{}: U^", m.name);
+        }
+    }
+    eprintln!("rows in opposite pairs: {paired} of {all}");
+    assert!(2 * paired > all, "{paired} of {all} rows paired");
 }
 
 #[test]

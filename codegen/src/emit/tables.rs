@@ -37,11 +37,12 @@ impl Float {
     }
     fn set(self, s: &SetData) -> String {
         format!(
-            "SetTable {{ rows: {}, cols: {}, h_mat: {}, h: {} }}",
+            "SetTable {{ rows: {}, cols: {}, h_mat: {}, h: {}, pairs: {} }}",
             s.rows,
             s.cols,
             self.slice(&s.h_mat),
-            self.slice(&s.h)
+            self.slice(&s.h),
+            s.pairs()
         )
     }
 }
@@ -78,7 +79,7 @@ impl View {
 /// Another node's subsystem in a node's tables: index and dimensions only
 /// (`SubsystemTable::is_full` is false).
 fn stub(w: &mut String, index: usize, nx: usize, nu: usize) {
-    let empty = "SetTable { rows: 0, cols: 0, h_mat: &[], h: &[] }";
+    let empty = "SetTable { rows: 0, cols: 0, h_mat: &[], h: &[], pairs: 0 }";
     let _ = writeln!(
         w,
         "        SubsystemTable {{ index: {index}, nx: {nx}, nu: {nu}, a: &[], b: &[], k: &[], q: &[], r: &[], p: &[], \

@@ -18,6 +18,7 @@ fn set_in<'a, T: Real>(arena: &'a Bump, s: &SetData) -> SetTable<'a, T> {
         cols: s.cols,
         h_mat: slice_in(arena, &s.h_mat),
         h: slice_in(arena, &s.h),
+        pairs: s.pairs(),
     }
 }
 

@@ -88,6 +88,27 @@ pub struct SetData {
     pub h: Vec<f64>,
 }
 
+impl SetData {
+    /// The number of leading pairs of exactly opposite rows (H_{2j+1} =
+    /// -H_{2j}), the kernel's `SetTable::pairs`: the sets' constructions put a
+    /// symmetric set's facets, and a box's, in such pairs. Exact in f32 too
+    /// (rounding is symmetric).
+    pub fn pairs(&self) -> usize {
+        let cols = self.cols;
+        if cols == 0 {
+            return 0;
+        }
+        self.h_mat
+            .chunks_exact(2 * cols)
+            .take(self.rows / 2)
+            .take_while(|pair| {
+                let (a, b) = pair.split_at(cols);
+                a.iter().zip(b).all(|(x, y)| *y == -*x)
+            })
+            .count()
+    }
+}
+
 /// A neighbour's coupling into a subsystem in one local mode (A_ij, B_ij).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NeighborData {

@@ -207,11 +207,16 @@ impl<
                 .iter()
                 .all(|&m| (m as usize) < sub.modes.len())
             && sub.modes.iter().all(|m| {
-                [&m.z, &m.de, &m.xhat, &m.t].iter().all(|s| {
-                    s.cols == sub.nx && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
-                }) && [&m.du, &m.uhat].iter().all(|s| {
-                    s.cols == sub.nu && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
-                }) && (m.row_norms.is_empty() || m.row_norms.len() == rows::row_norms_len(m, n))
+                [&m.z, &m.de, &m.du, &m.xhat, &m.uhat, &m.t]
+                    .iter()
+                    .all(|s| s.pairs_hold())
+                    && [&m.z, &m.de, &m.xhat, &m.t].iter().all(|s| {
+                        s.cols == sub.nx && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
+                    })
+                    && [&m.du, &m.uhat].iter().all(|s| {
+                        s.cols == sub.nu && s.h_mat.len() == s.rows * s.cols && s.h.len() == s.rows
+                    })
+                    && (m.row_norms.is_empty() || m.row_norms.len() == rows::row_norms_len(m, n))
                     && m.neighbors.iter().all(|nb| {
                         sub.potential_neighbors.contains(&(nb.index as u8))
                             && nb.nx > 0

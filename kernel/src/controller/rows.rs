@@ -204,97 +204,150 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         row_norms_len(self.mode, self.horizon)
     }
 
-    /// Judge the rows of set `s` applied to `v` (the block's rows at step k,
-    /// QP rows `first..first + s.rows`): the excess of row r is
-    /// H_r v - h_r = a_r'z - b_r, one dot product of length nx or nu; a row in
-    /// excess goes to the judge with its precomputed norm and its right-hand
-    /// side b_r (for the judge's relative tolerance). Without precomputed
-    /// norms the row is built to take its norm.
+    /// Judge one block's rows at every step it applies to (QP rows from
+    /// `*first` on, advanced past the block): at step k the excess of row r is
+    /// H_r v_k - h_r = a_r'z - b_r, one dot product of length nx or nu, with
+    /// v_k = `arg(k)` (zero from the set's width on). The set's fields are read
+    /// once per block, and a step whose argument lies in the set's ball about
+    /// the origin costs its squared norm and one comparison: on a far state
+    /// most sets of a scan are still skipped this way (all of X^'s, on the
+    /// paper's first steps), so this test is the scan's most frequent path.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn judge_set<const NZ: usize>(
+    fn scan_block<const C: usize, const NZ: usize>(
+        &self,
+        block: Block,
+        first: &mut usize,
+        norms: Option<&[T]>,
+        judge: &mut Judge<T>,
+        row: &mut [T; NZ],
+        args: impl Iterator<Item = [T; C]>,
+    ) -> Option<Scan> {
+        let s = self.set(block);
+        let (k0, count) = self.steps(block);
+        let rows = s.rows;
+        let ball = self.mode.origin_ball[block as usize];
+        let start = *first;
+        *first += rows * count;
+        let norm0 = self.norm_offset(block, k0);
+        for (j, v) in args.take(count).enumerate() {
+            let k = k0 + j;
+            // inside the set's ball about the origin no row can be violated
+            if ball >= T::ZERO {
+                let mut r2 = T::ZERO;
+                for x in v.iter() {
+                    r2 += *x * *x;
+                }
+                if r2 <= ball {
+                    continue;
+                }
+            }
+            let norms = norms.and_then(|n| n.get(norm0 + j * rows..));
+            if let Some(scan) = self.scan_rows(block, k, &v, start + j * rows, norms, judge, row) {
+                return Some(scan);
+            }
+        }
+        None
+    }
+
+    /// Judge the rows of set `s` of `block` at step k applied to `v` (QP rows
+    /// `first..first + s.rows`), C = the set's width when it is the
+    /// capacity's (NX or NU, as on a node built for its own tables: the row
+    /// loop is then a few loads, multiplies and one comparison), else any
+    /// width.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn scan_rows<const C: usize, const NZ: usize>(
         &self,
         block: Block,
         k: usize,
-        v: &[T],
-        at: &mut Cursor,
-        norms_ok: bool,
+        v: &[T; C],
+        first: usize,
+        norms: Option<&[T]>,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
     ) -> Option<Scan> {
         let s = self.set(block);
-        let cols = s.cols;
-        let (first, norm_at) = (at.first, at.norm);
-        at.first += s.rows;
-        at.norm += s.rows;
-        // inside the set's ball about the origin no row can be violated (most
-        // sets, near the origin: tested before anything else is set up)
-        let ball = self.mode.origin_ball[block as usize];
-        if ball >= T::ZERO {
-            let mut r2 = T::ZERO;
-            for x in v.iter().take(cols) {
-                r2 += *x * *x;
-            }
-            if r2 <= ball {
-                return None;
-            }
-        }
-        let norms = if norms_ok {
-            self.mode.row_norms.get(norm_at..)
-        } else {
-            None
-        };
         let bar = judge.worst();
-        // a row in excess (and, with its norm known, more violated than the
-        // worst so far): judged with its norm, and with its right-hand side
-        // only if it is the most violated so far; answers the judge's new worst
         let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            let i = first + r;
-            let verdict = match norms.and_then(|n| n.get(r)) {
-                Some(norm) => judge.judge_with(i, excess, *norm, || {
-                    let h = s.h.get(r).copied().unwrap_or(T::ZERO);
-                    excess_rhs(self, block, k, r, h)
-                }),
-                None => {
-                    let b = <Self as Constraints<T, NZ>>::row(self, i, row);
-                    let mut nn = T::ZERO;
-                    for a in row.iter() {
-                        nn += *a * *a;
-                    }
-                    judge.judge(i, excess, b, nn.sqrt())
+            self.judge_row(block, k, first + r, r, excess, norms, judge, row)
+        };
+        let all = norms.unwrap_or(&[]);
+        if s.cols == C {
+            rows_at(s, all, bar, &mut hit, |hr| match <&[T; C]>::try_from(hr) {
+                Ok(hr) => dot_fixed(hr, v),
+                Err(_) => T::ZERO,
+            })
+        } else {
+            self.scan_rows_any(block, k, v, first, norms, judge, row)
+        }
+    }
+
+    /// [`Self::scan_rows`] for a set of any width (a node built with larger
+    /// capacities than its tables need): out of line, one copy for every
+    /// block.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn scan_rows_any<const NZ: usize>(
+        &self,
+        block: Block,
+        k: usize,
+        v: &[T],
+        first: usize,
+        norms: Option<&[T]>,
+        judge: &mut Judge<T>,
+        row: &mut [T; NZ],
+    ) -> Option<Scan> {
+        let s = self.set(block);
+        let bar = judge.worst();
+        let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
+            self.judge_row(block, k, first + r, r, excess, norms, judge, row)
+        };
+        rows_at(s, norms.unwrap_or(&[]), bar, &mut hit, |hr| {
+            let mut acc = T::ZERO;
+            for (a, b) in hr.iter().zip(v) {
+                acc += *a * *b;
+            }
+            acc
+        })
+    }
+
+    /// A row in excess (and, with its norm known, more violated than the
+    /// worst so far): judged with its norm, and with its right-hand side only
+    /// if it is the most violated so far; answers the judge's new worst.
+    /// Without precomputed norms the row is built to take its norm. Out of
+    /// line: the rare path of a scan, one copy for every block.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn judge_row<const NZ: usize>(
+        &self,
+        block: Block,
+        k: usize,
+        i: usize,
+        r: usize,
+        excess: T,
+        norms: Option<&[T]>,
+        judge: &mut Judge<T>,
+        row: &mut [T; NZ],
+    ) -> Result<T, Scan> {
+        let s = self.set(block);
+        let verdict = match norms.and_then(|n| n.get(r)) {
+            Some(norm) => judge.judge_with(i, excess, *norm, || {
+                let h = s.h.get(r).copied().unwrap_or(T::ZERO);
+                excess_rhs(self, block, k, r, h)
+            }),
+            None => {
+                let b = <Self as Constraints<T, NZ>>::row(self, i, row);
+                let mut nn = T::ZERO;
+                for a in row.iter() {
+                    nn += *a * *a;
                 }
-            };
-            match verdict {
-                Some(scan) => Err(scan),
-                None => Ok(judge.worst()),
+                judge.judge(i, excess, b, nn.sqrt())
             }
         };
-        let norms = norms.unwrap_or(&[]);
-        // the set's width fixed at compile time for the common sizes: the
-        // row loop is then a few loads, multiplies and one comparison
-        match cols {
-            1 => excesses::<T, 1>(s.h_mat, s.h, v, norms, bar, &mut hit),
-            2 => excesses::<T, 2>(s.h_mat, s.h, v, norms, bar, &mut hit),
-            3 => excesses::<T, 3>(s.h_mat, s.h, v, norms, bar, &mut hit),
-            4 => excesses::<T, 4>(s.h_mat, s.h, v, norms, bar, &mut hit),
-            _ => {
-                let mut bar = bar;
-                for (r, (hr, h)) in s.h_mat.chunks_exact(cols.max(1)).zip(s.h).enumerate() {
-                    let mut acc = T::ZERO;
-                    for (a, b) in hr.iter().zip(v) {
-                        acc += *a * *b;
-                    }
-                    let excess = acc - *h;
-                    if !may_beat(excess, norms.get(r), bar) {
-                        continue;
-                    }
-                    match hit(r, excess) {
-                        Ok(worst) => bar = worst,
-                        Err(scan) => return Some(scan),
-                    }
-                }
-                None
-            }
+        match verdict {
+            Some(scan) => Err(scan),
+            None => Ok(judge.worst()),
         }
     }
 }
@@ -324,46 +377,60 @@ fn may_beat<T: Real>(excess: T, norm: Option<&T>, bar: T) -> bool {
     }
 }
 
-/// The rows of {w : H w <= h} (C columns, row-major) at v: `hit(r, excess)`
-/// for each row with H_r v - h_r > 0 (or NaN) that may beat the worst so far
-/// (`bar`, then each answer of `hit`; see [`may_beat`]), in order, until it
-/// answers with a scan.
+/// The rows of {w : H w <= h} at a point, H_r w given by `product`:
+/// `hit(r, excess)` for each row with H_r w - h_r > 0 (or NaN) that may beat
+/// the worst so far (`bar`, then each answer of `hit`; see [`may_beat`]), in
+/// order, until it answers with a scan. The set's leading pairs of opposite
+/// rows ([`SetTable::pairs`]) take one product each: the second row's product
+/// is exactly the first's negative (a product's rounding is symmetric), so
+/// its excess -s - h_{r+1} is computed as -(s + h_{r+1}), the same value but
+/// for the sign of a zero (and a zero excess is no violation either way).
 #[inline(always)]
-fn excesses<T: Real, const C: usize>(
-    h_mat: &[T],
-    h: &[T],
-    v: &[T],
+fn rows_at<T: Real>(
+    s: &SetTable<'_, T>,
     norms: &[T],
     bar: T,
     hit: &mut impl FnMut(usize, T) -> Result<T, Scan>,
+    product: impl Fn(&[T]) -> T,
 ) -> Option<Scan> {
+    let cols = s.cols.max(1);
+    let rows = s.rows.min(s.h.len()).min(s.h_mat.len() / cols);
+    let paired = s.pairs.saturating_mul(2).min(rows & !1);
+    let (Some((m_pairs, m_rest)), Some((h_pairs, h_rest))) = (
+        s.h_mat.split_at_checked(paired * cols),
+        s.h.get(..rows).and_then(|h| h.split_at_checked(paired)),
+    ) else {
+        return None;
+    };
     let mut bar = bar;
-    let mut w = [T::ZERO; C];
-    for (d, x) in w.iter_mut().zip(v) {
-        *d = *x;
+    // the judge's answer for a row that may beat the bar: its new worst
+    macro_rules! offer {
+        ($r:expr, $excess:expr) => {
+            let excess = $excess;
+            if may_beat(excess, norms.get($r), bar) {
+                match hit($r, excess) {
+                    Ok(worst) => bar = worst,
+                    Err(scan) => return Some(scan),
+                }
+            }
+        };
     }
-    for (r, (hr, hh)) in h_mat.chunks_exact(C).zip(h).enumerate() {
-        // a chunk of exactly C: as an array the product below is unrolled
-        let Ok(hr) = <&[T; C]>::try_from(hr) else {
+    for (j, (pair, hh)) in m_pairs
+        .chunks_exact(2 * cols)
+        .zip(h_pairs.chunks_exact(2))
+        .enumerate()
+    {
+        let (Some(hr), [h0, h1]) = (pair.get(..cols), hh) else {
             continue;
         };
-        let excess = dot_fixed(hr, &w) - *hh;
-        if !may_beat(excess, norms.get(r), bar) {
-            continue;
-        }
-        match hit(r, excess) {
-            Ok(worst) => bar = worst,
-            Err(scan) => return Some(scan),
-        }
+        let p = product(hr);
+        offer!(2 * j, p - *h0);
+        offer!(2 * j + 1, -(p + *h1));
+    }
+    for (j, (hr, hh)) in m_rest.chunks_exact(cols).zip(h_rest).enumerate() {
+        offer!(paired + j, product(hr) - *hh);
     }
     None
-}
-
-/// Where a scan is: the QP row of the next block and its offset in the
-/// mode's row norms.
-struct Cursor {
-    first: usize,
-    norm: usize,
 }
 
 /// Length of [`ModeTable::row_norms`] of `mode` at horizon `n` (its layout).
@@ -430,62 +497,50 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
                 };
             }
         }
-        let input = |k: usize| -> [T; NU] {
-            let mut u = [T::ZERO; NU];
+        // u^(k), k = 0..N-1, zero from nu on
+        let mut uk = [[T::ZERO; NU]; NK];
+        for (k, u) in uk.iter_mut().enumerate().take(horizon) {
             for (j, uj) in u.iter_mut().enumerate().take(nu) {
                 *uj = z.get(nx + k * nu + j).copied().unwrap_or(T::ZERO);
             }
-            u
-        };
+        }
         let mut judge = Judge::new();
-        // the QP row index and the offset in the mode's row norms, advanced
-        // block by block (the norms hold T from k = 0: the T blocks start at
-        // k = delta)
-        let norms_ok = self.mode.row_norms.len() == self.norms_len();
-        let mut at = Cursor { first: 0, norm: 0 };
-        macro_rules! judge {
-            ($block:expr, $k:expr, $v:expr) => {
+        // the norms hold every block from k = 0 (T's too: its rows start at
+        // k = delta), in the layout of `norms_len`
+        let norms = (self.mode.row_norms.len() == self.norms_len()).then_some(self.mode.row_norms);
+        let mut first = 0;
+        macro_rules! block {
+            ($block:expr, $args:expr) => {
                 if let Some(scan) =
-                    self.judge_set($block, $k, $v, &mut at, norms_ok, &mut judge, row)
+                    self.scan_block($block, &mut first, norms, &mut judge, row, $args)
                 {
                     return scan;
                 }
             };
         }
+        // a - b entry by entry over the whole arrays (of a length known at
+        // compile time: no loop; the entries from nx or nu on only make the
+        // origin-ball test more cautious, the rows read the set's width)
+        fn minus<T: Real, const C: usize>(a: &[T; C], b: &[T; C]) -> [T; C] {
+            core::array::from_fn(|i| a[i] - b[i])
+        }
         // (35c) x - x^(0) in Z
-        let mut e = [T::ZERO; NX];
-        for i in 0..nx {
-            e[i] = self.x[i] - xk[0][i];
-        }
-        judge!(Block::Z, 0, &e);
+        block!(Block::Z, xk.first().map(|x0| minus(self.x, x0)).into_iter());
         // (35d) x^(k) - x~(t+k) in dE
-        for k in 0..horizon {
-            let mut v = xk[k];
-            for i in 0..nx {
-                v[i] -= self.xref[k][i];
-            }
-            judge!(Block::De, k, &v);
-        }
+        block!(
+            Block::De,
+            xk.iter().zip(self.xref).map(|(a, b)| minus(a, b))
+        );
         // (35e) u^(k) - u~(t+k) in dU
-        for k in 0..horizon {
-            let mut v = input(k);
-            for i in 0..nu {
-                v[i] -= self.uref[k][i];
-            }
-            judge!(Block::Du, k, &v);
-        }
+        block!(
+            Block::Du,
+            uk.iter().zip(self.uref).map(|(a, b)| minus(a, b))
+        );
         // (35f) x^(k) in X^, u^(k) in U^
-        for k in 0..horizon {
-            judge!(Block::Xhat, k, &xk[k]);
-        }
-        for k in 0..horizon {
-            judge!(Block::Uhat, k, &input(k));
-        }
+        block!(Block::Xhat, xk.iter().copied());
+        block!(Block::Uhat, uk.iter().copied());
         // (35g) x^(k) in T for k >= delta
-        at.norm = self.norm_offset(Block::T, self.delta);
-        for k in self.delta..horizon + 1 {
-            judge!(Block::T, k, &xk[k]);
-        }
+        block!(Block::T, xk.iter().skip(self.delta).copied());
         judge.verdict()
     }
 
@@ -524,6 +579,84 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             }
             // (35f) u^(k) in U^
             Block::Uhat => self.input_row(s, r, k, row),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// Every row offered to the judge by [`rows_at`]: (row, excess bits), and
+    /// the verdict.
+    fn offered(s: &SetTable<'_, f32>, v: &[f32; 3], norms: &[f32]) -> (Vec<(usize, u32)>, Scan) {
+        let mut judge = Judge::new();
+        let mut seen = Vec::new();
+        let mut hit = |r: usize, excess: f32| -> Result<f32, Scan> {
+            seen.push((r, excess.to_bits()));
+            let b = s.h.get(r).copied().unwrap_or(0.0);
+            match norms.get(r) {
+                Some(norm) => match judge.judge(r, excess, b, *norm) {
+                    Some(scan) => Err(scan),
+                    None => Ok(judge.worst()),
+                },
+                None => Ok(judge.worst()),
+            }
+        };
+        let bar = Judge::<f32>::new().worst();
+        let verdict = rows_at(s, norms, bar, &mut hit, |hr| {
+            match <&[f32; 3]>::try_from(hr) {
+                Ok(hr) => dot_fixed(hr, v),
+                Err(_) => 0.0,
+            }
+        });
+        (seen, verdict.unwrap_or(judge.verdict()))
+    }
+
+    proptest! {
+        /// A set's pairs of opposite rows take one product each; every row
+        /// is still offered with the excess of its own product, bit for bit,
+        /// in the same order and to the same verdict as with no pairs
+        /// declared (including points on a facet, where a row's excess is 0).
+        #[test]
+        fn paired_rows_are_judged_as_single_rows(
+            half in prop::collection::vec(prop::array::uniform3(-2.0f32..2.0), 1..6),
+            extra in prop::collection::vec(prop::array::uniform3(-2.0f32..2.0), 0..3),
+            h in prop::collection::vec(-0.5f32..2.0, 16),
+            v in prop::array::uniform3(-3.0f32..3.0),
+            on_facet in any::<bool>(),
+        ) {
+            let mut h_mat = Vec::new();
+            for row in &half {
+                h_mat.extend_from_slice(row);
+                h_mat.extend(row.iter().map(|x| -*x));
+            }
+            for row in &extra {
+                h_mat.extend_from_slice(row);
+            }
+            let rows = h_mat.len() / 3;
+            let mut h: Vec<f32> = h.into_iter().take(rows).collect();
+            if on_facet {
+                // row 1's excess exactly zero at v
+                h[1] = dot_fixed(<&[f32; 3]>::try_from(&h_mat[3..6]).unwrap(), &v);
+            }
+            let norms: Vec<f32> = h_mat
+                .chunks_exact(3)
+                .map(|r| r.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-3))
+                .collect();
+            let set = |pairs| SetTable { rows, cols: 3, h_mat: &h_mat, h: &h, pairs };
+            let paired = set(half.len());
+            prop_assert!(paired.pairs_hold());
+            prop_assert_eq!(offered(&paired, &v, &norms), offered(&set(0), &v, &norms));
+            // a claim beyond the opposite rows is refused by the check (two
+            // random rows are never exactly opposite), as is one beyond the rows
+            if extra.len() >= 2 {
+                prop_assert!(!set(half.len() + 1).pairs_hold());
+            }
+            prop_assert!(!set(rows / 2 + 1).pairs_hold());
         }
     }
 }

@@ -17,12 +17,21 @@ fn interval(r: &[f64; 2]) -> SetTable<'_, f64> {
         cols: 1,
         h_mat: &BOX_H,
         h: r,
+        pairs: 1,
     }
 }
 
 /// x+ = x + u, K = -0.5, z = (x^(0), u^(0), u^(1)); x^(1) = x^(0) + u^(0),
 /// x^(2) = x^(0) + u^(0) + u^(1). H = I (its own factor).
 fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
+    with_edited_tables(|_| {}, f)
+}
+
+/// [`with_tables`] with its mode edited first.
+fn with_edited_tables<R>(
+    edit: impl FnOnce(&mut ModeTable<'_, f64>),
+    f: impl FnOnce(&PlantTable<'_, f64>) -> R,
+) -> R {
     let prediction = [
         1.0, 0.0, 0.0, //
         1.0, 1.0, 0.0, //
@@ -51,6 +60,8 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         row_norms: &[],
         origin_ball: [-1.0; 6],
     }];
+    let mut modes = modes;
+    edit(&mut modes[0]);
     let subs = [SubsystemTable {
         index: 0,
         nx: 1,
@@ -167,4 +178,20 @@ fn a_step_from_its_own_start_window_is_optimal_and_keeps_every_row() {
         // a non-finite measurement is refused, never stepped on
         assert_eq!(c.step(6, 0, &[f64::NAN]).status, StepStatus::BadInput);
     });
+}
+
+#[test]
+fn a_set_whose_rows_are_not_the_pairs_it_claims_is_refused() {
+    // the intervals' two rows are opposite: one pair holds, two do not
+    assert!(with_tables(
+        |plant| Ctl::new(plant, 0, Settings::default()).is_ok()
+    ));
+    for edit in [
+        (|m: &mut ModeTable<'_, f64>| m.t.pairs = 2) as fn(&mut ModeTable<'_, f64>),
+        |m| m.z.h_mat = &[1.0, -0.5],
+        |m| m.uhat.h_mat = &[1.0, 1.0],
+    ] {
+        let got = with_edited_tables(edit, |plant| Ctl::new(plant, 0, Settings::default()).err());
+        assert_eq!(got, Some(SetupError::Tables));
+    }
 }
