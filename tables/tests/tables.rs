@@ -12,7 +12,10 @@ fn check_set(s: &SetTable<f64>, what: &str) {
         "{what}: a bounded set needs more rows than dimensions"
     );
     assert!(s.h.iter().all(|&v| v > 0.0), "{what}: origin not interior");
-    assert!(s.pairs_hold(), "{what}: rows not the opposite pairs claimed");
+    assert!(
+        s.pairs_hold(),
+        "{what}: rows not the opposite pairs claimed"
+    );
 }
 
 /// The share of the modes' rows that the scans take in opposite pairs (one

@@ -388,10 +388,14 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                     _ => T::ZERO,
                 });
                 // primal direction zd = J2 d2, dual direction rr = R^-1 d1
+                // (the columns q..n as slices: an iterator's skip and take
+                // cost more per column on the target than its 7 products)
                 let mut zd: [T; NZ] = zero();
-                for (jc, dc) in self.j.iter().zip(&d).take(n).skip(q) {
-                    for (out, jcr) in zd.iter_mut().zip(jc) {
-                        *out += *jcr * *dc;
+                if let (Some(js), Some(ds)) = (self.j.get(q..n), d.get(q..n)) {
+                    for (jc, dc) in js.iter().zip(ds) {
+                        for (out, jcr) in zd.iter_mut().zip(jc) {
+                            *out += *jcr * *dc;
+                        }
                     }
                 }
                 let mut rr: [T; NZ] = zero();
