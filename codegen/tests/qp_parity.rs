@@ -14,7 +14,7 @@ use dswmpc_codegen::qp::reference_qp;
 use dswmpc_codegen::qpdump::dense;
 use dswmpc_codegen::Verified;
 use dswmpc_kernel::controller::Controller;
-use dswmpc_kernel::qp::{Constraints, QpStatus, Scan};
+use dswmpc_kernel::qp::{Constraints, QpSolver, QpStatus, RowMetric, Scan};
 use dswmpc_kernel::tables::PlantTable;
 
 type C64<'t> = Controller<'t, f64, 2, 1, 3, 7, 8>;
@@ -34,7 +34,13 @@ impl<C: Constraints<f64, 7>> Constraints<f64, 7> for FullScan<'_, C> {
 
 /// The fast scan and the full scan give the same verdict at the kernel's
 /// solution, at the origin and at perturbed points.
-fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampler, what: &str) {
+fn check_scans<C: Constraints<f64, 7>>(
+    qp: &C,
+    z: &[f64; 7],
+    metric: &RowMetric<'_, f64, 7>,
+    sampler: &mut Sampler,
+    what: &str,
+) {
     let mut row = [0.0; 7];
     let mut points = vec![*z, [0.0; 7]];
     for scale in [1e-3, 0.1, 1.0] {
@@ -44,16 +50,17 @@ fn check_scans<C: Constraints<f64, 7>>(qp: &C, z: &[f64; 7], sampler: &mut Sampl
         }
         points.push(p);
     }
-    // the violation (a'z - b) / |a| of row i at p, from the full row
+    // the violation (a'z - b) / |a| of row i at p, from the full row, |a| in
+    // the solver's metric
     let viol = |i: usize, p: &[f64; 7], row: &mut [f64; 7]| {
         let b = qp.row(i, row);
         let az: f64 = row.iter().zip(p).map(|(a, x)| a * x).sum();
-        let norm = row.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let norm = metric.norm(row);
         ((az - b) / norm, (az.abs() + b.abs()) / norm)
     };
     for p in &points {
-        let fast = qp.most_violated(p, 7, &mut row);
-        let full = FullScan(qp).most_violated(p, 7, &mut row);
+        let fast = qp.most_violated(p, 7, &mut row, metric);
+        let full = FullScan(qp).most_violated(p, 7, &mut row, metric);
         if fast == full {
             continue;
         }
@@ -150,7 +157,15 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                 o64.status
             )
         };
-        check_scans(&qp, qp.z, &mut sampler, &format!("{name} instance {inst}"));
+        let solver = QpSolver::<f64, 7>::new(sub.nz, sub.hessian_chol).unwrap();
+        let metric = solver.metric();
+        check_scans(
+            &qp,
+            qp.z,
+            &metric,
+            &mut sampler,
+            &format!("{name} instance {inst}"),
+        );
         let (h, f, a, b) = dense(&qp);
         let reference = reference_qp(&h, &f, &a, &b, qp.nz);
         tally.max_iter = tally.max_iter.max(o64.qp.iterations);

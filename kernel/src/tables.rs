@@ -48,9 +48,10 @@ pub struct ModeTable<'t, T> {
     pub uhat: SetTable<'t, T>,
     /// Switch-RCI terminal set T (Eq. 35g).
     pub t: SetTable<'t, T>,
-    /// |a_r|, the Euclidean norm of every row of Eq. 35c-g in the decision
-    /// variable z, precomputed offline (a scan then judges a row from one short
-    /// dot product, without building it): Z's rows (k = 0), then dE's, dU's,
+    /// |a_r|_M, the norm of every row of Eq. 35c-g in the decision variable z
+    /// in the metric of the QP's Hessian (`qp::RowMetric`: |L^-1 a_r|, L the
+    /// factor `hessian_chol`), precomputed offline (a scan then judges a row
+    /// from one short dot product, without building it): Z's rows (k = 0), then dE's, dU's,
     /// X^'s and U^'s at k = 0..N-1, then T's at k = 0..N (a remaining dwell
     /// time delta uses k = delta..N); each block step by step, row by row.
     /// Empty: the controller builds each candidate row to take its norm.
@@ -198,19 +199,27 @@ impl<T: crate::real::Real> SetTable<'_, T> {
     /// True if the first `pairs` pairs of rows are exactly opposite (and
     /// there are that many rows), as [`SetTable::pairs`] claims.
     pub fn pairs_hold(&self) -> bool {
-        let cols = self.cols;
-        let Some(paired) = self.pairs.checked_mul(2) else {
+        if self.pairs == 0 {
+            return true;
+        }
+        let paired = self.pairs.checked_mul(2);
+        let (Some(paired), false) = (paired, self.cols == 0) else {
             return false;
         };
-        if paired > self.rows || cols == 0 {
-            return self.pairs == 0;
-        }
-        self.h_mat.get(..paired * cols).is_some_and(|m| {
-            m.chunks_exact(2 * cols).all(|pair| {
-                let (a, b) = pair.split_at(cols);
-                a.iter().zip(b).all(|(x, y)| *y == -*x)
-            })
-        })
+        let Some(m) = paired
+            .checked_mul(self.cols)
+            .and_then(|len| self.h_mat.get(..len))
+        else {
+            return false;
+        };
+        // (chunks of the set's width, nonzero here, two by two)
+        let rows = m.chunks_exact(self.cols.max(1));
+        paired <= self.rows
+            && rows
+                .clone()
+                .step_by(2)
+                .zip(rows.skip(1).step_by(2))
+                .all(|(a, b)| a.iter().zip(b).all(|(x, y)| *y == -*x))
     }
 
     /// True if H v <= h + tol in every row (and every product is finite).

@@ -375,7 +375,8 @@ pub(crate) fn origin_balls(sets: [&SetData; 6]) -> [f64; 6] {
     sets.map(origin_ball)
 }
 
-/// Fill every mode's `row_norms` (and `origin_ball`): the norms of the rows of Eq. 35c-g as the
+/// Fill every mode's `row_norms` (and `origin_ball`): the norms of the rows of
+/// Eq. 35c-g in the metric of the kernel's solver (`RowMetric`: |L^-1 a|), as the
 /// kernel's own row generator builds them (`Controller::with_qp_at` at a
 /// remaining dwell time of 0, whose rows are exactly the layout: T from
 /// k = 0). The rows do not depend on the parameters, so zero ones do.
@@ -408,6 +409,16 @@ pub fn fill_row_norms(
             let zx = [0.0; HOST_CAPACITY.nx];
             let zc = [[0.0; HOST_CAPACITY.nx]; HOST_CAPACITY.nk];
             let zu = [[0.0; HOST_CAPACITY.nu]; HOST_CAPACITY.nk];
+            // the norms in the metric of the kernel's own solver (the
+            // factor of this subsystem's Hessian)
+            let solver = dswmpc_kernel::qp::QpSolver::<f64, { HOST_CAPACITY.nz }>::new(
+                sub.nz,
+                sub.hessian_chol,
+            )
+            .map_err(|e| {
+                DesignError::at(Some(i), label, "tables", format!("the QP set-up: {e}"))
+            })?;
+            let metric = solver.metric();
             let mut per_mode = Vec::new();
             for mode in 0..sub.modes.len() {
                 let norms = ctl
@@ -416,7 +427,7 @@ pub fn fill_row_norms(
                         (0..Constraints::<f64, { HOST_CAPACITY.nz }>::count(qp))
                             .map(|r| {
                                 qp.row(r, &mut row);
-                                row.iter().map(|v| v * v).sum::<f64>().sqrt()
+                                metric.norm(&row)
                             })
                             .collect::<Vec<f64>>()
                     })

@@ -49,8 +49,14 @@ impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
         self.rows.row(i, row)
     }
-    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
-        self.rows.most_violated(z, n, row)
+    fn most_violated(
+        &self,
+        z: &[T; NZ],
+        n: usize,
+        row: &mut [T; NZ],
+        metric: &crate::qp::RowMetric<'_, T, NZ>,
+    ) -> Scan {
+        self.rows.most_violated(z, n, row, metric)
     }
 }
 

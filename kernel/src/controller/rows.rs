@@ -2,7 +2,7 @@
 //! behind the QP's [`Constraints`] seam.
 
 use crate::linalg::{dot_from, dot_short};
-use crate::qp::{Constraints, Judge, Scan};
+use crate::qp::{Constraints, Judge, RowMetric, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
 
@@ -221,6 +221,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         norms: Option<&[T]>,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
         args: impl Iterator<Item = [T; C]>,
     ) -> Option<Scan> {
         let s = self.set(block);
@@ -243,7 +244,9 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 }
             }
             let norms = norms.and_then(|n| n.get(norm0 + j * rows..));
-            if let Some(scan) = self.scan_rows(block, k, &v, start + j * rows, norms, judge, row) {
+            if let Some(scan) =
+                self.scan_rows(block, k, &v, start + j * rows, norms, judge, row, metric)
+            {
                 return Some(scan);
             }
         }
@@ -266,11 +269,12 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         norms: Option<&[T]>,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
         let s = self.set(block);
         let bar = judge.worst();
         let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            self.judge_row(block, k, first + r, r, excess, norms, judge, row)
+            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
         };
         let all = norms.unwrap_or(&[]);
         if s.cols == C {
@@ -279,7 +283,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 Err(_) => T::ZERO,
             })
         } else {
-            self.scan_rows_any(block, k, v, first, norms, judge, row)
+            self.scan_rows_any(block, k, v, first, norms, judge, row, metric)
         }
     }
 
@@ -297,11 +301,12 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         norms: Option<&[T]>,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
         let s = self.set(block);
         let bar = judge.worst();
         let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            self.judge_row(block, k, first + r, r, excess, norms, judge, row)
+            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
         };
         rows_at(s, norms.unwrap_or(&[]), bar, &mut hit, |hr| {
             let mut acc = T::ZERO;
@@ -329,6 +334,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         norms: Option<&[T]>,
         judge: &mut Judge<T>,
         row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
     ) -> Result<T, Scan> {
         let s = self.set(block);
         let verdict = match norms.and_then(|n| n.get(r)) {
@@ -338,11 +344,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
             }),
             None => {
                 let b = <Self as Constraints<T, NZ>>::row(self, i, row);
-                let mut nn = T::ZERO;
-                for a in row.iter() {
-                    nn += *a * *a;
-                }
-                judge.judge(i, excess, b, nn.sqrt())
+                judge.judge(i, excess, b, metric.norm(row))
             }
         };
         match verdict {
@@ -397,7 +399,9 @@ fn rows_at<T: Real>(
     let rows = s.rows.min(s.h.len()).min(s.h_mat.len() / cols);
     let paired = s.pairs.saturating_mul(2).min(rows & !1);
     let (Some((m_pairs, m_rest)), Some((h_pairs, h_rest))) = (
-        s.h_mat.split_at_checked(paired * cols),
+        paired
+            .checked_mul(cols)
+            .and_then(|len| s.h_mat.split_at_checked(len)),
         s.h.get(..rows).and_then(|h| h.split_at_checked(paired)),
     ) else {
         return None;
@@ -415,8 +419,9 @@ fn rows_at<T: Real>(
             }
         };
     }
+    // (a pair's length is at least 2: chunks of it cannot panic)
     for (j, (pair, hh)) in m_pairs
-        .chunks_exact(2 * cols)
+        .chunks_exact(cols.wrapping_mul(2).max(2))
         .zip(h_pairs.chunks_exact(2))
         .enumerate()
     {
@@ -470,7 +475,13 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
     /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
     /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
     /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
-    fn most_violated(&self, z: &[T; NZ], _n: usize, row: &mut [T; NZ]) -> Scan {
+    fn most_violated(
+        &self,
+        z: &[T; NZ],
+        _n: usize,
+        row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
+    ) -> Scan {
         let sub = self.sub;
         let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
         let horizon = self.horizon.min(NK.saturating_sub(1));
@@ -512,7 +523,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         macro_rules! block {
             ($block:expr, $args:expr) => {
                 if let Some(scan) =
-                    self.scan_block($block, &mut first, norms, &mut judge, row, $args)
+                    self.scan_block($block, &mut first, norms, &mut judge, row, metric, $args)
                 {
                     return scan;
                 }

@@ -13,18 +13,58 @@ pub trait Constraints<T: Real, const NZ: usize> {
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T;
 
     /// The most violated row at `z` (the first n entries), judged by
-    /// [`Judge`]. The default reads every row; an implementation that can tell
-    /// cheaply which rows hold (the MPC evaluates whole predicted states at once)
-    /// may override it, passing only the rows that may be violated to `Judge`.
-    fn most_violated(&self, z: &[T; NZ], n: usize, row: &mut [T; NZ]) -> Scan {
+    /// [`Judge`], its violation measured in `metric` (the solver's). The
+    /// default reads every row; an implementation that can tell cheaply which
+    /// rows hold (the MPC evaluates whole predicted states at once) may
+    /// override it, passing only the rows that may be violated to `Judge`
+    /// (with their norms in `metric`, precomputed or not).
+    fn most_violated(
+        &self,
+        z: &[T; NZ],
+        n: usize,
+        row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
+    ) -> Scan {
         let mut judge = Judge::new();
         for i in 0..self.count() {
             let b = self.row(i, row);
-            if let Some(scan) = judge.offer(i, b, row, z, n) {
+            if let Some(scan) = judge.offer(i, b, row, z, n, metric) {
                 return scan;
             }
         }
         judge.verdict()
+    }
+}
+
+/// The norm in which a row's violation is measured: |a|_M = |L^-1 a| =
+/// sqrt(a' H^-1 a) for H = L L', so that (a'z - b) / |a|_M is the distance
+/// from z to the half-space a'v <= b in the norm |v|_H = sqrt(v' H v).
+/// Row norms precomputed offline (the tables' `row_norms`) are in this
+/// metric too.
+#[derive(Debug, Clone, Copy)]
+pub struct RowMetric<'a, T, const NZ: usize> {
+    /// The rows of L^-1 (the first n entries of the first n rows).
+    linv: &'a [[T; NZ]; NZ],
+    n: usize,
+}
+
+impl<'a, T: Real, const NZ: usize> RowMetric<'a, T, NZ> {
+    /// The metric of the factor whose inverse has the rows `linv` (n x n).
+    pub fn new(linv: &'a [[T; NZ]; NZ], n: usize) -> Self {
+        RowMetric { linv, n: n.min(NZ) }
+    }
+
+    /// |L^-1 a| over the first n entries of a.
+    pub fn norm(&self, a: &[T; NZ]) -> T {
+        let mut s = T::ZERO;
+        for r in self.linv.iter().take(self.n) {
+            let mut y = T::ZERO;
+            for (l, x) in r.iter().zip(a).take(self.n) {
+                y += *l * *x;
+            }
+            s += y * y;
+        }
+        s.sqrt()
     }
 }
 
@@ -33,7 +73,8 @@ pub trait Constraints<T: Real, const NZ: usize> {
 pub enum Scan {
     /// Every row holds to the tolerance.
     Satisfied,
-    /// Row i is the most violated (by the slack scaled by the row's norm).
+    /// Row i is the most violated (by the slack scaled by the row's norm in
+    /// the solver's [`RowMetric`]).
     Violated(usize),
     /// A zero row with a negative right-hand side.
     Infeasible,
@@ -42,8 +83,9 @@ pub enum Scan {
 }
 
 /// The one rule by which a row counts as violated: (a'z - b) / |a| above
-/// TOL (1 + |b| / |a|). The norm is only computed for rows with a'z > b, so a
-/// scan costs one dot product per row.
+/// TOL (1 + |b| / |a|), |a| the row's norm in the solver's [`RowMetric`].
+/// The norm is only computed for rows with a'z > b, so a scan costs one dot
+/// product per row.
 #[derive(Debug, Clone, Copy)]
 pub struct Judge<T: Real> {
     worst: T,
@@ -68,7 +110,8 @@ impl<T: Real> Judge<T> {
         }
     }
 
-    /// Judge row `i` (a in `row`, b); `Some` ends the scan early.
+    /// Judge row `i` (a in `row`, b), its norm in `metric`; `Some` ends the
+    /// scan early.
     pub fn offer<const NZ: usize>(
         &mut self,
         i: usize,
@@ -76,6 +119,7 @@ impl<T: Real> Judge<T> {
         row: &[T; NZ],
         z: &[T; NZ],
         n: usize,
+        metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
         let n = n.min(NZ);
         let mut az = T::ZERO;
@@ -88,11 +132,7 @@ impl<T: Real> Judge<T> {
         if az <= b {
             return None;
         }
-        let mut norm = T::ZERO;
-        for k in 0..n {
-            norm += row[k] * row[k];
-        }
-        self.judge(i, az - b, b, norm.sqrt())
+        self.judge(i, az - b, b, metric.norm(row))
     }
 
     /// Judge row `i` from its excess a'z - b (> 0), its right-hand side b and

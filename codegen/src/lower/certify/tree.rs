@@ -183,7 +183,13 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
             .cholesky()
             .map(|c| c.inverse())
             .ok_or(CertifyError::Lp)?;
-    let norms: Vec<f64> = (0..qp.m()).map(|i| qp.a.row(i).norm()).collect();
+    // the kernel's metric (`qp::RowMetric`): |a|_M = sqrt(a' H^-1 a)
+    let norms: Vec<f64> = (0..qp.m())
+        .map(|i| {
+            let a = qp.a.row(i);
+            (a * &hinv * a.transpose())[(0, 0)].max(0.0).sqrt()
+        })
+        .collect();
     let mut s = Search {
         qp,
         settings,
