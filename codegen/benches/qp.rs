@@ -145,7 +145,12 @@ fn kernel_dense<T: Real>(
     reps: usize,
 ) -> (f64, QpResult, [T; NZ]) {
     let mut solver = QpSolver::<T, NZ>::new(n, chol).expect("QP setup");
-    let cons = DenseConstraints { a, b, n };
+    let cons = DenseConstraints {
+        a,
+        b,
+        n,
+        norms: &[],
+    };
     let mut z = [T::ZERO; NZ];
     let mut res = solver.solve(f, &cons, cap, &mut z);
     let ns = time_ns(reps, || {

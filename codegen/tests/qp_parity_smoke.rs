@@ -47,7 +47,17 @@ fn kernel_qp_matches_clarabel_on_random_instances() {
         let mut fz = [0.0; 8];
         fz[..n].copy_from_slice(&f);
         let mut z = [0.0; 8];
-        let res = solver.solve(&fz, &DenseConstraints { a: &arow, b: &b, n }, 500, &mut z);
+        let res = solver.solve(
+            &fz,
+            &DenseConstraints {
+                a: &arow,
+                b: &b,
+                n,
+                norms: &[],
+            },
+            500,
+            &mut z,
+        );
         let reference = clarabel_qp(&h, &f, &a, &b);
         match (res.status, reference) {
             (QpStatus::Optimal, Some(x)) => {

@@ -381,6 +381,7 @@ impl Centralized {
                     a: &qp.a,
                     b: &qp.b,
                     n: qp.n,
+                    norms: &[],
                 };
                 t.solver.solve(&f, &cons, MAX_ITERATIONS, &mut z)
             }

@@ -202,11 +202,48 @@ pub struct DenseConstraints<'a, T> {
     pub a: &'a [T],
     pub b: &'a [T],
     pub n: usize,
+    /// Each row's norm in the solver's metric, precomputed (as a controller's
+    /// tables hold them); empty: computed by the scan for each row in excess.
+    pub norms: &'a [T],
 }
 
 impl<T: Real, const NZ: usize> Constraints<T, NZ> for DenseConstraints<'_, T> {
     fn count(&self) -> usize {
         self.b.len()
+    }
+
+    /// Every row, judged with its precomputed norm if there is one.
+    fn most_violated(
+        &self,
+        z: &[T; NZ],
+        n: usize,
+        row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
+    ) -> Scan {
+        let mut judge = Judge::new();
+        for i in 0..<Self as Constraints<T, NZ>>::count(self) {
+            let b = <Self as Constraints<T, NZ>>::row(self, i, row);
+            let verdict = match self.norms.get(i) {
+                Some(norm) => {
+                    let mut az = T::ZERO;
+                    for (a, x) in row.iter().zip(z).take(n.min(NZ)) {
+                        az += *a * *x;
+                    }
+                    if !b.is_finite() || !az.is_finite() {
+                        return Scan::BadInput;
+                    }
+                    if az <= b {
+                        continue;
+                    }
+                    judge.judge(i, az - b, b, *norm)
+                }
+                None => judge.offer(i, b, row, z, n, metric),
+            };
+            if let Some(scan) = verdict {
+                return scan;
+            }
+        }
+        judge.verdict()
     }
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
         let n = self.n.min(NZ);

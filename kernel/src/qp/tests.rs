@@ -48,6 +48,7 @@ fn unconstrained_minimum_is_minus_h_inverse_f() {
         a: &[],
         b: &[],
         n: N,
+        norms: &[],
     };
     let mut z = [0.0; N];
     let r = qp.solve(&f, &none, 10, &mut z);
@@ -77,7 +78,12 @@ fn box_constrained_minimum_is_the_clipped_point() {
             a[(2 * k + 1) * N + k] = -1.0;
             b[2 * k + 1] = -lo[k];
         }
-        let cons = DenseConstraints { a: &a, b: &b, n: N };
+        let cons = DenseConstraints {
+            a: &a,
+            b: &b,
+            n: N,
+            norms: &[],
+        };
         let mut qp = QpSolver::<f64, N>::new(N, &identity()).unwrap();
         let mut z = [0.0; N];
         let r = qp.solve(&f, &cons, 50, &mut z);
@@ -113,7 +119,12 @@ fn contradictory_rows_are_infeasible_and_a_cap_is_reported() {
     a[0] = 1.0;
     a[N] = -1.0;
     let b = [-1.0, -1.0];
-    let cons = DenseConstraints { a: &a, b: &b, n: N };
+    let cons = DenseConstraints {
+        a: &a,
+        b: &b,
+        n: N,
+        norms: &[],
+    };
     let mut qp = QpSolver::<f64, N>::new(N, &identity()).unwrap();
     let mut z = [0.0; N];
     assert_eq!(
@@ -125,6 +136,7 @@ fn contradictory_rows_are_infeasible_and_a_cap_is_reported() {
         a: &a[..N],
         b: &b[..1],
         n: N,
+        norms: &[],
     };
     let r = qp.solve(&[0.0; N], &one, 0, &mut z);
     assert_eq!(r.status, QpStatus::IterationCap);
@@ -140,6 +152,7 @@ fn bad_data_is_reported_not_solved() {
         a: &[],
         b: &[],
         n: N,
+        norms: &[],
     };
     let mut z = [0.0; N];
     let r = qp.solve(&[f64::NAN, 0.0, 0.0, 0.0], &none, 10, &mut z);
@@ -158,4 +171,59 @@ fn bad_data_is_reported_not_solved() {
         QpSolver::<f64, N>::new(N, &identity()[..3]).err(),
         Some(QpSetupError::FactorLength)
     );
+}
+
+#[test]
+fn the_row_metric_is_the_norm_of_h_inverse() {
+    // L lower triangular with a positive diagonal; |a|_M^2 = a' H^-1 a, here
+    // from H x = a solved by Gaussian elimination on H = L L' (not through L^-1)
+    let l: [f64; N * N] = [
+        2.0, 0.0, 0.0, 0.0, //
+        0.5, 1.5, 0.0, 0.0, //
+        -0.3, 0.2, 1.0, 0.0, //
+        0.1, -0.4, 0.6, 0.8,
+    ];
+    let mut h = [[0.0; N]; N];
+    for r in 0..N {
+        for c in 0..N {
+            h[r][c] = (0..N).map(|k| l[r * N + k] * l[c * N + k]).sum();
+        }
+    }
+    let qp = QpSolver::<f64, N>::new(N, &l).unwrap();
+    for a in [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.3, -1.2, 0.7, 2.0],
+        [-4.0, 1.0, 1.0, 0.5],
+    ] {
+        // H x = a by elimination with partial pivoting
+        let mut m = h;
+        let mut x = a;
+        for c in 0..N {
+            let p = (c..N)
+                .max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs()))
+                .unwrap();
+            m.swap(c, p);
+            x.swap(c, p);
+            for r in c + 1..N {
+                let q = m[r][c] / m[c][c];
+                for k in c..N {
+                    m[r][k] -= q * m[c][k];
+                }
+                x[r] -= q * x[c];
+            }
+        }
+        for c in (0..N).rev() {
+            let s: f64 = (c + 1..N).map(|k| m[c][k] * x[k]).sum();
+            x[c] = (x[c] - s) / m[c][c];
+        }
+        let expected = a.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>().sqrt();
+        let got = qp.metric().norm(&a);
+        assert!(
+            (got - expected).abs() <= 1e-12 * expected,
+            "{got} against {expected}"
+        );
+        // and not the Euclidean norm (the metric does its work)
+        let euclid = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((got - euclid).abs() > 1e-3 * euclid);
+    }
 }

@@ -458,6 +458,7 @@ impl DenseKernel {
             a: &self.a,
             b: &b,
             n,
+            norms: &[],
         };
         let mut z = [0.0; { super::HOST_CAPACITY.nz }];
         let mut path = Vec::new();
