@@ -135,14 +135,23 @@ fn census(
     let (_, _, chao1) = stats(&seen);
     let cap = plant.subsystems[i].max_iterations;
     // the longest path, solved again by the controller's own rows and scan
-    let (_, k64) = kernel_at(plant, i, mode, delta, &layout, &worst_th, 1000)?;
-    let (_, k32) = kernel_at(plant32, i, mode, delta, &layout, &worst_th, 1000)?;
+    let (s64, k64) = kernel_at(plant, i, mode, delta, &layout, &worst_th, 1000)?;
+    let (s32, k32) = kernel_at(plant32, i, mode, delta, &layout, &worst_th, 1000)?;
     let exceeds = k64.max(k32) > cap;
+    // a QP that is not solved to optimality ends in the controller's fallback
+    // whether it reaches the cap or not: only an optimal one that needs more
+    // than the cap is cut short
+    let optimal = |s: dswmpc_kernel::qp::QpStatus| s == dswmpc_kernel::qp::QpStatus::Optimal;
+    let cut_short = (optimal(s64) && k64 > cap) || (optimal(s32) && k32 > cap);
     println!(
-        "subsystem {} mode {mode} delta {delta}: rows {m}, samples {samples}, paths {}, chao1 {chao1:.0}, longest sampled {sampled}, after local search {searched} (controller f64 {k64}, f32 {k32}), tables' cap {cap}{}",
+        "subsystem {} mode {mode} delta {delta}: rows {m}, samples {samples}, paths {}, chao1 {chao1:.0}, longest sampled {sampled} (on QPs solved to optimality {optimal_seen}), after local search {searched} (controller f64 {k64} {s64:?}, f32 {k32} {s32:?}), tables' cap {cap}{}",
         i + 1,
         seen.len(),
-        if exceeds { "  EXCEEDS THE CAP" } else { "" }
+        match (exceeds, cut_short) {
+            (_, true) => "  EXCEEDS THE CAP on a QP solved to optimality",
+            (true, false) => "  exceeds the cap on a QP not solved to optimality (a fallback either way)",
+            _ => "",
+        }
     );
     let mut certified = None;
     if let Some((c, secs)) = cert {
