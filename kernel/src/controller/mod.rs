@@ -39,9 +39,10 @@ pub struct Settings {
     /// step of the horizon (same local mode only). Default off: the cold
     /// start is the method whose paths the offline analysis follows, and on
     /// the paper's examples it costs about the same (hinted rows are often
-    /// added only to be dropped again: Example 1's loop takes 1.15
+    /// added only to be dropped again: Example 1's loop took 1.15
     /// active-set changes per step cold, 1.35 warm, and within 5 % of the
-    /// instructions on the host).
+    /// instructions on the host, measured before the scan's metric of H;
+    /// cold with it, the self-test's loop takes 1.02).
     pub warm_start: bool,
 }
 
