@@ -199,27 +199,7 @@ impl<T: crate::real::Real> SetTable<'_, T> {
     /// True if the first `pairs` pairs of rows are exactly opposite (and
     /// there are that many rows), as [`SetTable::pairs`] claims.
     pub fn pairs_hold(&self) -> bool {
-        if self.pairs == 0 {
-            return true;
-        }
-        let paired = self.pairs.checked_mul(2);
-        let (Some(paired), false) = (paired, self.cols == 0) else {
-            return false;
-        };
-        let Some(m) = paired
-            .checked_mul(self.cols)
-            .and_then(|len| self.h_mat.get(..len))
-        else {
-            return false;
-        };
-        // (chunks of the set's width, nonzero here, two by two)
-        let rows = m.chunks_exact(self.cols.max(1));
-        paired <= self.rows
-            && rows
-                .clone()
-                .step_by(2)
-                .zip(rows.skip(1).step_by(2))
-                .all(|(a, b)| a.iter().zip(b).all(|(x, y)| *y == -*x))
+        self.pairs <= opposite_pairs(self.h_mat, self.rows, self.cols)
     }
 
     /// True if H v <= h + tol in every row (and every product is finite).
@@ -298,4 +278,23 @@ const fn max(a: usize, b: usize) -> usize {
     } else {
         b
     }
+}
+
+/// The number of leading pairs of exactly opposite rows of H (rows x cols,
+/// row-major): rows 2j and 2j + 1 with H_{2j+1} = -H_{2j}, j < the count.
+/// What codegen emits as [`SetTable::pairs`] and a controller checks.
+pub fn opposite_pairs<T: crate::real::Real>(h_mat: &[T], rows: usize, cols: usize) -> usize {
+    if cols == 0 {
+        return 0;
+    }
+    let Some(m) = rows.checked_mul(cols).and_then(|len| h_mat.get(..len)) else {
+        return 0;
+    };
+    // (chunks of a nonzero width, two by two)
+    let all = m.chunks_exact(cols.max(1));
+    all.clone()
+        .step_by(2)
+        .zip(all.skip(1).step_by(2))
+        .take_while(|(a, b)| a.iter().zip(*b).all(|(x, y)| *y == -*x))
+        .count()
 }

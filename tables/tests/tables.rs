@@ -30,13 +30,19 @@ fn the_symmetric_sets_rows_come_in_opposite_pairs() {
                 paired += 2 * set.pairs;
                 all += set.rows;
             }
-            // Z = the tube of a symmetric W, U^ an interval: every row paired
-            assert_eq!(2 * m.z.pairs, m.z.rows, "{}: Z", m.name);
-            assert_eq!(2 * m.uhat.pairs, m.uhat.rows, "{}: U^", m.name);
+            // the paper's examples (the default spec): Z the tube of a
+            // symmetric W, U^ an interval, so every row is paired (a spec of
+            // its own, DSWMPC_SPEC, may have neither)
+            if PLANT_F64.name.starts_with("paper-example") {
+                assert_eq!(2 * m.z.pairs, m.z.rows, "{}: Z", m.name);
+                assert_eq!(2 * m.uhat.pairs, m.uhat.rows, "{}: U^", m.name);
+            }
         }
     }
     eprintln!("rows in opposite pairs: {paired} of {all}");
-    assert!(2 * paired > all, "{paired} of {all} rows paired");
+    if PLANT_F64.name.starts_with("paper-example") {
+        assert!(2 * paired > all, "{paired} of {all} rows paired");
+    }
 }
 
 #[test]

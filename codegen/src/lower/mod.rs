@@ -94,18 +94,7 @@ impl SetData {
     /// symmetric set's facets, and a box's, in such pairs. Exact in f32 too
     /// (rounding is symmetric).
     pub fn pairs(&self) -> usize {
-        let cols = self.cols;
-        if cols == 0 {
-            return 0;
-        }
-        self.h_mat
-            .chunks_exact(2 * cols)
-            .take(self.rows / 2)
-            .take_while(|pair| {
-                let (a, b) = pair.split_at(cols);
-                a.iter().zip(b).all(|(x, y)| *y == -*x)
-            })
-            .count()
+        dswmpc_kernel::tables::opposite_pairs(&self.h_mat, self.rows, self.cols)
     }
 }
 

@@ -271,17 +271,12 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         row: &mut [T; NZ],
         metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
-        let s = self.set(block);
-        let bar = judge.worst();
-        let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
-        };
-        let all = norms.unwrap_or(&[]);
-        if s.cols == C {
-            rows_at(s, all, bar, &mut hit, |hr| match <&[T; C]>::try_from(hr) {
+        if self.set(block).cols == C {
+            let product = |hr: &[T]| match <&[T; C]>::try_from(hr) {
                 Ok(hr) => dot_fixed(hr, v),
                 Err(_) => T::ZERO,
-            })
+            };
+            self.rows_with(block, k, first, norms, judge, row, metric, product)
         } else {
             self.scan_rows_any(block, k, v, first, norms, judge, row, metric)
         }
@@ -303,18 +298,37 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         row: &mut [T; NZ],
         metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
-        let s = self.set(block);
-        let bar = judge.worst();
-        let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
-        };
-        rows_at(s, norms.unwrap_or(&[]), bar, &mut hit, |hr| {
+        let product = |hr: &[T]| {
             let mut acc = T::ZERO;
             for (a, b) in hr.iter().zip(v) {
                 acc += *a * *b;
             }
             acc
-        })
+        };
+        self.rows_with(block, k, first, norms, judge, row, metric, product)
+    }
+
+    /// [`rows_at`] on `block`'s set at step k, H_r v by `product`, a row
+    /// that may beat the bar judged by [`Self::judge_row`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn rows_with<const NZ: usize>(
+        &self,
+        block: Block,
+        k: usize,
+        first: usize,
+        norms: Option<&[T]>,
+        judge: &mut Judge<T>,
+        row: &mut [T; NZ],
+        metric: &RowMetric<'_, T, NZ>,
+        product: impl Fn(&[T]) -> T,
+    ) -> Option<Scan> {
+        let s = self.set(block);
+        let bar = judge.worst();
+        let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
+            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
+        };
+        rows_at(s, norms.unwrap_or(&[]), bar, &mut hit, product)
     }
 
     /// A row in excess (and, with its norm known, more violated than the

@@ -12,6 +12,13 @@ pub trait Constraints<T: Real, const NZ: usize> {
     /// range must return a trivially satisfied row (zero row, b = 0).
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T;
 
+    /// Row i's norm in the solver's metric if it is known beforehand (as a
+    /// controller's tables hold them); `None`: the scan computes it through
+    /// the metric for a row in excess.
+    fn norm(&self, _i: usize) -> Option<T> {
+        None
+    }
+
     /// The most violated row at `z` (the first n entries), judged by
     /// [`Judge`], its violation measured in `metric` (the solver's). The
     /// default reads every row; an implementation that can tell cheaply which
@@ -28,7 +35,7 @@ pub trait Constraints<T: Real, const NZ: usize> {
         let mut judge = Judge::new();
         for i in 0..self.count() {
             let b = self.row(i, row);
-            if let Some(scan) = judge.offer(i, b, row, z, n, metric) {
+            if let Some(scan) = judge.offer(i, b, row, z, n, self.norm(i), metric) {
                 return scan;
             }
         }
@@ -110,8 +117,9 @@ impl<T: Real> Judge<T> {
         }
     }
 
-    /// Judge row `i` (a in `row`, b), its norm in `metric`; `Some` ends the
-    /// scan early.
+    /// Judge row `i` (a in `row`, b), its norm `known` or else computed in
+    /// `metric`; `Some` ends the scan early.
+    #[allow(clippy::too_many_arguments)]
     pub fn offer<const NZ: usize>(
         &mut self,
         i: usize,
@@ -119,6 +127,7 @@ impl<T: Real> Judge<T> {
         row: &[T; NZ],
         z: &[T; NZ],
         n: usize,
+        known: Option<T>,
         metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
         let n = n.min(NZ);
@@ -132,7 +141,8 @@ impl<T: Real> Judge<T> {
         if az <= b {
             return None;
         }
-        self.judge(i, az - b, b, metric.norm(row))
+        let norm = known.unwrap_or_else(|| metric.norm(row));
+        self.judge(i, az - b, b, norm)
     }
 
     /// Judge row `i` from its excess a'z - b (> 0), its right-hand side b and
@@ -212,38 +222,8 @@ impl<T: Real, const NZ: usize> Constraints<T, NZ> for DenseConstraints<'_, T> {
         self.b.len()
     }
 
-    /// Every row, judged with its precomputed norm if there is one.
-    fn most_violated(
-        &self,
-        z: &[T; NZ],
-        n: usize,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
-    ) -> Scan {
-        let mut judge = Judge::new();
-        for i in 0..<Self as Constraints<T, NZ>>::count(self) {
-            let b = <Self as Constraints<T, NZ>>::row(self, i, row);
-            let verdict = match self.norms.get(i) {
-                Some(norm) => {
-                    let mut az = T::ZERO;
-                    for (a, x) in row.iter().zip(z).take(n.min(NZ)) {
-                        az += *a * *x;
-                    }
-                    if !b.is_finite() || !az.is_finite() {
-                        return Scan::BadInput;
-                    }
-                    if az <= b {
-                        continue;
-                    }
-                    judge.judge(i, az - b, b, *norm)
-                }
-                None => judge.offer(i, b, row, z, n, metric),
-            };
-            if let Some(scan) = verdict {
-                return scan;
-            }
-        }
-        judge.verdict()
+    fn norm(&self, i: usize) -> Option<T> {
+        self.norms.get(i).copied()
     }
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
         let n = self.n.min(NZ);

@@ -359,7 +359,15 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 }
                 let b = cons.row(i, &mut row);
                 let mut judge = Judge::new();
-                if let Some(scan) = judge.offer(i, b, &row, z, n, &RowMetric::new(&self.jinv, n)) {
+                if let Some(scan) = judge.offer(
+                    i,
+                    b,
+                    &row,
+                    z,
+                    n,
+                    cons.norm(i),
+                    &RowMetric::new(&self.jinv, n),
+                ) {
                     return match scan {
                         Scan::Infeasible => done(QpStatus::Infeasible, iterations, self.q),
                         _ => done(QpStatus::BadInput, iterations, self.q),
