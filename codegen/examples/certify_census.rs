@@ -4,7 +4,9 @@
 //! Chao1's estimate of how many there are at least, D + f1^2 / (2 f2). Every
 //! path is at least one leaf of the exact partition (`certify::tree`), so the
 //! estimate says how large that partition is, which is why the tables' cap
-//! stays sampled (codegen/src/lower/certify/mod.rs).
+//! stays sampled (codegen/src/lower/certify/mod.rs). The column `act.sets`
+//! counts the distinct active sets the draws reach after a full step: each
+//! is at least one region of the partition too.
 //!
 //! With `--exact REGIONS` it also computes the exact certificate of each
 //! (subsystem, mode, delta) within REGIONS regions (`certify::tree`, as the
@@ -47,6 +49,7 @@ fn census(
             let t0 = std::time::Instant::now();
             let settings = CertifySettings {
                 max_nodes: regions,
+                report_every: if verbose { 100_000 } else { 0 },
                 ..CertifySettings::default()
             };
             Some((certify(&qp, settings), t0.elapsed().as_secs_f64()))
@@ -60,6 +63,7 @@ fn census(
         0x9e37_79b9_7f4a_7c15 ^ ((i * 1000 + mode * 10 + delta) as u64),
     )?;
     let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
+    let mut sets: std::collections::HashSet<Vec<usize>> = std::collections::HashSet::new();
     let mut top: Vec<(usize, Vec<f64>)> = Vec::new();
     let mut next_report = 1000;
     if verbose {
@@ -70,8 +74,8 @@ fn census(
             qp.g.nrows()
         );
         println!(
-            "{:>8} {:>8} {:>8} {:>8} {:>10} {:>6}",
-            "samples", "paths", "once", "twice", "chao1", "worst"
+            "{:>8} {:>8} {:>8} {:>8} {:>10} {:>6} {:>8}",
+            "samples", "paths", "once", "twice", "chao1", "worst", "act.sets"
         );
     }
     let stats = |seen: &HashMap<Vec<QpEvent>, u32>| {
@@ -95,13 +99,28 @@ fn census(
             top.sort_by_key(|t| std::cmp::Reverse(t.0));
             top.truncate(16);
         }
+        {
+            let mut act: Vec<usize> = Vec::new();
+            for e in &path {
+                match *e {
+                    QpEvent::Add(r) => {
+                        act.push(r);
+                        let mut k = act.clone();
+                        k.sort_unstable();
+                        sets.insert(k);
+                    }
+                    QpEvent::Drop(r) => act.retain(|&x| x != r),
+                }
+            }
+        }
         *seen.entry(path).or_insert(0) += 1;
         if verbose && (s == next_report || s == samples) {
             let (f1, f2, chao1) = stats(&seen);
             println!(
-                "{s:>8} {:>8} {f1:>8} {f2:>8} {chao1:>10.0} {:>6}",
+                "{s:>8} {:>8} {f1:>8} {f2:>8} {chao1:>10.0} {:>6} {:>8}",
                 seen.len(),
-                top[0].0
+                top[0].0,
+                sets.len()
             );
             next_report *= 2;
         }
@@ -160,8 +179,8 @@ fn census(
                 let (_, w64) = kernel_at(plant, i, mode, delta, &layout, &c.witness, 1000)?;
                 let (_, w32) = kernel_at(plant32, i, mode, delta, &layout, &c.witness, 1000)?;
                 println!(
-                    "  certified {} ({} regions, {} sequences, {} LPs, {secs:.1} s); the controller at the worst region's center (radius {:.1e}): f64 {w64}, f32 {w32}; largest drawn {sampled} (on QPs solved to optimality {optimal_seen}), after the local search {searched}",
-                    c.worst, c.nodes, c.leaves, c.lps, c.witness_radius
+                    "  certified {} ({} regions, {} sequences, {} LPs of which {} by Clarabel, {secs:.1} s); the controller at the worst region's center (radius {:.1e}): f64 {w64}, f32 {w32}; largest drawn {sampled} (on QPs solved to optimality {optimal_seen}), after the local search {searched}",
+                    c.worst, c.nodes, c.leaves, c.lps, c.fallbacks, c.witness_radius
                 );
                 certified = Some((c.worst, w64 == c.worst));
             }

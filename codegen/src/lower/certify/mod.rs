@@ -52,6 +52,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod attempt;
+pub mod simplex;
 pub mod tree;
 
 pub use attempt::{certify_subsystem, crowded, Outcome};

@@ -30,7 +30,9 @@
 
 use crate::lp::{maximize, LpResult, LpStatus};
 use dswmpc_kernel::qp::QpEvent;
+use super::simplex::{Answer, Polytope};
 use nalgebra::{DMatrix, DVector};
+use std::rc::Rc;
 
 /// minimize 0.5 z'Hz + f(th)'z s.t. A z <= b(th), th in {G th <= g}; f(th) =
 /// F [th; 1], b(th) = S [th; 1] (the last column is the constant part).
@@ -68,6 +70,8 @@ pub struct CertifySettings {
     /// point within this distance of all its half-spaces (so near-empty slivers
     /// are kept: that can only raise the bound).
     pub lp_tol: f64,
+    /// A progress line on stderr every this many regions (0: none).
+    pub report_every: usize,
 }
 
 impl Default for CertifySettings {
@@ -76,6 +80,7 @@ impl Default for CertifySettings {
             max_nodes: 200_000,
             max_iterations: 500,
             lp_tol: 1e-9,
+            report_every: 0,
         }
     }
 }
@@ -132,6 +137,8 @@ pub struct Certificate {
     /// Leaves by ending.
     pub optimal_leaves: usize,
     pub infeasible_leaves: usize,
+    /// LPs the simplex had no certified answer for, solved by Clarabel.
+    pub fallbacks: usize,
 }
 
 /// An affine function of th: coefficients (p) and the constant.
@@ -156,6 +163,29 @@ impl Cut {
     }
 }
 
+/// What the last scan learned, carried to the next: per row, an upper bound
+/// on the row's violation at that scan's iterate over its region (the LP's
+/// maximum, or a bound carried in turn).
+struct Anchor {
+    max: Vec<f64>,
+}
+
+/// The anchor and the steps taken since: each a direction zd (constant) and
+/// its length t(th) (affine, >= 0).
+#[derive(Clone)]
+struct Trail {
+    anchor: Rc<Anchor>,
+    steps: Vec<(DVector<f64>, Affine)>,
+}
+
+impl Trail {
+    fn step(&self, zd: &DVector<f64>, t: &Affine) -> Trail {
+        let mut next = self.clone();
+        next.steps.push((zd.clone(), t.clone()));
+        next
+    }
+}
+
 struct Search<'a> {
     qp: &'a MpQp,
     settings: CertifySettings,
@@ -164,6 +194,14 @@ struct Search<'a> {
     /// Rows whose violation function equals an earlier row's (duplicates): the
     /// kernel's scan keeps the first of equal violations, so they never enter.
     shadowed: Vec<bool>,
+    /// A box around Theta (widened), the simplex's start; None: Clarabel
+    /// alone.
+    bbox: Option<(Vec<f64>, Vec<f64>)>,
+    /// The objective of the simplex's feasibility tests (any will do).
+    probe: Vec<f64>,
+    /// LPs the simplex left to Clarabel.
+    fallbacks: usize,
+    started: std::time::Instant,
     /// Region: Theta plus these half-spaces c'th + c0 <= 0 (or < 0).
     cuts: Vec<Cut>,
     path: Vec<QpEvent>,
@@ -196,6 +234,10 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
         hinv,
         norms,
         shadowed: vec![false; qp.m()],
+        bbox: None,
+        probe: (0..qp.p()).map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64).collect(),
+        fallbacks: 0,
+        started: std::time::Instant::now(),
         cuts: Vec::new(),
         path: Vec::new(),
         best: None,
@@ -208,22 +250,45 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
     if !s.nonempty(&[]) {
         return Err(CertifyError::EmptyParameterSet);
     }
+    s.bbox = s.theta_box();
     // z0(th) = -H^-1 f(th)
     let z0 = -(&s.hinv * &qp.f);
     s.mark_duplicates();
-    s.select(&[], z0, Vec::new(), 0)?;
+    s.select(&[], z0, Vec::new(), 0, None)?;
     let mut c = s.best.take().ok_or(CertifyError::Lp)?;
     c.nodes = s.nodes;
     c.leaves = s.leaves;
     c.lps = s.lps;
     c.optimal_leaves = s.optimal_leaves;
     c.infeasible_leaves = s.infeasible_leaves;
+    c.fallbacks = s.fallbacks;
     Ok(c)
 }
 
 impl Search<'_> {
     fn p(&self) -> usize {
         self.qp.p()
+    }
+
+    /// Theta's bounding box by Clarabel, widened by 1% of its width (plus
+    /// 1e-6) so that it holds Theta relaxed by the tolerances too; None if
+    /// Theta is unbounded or an LP fails.
+    fn theta_box(&mut self) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.p();
+        let (mut lo, mut hi) = (vec![0.0; p], vec![0.0; p]);
+        for j in 0..p {
+            let mut e = Affine::zeros(p + 1);
+            e[j] = 1.0;
+            hi[j] = self.max_over_clarabel(&e)?;
+            lo[j] = -self.max_over_clarabel(&-e)?;
+            if !(hi[j].is_finite() && lo[j].is_finite()) {
+                return None;
+            }
+            let pad = 0.01 * (hi[j] - lo[j]) + 1e-6;
+            lo[j] -= pad;
+            hi[j] += pad;
+        }
+        Some((lo, hi))
     }
 
     /// Rows i > j with the same normalized row and right-hand side as row j:
@@ -302,6 +367,55 @@ impl Search<'_> {
     /// `lp_tol` of the closed half-spaces and at least `lp_tol` inside the
     /// strict ones (s is the margin of the strict rows).
     fn nonempty(&mut self, extra: &[Cut]) -> bool {
+        let Some(bbox) = self.bbox.clone() else {
+            return self.nonempty_clarabel(extra);
+        };
+        let (g, h) = self.margined_rows(extra);
+        let poly = Polytope {
+            g: &g,
+            h: &h,
+            lo: &bbox.0,
+            hi: &bbox.1,
+        };
+        self.lps += 1;
+        match poly.maximize(&self.probe) {
+            Answer::Max { .. } => true,
+            Answer::Empty => false,
+            Answer::Unknown => {
+                self.fallbacks += 1;
+                self.nonempty_clarabel(extra)
+            }
+        }
+    }
+
+    /// The rows of `nonempty`'s region for the simplex: Theta's relaxed by
+    /// `lp_tol`, the closed cuts relaxed by `lp_tol` |c|, the strict ones
+    /// tightened by it (a point there is within the tolerance of the closed
+    /// rows and at least `lp_tol` inside the strict ones, as in
+    /// `nonempty_clarabel`).
+    fn margined_rows(&self, extra: &[Cut]) -> (DMatrix<f64>, Vec<f64>) {
+        let p = self.p();
+        let tol = self.settings.lp_tol;
+        let theta = &self.qp.g;
+        let rows = theta.nrows() + self.cuts.len() + extra.len();
+        let mut a = DMatrix::zeros(rows, p);
+        let mut b = vec![0.0; rows];
+        a.rows_mut(0, theta.nrows()).copy_from(theta);
+        for i in 0..theta.nrows() {
+            b[i] = self.qp.g0[i] + tol;
+        }
+        for (k, cut) in self.cuts.iter().chain(extra).enumerate() {
+            let (r, f) = (theta.nrows() + k, &cut.f);
+            let norm = f.rows(0, p).norm();
+            for c in 0..p {
+                a[(r, c)] = f[c];
+            }
+            b[r] = -f[p] + if cut.strict { -tol * norm } else { tol * norm };
+        }
+        (a, b)
+    }
+
+    fn nonempty_clarabel(&mut self, extra: &[Cut]) -> bool {
         let any_strict = self.cuts.iter().chain(extra).any(|c| c.strict);
         let res = self.margin_lp(extra, &|cut| cut.is_some_and(|c| c.strict));
         match res.status {
@@ -323,8 +437,46 @@ impl Search<'_> {
         }
     }
 
-    /// max of `fun` over the current region (None: the LP failed).
+    /// An upper bound on the max of `fun` over the current region, tight up
+    /// to rounding (None: the LP failed): the simplex's certified dual bound,
+    /// or Clarabel's maximum where the simplex has no answer.
     fn max_over(&mut self, fun: &Affine) -> Option<f64> {
+        let Some(bbox) = self.bbox.clone() else {
+            return self.max_over_clarabel(fun);
+        };
+        let p = self.p();
+        let theta = &self.qp.g;
+        let rows = theta.nrows() + self.cuts.len();
+        let mut a = DMatrix::zeros(rows, p);
+        let mut b = vec![0.0; rows];
+        a.rows_mut(0, theta.nrows()).copy_from(theta);
+        b[..theta.nrows()].copy_from_slice(&self.qp.g0);
+        for (k, cut) in self.cuts.iter().enumerate() {
+            let r = theta.nrows() + k;
+            for c in 0..p {
+                a[(r, c)] = cut.f[c];
+            }
+            b[r] = -cut.f[p];
+        }
+        let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
+        let poly = Polytope {
+            g: &a,
+            h: &b,
+            lo: &bbox.0,
+            hi: &bbox.1,
+        };
+        self.lps += 1;
+        match poly.maximize(&c) {
+            Answer::Max { bound, .. } => Some(bound + fun[p]),
+            // an empty region (exact cuts) or no answer: Clarabel decides
+            Answer::Empty | Answer::Unknown => {
+                self.fallbacks += 1;
+                self.max_over_clarabel(fun)
+            }
+        }
+    }
+
+    fn max_over_clarabel(&mut self, fun: &Affine) -> Option<f64> {
         let p = self.p();
         let theta = &self.qp.g;
         let rows = theta.nrows() + self.cuts.len();
@@ -356,6 +508,18 @@ impl Search<'_> {
 
     fn visit(&mut self) -> Result<(), CertifyError> {
         self.nodes += 1;
+        let every = self.settings.report_every;
+        if every > 0 && self.nodes % every == 0 {
+            eprintln!(
+                "certify: {} regions, {} sequences, worst so far {}, {} LPs ({} left to Clarabel), {:.0} s",
+                self.nodes,
+                self.leaves,
+                self.best.as_ref().map_or(0, |b| b.worst),
+                self.lps,
+                self.fallbacks,
+                self.started.elapsed().as_secs_f64()
+            );
+        }
         if self.nodes > self.settings.max_nodes {
             return Err(CertifyError::Budget {
                 nodes: self.settings.max_nodes,
@@ -384,7 +548,42 @@ impl Search<'_> {
             lps: 0,
             optimal_leaves: 0,
             infeasible_leaves: 0,
+            fallbacks: 0,
         });
+    }
+
+    /// Upper bounds on every row's violation at the current iterate over the
+    /// current region, from the last scan's (the trail's anchor). The region
+    /// lies inside the anchor's (regions only shrink), and since that scan
+    /// the iterate has moved by steps zd_s t_s(th), each a constant direction
+    /// times an affine step length; so v_i = v_i(anchor) + sum_s (a_i'zd_s /
+    /// |a_i|) t_s and max v_i <= max v_i(anchor) + sum_s max over the region
+    /// of (a_i'zd_s / |a_i|) t_s: two LPs per step (t_s's range) instead of
+    /// one per row. A row whose bound is within the tolerance is not a
+    /// candidate; the others get their own LP.
+    fn shifted_bounds(&mut self, trail: &Trail) -> Result<Vec<f64>, CertifyError> {
+        let mut ranges = Vec::with_capacity(trail.steps.len());
+        for (_, t) in &trail.steps {
+            let hi = self.max_over(t).ok_or(CertifyError::Lp)?;
+            let lo = -self.max_over(&-t).ok_or(CertifyError::Lp)?;
+            ranges.push((lo, hi));
+        }
+        Ok((0..self.qp.m())
+            .map(|i| {
+                let mut bound = trail.anchor.max[i];
+                for ((zd, _), &(lo, hi)) in trail.steps.iter().zip(&ranges) {
+                    let c = self.qp.a.row(i).dot(&zd.transpose()) / self.norms[i];
+                    bound += if c > 0.0 {
+                        c * hi
+                    } else if c < 0.0 {
+                        c * lo
+                    } else {
+                        0.0
+                    };
+                }
+                bound
+            })
+            .collect())
     }
 
     /// Normalized violation (a_i'z - b_i) / |a_i| as an affine function.
@@ -402,20 +601,39 @@ impl Search<'_> {
         z: DMatrix<f64>,
         u: Vec<Affine>,
         iterations: u16,
+        trail: Option<&Trail>,
     ) -> Result<(), CertifyError> {
         self.visit()?;
-        // rows that can be violated somewhere in the region
+        // rows that can be violated somewhere in the region: an LP per row,
+        // unless the bound carried from the last scan already rules it out
+        let shifted = match trail {
+            Some(t) => Some(self.shifted_bounds(t)?),
+            None => None,
+        };
+        let mut max = vec![f64::INFINITY; self.qp.m()];
         let mut cand: Vec<(usize, Affine)> = Vec::new();
         for i in 0..self.qp.m() {
-            if act.contains(&i) || self.shadowed[i] || self.norms[i] == 0.0 {
+            if act.contains(&i) {
+                // a_i'z = b_i on the whole region
+                max[i] = 0.0;
+                continue;
+            }
+            if self.shadowed[i] || self.norms[i] == 0.0 {
                 continue;
             }
             let v = self.violation(i, &z);
-            let max = self.max_over(&v).ok_or(CertifyError::Lp)?;
-            if max > self.settings.lp_tol {
+            max[i] = match shifted.as_ref().map(|b| b[i]) {
+                Some(bound) if bound <= self.settings.lp_tol => bound,
+                _ => self.max_over(&v).ok_or(CertifyError::Lp)?,
+            };
+            if max[i] > self.settings.lp_tol {
                 cand.push((i, v));
             }
         }
+        let trail = Trail {
+            anchor: Rc::new(Anchor { max }),
+            steps: Vec::new(),
+        };
         // optimal where no candidate is violated
         let none: Vec<Cut> = cand.iter().map(|(_, v)| Cut::closed(v.clone())).collect();
         if self.nonempty(&none) {
@@ -444,6 +662,7 @@ impl Search<'_> {
                 *i,
                 Affine::zeros(self.p() + 1),
                 iterations,
+                &trail,
             );
             self.cuts.truncate(depth);
             r?;
@@ -462,6 +681,7 @@ impl Search<'_> {
         p_row: usize,
         u_plus: Affine,
         iterations: u16,
+        trail: &Trail,
     ) -> Result<(), CertifyError> {
         self.visit()?;
         if iterations >= self.settings.max_iterations {
@@ -507,7 +727,7 @@ impl Search<'_> {
                 let mut act2 = act.to_vec();
                 act2.push(p_row);
                 self.path.push(QpEvent::Add(p_row));
-                let r = self.select(&act2, z2, u2, it1);
+                let r = self.select(&act2, z2, u2, it1, Some(&trail.step(&zd, &t2)));
                 self.path.pop();
                 self.cuts.truncate(depth);
                 r?;
@@ -550,7 +770,12 @@ impl Search<'_> {
             let mut act2 = act.to_vec();
             let dropped = act2.remove(k);
             self.path.push(QpEvent::Drop(dropped));
-            let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1);
+            let next = if primal {
+                trail.step(&zd, tk)
+            } else {
+                trail.clone()
+            };
+            let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1, &next);
             self.path.pop();
             self.cuts.truncate(depth);
             r?;
