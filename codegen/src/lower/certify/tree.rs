@@ -28,9 +28,9 @@
 //! boundaries rounding can take the other branch. The tests compare the
 //! certified paths with the kernel's on the witnesses and on random points.
 
+use super::simplex::{Answer, Polytope};
 use crate::lp::{maximize, LpResult, LpStatus};
 use dswmpc_kernel::qp::QpEvent;
-use super::simplex::{Answer, Polytope};
 use nalgebra::{DMatrix, DVector};
 use std::rc::Rc;
 
@@ -201,6 +201,10 @@ struct Search<'a> {
     probe: Vec<f64>,
     /// LPs the simplex left to Clarabel.
     fallbacks: usize,
+    /// Warm starts: a basis per region on the path (pushed with its cuts),
+    /// and the basis of the last feasibility test (the next region's).
+    bases: Vec<super::simplex::Basis>,
+    found: Option<super::simplex::Basis>,
     started: std::time::Instant,
     /// Region: Theta plus these half-spaces c'th + c0 <= 0 (or < 0).
     cuts: Vec<Cut>,
@@ -235,8 +239,12 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
         norms,
         shadowed: vec![false; qp.m()],
         bbox: None,
-        probe: (0..qp.p()).map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64).collect(),
+        probe: (0..qp.p())
+            .map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64)
+            .collect(),
         fallbacks: 0,
+        bases: Vec::new(),
+        found: None,
         started: std::time::Instant::now(),
         cuts: Vec::new(),
         path: Vec::new(),
@@ -251,6 +259,7 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
         return Err(CertifyError::EmptyParameterSet);
     }
     s.bbox = s.theta_box();
+    s.bases.push(Vec::new());
     // z0(th) = -H^-1 f(th)
     let z0 = -(&s.hinv * &qp.f);
     s.mark_duplicates();
@@ -378,7 +387,9 @@ impl Search<'_> {
             hi: &bbox.1,
         };
         self.lps += 1;
-        match poly.maximize(&self.probe) {
+        let (answer, basis) = poly.feasible(&self.probe, self.bases.last().map(|b| &b[..]));
+        self.found = basis;
+        match answer {
             Answer::Max { .. } => true,
             Answer::Empty => false,
             Answer::Unknown => {
@@ -466,7 +477,12 @@ impl Search<'_> {
             hi: &bbox.1,
         };
         self.lps += 1;
-        match poly.maximize(&c) {
+        let (answer, basis) = poly.maximize(&c, self.bases.last().map(|b| &b[..]));
+        if let (Some(basis), Some(top)) = (basis, self.bases.last_mut()) {
+            // the same region: the next LP starts from this basis
+            *top = basis;
+        }
+        match answer {
             Answer::Max { bound, .. } => Some(bound + fun[p]),
             // an empty region (exact cuts) or no answer: Clarabel decides
             Answer::Empty | Answer::Unknown => {
@@ -506,10 +522,26 @@ impl Search<'_> {
         }
     }
 
+    /// Into a subregion: its cuts, and the basis of the feasibility test
+    /// that admitted it as the start of its LPs. Returns the depth to
+    /// [`Search::leave`] at.
+    fn enter(&mut self, cuts: Vec<Cut>) -> usize {
+        let depth = self.cuts.len();
+        self.cuts.extend(cuts);
+        let start = self.found.take().unwrap_or_default();
+        self.bases.push(start);
+        depth
+    }
+
+    fn leave(&mut self, depth: usize) {
+        self.cuts.truncate(depth);
+        self.bases.pop();
+    }
+
     fn visit(&mut self) -> Result<(), CertifyError> {
         self.nodes += 1;
         let every = self.settings.report_every;
-        if every > 0 && self.nodes % every == 0 {
+        if every > 0 && self.nodes.is_multiple_of(every) {
             eprintln!(
                 "certify: {} regions, {} sequences, worst so far {}, {} LPs ({} left to Clarabel), {:.0} s",
                 self.nodes,
@@ -653,8 +685,7 @@ impl Search<'_> {
             if !self.nonempty(&cuts) {
                 continue;
             }
-            let depth = self.cuts.len();
-            self.cuts.extend(cuts);
+            let depth = self.enter(cuts);
             let r = self.add(
                 act,
                 z.clone(),
@@ -664,7 +695,7 @@ impl Search<'_> {
                 iterations,
                 &trail,
             );
-            self.cuts.truncate(depth);
+            self.leave(depth);
             r?;
         }
         Ok(())
@@ -719,8 +750,7 @@ impl Search<'_> {
             // full step where t2 <= every t_k (the kernel: t2 <= t1)
             let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(&t2 - tk)).collect();
             if self.nonempty(&cuts) {
-                let depth = self.cuts.len();
-                self.cuts.extend(cuts);
+                let depth = self.enter(cuts);
                 let z2 = &z + &zd * t2.transpose();
                 let mut u2: Vec<Affine> = (0..q).map(|k| &u[k] - &t2 * rr[k]).collect();
                 u2.push(&u_plus + &t2);
@@ -729,7 +759,7 @@ impl Search<'_> {
                 self.path.push(QpEvent::Add(p_row));
                 let r = self.select(&act2, z2, u2, it1, Some(&trail.step(&zd, &t2)));
                 self.path.pop();
-                self.cuts.truncate(depth);
+                self.leave(depth);
                 r?;
             }
         } else if drops.is_empty() {
@@ -757,8 +787,7 @@ impl Search<'_> {
             if !self.nonempty(&cuts) {
                 continue;
             }
-            let depth = self.cuts.len();
-            self.cuts.extend(cuts);
+            let depth = self.enter(cuts);
             let tk = &t[a];
             let z2 = if primal {
                 &z + &zd * tk.transpose()
@@ -777,7 +806,7 @@ impl Search<'_> {
             };
             let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1, &next);
             self.path.pop();
-            self.cuts.truncate(depth);
+            self.leave(depth);
             r?;
         }
         Ok(())
