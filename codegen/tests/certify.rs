@@ -230,3 +230,96 @@ fn the_design_certifies_a_small_plant_and_screens_out_a_large_one() {
         assert_eq!(b.bound, 2 * b.max_seen.max(b.theta_max_seen) + 5);
     }
 }
+
+/// The partition is complete: on the small plant's QPs (every mode and
+/// remaining dwell time), the sequence the kernel follows at each of 3,000
+/// draws of Theta is one of the partition's leaves. A region pruned by a
+/// wrong LP answer or a wrong carried bound (`tree`'s candidate rows are
+/// bounded from the last scan's LPs; its LPs are a warm-started simplex)
+/// would lose the sequences through it.
+#[test]
+fn every_drawn_sequence_is_a_leaf_of_the_partition() {
+    use dswmpc_codegen::design::NoProgress;
+    use dswmpc_codegen::lower::certify::{mpqp_of, ThetaSampler};
+    use std::collections::HashSet;
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/small/scalar-pair.toml");
+    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant = v.lowered.plant.tables_in::<f64>(&arena);
+    let (mut draws_total, mut distinct_total) = (0, 0);
+    for (i, s) in plant.subsystems.iter().enumerate() {
+        for mode in 0..s.modes.len() {
+            for delta in 0..=plant.dwell_time {
+                let (qp, _) = mpqp_of(plant, i, mode, delta).unwrap();
+                let settings = CertifySettings {
+                    record_paths: true,
+                    ..CertifySettings::default()
+                };
+                let cert = certify(&qp, settings).expect("certificate");
+                // duplicate rows (the same half-space) are one row: the
+                // partition keeps the first, the kernel's rounding may pick
+                // either
+                let canon = duplicates(&qp);
+                let name = |path: &[QpEvent]| -> Vec<QpEvent> {
+                    path.iter()
+                        .map(|e| match *e {
+                            QpEvent::Add(r) => QpEvent::Add(canon[r]),
+                            QpEvent::Drop(r) => QpEvent::Drop(canon[r]),
+                        })
+                        .collect()
+                };
+                let leaves: HashSet<Vec<QpEvent>> = cert.paths.iter().map(|p| name(p)).collect();
+                assert_eq!(cert.paths.len(), cert.leaves);
+                let mut sampler = ThetaSampler::new(&qp, 11 + i as u64).unwrap();
+                let mut distinct = HashSet::new();
+                for _ in 0..3_000 {
+                    let th = sampler.draw().to_vec();
+                    let (_, _, path) = kernel_at_dense(&qp, &th);
+                    let path = name(&path);
+                    assert!(
+                        leaves.contains(&path),
+                        "subsystem {} mode {mode} delta {delta}: {path:?} at {th:?} is no leaf",
+                        i + 1
+                    );
+                    distinct.insert(path);
+                    draws_total += 1;
+                }
+                distinct_total += distinct.len();
+            }
+        }
+    }
+    // not vacuous: the draws follow many sequences
+    assert!(
+        distinct_total > 200,
+        "{draws_total} draws followed {distinct_total} sequences"
+    );
+}
+
+/// Each row's first duplicate: the lowest row with the same half-space
+/// (normalized row and right-hand side equal within 1e-9).
+fn duplicates(qp: &MpQp) -> Vec<usize> {
+    let m = qp.m();
+    let normalized = |i: usize| -> Vec<f64> {
+        let n = qp.a.row(i).norm().max(1e-300);
+        qp.a.row(i)
+            .iter()
+            .chain(qp.b.row(i).iter())
+            .map(|v| v / n)
+            .collect()
+    };
+    let rows: Vec<Vec<f64>> = (0..m).map(normalized).collect();
+    (0..m)
+        .map(|i| {
+            (0..i)
+                .find(|&j| {
+                    rows[i]
+                        .iter()
+                        .zip(&rows[j])
+                        .all(|(a, b)| (a - b).abs() <= 1e-9)
+                })
+                .unwrap_or(i)
+        })
+        .collect()
+}

@@ -225,8 +225,11 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         }
     }
 
-    /// Add the constraint with J'n = d (d overwritten) to the active set.
-    fn add(&mut self, d: &mut [T; NZ], index: usize, mult: T) -> bool {
+    /// Add the constraint with J'n = d (d overwritten) to the active set;
+    /// false if it depends on the active set: its part d2 outside the
+    /// active normals, |d2| = |d[q]| after the rotations, is within TOL of
+    /// |d| (`dd` = |d|^2, the row's squared norm in the metric of H).
+    fn add(&mut self, d: &mut [T; NZ], dd: T, index: usize, mult: T) -> bool {
         let n = self.n.min(NZ);
         let q = self.q;
         if q >= n {
@@ -240,7 +243,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             self.rotate_j(k - 1, k, c, s);
             k -= 1;
         }
-        if d[q].abs() <= T::TOL * T::TOL {
+        if d[q] * d[q] <= T::TOL * T::TOL * dd {
             return false; // linearly dependent on the active set
         }
         for (i, row) in self.r.iter_mut().enumerate().take(q + 1) {
@@ -440,11 +443,17 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 // z, zd and np are zero from n on: full-length sums
                 let zn = dot_all(&zd, &np);
                 let slack = crate::linalg::dot_from(-beta, &np, z);
-                let zdn = dot_all(&zd, &zd);
-                // |zd| > TOL^2, compared squared (a square root costs a call on
-                // a target without one in hardware)
-                let tol2 = T::TOL * T::TOL;
-                let t2 = if zdn > tol2 * tol2 && zn > T::ZERO {
+                // a primal step only if np is not in the span of the active
+                // normals: |d2| > TOL |d|, relative (zd = J2 d2 has |d2| as
+                // its length in the metric of H), so that a dependent row's
+                // rounding noise is not taken for a direction; compared
+                // squared (a square root costs a call on a target without
+                // one in hardware)
+                let dd = dot_all(&d, &d);
+                let d2 = d
+                    .get(q..n)
+                    .map_or(T::ZERO, |ds| ds.iter().fold(T::ZERO, |s, v| s + *v * *v));
+                let t2 = if d2 > T::TOL * T::TOL * dd && zn > T::ZERO {
                     -slack / zn
                 } else {
                     T::INFINITY
@@ -474,7 +483,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 }
                 u_plus += t;
                 if t2 <= t1 {
-                    if !self.add(&mut d, p, u_plus) {
+                    if !self.add(&mut d, dd, p, u_plus) {
                         return done(QpStatus::Infeasible, iterations, self.q);
                     }
                     event(QpEvent::Add(p));

@@ -72,6 +72,8 @@ pub struct CertifySettings {
     pub lp_tol: f64,
     /// A progress line on stderr every this many regions (0: none).
     pub report_every: usize,
+    /// Keep every leaf's sequence in [`Certificate::paths`] (for tests).
+    pub record_paths: bool,
 }
 
 impl Default for CertifySettings {
@@ -81,6 +83,7 @@ impl Default for CertifySettings {
             max_iterations: 500,
             lp_tol: 1e-9,
             report_every: 0,
+            record_paths: false,
         }
     }
 }
@@ -139,6 +142,8 @@ pub struct Certificate {
     pub infeasible_leaves: usize,
     /// LPs the simplex had no certified answer for, solved by Clarabel.
     pub fallbacks: usize,
+    /// Every leaf's sequence, with `record_paths` (else empty).
+    pub paths: Vec<Vec<QpEvent>>,
 }
 
 /// An affine function of th: coefficients (p) and the constant.
@@ -201,6 +206,8 @@ struct Search<'a> {
     probe: Vec<f64>,
     /// LPs the simplex left to Clarabel.
     fallbacks: usize,
+    /// The leaves' sequences (`record_paths`).
+    paths: Vec<Vec<QpEvent>>,
     /// Warm starts: a basis per region on the path (pushed with its cuts),
     /// and the basis of the last feasibility test (the next region's).
     bases: Vec<super::simplex::Basis>,
@@ -243,6 +250,7 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
             .map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64)
             .collect(),
         fallbacks: 0,
+        paths: Vec::new(),
         bases: Vec::new(),
         found: None,
         started: std::time::Instant::now(),
@@ -271,6 +279,7 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
     c.optimal_leaves = s.optimal_leaves;
     c.infeasible_leaves = s.infeasible_leaves;
     c.fallbacks = s.fallbacks;
+    c.paths = std::mem::take(&mut s.paths);
     Ok(c)
 }
 
@@ -562,6 +571,9 @@ impl Search<'_> {
 
     fn leaf(&mut self, iterations: u16, ending: Ending) {
         self.leaves += 1;
+        if self.settings.record_paths {
+            self.paths.push(self.path.clone());
+        }
         match ending {
             Ending::Optimal => self.optimal_leaves += 1,
             Ending::Infeasible => self.infeasible_leaves += 1,
@@ -581,6 +593,7 @@ impl Search<'_> {
             optimal_leaves: 0,
             infeasible_leaves: 0,
             fallbacks: 0,
+            paths: Vec::new(),
         });
     }
 
