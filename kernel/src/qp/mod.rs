@@ -399,6 +399,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             }
             let beta = -b;
             let mut u_plus = T::ZERO;
+            let mut row_dd: Option<T> = None;
             loop {
                 if iterations >= max_iter {
                     return done(QpStatus::IterationCap, iterations, self.q);
@@ -449,7 +450,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 // rounding noise is not taken for a direction; compared
                 // squared (a square root costs a call on a target without
                 // one in hardware)
-                let dd = dot_all(&d, &d);
+                // |d|^2 = n'H^-1 n is the same at every inner step (J J' =
+                // H^-1): the row's norm in the tables where there is one
+                let dd = *row_dd
+                    .get_or_insert_with(|| cons.norm(p).map_or_else(|| dot_all(&d, &d), |v| v * v));
                 let d2 = d
                     .get(q..n)
                     .map_or(T::ZERO, |ds| ds.iter().fold(T::ZERO, |s, v| s + *v * *v));

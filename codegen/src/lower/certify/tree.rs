@@ -23,6 +23,22 @@
 //! which can only add sequences: the bound stays an upper bound). Each leaf
 //! region's Chebyshev center is a witness the kernel can be run at.
 //!
+//! The cost is in the LPs, and two things keep them few and cheap:
+//! - a row is a candidate for the scan only where it can be violated in the
+//!   region; instead of an LP per row, the bound from the last scan is
+//!   carried: regions only shrink and the iterate moves along constant
+//!   directions zd times affine step lengths, so max v_i <= its max at the
+//!   last scan + the steps' share (`Trail`); only rows this does not rule
+//!   out get their own LP (on Example 1, 4 LPs per region against 60);
+//! - the LPs go to a dense dual simplex ([`super::simplex`]) warm-started
+//!   from the basis of the region above, whose every answer the search acts
+//!   on is certified afterwards (a dual bound, a Farkas combination); where
+//!   it has no certified answer Clarabel decides.
+//!
+//! `codegen/tests/certify.rs` checks the partition's completeness: every
+//! sequence the kernel follows at draws of the small plant's Theta is one
+//! of its leaves.
+//!
 //! What this is not: a statement about rounding. The kernel runs in f32/f64
 //! with tolerances (a row counts as violated only above TOL); near region
 //! boundaries rounding can take the other branch. The tests compare the
