@@ -399,7 +399,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             }
             let beta = -b;
             let mut u_plus = T::ZERO;
-            let mut row_dd: Option<T> = None;
+            let mut row_dd = T::ZERO;
             loop {
                 if iterations >= max_iter {
                     return done(QpStatus::IterationCap, iterations, self.q);
@@ -414,8 +414,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 // (the columns q..n as slices: an iterator's skip and take
                 // cost more per column on the target than its 7 products)
                 let mut zd: [T; NZ] = zero();
+                let mut d2 = T::ZERO; // |d2|^2
                 if let (Some(js), Some(ds)) = (self.j.get(q..n), d.get(q..n)) {
                     for (jc, dc) in js.iter().zip(ds) {
+                        d2 += *dc * *dc;
                         for (out, jcr) in zd.iter_mut().zip(jc) {
                             *out += *jcr * *dc;
                         }
@@ -451,12 +453,11 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 // squared (a square root costs a call on a target without
                 // one in hardware)
                 // |d|^2 = n'H^-1 n is the same at every inner step (J J' =
-                // H^-1): the row's norm in the tables where there is one
-                let dd = *row_dd
-                    .get_or_insert_with(|| cons.norm(p).map_or_else(|| dot_all(&d, &d), |v| v * v));
-                let d2 = d
-                    .get(q..n)
-                    .map_or(T::ZERO, |ds| ds.iter().fold(T::ZERO, |s, v| s + *v * *v));
+                // H^-1): computed at the first
+                if row_dd == T::ZERO {
+                    row_dd = dot_all(&d, &d);
+                }
+                let dd = row_dd;
                 let t2 = if d2 > T::TOL * T::TOL * dd && zn > T::ZERO {
                     -slack / zn
                 } else {
