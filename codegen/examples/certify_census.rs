@@ -14,14 +14,19 @@
 //! counts the draws and the local search found, and the controller's own
 //! count at the worst region's witness.
 //!
-//! `cargo run --release -p dswmpc-codegen --example certify_census -- SPEC [SUBSYSTEM MODE DELTA SAMPLES] [--exact REGIONS]`
+//! `cargo run --release -p dswmpc-codegen --example certify_census -- SPEC [SUBSYSTEM MODE DELTA SAMPLES] [--exact REGIONS] [--estimate PROBES]`
 //! (1-based subsystem, 0 for every one; 0-based mode and remaining dwell delta).
+//!
+//! With `--estimate PROBES` it estimates the size of the partition without
+//! making it (`certify::estimate`, Knuth's estimator from PROBES random
+//! root-to-leaf probes) and the time the exhaustive search would take at
+//! its rate on the first 20,000 regions.
 
 use std::collections::HashMap;
 
 use dswmpc_codegen::design::NoProgress;
 use dswmpc_codegen::lower::certify::{
-    certify, kernel_at, mpqp_of, CertifySettings, DenseKernel, ThetaSampler,
+    certify, estimate, kernel_at, mpqp_of, CertifySettings, DenseKernel, ThetaSampler,
 };
 use dswmpc_kernel::qp::QpEvent;
 use dswmpc_kernel::tables::PlantTable;
@@ -39,6 +44,7 @@ fn census(
     samples: usize,
     verbose: bool,
     exact: Option<usize>,
+    probes: Option<usize>,
 ) -> Result<Census, String> {
     let (qp, layout) = mpqp_of(plant, i, mode, delta)?;
     let (n, m) = (qp.n(), qp.m());
@@ -172,6 +178,41 @@ fn census(
             _ => "",
         }
     );
+    let mut estimated = None;
+    if let Some(probes) = probes {
+        // the partition's size by Knuth's estimator, and the exhaustive
+        // search's rate on its first 20,000 regions
+        let t0 = std::time::Instant::now();
+        let e = estimate(
+            &qp,
+            CertifySettings::default(),
+            probes,
+            0x5eed ^ (i * 1000 + mode * 10 + delta) as u64,
+        )
+        .map_err(|e| e.to_string())?;
+        let probe_secs = t0.elapsed().as_secs_f64();
+        let budget = 20_000;
+        let t1 = std::time::Instant::now();
+        let full = certify(
+            &qp,
+            CertifySettings {
+                max_nodes: budget,
+                ..CertifySettings::default()
+            },
+        );
+        let secs = t1.elapsed().as_secs_f64();
+        let per_region = match &full {
+            Ok(c) => secs / c.nodes.max(1) as f64,
+            Err(_) => secs / budget as f64,
+        };
+        println!(
+            "  estimated partition: {:.3e} regions (standard error {:.1e}), {:.3e} sequences ({:.1e}), from {} probes ({probe_secs:.1} s; longest sequence a probe followed {}); the exhaustive search at {:.0} regions/s would take {:.1e} s{}",
+            e.regions, e.regions_stderr, e.leaves, e.leaves_stderr, e.probes, e.longest,
+            1.0 / per_region, e.regions * per_region,
+            match &full { Ok(c) => format!(" (it finished: {} regions)", c.nodes), Err(_) => String::new() }
+        );
+        estimated = Some((e.regions, e.regions * per_region));
+    }
     let mut certified = None;
     if let Some((c, secs)) = cert {
         match c {
@@ -188,6 +229,7 @@ fn census(
         }
     }
     Ok(Census {
+        estimated,
         certified,
         paths: seen.len(),
         chao1,
@@ -201,6 +243,8 @@ fn census(
 
 /// One (subsystem, mode, delta)'s figures.
 struct Census {
+    /// With `--estimate`: the estimated regions and seconds of the partition.
+    estimated: Option<(f64, f64)>,
     /// The certified worst case and whether the controller attains it at the
     /// witness (with `--exact`).
     certified: Option<(u16, bool)>,
@@ -227,6 +271,18 @@ fn main() -> Result<(), String> {
         }
         None => None,
     };
+    let probes = match args.iter().position(|a| a == "--estimate") {
+        Some(k) => {
+            let v = args
+                .get(k + 1)
+                .ok_or("--estimate needs a number of probes")?
+                .parse::<usize>()
+                .map_err(|e| format!("--estimate: {e}"))?;
+            args.drain(k..k + 2);
+            Some(v)
+        }
+        None => None,
+    };
     let spec_path = args.first().ok_or(
         "usage: certify_census SPEC [SUBSYSTEM MODE DELTA SAMPLES] (SUBSYSTEM 0: every one)",
     )?;
@@ -242,14 +298,25 @@ fn main() -> Result<(), String> {
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let plant32 = v.lowered.plant.tables_in::<f32>(&arena);
     if sub > 0 {
-        return census(plant, plant32, sub - 1, mode, delta, samples, true, exact).map(|_| ());
+        return census(
+            plant,
+            plant32,
+            sub - 1,
+            mode,
+            delta,
+            samples,
+            true,
+            exact,
+            probes,
+        )
+        .map(|_| ());
     }
     let mut all = Vec::new();
     for (i, s) in plant.subsystems.iter().enumerate() {
         for mode in 0..s.modes.len() {
             for delta in 0..=plant.dwell_time {
                 all.push(census(
-                    plant, plant32, i, mode, delta, samples, false, exact,
+                    plant, plant32, i, mode, delta, samples, false, exact, probes,
                 )?);
             }
         }
@@ -271,6 +338,17 @@ fn main() -> Result<(), String> {
         max(&|c| f64::from(c.cap)),
         all.iter().filter(|c| c.exceeds).count()
     );
+    if probes.is_some() {
+        let est: Vec<(f64, f64)> = all.iter().filter_map(|c| c.estimated).collect();
+        let regions: f64 = est.iter().map(|e| e.0).sum();
+        let secs: f64 = est.iter().map(|e| e.1).sum();
+        println!(
+            "estimated {}: the partitions of all {} (subsystem, mode, delta) have {regions:.2e} regions; the exhaustive search would take {secs:.2e} s ({:.1} days on one core)",
+            spec.name,
+            est.len(),
+            secs / 86_400.0
+        );
+    }
     if exact.is_some() {
         let certified: Vec<(u16, bool)> = all.iter().filter_map(|c| c.certified).collect();
         if certified.len() == all.len() {

@@ -323,3 +323,44 @@ fn duplicates(qp: &MpQp) -> Vec<usize> {
         })
         .collect()
 }
+
+/// Knuth's estimate of the partition's size (`certify::estimate`) is
+/// unbiased: on the small plant's QPs, the mean of 400 probes is within four
+/// standard errors of the exact partition's region and leaf counts, and the
+/// standard error is not vacuous (below half the count).
+#[test]
+fn the_probe_estimate_of_the_partition_size_is_unbiased() {
+    use dswmpc_codegen::design::NoProgress;
+    use dswmpc_codegen::lower::certify::{estimate, mpqp_of};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/small/scalar-pair.toml");
+    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let plant = v.lowered.plant.tables_in::<f64>(&arena);
+    for (i, mode, delta) in [(0, 0, 0), (1, 1, 1)] {
+        let (qp, _) = mpqp_of(plant, i, mode, delta).unwrap();
+        let exact = certify(&qp, CertifySettings::default()).unwrap();
+        let est = estimate(&qp, CertifySettings::default(), 400, 5).unwrap();
+        let close = |mean: f64, se: f64, truth: usize| {
+            (mean - truth as f64).abs() <= 4.0 * se && se < 0.5 * truth as f64
+        };
+        assert!(
+            close(est.regions, est.regions_stderr, exact.nodes),
+            "subsystem {} mode {mode} delta {delta}: regions {:.0} +- {:.0} against {}",
+            i + 1,
+            est.regions,
+            est.regions_stderr,
+            exact.nodes
+        );
+        assert!(
+            close(est.leaves, est.leaves_stderr, exact.leaves),
+            "subsystem {} mode {mode} delta {delta}: leaves {:.0} +- {:.0} against {}",
+            i + 1,
+            est.leaves,
+            est.leaves_stderr,
+            exact.leaves
+        );
+        assert!(est.longest <= exact.worst);
+    }
+}

@@ -56,7 +56,7 @@ pub mod simplex;
 pub mod tree;
 
 pub use attempt::{certify_subsystem, crowded, Outcome};
-pub use tree::{certify, Certificate, CertifyError, CertifySettings, MpQp};
+pub use tree::{certify, estimate, Certificate, CertifyError, CertifySettings, Estimate, MpQp};
 
 use super::HostController;
 use crate::lp::{maximize, LpStatus};

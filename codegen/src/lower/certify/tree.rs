@@ -191,6 +191,24 @@ struct Anchor {
     max: Vec<f64>,
 }
 
+/// A child region: its cuts, the basis its feasibility test ended at, and
+/// which child it is (None: the optimal leaf of a scan).
+struct Kid {
+    cuts: Vec<Cut>,
+    basis: Option<super::simplex::Basis>,
+    which: Option<usize>,
+}
+
+impl Kid {
+    fn leaf() -> Kid {
+        Kid {
+            cuts: Vec::new(),
+            basis: None,
+            which: None,
+        }
+    }
+}
+
 /// The anchor and the steps taken since: each a direction zd (constant) and
 /// its length t(th) (affine, >= 0).
 #[derive(Clone)]
@@ -222,6 +240,17 @@ struct Search<'a> {
     probe: Vec<f64>,
     /// LPs the simplex left to Clarabel.
     fallbacks: usize,
+    /// LPs Clarabel had no answer for either (taken conservatively).
+    lp_failures: usize,
+    /// In a probe ([`estimate`]): its generator, the product of the
+    /// children counts on its path so far, and the sums of the estimates.
+    probe_rng: Option<SplitMix>,
+    weight: f64,
+    est_regions: f64,
+    est_leaves: f64,
+    /// Where the search is: per scan on the path, the candidate being
+    /// explored and how many there are (for the progress line).
+    position: Vec<(usize, usize)>,
     /// The leaves' sequences (`record_paths`).
     paths: Vec<Vec<QpEvent>>,
     /// Warm starts: a basis per region on the path (pushed with its cuts),
@@ -243,50 +272,7 @@ struct Search<'a> {
 /// The exact worst case of the kernel's method over the parameter set (see the
 /// module doc), or why the search stopped.
 pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, CertifyError> {
-    let hinv =
-        qp.h.clone()
-            .cholesky()
-            .map(|c| c.inverse())
-            .ok_or(CertifyError::Lp)?;
-    // the kernel's metric (`qp::RowMetric`): |a|_M = sqrt(a' H^-1 a)
-    let norms: Vec<f64> = (0..qp.m())
-        .map(|i| {
-            let a = qp.a.row(i);
-            (a * &hinv * a.transpose())[(0, 0)].max(0.0).sqrt()
-        })
-        .collect();
-    let mut s = Search {
-        qp,
-        settings,
-        hinv,
-        norms,
-        shadowed: vec![false; qp.m()],
-        bbox: None,
-        probe: (0..qp.p())
-            .map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64)
-            .collect(),
-        fallbacks: 0,
-        paths: Vec::new(),
-        bases: Vec::new(),
-        found: None,
-        started: std::time::Instant::now(),
-        cuts: Vec::new(),
-        path: Vec::new(),
-        best: None,
-        nodes: 0,
-        leaves: 0,
-        lps: 0,
-        optimal_leaves: 0,
-        infeasible_leaves: 0,
-    };
-    if !s.nonempty(&[]) {
-        return Err(CertifyError::EmptyParameterSet);
-    }
-    s.bbox = s.theta_box();
-    s.bases.push(Vec::new());
-    // z0(th) = -H^-1 f(th)
-    let z0 = -(&s.hinv * &qp.f);
-    s.mark_duplicates();
+    let (mut s, z0) = Search::new(qp, settings)?;
     s.select(&[], z0, Vec::new(), 0, None)?;
     let mut c = s.best.take().ok_or(CertifyError::Lp)?;
     c.nodes = s.nodes;
@@ -297,6 +283,136 @@ pub fn certify(qp: &MpQp, settings: CertifySettings) -> Result<Certificate, Cert
     c.fallbacks = s.fallbacks;
     c.paths = std::mem::take(&mut s.paths);
     Ok(c)
+}
+
+/// The size of the partition [`certify`] would make, estimated without
+/// making it: Knuth's estimator of a search tree's size. A probe descends
+/// from the root to a leaf, at each region into one of its non-empty
+/// children drawn uniformly, and sums the products of the children counts
+/// along its path: an unbiased estimate of the number of regions (and the
+/// last product, of leaves). Each probe costs a path's LPs, not a tree's.
+#[derive(Debug, Clone)]
+pub struct Estimate {
+    pub probes: usize,
+    /// Mean and standard error of the probes' estimates.
+    pub regions: f64,
+    pub regions_stderr: f64,
+    pub leaves: f64,
+    pub leaves_stderr: f64,
+    /// The longest sequence a probe followed.
+    pub longest: u16,
+    pub lps: usize,
+}
+
+/// [`Estimate`] from `probes` probes, the draws seeded by `seed`.
+pub fn estimate(
+    qp: &MpQp,
+    settings: CertifySettings,
+    probes: usize,
+    seed: u64,
+) -> Result<Estimate, CertifyError> {
+    let (mut s, z0) = Search::new(qp, settings)?;
+    let mut seeds = SplitMix(seed);
+    let (mut regions, mut leaves) = (Vec::new(), Vec::new());
+    for _ in 0..probes {
+        s.probe_rng = Some(SplitMix(seeds.next_u64()));
+        s.weight = 1.0;
+        s.est_regions = 0.0;
+        s.est_leaves = 0.0;
+        s.select(&[], z0.clone(), Vec::new(), 0, None)?;
+        regions.push(s.est_regions);
+        leaves.push(s.est_leaves);
+    }
+    let stats = |v: &[f64]| {
+        let n = v.len().max(1) as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        (mean, (var / n).sqrt())
+    };
+    let (r, rse) = stats(&regions);
+    let (l, lse) = stats(&leaves);
+    Ok(Estimate {
+        probes,
+        regions: r,
+        regions_stderr: rse,
+        leaves: l,
+        leaves_stderr: lse,
+        longest: s.best.as_ref().map_or(0, |b| b.worst),
+        lps: s.lps,
+    })
+}
+
+/// A small deterministic generator for the probes (splitmix64).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+}
+
+impl<'a> Search<'a> {
+    /// The search's state at Theta, and the unconstrained minimizer z0(th).
+    fn new(
+        qp: &'a MpQp,
+        settings: CertifySettings,
+    ) -> Result<(Search<'a>, DMatrix<f64>), CertifyError> {
+        let hinv =
+            qp.h.clone()
+                .cholesky()
+                .map(|c| c.inverse())
+                .ok_or(CertifyError::Lp)?;
+        // the kernel's metric (`qp::RowMetric`): |a|_M = sqrt(a' H^-1 a)
+        let norms: Vec<f64> = (0..qp.m())
+            .map(|i| {
+                let a = qp.a.row(i);
+                (a * &hinv * a.transpose())[(0, 0)].max(0.0).sqrt()
+            })
+            .collect();
+        let mut s = Search {
+            qp,
+            settings,
+            hinv,
+            norms,
+            shadowed: vec![false; qp.m()],
+            bbox: None,
+            probe: (0..qp.p())
+                .map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64)
+                .collect(),
+            fallbacks: 0,
+            lp_failures: 0,
+            position: Vec::new(),
+            probe_rng: None,
+            weight: 1.0,
+            est_regions: 0.0,
+            est_leaves: 0.0,
+            paths: Vec::new(),
+            bases: Vec::new(),
+            found: None,
+            started: std::time::Instant::now(),
+            cuts: Vec::new(),
+            path: Vec::new(),
+            best: None,
+            nodes: 0,
+            leaves: 0,
+            lps: 0,
+            optimal_leaves: 0,
+            infeasible_leaves: 0,
+        };
+        if !s.nonempty(&[]) {
+            return Err(CertifyError::EmptyParameterSet);
+        }
+        s.bbox = s.theta_box();
+        s.bases.push(Vec::new());
+        s.mark_duplicates();
+        // z0(th) = -H^-1 f(th)
+        let z0 = -(&s.hinv * &qp.f);
+        Ok((s, z0))
+    }
 }
 
 impl Search<'_> {
@@ -313,8 +429,8 @@ impl Search<'_> {
         for j in 0..p {
             let mut e = Affine::zeros(p + 1);
             e[j] = 1.0;
-            hi[j] = self.max_over_clarabel(&e)?;
-            lo[j] = -self.max_over_clarabel(&-e)?;
+            hi[j] = self.max_over_clarabel(&e);
+            lo[j] = -self.max_over_clarabel(&-e);
             if !(hi[j].is_finite() && lo[j].is_finite()) {
                 return None;
             }
@@ -401,10 +517,11 @@ impl Search<'_> {
     /// `lp_tol` of the closed half-spaces and at least `lp_tol` inside the
     /// strict ones (s is the margin of the strict rows).
     fn nonempty(&mut self, extra: &[Cut]) -> bool {
+        self.found = None;
         let Some(bbox) = self.bbox.clone() else {
             return self.nonempty_clarabel(extra);
         };
-        let (g, h) = self.margined_rows(extra);
+        let (g, h) = self.relaxed_rows(extra, true);
         let poly = Polytope {
             g: &g,
             h: &h,
@@ -424,12 +541,14 @@ impl Search<'_> {
         }
     }
 
-    /// The rows of `nonempty`'s region for the simplex: Theta's relaxed by
-    /// `lp_tol`, the closed cuts relaxed by `lp_tol` |c|, the strict ones
-    /// tightened by it (a point there is within the tolerance of the closed
-    /// rows and at least `lp_tol` inside the strict ones, as in
-    /// `nonempty_clarabel`).
-    fn margined_rows(&self, extra: &[Cut]) -> (DMatrix<f64>, Vec<f64>) {
+    /// The region's rows, relaxed: Theta's by `lp_tol`, the cuts by `lp_tol`
+    /// |c|; with `tighten_strict` the strict cuts tightened by it instead
+    /// (`nonempty`: a point there is within the tolerance of the closed rows
+    /// and at least `lp_tol` inside the strict ones, as in
+    /// `nonempty_clarabel`). The maxima are taken over the relaxed region, a
+    /// superset of the region: upper bounds, and defined wherever `nonempty`
+    /// admitted the region.
+    fn relaxed_rows(&self, extra: &[Cut], tighten_strict: bool) -> (DMatrix<f64>, Vec<f64>) {
         let p = self.p();
         let tol = self.settings.lp_tol;
         let theta = &self.qp.g;
@@ -446,7 +565,12 @@ impl Search<'_> {
             for c in 0..p {
                 a[(r, c)] = f[c];
             }
-            b[r] = -f[p] + if cut.strict { -tol * norm } else { tol * norm };
+            b[r] = -f[p]
+                + if cut.strict && tighten_strict {
+                    -tol * norm
+                } else {
+                    tol * norm
+                };
         }
         (a, b)
     }
@@ -456,7 +580,13 @@ impl Search<'_> {
         let res = self.margin_lp(extra, &|cut| cut.is_some_and(|c| c.strict));
         match res.status {
             LpStatus::Optimal => !any_strict || res.value > self.settings.lp_tol,
-            _ => false,
+            LpStatus::Infeasible => false,
+            // no answer: kept (conservative: a region too many can only
+            // raise the bound)
+            _ => {
+                self.lp_failures += 1;
+                true
+            }
         }
     }
 
@@ -476,24 +606,12 @@ impl Search<'_> {
     /// An upper bound on the max of `fun` over the current region, tight up
     /// to rounding (None: the LP failed): the simplex's certified dual bound,
     /// or Clarabel's maximum where the simplex has no answer.
-    fn max_over(&mut self, fun: &Affine) -> Option<f64> {
+    fn max_over(&mut self, fun: &Affine) -> f64 {
         let Some(bbox) = self.bbox.clone() else {
             return self.max_over_clarabel(fun);
         };
         let p = self.p();
-        let theta = &self.qp.g;
-        let rows = theta.nrows() + self.cuts.len();
-        let mut a = DMatrix::zeros(rows, p);
-        let mut b = vec![0.0; rows];
-        a.rows_mut(0, theta.nrows()).copy_from(theta);
-        b[..theta.nrows()].copy_from_slice(&self.qp.g0);
-        for (k, cut) in self.cuts.iter().enumerate() {
-            let r = theta.nrows() + k;
-            for c in 0..p {
-                a[(r, c)] = cut.f[c];
-            }
-            b[r] = -cut.f[p];
-        }
+        let (a, b) = self.relaxed_rows(&[], false);
         let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
         let poly = Polytope {
             g: &a,
@@ -508,8 +626,8 @@ impl Search<'_> {
             *top = basis;
         }
         match answer {
-            Answer::Max { bound, .. } => Some(bound + fun[p]),
-            // an empty region (exact cuts) or no answer: Clarabel decides
+            Answer::Max { bound, .. } => bound + fun[p],
+            // no certified answer: Clarabel decides
             Answer::Empty | Answer::Unknown => {
                 self.fallbacks += 1;
                 self.max_over_clarabel(fun)
@@ -517,45 +635,56 @@ impl Search<'_> {
         }
     }
 
-    fn max_over_clarabel(&mut self, fun: &Affine) -> Option<f64> {
+    /// Clarabel's maximum over the relaxed region; +inf where it has none
+    /// (the row stays a candidate: conservative).
+    fn max_over_clarabel(&mut self, fun: &Affine) -> f64 {
         let p = self.p();
-        let theta = &self.qp.g;
-        let rows = theta.nrows() + self.cuts.len();
-        let mut a = DMatrix::zeros(rows, p);
-        let mut b = vec![0.0; rows];
-        for i in 0..theta.nrows() {
-            for c in 0..p {
-                a[(i, c)] = theta[(i, c)];
-            }
-            b[i] = self.qp.g0[i];
-        }
-        for (k, cut) in self.cuts.iter().enumerate() {
-            let cut = &cut.f;
-            let r = theta.nrows() + k;
-            for c in 0..p {
-                a[(r, c)] = cut[c];
-            }
-            b[r] = -cut[p];
-        }
+        let (a, b) = self.relaxed_rows(&[], false);
         let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
         self.lps += 1;
         let res = maximize(&c, &a, &b, None);
         match res.status {
-            LpStatus::Optimal => Some(res.value + fun[p]),
-            LpStatus::Unbounded => Some(f64::INFINITY),
-            _ => None,
+            LpStatus::Optimal => res.value + fun[p],
+            _ => {
+                self.lp_failures += 1;
+                f64::INFINITY
+            }
         }
     }
 
     /// Into a subregion: its cuts, and the basis of the feasibility test
     /// that admitted it as the start of its LPs. Returns the depth to
     /// [`Search::leave`] at.
-    fn enter(&mut self, cuts: Vec<Cut>) -> usize {
+    fn enter(&mut self, cuts: Vec<Cut>, basis: Option<super::simplex::Basis>) -> usize {
         let depth = self.cuts.len();
         self.cuts.extend(cuts);
-        let start = self.found.take().unwrap_or_default();
-        self.bases.push(start);
+        self.bases.push(basis.unwrap_or_default());
         depth
+    }
+
+    /// A child region that passed `nonempty` just now (its basis kept).
+    fn kid(&mut self, cuts: Vec<Cut>, which: usize) -> Kid {
+        Kid {
+            cuts,
+            basis: self.found.take(),
+            which: Some(which),
+        }
+    }
+
+    /// The children to descend into: all of them, or in a probe
+    /// ([`estimate`]) one drawn uniformly, the probe's weight multiplied by
+    /// their number (Knuth's estimator of a tree's size).
+    fn explore(&mut self, mut kids: Vec<Kid>) -> Vec<Kid> {
+        let Some(rng) = self.probe_rng.as_mut() else {
+            return kids;
+        };
+        if kids.is_empty() {
+            return kids;
+        }
+        let n = kids.len();
+        let pick = (rng.next_u64() % n as u64) as usize;
+        self.weight *= n as f64;
+        vec![kids.swap_remove(pick)]
     }
 
     fn leave(&mut self, depth: usize) {
@@ -565,16 +694,24 @@ impl Search<'_> {
 
     fn visit(&mut self) -> Result<(), CertifyError> {
         self.nodes += 1;
+        self.est_regions += self.weight;
         let every = self.settings.report_every;
         if every > 0 && self.nodes.is_multiple_of(every) {
             eprintln!(
-                "certify: {} regions, {} sequences, worst so far {}, {} LPs ({} left to Clarabel), {:.0} s",
+                "certify: {} regions, {} sequences, worst so far {}, {} LPs ({} left to Clarabel, {} without an answer), {:.0} s; at {}",
                 self.nodes,
                 self.leaves,
                 self.best.as_ref().map_or(0, |b| b.worst),
                 self.lps,
                 self.fallbacks,
-                self.started.elapsed().as_secs_f64()
+                self.lp_failures,
+                self.started.elapsed().as_secs_f64(),
+                self.position
+                    .iter()
+                    .take(4)
+                    .map(|(k, n)| format!("{k}/{n}"))
+                    .collect::<Vec<_>>()
+                    .join(" > ")
             );
         }
         if self.nodes > self.settings.max_nodes {
@@ -587,6 +724,7 @@ impl Search<'_> {
 
     fn leaf(&mut self, iterations: u16, ending: Ending) {
         self.leaves += 1;
+        self.est_leaves += self.weight;
         if self.settings.record_paths {
             self.paths.push(self.path.clone());
         }
@@ -625,8 +763,8 @@ impl Search<'_> {
     fn shifted_bounds(&mut self, trail: &Trail) -> Result<Vec<f64>, CertifyError> {
         let mut ranges = Vec::with_capacity(trail.steps.len());
         for (_, t) in &trail.steps {
-            let hi = self.max_over(t).ok_or(CertifyError::Lp)?;
-            let lo = -self.max_over(&-t).ok_or(CertifyError::Lp)?;
+            let hi = self.max_over(t);
+            let lo = -self.max_over(&-t);
             ranges.push((lo, hi));
         }
         Ok((0..self.qp.m())
@@ -685,7 +823,7 @@ impl Search<'_> {
             let v = self.violation(i, &z);
             max[i] = match shifted.as_ref().map(|b| b[i]) {
                 Some(bound) if bound <= self.settings.lp_tol => bound,
-                _ => self.max_over(&v).ok_or(CertifyError::Lp)?,
+                _ => self.max_over(&v),
             };
             if max[i] > self.settings.lp_tol {
                 cand.push((i, v));
@@ -695,12 +833,14 @@ impl Search<'_> {
             anchor: Rc::new(Anchor { max }),
             steps: Vec::new(),
         };
-        // optimal where no candidate is violated
+        // the children: optimal where no candidate is violated, and each
+        // candidate where it is the most violated row
+        let mut kids: Vec<Kid> = Vec::new();
         let none: Vec<Cut> = cand.iter().map(|(_, v)| Cut::closed(v.clone())).collect();
         if self.nonempty(&none) {
-            self.leaf(iterations, Ending::Optimal);
+            kids.push(Kid::leaf());
         }
-        for (k, (i, vi)) in cand.iter().enumerate() {
+        for (k, (_, vi)) in cand.iter().enumerate() {
             // v_i > 0, v_i > v_j for rows j before i (the kernel's scan keeps
             // the first of equal violations) and v_i >= v_j after it
             let mut cuts: Vec<Cut> = vec![Cut::open(-vi.clone())];
@@ -711,15 +851,24 @@ impl Search<'_> {
                     cuts.push(Cut::closed(vj - vi));
                 }
             }
-            if !self.nonempty(&cuts) {
-                continue;
+            if self.nonempty(&cuts) {
+                kids.push(self.kid(cuts, k));
             }
-            let depth = self.enter(cuts);
+        }
+        let level = self.position.len();
+        self.position.push((0, kids.len()));
+        for (n, kid) in self.explore(kids).into_iter().enumerate() {
+            self.position[level].0 = n + 1;
+            let Some(k) = kid.which else {
+                self.leaf(iterations, Ending::Optimal);
+                continue;
+            };
+            let depth = self.enter(kid.cuts, kid.basis);
             let r = self.add(
                 act,
                 z.clone(),
                 u.clone(),
-                *i,
+                cand[k].0,
                 Affine::zeros(self.p() + 1),
                 iterations,
                 &trail,
@@ -727,6 +876,7 @@ impl Search<'_> {
             self.leave(depth);
             r?;
         }
+        self.position.pop();
         Ok(())
     }
 
@@ -773,39 +923,30 @@ impl Search<'_> {
         // t_k = u_k / rr_k, affine
         let t: Vec<Affine> = drops.iter().map(|&k| &u[k] / rr[k]).collect();
         let it1 = iterations.saturating_add(1);
-        if primal {
-            // t2 = (a_p'z - b_p) / zn
-            let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
-            // full step where t2 <= every t_k (the kernel: t2 <= t1)
-            let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(&t2 - tk)).collect();
-            if self.nonempty(&cuts) {
-                let depth = self.enter(cuts);
-                let z2 = &z + &zd * t2.transpose();
-                let mut u2: Vec<Affine> = (0..q).map(|k| &u[k] - &t2 * rr[k]).collect();
-                u2.push(&u_plus + &t2);
-                let mut act2 = act.to_vec();
-                act2.push(p_row);
-                self.path.push(QpEvent::Add(p_row));
-                let r = self.select(&act2, z2, u2, it1, Some(&trail.step(&zd, &t2)));
-                self.path.pop();
-                self.leave(depth);
-                r?;
-            }
-        } else if drops.is_empty() {
+        let t2 = primal.then(|| self.violation(p_row, &z) * (self.norms[p_row] / zn));
+        if t2.is_none() && drops.is_empty() {
             // no primal step and nothing to drop: infeasible
             self.leaf(iterations, Ending::Infeasible);
             return Ok(());
         }
-        // partial steps: t_k is the smallest step (and below t2 if primal)
-        for (a, &k) in drops.iter().enumerate() {
-            // t_k < t2, t_k < t_j for drops j before k (the kernel keeps the
-            // first of equal step lengths), t_k <= t_j after it
-            let mut cuts: Vec<Cut> = Vec::new();
-            if primal {
-                let t2 = self.violation(p_row, &z) * (self.norms[p_row] / zn);
-                cuts.push(Cut::open(&t[a] - &t2));
+        // the children: the full step where t2 <= every t_k (the kernel: t2
+        // <= t1), kid `drops.len()`; the partial step of drop a where t_a is
+        // the smallest step (and below t2 if primal), kid a
+        let mut kids: Vec<Kid> = Vec::new();
+        if let Some(t2) = &t2 {
+            let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(t2 - tk)).collect();
+            if self.nonempty(&cuts) {
+                kids.push(self.kid(cuts, drops.len()));
             }
-            for (b, _) in drops.iter().enumerate() {
+        }
+        for a in 0..drops.len() {
+            // t_a < t2, t_a < t_b for drops b before a (the kernel keeps the
+            // first of equal step lengths), t_a <= t_b after it
+            let mut cuts: Vec<Cut> = Vec::new();
+            if let Some(t2) = &t2 {
+                cuts.push(Cut::open(&t[a] - t2));
+            }
+            for b in 0..drops.len() {
                 if b < a {
                     cuts.push(Cut::open(&t[a] - &t[b]));
                 } else if b > a {
@@ -813,28 +954,48 @@ impl Search<'_> {
                 }
             }
             // a step of zero length is still a step (t_k >= 0 holds: u >= 0)
-            if !self.nonempty(&cuts) {
-                continue;
+            if self.nonempty(&cuts) {
+                kids.push(self.kid(cuts, a));
             }
-            let depth = self.enter(cuts);
-            let tk = &t[a];
-            let z2 = if primal {
-                &z + &zd * tk.transpose()
-            } else {
-                z.clone()
+        }
+        for kid in self.explore(kids) {
+            let Some(a) = kid.which else { continue };
+            let depth = self.enter(kid.cuts, kid.basis);
+            let r = match (&t2, a == drops.len()) {
+                (Some(t2), true) => {
+                    let z2 = &z + &zd * t2.transpose();
+                    let mut u2: Vec<Affine> = (0..q).map(|k| &u[k] - t2 * rr[k]).collect();
+                    u2.push(&u_plus + t2);
+                    let mut act2 = act.to_vec();
+                    act2.push(p_row);
+                    self.path.push(QpEvent::Add(p_row));
+                    let r = self.select(&act2, z2, u2, it1, Some(&trail.step(&zd, t2)));
+                    self.path.pop();
+                    r
+                }
+                _ => {
+                    let k = drops[a];
+                    let tk = &t[a];
+                    let z2 = if primal {
+                        &z + &zd * tk.transpose()
+                    } else {
+                        z.clone()
+                    };
+                    let mut u2: Vec<Affine> = (0..q).map(|j| &u[j] - tk * rr[j]).collect();
+                    u2.remove(k);
+                    let mut act2 = act.to_vec();
+                    let dropped = act2.remove(k);
+                    self.path.push(QpEvent::Drop(dropped));
+                    let next = if primal {
+                        trail.step(&zd, tk)
+                    } else {
+                        trail.clone()
+                    };
+                    let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1, &next);
+                    self.path.pop();
+                    r
+                }
             };
-            let mut u2: Vec<Affine> = (0..q).map(|j| &u[j] - tk * rr[j]).collect();
-            u2.remove(k);
-            let mut act2 = act.to_vec();
-            let dropped = act2.remove(k);
-            self.path.push(QpEvent::Drop(dropped));
-            let next = if primal {
-                trail.step(&zd, tk)
-            } else {
-                trail.clone()
-            };
-            let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1, &next);
-            self.path.pop();
             self.leave(depth);
             r?;
         }
