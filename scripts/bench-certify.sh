@@ -15,12 +15,23 @@
 # counts the draws and the local search found and the controller's count at
 # the worst region's witness (about 2 minutes). The paper's examples are out
 # of the partition's reach (their census says why) and get the census alone.
+# With --estimate PROBES (first), each (subsystem, mode, delta) also gets
+# Knuth's estimate of its partition's size from PROBES random root-to-leaf
+# probes (lower::certify::estimate) and the time the exhaustive search
+# would take at its rate on the first 20,000 regions, and each example the
+# sum: why the paper's caps stay sampled (about 10 minutes for Example 1 at
+# 100 probes).
 # A benchmark, not a test: about 1 minute for Example 1, 3 for Example 3.
 #
-# usage: scripts/bench-certify.sh [SAMPLES (default 20000)] [EXAMPLE...]
+# usage: scripts/bench-certify.sh [--estimate PROBES] [SAMPLES (default 20000)] [EXAMPLE...]
 #   (EXAMPLE: 1, 2, 3 or small; default: small 1 2 3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+estimate=()
+if [ "${1:-}" = --estimate ]; then
+  estimate=(--estimate "$2")
+  shift 2
+fi
 samples=${1:-20000}
 shift || true
 examples=("$@")
@@ -29,9 +40,9 @@ cargo build -q --release --locked -p dswmpc-codegen --example certify_census
 for e in "${examples[@]}"; do
   if [ "$e" = small ]; then
     echo "== examples/small/scalar-pair.toml, with the exact certificate"
-    target/release/examples/certify_census examples/small/scalar-pair.toml 0 0 0 "$samples" --exact 20000
+    target/release/examples/certify_census examples/small/scalar-pair.toml 0 0 0 "$samples" --exact 20000 "${estimate[@]}"
   else
     echo "== Example $e"
-    target/release/examples/certify_census "examples/paper/example$e.toml" 0 0 0 "$samples"
+    target/release/examples/certify_census "examples/paper/example$e.toml" 0 0 0 "$samples" "${estimate[@]}"
   fi
 done

@@ -189,12 +189,26 @@ fn the_design_certifies_a_small_plant_and_screens_out_a_large_one() {
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let mut optimal = 0;
     for (i, b) in v.lowered.iteration_bounds.iter().enumerate() {
-        let Outcome::Certified { worst, leaves, .. } = b.certificate else {
+        let Outcome::Certified {
+            worst,
+            leaves,
+            attained,
+            ..
+        } = b.certificate
+        else {
             panic!("subsystem {}: {}", i + 1, b.certificate.describe());
         };
         assert!(
             worst >= 2 && leaves > 10,
             "a trivial certificate: {worst}, {leaves} leaves"
+        );
+        // tight, not only an upper bound: the controller takes the certified
+        // count at the worst region's center (a sliver of rounding there would
+        // inflate the bound without a parameter to attain it)
+        assert!(
+            attained,
+            "subsystem {}: the worst case is not attained",
+            i + 1
         );
         assert_eq!(b.bound, worst.max(b.max_seen).max(b.theta_max_seen));
         assert_eq!(plant.subsystems[i].max_iterations, b.bound);

@@ -28,25 +28,29 @@
 //! cap still ends every solve and the kernel's fallback takes over.
 //!
 //! Status: the partition is exact and tested against the kernel on small
-//! random mp-QPs and on a small plant (codegen/tests/certify.rs). The design
-//! attempts it on every subsystem ([`attempt`]) and, where every (mode,
-//! delta) is partitioned within `design.certify_max_regions`, makes the
-//! certified worst case the tables' cap (`examples/small/scalar-pair.toml`:
-//! 10 and 6 changes, attained by the controller at the worst regions'
-//! centers, where 20,000 uniform draws per (mode, delta) saw 5 and 4). On
-//! the paper's subsystems Theta has 19 dimensions and 96-172 rows and the
-//! partition is far out of reach: `scripts/bench-certify.sh` (the example
-//! `certify_census`) finds 7,800-18,700 distinct active-set sequences among
-//! 20,000 uniform parameters of one (mode, delta) of Examples 1-3, with
-//! Chao1's estimate of their number at 29,000-243,000 and still rising; every
-//! sequence is at least one leaf (on the small plant the leaves were 10-30
-//! times the estimate). Their caps stay sampled ([`super::bound`]); sampled
-//! on closed-loop-like draws alone, a cap did not hold on Theta (a local
-//! search found 63 changes against 43 on Example 1), so the bound also
-//! samples Theta itself ([`ThetaSampler`]). Beyond the cap the kernel falls
-//! back to its previous plan shifted by one step and closed with the
-//! terminal law: the candidate of the recursive-feasibility argument. The cap
-//! bounds the time of a step; a step that reaches it is not Optimal.
+//! random mp-QPs and on a small plant (codegen/tests/certify.rs: the kernel
+//! never exceeds the certificate on a grid, takes the certified path at the
+//! witness, and every sequence it follows at 3,000 draws per (mode, delta)
+//! is a leaf). The design attempts it on every subsystem ([`attempt`]) and,
+//! where every (mode, delta) is partitioned within
+//! `design.certify_max_regions`, makes the certified worst case the tables'
+//! cap (`examples/small/scalar-pair.toml`: 8 and 6 changes, attained by the
+//! controller at the worst regions' centers, where 20,000 uniform draws per
+//! (mode, delta) saw 4 and the local search 6). On the paper's subsystems
+//! Theta has 19 dimensions and 96-172 rows and the partition is out of
+//! reach by orders of magnitude, though the search now visits about 3,000
+//! regions a second: Knuth's estimate ([`estimate`]) puts one (mode, delta)
+//! of Example 1 at about 2e11 regions, and the exhaustive search of it had
+//! visited 2.8 million (1.4 million sequences) in 27 minutes without leaving
+//! the first of the root's 66 children (`scripts/bench-certify.sh
+//! --estimate` gives the figures of every (mode, delta)). Their caps stay
+//! sampled ([`super::bound`]); sampled on closed-loop-like draws alone, a
+//! cap did not hold on Theta (a local search found 63 changes against 43 on
+//! Example 1), so the bound also samples Theta itself ([`ThetaSampler`]).
+//! Beyond the cap the kernel falls back to its previous plan shifted by one
+//! step and closed with the terminal law: the candidate of the
+//! recursive-feasibility argument. The cap bounds the time of a step; a step
+//! that reaches it is not Optimal.
 
 // Index loops mirror the matrices' rows and columns.
 #![allow(clippy::needless_range_loop)]

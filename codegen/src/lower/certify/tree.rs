@@ -191,6 +191,22 @@ struct Anchor {
     max: Vec<f64>,
 }
 
+/// Which rows an LP of a region takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rows {
+    /// Theta's and the cuts as they are: the maxima (a row's candidacy).
+    Exact,
+    /// Theta's relaxed by `lp_tol`, the cuts by `lp_tol` |c|: a superset,
+    /// the maxima where the exact region is empty by rounding (a sliver
+    /// that `nonempty` admitted), so they stay upper bounds.
+    Relaxed,
+    /// As `Relaxed`, but the strict cuts tightened by `lp_tol` |c|: a point
+    /// there is within the tolerance of the closed rows and at least
+    /// `lp_tol` inside the strict ones (`nonempty`, as in
+    /// `nonempty_clarabel`).
+    Margined,
+}
+
 /// A child region: its cuts, the basis its feasibility test ended at, and
 /// which child it is (None: the optimal leaf of a scan).
 struct Kid {
@@ -521,7 +537,7 @@ impl Search<'_> {
         let Some(bbox) = self.bbox.clone() else {
             return self.nonempty_clarabel(extra);
         };
-        let (g, h) = self.relaxed_rows(extra, true);
+        let (g, h) = self.rows(extra, Rows::Margined);
         let poly = Polytope {
             g: &g,
             h: &h,
@@ -541,16 +557,13 @@ impl Search<'_> {
         }
     }
 
-    /// The region's rows, relaxed: Theta's by `lp_tol`, the cuts by `lp_tol`
-    /// |c|; with `tighten_strict` the strict cuts tightened by it instead
-    /// (`nonempty`: a point there is within the tolerance of the closed rows
-    /// and at least `lp_tol` inside the strict ones, as in
-    /// `nonempty_clarabel`). The maxima are taken over the relaxed region, a
-    /// superset of the region: upper bounds, and defined wherever `nonempty`
-    /// admitted the region.
-    fn relaxed_rows(&self, extra: &[Cut], tighten_strict: bool) -> (DMatrix<f64>, Vec<f64>) {
+    /// The region's rows plus `extra`, as [`Rows`] says.
+    fn rows(&self, extra: &[Cut], kind: Rows) -> (DMatrix<f64>, Vec<f64>) {
         let p = self.p();
-        let tol = self.settings.lp_tol;
+        let tol = match kind {
+            Rows::Exact => 0.0,
+            Rows::Relaxed | Rows::Margined => self.settings.lp_tol,
+        };
         let theta = &self.qp.g;
         let rows = theta.nrows() + self.cuts.len() + extra.len();
         let mut a = DMatrix::zeros(rows, p);
@@ -566,7 +579,7 @@ impl Search<'_> {
                 a[(r, c)] = f[c];
             }
             b[r] = -f[p]
-                + if cut.strict && tighten_strict {
+                + if cut.strict && kind == Rows::Margined {
                     -tol * norm
                 } else {
                     tol * norm
@@ -611,35 +624,35 @@ impl Search<'_> {
             return self.max_over_clarabel(fun);
         };
         let p = self.p();
-        let (a, b) = self.relaxed_rows(&[], false);
         let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
-        let poly = Polytope {
-            g: &a,
-            h: &b,
-            lo: &bbox.0,
-            hi: &bbox.1,
-        };
-        self.lps += 1;
-        let (answer, basis) = poly.maximize(&c, self.bases.last().map(|b| &b[..]));
-        if let (Some(basis), Some(top)) = (basis, self.bases.last_mut()) {
-            // the same region: the next LP starts from this basis
-            *top = basis;
-        }
-        match answer {
-            Answer::Max { bound, .. } => bound + fun[p],
-            // no certified answer: Clarabel decides
-            Answer::Empty | Answer::Unknown => {
-                self.fallbacks += 1;
-                self.max_over_clarabel(fun)
+        for kind in [Rows::Exact, Rows::Relaxed] {
+            let (a, b) = self.rows(&[], kind);
+            let poly = Polytope {
+                g: &a,
+                h: &b,
+                lo: &bbox.0,
+                hi: &bbox.1,
+            };
+            self.lps += 1;
+            let (answer, basis) = poly.maximize(&c, self.bases.last().map(|b| &b[..]));
+            if let Answer::Max { bound, .. } = answer {
+                if let (Some(basis), Some(top)) = (basis, self.bases.last_mut()) {
+                    // the same region: the next LP starts from this basis
+                    *top = basis;
+                }
+                return bound + fun[p];
             }
         }
+        // no certified answer: Clarabel decides
+        self.fallbacks += 1;
+        self.max_over_clarabel(fun)
     }
 
     /// Clarabel's maximum over the relaxed region; +inf where it has none
     /// (the row stays a candidate: conservative).
     fn max_over_clarabel(&mut self, fun: &Affine) -> f64 {
         let p = self.p();
-        let (a, b) = self.relaxed_rows(&[], false);
+        let (a, b) = self.rows(&[], Rows::Relaxed);
         let c: Vec<f64> = (0..p).map(|i| fun[i]).collect();
         self.lps += 1;
         let res = maximize(&c, &a, &b, None);
@@ -732,10 +745,22 @@ impl Search<'_> {
             Ending::Optimal => self.optimal_leaves += 1,
             Ending::Infeasible => self.infeasible_leaves += 1,
         }
-        if self.best.as_ref().is_some_and(|b| b.worst >= iterations) {
+        // a new worst case, or the same count in a region with room where
+        // the witness so far is a sliver (radius 0: a tie or rounding, which
+        // the kernel may step around)
+        if self.best.as_ref().is_some_and(|b| {
+            b.worst > iterations || (b.worst == iterations && b.witness_radius > 0.0)
+        }) {
             return;
         }
         let (witness, witness_radius) = self.center().unwrap_or_default();
+        if self
+            .best
+            .as_ref()
+            .is_some_and(|b| b.worst == iterations && witness_radius <= b.witness_radius)
+        {
+            return;
+        }
         self.best = Some(Certificate {
             worst: iterations,
             worst_path: self.path.clone(),
