@@ -13,7 +13,7 @@
 # certificate (`--exact`, the partition the design makes, within 20,000
 # regions per (mode, delta)): the certified worst case beside the largest
 # counts the draws and the local search found and the controller's count at
-# the worst region's witness (about 2 minutes). The paper's examples are out
+# the worst region's witness (about 3 seconds). The paper's examples are out
 # of the partition's reach (their census says why) and get the census alone.
 # With --estimate PROBES (first), each (subsystem, mode, delta) also gets
 # Knuth's estimate of its partition's size from PROBES random root-to-leaf
