@@ -39,10 +39,9 @@ pub struct Settings {
     /// step of the horizon (same local mode only). Default off: the cold
     /// start is the method whose paths the offline analysis follows, and on
     /// the paper's examples it costs about the same (hinted rows are often
-    /// added only to be dropped again: Example 1's loop took 1.15
-    /// active-set changes per step cold, 1.35 warm, and within 5 % of the
-    /// instructions on the host, measured before the scan's metric of H;
-    /// cold with it, the self-test's loop takes 1.02).
+    /// added only to be dropped again: on Example 1's loop, the self-test's,
+    /// 1.02 active-set changes per step cold, at most 7, against 1.38 warm,
+    /// at most 8, with the same solutions; `tables/examples/warm_cold.rs`).
     pub warm_start: bool,
 }
 

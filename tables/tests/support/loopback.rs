@@ -56,9 +56,16 @@ pub fn tick(
 }
 
 /// The nodes on the whole plant's tables.
+#[allow(dead_code)] // used by tests/coordinator.rs and examples/node_profile.rs, not by examples/warm_cold.rs
 pub fn nodes() -> Vec<Node<'static, f32>> {
+    nodes_with(Default::default())
+}
+
+/// [`nodes`] with the controller's settings given.
+#[allow(dead_code)] // used by examples/warm_cold.rs
+pub fn nodes_with(settings: dswmpc_kernel::controller::Settings) -> Vec<Node<'static, f32>> {
     (0..SUBSYSTEMS)
-        .map(|i| Node::new(&PLANT_F32, i, Default::default()).unwrap())
+        .map(|i| Node::new(&PLANT_F32, i, settings).unwrap())
         .collect()
 }
 
