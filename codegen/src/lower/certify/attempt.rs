@@ -42,7 +42,8 @@ pub enum Outcome {
         draws: usize,
     },
     /// Attempted; the partition of (mode, delta) needed more regions than
-    /// `design.certify_max_regions` (or an LP of it failed: `lp_failed`).
+    /// `design.certify_max_regions` (or a factorization of it failed:
+    /// `lp_failed`).
     Budget {
         mode: usize,
         delta: usize,
@@ -95,7 +96,7 @@ impl Outcome {
                 lp_failed,
             } => {
                 if *lp_failed {
-                    format!("not certified: an LP of the partition failed (mode {mode}, remaining dwell {delta}, after {regions} regions)")
+                    format!("not certified: a factorization of the partition failed (mode {mode}, remaining dwell {delta}, after {regions} regions)")
                 } else {
                     format!("not certified: the partition of mode {mode}, remaining dwell {delta} exceeded {regions} regions (design.certify_max_regions)")
                 }

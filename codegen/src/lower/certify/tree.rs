@@ -112,7 +112,10 @@ pub enum CertifyError {
     Budget { nodes: usize },
     /// A sequence longer than `max_iterations`.
     Cap { iterations: u16 },
-    /// An LP that should have had an answer did not.
+    /// A numerical step that should have succeeded did not (the Cholesky
+    /// factor of H or of an active set's Gram matrix; an LP without an
+    /// answer is taken conservatively instead, a candidate row or a kept
+    /// region).
     Lp,
 }
 
@@ -126,7 +129,7 @@ impl std::fmt::Display for CertifyError {
             CertifyError::Cap { iterations } => {
                 write!(f, "a sequence of more than {iterations} iterations")
             }
-            CertifyError::Lp => f.write_str("an LP of the partition failed"),
+            CertifyError::Lp => f.write_str("a factorization of the partition failed"),
         }
     }
 }
@@ -617,8 +620,10 @@ impl Search<'_> {
     }
 
     /// An upper bound on the max of `fun` over the current region, tight up
-    /// to rounding (None: the LP failed): the simplex's certified dual bound,
-    /// or Clarabel's maximum where the simplex has no answer.
+    /// to rounding: the simplex's certified dual bound over the exact region,
+    /// else over the relaxed one (where the exact one is empty by rounding),
+    /// else Clarabel's ([`Search::max_over_clarabel`]: +inf without an
+    /// answer).
     fn max_over(&mut self, fun: &Affine) -> f64 {
         let Some(bbox) = self.bbox.clone() else {
             return self.max_over_clarabel(fun);
