@@ -257,32 +257,24 @@ struct Census {
     exceeds: bool,
 }
 
+/// `flag N` taken out of `args`, if there.
+fn take_flag(args: &mut Vec<String>, flag: &str, what: &str) -> Result<Option<usize>, String> {
+    let Some(k) = args.iter().position(|a| a == flag) else {
+        return Ok(None);
+    };
+    let v = args
+        .get(k + 1)
+        .ok_or(format!("{flag} needs {what}"))?
+        .parse::<usize>()
+        .map_err(|e| format!("{flag}: {e}"))?;
+    args.drain(k..k + 2);
+    Ok(Some(v))
+}
+
 fn main() -> Result<(), String> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let exact = match args.iter().position(|a| a == "--exact") {
-        Some(k) => {
-            let v = args
-                .get(k + 1)
-                .ok_or("--exact needs a number of regions")?
-                .parse::<usize>()
-                .map_err(|e| format!("--exact: {e}"))?;
-            args.drain(k..k + 2);
-            Some(v)
-        }
-        None => None,
-    };
-    let probes = match args.iter().position(|a| a == "--estimate") {
-        Some(k) => {
-            let v = args
-                .get(k + 1)
-                .ok_or("--estimate needs a number of probes")?
-                .parse::<usize>()
-                .map_err(|e| format!("--estimate: {e}"))?;
-            args.drain(k..k + 2);
-            Some(v)
-        }
-        None => None,
-    };
+    let exact = take_flag(&mut args, "--exact", "a number of regions")?;
+    let probes = take_flag(&mut args, "--estimate", "a number of probes")?;
     let spec_path = args.first().ok_or(
         "usage: certify_census SPEC [SUBSYSTEM MODE DELTA SAMPLES] (SUBSYSTEM 0: every one)",
     )?;

@@ -55,6 +55,16 @@ fn random_mpqp(seed: u64, n: usize, m: usize) -> MpQp {
     }
 }
 
+/// The design of `examples/<name>`, verified.
+fn designed(name: &str) -> dswmpc_codegen::Verified {
+    use dswmpc_codegen::design::NoProgress;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../examples")
+        .join(name);
+    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
+    dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap()
+}
+
 /// The kernel's cold solve at th: (status, iterations, path).
 fn kernel_at_dense(qp: &MpQp, th: &[f64]) -> (QpStatus, u16, Vec<QpEvent>) {
     DenseKernel::new(qp).unwrap().solve(qp, th, 500)
@@ -123,12 +133,8 @@ fn an_empty_parameter_set_is_an_error() {
 /// solve differently in the two, so a few draws may differ; most must not.
 #[test]
 fn the_mpqp_of_a_mode_is_the_controllers_qp() {
-    use dswmpc_codegen::design::NoProgress;
     use dswmpc_codegen::lower::certify::{kernel_at, mpqp_of, ThetaSampler};
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
-    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
-    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let v = designed("paper/example1.toml");
     let arena = bumpalo::Bump::new();
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let (mut same, mut total, mut nontrivial) = (0, 0, 0);
@@ -253,13 +259,9 @@ fn the_design_certifies_a_small_plant_and_screens_out_a_large_one() {
 /// would lose the sequences through it.
 #[test]
 fn every_drawn_sequence_is_a_leaf_of_the_partition() {
-    use dswmpc_codegen::design::NoProgress;
     use dswmpc_codegen::lower::certify::{mpqp_of, ThetaSampler};
     use std::collections::HashSet;
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/small/scalar-pair.toml");
-    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
-    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let v = designed("small/scalar-pair.toml");
     let arena = bumpalo::Bump::new();
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let (mut draws_total, mut distinct_total) = (0, 0);
@@ -344,12 +346,8 @@ fn duplicates(qp: &MpQp) -> Vec<usize> {
 /// standard error is not vacuous (below half the count).
 #[test]
 fn the_probe_estimate_of_the_partition_size_is_unbiased() {
-    use dswmpc_codegen::design::NoProgress;
     use dswmpc_codegen::lower::certify::{estimate, mpqp_of};
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/small/scalar-pair.toml");
-    let spec = dswmpc_codegen::spec::read_spec(&path).unwrap();
-    let v = dswmpc_codegen::design_and_verify(&spec, &NoProgress).unwrap();
+    let v = designed("small/scalar-pair.toml");
     let arena = bumpalo::Bump::new();
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     for (i, mode, delta) in [(0, 0, 0), (1, 1, 1)] {

@@ -488,23 +488,13 @@ mod tests {
     use super::*;
     use crate::lp::{maximize, LpStatus};
 
-    /// A deterministic generator (splitmix64).
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
-    }
-
     /// Random polytopes, some empty: the simplex's certified answers, cold and
     /// warm-started from a parent polytope's basis, agree with Clarabel's.
     #[test]
     fn agrees_with_clarabel() {
-        let mut rng = Rng(7);
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut next = move || -> f64 { rng.random_range(-1.0..1.0) };
         let (mut maxes, mut empties) = (0, 0);
         for trial in 0..400 {
             let p = 2 + trial % 9;
@@ -514,16 +504,16 @@ mod tests {
             // a shifted ball-ish polytope; some trials get a cut that empties it
             for j in 0..rows {
                 for c in 0..p {
-                    g[(j, c)] = rng.next();
+                    g[(j, c)] = next();
                 }
-                h[j] = 0.2 + rng.next().abs();
+                h[j] = 0.2 + next().abs();
             }
             if trial % 3 == 0 {
                 // a row against the first: a'th <= -h0 - 0.1 with a = -g0
                 for c in 0..p {
                     g[(rows - 1, c)] = -g[(0, c)];
                 }
-                h[rows - 1] = -h[0] - 0.1 * (1.0 + rng.next().abs());
+                h[rows - 1] = -h[0] - 0.1 * (1.0 + next().abs());
             }
             let lo = vec![-50.0; p];
             let hi = vec![50.0; p];
@@ -537,7 +527,7 @@ mod tests {
                 hb.push(hi[c]);
                 hb.push(-lo[c]);
             }
-            let c: Vec<f64> = (0..p).map(|_| rng.next()).collect();
+            let c: Vec<f64> = (0..p).map(|_| next()).collect();
             let poly = Polytope {
                 g: &g,
                 h: &h,
@@ -554,7 +544,7 @@ mod tests {
                 lo: &lo,
                 hi: &hi,
             };
-            let c0: Vec<f64> = (0..p).map(|_| rng.next()).collect();
+            let c0: Vec<f64> = (0..p).map(|_| next()).collect();
             let (_, start) = parent.maximize(&c0, None);
             let start = start.expect("the parent has an answer");
             let reference = maximize(&c, &gb, &hb, None);

@@ -256,14 +256,14 @@ struct Search<'a> {
     /// alone.
     bbox: Option<(Vec<f64>, Vec<f64>)>,
     /// The objective of the simplex's feasibility tests (any will do).
-    probe: Vec<f64>,
+    feasibility_objective: Vec<f64>,
     /// LPs the simplex left to Clarabel.
     fallbacks: usize,
     /// LPs Clarabel had no answer for either (taken conservatively).
     lp_failures: usize,
     /// In a probe ([`estimate`]): its generator, the product of the
     /// children counts on its path so far, and the sums of the estimates.
-    probe_rng: Option<SplitMix>,
+    probe_rng: Option<rand_pcg::Pcg64>,
     weight: f64,
     est_regions: f64,
     est_leaves: f64,
@@ -331,10 +331,13 @@ pub fn estimate(
     seed: u64,
 ) -> Result<Estimate, CertifyError> {
     let (mut s, z0) = Search::new(qp, settings)?;
-    let mut seeds = SplitMix(seed);
+    use rand::{RngExt, SeedableRng};
+    let mut seeds = rand_pcg::Pcg64::seed_from_u64(seed);
     let (mut regions, mut leaves) = (Vec::new(), Vec::new());
     for _ in 0..probes {
-        s.probe_rng = Some(SplitMix(seeds.next_u64()));
+        s.probe_rng = Some(rand_pcg::Pcg64::seed_from_u64(
+            seeds.random_range(0..u64::MAX),
+        ));
         s.weight = 1.0;
         s.est_regions = 0.0;
         s.est_leaves = 0.0;
@@ -359,19 +362,6 @@ pub fn estimate(
         longest: s.best.as_ref().map_or(0, |b| b.worst),
         lps: s.lps,
     })
-}
-
-/// A small deterministic generator for the probes (splitmix64).
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
 }
 
 impl<'a> Search<'a> {
@@ -399,7 +389,7 @@ impl<'a> Search<'a> {
             norms,
             shadowed: vec![false; qp.m()],
             bbox: None,
-            probe: (0..qp.p())
+            feasibility_objective: (0..qp.p())
                 .map(|j| 1.0 + 0.1 * ((j * 7) % 5) as f64)
                 .collect(),
             fallbacks: 0,
@@ -548,7 +538,10 @@ impl Search<'_> {
             hi: &bbox.1,
         };
         self.lps += 1;
-        let (answer, basis) = poly.feasible(&self.probe, self.bases.last().map(|b| &b[..]));
+        let (answer, basis) = poly.feasible(
+            &self.feasibility_objective,
+            self.bases.last().map(|b| &b[..]),
+        );
         self.found = basis;
         match answer {
             Answer::Max { .. } => true,
@@ -700,7 +693,7 @@ impl Search<'_> {
             return kids;
         }
         let n = kids.len();
-        let pick = (rng.next_u64() % n as u64) as usize;
+        let pick = rand::RngExt::random_range(rng, 0..n);
         self.weight *= n as f64;
         vec![kids.swap_remove(pick)]
     }
