@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Install what building and testing dswmpc needs on a fresh Debian machine:
-# the BLAS/LAPACK that Clarabel's SDP cone links against, a font for the plots,
+# a font for the plots,
 # and the Cortex-M4F target for the firmware build. Idempotent and quiet when
 # everything is already there.
 set -euo pipefail
 
-debs=(libopenblas-dev libgfortran-12-dev fonts-dejavu-core pkg-config cmake qemu-system-arm)
+debs=(fonts-dejavu-core pkg-config cmake qemu-system-arm)
 missing=()
 for p in "${debs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

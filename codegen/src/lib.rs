@@ -10,7 +10,8 @@
 //! host).
 #![forbid(unsafe_code)]
 
-extern crate openblas_src;
+// The BLAS and LAPACK symbols of Clarabel's SDP cone, the same bits on every CPU.
+extern crate dswmpc_lapack;
 
 pub mod campaign;
 pub mod design;
