@@ -10,7 +10,8 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     }
     m.complex_eigenvalues()
         .iter()
-        .map(|c| c.norm())
+        // libm's hypot, not Complex::norm's (glibc's): the same on every CPU
+        .map(|c| libm::hypot(c.re, c.im))
         .fold(0.0, f64::max)
 }
 

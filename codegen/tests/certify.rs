@@ -264,7 +264,7 @@ fn every_drawn_sequence_is_a_leaf_of_the_partition() {
     let v = designed("small/scalar-pair.toml");
     let arena = bumpalo::Bump::new();
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
-    let (mut draws_total, mut distinct_total) = (0, 0);
+    let (mut draws_total, mut distinct_total, mut infeasible_extra) = (0, 0, 0);
     for (i, s) in plant.subsystems.iter().enumerate() {
         for mode in 0..s.modes.len() {
             for delta in 0..=plant.dwell_time {
@@ -292,13 +292,28 @@ fn every_drawn_sequence_is_a_leaf_of_the_partition() {
                 let mut distinct = HashSet::new();
                 for _ in 0..3_000 {
                     let th = sampler.draw().to_vec();
-                    let (_, _, path) = kernel_at_dense(&qp, &th);
+                    let (status, _, path) = kernel_at_dense(&qp, &th);
                     let path = name(&path);
+                    // On an infeasible QP the kernel may take dual steps the
+                    // partition does not: it drops a row whose multiplier
+                    // direction is above its TOL^2 (1e-20) and below the
+                    // partition's 1e-12 before it reports infeasible. Such a
+                    // path is a leaf followed by drops only; the certificate
+                    // counts Optimal solves (an infeasible QP ends in the
+                    // fallback), so these are counted, not failed.
+                    let mut stem = path.clone();
+                    while matches!(stem.last(), Some(QpEvent::Drop(_))) && !leaves.contains(&stem) {
+                        stem.pop();
+                    }
+                    let extra_drops = status == QpStatus::Infeasible && stem.len() < path.len();
                     assert!(
-                        leaves.contains(&path),
-                        "subsystem {} mode {mode} delta {delta}: {path:?} at {th:?} is no leaf",
+                        leaves.contains(&path) || (extra_drops && leaves.contains(&stem)),
+                        "subsystem {} mode {mode} delta {delta}: {path:?} ({status:?}) at {th:?} is no leaf",
                         i + 1
                     );
+                    if !leaves.contains(&path) {
+                        infeasible_extra += 1;
+                    }
                     distinct.insert(path);
                     draws_total += 1;
                 }
@@ -310,6 +325,11 @@ fn every_drawn_sequence_is_a_leaf_of_the_partition() {
     assert!(
         distinct_total > 200,
         "{draws_total} draws followed {distinct_total} sequences"
+    );
+    // the infeasible draws with extra drops are rare
+    assert!(
+        infeasible_extra * 100 <= draws_total,
+        "{infeasible_extra} of {draws_total} draws took dual steps the partition has not"
     );
 }
 

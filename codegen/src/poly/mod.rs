@@ -20,7 +20,7 @@ pub use project::fourier_motzkin;
 pub use sum::ImageSum;
 pub use support::Support;
 pub use template::{template_invariant_inner, template_rpi, TemplateRpi};
-pub use vertices::{order_2d, vertices_of};
+pub use vertices::{hull_2d, hull_polytope_2d, order_2d, vertices_of};
 
 use crate::lp::{maximize, LpStatus};
 use nalgebra::{DMatrix, DVector};
@@ -214,6 +214,23 @@ impl Polytope {
                 {
                     return Polytope::new(&self.hm * inv, self.h.clone()).minimal();
                 }
+            }
+        }
+        // Into the plane from a small bounded set: the hull of the images of
+        // its vertices. Exact, with no LP, for a singular or badly conditioned
+        // M too (the lift below, on a polygon of many edges, is quadratic in
+        // its rows with an LP per row: the powers F^k of a tube took minutes).
+        if r == 2 && c <= 4 && self.is_bounded() {
+            let v = vertices_of(self);
+            if !v.is_empty() {
+                let pts: Vec<[f64; 2]> = v
+                    .iter()
+                    .map(|x| {
+                        let y = m * DVector::from_column_slice(x);
+                        [y[0], y[1]]
+                    })
+                    .collect();
+                return hull_polytope_2d(&pts);
             }
         }
         // Lift: (y, x) with H x <= h and y = M x as two inequalities; eliminate x.

@@ -508,10 +508,12 @@ impl<'a> ThetaSampler<'a> {
         (self.state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// Standard normal (Box-Muller).
+    /// Standard normal (Box-Muller). The libm crate's log and cos, not the
+    /// platform's: glibc picks its variants by the CPU, and these draws set
+    /// the sampled iteration caps that go into the tables.
     pub fn normal(&mut self) -> f64 {
         let (u, v) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        (-2.0 * libm::log(u)).sqrt() * libm::cos(std::f64::consts::TAU * v)
     }
 
     /// True if `th` is in Theta.
