@@ -5,13 +5,13 @@
 # (scripts/python-env.sh). Exits with pytest's status, or 125 if the VM could
 # not be run. Extra arguments go to pytest.
 #
-# The VM runs under TCG (no KVM), where one design takes about a minute, so
-# what needs no bus is made here on the host first, in
-# target/python-prebuilt/ (visible read-only in the VM, DSWMPC_PREBUILT):
-# example 1's tables and the in-process reference runs.
-#
-# OPENBLAS_CORETYPE=Prescott: QEMU's default CPU (qemu64) makes OpenBLAS pick
-# its Opteron kernels, which die with SIGILL under TCG (every design did).
+# The VM runs under TCG (no KVM), where one design takes minutes, so what
+# needs no bus is made here on the host first, in target/python-prebuilt/
+# (visible read-only in the VM, DSWMPC_PREBUILT): the in-process reference
+# runs, and example 1's tables file. The VM designs example 1 itself first
+# and must get the host's bytes (the determinism promise across machines:
+# an emulated CPU, another kernel), so the tables file the bus tests read
+# is the one the VM designs.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/python-env.sh >/dev/null
@@ -29,6 +29,11 @@ mv "$pre/stdout.txt" "$pre/inproc-example1-30/stdout.txt"
 export DSWMPC_PREBUILT="$pre"
 # the VM is slow: longer timeouts, slower bus clocks (tests/python/dswmpc_bus/procs.py)
 export DSWMPC_TIMEOUT_SCALE="${DSWMPC_TIMEOUT_SCALE:-8}" DSWMPC_TIME_SCALE="${DSWMPC_TIME_SCALE:-10}"
-exec scripts/vcan-vm.sh --ifaces 5 --timeout "${DSWMPC_VCAN_TIMEOUT:-1800}" -- \
-  env OPENBLAS_CORETYPE=Prescott \
+exec scripts/vcan-vm.sh --ifaces 5 --timeout "${DSWMPC_VCAN_TIMEOUT:-2400}" -- \
+  sh -c '"$0" lower examples/paper/example1.toml --out /tmp/vm-example1-tables.bin >/dev/null &&
+    if cmp "$DSWMPC_PREBUILT/example1-tables.bin" /tmp/vm-example1-tables.bin; then
+      echo "vcan: example 1 designed in the VM: the host'"'"'s tables file, byte for byte"
+    else
+      echo "vcan: example 1 designed in the VM gives other tables than the host" >&2; exit 1
+    fi && exec "$@"' "$sim" \
   .venv/bin/python -m pytest -q -s -rfEsx -p no:cacheprovider tests/python/vcan "$@"

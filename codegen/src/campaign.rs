@@ -69,40 +69,7 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
             };
             let text = random_spec(&shape);
             let name = format!("nx={nx} seed={seed}");
-            let t0 = Instant::now();
-            let budget = Budgeted::new(&NoProgress, Duration::from_secs_f64(set.max_seconds));
-            let result = parse_spec(&text, &name)
-                .map_err(DesignError::from)
-                .and_then(|spec| {
-                    let p: &dyn Progress = &budget;
-                    crate::pipeline::design_and_verify(&spec, p).map(|v| {
-                        let d = &v.design;
-                        let rows = d.qp_rows();
-                        let tube = d
-                            .subsystems
-                            .iter()
-                            .flat_map(|s| s.modes.iter().map(|m| m.z.len()))
-                            .max()
-                            .unwrap_or(0);
-                        let excess = d
-                            .subsystems
-                            .iter()
-                            .flat_map(|s| s.modes.iter())
-                            .map(|m| match m.z_form {
-                                crate::design::tube::TubeForm::Template { excess, .. } => excess,
-                                crate::design::tube::TubeForm::Exact { .. } => 0.0,
-                            })
-                            .fold(0.0, f64::max);
-                        (rows, tube, excess)
-                    })
-                });
-            let seconds = t0.elapsed().as_secs_f64();
-            let local_seconds: f64 = budget
-                .spent()
-                .iter()
-                .filter(|(p, _)| is_local(p))
-                .map(|(_, t)| t)
-                .sum();
+            let (result, seconds, local_seconds) = design_one(&text, &name, set.max_seconds);
             log(&match &result {
                 Ok((rows, tube, _)) => format!(
                     "{name}: designed in {seconds:.1} s ({:.1} s per subsystem, of which {:.1} s in its own steps), QP rows {rows}, tube rows {tube}",
@@ -121,6 +88,140 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
         }
     }
     out
+}
+
+/// What a campaign keeps of a designed plant: its largest QP rows, tube
+/// rows and template excess.
+pub type Sizes = (usize, usize, f64);
+
+/// Design and verify the spec `text` (named `name` in messages) under a
+/// budget of `max_seconds` in all (and the default per phase): the result,
+/// the seconds in all and in the per-subsystem steps.
+pub fn design_one(
+    text: &str,
+    name: &str,
+    max_seconds: f64,
+) -> (Result<Sizes, DesignError>, f64, f64) {
+    let t0 = Instant::now();
+    let budget = Budgeted::new(&NoProgress, Duration::from_secs_f64(max_seconds));
+    let result = parse_spec(text, name)
+        .map_err(DesignError::from)
+        .and_then(|spec| {
+            let p: &dyn Progress = &budget;
+            crate::pipeline::design_and_verify(&spec, p).map(|v| {
+                let d = &v.design;
+                let rows = d.qp_rows();
+                let tube = d
+                    .subsystems
+                    .iter()
+                    .flat_map(|s| s.modes.iter().map(|m| m.z.len()))
+                    .max()
+                    .unwrap_or(0);
+                let excess = d
+                    .subsystems
+                    .iter()
+                    .flat_map(|s| s.modes.iter())
+                    .map(|m| match m.z_form {
+                        crate::design::tube::TubeForm::Template { excess, .. } => excess,
+                        crate::design::tube::TubeForm::Exact { .. } => 0.0,
+                    })
+                    .fold(0.0, f64::max);
+                (rows, tube, excess)
+            })
+        });
+    let local_seconds: f64 = budget
+        .spent()
+        .iter()
+        .filter(|(p, _)| is_local(p))
+        .map(|(_, t)| t)
+        .sum();
+    (result, t0.elapsed().as_secs_f64(), local_seconds)
+}
+
+/// Plant `seed` of the family users bring: 3 to 5 subsystems on a ring,
+/// each with 2 to 4 states and 1 to 2 inputs, state and input couplings,
+/// the next topology known for odd seeds and unknown for even ones.
+pub fn user_plant(seed: u64) -> RandomPlant {
+    RandomPlant {
+        seed,
+        subsystems: 3 + (seed % 3) as usize,
+        nx: (2, 4),
+        nu: (1, 2),
+        next_known: seed % 2 == 1,
+        ..Default::default()
+    }
+}
+
+/// The outcome of one plant of [`user_plant`]'s family.
+#[derive(Debug)]
+pub struct UserOutcome {
+    pub seed: u64,
+    pub subsystems: usize,
+    pub next_known: bool,
+    pub seconds: f64,
+    pub result: Result<Sizes, DesignError>,
+}
+
+/// Design plants `seeds` of the users' family, `max_seconds` each.
+pub fn run_users(
+    seeds: std::ops::RangeInclusive<u64>,
+    max_seconds: f64,
+    log: &mut dyn FnMut(&str),
+) -> Vec<UserOutcome> {
+    seeds
+        .map(|seed| {
+            let shape = user_plant(seed);
+            let name = format!("users' plant {seed}");
+            let (result, seconds, _) = design_one(&random_spec(&shape), &name, max_seconds);
+            log(&match &result {
+                Ok((rows, _, _)) => {
+                    format!("{name}: designed and verified in {seconds:.1} s, QP rows {rows}")
+                }
+                Err(e) => format!("{name}: {} after {seconds:.1} s: {e}", kind(e)),
+            });
+            UserOutcome {
+                seed,
+                subsystems: shape.subsystems,
+                next_known: shape.next_known,
+                seconds,
+                result,
+            }
+        })
+        .collect()
+}
+
+/// The users' family's counts as a markdown table: designed, refused (with
+/// the set at fault), over budget, other errors, and the seconds.
+pub fn users_table(outcomes: &[UserOutcome]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "| plants | designed and verified | refused (set at fault) | over budget | other errors | seconds, median / max |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let designed = outcomes.iter().filter(|o| o.result.is_ok()).count();
+    let mut refused: Vec<String> = outcomes
+        .iter()
+        .filter_map(|o| match &o.result {
+            Err(e @ DesignError::Infeasible { .. }) => Some(reason(e)),
+            _ => None,
+        })
+        .collect();
+    refused.sort();
+    let over = outcomes
+        .iter()
+        .filter(|o| matches!(o.result, Err(DesignError::Budget { .. })))
+        .count();
+    let other = outcomes.len() - designed - refused.len() - over;
+    let mut t: Vec<f64> = outcomes.iter().map(|o| o.seconds).collect();
+    t.sort_by(f64::total_cmp);
+    let med = t.get(t.len() / 2).copied().unwrap_or(0.0);
+    let max = t.last().copied().unwrap_or(0.0);
+    let _ = writeln!(
+        s,
+        "| {} | {designed} | {} ({}) | {over} | {other} | {med:.1} / {max:.1} |",
+        outcomes.len(),
+        refused.len(),
+        refused.join(", ")
+    );
+    s
 }
 
 /// The steps that run once per subsystem (their time grows with the

@@ -41,7 +41,9 @@ pub enum DesignError {
         /// The host's limit.
         limit: usize,
     },
-    /// The design ran past its time budget (`--max-seconds`).
+    /// The design ran past its time budget (`--max-seconds` in all, or
+    /// `--phase-seconds` in one phase, by default
+    /// [`crate::design::DEFAULT_PHASE_SECONDS`]).
     #[error(
         "time budget exceeded: {elapsed:.1} s of {limit:.0} s spent, stopped in {phase}; {hint}"
     )]

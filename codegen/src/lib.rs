@@ -192,6 +192,24 @@ impl design::Progress for Lines {
     }
 }
 
+/// The time a design may take: in all (none by default) and per phase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesignBudget {
+    /// Seconds in all (`--max-seconds`).
+    pub max_seconds: Option<f64>,
+    /// Seconds per phase (`--phase-seconds`), its repeats summed.
+    pub phase_seconds: f64,
+}
+
+impl Default for DesignBudget {
+    fn default() -> Self {
+        DesignBudget {
+            max_seconds: None,
+            phase_seconds: design::DEFAULT_PHASE_SECONDS,
+        }
+    }
+}
+
 /// Design the spec at `spec_path`, verify it and write every output into `out`.
 /// Returns a short summary for the terminal.
 pub fn run_design(
@@ -199,7 +217,7 @@ pub fn run_design(
     out: &std::path::Path,
     plots: bool,
     progress: bool,
-    max_seconds: Option<f64>,
+    budget: &DesignBudget,
 ) -> Result<String, DesignError> {
     let spec = spec::read_spec(spec_path)?;
     emit::check_output_dir(out)?;
@@ -213,12 +231,13 @@ pub fn run_design(
         None if progress => &bars,
         None => &none,
     };
-    let v = match max_seconds {
-        Some(s) => design_and_verify(
+    let v = match budget.max_seconds {
+        Some(s) => pipeline::design_and_verify_within(
             &spec,
             &design::Budgeted::new(shown, std::time::Duration::from_secs_f64(s)),
+            budget.phase_seconds,
         )?,
-        None => design_and_verify(&spec, shown)?,
+        None => pipeline::design_and_verify_within(&spec, shown, budget.phase_seconds)?,
     };
     let elapsed = t0.elapsed();
     emit::write_outputs(&v, out, plots)?;

@@ -35,6 +35,10 @@ enum Command {
         /// phase it was in and what to change.
         #[arg(long, value_parser = parse_seconds)]
         max_seconds: Option<f64>,
+        /// Stop the design when one phase has taken this many seconds (exit
+        /// 5), naming the phase and what to change.
+        #[arg(long, default_value_t = dswmpc_codegen::design::DEFAULT_PHASE_SECONDS, value_parser = parse_seconds)]
+        phase_seconds: f64,
     },
     /// Design and verify generated plants (seeds 1..=SEEDS for every nx of the
     /// range) under a budget each; print how many designed, how many were
@@ -54,6 +58,11 @@ enum Command {
         /// Unknown next topology.
         #[arg(long)]
         unknown: bool,
+        /// The family users bring instead (plants 1..=SEEDS: 3-5 subsystems,
+        /// nx 2-4 and nu 1-2 per subsystem, next topology known for odd
+        /// seeds, unknown for even): counts designed, refused, over budget.
+        #[arg(long)]
+        users: bool,
     },
     /// Print a random plant spec (seeded) on stdout: subsystems on a ring with
     /// nx, nu drawn from the ranges, state and input couplings.
@@ -133,7 +142,17 @@ fn main() -> ExitCode {
             seeds,
             max_seconds,
             unknown,
+            users,
         } => {
+            if users {
+                let t0 = std::time::Instant::now();
+                let out = dswmpc_codegen::campaign::run_users(1..=seeds, max_seconds, &mut |l| {
+                    eprintln!("[{:8.1} s] {l}", t0.elapsed().as_secs_f64())
+                });
+                println!("Design campaign: the users' family (3-5 subsystems, nx 2-4, nu 1-2, state and input couplings, next topology known or unknown), plants 1..{seeds}, budget {max_seconds} s per plant\n");
+                print!("{}", dswmpc_codegen::campaign::users_table(&out));
+                return ExitCode::SUCCESS;
+            }
             let set = dswmpc_codegen::campaign::CampaignSettings {
                 nx,
                 nu,
@@ -189,15 +208,22 @@ fn main() -> ExitCode {
             no_plots,
             quiet,
             max_seconds,
-        } => match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet, max_seconds) {
-            Ok(summary) => {
-                println!("{summary}");
-                ExitCode::SUCCESS
+            phase_seconds,
+        } => {
+            let budget = dswmpc_codegen::DesignBudget {
+                max_seconds,
+                phase_seconds,
+            };
+            match dswmpc_codegen::run_design(&spec, &out, !no_plots, !quiet, &budget) {
+                Ok(summary) => {
+                    println!("{summary}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(e.exit_code())
+                }
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(e.exit_code())
-            }
-        },
+        }
     }
 }

@@ -170,8 +170,30 @@ fn choose_scale(
 
 /// Design a spec, lower it (sampling the iteration bounds) and verify every
 /// set; a failed check is an error naming the subsystem, the mode and the
-/// check.
+/// check. Every phase has [`design::DEFAULT_PHASE_SECONDS`] (a budget error
+/// names the phase and what to change); a budget of the caller's in
+/// `progress` holds as well.
 pub fn design_and_verify(spec: &Spec, progress: &dyn Progress) -> Result<Verified, DesignError> {
+    design_and_verify_within(spec, progress, design::DEFAULT_PHASE_SECONDS)
+}
+
+/// [`design_and_verify`] with `phase_seconds` per phase (infinite: none).
+pub fn design_and_verify_within(
+    spec: &Spec,
+    progress: &dyn Progress,
+    phase_seconds: f64,
+) -> Result<Verified, DesignError> {
+    let per_phase = if phase_seconds.is_finite() {
+        std::time::Duration::from_secs_f64(phase_seconds.max(0.0))
+    } else {
+        std::time::Duration::MAX
+    };
+    let budgeted =
+        design::Budgeted::new(progress, std::time::Duration::MAX).with_phase_limit(per_phase);
+    designed_and_verified(spec, &budgeted)
+}
+
+fn designed_and_verified(spec: &Spec, progress: &dyn Progress) -> Result<Verified, DesignError> {
     let design = design(spec, progress)?;
     progress.step(
         "QP iteration bounds (sampling)",

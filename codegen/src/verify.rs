@@ -4,7 +4,10 @@
 //! Fourier-Motzkin; these checks use neither: every support function here is an
 //! LP (Clarabel) on the emitted half-space form, and every "there is an input"
 //! condition is an LP per vertex. A check passes when its margin (the smallest
-//! slack, in the units of the normalized constraint rows) is >= -[`CHECK_TOL`].
+//! slack, in the units of the normalized constraint rows) is at least
+//! [`MIN_MARGIN`], a positive amount: the design builds every set with
+//! [`crate::design::SET_MARGIN`] of slack, ten times as much, so a verdict
+//! never rests on the LPs' tolerance.
 
 use crate::design::gains::collective;
 use crate::design::tube::QP_BACKOFF;
@@ -14,7 +17,14 @@ use crate::poly::Polytope;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
-pub const CHECK_TOL: f64 = 1e-7;
+/// The margin every check must have (units of normalized rows; for the
+/// eigenvalue checks, of the matrices' entries).
+pub const MIN_MARGIN: f64 = 1e-7;
+
+/// How far the tables' f_map may be from the gradient found by simulation,
+/// relative to its largest entry: both are f64 sums of a few hundred
+/// products (errors near 1e-13), so an error near this is a wrong table.
+pub const F_MAP_TOL: f64 = 1e-6;
 
 #[derive(Debug, Clone)]
 pub struct Check {
@@ -28,7 +38,7 @@ pub struct Check {
 
 impl Check {
     pub fn passed(&self) -> bool {
-        self.margin >= -CHECK_TOL
+        self.margin >= MIN_MARGIN
     }
 }
 
@@ -204,11 +214,9 @@ pub fn verify(d: &Design) -> Vec<Check> {
                 }
             }
             let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
-            let w_margin = if md.cover.is_empty() {
-                0.0
-            } else {
-                sum_inside(&md.w, &pr)
-            };
+            // with no coupling the sum is {0}: the margin is W's (relaxed
+            // by SET_MARGIN around the origin)
+            let w_margin = sum_inside(&md.w, &pr);
             push(
                 &mut out,
                 Some(i),
@@ -538,8 +546,8 @@ pub fn verify_tables(d: &Design, plant: &crate::lower::PlantData) -> Vec<Check> 
             &mut out,
             Some(i),
             None,
-            "f_map is the cost's gradient in the couplings (by simulation)",
-            -worst / scale.max(1.0),
+            "f_map is the cost's gradient in the couplings (by simulation): F_MAP_TOL less the relative error",
+            F_MAP_TOL - worst / scale.max(1.0),
         );
     }
     out

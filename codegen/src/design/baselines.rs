@@ -17,7 +17,7 @@ use super::terminal::pre;
 use super::tube::{
     check_interior, disturbance, disturbance_polytope, tightened, tube_directions, tube_set,
 };
-use super::{mt_a, Progress, Support};
+use super::{mt_a, Progress, Support, SET_MARGIN};
 use crate::error::DesignError;
 use crate::linalg::block_diag;
 use crate::poly::Polytope;
@@ -65,7 +65,8 @@ fn product(sets: &[&Polytope]) -> Polytope {
     Polytope::new(hm, h)
 }
 
-/// Maximal set inside `start` invariant under x+ = F x for every F in `fs`.
+/// Maximal set inside `start` invariant under x+ = F x for every F in `fs`,
+/// with [`SET_MARGIN`]: each step aims at the set shrunk by it.
 fn max_invariant(
     start: &Polytope,
     fs: &[DMatrix<f64>],
@@ -74,8 +75,9 @@ fn max_invariant(
     let mut o = start.minimal();
     for it in 1..=max_iter {
         let mut next = o.clone();
+        let aim = o.shrunk(SET_MARGIN);
         for f in fs {
-            next = next.intersect(&o.preimage(f));
+            next = next.intersect(&aim.preimage(f));
         }
         let next = next.minimal();
         if next.containment_margin(&o) >= -1e-9 {
@@ -120,7 +122,9 @@ pub fn centralized(
     let fs: Vec<DMatrix<f64>> = a.iter().zip(&b).map(|(a, b)| a + b * &k).collect();
     let x = product(&spec.subsystems.iter().map(|s| &s.x).collect::<Vec<_>>());
     let u = product(&spec.subsystems.iter().map(|s| &s.u).collect::<Vec<_>>());
-    let start = x.intersect(&u.preimage(&k));
+    let start = x
+        .shrunk(SET_MARGIN)
+        .intersect(&u.shrunk(SET_MARGIN).preimage(&k));
     let (terminal, iterations) = max_invariant(&start, &fs, spec.design.centralized_max_iterations).ok_or_else(|| {
         DesignError::at(None, None, name, format!("the invariant terminal set did not converge in {} iterations (design.centralized_max_iterations)", spec.design.centralized_max_iterations))
     })?;
@@ -202,7 +206,8 @@ pub fn decentralized(
                 z,
                 xhat,
                 uhat,
-                t: xf.clone(),
+                // Fig. 1 below starts from Xf shrunk by SET_MARGIN ("T inside Xf")
+                t: xf.shrunk(SET_MARGIN).minimal(),
                 xf,
             });
         }

@@ -2,7 +2,7 @@
 //! Schur) and the block-diagonal terminal weights P = diag(P_i) with one Lyapunov
 //! inequality F'PF - P <= -(Q + K'RK) for all topologies at once (an SDP).
 
-use super::Progress;
+use super::{Progress, SET_MARGIN};
 use crate::error::DesignError;
 use crate::linalg::{block_diag, dlqr, spectral_radius};
 use crate::lp::{csc, quiet_settings};
@@ -106,7 +106,11 @@ pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, Desig
     progress.done();
     let qbar = closed_loop_weight(spec, &k);
     progress.step("terminal weights P (SDP)", 1);
-    let p = lyapunov_cutting_planes(spec, &fs, &qbar)?;
+    // the SDP aims at Qbar + delta I: its P meets F'PF - P <= -Qbar with
+    // about delta to spare (the check's margin), not at the solver's accuracy
+    let delta = SET_MARGIN * (1.0 + qbar.abs().max());
+    let qaim = &qbar + DMatrix::identity(qbar.nrows(), qbar.ncols()) * delta;
+    let p = lyapunov_cutting_planes(spec, &fs, &qaim)?;
     progress.tick();
     progress.done();
     let pbig = block_diag(&p);

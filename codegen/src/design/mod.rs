@@ -163,33 +163,67 @@ impl Progress for NoProgress {
     fn done(&self) {}
 }
 
+/// Seconds each phase (progress step name, summed over its repeats, one per
+/// deviation scale) may take by default: a spec that would run on without
+/// an answer stops with a message naming the phase and what to change.
+/// The paper's examples spend at most a few seconds in any phase.
+pub const DEFAULT_PHASE_SECONDS: f64 = 600.0;
+
 /// A time budget around another [`Progress`]: [`Progress::budget`] fails
-/// once `limit` has passed since [`Budgeted::new`], naming the step in
-/// progress and what to change.
+/// once `limit` has passed since [`Budgeted::new`], or once the step in
+/// progress has taken `phase_limit` in all, naming the step and what to
+/// change.
 pub struct Budgeted<'a> {
     inner: &'a dyn Progress,
     start: std::time::Instant,
     limit: std::time::Duration,
+    phase_limit: std::time::Duration,
     phase: std::cell::RefCell<String>,
     /// Seconds spent per step name, and when the current step began.
     spent: std::cell::RefCell<(Vec<(String, f64)>, std::time::Instant)>,
 }
 
 impl<'a> Budgeted<'a> {
+    /// A total budget of `limit` (and no limit per phase).
     pub fn new(inner: &'a dyn Progress, limit: std::time::Duration) -> Self {
         Budgeted {
             inner,
             start: std::time::Instant::now(),
             limit,
+            phase_limit: std::time::Duration::MAX,
             phase: std::cell::RefCell::new("set-up".into()),
             spent: std::cell::RefCell::new((Vec::new(), std::time::Instant::now())),
         }
+    }
+
+    /// The default: [`DEFAULT_PHASE_SECONDS`] per phase, no total.
+    pub fn per_phase_default(inner: &'a dyn Progress) -> Self {
+        Self::new(inner, std::time::Duration::MAX)
+            .with_phase_limit(std::time::Duration::from_secs_f64(DEFAULT_PHASE_SECONDS))
+    }
+
+    /// The same budget with `phase_limit` per phase as well.
+    pub fn with_phase_limit(mut self, phase_limit: std::time::Duration) -> Self {
+        self.phase_limit = phase_limit;
+        self
     }
 
     /// Seconds spent per step name so far, in the order the steps began.
     pub fn spent(&self) -> Vec<(String, f64)> {
         self.charge();
         self.spent.borrow().0.clone()
+    }
+
+    /// Seconds spent in the current phase, its earlier runs included.
+    fn in_phase(&self) -> f64 {
+        self.charge();
+        let phase = self.phase.borrow();
+        self.spent
+            .borrow()
+            .0
+            .iter()
+            .find(|(p, _)| *p == *phase)
+            .map_or(0.0, |e| e.1)
     }
 
     /// Charge the time since the current step began to it.
@@ -201,6 +235,31 @@ impl<'a> Budgeted<'a> {
         match spent.0.iter_mut().find(|(p, _)| *p == phase) {
             Some(e) => e.1 += dt,
             None => spent.0.push((phase, dt)),
+        }
+    }
+
+    /// The budget error for the phase in progress.
+    fn exceeded(&self, elapsed: f64, limit: f64, what: &str) -> DesignError {
+        self.charge();
+        let phase = self.phase.borrow().clone();
+        let spent = self.spent.borrow();
+        let mut by_time = spent.0.clone();
+        by_time.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let heaviest = by_time.first().map_or(phase.clone(), |(p, _)| p.clone());
+        let times: Vec<String> = by_time
+            .iter()
+            .take(4)
+            .map(|(p, t)| format!("{p} {t:.1} s"))
+            .collect();
+        DesignError::Budget {
+            hint: format!(
+                "{what}; most time went to: {}; {}",
+                times.join(", "),
+                budget_hint(&heaviest)
+            ),
+            phase,
+            elapsed,
+            limit,
         }
     }
 }
@@ -218,7 +277,7 @@ fn budget_hint(phase: &str) -> &'static str {
     } else if phase.starts_with("QP iteration") || phase.starts_with("verification") {
         "these steps grow with the rows of the sets: lower design.max_tube_rows and design.max_set_rows"
     } else {
-        "fix design.deviation_scale (one scale instead of four), or raise --max-seconds"
+        "fix design.deviation_scale (one scale instead of four), or raise --max-seconds or --phase-seconds"
     }
 }
 
@@ -238,40 +297,65 @@ impl Progress for Budgeted<'_> {
         self.inner.note(line);
     }
     fn deadline(&self) -> Option<std::time::Instant> {
-        Some(self.start + self.limit)
+        let own = self.own_deadline();
+        match (own, self.inner.deadline()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
     fn budget(&self) -> Result<(), DesignError> {
-        let elapsed = self.start.elapsed();
-        if elapsed <= self.limit {
-            return Ok(());
+        // a budget inside another (the caller's total, the default per phase)
+        self.inner.budget()?;
+        self.own_budget()
+    }
+}
+
+impl Budgeted<'_> {
+    fn own_deadline(&self) -> Option<std::time::Instant> {
+        let total = self.start.checked_add(self.limit);
+        let left = self.phase_limit.as_secs_f64() - self.in_phase();
+        let phase = std::time::Instant::now()
+            .checked_add(std::time::Duration::from_secs_f64(left.clamp(0.0, 1e9)));
+        match (total, phase) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
         }
-        self.charge();
-        let phase = self.phase.borrow().clone();
-        let spent = self.spent.borrow();
-        let mut by_time = spent.0.clone();
-        by_time.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let heaviest = by_time.first().map_or(phase.clone(), |(p, _)| p.clone());
-        let times: Vec<String> = by_time
-            .iter()
-            .take(4)
-            .map(|(p, t)| format!("{p} {t:.1} s"))
-            .collect();
-        Err(DesignError::Budget {
-            hint: format!(
-                "most time went to: {}; {}",
-                times.join(", "),
-                budget_hint(&heaviest)
-            ),
-            phase,
-            elapsed: elapsed.as_secs_f64(),
-            limit: self.limit.as_secs_f64(),
-        })
+    }
+    fn own_budget(&self) -> Result<(), DesignError> {
+        let total = self.start.elapsed();
+        if total > self.limit {
+            return Err(self.exceeded(
+                total.as_secs_f64(),
+                self.limit.as_secs_f64(),
+                "the total budget (--max-seconds)",
+            ));
+        }
+        let phase_limit = self.phase_limit.as_secs_f64();
+        let in_phase = self.in_phase();
+        if in_phase > phase_limit {
+            return Err(self.exceeded(
+                in_phase,
+                phase_limit,
+                &format!("this phase took more than its {phase_limit:.0} s (--phase-seconds)"),
+            ));
+        }
+        Ok(())
     }
 }
 
 pub use crate::poly::Support;
 
 /// h_{M P}(a) = h_P(M' a).
+/// The slack every construction leaves in each inclusion that
+/// [`crate::verify`] checks, in the units of the sets' normalized rows: W is
+/// relaxed by it, the tightened and terminal sets are shrunk by it, the
+/// invariance iterations aim at their set shrunk by it. So every check has a
+/// margin of about this much by construction, and passes at
+/// [`crate::verify::MIN_MARGIN`] (a tenth of it): no verdict rests on a
+/// tolerance, and a perturbation of the rounding (another machine, another
+/// LP path) far below it cannot flip one.
+pub const SET_MARGIN: f64 = 1e-6;
+
 pub fn mt_a(m: &DMatrix<f64>, a: &[f64]) -> Vec<f64> {
     (0..m.ncols())
         .map(|c| (0..m.nrows()).map(|r| m[(r, c)] * a[r]).sum())

@@ -33,7 +33,7 @@
 use super::gains::Gains;
 use super::modes::{mode_name, LocalModes};
 use super::tube::{check_interior, Tube};
-use super::{mt_a, ModeDesign, Progress, SubsystemDesign, Support};
+use super::{mt_a, ModeDesign, Progress, SubsystemDesign, Support, SET_MARGIN};
 use crate::error::DesignError;
 use crate::lp::{maximize, LpStatus};
 use crate::poly::{fourier_motzkin, template_invariant_inner, Polytope};
@@ -97,9 +97,13 @@ pub fn pre(
     fourier_motzkin(&Polytope::new(hm, h), n)
 }
 
-/// R_i = X^_i intersected with {x : K_i x in U^_i}.
+/// R_i = X^_i intersected with {x : K_i x in U^_i}, both shrunk by
+/// [`SET_MARGIN`] (so "R inside X^" and "K R inside U^" have that margin).
 pub fn law_set(t: &Tube, k: &DMatrix<f64>) -> Polytope {
-    t.xhat.intersect(&t.uhat.preimage(k)).minimal()
+    t.xhat
+        .shrunk(SET_MARGIN)
+        .intersect(&t.uhat.shrunk(SET_MARGIN).preimage(k))
+        .minimal()
 }
 
 /// Pre(S) = {x in R : F x + D inside S}, D given by its support `hd`.
@@ -119,7 +123,12 @@ pub fn law_pre(
 /// The subsystem-local data of the terminal-law operators of subsystem i.
 struct LawOps<'a> {
     f: DMatrix<f64>,
+    /// The reference bound R, as emitted.
     r: Polytope,
+    /// R shrunk by [`SET_MARGIN`]: where Xf and T are kept ("Xf inside R",
+    /// and every intermediate state of "T reaches T within d steps", with
+    /// that margin).
+    r_in: Polytope,
     /// Per local mode: (A_ij + B_ij K_j) of each active neighbour j.
     gains_to: Vec<Vec<(usize, DMatrix<f64>)>>,
     /// Supports of every subsystem's R_j (one per tube).
@@ -139,8 +148,16 @@ impl LawOps<'_> {
             })
             .sum()
     }
+    /// Pre aiming at `s` shrunk by [`SET_MARGIN`]: a fixed point of the
+    /// iterations is then invariant with that margin, whatever the
+    /// iteration's own stopping tolerance (RCI_TOL, a hundredth of it).
     fn pre(&self, mode: usize, s: &Polytope) -> Polytope {
-        law_pre(&self.f, s, &|a: &[f64]| self.hd(mode, a), &self.r)
+        law_pre(
+            &self.f,
+            s,
+            &|a: &[f64]| self.hd(mode, a) + SET_MARGIN,
+            &self.r_in,
+        )
     }
     /// Pre_mode^steps(s).
     fn pre_n(&self, mode: usize, s: &Polytope, steps: usize) -> Polytope {
@@ -359,6 +376,7 @@ fn terminal_with(
             .map(|ti| LawOps {
                 f: &s.a + &s.b * &g.k[i],
                 r: r_sets[i][ti].clone(),
+                r_in: r_sets[i][ti].shrunk(SET_MARGIN).minimal(),
                 gains_to: local.sets[i]
                     .iter()
                     .map(|n| {
@@ -377,7 +395,7 @@ fn terminal_with(
         let mut xf_capped = Vec::new();
         let row_cap = spec.design.max_set_rows;
         for k in 0..nmodes {
-            let mut omega = op(k).r.clone();
+            let mut omega = op(k).r_in.clone();
             let mut it = 0;
             let mut capped = false;
             loop {
@@ -399,7 +417,7 @@ fn terminal_with(
                 if next.len() > row_cap {
                     // the exact set needs more rows than the cap: a sound inner
                     // approximation, invariant by its multiplier certificate
-                    let hd = |a: &[f64]| op(k).hd(k, a);
+                    let hd = |a: &[f64]| op(k).hd(k, a) + SET_MARGIN;
                     let inner =
                         template_invariant_inner(&op(k).f, &hd, &omega).ok_or_else(
                             || {
@@ -432,8 +450,9 @@ fn terminal_with(
             xf_iterations.push(it);
             xf_capped.push(capped);
         }
-        // T^m by Fig. 1, started from Omega^0 = Xf^m
-        let mut omega = xf.clone();
+        // T^m by Fig. 1, started from Omega^0 = Xf^m shrunk by SET_MARGIN
+        // (so "T inside Xf" has that margin where the iteration keeps Omega^0)
+        let mut omega: Vec<Polytope> = xf.iter().map(|x| x.shrunk(SET_MARGIN).minimal()).collect();
         let mut last_change = vec![0usize; nmodes];
         let mut iterations = 0;
         loop {

@@ -5,7 +5,7 @@
 use super::deviation::powers;
 use super::gains::Gains;
 use super::modes::LocalModes;
-use super::{mt_a, Progress, Support};
+use super::{mt_a, Progress, Support, SET_MARGIN};
 use crate::error::DesignError;
 use crate::poly::{template_rpi, ImageSum, Polytope};
 use crate::spec::{DesignParams, Spec};
@@ -122,7 +122,12 @@ pub fn tube_directions(
 
 /// The tube Z of x+ = F x + w, w in W: exact in the plane ([`rpi_outer`])
 /// while that has at most design.max_tube_rows rows, else (and from
-/// dimension 3) a template RPI set in the directions `dirs`.
+/// dimension 3) a template RPI set in the directions `dirs`. `w` comes
+/// relaxed by [`SET_MARGIN`] ([`disturbance_polytope`]) and the template's
+/// sum gets a box of that size: Z is RPI for a W larger by SET_MARGIN in
+/// every direction, so "F Z + W inside Z" holds with that margin (and a
+/// subsystem without couplings gets a tube of that size, not the origin,
+/// whose check would have no margin at all).
 pub fn tube_set(
     f: &DMatrix<f64>,
     w_sum: &ImageSum,
@@ -138,16 +143,13 @@ pub fn tube_set(
             return Ok((z, TubeForm::Exact { terms, alpha }));
         }
     }
-    if w_sum.is_zero() {
-        return Ok((
-            Polytope::origin(f.nrows()),
-            TubeForm::Exact {
-                terms: 0,
-                alpha: 0.0,
-            },
-        ));
-    }
-    let t = template_rpi(f, w_sum, dirs, scales, prm.rpi_epsilon, prm.max_tube_rows)?;
+    let n = f.nrows();
+    let mut w_plus = w_sum.clone();
+    w_plus.add(
+        &DMatrix::identity(n, n),
+        &Polytope::from_box(&vec![-SET_MARGIN; n], &vec![SET_MARGIN; n]),
+    );
+    let t = template_rpi(f, &w_plus, dirs, scales, prm.rpi_epsilon, prm.max_tube_rows)?;
     Ok((
         t.set,
         TubeForm::Template {
@@ -159,7 +161,8 @@ pub fn tube_set(
 }
 
 /// W's half-space form: exact in the plane ([`disturbance_set`]), else the
-/// outer approximation of `w_sum` in the directions `dirs`.
+/// outer approximation of `w_sum` in the directions `dirs`; either relaxed
+/// by [`SET_MARGIN`] (so "W covers the coupling" has that margin).
 pub fn disturbance_polytope(
     spec: &Spec,
     i: usize,
@@ -169,13 +172,14 @@ pub fn disturbance_polytope(
     w_sum: &ImageSum,
     dirs: &[Vec<f64>],
 ) -> Polytope {
-    if spec.subsystems[i].nx() <= 2 {
+    let w = if spec.subsystems[i].nx() <= 2 {
         disturbance_set(spec, i, cover, e, eu)
     } else if w_sum.is_zero() {
         Polytope::origin(spec.subsystems[i].nx())
     } else {
         w_sum.outer(dirs).minimal()
-    }
+    };
+    w.relaxed(SET_MARGIN)
 }
 
 /// W = sum over j in cover of (A_ij E_j + B_ij E_j^u), in half-space form by
@@ -328,11 +332,12 @@ pub fn check_interior(
 /// constraints x in X, u in U and x - x~ in E. `verify` checks the margin.
 pub const QP_BACKOFF: f64 = 1e-3;
 
-/// `set` (-) S for the support function `support` of S, less [`QP_BACKOFF`]:
-/// a set the QP enforces (Eqs. 33, 34, 35d, 35e).
+/// `set` (-) S for the support function `support` of S, less [`QP_BACKOFF`]
+/// and [`SET_MARGIN`]: a set the QP enforces (Eqs. 33, 34, 35d, 35e), whose
+/// check "set + S inside the constraint, with the back-off" has SET_MARGIN.
 pub fn tightened(set: &Polytope, support: impl Fn(&[f64]) -> f64) -> Polytope {
     set.normalized()
-        .tighten(|a| support(a) + QP_BACKOFF)
+        .tighten(|a| support(a) + QP_BACKOFF + SET_MARGIN)
         .minimal()
 }
 /// Tubes for every (subsystem, cover set), keyed by subsystem then cover.

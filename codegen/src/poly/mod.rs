@@ -175,6 +175,18 @@ impl Polytope {
         Polytope::new(self.hm.clone(), h)
     }
 
+    /// Every facet moved in by `m` (rows normalized first): the points at
+    /// distance at least m inside each facet, P (-) m B for the unit ball B.
+    pub fn shrunk(&self, m: f64) -> Polytope {
+        self.normalized().tighten(|_| m)
+    }
+
+    /// Every facet moved out by `m` (rows normalized first): a superset of
+    /// P (+) m B, with the same facet normals.
+    pub fn relaxed(&self, m: f64) -> Polytope {
+        self.normalized().tighten(|_| -m)
+    }
+
     /// Pontryagin difference self (-) other = {x : x + other inside self}.
     pub fn pontryagin(&self, other: &Polytope) -> Polytope {
         self.tighten(|a| other.support(a))
