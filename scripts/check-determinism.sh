@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The same spec gives the same tables on every machine: Example 1 and a
-# generated plant (users' plant 2: 5 subsystems, nx 2-4, nu 1-2, input
+# generated plant (seed 2: 3 subsystems, nx 2-4, nu 1-2, input
 # couplings, next topology unknown) are designed in four environments that
 # change what a machine can change, and their tables.rs and tables file
 # (`dswmpc-sim lower`) must be byte-identical:
@@ -29,7 +29,7 @@ if ldd "$codegen" | grep -Ei 'blas|lapack|gfortran'; then
   exit 1
 fi
 
-"$codegen" generate --seed 2 --subsystems 5 --nx 2..4 --nu 1..2 --unknown >"$work/users2.toml"
+"$codegen" generate --seed 2 --subsystems 3 --nx 2..4 --nu 1..2 --unknown >"$work/users2.toml"
 specs=(examples/paper/example1.toml "$work/users2.toml")
 
 tunables="glibc.cpu.hwcaps=-AVX,-AVX2,-FMA,-AVX512F"

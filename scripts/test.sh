@@ -25,6 +25,8 @@ scripts/firmware.sh
 scripts/board.sh # the NUCLEO-G474RE node image for every node of Examples 1-3 (built, not run; flash <= 64 KiB)
 echo "== build.rs regeneration"
 scripts/check-regeneration.sh
+echo "== the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)"
+scripts/check-determinism.sh
 echo "== paper examples through the CLI"
 cargo build -q --release -p dswmpc-codegen
 for e in 1 2 3; do
