@@ -15,6 +15,8 @@
 # SDP's routines are dswmpc-lapack's, in Rust) and that glibc saw the tunable
 # (else step 3 would prove nothing). The VM's own design of Example 1 is
 # compared with these bytes by scripts/test-vcan.sh.
+#
+#   scripts/check-determinism.sh [SPEC...]   (other specs than those two)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build -q --release -p dswmpc-codegen -p dswmpc-sim
@@ -29,8 +31,12 @@ if ldd "$codegen" | grep -Ei 'blas|lapack|gfortran'; then
   exit 1
 fi
 
-"$codegen" generate --seed 2 --subsystems 3 --nx 2..4 --nu 1..2 --unknown >"$work/users2.toml"
-specs=(examples/paper/example1.toml "$work/users2.toml")
+if [ $# -gt 0 ]; then
+  specs=("$@")
+else
+  "$codegen" generate --seed 2 --subsystems 3 --nx 2..4 --nu 1..2 --unknown >"$work/users2.toml"
+  specs=(examples/paper/example1.toml "$work/users2.toml")
+fi
 
 tunables="glibc.cpu.hwcaps=-AVX,-AVX2,-FMA,-AVX512F"
 active() { "$@" /lib64/ld-linux-x86-64.so.2 --list-diagnostics 2>/dev/null | grep '^dl_hwcaps_subdirs_active=' || true; }
