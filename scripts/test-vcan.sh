@@ -8,10 +8,10 @@
 # The VM runs under TCG (no KVM), where one design takes minutes, so what
 # needs no bus is made here on the host first, in target/python-prebuilt/
 # (visible read-only in the VM, DSWMPC_PREBUILT): the in-process reference
-# runs, and example 1's tables file. The VM designs example 1 itself first
-# and must get the host's bytes (the determinism promise across machines:
-# an emulated CPU, another kernel), so the tables file the bus tests read
-# is the one the VM designs.
+# runs, and the host's tables file of example 1. The VM designs example 1
+# itself first and must get the host's bytes (the determinism promise
+# across machines: an emulated CPU, another kernel); the bus tests then read
+# the VM's own tables (DSWMPC_TABLES_DIR), nothing carried in.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/python-env.sh >/dev/null
@@ -19,7 +19,7 @@ sim=target/release/dswmpc-sim
 pre="$PWD/target/python-prebuilt"
 rm -rf "$pre"
 mkdir -p "$pre"
-"$sim" lower examples/paper/example1.toml --out "$pre/example1-tables.bin" >/dev/null
+"$sim" lower examples/paper/example1.toml --out "$pre/host-example1-tables.bin" >/dev/null
 for k in 1; do
   "$sim" run "examples/paper/example$k.toml" --no-plots --out "$pre/inproc-example$k-15" > "$pre/stdout.txt"
   mv "$pre/stdout.txt" "$pre/inproc-example$k-15/stdout.txt"
@@ -30,10 +30,11 @@ export DSWMPC_PREBUILT="$pre"
 # the VM is slow: longer timeouts, slower bus clocks (tests/python/dswmpc_bus/procs.py)
 export DSWMPC_TIMEOUT_SCALE="${DSWMPC_TIMEOUT_SCALE:-8}" DSWMPC_TIME_SCALE="${DSWMPC_TIME_SCALE:-10}"
 exec scripts/vcan-vm.sh --ifaces 5 --timeout "${DSWMPC_VCAN_TIMEOUT:-2400}" -- \
-  sh -c '"$0" lower examples/paper/example1.toml --out /tmp/vm-example1-tables.bin >/dev/null &&
-    if cmp "$DSWMPC_PREBUILT/example1-tables.bin" /tmp/vm-example1-tables.bin; then
+  sh -c 'mkdir -p /tmp/vm-tables &&
+    "$0" lower examples/paper/example1.toml --out /tmp/vm-tables/example1-tables.bin >/dev/null &&
+    if cmp "$DSWMPC_PREBUILT/host-example1-tables.bin" /tmp/vm-tables/example1-tables.bin; then
       echo "vcan: example 1 designed in the VM: the host'"'"'s tables file, byte for byte"
     else
       echo "vcan: example 1 designed in the VM gives other tables than the host" >&2; exit 1
-    fi && exec "$@"' "$sim" \
+    fi && DSWMPC_TABLES_DIR=/tmp/vm-tables exec "$@"' "$sim" \
   .venv/bin/python -m pytest -q -s -rfEsx -p no:cacheprovider tests/python/vcan "$@"

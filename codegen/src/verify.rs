@@ -23,8 +23,10 @@ pub const MIN_MARGIN: f64 = 1e-7;
 
 /// How far the tables' f_map may be from the gradient found by simulation,
 /// relative to its largest entry: both are f64 sums of a few hundred
-/// products (errors near 1e-13), so an error near this is a wrong table.
-pub const F_MAP_TOL: f64 = 1e-6;
+/// products (errors near 1e-16 on the paper's examples), so an error near
+/// this is a wrong table. The check's margin is the share of it left,
+/// 1 - error / F_MAP_TOL.
+pub const F_MAP_TOL: f64 = 1e-10;
 
 #[derive(Debug, Clone)]
 pub struct Check {
@@ -546,8 +548,8 @@ pub fn verify_tables(d: &Design, plant: &crate::lower::PlantData) -> Vec<Check> 
             &mut out,
             Some(i),
             None,
-            "f_map is the cost's gradient in the couplings (by simulation): F_MAP_TOL less the relative error",
-            F_MAP_TOL - worst / scale.max(1.0),
+            "f_map is the cost's gradient in the couplings (by simulation): 1 - relative error / 1e-10",
+            1.0 - worst / scale.max(1.0) / F_MAP_TOL,
         );
     }
     out

@@ -44,9 +44,13 @@ def inproc(spec, out, steps=15):
 
 
 def lower(spec, tmp):
-    pre = prebuilt(pathlib.Path(spec).stem + "-tables.bin")
-    if pre is not None:
-        return pre
+    """The tables file of spec: the one the VM designed before the suite
+    (scripts/test-vcan.sh sets DSWMPC_TABLES_DIR, after checking it has the
+    host's bytes), else made now."""
+    d = os.environ.get("DSWMPC_TABLES_DIR")
+    name = pathlib.Path(spec).stem + "-tables.bin"
+    if d and (pathlib.Path(d) / name).exists():
+        return pathlib.Path(d) / name
     out = pathlib.Path(tmp) / (pathlib.Path(spec).stem + "-tables.bin")
     sim(["lower", spec, "--out", out], tmp, f"lower-{out.stem}", timeout=120)
     return out
