@@ -67,13 +67,16 @@ fn product(sets: &[&Polytope]) -> Polytope {
 
 /// Maximal set inside `start` invariant under x+ = F x for every F in `fs`,
 /// with [`SET_MARGIN`]: each step aims at the set shrunk by it.
+/// Err once the design's budget is spent (checked at every iteration).
 fn max_invariant(
     start: &Polytope,
     fs: &[DMatrix<f64>],
     max_iter: usize,
-) -> Option<(Polytope, usize)> {
+    progress: &dyn Progress,
+) -> Result<Option<(Polytope, usize)>, DesignError> {
     let mut o = start.minimal();
     for it in 1..=max_iter {
+        progress.budget()?;
         let mut next = o.clone();
         let aim = o.shrunk(SET_MARGIN);
         for f in fs {
@@ -81,11 +84,11 @@ fn max_invariant(
         }
         let next = next.minimal();
         if next.containment_margin(&o) >= -1e-9 {
-            return Some((next, it));
+            return Ok(Some((next, it)));
         }
         o = next;
     }
-    None
+    Ok(None)
 }
 
 pub fn centralized(
@@ -125,7 +128,7 @@ pub fn centralized(
     let start = x
         .shrunk(SET_MARGIN)
         .intersect(&u.shrunk(SET_MARGIN).preimage(&k));
-    let (terminal, iterations) = max_invariant(&start, &fs, spec.design.centralized_max_iterations).ok_or_else(|| {
+    let (terminal, iterations) = max_invariant(&start, &fs, spec.design.centralized_max_iterations, progress)?.ok_or_else(|| {
         DesignError::at(None, None, name, format!("the invariant terminal set did not converge in {} iterations (design.centralized_max_iterations)", spec.design.centralized_max_iterations))
     })?;
     progress.tick();
@@ -190,7 +193,8 @@ pub fn decentralized(
                 &start,
                 std::slice::from_ref(&f),
                 spec.design.centralized_max_iterations,
-            )
+                progress,
+            )?
             .ok_or_else(|| {
                 DesignError::at(
                     Some(i),

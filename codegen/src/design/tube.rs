@@ -136,11 +136,17 @@ pub fn tube_set(
     prm: &DesignParams,
 ) -> Result<(Polytope, TubeForm), String> {
     if f.nrows() <= 2 {
-        let (z, terms, alpha) = rpi_outer(f, w, prm.rpi_epsilon, prm.rpi_max_terms)?;
         // the exact form of a slow F has as many edges as the sum has terms
         // (a generated 2-state plant gave 184): above the cap, the template
-        if z.len() <= prm.max_tube_rows {
-            return Ok((z, TubeForm::Exact { terms, alpha }));
+        let terms = RpiTerms {
+            epsilon: prm.rpi_epsilon,
+            max_terms: prm.rpi_max_terms,
+            max_rows: prm.max_tube_rows,
+        };
+        if let Some((z, terms, alpha)) = rpi_outer(f, w, &terms)? {
+            if z.len() <= prm.max_tube_rows {
+                return Ok((z, TubeForm::Exact { terms, alpha }));
+            }
         }
     }
     let n = f.nrows();
@@ -212,15 +218,28 @@ pub fn disturbance_set(
         .unwrap_or_else(|| Polytope::origin(n))
 }
 
+/// The limits of [`rpi_outer`].
+#[derive(Debug, Clone, Copy)]
+pub struct RpiTerms {
+    /// The approximation's epsilon (design.rpi_epsilon).
+    pub epsilon: f64,
+    /// At most this many terms F^k W (design.rpi_max_terms).
+    pub max_terms: usize,
+    /// In the plane, give up (Ok(None)) when the sum has more facets than
+    /// this (design.max_tube_rows): the caller takes the template instead.
+    pub max_rows: usize,
+}
+
 /// Outer epsilon-approximation of the minimal RPI set of x+ = F x + w, w in W:
 /// the smallest s with F^s W inside alpha W, alpha <= eps / (1 + eps), and
-/// Z = (1 - alpha)^-1 (W + F W + ... + F^(s-1) W). Returns (Z, s, alpha).
+/// Z = (1 - alpha)^-1 (W + F W + ... + F^(s-1) W). Returns (Z, s, alpha), or
+/// None in the plane when Z would have more than `lim.max_rows` facets.
 pub fn rpi_outer(
     f: &DMatrix<f64>,
     w: &Polytope,
-    eps: f64,
-    max_terms: usize,
-) -> Result<(Polytope, usize, f64), String> {
+    lim: &RpiTerms,
+) -> Result<Option<(Polytope, usize, f64)>, String> {
+    let (eps, max_terms) = (lim.epsilon, lim.max_terms);
     let n = f.nrows();
     let wn = w.normalized();
     if wn.h.iter().all(|v| v.abs() < 1e-14)
@@ -230,7 +249,7 @@ pub fn rpi_outer(
             .zip(w.bounding_box().0.iter())
             .all(|(h, l)| (h - l).abs() < 1e-14)
     {
-        return Ok((Polytope::origin(n), 0, 0.0));
+        return Ok(Some((Polytope::origin(n), 0, 0.0)));
     }
     // F^s W inside alpha W needs 0 in the interior of W; pad a flat W slightly
     // (a larger W gives a larger, still valid, RPI set).
@@ -267,12 +286,23 @@ pub fn rpi_outer(
         ));
     }
     let sum = if n == 2 {
-        // In the plane the facet normals of a Minkowski sum are those of its summands.
+        // In the plane the facet normals of a Minkowski sum are those of its
+        // summands, each a facet of the sum: their number, once parallel ones
+        // are merged, is the sum's facet count, known before any support.
         let mut normals: Vec<Vec<f64>> = Vec::new();
         for p in &pw[..s] {
             let img = wn.image(p).normalized();
             for r in 0..img.len() {
-                normals.push(img.row(r));
+                let a = img.row(r);
+                if !normals
+                    .iter()
+                    .any(|b| (a[0] - b[0]).abs() < 1e-10 && (a[1] - b[1]).abs() < 1e-10)
+                {
+                    normals.push(a);
+                }
+            }
+            if normals.len() > lim.max_rows {
+                return Ok(None);
             }
         }
         let h: Vec<f64> = normals
@@ -291,7 +321,7 @@ pub fn rpi_outer(
         }
         acc.minimal()
     };
-    Ok((sum.scale(1.0 / (1.0 - alpha)), s, alpha))
+    Ok(Some((sum.scale(1.0 / (1.0 - alpha)), s, alpha)))
 }
 
 /// A tightened set must keep the origin in its interior.
