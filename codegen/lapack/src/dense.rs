@@ -155,18 +155,14 @@ pub fn gemv<T: Real>(
         Trans::No => (m, n),
         Trans::Yes => (n, m),
     };
-    let (xs, xi) = x;
-    let (ys, yi) = y;
-    for r in 0..rows {
-        let mut acc = T::zero();
-        if alpha != T::zero() {
-            for c in 0..cols {
-                acc += op(a, lda, trans, r, c) * xs[xi.at(c)];
-            }
-        }
-        let e = &mut ys[yi.at(r)];
-        *e = update(*e, beta, alpha, acc);
-    }
+    matvec(
+        (rows, cols),
+        |r, c| op(a, lda, trans, r, c),
+        alpha,
+        x,
+        beta,
+        y,
+    );
 }
 
 /// ?symv: y = alpha A x + beta y, A symmetric n x n from its `uplo` triangle.
@@ -181,13 +177,24 @@ pub fn symv<T: Real>(
     beta: T,
     y: (&mut [T], Stride),
 ) {
-    let (xs, xi) = x;
-    let (ys, yi) = y;
-    for r in 0..n {
+    matvec((n, n), |r, c| sym(a, lda, uplo, r, c), alpha, x, beta, y);
+}
+
+/// y = alpha M x + beta y for the rows x cols matrix whose (r, c) is
+/// `elem(r, c)`: the loop of ?gemv and ?symv.
+fn matvec<T: Real>(
+    (rows, cols): (usize, usize),
+    elem: impl Fn(usize, usize) -> T,
+    alpha: T,
+    (xs, xi): (&[T], Stride),
+    beta: T,
+    (ys, yi): (&mut [T], Stride),
+) {
+    for r in 0..rows {
         let mut acc = T::zero();
         if alpha != T::zero() {
-            for c in 0..n {
-                acc += sym(a, lda, uplo, r, c) * xs[xi.at(c)];
+            for c in 0..cols {
+                acc += elem(r, c) * xs[xi.at(c)];
             }
         }
         let e = &mut ys[yi.at(r)];
@@ -210,18 +217,10 @@ pub fn syrk<T: Real>(
     c: &mut [T],
     ldc: usize,
 ) {
-    for j in 0..n {
-        for i in (0..n).filter(|&i| in_triangle(uplo, i, j)) {
-            let mut acc = T::zero();
-            if alpha != T::zero() {
-                for l in 0..k {
-                    acc += op(a, lda, trans, i, l) * op(a, lda, trans, j, l);
-                }
-            }
-            let e = &mut c[i + j * ldc];
-            *e = update(*e, beta, alpha, acc);
-        }
-    }
+    let t = |i: usize, l: usize| op(a, lda, trans, i, l);
+    triangle(uplo, (n, k), alpha, beta, (c, ldc), |i, j, l| {
+        t(i, l) * t(j, l)
+    });
 }
 
 /// ?syr2k: C = alpha (op(A) op(B)' + op(B) op(A)') + beta C on C's `uplo`
@@ -238,13 +237,29 @@ pub fn syr2k<T: Real>(
     c: &mut [T],
     ldc: usize,
 ) {
+    let ta = |i: usize, l: usize| op(a.data, a.ld, a.trans, i, l);
+    let tb = |i: usize, l: usize| op(b.data, b.ld, b.trans, i, l);
+    triangle(uplo, (n, k), alpha, beta, (c, ldc), |i, j, l| {
+        ta(i, l) * tb(j, l) + tb(i, l) * ta(j, l)
+    });
+}
+
+/// C = alpha S + beta C on C's `uplo` triangle, S(i, j) = sum over l < k of
+/// `term(i, j, l)`: the loop of ?syrk and ?syr2k.
+fn triangle<T: Real>(
+    uplo: Uplo,
+    (n, k): (usize, usize),
+    alpha: T,
+    beta: T,
+    (c, ldc): (&mut [T], usize),
+    term: impl Fn(usize, usize, usize) -> T,
+) {
     for j in 0..n {
         for i in (0..n).filter(|&i| in_triangle(uplo, i, j)) {
             let mut acc = T::zero();
             if alpha != T::zero() {
                 for l in 0..k {
-                    acc += op(a.data, a.ld, a.trans, i, l) * op(b.data, b.ld, b.trans, j, l)
-                        + op(b.data, b.ld, b.trans, i, l) * op(a.data, a.ld, a.trans, j, l);
+                    acc += term(i, j, l);
                 }
             }
             let e = &mut c[i + j * ldc];

@@ -54,52 +54,23 @@ fn dgemm_by_pointer_with_a_padded_leading_dimension() {
     assert_eq!(cf, [1.0, 2.0, 3.0, 4.0]);
 }
 
-#[test]
-fn dsyevr_answers_the_workspace_query_then_decomposes() {
-    let n = 3;
-    // [2 1 0; 1 2 0; 0 0 5]: eigenvalues 1, 3, 5
-    let mut a = [2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0];
+/// dsyevr_ of the 3 x 3 matrix `a` (upper triangle, whole spectrum when
+/// `range` is 'A', vectors) with workspaces `work`, `iwork` of lengths
+/// `lwork`, `liwork` (-1: a query): (info, m, w, z).
+fn dsyevr3(
+    range: u8,
+    a: &mut [f64; 9],
+    (work, lwork): (&mut [f64], i32),
+    (iwork, liwork): (&mut [i32], i32),
+) -> (i32, i32, [f64; 3], [f64; 9]) {
+    let (n, ldz) = (3, 3);
     let (mut m, mut info) = (0, 0);
-    let mut w = [0.0; 3];
-    let mut z = [0.0; 9];
-    let mut isuppz = [0; 6];
-    let (mut work, mut iwork) = (vec![0.0; 1], vec![0; 1]);
-    let (zero, izero, abstol, ldz) = (0.0, 0, -1.0, 3);
-    let query = -1;
+    let (mut w, mut z, mut isuppz) = ([0.0; 3], [0.0; 9], [0; 6]);
+    let (zero, izero, abstol) = (0.0, 0, -1.0);
     unsafe {
         dsyevr_(
             &(b'V' as _),
-            &(b'A' as _),
-            &(b'U' as _),
-            &n,
-            a.as_mut_ptr(),
-            &n,
-            &zero,
-            &zero,
-            &izero,
-            &izero,
-            &abstol,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &ldz,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &query,
-            iwork.as_mut_ptr(),
-            &query,
-            &mut info,
-        );
-    }
-    assert_eq!(info, 0);
-    let (lwork, liwork) = (work[0] as i32, iwork[0]);
-    assert!(lwork >= 26 * n && liwork >= 10 * n);
-    work.resize(lwork as usize, 0.0);
-    iwork.resize(liwork as usize, 0);
-    unsafe {
-        dsyevr_(
-            &(b'V' as _),
-            &(b'A' as _),
+            &(range as _),
             &(b'U' as _),
             &n,
             a.as_mut_ptr(),
@@ -121,6 +92,21 @@ fn dsyevr_answers_the_workspace_query_then_decomposes() {
             &mut info,
         );
     }
+    (info, m, w, z)
+}
+
+#[test]
+fn dsyevr_answers_the_workspace_query_then_decomposes() {
+    // [2 1 0; 1 2 0; 0 0 5]: eigenvalues 1, 3, 5
+    let mut a = [2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 5.0];
+    let (mut work, mut iwork) = (vec![0.0; 1], vec![0; 1]);
+    let (info, _, _, _) = dsyevr3(b'A', &mut a, (&mut work, -1), (&mut iwork, -1));
+    assert_eq!(info, 0);
+    let (lwork, liwork) = (work[0] as i32, iwork[0]);
+    assert!(lwork >= 26 * 3 && liwork >= 10 * 3);
+    work.resize(lwork as usize, 0.0);
+    iwork.resize(liwork as usize, 0);
+    let (info, m, w, z) = dsyevr3(b'A', &mut a, (&mut work, lwork), (&mut iwork, liwork));
     assert_eq!((info, m), (0, 3));
     for (got, want) in w.iter().zip([1.0, 3.0, 5.0]) {
         assert!((got - want).abs() < 1e-14, "{w:?}");
@@ -128,31 +114,7 @@ fn dsyevr_answers_the_workspace_query_then_decomposes() {
     // the last eigenvector is +-e3
     assert!((z[8].abs() - 1.0).abs() < 1e-14);
     // an interval of eigenvalues is not offered: info names the argument
-    unsafe {
-        dsyevr_(
-            &(b'V' as _),
-            &(b'I' as _),
-            &(b'U' as _),
-            &n,
-            a.as_mut_ptr(),
-            &n,
-            &zero,
-            &zero,
-            &izero,
-            &izero,
-            &abstol,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &ldz,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &lwork,
-            iwork.as_mut_ptr(),
-            &liwork,
-            &mut info,
-        );
-    }
+    let (info, _, _, _) = dsyevr3(b'I', &mut a, (&mut work, lwork), (&mut iwork, liwork));
     assert_eq!(info, -2);
 }
 
