@@ -10,7 +10,9 @@
 #      variants of its libm and string functions, as on an older CPU;
 #      checked to take effect by ld.so's diagnostics);
 #   4. OPENBLAS_CORETYPE=Prescott and OPENBLAS_NUM_THREADS=1, which changed
-#      the tables while Clarabel's SDP ran on OpenBLAS.
+#      the tables while Clarabel's SDP ran on OpenBLAS. Nothing reads them
+#      now, so this step holds trivially: it is the regression, and
+#      the ldd check below is what keeps a CPU-chosen BLAS out.
 # It also checks that the design binary links no BLAS or LAPACK library (the
 # SDP's routines are dswmpc-lapack's, in Rust) and that glibc saw the tunable
 # (else step 3 would prove nothing). The VM's own design of Example 1 is

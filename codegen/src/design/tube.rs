@@ -232,8 +232,9 @@ pub struct RpiTerms {
 
 /// Outer epsilon-approximation of the minimal RPI set of x+ = F x + w, w in W:
 /// the smallest s with F^s W inside alpha W, alpha <= eps / (1 + eps), and
-/// Z = (1 - alpha)^-1 (W + F W + ... + F^(s-1) W). Returns (Z, s, alpha), or
-/// None in the plane when Z would have more than `lim.max_rows` facets.
+/// Z = (1 - alpha)^-1 (W + F W + ... + F^(s-1) W), for a W with the origin
+/// in its interior. Returns (Z, s, alpha), or None in the plane when Z would
+/// have more than `lim.max_rows` facets.
 pub fn rpi_outer(
     f: &DMatrix<f64>,
     w: &Polytope,
@@ -242,26 +243,16 @@ pub fn rpi_outer(
     let (eps, max_terms) = (lim.epsilon, lim.max_terms);
     let n = f.nrows();
     let wn = w.normalized();
-    if wn.h.iter().all(|v| v.abs() < 1e-14)
-        || w.bounding_box()
-            .1
-            .iter()
-            .zip(w.bounding_box().0.iter())
-            .all(|(h, l)| (h - l).abs() < 1e-14)
-    {
-        return Ok(Some((Polytope::origin(n), 0, 0.0)));
+    // F^s W inside alpha W needs 0 in the interior of W: the callers' W is
+    // relaxed by SET_MARGIN (disturbance_polytope), so every offset is at
+    // least that; a W without room around the origin is a caller's error
+    if let Some(r) = (0..wn.len()).find(|&r| wn.h[r] <= 1e-9) {
+        return Err(format!(
+            "W does not hold the origin in its interior (row {} has offset {:.3e}); the tube needs W relaxed first",
+            r + 1,
+            wn.h[r]
+        ));
     }
-    // F^s W inside alpha W needs 0 in the interior of W; pad a flat W slightly
-    // (a larger W gives a larger, still valid, RPI set).
-    let wn = if wn.h.iter().any(|&v| v <= 1e-9) {
-        let (lo, hi) = wn.bounding_box();
-        let size = hi.iter().zip(&lo).map(|(h, l)| h - l).fold(0.0, f64::max);
-        let pad = 1e-6 * size.max(1e-9);
-        wn.minkowski(&Polytope::from_box(&vec![-pad; n], &vec![pad; n]))
-            .normalized()
-    } else {
-        wn
-    };
     let sw = Support::new(&wn);
     let pw = powers(f, max_terms);
     let target = eps / (1.0 + eps);
