@@ -819,6 +819,38 @@ fn verify_catches_a_shrunk_terminal_weight() {
 }
 
 #[test]
+fn verify_catches_a_cost_weight_that_is_not_positive_definite() {
+    // the convergence theorem needs Q_i > 0 and R_i > 0 (docs/notes.md)
+    assert_caught(
+        "Q_2 = diag(1, 0)",
+        Some(1),
+        None,
+        &["Q_i is positive definite"],
+        |d| {
+            d.spec.subsystems[1].q[(1, 1)] = 0.0;
+        },
+    );
+    assert_caught(
+        "R_3 = 0",
+        Some(2),
+        None,
+        &["R_i is positive definite"],
+        |d| {
+            d.spec.subsystems[2].r *= 0.0;
+        },
+    );
+}
+
+#[test]
+fn verify_catches_a_terminal_law_that_does_not_contract() {
+    // |F^m x|_P <= lambda_F |x|_P with lambda_F < 1 in every topology: what
+    // makes the true state converge once the plans' first stages vanish
+    assert_caught("P_1 * 50", None, None, &["contracts in the P-norm"], |d| {
+        d.subsystems[0].p *= 50.0;
+    });
+}
+
+#[test]
 fn verify_catches_a_shrunk_disturbance_set() {
     assert_caught("W * 0.7", Some(0), Some("{2,3}"), &["W covers"], |d| {
         let m = &mut d.subsystems[0].modes[1];

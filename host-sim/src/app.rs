@@ -506,6 +506,9 @@ fn write_all(
                     s.max_iterations,
                     s.iteration_bound
                 ));
+                if let Some(w) = &s.stability {
+                    lines.push(format!("{:8} {}", "", w.line()));
+                }
                 if let (Some(real), Some(bus)) = (&o.bus, &run.bus) {
                     let p = &bus.plant;
                     let nodes = |f: fn(&crate::record::StationCounts) -> u64| {

@@ -28,6 +28,7 @@ use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
 use crate::sim::NodeLoop;
+use crate::stability::Stability;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -81,6 +82,8 @@ pub struct Counterexample {
     pub infeasible: usize,
     pub fallbacks: usize,
     pub alarms: usize,
+    /// Checks of the stability witness that failed (decrease and jump).
+    pub stability_failed: usize,
     /// `subsystem,x1..xn` rows (the --x0 file of `dswmpc-sim run`).
     pub x0_csv: String,
     /// `t,mode` rows (the --switching file).
@@ -111,6 +114,8 @@ pub struct FalsifyReport {
     pub alarms: usize,
     pub max_iterations: u16,
     pub iteration_bound: u16,
+    /// The stability witness over the chosen paths (`crate::stability`).
+    pub stability: Stability,
     pub seconds: f64,
     pub counterexamples: Vec<Counterexample>,
 }
@@ -129,6 +134,7 @@ impl FalsifyReport {
     /// True if no run broke a guarantee.
     pub fn guarantees_hold(&self) -> bool {
         self.violations + self.infeasible + self.fallbacks + self.alarms == 0
+            && self.stability.holds()
     }
 
     /// The report as lines to print.
@@ -144,6 +150,7 @@ impl FalsifyReport {
              {} topology switches chosen; {} branches simulated, {} QPs judged\n\
              smallest QP depth on the chosen paths after t = 0 {:.3e}{at}\n\
              constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}\n\
+             {}\n\
              max QP iterations {} (bound {}), {:.1} s",
             self.spec,
             self.starts,
@@ -159,6 +166,7 @@ impl FalsifyReport {
             self.infeasible,
             self.fallbacks,
             self.alarms,
+            self.stability.line(),
             self.max_iterations,
             self.iteration_bound,
             self.seconds
@@ -236,6 +244,7 @@ struct Outcome {
     fallbacks: usize,
     alarms: usize,
     max_iterations: u16,
+    stability: Stability,
     counterexample: Option<Counterexample>,
 }
 
@@ -316,7 +325,10 @@ fn search<'t, T: Real>(
     let signal = Signal::from_indices(chosen);
     let run = lp.finish();
     let sum = summarize(&run, plant, iteration_bound(tables));
-    let broken = sum.violations + sum.infeasible + sum.fallbacks + sum.alarms > 0;
+    let stability = run.stability.clone().unwrap_or_default();
+    let stability_failed = stability.decrease_failed + stability.jumps_failed;
+    let broken =
+        sum.violations + sum.infeasible + sum.fallbacks + sum.alarms + stability_failed > 0;
     Ok(Outcome {
         switches: signal.switches().len().saturating_sub(1),
         branches,
@@ -327,6 +339,7 @@ fn search<'t, T: Real>(
         fallbacks: sum.fallbacks,
         alarms: sum.alarms,
         max_iterations: sum.max_iterations,
+        stability,
         counterexample: broken.then(|| Counterexample {
             start,
             policy,
@@ -334,6 +347,7 @@ fn search<'t, T: Real>(
             infeasible: sum.infeasible,
             fallbacks: sum.fallbacks,
             alarms: sum.alarms,
+            stability_failed,
             x0_csv: crate::inputs::x0_csv(x0),
             switching_csv: signal.to_csv(spec),
         }),
@@ -483,6 +497,10 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         alarms: all.iter().map(|x| x.alarms).sum(),
         max_iterations: all.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: iteration_bound(tables),
+        stability: all.iter().fold(Stability::default(), |mut a, x| {
+            a.merge(&x.stability);
+            a
+        }),
         seconds: t0.elapsed().as_secs_f64(),
         counterexamples,
     };

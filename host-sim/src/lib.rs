@@ -25,5 +25,6 @@ pub mod replay;
 pub mod scale;
 pub mod signal;
 pub mod sim;
+pub mod stability;
 pub mod stations;
 pub mod trace;

@@ -21,6 +21,7 @@ use crate::bus::InProcessBus;
 use crate::output::summarize;
 use crate::plant::Plant;
 use crate::signal::Signal;
+use crate::stability::Stability;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::real::Real;
@@ -66,6 +67,8 @@ pub struct Failure {
     pub infeasible: usize,
     pub fallbacks: usize,
     pub alarms: usize,
+    /// Checks of the stability witness that failed (decrease and jump).
+    pub stability_failed: usize,
     pub final_norm: f64,
     /// `subsystem,x1..xn` rows (the --x0 file of `dswmpc-sim run`).
     pub x0_csv: String,
@@ -98,15 +101,21 @@ pub struct McReport {
     pub max_final_norm: f64,
     pub max_iterations: u16,
     pub iteration_bound: u16,
+    /// The stability witness over every run (`crate::stability`).
+    pub stability: Stability,
     pub seconds: f64,
     pub failures: Vec<Failure>,
 }
 
 impl McReport {
-    /// True if no run violated a constraint, met an infeasible QP, fell back
-    /// or raised an alarm.
+    /// True if no run violated a constraint, met an infeasible QP, fell back,
+    /// raised an alarm or failed a check of the stability witness.
     pub fn guarantees_hold(&self) -> bool {
-        self.violations == 0 && self.infeasible == 0 && self.fallbacks == 0 && self.alarms == 0
+        self.violations == 0
+            && self.infeasible == 0
+            && self.fallbacks == 0
+            && self.alarms == 0
+            && self.stability.holds()
     }
 
     /// The report as lines to print.
@@ -116,6 +125,7 @@ impl McReport {
              x(0) drawn uniformly in X, kept where the start-up plan exists: {} draws, {:.1}% kept\n\
              constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}  (re-plans {})\n\
              converged (final |x|inf < {CONVERGED:e}) {} of {}, largest final |x|inf {:.2e}\n\
+             {}\n\
              max QP iterations {} (bound {}), {:.1} s",
             self.spec,
             self.runs,
@@ -132,6 +142,7 @@ impl McReport {
             self.converged,
             self.runs,
             self.max_final_norm,
+            self.stability.line(),
             self.max_iterations,
             self.iteration_bound,
             self.seconds
@@ -158,6 +169,7 @@ struct Outcome {
     alarms: usize,
     final_norm: f64,
     max_iterations: u16,
+    stability: Stability,
     failure: Option<Failure>,
 }
 
@@ -192,12 +204,16 @@ fn one_run<'t, T: Real>(
     )
     .map_err(AppError::design)?;
     let s = summarize(&run, plant, iteration_bound(tables));
-    let failure = (s.violations + s.infeasible + s.fallbacks + s.alarms > 0).then(|| Failure {
+    let stability = run.stability.clone().unwrap_or_default();
+    let stability_failed = stability.decrease_failed + stability.jumps_failed;
+    let broke = s.violations + s.infeasible + s.fallbacks + s.alarms + stability_failed > 0;
+    let failure = broke.then(|| Failure {
         run: r,
         violations: s.violations,
         infeasible: s.infeasible,
         fallbacks: s.fallbacks,
         alarms: s.alarms,
+        stability_failed,
         final_norm: s.final_norm,
         x0_csv: crate::inputs::x0_csv(&x0),
         switching_csv: signal.to_csv(spec),
@@ -213,6 +229,7 @@ fn one_run<'t, T: Real>(
         alarms: s.alarms,
         final_norm: s.final_norm,
         max_iterations: s.max_iterations,
+        stability,
         failure,
     })
 }
@@ -390,6 +407,10 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
         max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: bound,
+        stability: outcomes.iter().fold(Stability::default(), |mut a, x| {
+            a.merge(&x.stability);
+            a
+        }),
         seconds: t0.elapsed().as_secs_f64(),
         failures: outcomes.into_iter().filter_map(|x| x.failure).collect(),
     };

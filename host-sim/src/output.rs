@@ -61,6 +61,7 @@ pub fn summarize(run: &Run, plant: &Plant, iteration_bound: u16) -> Summary {
             / 1e3
             / run.tick_ns.len().max(1) as f64,
         max_tick_us: run.tick_ns.iter().max().map_or(0, |n| n / 1000),
+        stability: run.stability.clone(),
     }
 }
 
@@ -89,6 +90,7 @@ pub fn infeasible_summary(controller: &str, spec: &str, error: String) -> Summar
         max_solve_ns: 0,
         mean_tick_us: 0.0,
         max_tick_us: 0,
+        stability: None,
     }
 }
 

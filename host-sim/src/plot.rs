@@ -578,6 +578,7 @@ mod tests {
             final_x: x,
             tick_ns: Vec::new(),
             bus: None,
+            stability: None,
         }
     }
 

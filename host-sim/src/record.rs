@@ -145,6 +145,9 @@ pub struct Run {
     pub tick_ns: Vec<u64>,
     /// What the stations of a real bus counted (bus.json); `None` in-process.
     pub bus: Option<BusReport>,
+    /// The stability witness of the nodes' plan costs (`crate::stability`);
+    /// `None` where the plans are not at hand (CSwMPC, nodes as processes).
+    pub stability: Option<crate::stability::Stability>,
 }
 
 /// What the stations of a run on a real bus counted: every frame the plant
@@ -244,6 +247,10 @@ pub struct Summary {
     /// plant together; 0 for CSwMPC.
     pub mean_tick_us: f64,
     pub max_tick_us: u64,
+    /// The stability witness (docs/notes.md, "Stability: what is proved"),
+    /// where the run had the nodes' plans at hand.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stability: Option<crate::stability::Stability>,
 }
 
 /// Sum over the simulated steps of x(t)^2 (the paper's SSE).

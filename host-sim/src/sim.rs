@@ -14,6 +14,7 @@ use crate::bus::{Bus, CanFrame};
 use crate::plant::Plant;
 use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
+use crate::stability::{NodeTick, Witness};
 use dswmpc_codegen::lower::HOST_CAPACITY;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, SetupError, StepOutput, StepStatus};
@@ -131,6 +132,8 @@ pub struct NodeLoop<'p, T: Real> {
     /// Restarts of every node from a plan of the state then (a node stepped
     /// without a plan).
     restarts: u32,
+    /// The decrease and jump checks of the stability argument.
+    witness: Witness,
 }
 
 impl<'p, T: Real> NodeLoop<'p, T> {
@@ -167,6 +170,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             rows: Vec::new(),
             tick_ns: Vec::new(),
             restarts: 0,
+            witness: Witness::default(),
         })
     }
 
@@ -212,6 +216,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             final_x: self.x.iter().map(|v| v.iter().copied().collect()).collect(),
             tick_ns: self.tick_ns,
             bus: None,
+            stability: Some(self.witness.counts()),
         }
     }
 
@@ -363,6 +368,17 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 alarm: reports[i].alarm,
             });
         }
+        let parts: Vec<NodeTick> = (0..m)
+            .map(|i| {
+                NodeTick::of(
+                    outputs[i].as_ref().map(|o| o.status),
+                    reports[i].replanned,
+                    self.nodes[i].controller().plan_cost(),
+                    t as u32,
+                )
+            })
+            .collect();
+        self.witness.observe(t, topology, &parts);
         self.x = self.plant.step(topology, &self.x, &u);
         self.t += 1;
         self.tick_ns.push(began.elapsed().as_nanos() as u64);
@@ -475,5 +491,6 @@ pub fn run_central(
         final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
         tick_ns: Vec::new(),
         bus: None,
+        stability: None,
     }
 }

@@ -111,6 +111,8 @@ fn check_plant(shape: &RandomPlant) {
     })
     .unwrap_or_else(|e| panic!("{name}: {}", e.message));
     assert!(r.guarantees_hold(), "{name}:\n{}", r.lines());
+    // the stability witness ran (guarantees_hold includes it)
+    assert!(r.stability.decrease_checked > 0, "{name}:\n{}", r.lines());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

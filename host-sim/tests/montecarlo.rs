@@ -41,6 +41,18 @@ fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
     );
     assert!(r.max_final_norm < CONVERGED);
     assert!(r.max_iterations <= r.iteration_bound);
+    // the stability witness: Lemma 1 at every tick between switches, Lemma 2
+    // at every switch (docs/notes.md), and no tick left unchecked
+    let w = &r.stability;
+    assert!(w.holds(), "{name}: {}", w.line());
+    assert_eq!(w.jumps_checked, r.switches, "{name}: {}", w.line());
+    assert_eq!(
+        w.decrease_checked + w.jumps_checked,
+        runs * (30 - 1),
+        "{name}: {}",
+        w.line()
+    );
+    assert_eq!(w.unchecked, 0, "{name}: {}", w.line());
 }
 
 #[test]

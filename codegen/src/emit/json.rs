@@ -44,6 +44,7 @@ fn one_based(v: &[usize]) -> Vec<usize> {
 /// design.json of a design, its lowered tables (the iteration bounds) and its
 /// checks.
 pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Value, DesignError> {
+    let st = crate::verify::stability::figures(d);
     let spec = &d.spec;
     let topologies: Vec<Value> = spec
         .topologies
@@ -196,6 +197,10 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
         },
         "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
         "lyapunov_margin": d.lyapunov_margin,
+        "stability": {
+            "p_contraction": st.contraction,
+            "jump_factor": st.jump_factor,
+        },
         "baselines": {"cswmpc": centralized, "deswmpc": decentralized},
         "checks": checks,
     }))

@@ -44,6 +44,12 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
         d.collective_radius.iter().copied().fold(0.0, f64::max),
         d.lyapunov_margin
     );
+    let st = crate::verify::stability::figures(d);
+    let _ = writeln!(
+        w,
+        "Stability (docs/notes.md, \"Stability: what is proved\"): between switches the summed plan cost falls by at least the summed first stages; a switch multiplies it by at most mu = {:.3} (max_i lambda_max(P_i relative to Q_i)); every collective terminal-law loop contracts in the P-norm by lambda_F = {:.4}. Convergence to the origin is proved for signals that switch finitely often; a dwell-time condition for signals that switch forever is not.\n",
+        st.jump_factor, st.contraction
+    );
     let sc = &d.deviation_scale;
     if let Some(why) = &sc.unestimated {
         let _ = writeln!(

@@ -196,6 +196,7 @@ pub fn run_plant<T: Real>(
         final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
         tick_ns,
         bus: None,
+        stability: None,
     };
     Ok((run, stats))
 }

@@ -16,12 +16,14 @@ use crate::real::Real;
 use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
 
+mod cost;
 mod export;
 mod references;
 mod rows;
 mod step;
 mod window;
 
+pub use cost::PlanCost;
 pub use export::LastQp;
 use export::LastQpData;
 use rows::{Block, RowKey};

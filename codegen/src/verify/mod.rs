@@ -17,6 +17,8 @@ use crate::poly::Polytope;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
+pub mod stability;
+
 /// The margin every check must have (units of normalized rows; for the
 /// eigenvalue checks, of the matrices' entries).
 pub const MIN_MARGIN: f64 = 1e-7;
@@ -140,6 +142,21 @@ pub fn verify(d: &Design) -> Vec<Check> {
             "P_i is positive definite (smallest eigenvalue)",
             pmin,
         );
+        // the convergence theorem: L(t) -> 0 forces x^(0), u^(0) -> 0
+        push(
+            &mut out,
+            Some(i),
+            None,
+            "Q_i is positive definite (smallest eigenvalue)",
+            stability::min_eig(&s.q),
+        );
+        push(
+            &mut out,
+            Some(i),
+            None,
+            "R_i is positive definite (smallest eigenvalue)",
+            stability::min_eig(&s.r),
+        );
     }
     let mut worst_rho: f64 = 0.0;
     let mut worst_lyap = f64::NEG_INFINITY;
@@ -168,6 +185,14 @@ pub fn verify(d: &Design) -> Vec<Check> {
         None,
         "F'PF - P + Q + K'RK <= 0 in every topology (minus largest eigenvalue)",
         -worst_lyap,
+    );
+    // the true state's convergence under any switching (docs/notes.md)
+    push(
+        &mut out,
+        None,
+        None,
+        "every collective F^m contracts in the P-norm (1 - largest ||P^1/2 F^m P^-1/2||)",
+        1.0 - stability::figures(d).contraction,
     );
 
     // R_j, the emitted reference bound: where every reference of j lies (the

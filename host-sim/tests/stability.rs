@@ -1,0 +1,100 @@
+//! The stability witness (`dswmpc_sim::stability`, docs/notes.md "Stability:
+//! what is proved") on closed loops of Example 1: every checked tick keeps
+//! the decrease between switches and the jump bound at a switch, the checks
+//! run at every tick of a fault-free run, and they fail on tables whose
+//! terminal weights break the Lyapunov inequality that Lemma 1 rests on.
+
+use dswmpc_codegen::lower::PlantData;
+use dswmpc_codegen::spec::read_spec;
+use dswmpc_sim::bus::InProcessBus;
+use dswmpc_sim::plant::Plant;
+use dswmpc_sim::signal::Signal;
+use dswmpc_sim::stability::Stability;
+use nalgebra::DVector;
+use std::path::PathBuf;
+
+struct Example {
+    spec: dswmpc_codegen::spec::Spec,
+    data: PlantData,
+    x0: Vec<DVector<f64>>,
+}
+
+fn example1() -> Example {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
+    let spec = read_spec(&path).unwrap();
+    let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
+    let x0 = spec
+        .subsystems
+        .iter()
+        .map(|s| s.x0.clone().unwrap())
+        .collect();
+    Example {
+        data: v.lowered.plant,
+        spec,
+        x0,
+    }
+}
+
+/// The witness of a closed loop of `data` under `signal` (f32 nodes, the
+/// start plan from the spec's x0).
+fn witness(e: &Example, data: &PlantData, signal: &Signal) -> Stability {
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f32>(&arena);
+    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
+        .expect("the example's x0 has a start plan");
+    let run = dswmpc_sim::sim::run_nodes(
+        "dswmpc",
+        tables,
+        &Plant::new(&e.spec),
+        signal,
+        &e.x0,
+        Some(&plan),
+        &mut InProcessBus::new(),
+        None,
+    )
+    .unwrap();
+    run.stability.expect("an in-process run has the witness")
+}
+
+#[test]
+fn the_witness_holds_and_fails_on_a_broken_lyapunov_inequality() {
+    let e = example1();
+    // the spec's signal, and random admissible ones (the first switches as
+    // often as the dwell time allows)
+    let mut signals = vec![Signal::from_spec(&e.spec, 30).unwrap().unwrap()];
+    for (seed, p) in [(1, 1.0), (2, 0.5), (3, 0.5), (4, 0.2)] {
+        signals.push(Signal::random_with(&e.spec, 30, seed, None, p));
+    }
+    for (k, signal) in signals.iter().enumerate() {
+        let w = witness(&e, &e.data, signal);
+        println!("signal {k}: {}", w.line());
+        assert!(w.holds(), "signal {k}: {w:?}");
+        let switches = signal.switches().len() - 1;
+        // every tick after the first is checked, as a decrease or a jump
+        assert_eq!(w.unchecked, 0, "signal {k}: {w:?}");
+        assert_eq!(w.jumps_checked, switches, "signal {k}: {w:?}");
+        assert_eq!(w.decrease_checked + w.jumps_checked, 29, "signal {k}");
+        assert!(w.worst_decrease <= 0.0 && w.worst_jump <= 0.0, "{w:?}");
+    }
+    // the witness evaluates the costs with the tables' P; at a twentieth of
+    // it, F'PF - P + Q + K'RK is no longer <= 0 and the plans the kernel
+    // made (with the right P) no longer decrease in that cost
+    let mut broken = e.data.clone();
+    for s in &mut broken.subsystems {
+        for v in &mut s.p {
+            *v *= 0.05;
+        }
+    }
+    let failed: usize = signals
+        .iter()
+        .map(|s| {
+            let w = witness(&e, &broken, s);
+            w.decrease_failed + w.jumps_failed
+        })
+        .sum();
+    println!("with P / 20: {failed} checks failed");
+    assert!(
+        failed > 0,
+        "no check failed with P / 20: the witness cannot fail"
+    );
+}
