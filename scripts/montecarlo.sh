@@ -4,7 +4,8 @@
 # where DSwMPC can start), on every core. Reports in target/montecarlo/example<k>/
 # (montecarlo.json, and x0.csv + switching.csv of any failing run, replayable
 # with `dswmpc-sim run --x0 --switching`). Exits non-zero if any run violates
-# a constraint, meets an infeasible QP or falls back. Then the same with
+# a constraint, meets an infeasible QP, falls back or fails a check of the
+# stability witness (docs/notes.md, "Stability: what is proved"). Then the same with
 # --boundary: every other run starts on the boundary of the start set
 # (target/montecarlo/boundary-example<k>/).
 # RUNS=N overrides the number of runs per example.

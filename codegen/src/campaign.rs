@@ -49,9 +49,8 @@ pub struct PlantOutcome {
     /// Seconds of the steps that run once per subsystem (tubes, terminal
     /// sets, the sampled iteration bound, the checks), summed over the plant.
     pub local_seconds: f64,
-    /// Ok(largest QP rows, largest tube rows, largest template excess), or the
-    /// error.
-    pub result: Result<(usize, usize, f64), DesignError>,
+    /// What the plant's design came to, or the error.
+    pub result: Result<Sizes, DesignError>,
 }
 
 /// Design every plant of the campaign; `log` gets one line per plant.
@@ -71,10 +70,14 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
             let name = format!("nx={nx} seed={seed}");
             let (result, seconds, local_seconds) = design_one(&text, &name, set.max_seconds);
             log(&match &result {
-                Ok((rows, tube, _)) => format!(
-                    "{name}: designed in {seconds:.1} s ({:.1} s per subsystem, of which {:.1} s in its own steps), QP rows {rows}, tube rows {tube}",
+                Ok(z) => format!(
+                    "{name}: designed in {seconds:.1} s ({:.1} s per subsystem, of which {:.1} s in its own steps), QP rows {}, tube rows {}, jump factor {:.2}, P-norm contraction {:.4}",
                     seconds / set.subsystems as f64,
-                    local_seconds / set.subsystems as f64
+                    local_seconds / set.subsystems as f64,
+                    z.qp_rows,
+                    z.tube_rows,
+                    z.jump_factor,
+                    z.contraction
                 ),
                 Err(e) => format!("{name}: {} after {seconds:.1} s: {e}", kind(e)),
             });
@@ -90,9 +93,19 @@ pub fn run_campaign(set: &CampaignSettings, log: &mut dyn FnMut(&str)) -> Vec<Pl
     out
 }
 
-/// What a campaign keeps of a designed plant: its largest QP rows, tube
-/// rows and template excess.
-pub type Sizes = (usize, usize, f64);
+/// What a campaign keeps of a designed plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sizes {
+    /// Largest QP rows, tube rows and template excess of any mode.
+    pub qp_rows: usize,
+    pub tube_rows: usize,
+    pub template_excess: f64,
+    /// The stability figures (`verify::stability`): mu, by which a switch
+    /// may multiply the summed plan cost, and lambda_F, the P-norm
+    /// contraction of the collective loops (checked < 1 by `verify`).
+    pub jump_factor: f64,
+    pub contraction: f64,
+}
 
 /// Design and verify the spec `text` (named `name` in messages) under a
 /// budget of `max_seconds` in all (and the default per phase): the result,
@@ -126,7 +139,14 @@ pub fn design_one(
                         crate::design::tube::TubeForm::Exact { .. } => 0.0,
                     })
                     .fold(0.0, f64::max);
-                (rows, tube, excess)
+                let st = crate::verify::stability::figures(d);
+                Sizes {
+                    qp_rows: rows,
+                    tube_rows: tube,
+                    template_excess: excess,
+                    jump_factor: st.jump_factor,
+                    contraction: st.contraction,
+                }
             })
         });
     let local_seconds: f64 = budget
@@ -174,9 +194,10 @@ pub fn run_users(
             let name = format!("users' plant {seed}");
             let (result, seconds, _) = design_one(&random_spec(&shape), &name, max_seconds);
             log(&match &result {
-                Ok((rows, _, _)) => {
-                    format!("{name}: designed and verified in {seconds:.1} s, QP rows {rows}")
-                }
+                Ok(z) => format!(
+                    "{name}: designed and verified in {seconds:.1} s, QP rows {}, jump factor {:.2}, P-norm contraction {:.4}",
+                    z.qp_rows, z.jump_factor, z.contraction
+                ),
                 Err(e) => format!("{name}: {} after {seconds:.1} s: {e}", kind(e)),
             });
             UserOutcome {
@@ -194,8 +215,8 @@ pub fn run_users(
 /// the set at fault), over budget, other errors, and the seconds.
 pub fn users_table(outcomes: &[UserOutcome]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| plants | designed and verified | refused (set at fault) | over budget | other errors | seconds, median / max |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| plants | designed and verified | refused (set at fault) | over budget | other errors | seconds, median / max | jump factor mu, median / max | P-norm contraction, max |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     let designed = outcomes.iter().filter(|o| o.result.is_ok()).count();
     let mut refused: Vec<String> = outcomes
         .iter()
@@ -214,12 +235,23 @@ pub fn users_table(outcomes: &[UserOutcome]) -> String {
     t.sort_by(f64::total_cmp);
     let med = t.get(t.len() / 2).copied().unwrap_or(0.0);
     let max = t.last().copied().unwrap_or(0.0);
+    let mut mu: Vec<f64> = outcomes
+        .iter()
+        .filter_map(|o| o.result.as_ref().ok().map(|z| z.jump_factor))
+        .collect();
+    mu.sort_by(f64::total_cmp);
+    let contraction = outcomes
+        .iter()
+        .filter_map(|o| o.result.as_ref().ok().map(|z| z.contraction))
+        .fold(0.0, f64::max);
     let _ = writeln!(
         s,
-        "| {} | {designed} | {} ({}) | {over} | {other} | {med:.1} / {max:.1} |",
+        "| {} | {designed} | {} ({}) | {over} | {other} | {med:.1} / {max:.1} | {:.1} / {:.1} | {contraction:.4} |",
         outcomes.len(),
         refused.len(),
-        refused.join(", ")
+        refused.join(", "),
+        mu.get(mu.len() / 2).copied().unwrap_or(0.0),
+        mu.last().copied().unwrap_or(0.0),
     );
     s
 }
@@ -257,9 +289,9 @@ pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| nx | plants | designed | infeasible (set at fault) | over budget | per subsystem: own steps, median / max (s) | per subsystem: plant total / subsystems, median / max (s) | QP rows, max | tube rows, max | template excess, max |"
+        "| nx | plants | designed | infeasible (set at fault) | over budget | per subsystem: own steps, median / max (s) | per subsystem: plant total / subsystems, median / max (s) | QP rows, max | tube rows, max | template excess, max | jump factor mu, max | P-norm contraction, max |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for nx in set.nx.0..=set.nx.1 {
         let rows: Vec<&PlantOutcome> = outcomes.iter().filter(|o| o.nx == nx).collect();
         let ok: Vec<&PlantOutcome> = rows.iter().copied().filter(|o| o.result.is_ok()).collect();
@@ -297,21 +329,23 @@ pub fn table(set: &CampaignSettings, outcomes: &[PlantOutcome]) -> String {
                 fmt(per.last().copied())
             )
         };
-        let get = |f: &dyn Fn(&(usize, usize, f64)) -> f64| {
+        let get = |f: &dyn Fn(&Sizes) -> f64| {
             ok.iter()
                 .filter_map(|o| o.result.as_ref().ok().map(f))
                 .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
         };
         let _ = writeln!(
             s,
-            "| {nx} | {} | {} | {inf_cell} | {budget} | {} | {} | {} | {} | {} |",
+            "| {nx} | {} | {} | {inf_cell} | {budget} | {} | {} | {} | {} | {} | {} | {} |",
             rows.len(),
             ok.len(),
             med_max(&|o| o.local_seconds),
             med_max(&|o| o.seconds),
-            get(&|r| r.0 as f64).map_or("-".into(), |v| format!("{v:.0}")),
-            get(&|r| r.1 as f64).map_or("-".into(), |v| format!("{v:.0}")),
-            get(&|r| r.2).map_or("-".into(), |v| format!("{:.2}%", 100.0 * v)),
+            get(&|r| r.qp_rows as f64).map_or("-".into(), |v| format!("{v:.0}")),
+            get(&|r| r.tube_rows as f64).map_or("-".into(), |v| format!("{v:.0}")),
+            get(&|r| r.template_excess).map_or("-".into(), |v| format!("{:.2}%", 100.0 * v)),
+            get(&|r| r.jump_factor).map_or("-".into(), |v| format!("{v:.1}")),
+            get(&|r| r.contraction).map_or("-".into(), |v| format!("{v:.4}")),
         );
     }
     s

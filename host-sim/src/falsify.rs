@@ -8,10 +8,15 @@
 //! in-process bus), and at every admissible instant (the dwell time held) the
 //! search tries each choice, staying or switching to each successor of the
 //! mode graph, on a copy of the whole loop for `lookahead` ticks, and keeps
-//! the choice whose QPs come nearest to infeasible. Two policies per start:
+//! the choice whose QPs come nearest to infeasible. Three policies per start:
 //! - `greedy`: the nearest-to-infeasible choice among staying and switching;
 //! - `earliest`: always switch at the earliest admissible instant, to the
-//!   nearest-to-infeasible successor.
+//!   nearest-to-infeasible successor;
+//! - `costly`: always switch at the earliest admissible instant, to the
+//!   successor whose summed plan cost is largest after the lookahead: an
+//!   attack on the part of the stability argument that is not proved (that
+//!   the switches do not keep the cost up, docs/notes.md), which the
+//!   stability witness judges.
 //!
 //! Nearness to infeasibility is the depth of a QP's feasible set: the largest
 //! r with A z + r |a_i| <= b for some z (the radius of the largest ball in the
@@ -47,7 +52,7 @@ const MAX_DRAWS: usize = 100_000;
 #[derive(Debug, Clone)]
 pub struct FalsifyOptions {
     pub spec: PathBuf,
-    /// Initial states tried (each with both policies).
+    /// Initial states tried (each with every policy).
     pub starts: usize,
     pub seed: u64,
     pub steps: usize,
@@ -71,6 +76,12 @@ pub struct FalsifyOptions {
 pub enum Policy {
     Greedy = 0,
     Earliest = 1,
+    Costly = 2,
+}
+
+impl Policy {
+    /// Every policy, in the order of a start's runs.
+    pub const ALL: [Policy; 3] = [Policy::Greedy, Policy::Earliest, Policy::Costly];
 }
 
 /// One run that broke a guarantee, with what replays it.
@@ -146,7 +157,7 @@ impl FalsifyReport {
             )
         });
         format!(
-            "falsify {}: {} starts on the start set's boundary x 2 policies x {} steps (seed {}, lookahead {}, at most {} successors judged per instant)\n\
+            "falsify {}: {} starts on the start set's boundary x 3 policies x {} steps (seed {}, lookahead {}, at most {} successors judged per instant)\n\
              {} topology switches chosen; {} branches simulated, {} QPs judged\n\
              smallest QP depth on the chosen paths after t = 0 {:.3e}{at}\n\
              constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}\n\
@@ -297,9 +308,18 @@ fn search<'t, T: Real>(
                 let mut copy = lp.clone();
                 let mut d = f64::INFINITY;
                 for _ in 0..o.lookahead.max(1).min(o.steps - t) {
+                    if policy == Policy::Costly {
+                        copy.step(c, &mut InProcessBus::new(), &mut None)
+                            .map_err(AppError::design)?;
+                        continue;
+                    }
                     let (dd, _, n) = judged_step(&mut copy, c)?;
                     d = d.min(dd);
                     qps += n;
+                }
+                if policy == Policy::Costly {
+                    // the largest cost is the "nearest" choice
+                    d = -copy.summed_cost();
                 }
                 branches += 1;
                 if best.is_none_or(|(b, _)| d < b) {
@@ -419,12 +439,10 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
                         let first = r % spec.topologies.len();
                         let seed = o.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ r as u64;
                         let (x0, plan) = start_state(&spec, tables, seed, first)?;
-                        for (k, policy) in
-                            [Policy::Greedy, Policy::Earliest].into_iter().enumerate()
-                        {
+                        for (k, policy) in Policy::ALL.into_iter().enumerate() {
                             let out =
                                 search(&spec, tables, &plant, o, r, policy, &x0, &plan, first)?;
-                            mine.push((2 * r + k, out));
+                            mine.push((Policy::ALL.len() * r + k, out));
                         }
                         let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                         if o.progress && (k.is_multiple_of(every) || k == o.starts) {

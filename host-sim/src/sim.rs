@@ -194,6 +194,16 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         self.nodes.get(i)
     }
 
+    /// The summed cost of the nodes' last plans (Eq. 35a), S of the
+    /// stability witness; nodes without a plan count 0.
+    pub fn summed_cost(&self) -> f64 {
+        self.nodes
+            .iter()
+            .filter_map(|n| n.controller().plan_cost())
+            .map(|c| c.cost.to_f64())
+            .sum()
+    }
+
     /// The run so far.
     pub fn finish(self) -> Run {
         Run {

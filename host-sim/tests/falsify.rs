@@ -44,7 +44,12 @@ fn no_counterexample_on_the_paper_examples_and_a_ring() {
             .unwrap_or_else(|e| panic!("{}: {}", spec.display(), e.message));
         let what = format!("{}:\n{}", spec.display(), r.lines());
         assert!(r.guarantees_hold(), "{what}");
-        assert_eq!(r.runs, 2 * starts, "{what}");
+        assert_eq!(r.runs, Policy::ALL.len() * starts, "{what}");
+        // the stability witness judged every switch, the costly policy's too
+        assert!(
+            r.stability.holds() && r.stability.jumps_checked >= r.switches,
+            "{what}"
+        );
         // the earliest policy switches whenever the dwell time allows
         assert!(r.switches >= starts * 24 / 6, "{what}");
         assert!(r.branches > 0 && r.qps_judged > 0, "{what}");

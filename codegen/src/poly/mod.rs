@@ -10,6 +10,7 @@
 //! sets of [`template`] (the tube Z and the capped Xf, with rows bounded and
 //! invariance certified by fixed dual multipliers).
 
+mod planar;
 mod project;
 mod sum;
 mod support;
@@ -243,6 +244,15 @@ impl Polytope {
                     })
                     .collect();
                 return hull_polytope_2d(&pts);
+            }
+        }
+        // Into the plane from a bounded set of more dimensions: its support
+        // function, an LP per edge of the image (the lift below is
+        // exponential in the eliminated dimensions: a 5-state deviation set
+        // ran for minutes in W).
+        if r == 2 && self.is_bounded() {
+            if let Some(p) = planar::image_in_plane(self, m) {
+                return p.minimal();
             }
         }
         // Lift: (y, x) with H x <= h and y = M x as two inequalities; eliminate x.

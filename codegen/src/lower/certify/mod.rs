@@ -15,10 +15,17 @@
 //! (a superset: the certificate bounds more than is used):
 //! - x - x~_i(t) in Z_m: the tube (35c) and its invariance F Z + W in Z,
 //!   across switches too (the verifier's checks);
-//! - the window is a nominal trajectory of the previous plan: x~_i(t+k+1) =
-//!   A x~_i(t+k) + B u~_i(t+k) + c_k for k < N-1 (x~_i(t+k) = x^_i(k+1|t-1), and
-//!   the neighbours' entries at a given time never change once published);
-//!   so the free parameters are e = x - x~_i(t), x~_i(t), u~_i(t..t+N-1), c;
+//! - the window is a nominal trajectory: x~_i(t+k+1) = A x~_i(t+k) +
+//!   B u~_i(t+k) + c_k for k < N-1, so the free parameters are
+//!   e = x - x~_i(t), x~_i(t), u~_i(t..t+N-1), c. This holds for the start
+//!   plan and the re-plan's windows, but not in general: each entry is the
+//!   terminal state of a different plan, and x~_i(s+N) - (A x~_i(s+N-1) +
+//!   B u~_i(s+N-1) + c) = A dx + B du with dx = x^_i(N-1|s) - x~_i(s+N-1) in
+//!   dE and du = u^_i(N-1|s) - u~_i(s+N-1) in dU, zero only where the plan
+//!   at s kept the shifted candidate's last step. So Theta misses closed-loop
+//!   parameters, and a cap certified over it is not a bound for them
+//!   (docs/notes.md, "Iteration bound of the QP"); a Theta with a deviation
+//!   in A dE + B dU per step would contain them;
 //! - x~_i(t+k) in X_i and u~_i(t+k) in U_i (a former plan satisfies (35f),
 //!   and (35g) with K T in U^ at its end; X^ in X, U^ in U);
 //! - c_k in the box of sum_j A_ij X_j + B_ij U_j over the mode's neighbours
