@@ -480,12 +480,8 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         if x.min_depth.0 < min_depth {
             min_depth = x.min_depth.0;
             min_depth_at = Some(DepthAt {
-                start: k / 2,
-                policy: if k % 2 == 0 {
-                    Policy::Greedy
-                } else {
-                    Policy::Earliest
-                },
+                start: k / Policy::ALL.len(),
+                policy: Policy::ALL[k % Policy::ALL.len()],
                 t: x.min_depth.1,
                 subsystem: x.min_depth.2 + 1,
             });
@@ -495,7 +491,7 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         .iter()
         .filter_map(|x| x.counterexample.clone())
         .collect();
-    counterexamples.sort_by_key(|c| (c.start, c.policy == Policy::Earliest));
+    counterexamples.sort_by_key(|c| (c.start, c.policy as u8));
     let report = FalsifyReport {
         spec: spec.name.clone(),
         seed: o.seed,
