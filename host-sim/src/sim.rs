@@ -382,6 +382,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             .map(|i| {
                 NodeTick::of(
                     outputs[i].as_ref().map(|o| o.status),
+                    inputs[i].is_some(),
                     reports[i].replanned,
                     self.nodes[i].controller().plan_cost(),
                     t as u32,

@@ -13,11 +13,13 @@
 //!
 //! Both are exact-arithmetic statements; the check allows
 //! [`RELATIVE_TOL`] of 1 + S for rounding (the kernel's arithmetic and the
-//! f32 samples of the Reference frames). A tick is checked only when every
-//! node stepped on its references (status Optimal or FallbackQp) at it and,
-//! for the decrease, at the tick before: a missing reference, a lost frame
-//! or a restart is a fault the argument does not cover, counted as
-//! unchecked.
+//! f32 samples of the Reference frames). A tick t is checked only when every
+//! node solved its QP (status Optimal) at t and at t - 1 and every input of
+//! t - 1 reached the plant: then the tube held at t - 1 and the candidate
+//! of t is feasible. A missing reference, a lost Actuation, an infeasible QP
+//! or a restart is a fault the argument does not cover, and a fallback after
+//! a fault is not the candidate it speaks of; such ticks are counted as
+//! unchecked (none in a fault-free run).
 
 use dswmpc_kernel::controller::{PlanCost, StepStatus};
 use dswmpc_kernel::real::Real;
@@ -37,26 +39,28 @@ const RATIO_FLOOR: f64 = 1e-9;
 /// What one node contributes to a tick's check.
 #[derive(Debug, Clone, Copy)]
 pub struct NodeTick {
-    /// The node stepped on its references (Optimal or FallbackQp).
-    pub on_references: bool,
+    /// The node solved its QP (status Optimal).
+    pub optimal: bool,
+    /// Its input reached the plant.
+    pub applied: bool,
     /// It re-planned at this tick's switch.
     pub replanned: bool,
     pub cost: Option<(f64, f64, f64)>,
 }
 
 impl NodeTick {
-    /// From a node's step status, its re-plan flag and its plan's cost at `tick`.
+    /// From a node's step status, whether its input was applied, its re-plan
+    /// flag and its plan's cost at `tick`.
     pub fn of<T: Real>(
         status: Option<StepStatus>,
+        applied: bool,
         replanned: bool,
         cost: Option<PlanCost<T>>,
         tick: u32,
     ) -> NodeTick {
         NodeTick {
-            on_references: matches!(
-                status,
-                Some(StepStatus::Optimal) | Some(StepStatus::FallbackQp)
-            ),
+            optimal: status == Some(StepStatus::Optimal),
+            applied,
             replanned,
             cost: cost.filter(|c| c.tick == tick).map(|c| {
                 (
@@ -162,7 +166,9 @@ struct Seen {
     topology: usize,
     s: f64,
     l: f64,
-    clean: bool,
+    /// Every node optimal, and every input applied: a tick the next one
+    /// may be judged against.
+    sound: bool,
 }
 
 /// The witness of one run, fed once per tick after the deadline.
@@ -194,7 +200,8 @@ impl Default for Witness {
 impl Witness {
     /// Tick `t` in `topology`, with every node's part.
     pub fn observe(&mut self, t: usize, topology: usize, nodes: &[NodeTick]) {
-        let clean = nodes.iter().all(|n| n.on_references && n.cost.is_some());
+        let optimal = nodes.iter().all(|n| n.optimal && n.cost.is_some());
+        let sound = optimal && nodes.iter().all(|n| n.applied);
         let (s, l, bound) = nodes
             .iter()
             .filter_map(|n| n.cost)
@@ -203,7 +210,10 @@ impl Witness {
         let floor = RATIO_FLOOR * *self.first.get_or_insert(s);
         let c = &mut self.counts;
         let prev = self.last.filter(|p| p.t + 1 == t);
-        if !clean {
+        let judged = prev.filter(|p| p.sound && optimal);
+        if prev.is_none() {
+            // the first tick: nothing to judge it against
+        } else if judged.is_none() {
             c.unchecked += 1;
             self.last_replan = None;
         } else if replanned {
@@ -211,14 +221,14 @@ impl Witness {
             c.jumps_checked += 1;
             c.jumps_failed += usize::from(excess > RELATIVE_TOL);
             c.worst_jump = c.worst_jump.max(excess);
-            if let Some(p) = prev.filter(|p| p.clean && p.s > floor) {
+            if let Some(p) = judged.filter(|p| p.s > floor) {
                 c.largest_jump_ratio = c.largest_jump_ratio.max(s / p.s);
             }
             if let Some(r) = self.last_replan.filter(|r| *r > floor) {
                 c.largest_cycle_ratio = c.largest_cycle_ratio.max(s / r);
             }
             self.last_replan = Some(s);
-        } else if let Some(p) = prev.filter(|p| p.clean && p.topology == topology) {
+        } else if let Some(p) = judged.filter(|p| p.topology == topology) {
             let excess = (s - p.s + p.l) / (1.0 + p.s);
             c.decrease_checked += 1;
             c.decrease_failed += usize::from(excess > RELATIVE_TOL);
@@ -226,8 +236,8 @@ impl Witness {
             if p.s > floor {
                 c.largest_step_ratio = c.largest_step_ratio.max(s / p.s);
             }
-        } else if prev.is_some() {
-            // a switch without a re-plan, or after an unchecked tick
+        } else {
+            // a switch without a re-plan
             c.unchecked += 1;
             self.last_replan = None;
         }
@@ -237,7 +247,7 @@ impl Witness {
             topology,
             s,
             l,
-            clean,
+            sound,
         });
     }
 
@@ -259,7 +269,8 @@ mod tests {
 
     fn node(cost: f64, stage: f64, weight: f64) -> NodeTick {
         NodeTick {
-            on_references: true,
+            optimal: true,
+            applied: true,
             replanned: false,
             cost: Some((cost, stage, weight)),
         }
@@ -288,13 +299,21 @@ mod tests {
         w.observe(1, 1, &[r]);
         assert_eq!((w.counts().jumps_checked, w.counts().jumps_failed), (1, 1));
         let mut f = node(1.0, 0.5, 0.0);
-        f.on_references = false;
+        f.optimal = false;
         w.observe(2, 1, &[f]);
         w.observe(3, 1, &[node(0.5, 0.1, 0.0)]);
         let c = w.counts();
         assert_eq!((c.unchecked, c.decrease_checked), (2, 0));
+        // an input lost at t leaves t itself judged, and t + 1 not
+        let mut lost = node(0.4, 0.1, 0.0);
+        lost.applied = false;
+        w.observe(4, 1, &[lost]);
+        w.observe(5, 1, &[node(0.35, 0.1, 0.0)]);
+        let c = w.counts();
+        assert_eq!((c.unchecked, c.decrease_checked), (3, 1));
         // a switch without a re-plan is not a pair of the decrease either
-        w.observe(4, 0, &[node(0.2, 0.1, 0.0)]);
-        assert_eq!(w.counts().decrease_checked, 0);
+        w.observe(6, 0, &[node(0.2, 0.1, 0.0)]);
+        assert_eq!(w.counts().decrease_checked, 1);
+        assert_eq!(w.counts().unchecked, 4);
     }
 }

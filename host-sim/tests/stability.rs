@@ -38,6 +38,15 @@ fn example1() -> Example {
 /// The witness of a closed loop of `data` under `signal` (f32 nodes, the
 /// start plan from the spec's x0).
 fn witness(e: &Example, data: &PlantData, signal: &Signal) -> Stability {
+    witness_on(e, data, signal, &mut InProcessBus::new())
+}
+
+fn witness_on(
+    e: &Example,
+    data: &PlantData,
+    signal: &Signal,
+    bus: &mut dyn dswmpc_sim::bus::Bus,
+) -> Stability {
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
@@ -49,7 +58,7 @@ fn witness(e: &Example, data: &PlantData, signal: &Signal) -> Stability {
         signal,
         &e.x0,
         Some(&plan),
-        &mut InProcessBus::new(),
+        bus,
         None,
     )
     .unwrap();
@@ -97,4 +106,19 @@ fn the_witness_holds_and_fails_on_a_broken_lyapunov_inequality() {
         failed > 0,
         "no check failed with P / 20: the witness cannot fail"
     );
+}
+
+#[test]
+fn a_lost_actuation_is_unchecked_not_failed() {
+    // the plant applies u = 0 where an Actuation is lost: the tube, and with
+    // it the lemmas, do not cover that tick, and the witness says so
+    use dswmpc_sim::faults::{Fault, FaultyBus, Target};
+    let e = example1();
+    let signal = Signal::random_with(&e.spec, 30, 2, None, 0.5);
+    let mut bus = FaultyBus::new(Target::Actuation, Fault::Drop, 0.05, 7);
+    let w = witness_on(&e, &e.data, &signal, &mut bus);
+    println!("{} Actuations lost: {}", bus.hit, w.line());
+    assert!(bus.hit > 0, "no Actuation was lost");
+    assert!(w.unchecked > 0, "{w:?}");
+    assert!(w.holds(), "{w:?}");
 }
