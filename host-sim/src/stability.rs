@@ -100,7 +100,7 @@ pub struct Stability {
     pub largest_cycle_ratio: f64,
     /// Ticks not checked: a node off its references (a fault) or without a plan.
     pub unchecked: usize,
-    /// S at the last tick.
+    /// S at the last tick (merged over runs: the largest).
     pub final_cost: f64,
 }
 

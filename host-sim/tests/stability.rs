@@ -1,8 +1,9 @@
 //! The stability witness (`dswmpc_sim::stability`, docs/notes.md "Stability:
 //! what is proved") on closed loops of Example 1: every checked tick keeps
 //! the decrease between switches and the jump bound at a switch, the checks
-//! run at every tick of a fault-free run, and they fail on tables whose
-//! terminal weights break the Lyapunov inequality that Lemma 1 rests on.
+//! run at every tick of a fault-free run, and each check fails when the
+//! witness weighs the plans with weights that break its lemma (R x 100 for
+//! the decrease, P / 20 for the jump bound).
 
 use dswmpc_codegen::lower::PlantData;
 use dswmpc_codegen::spec::read_spec;
@@ -85,26 +86,39 @@ fn the_witness_holds_and_fails_on_a_broken_lyapunov_inequality() {
         assert_eq!(w.decrease_checked + w.jumps_checked, 29, "signal {k}");
         assert!(w.worst_decrease <= 0.0 && w.worst_jump <= 0.0, "{w:?}");
     }
-    // the witness evaluates the costs with the tables' P; at a twentieth of
-    // it, F'PF - P + Q + K'RK is no longer <= 0 and the plans the kernel
-    // made (with the right P) no longer decrease in that cost
-    let mut broken = e.data.clone();
-    for s in &mut broken.subsystems {
-        for v in &mut s.p {
-            *v *= 0.05;
+    // the witness evaluates the costs with the tables' weights, the kernel
+    // plans with the right ones: a wrong weight breaks the inequality a
+    // lemma rests on, and that lemma's check must fail
+    let scaled = |field: fn(&mut dswmpc_codegen::lower::SubsystemData) -> &mut Vec<f64>,
+                  factor: f64| {
+        let mut d = e.data.clone();
+        for s in &mut d.subsystems {
+            for v in field(s).iter_mut() {
+                *v *= factor;
+            }
         }
-    }
-    let failed: usize = signals
-        .iter()
-        .map(|s| {
-            let w = witness(&e, &broken, s);
-            w.decrease_failed + w.jumps_failed
+        d
+    };
+    let failures = |data: &PlantData| {
+        signals.iter().fold((0, 0), |(d, j), s| {
+            let w = witness(&e, data, s);
+            (d + w.decrease_failed, j + w.jumps_failed)
         })
-        .sum();
-    println!("with P / 20: {failed} checks failed");
+    };
+    // R x 100: F'PF - P + Q + K'RK is no longer <= 0, and the kernel's plans
+    // (optimal for the right R) no longer fall in that cost (Lemma 1)
+    let (decreases, _) = failures(&scaled(|s| &mut s.r, 100.0));
+    // P / 20: the re-planned trajectory's cost no longer telescopes below
+    // |p|^2_P (Lemma 2)
+    let (_, jumps) = failures(&scaled(|s| &mut s.p, 0.05));
+    println!("R x 100: {decreases} decrease checks failed; P / 20: {jumps} jump checks failed");
     assert!(
-        failed > 0,
-        "no check failed with P / 20: the witness cannot fail"
+        decreases > 0,
+        "no decrease check failed with R x 100: it cannot fail"
+    );
+    assert!(
+        jumps > 0,
+        "no jump check failed with P / 20: it cannot fail"
     );
 }
 

@@ -4,6 +4,11 @@
 //! every collective terminal-law loop contracts in the common P-norm (the
 //! convergence of the true state), and the factor by which a switch may
 //! raise the summed cost (Lemma 2).
+//!
+//! The contraction follows from the Lyapunov check with Q + K'RK > 0
+//! (F'PF <= P - Qbar < P); it is checked on its own as a second opinion and
+//! because its figure, lambda_F, is what the convergence proof uses. It can
+//! fail only together with one of those (the mutation test grows P_1).
 
 use crate::design::gains::collective;
 use crate::design::Design;

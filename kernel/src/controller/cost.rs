@@ -4,6 +4,7 @@
 //! itself never computes it, so the firmware's step costs nothing more.
 
 use super::Controller;
+use crate::linalg::{dot_from, matvec};
 use crate::real::Real;
 
 /// The cost of a plan x^(0..N|t), u^(0..N-1|t) made at `tick`.
@@ -22,15 +23,16 @@ pub struct PlanCost<T: Real> {
     pub reference_weight: T,
 }
 
-/// x'Mx with M row-major n x n.
-fn quadratic<T: Real>(m: &[T], n: usize, x: &[T]) -> T {
-    let mut s = T::ZERO;
-    for (r, xr) in x.iter().enumerate().take(n) {
-        for (c, xc) in x.iter().enumerate().take(n) {
-            s += *xr * m.get(r * n + c).copied().unwrap_or(T::ZERO) * *xc;
-        }
-    }
-    s
+/// x'Mx with M row-major n x n (n <= NX), by the kernel's own products.
+fn quadratic<T: Real, const NX: usize>(m: &[T], n: usize, x: &[T]) -> T {
+    let n = n.min(NX).min(x.len());
+    let mut mx = [T::ZERO; NX];
+    matvec(m, n, n, x, &mut mx);
+    dot_from(
+        T::ZERO,
+        x.get(..n).unwrap_or(&[]),
+        mx.get(..n).unwrap_or(&[]),
+    )
 }
 
 impl<
@@ -53,16 +55,16 @@ impl<
         let stage = |k: usize| {
             let x = self.plan_x.get(k).and_then(|v| v.get(..nx)).unwrap_or(&[]);
             let u = self.plan_u.get(k).and_then(|v| v.get(..nu)).unwrap_or(&[]);
-            quadratic(sub.q, nx, x) + quadratic(sub.r, nu, u)
+            quadratic::<T, NX>(sub.q, nx, x) + quadratic::<T, NU>(sub.r, nu, u)
         };
         let mut cost = T::ZERO;
         for k in 0..n {
             cost += stage(k);
         }
         let xn = self.plan_x.get(n).and_then(|v| v.get(..nx)).unwrap_or(&[]);
-        cost += quadratic(sub.p, nx, xn);
+        cost += quadratic::<T, NX>(sub.p, nx, xn);
         let reference_weight = match self.own.get(tick) {
-            Some((x, _)) => quadratic(sub.p, nx, x),
+            Some((x, _)) => quadratic::<T, NX>(sub.p, nx, x),
             None => T::ZERO,
         };
         Some(PlanCost {
