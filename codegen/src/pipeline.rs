@@ -46,6 +46,9 @@ pub struct Verified {
     pub lowered: Lowered,
     /// Every independent check of the design's sets, all passed.
     pub checks: Vec<Check>,
+    /// The dwell-time stability certificate ([`verify::dwell`]), or why it
+    /// could not be computed.
+    pub dwell: Result<verify::dwell::DwellCertificate, String>,
 }
 
 /// The design of `spec` at the deviation scale the spec fixes, or else at the
@@ -205,6 +208,10 @@ fn designed_and_verified(spec: &Spec, progress: &dyn Progress) -> Result<Verifie
     progress.step("verification (independent checks)", 1);
     let mut checks = verify::verify(&design);
     checks.extend(verify::verify_tables(&design, &lowered.plant));
+    let dwell = verify::dwell::certificate(&design, &lowered.plant);
+    if let Some(at) = spec.design.certify_dwell {
+        checks.push(verify::dwell::check(&dwell, at));
+    }
     progress.tick();
     progress.done();
     progress.budget()?;
@@ -220,5 +227,6 @@ fn designed_and_verified(spec: &Spec, progress: &dyn Progress) -> Result<Verifie
         design,
         lowered,
         checks,
+        dwell,
     })
 }

@@ -18,6 +18,7 @@ struct Example {
     spec: dswmpc_codegen::spec::Spec,
     data: PlantData,
     x0: Vec<DVector<f64>>,
+    dwell: dswmpc_codegen::verify::dwell::DwellCertificate,
 }
 
 fn example1() -> Example {
@@ -30,6 +31,7 @@ fn example1() -> Example {
         .map(|s| s.x0.clone().unwrap())
         .collect();
     Example {
+        dwell: v.dwell.expect("the certificate of Example 1"),
         data: v.lowered.plant,
         spec,
         x0,
@@ -135,4 +137,82 @@ fn a_lost_actuation_is_unchecked_not_failed() {
     assert!(bus.hit > 0, "no Actuation was lost");
     assert!(w.unchecked > 0, "{w:?}");
     assert!(w.holds(), "{w:?}");
+}
+
+/// Theorem 2's growth bound, V_i <= c_i |theta_i|^2 (`verify::dwell`), at
+/// every tick where a node solved its QP, on closed loops of Example 1 under
+/// the spec's signal and random ones (f64 nodes: the bound is for exact
+/// arithmetic). The bound is computed from the sets, not from runs; the
+/// largest ratio seen shows how far from tight it is.
+#[test]
+fn the_growth_bound_of_the_dwell_certificate_holds_on_closed_loops() {
+    use dswmpc_kernel::qp::QpStatus;
+    use dswmpc_kernel::real::Real;
+    let e = example1();
+    let arena = bumpalo::Bump::new();
+    let tables = e.data.tables_in::<f64>(&arena);
+    let plant = Plant::new(&e.spec);
+    let mut signals = vec![Signal::from_spec(&e.spec, 30).unwrap().unwrap()];
+    for seed in 1..=3 {
+        signals.push(Signal::random_with(&e.spec, 30, seed, None, 0.5));
+    }
+    let m = tables.subsystems.len();
+    let mut worst = vec![0.0f64; m];
+    let mut checked = 0;
+    // the same check with a bound below what the runs show: it must fail
+    let mut below = 0;
+    for signal in &signals {
+        let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
+            .expect("the example's x0 has a start plan");
+        let mut nodes = dswmpc_sim::sim::NodeLoop::new(
+            "dswmpc",
+            tables,
+            &plant,
+            &e.x0,
+            Some(&plan),
+            dswmpc_kernel::controller::Settings::default(),
+        )
+        .unwrap();
+        let mut bus = InProcessBus::new();
+        for t in 0..30 {
+            nodes.step(signal.at(t), &mut bus, &mut None).unwrap();
+            for (i, w) in worst.iter_mut().enumerate() {
+                let ctl = nodes.node(i).unwrap().controller();
+                let (Some(qp), Some(cost)) = (ctl.last_qp(), ctl.plan_cost()) else {
+                    continue;
+                };
+                if qp.result.status != QpStatus::Optimal {
+                    continue;
+                }
+                let (v, energy) = (cost.cost.to_f64(), qp.parameter_energy().to_f64());
+                let bound = e.dwell.per_subsystem[i].constant * energy;
+                assert!(
+                    v <= bound * (1.0 + 1e-9) + 1e-12,
+                    "tick {t}, subsystem {}: V = {v:.6e} > c |theta|^2 = {bound:.6e}",
+                    i + 1
+                );
+                if energy > 1e-12 {
+                    *w = w.max(v / energy);
+                }
+                if v > 0.1 * e.dwell.per_subsystem[i].quadratic * energy * (1.0 + 1e-9) + 1e-12 {
+                    below += 1;
+                }
+                checked += 1;
+            }
+        }
+    }
+    for (i, w) in worst.iter().enumerate() {
+        println!(
+            "subsystem {}: largest V / |theta|^2 seen {w:.3}, bound c = {:.4e} (quadratic part {:.3})",
+            i + 1,
+            e.dwell.per_subsystem[i].constant,
+            e.dwell.per_subsystem[i].quadratic
+        );
+    }
+    assert!(checked >= 4 * 30 * m / 2, "only {checked} solves checked");
+    println!("{checked} solves checked; {below} above a tenth of the quadratic part");
+    assert!(
+        below > 0,
+        "the check cannot fail: no solve exceeds 0.1 lambda_max(M) |theta|^2"
+    );
 }

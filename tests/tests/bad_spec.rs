@@ -1101,6 +1101,18 @@ fn cases() -> Vec<Case> {
             "design.certify_max_regions",
             &["0..=10000000", "-3"],
         ),
+        field(
+            "lyapunov_slack negative",
+            known(|b| b.tail += "\n[design]\nlyapunov_slack = -0.5\n"),
+            "design.lyapunov_slack",
+            &["[0, 100]", "-0.5"],
+        ),
+        field(
+            "certify_dwell zero",
+            known(|b| b.tail += "\n[design]\ncertify_dwell = 0\n"),
+            "design.certify_dwell",
+            &["1..=1000000000", "0"],
+        ),
         // ---- the paper's Example 1 with one thing broken
         field(
             "example1: N < d",

@@ -106,10 +106,13 @@ pub fn design_gains(spec: &Spec, progress: &dyn Progress) -> Result<Gains, Desig
     progress.done();
     let qbar = closed_loop_weight(spec, &k);
     progress.step("terminal weights P (SDP)", 1);
-    // the SDP aims at Qbar + delta I: its P meets F'PF - P <= -Qbar with
-    // about delta to spare (the check's margin), not at the solver's accuracy
+    // the SDP aims at (1 + zeta) Qbar + delta I: its P meets F'PF - P <= -Qbar
+    // with about delta to spare (the check's margin), not at the solver's
+    // accuracy, and with zeta Qbar more where the spec asks for a slack that
+    // the dwell-time certificate can use (design.lyapunov_slack)
     let delta = SET_MARGIN * (1.0 + qbar.abs().max());
-    let qaim = &qbar + DMatrix::identity(qbar.nrows(), qbar.ncols()) * delta;
+    let qaim = &qbar * (1.0 + spec.design.lyapunov_slack)
+        + DMatrix::identity(qbar.nrows(), qbar.ncols()) * delta;
     let p = lyapunov_cutting_planes(spec, &fs, &qaim)?;
     progress.tick();
     progress.done();

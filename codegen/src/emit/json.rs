@@ -6,6 +6,7 @@ use crate::error::DesignError;
 use crate::lower::Lowered;
 use crate::poly::Polytope;
 use crate::spec::Transitions;
+use crate::verify::dwell::DwellCertificate;
 use crate::verify::Check;
 use nalgebra::DMatrix;
 use serde_json::{json, Map, Value};
@@ -43,7 +44,12 @@ fn one_based(v: &[usize]) -> Vec<usize> {
 
 /// design.json of a design, its lowered tables (the iteration bounds) and its
 /// checks.
-pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Value, DesignError> {
+pub fn design_json(
+    d: &Design,
+    lowered: &Lowered,
+    checks: &[Check],
+    dwell: &Result<DwellCertificate, String>,
+) -> Result<Value, DesignError> {
     let st = crate::verify::stability::figures(d);
     let spec = &d.spec;
     let topologies: Vec<Value> = spec
@@ -194,16 +200,47 @@ pub fn design_json(d: &Design, lowered: &Lowered, checks: &[Check]) -> Result<Va
             "max_state_tightening": p.max_state_tightening,
             "max_input_tightening": p.max_input_tightening,
             "rpi_epsilon": p.rpi_epsilon,
+            "lyapunov_slack": p.lyapunov_slack,
+            "certify_dwell": p.certify_dwell,
         },
         "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
         "lyapunov_margin": d.lyapunov_margin,
         "stability": {
             "p_contraction": st.contraction,
             "jump_factor": st.jump_factor,
+            "dwell_certificate": dwell_json(dwell),
         },
         "baselines": {"cswmpc": centralized, "deswmpc": decentralized},
         "checks": checks,
     }))
+}
+
+/// The dwell-time certificate's constants (docs/design-json.md).
+fn dwell_json(dwell: &Result<DwellCertificate, String>) -> Value {
+    match dwell {
+        Err(e) => json!({ "error": e }),
+        Ok(c) => json!({
+            "lyapunov_slack": c.lyapunov_slack,
+            "window_weight": c.window_weight,
+            "growth": c.growth,
+            "growth_per_subsystem": c.per_subsystem.iter().map(|g| json!({
+                "constant": g.constant,
+                "quadratic": g.quadratic,
+                "largest_cost": g.largest_cost,
+                "radius": g.radius,
+                "mode": g.mode,
+                "remaining_dwell": g.delta,
+            })).collect::<Vec<_>>(),
+            "coupling_gain": c.coupling_gain,
+            "rate": c.rate,
+            "jump": c.jump,
+            "dwell_time": c.dwell_time,
+            "margin": c.margin,
+            "certified_dwell": c.certified_dwell,
+            "jump_floor": c.jump_floor,
+            "dwell_floor": c.dwell_floor,
+        }),
+    }
 }
 
 /// How Z was computed: the exact epsilon-approximation's (terms, alpha), or

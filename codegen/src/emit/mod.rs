@@ -96,7 +96,7 @@ pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), D
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| io(e, &tmp))?;
     let result = (|| {
-        let json = json::design_json(d, lowered, checks)?;
+        let json = json::design_json(d, lowered, checks, &v.dwell)?;
         let text = serde_json::to_string_pretty(&json).map_err(|e| DesignError::Json {
             path: tmp.join("design.json"),
             source: std::sync::Arc::new(e),
@@ -107,7 +107,7 @@ pub fn write_outputs(v: &Verified, out: &Path, with_plots: bool) -> Result<(), D
         };
         write("design.json", text)?;
         write("tables.rs", tables::tables_rs(d, lowered)?)?;
-        write("report.md", report::report_md(d, lowered, checks))?;
+        write("report.md", report::report_md(d, lowered, checks, &v.dwell))?;
         if with_plots {
             plots(d, &tmp)?;
         }

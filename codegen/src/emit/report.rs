@@ -4,6 +4,7 @@
 use crate::design::Design;
 use crate::lower::Lowered;
 use crate::poly::Polytope;
+use crate::verify::dwell::DwellCertificate;
 use crate::verify::Check;
 use std::fmt::Write;
 
@@ -26,9 +27,42 @@ fn mat(m: &nalgebra::DMatrix<f64>) -> String {
     format!("[{}]", rows.join("; "))
 }
 
+/// Theorem 2's certificate in words, with its constants.
+fn dwell_paragraph(dwell: &Result<DwellCertificate, String>) -> String {
+    let c = match dwell {
+        Err(e) => return format!("Dwell-time certificate (Theorem 2): not computed: {e}.\n"),
+        Ok(c) => c,
+    };
+    let covered = match c.certified_dwell {
+        Some(ds) => {
+            format!("every admissible signal whose dwell time is at least d* = {ds:.4e} ticks")
+        }
+        None => "no signal (the rate gamma is 0)".to_string(),
+    };
+    format!(
+        "Dwell-time certificate (Theorem 2, for signals that switch forever): J = S + alpha E falls by (1 - gamma) per tick between switches and rises by at most mu_J (1 - gamma) at a switch, with Lyapunov slack eps = {:.3e}, alpha = {:.3e}, growth bound c_S = {:.4e} (V_i <= c_i |theta_i|^2), kappa = {:.4}, gamma = {:.3e} and mu_J = {:.3}. It covers {covered}. At the spec's dwell time d = {} the condition mu_J (1 - gamma)^d < 1 {} (margin {:.3e}). With these gains no certificate of this form goes below {:.1} ticks: every P that meets the Lyapunov inequality has mu >= {:.3}.\n",
+        c.lyapunov_slack,
+        c.window_weight,
+        c.growth,
+        c.coupling_gain,
+        c.rate,
+        c.jump,
+        c.dwell_time,
+        if c.holds() { "holds" } else { "fails" },
+        c.margin,
+        c.dwell_floor,
+        c.jump_floor,
+    )
+}
+
 /// report.md of a design, its lowered tables (the iteration bounds) and its
 /// checks.
-pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
+pub fn report_md(
+    d: &Design,
+    lowered: &Lowered,
+    checks: &[Check],
+    dwell: &Result<DwellCertificate, String>,
+) -> String {
     let spec = &d.spec;
     let mut s = String::new();
     let w = &mut s;
@@ -47,9 +81,10 @@ pub fn report_md(d: &Design, lowered: &Lowered, checks: &[Check]) -> String {
     let st = crate::verify::stability::figures(d);
     let _ = writeln!(
         w,
-        "Stability (docs/notes.md, \"Stability: what is proved\"): between switches the summed plan cost falls by at least the summed first stages; a switch multiplies it by at most mu = {:.3} (max_i lambda_max(P_i relative to Q_i)); every collective terminal-law loop contracts in the P-norm by lambda_F = {:.4}. Convergence to the origin is proved for signals that switch finitely often; a dwell-time condition for signals that switch forever is not.\n",
+        "Stability (docs/notes.md, \"Stability: what is proved\"): between switches the summed plan cost falls by at least the summed first stages; a switch multiplies it by at most mu = {:.3} (max_i lambda_max(P_i relative to Q_i)); every collective terminal-law loop contracts in the P-norm by lambda_F = {:.4}. Convergence to the origin is proved for signals that switch finitely often (Theorem 1).\n",
         st.jump_factor, st.contraction
     );
+    let _ = writeln!(w, "{}", dwell_paragraph(dwell));
     let sc = &d.deviation_scale;
     if let Some(why) = &sc.unestimated {
         let _ = writeln!(

@@ -137,6 +137,17 @@ pub struct DesignParams {
     /// and remaining dwell time (`lower::certify::tree`); where a subsystem's
     /// partition needs more, its QP cap stays sampled. 0: not attempted.
     pub certify_max_regions: usize,
+    /// zeta: the SDP for P aims at F'PF - P <= -(1 + zeta)(Q + K'RK), so
+    /// the Lyapunov inequality that `verify` checks holds with
+    /// zeta lambda_min(Q + K'RK) to spare. That slack is what the dwell-time
+    /// certificate's rate is made of (`verify::dwell`); it costs a larger P
+    /// (and jump factor mu), about (1 + zeta) times. 0: only the margin of
+    /// the checks.
+    pub lyapunov_slack: f64,
+    /// A dwell time that the stability certificate must cover: verify fails
+    /// the design if mu_J (1 - gamma)^d >= 1 at this d. None: the
+    /// certificate is only reported.
+    pub certify_dwell: Option<usize>,
 }
 
 impl Default for DesignParams {
@@ -154,6 +165,8 @@ impl Default for DesignParams {
             centralized_max_iterations: 200,
             centralized_max_states: 16,
             certify_max_regions: 20_000,
+            lyapunov_slack: 0.0,
+            certify_dwell: None,
         }
     }
 }

@@ -97,6 +97,8 @@ pub struct RawDesign {
     pub centralized_max_iterations: Option<i64>,
     pub centralized_max_states: Option<i64>,
     pub certify_max_regions: Option<i64>,
+    pub lyapunov_slack: Option<f64>,
+    pub certify_dwell: Option<i64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -764,6 +764,26 @@ impl Checker<'_> {
                     )
                 }
             },
+            lyapunov_slack: match d.lyapunov_slack {
+                None => def.lyapunov_slack,
+                Some(x) if x.is_finite() && (0.0..=100.0).contains(&x) => x,
+                Some(x) => {
+                    return self.err(
+                        "design.lyapunov_slack",
+                        format!("must be in [0, 100], is {x}"),
+                    )
+                }
+            },
+            certify_dwell: match d.certify_dwell {
+                None => None,
+                Some(x) if (1..=1_000_000_000).contains(&x) => Some(x as usize),
+                Some(x) => {
+                    return self.err(
+                        "design.certify_dwell",
+                        format!("must be in 1..=1000000000, is {x}"),
+                    )
+                }
+            },
         })
     }
 }

@@ -17,6 +17,7 @@ use crate::poly::Polytope;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
+pub mod dwell;
 pub mod stability;
 
 /// The margin every check must have (units of normalized rows; for the

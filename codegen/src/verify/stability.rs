@@ -33,7 +33,7 @@ pub struct StabilityFigures {
 
 /// lambda_max(L^-1 M L^-T) with S = L L' (Cholesky): the largest eigenvalue of
 /// M relative to S; NaN if S is not positive definite.
-fn relative_max(m: &DMatrix<f64>, s: &DMatrix<f64>) -> f64 {
+pub(super) fn relative_max(m: &DMatrix<f64>, s: &DMatrix<f64>) -> f64 {
     let Some(ch) = s.clone().cholesky() else {
         return f64::NAN;
     };

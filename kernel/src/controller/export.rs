@@ -40,6 +40,38 @@ pub struct LastQp<'a, T: Real, const NX: usize, const NU: usize, const NZ: usize
     pub delta: usize,
 }
 
+impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize>
+    LastQp<'_, T, NX, NU, NZ, NK>
+{
+    /// |theta|^2 of the dwell-time certificate's growth bound (docs/notes.md,
+    /// Theorem 2): |x^(0)|^2 of the answer z plus, for k < N, the squared
+    /// couplings c_k = psi_(k+1) - A_ii psi_k and own references x~(t+k),
+    /// u~(t+k) the QP was built from.
+    pub fn parameter_energy(&self) -> T {
+        let q = &self.rows;
+        let (nx, nu) = (q.sub.nx.min(NX), q.sub.nu.min(NU));
+        let n = q.horizon.min(NK.saturating_sub(1));
+        let sq = |v: &[T]| v.iter().fold(T::ZERO, |acc, x| acc + *x * *x);
+        let mut e = sq(self.z.get(..nx).unwrap_or(&[]));
+        for k in 0..n {
+            let (Some(now), Some(next)) = (q.psi.get(k), q.psi.get(k + 1)) else {
+                break;
+            };
+            for (r, a_row) in q.sub.a.chunks_exact(q.sub.nx.max(1)).take(nx).enumerate() {
+                let ax = a_row
+                    .iter()
+                    .zip(now.iter())
+                    .fold(T::ZERO, |acc, (a, x)| acc + *a * *x);
+                let c = next.get(r).copied().unwrap_or(T::ZERO) - ax;
+                e += c * c;
+            }
+            e += sq(q.xref.get(k).and_then(|v| v.get(..nx)).unwrap_or(&[]));
+            e += sq(q.uref.get(k).and_then(|v| v.get(..nu)).unwrap_or(&[]));
+        }
+        e
+    }
+}
+
 impl<T: Real, const NX: usize, const NU: usize, const NZ: usize, const NK: usize> Constraints<T, NZ>
     for LastQp<'_, T, NX, NU, NZ, NK>
 {

@@ -328,7 +328,7 @@ pub fn mpqp_of(
     ))
 }
 
-fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {
+pub(crate) fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {
     if dir.iter().all(|v| *v == 0.0) {
         return Ok(0.0);
     }
