@@ -1340,3 +1340,33 @@ fn verify_certifies_a_dwell_time_with_slack_and_refuses_one_below_it() {
         Ok(_) => panic!("dwell {} below d* = {ds} was certified", ds - 1),
     }
 }
+
+/// The tables' identity: design.json's `tables_digest` is the SHA-256 of the
+/// tables file's body, the file carries it after its magic, and the
+/// generated tables.rs and the arena's tables carry its first three bytes.
+#[test]
+fn the_tables_digest_is_the_same_in_design_json_the_file_and_tables_rs() {
+    use dswmpc_codegen::lower::file;
+    let v = example(1);
+    let json = emit::json::design_json(&v.design, &v.lowered, &v.checks, &v.dwell).expect("json");
+    let d = file::digest(&v.lowered.plant);
+    assert_eq!(json["tables_digest"], file::hex(&d));
+    let bytes = file::to_bytes(&v.lowered.plant);
+    assert_eq!(&bytes[16..48], &d[..]);
+    let back = file::from_bytes(&bytes).expect("the file reads back");
+    assert_eq!(file::digest(&back), d);
+    let rs = emit::tables::tables_rs(&v.design, &v.lowered).expect("tables.rs");
+    let want = format!(
+        "digest: TablesDigest([{:#04x}, {:#04x}, {:#04x}])",
+        d[0], d[1], d[2]
+    );
+    assert!(rs.contains(&want), "tables.rs lacks {want}");
+    let arena = bumpalo::Bump::new();
+    assert_eq!(
+        v.lowered.plant.tables_in::<f64>(&arena).digest.0,
+        [d[0], d[1], d[2]]
+    );
+    // another design, another digest
+    let other = example(2);
+    assert_ne!(file::digest(&other.lowered.plant), d);
+}

@@ -55,6 +55,34 @@ pub enum SimError {
     /// frame format): the run would go on without them.
     #[error("tick {tick}: {count} frame(s) of the plant side could not be encoded")]
     Unencodable { tick: usize, count: u32 },
+    /// A node announced tables other than the plant's (its Heartbeat's
+    /// digest): it runs another design, and the plant refuses it.
+    #[error("tick {tick}: node {node} runs tables {theirs}, the plant runs {ours}: refused (every node must run the tables of the plant's design)")]
+    ForeignTables {
+        tick: usize,
+        /// 1-based.
+        node: usize,
+        theirs: String,
+        ours: String,
+    },
+}
+
+/// [`SimError::ForeignTables`] for the first node of `reports` that announced
+/// a digest other than `ours`, at `tick`.
+pub fn foreign_tables<const NU: usize>(
+    tick: usize,
+    ours: dswmpc_kernel::tables::TablesDigest,
+    reports: &[dswmpc_kernel::coordinator::NodeReport<NU>],
+) -> Result<(), SimError> {
+    match reports.iter().position(|r| r.foreign.is_some()) {
+        None => Ok(()),
+        Some(i) => Err(SimError::ForeignTables {
+            tick,
+            node: i + 1,
+            theirs: dswmpc_codegen::lower::file::hex(&reports[i].foreign.unwrap_or_default().0),
+            ours: dswmpc_codegen::lower::file::hex(&ours.0),
+        }),
+    }
 }
 
 impl From<SimError> for String {
@@ -328,6 +356,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
         }
         // the deadline: what each node reported; a missing input is zero
         let reports = self.coord.deadline();
+        foreign_tables(t, tables.digest, &reports[..])?;
         let inputs: Vec<Option<Vec<f64>>> = (0..m)
             .map(|i| {
                 reports[i]

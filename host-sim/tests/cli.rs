@@ -973,3 +973,89 @@ fn an_absurd_step_count_is_refused_naming_the_limit() {
         );
     }
 }
+
+/// A tables file carries the SHA-256 of its body: a flipped bit, a
+/// truncation or a file of the former format is refused by `run --tables`
+/// and by `node --tables`, naming the file, and the intact file runs.
+#[test]
+fn a_corrupt_or_truncated_tables_file_is_refused() {
+    let scratch = Scratch::new("tables-digest");
+    let good = scratch.path("example1.tables");
+    assert_ok(
+        "lower",
+        &sim([
+            OsStr::new("lower"),
+            OsStr::new(EXAMPLE1),
+            OsStr::new("--out"),
+            good.as_os_str(),
+        ]),
+    );
+    let bytes = std::fs::read(&good).unwrap();
+    assert!(bytes.len() > 5000);
+    let mut flipped = bytes.clone();
+    flipped[5000] ^= 0x40;
+    let mut v1 = bytes.clone();
+    v1[15] = b'1';
+    let cases: [(&str, Vec<u8>, &str); 4] = [
+        ("one bit flipped", flipped, "corrupt or truncated"),
+        (
+            "truncated",
+            bytes[..bytes.len() - 100].to_vec(),
+            "corrupt or truncated",
+        ),
+        ("cut inside the digest", bytes[..40].to_vec(), "truncated"),
+        ("format v1", v1, "format v1"),
+    ];
+    let run_with = |tables: &Path, out_dir: &Path| {
+        sim([
+            OsStr::new("run"),
+            OsStr::new(EXAMPLE1),
+            OsStr::new("--tables"),
+            tables.as_os_str(),
+            OsStr::new("--steps"),
+            OsStr::new("3"),
+            OsStr::new("--no-plots"),
+            OsStr::new("--out"),
+            out_dir.as_os_str(),
+        ])
+    };
+    for (what, data, want) in cases {
+        let bad = scratch.path(&format!("{}.tables", what.replace(' ', "-")));
+        std::fs::write(&bad, data).unwrap();
+        let out_dir = scratch.path("out");
+        let wants = [bad.display().to_string(), want.to_string()];
+        let out = run_with(&bad, &out_dir);
+        let code = out.status.code().unwrap_or(-1);
+        assert!(code != 0, "{what}: run --tables accepted it");
+        assert_refused(
+            &format!("run --tables, {what}"),
+            &out,
+            code,
+            &wants,
+            &out_dir,
+        );
+        let node = sim([
+            OsStr::new("node"),
+            OsStr::new("--tables"),
+            bad.as_os_str(),
+            OsStr::new("--id"),
+            OsStr::new("1"),
+            OsStr::new("--bus"),
+            OsStr::new("udp-multicast"),
+        ]);
+        assert_ne!(
+            node.status.code(),
+            Some(0),
+            "{what}: node --tables accepted it"
+        );
+        let stderr = text(&node.stderr);
+        assert!(
+            stderr.contains(&bad.display().to_string())
+                && stderr.contains(want)
+                && !stderr.contains("panicked"),
+            "{what}: node --tables: {stderr}"
+        );
+    }
+    let out_dir = scratch.path("out-good");
+    assert_ok("run --tables, intact", &run_with(&good, &out_dir));
+}

@@ -219,11 +219,15 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
         }
         FrameKind::Heartbeat => {
             want.insert("State".into(), 0x33);
+            for (k, b) in [0xa5u8, 0x0f, 0x81].iter().enumerate() {
+                want.insert(format!("Digest{k}"), u64::from(*b));
+            }
             Frame::Heartbeat(Heartbeat {
                 node,
                 tick,
                 state: 0x33,
                 counter,
+                digest: dswmpc_kernel::tables::TablesDigest([0xa5, 0x0f, 0x81]),
             })
         }
         FrameKind::Measurement => {
@@ -381,7 +385,7 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
     );
     // some of each: classic and FD, CRC-17 and CRC-21 sizes, 64 bytes
     let lens: Vec<usize> = msgs.values().map(|m| m.len).collect();
-    for len in [5, 7, 8, 12, 16, 32, 48, 64] {
+    for len in [7, 8, 12, 16, 32, 48, 64] {
         assert!(lens.contains(&len), "a {len}-byte frame in {lens:?}");
     }
     // deterministic bytes
@@ -442,9 +446,9 @@ fn classic_frame_bits_are_davis_et_al() {
         assert_eq!(b.max_bits(), 55 + 10 * s, "s = {s}");
         assert_eq!((b.data, b.data_stuff), (0, 0));
     }
-    // the Heartbeat (5 bytes): 87 .. 105 bits, 210 us at worst
-    assert_eq!(frame_bits(Heartbeat::LEN), classic_bits(5));
-    assert_eq!(classic_bits(5).max_ns(), 210_000);
+    // the Heartbeat (8 bytes): 111 .. 135 bits, 270 us at worst
+    assert_eq!(frame_bits(Heartbeat::LEN), classic_bits(8));
+    assert_eq!(classic_bits(8).max_ns(), 270_000);
 }
 
 #[test]
@@ -547,10 +551,10 @@ fn busload_of_example1() {
     assert_eq!(tick_frames(&plant, TickKind::Start).len(), 17 + 4 * 5);
     let period = 10_000_000;
     let l = tick_load(&plant, TickKind::Steady, false, period);
-    // Sync 7, and per node Measurement 16, Actuation 12, Reference 20, Heartbeat 5
-    assert_eq!(l.payload_bytes, 7 + 4 * (16 + 12 + 20 + 5));
+    // Sync 7, and per node Measurement 16, Actuation 12, Reference 20, Heartbeat 8
+    assert_eq!(l.payload_bytes, 7 + 4 * (16 + 12 + 20 + 8));
     let c = |len: usize| frame_bits(len).max_ns();
-    let total = c(7) + 4 * (c(16) + c(12) + c(20) + c(5));
+    let total = c(7) + 4 * (c(16) + c(12) + c(20) + c(8));
     assert_eq!(l.ns_max, total);
     // the lowest frame, nothing blocks it, everything else once: the whole tick
     assert_eq!(l.lowest_response_ns, Some(total));

@@ -47,6 +47,9 @@ pub struct CoordinatorStats {
     /// Frames the coordinator could not encode (a dimension beyond the
     /// capacity or the frame format): never sent, counted here.
     pub encode_errors: u32,
+    /// Heartbeats that announced tables other than the coordinator's (a
+    /// node of another design): the plant side refuses such a node.
+    pub foreign_tables: u32,
 }
 
 /// What the coordinator read of node i during the current tick.
@@ -65,6 +68,9 @@ pub struct NodeReport<const NU: usize> {
     /// True once the node's Heartbeat of this tick arrived (its last frame
     /// of the tick: its Actuation and Reference were sent before it).
     pub heartbeat: bool,
+    /// The digest of the tables the node announced in that Heartbeat, if it
+    /// is not the coordinator's own: the node runs another design.
+    pub foreign: Option<crate::tables::TablesDigest>,
 }
 
 impl<const NU: usize> NodeReport<NU> {
@@ -75,6 +81,7 @@ impl<const NU: usize> NodeReport<NU> {
         alarm: 0,
         replanned: false,
         heartbeat: false,
+        foreign: None,
     };
 }
 
@@ -330,6 +337,10 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 if let Some(r) = self.reports.get_mut(usize::from(h.node)) {
                     r.alarm = h.state & !STATE_STATUS_MASK;
                     r.heartbeat = true;
+                    if h.digest != self.plant.digest {
+                        r.foreign = Some(h.digest);
+                        self.stats.foreign_tables = self.stats.foreign_tables.saturating_add(1);
+                    }
                 }
             }
             Frame::Replan { frame, .. } if frame.tick == tick => {

@@ -122,10 +122,21 @@ pub struct SubsystemTable<'t, T> {
     pub max_iterations: u16,
 }
 
+/// The identity of a design's tables: the first three bytes of the SHA-256
+/// of the tables file's body (`dswmpc_codegen::lower::file`), the same in
+/// every node's image of one design. Every Heartbeat announces it, so the
+/// plant side can refuse a node that runs another design.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+pub struct TablesDigest(pub [u8; 3]);
+
 /// The whole plant as the kernel sees it.
 #[derive(Debug, Clone, Copy)]
 pub struct PlantTable<'t, T> {
     pub name: &'t str,
+    /// The identity of these tables (announced in every Heartbeat).
+    pub digest: TablesDigest,
     pub horizon: usize,
     pub dwell_time: usize,
     /// True when the next topology is known in advance.

@@ -3,7 +3,7 @@
 //! counter and tick verdicts, and the fuzz property on random input.
 
 use dswmpc_kernel::frames::*;
-use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
+use dswmpc_kernel::tables::{PlantTable, SubsystemTable, TablesDigest};
 use proptest::prelude::*;
 
 // ---------------------------------------------------------------------------
@@ -85,8 +85,13 @@ fn golden_heartbeat() -> (Heartbeat, u16, Vec<u8>) {
         tick: 0xBEEF,
         state: 2,
         counter: 200,
+        digest: TablesDigest([0x12, 0x34, 0x56]),
     };
-    (f, 0x703, vec![0xEF, 0xBE, 0x02, 0xC8, 0xF3])
+    (
+        f,
+        0x703,
+        vec![0xEF, 0xBE, 0x02, 0xC8, 0x12, 0x34, 0x56, 0x5B],
+    )
 }
 
 fn golden_measurement() -> (Measurement<2>, u16, Vec<u8>) {
@@ -322,7 +327,7 @@ fn golden_crcs_match_an_independent_crc() {
 #[test]
 fn layouts_and_lengths() {
     assert_eq!(SyncFrame::LEN, 7);
-    assert_eq!(Heartbeat::LEN, 5);
+    assert_eq!(Heartbeat::LEN, 8);
     assert!(SyncFrame::LAYOUT.is_classic() && Heartbeat::LAYOUT.is_classic());
     assert_eq!(SyncFrame::LAYOUT.crc, CrcKind::Crc8Autosar);
     // The paper's (2, 1).
@@ -456,6 +461,7 @@ fn roundtrip_every_type_and_several_dims() {
             tick,
             state: counter ^ 0x55,
             counter,
+            digest: TablesDigest([counter, node, 0x77]),
         };
         let id = h.can_id().unwrap();
         assert_eq!(id, 0x700 + u16::from(node));
@@ -523,7 +529,7 @@ fn every_single_bit_flip_of_the_payload_is_rejected_by_the_crc() {
             flips += 1;
         }
     }
-    assert_eq!(flips, 8 * (7 + 5 + 16 + 8 + 12 + 20));
+    assert_eq!(flips, 8 * (7 + 8 + 16 + 8 + 12 + 20));
 }
 
 #[test]
@@ -913,6 +919,7 @@ fn plant_tables_give_the_senders_dimensions() {
     let subsystems = &[subsystem(0, 2, 1), subsystem(1, 2, 1), subsystem(2, 3, 2)];
     let plant = PlantTable {
         name: "test",
+        digest: TablesDigest::default(),
         horizon: 5,
         dwell_time: 3,
         next_known: true,
@@ -1117,6 +1124,7 @@ fn valid_frame() -> impl Strategy<Value = Vec<u8>> {
                         tick,
                         state: 1,
                         counter,
+                        digest: TablesDigest([1, 2, 3]),
                     };
                     (f.can_id().unwrap(), f.encode(&mut buf).unwrap())
                 }
@@ -1401,11 +1409,19 @@ fn dbc_matches_the_codec() {
                     tick: 0xA1B2,
                     state: 0x33,
                     counter: 0x55,
+                    digest: TablesDigest([0xa5, 0x0f, 0x81]),
                 };
                 let n = f.encode(&mut buf).unwrap();
                 (
                     n,
-                    vec![("Tick", 0xA1B2), ("State", 0x33), ("Counter", 0x55)],
+                    vec![
+                        ("Tick", 0xA1B2),
+                        ("State", 0x33),
+                        ("Counter", 0x55),
+                        ("Digest0", 0xa5),
+                        ("Digest1", 0x0f),
+                        ("Digest2", 0x81),
+                    ],
                 )
             }
         };
@@ -1482,6 +1498,7 @@ fn field_offsets_match_the_codec() {
                     tick,
                     state: 0x33,
                     counter,
+                    digest: TablesDigest([0xa5, 0x0f, 0x81]),
                 }),
                 FrameKind::Measurement => Frame::Measurement {
                     frame: Measurement {
@@ -1549,10 +1566,14 @@ fn field_offsets_match_the_codec() {
                     (_, "iterations") => 0x22,
                     (_, "x" | "x_ref") => u64::from(x[k].to_bits()),
                     (_, "u" | "u_ref") => u64::from(u[k].to_bits()),
+                    (_, "digest") => u64::from([0xa5u8, 0x0f, 0x81][k]),
                     (_, other) => panic!("{kind:?}: field {other} not checked"),
                 };
                 assert_eq!(got, want, "{kind:?} {dims:?} {}[{k}]", f.name);
-                assert_eq!(f.element.is_some(), f.ty == FieldType::F32);
+                assert_eq!(
+                    f.element.is_some(),
+                    f.ty == FieldType::F32 || f.name == "digest"
+                );
             }
             assert_eq!(
                 end, layout.body,

@@ -64,6 +64,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
     let subs = [sub(0), sub(1), sub(2), sub(3)];
     let plant = PlantTable {
         name: "p",
+        digest: dswmpc_kernel::tables::TablesDigest::default(),
         horizon: N,
         dwell_time: 3,
         next_known: true,

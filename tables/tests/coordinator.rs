@@ -141,3 +141,54 @@ fn nodes_on_their_own_tables_run_the_same_loop() {
     assert_eq!(whole, own, "the frames differ");
     assert_eq!(x_whole, x_own);
 }
+
+/// Every node announces the tables' digest in its Heartbeat, the generated
+/// tables carry it, and the coordinator flags a Heartbeat with another
+/// digest (a node of another design) in the tick's report and its counts.
+#[test]
+fn a_heartbeat_of_another_design_is_flagged() {
+    use dswmpc_kernel::frames::Heartbeat;
+    use dswmpc_kernel::tables::TablesDigest;
+    assert_ne!(PLANT_F32.digest, TablesDigest::default());
+    for t in NODES_F32.iter() {
+        assert_eq!(
+            t.digest, PLANT_F32.digest,
+            "a node's tables carry the plant's digest"
+        );
+    }
+    let mut coord = Coordinator::new(&PLANT_F32).unwrap();
+    let mut nodes = nodes();
+    let x = x0();
+    // t = 0: the nodes' own Heartbeats carry the digest
+    let mut beats = Vec::new();
+    let _ = tick(&mut coord, &mut nodes, 0, &x, &mut |f| {
+        if (0x700..0x704).contains(&f.0) {
+            beats.push(f.1.clone());
+        }
+        true
+    });
+    assert_eq!(beats.len(), SUBSYSTEMS);
+    for b in &beats {
+        assert_eq!(&b[4..7], &PLANT_F32.digest.0[..], "{b:02x?}");
+    }
+    assert!((0..SUBSYSTEMS).all(|i| coord.report(i).foreign.is_none()));
+    assert_eq!(coord.stats().foreign_tables, 0);
+    // t = 1: node 3's Heartbeat replaced by one of another design
+    let mut other = PLANT_F32.digest;
+    other.0[2] ^= 1;
+    let _ = tick(&mut coord, &mut nodes, 1, &x, &mut |f| f.0 != 0x702);
+    let forged = Frame::<NX, NU>::Heartbeat(Heartbeat {
+        node: 2,
+        tick: 1,
+        state: 0,
+        counter: 1,
+        digest: other,
+    });
+    let mut buf = [0u8; MAX_PAYLOAD];
+    let len = forged.encode(&mut buf).unwrap();
+    coord.receive(0x702u16, &buf[..len]);
+    assert_eq!(coord.report(2).foreign, Some(other));
+    assert!(coord.report(2).heartbeat);
+    assert_eq!(coord.report(1).foreign, None);
+    assert_eq!(coord.stats().foreign_tables, 1);
+}

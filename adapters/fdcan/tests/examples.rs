@@ -75,8 +75,8 @@ fn example(n: usize) -> (String, Vec<BusSetup>) {
 }
 
 /// Example 1's figures, as the README's bus-load table has them at 500
-/// kbit/s / 2 Mbit/s (`scripts/bench-bus.sh`): 17 frames and 3,289 bits in
-/// a steady tick (3.06 ms), 37 frames and 8,729 bits at a switch (6.77 ms).
+/// kbit/s / 2 Mbit/s (`scripts/bench-bus.sh`): 17 frames and 3,409 bits in
+/// a steady tick (3.30 ms), 37 frames and 8,849 bits at a switch (7.01 ms).
 fn example1_load(plant: &PlantTable<f32>) {
     let r = BusRates {
         nominal: 500_000,
@@ -84,10 +84,10 @@ fn example1_load(plant: &PlantTable<f32>) {
     };
     let steady = tick_load(plant, TickKind::Steady, r).unwrap();
     let switch = tick_load(plant, TickKind::Switch, r).unwrap();
-    assert_eq!((steady.frames, steady.bits), (17, 3_289));
-    assert_eq!((switch.frames, switch.bits), (37, 8_729));
-    assert_eq!(steady.ns.div_ceil(10_000), 306);
-    assert_eq!(switch.ns.div_ceil(10_000), 677);
+    assert_eq!((steady.frames, steady.bits), (17, 3_409));
+    assert_eq!((switch.frames, switch.bits), (37, 8_849));
+    assert_eq!(steady.ns.div_ceil(10_000), 330);
+    assert_eq!(switch.ns.div_ceil(10_000), 701);
     // at 250 kbit/s the switch tick is over the 8 ms budget: 500 kbit/s it is
     let slow = tick_load(
         plant,

@@ -205,6 +205,7 @@ pub fn design_json(
         },
         "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
         "lyapunov_margin": d.lyapunov_margin,
+        "tables_digest": crate::lower::file::hex(&crate::lower::file::digest(&lowered.plant)),
         "stability": {
             "p_contraction": st.contraction,
             "jump_factor": st.jump_factor,

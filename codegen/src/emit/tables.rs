@@ -107,6 +107,12 @@ fn plant(p: &PlantData, f: Float, view: View) -> String {
         "pub static {name}: PlantTable<'static, {t}> = PlantTable {{"
     );
     let _ = writeln!(w, "    name: {:?},", p.name);
+    let d = crate::lower::file::short_digest(p).0;
+    let _ = writeln!(
+        w,
+        "    digest: TablesDigest([{:#04x}, {:#04x}, {:#04x}]),",
+        d[0], d[1], d[2]
+    );
     let _ = writeln!(w, "    horizon: {},", p.horizon);
     let _ = writeln!(w, "    dwell_time: {},", p.dwell_time);
     let _ = writeln!(w, "    next_known: {},", p.next_known);

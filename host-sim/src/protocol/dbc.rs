@@ -208,6 +208,7 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
         (FrameKind::Replan, "x") => format!("y_{i}(l), state {k}."),
         (FrameKind::Replan, "u") => format!("K_{i} y_{i}(l), input {k}."),
         (FrameKind::Heartbeat, "tick") => "Sender's latest tick.".into(),
+        (FrameKind::Heartbeat, "digest") => format!("Tables identity, byte {k}: the first 3 bytes of the SHA-256 of the design's tables file body; the plant refuses a node whose digest is not its own."),
         (FrameKind::Heartbeat, "state") => "Bits 0..3: the step status (as in Actuation); bit 4 (0x10) re-plan incomplete at the deadline; bit 5 (0x20) switch inside the dwell time; bit 6 (0x40) re-plan from the measured state (no plan).".into(),
         // a field added to the kernel's table and not yet described here
         (_, name) => format!("Field `{name}` (docs/frames.md)."),

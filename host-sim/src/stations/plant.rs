@@ -131,6 +131,19 @@ pub fn run_plant<T: Real>(
             }
         }
         let reports = coord.deadline();
+        if let Err(e) = crate::sim::foreign_tables(t, tables.digest, &reports[..]) {
+            // a node of another design: refused, and every node told to stop
+            for _ in 0..3 {
+                coord.end(&mut |id: u16, data: &[u8]| {
+                    outbox.push(CanFrame {
+                        id: u32::from(id),
+                        data: data.to_vec(),
+                    })
+                });
+            }
+            send_all(bus, &mut outbox)?;
+            return Err(e.into());
+        }
         let u: Vec<DVector<f64>> = (0..m)
             .map(|i| match reports[i].u {
                 Some(u) => DVector::from_iterator(

@@ -88,6 +88,7 @@ fn with_edited_tables<R>(
     }];
     f(&PlantTable {
         name: "unit",
+        digest: crate::tables::TablesDigest::default(),
         horizon: 2,
         dwell_time: 1,
         next_known: true,

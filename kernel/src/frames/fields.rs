@@ -38,6 +38,8 @@ pub enum FieldCount {
     Nx,
     /// One element per input (`NU`).
     Nu,
+    /// A fixed number of elements (a byte string).
+    Fixed(usize),
 }
 
 impl FieldCount {
@@ -47,6 +49,7 @@ impl FieldCount {
             FieldCount::One => 1,
             FieldCount::Nx => dims.nx,
             FieldCount::Nu => dims.nu,
+            FieldCount::Fixed(n) => n,
         }
     }
 }
@@ -107,6 +110,7 @@ pub const HEARTBEAT_FIELDS: &[FieldDef] = &[
     def("tick", U16, One),
     def("state", U8, One),
     def("counter", U8, One),
+    def("digest", U8, FieldCount::Fixed(3)),
 ];
 
 /// Bytes of a body of these fields for `dims`, saturating (as [`body_len`]).

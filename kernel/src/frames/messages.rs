@@ -113,6 +113,8 @@ pub struct Heartbeat {
     /// The sender's state (the node defines the codes).
     pub state: u8,
     pub counter: u8,
+    /// The identity of the tables the sender runs.
+    pub digest: crate::tables::TablesDigest,
 }
 
 /// `[f32; N]` as a postcard tuple (N floats back to back, no length) for any N.
@@ -347,7 +349,7 @@ impl<const NX: usize, const NU: usize> Replan<NX, NU> {
 
 // Sync and Heartbeat are classic CAN frames.
 const _: () = assert!(SyncFrame::LAYOUT.is_classic() && SyncFrame::LEN == 7);
-const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 5);
+const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 8);
 // The paper's subsystems (NX = 2, NU = 1) fit CAN FD.
 const _: () = assert!(Measurement::<2>::LEN == 16);
 const _: () = assert!(Actuation::<1>::LEN == 12);

@@ -147,8 +147,8 @@ pub(crate) const REFERENCE_HEAD: usize = 3;
 pub(crate) const REPLAN_HEAD: usize = 4;
 /// Bytes of a [`SyncFrame`] body: tick u16, topology u16, flags u8, counter u8.
 pub(crate) const SYNC_BODY: usize = 6;
-/// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8.
-pub(crate) const HEARTBEAT_BODY: usize = 4;
+/// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8, digest 3 x u8.
+pub(crate) const HEARTBEAT_BODY: usize = 7;
 
 pub(crate) const CRC8: Crc<u8> = Crc::<u8>::new(&CRC_8_AUTOSAR);
 pub(crate) const CRC16: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);

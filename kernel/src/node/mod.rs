@@ -142,6 +142,8 @@ pub struct Node<
     tx_ref: TxCounter,
     tx_replan: TxCounter,
     tx_beat: TxCounter,
+    /// The tables' identity, announced in every Heartbeat.
+    digest: crate::tables::TablesDigest,
     /// The topology of the last step, and the re-plan of the current tick.
     last_topology: Option<usize>,
     replan: Option<ReplanState>,
@@ -229,6 +231,7 @@ impl<
             tx_ref: TxCounter::default(),
             tx_replan: TxCounter::default(),
             tx_beat: TxCounter::default(),
+            digest: plant.digest,
             last_topology: None,
             replan: None,
             reference_floor: None,
@@ -367,6 +370,7 @@ impl<
             tick: tick as u16,
             state: (out.status as u8 & STATE_STATUS_MASK) | self.alarm,
             counter: self.tx_beat.next_value(),
+            digest: self.digest,
         };
         emit(
             &Frame::<NX, NU>::Heartbeat(beat),
