@@ -570,7 +570,81 @@ fn busload_of_example1() {
     .map_err(|e| e.message)
     .unwrap();
     assert!(
-        text.contains("ring-8") && text.contains("CAN FD steady"),
+        text.contains("ring-8")
+            && text.contains("CAN FD 500k/2M steady")
+            && text.contains("errors"),
         "{text}"
     );
+}
+
+/// The error term of the response-time analysis: three frames of 1 ms, a
+/// 10 ms period, a bit time of 1 us. The lowest frame waits for the other
+/// two, so R = 3 ms, and each error adds the error frame (31 bits) and one
+/// retransmission of the longest frame: R = 3 + 1.031 k ms, so 6 errors are
+/// the most that keep R within 10 ms.
+#[test]
+fn each_bus_error_costs_an_error_frame_and_a_retransmission() {
+    let ms = 1_000_000;
+    let frames: Vec<RtaFrame> = (1..=3)
+        .map(|id| RtaFrame {
+            id,
+            c_ns: ms,
+            period_ns: 10 * ms,
+        })
+        .collect();
+    assert_eq!(response_time(&frames, 2, 1_000), Some(3 * ms));
+    for k in 0..=6 {
+        assert_eq!(
+            response_time_with_errors(&frames, 2, 1_000, k),
+            Some(3 * ms + k * (31_000 + ms)),
+            "{k} errors"
+        );
+    }
+    assert!(response_time_with_errors(&frames, 2, 1_000, 7).unwrap() > 10 * ms);
+}
+
+/// The burst that Example 1's ticks survive: every frame of the tick meets
+/// the period with that many errors, and the lowest-priority frame misses
+/// it with one more; faster rates survive more.
+#[test]
+fn the_error_burst_each_tick_survives() {
+    let plant = BusPlant::read(&Path::new(ROOT).join("examples/paper/example1.toml"))
+        .map_err(|e| e.message)
+        .unwrap();
+    let period = 10_000_000;
+    let mut seen = Vec::new();
+    for rates in [Rates::FD_500K_2M, Rates::FD_1M_5M] {
+        for tick in [TickKind::Steady, TickKind::Switch] {
+            let l = tick_load_at(&plant, tick, false, rates, period);
+            let k = l.errors_survived.expect("the tick fits without errors");
+            let rta: Vec<RtaFrame> = tick_frames(&plant, tick)
+                .iter()
+                .map(|f| RtaFrame {
+                    id: u32::from(f.id),
+                    c_ns: frame_bits(f.len).max_ns_at(rates),
+                    period_ns: period,
+                })
+                .collect();
+            let r = |m: usize, e: u64| response_time_with_errors(&rta, m, rates.nominal_ns, e);
+            for m in 0..rta.len() {
+                assert!(
+                    r(m, k).is_some_and(|r| r <= period),
+                    "{rates:?} {tick:?} frame {m}"
+                );
+            }
+            let worst_next = (0..rta.len()).filter_map(|m| r(m, k + 1)).max().unwrap();
+            assert!(
+                worst_next > period,
+                "{rates:?} {tick:?}: {} errors fit too",
+                k + 1
+            );
+            seen.push(k);
+        }
+    }
+    println!("errors survived (500k/2M steady, switch; 1M/5M steady, switch): {seen:?}");
+    assert!(
+        seen[0] > seen[1] && seen[2] > seen[0] && seen[3] > seen[1],
+        "{seen:?}"
+    );
+    assert!(seen[1] >= 1, "a switch tick at 500k/2M survives no error");
 }

@@ -22,6 +22,42 @@ pub const NOMINAL_BIT_NS: u64 = 2_000;
 /// Data-phase bit time of CAN FD at 2 Mbit/s (with BRS), ns.
 pub const DATA_BIT_NS: u64 = 500;
 
+/// The bit times of a bus, ns: the nominal (arbitration) rate and the CAN FD
+/// data rate (classic frames use only the first).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rates {
+    pub nominal_ns: u64,
+    pub data_ns: u64,
+}
+
+impl Rates {
+    /// 500 kbit/s arbitration, 2 Mbit/s data: the figures of the README.
+    pub const FD_500K_2M: Rates = Rates {
+        nominal_ns: NOMINAL_BIT_NS,
+        data_ns: DATA_BIT_NS,
+    };
+    /// 1 Mbit/s arbitration, 5 Mbit/s data.
+    pub const FD_1M_5M: Rates = Rates {
+        nominal_ns: 1_000,
+        data_ns: 200,
+    };
+    pub fn name(self) -> String {
+        let rate = |ns: u64| match 1_000_000_000 / ns {
+            r if r % 1_000_000 == 0 => format!("{}M", r / 1_000_000),
+            r => format!("{}k", r / 1_000),
+        };
+        format!("{}/{}", rate(self.nominal_ns), rate(self.data_ns))
+    }
+}
+
+/// Bit times of the error frame and the recovery after an error, in nominal
+/// bits: the error flag (6), its superposition by other nodes (up to 6
+/// more), the error delimiter (8) and the intermission (3), rounded up to
+/// the 31 of Tindell and Burns' error model, which Davis et al. (2007) keep:
+/// each error costs E = 31 tau_bit plus the retransmission of the longest
+/// frame of equal or higher priority.
+pub const ERROR_FRAME_BITS: u64 = 31;
+
 /// The bits of one frame on the wire, by bit rate, with the worst-case
 /// number of (dynamic) stuff bits apart. Fixed stuff bits of the CAN FD CRC
 /// field are part of `data`.
@@ -52,7 +88,16 @@ impl FrameBits {
     }
     /// Time on the bus with worst-case stuffing, ns.
     pub fn max_ns(&self) -> u64 {
-        self.min_ns() + self.nominal_stuff * NOMINAL_BIT_NS + self.data_stuff * DATA_BIT_NS
+        self.max_ns_at(Rates::FD_500K_2M)
+    }
+    /// Time on the bus with worst-case stuffing at `r`, ns.
+    pub fn max_ns_at(&self, r: Rates) -> u64 {
+        (self.nominal + self.nominal_stuff) * r.nominal_ns
+            + (self.data + self.data_stuff) * r.data_ns
+    }
+    /// Time on the bus without dynamic stuffing at `r`, ns.
+    pub fn min_ns_at(&self, r: Rates) -> u64 {
+        self.nominal * r.nominal_ns + self.data * r.data_ns
     }
 }
 
@@ -133,6 +178,20 @@ pub struct RtaFrame {
 /// R(q) = w(q) - q T_m + C_m; R = max over q. `None` if the busy period does
 /// not end (utilisation >= 1) within 10,000 periods.
 pub fn response_time(frames: &[RtaFrame], m: usize, tau_bit_ns: u64) -> Option<u64> {
+    response_time_with_errors(frames, m, tau_bit_ns, 0)
+}
+
+/// [`response_time`] with a burst of `errors` bus errors during the busy
+/// period: the error term of Davis et al. (2007, Section 6), E = errors x
+/// (31 tau_bit + the longest C of hep(m)), added to the busy period and to
+/// every queuing delay (each error destroys the frame on the bus, which is
+/// then sent again, and the error frame takes 31 bit times at most).
+pub fn response_time_with_errors(
+    frames: &[RtaFrame],
+    m: usize,
+    tau_bit_ns: u64,
+    errors: u64,
+) -> Option<u64> {
     let me = *frames.get(m)?;
     // frames of equal id ahead of m in its sender's queue interfere, later ones do not block
     let hp: Vec<RtaFrame> = frames
@@ -147,6 +206,13 @@ pub fn response_time(frames: &[RtaFrame], m: usize, tau_bit_ns: u64) -> Option<u
         .map(|f| f.c_ns)
         .max()
         .unwrap_or(0);
+    let longest_hep = hp
+        .iter()
+        .map(|f| f.c_ns)
+        .chain([me.c_ns])
+        .max()
+        .unwrap_or(0);
+    let error_ns = errors.saturating_mul(ERROR_FRAME_BITS * tau_bit_ns + longest_hep);
     let limit = me.period_ns.saturating_mul(10_000);
     let fixed_point = |start: u64, f: &dyn Fn(u64) -> u64| -> Option<u64> {
         let mut w = start;
@@ -165,13 +231,13 @@ pub fn response_time(frames: &[RtaFrame], m: usize, tau_bit_ns: u64) -> Option<u
         set.iter().map(|f| w.div_ceil(f.period_ns) * f.c_ns).sum()
     };
     let busy = fixed_point(me.c_ns, &|t| {
-        blocking + interference(t, &hp) + t.div_ceil(me.period_ns) * me.c_ns
+        blocking + error_ns + interference(t, &hp) + t.div_ceil(me.period_ns) * me.c_ns
     })?;
     let instances = busy.div_ceil(me.period_ns).max(1);
     let mut worst = 0;
     for q in 0..instances {
-        let w = fixed_point(blocking + q * me.c_ns, &|w| {
-            blocking + q * me.c_ns + interference(w + tau_bit_ns, &hp)
+        let w = fixed_point(blocking + error_ns + q * me.c_ns, &|w| {
+            blocking + error_ns + q * me.c_ns + interference(w + tau_bit_ns, &hp)
         })?;
         worst = worst.max((w + me.c_ns).saturating_sub(q * me.period_ns));
     }
@@ -276,30 +342,69 @@ pub struct TickLoad {
     pub ns_max: u64,
     /// Worst-case response time of the lowest-priority frame, ns (`None`: unbounded).
     pub lowest_response_ns: Option<u64>,
+    /// The largest burst of bus errors during the tick after which every
+    /// frame still meets the deadline (the period): `None` if even an
+    /// error-free tick does not (`MAX_ERRORS` at most is searched).
+    pub errors_survived: Option<u64>,
 }
 
-/// The load of one tick of `tick`'s kind with period `period_ns`.
+/// The largest error burst [`TickLoad::errors_survived`] looks for.
+pub const MAX_ERRORS: u64 = 1_000;
+
+/// The load of one tick of `tick`'s kind with period `period_ns`, on CAN FD
+/// at 500 kbit/s / 2 Mbit/s or on classic CAN at 500 kbit/s.
 pub fn tick_load(plant: &BusPlant, tick: TickKind, classic_only: bool, period_ns: u64) -> TickLoad {
+    tick_load_at(plant, tick, classic_only, Rates::FD_500K_2M, period_ns)
+}
+
+/// [`tick_load`] at the bit rates `rates` (classic CAN at its nominal rate).
+pub fn tick_load_at(
+    plant: &BusPlant,
+    tick: TickKind,
+    classic_only: bool,
+    rates: Rates,
+    period_ns: u64,
+) -> TickLoad {
     let frames = tick_frames(plant, tick);
     let wire = wire_frames(&frames, classic_only);
     let rta: Vec<RtaFrame> = wire
         .iter()
         .map(|(id, b)| RtaFrame {
             id: u32::from(*id),
-            c_ns: b.max_ns(),
+            c_ns: b.max_ns_at(rates),
             period_ns,
         })
         .collect();
     // the lowest priority: the highest id, the last queued of it
     let lowest = (0..rta.len()).max_by_key(|&k| (rta[k].id, k));
+    let tau = rates.nominal_ns;
+    let meets = |errors: u64| {
+        lowest.is_some_and(|m| {
+            response_time_with_errors(&rta, m, tau, errors).is_some_and(|r| r <= period_ns)
+        })
+    };
+    // R grows with the burst: bisect the largest burst that meets the deadline
+    let errors_survived = meets(0).then(|| {
+        let (mut ok, mut bad) = (0u64, MAX_ERRORS + 1);
+        while bad - ok > 1 {
+            let mid = ok + (bad - ok) / 2;
+            if meets(mid) {
+                ok = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        ok
+    });
     TickLoad {
         frames: wire.len(),
         payload_bytes: frames.iter().map(|f| f.len).sum(),
         bits_min: wire.iter().map(|(_, b)| b.min_bits()).sum(),
         bits_max: wire.iter().map(|(_, b)| b.max_bits()).sum(),
-        ns_min: wire.iter().map(|(_, b)| b.min_ns()).sum(),
-        ns_max: wire.iter().map(|(_, b)| b.max_ns()).sum(),
-        lowest_response_ns: lowest.and_then(|m| response_time(&rta, m, NOMINAL_BIT_NS)),
+        ns_min: wire.iter().map(|(_, b)| b.min_ns_at(rates)).sum(),
+        ns_max: wire.iter().map(|(_, b)| b.max_ns_at(rates)).sum(),
+        lowest_response_ns: lowest.and_then(|m| response_time(&rta, m, tau)),
+        errors_survived,
     }
 }
 
@@ -356,10 +461,11 @@ pub fn busload_command(o: &BusloadOptions) -> Result<String, AppError> {
     Ok(s.trim_end().to_string())
 }
 
-const LEGEND: &str = "CAN FD: 11-bit ids, arbitration 500 kbit/s, data phase 2 Mbit/s (BRS), frames of <= 8 bytes classic CAN at 500 kbit/s (as the codec sends them).
+const LEGEND: &str = "CAN FD: 11-bit ids, arbitration 500 kbit/s / data phase 2 Mbit/s (BRS), and 1 Mbit/s / 5 Mbit/s; frames of <= 8 bytes classic CAN at the arbitration rate (as the codec sends them).
 classic only: every frame at 500 kbit/s, a frame over 8 bytes split into ceil(len/8) classic frames of its id (no segmentation header: a lower bound).
 bits: min without stuff bits, max with worst-case stuffing (Davis et al. 2007; ISO 11898-1:2015 for CAN FD); time and utilisation with worst-case stuffing.
-R lowest: worst-case response time of the lowest-priority frame of the tick (the last node's Heartbeat) by the revised CAN analysis of Davis et al. (2007), every frame of the tick queued at once (the critical instant) and every tick like this one.";
+R lowest: worst-case response time of the lowest-priority frame of the tick (the last node's Heartbeat) by the revised CAN analysis of Davis et al. (2007), every frame of the tick queued at once (the critical instant) and every tick like this one.
+errors: the largest burst of bus errors in one tick after which every frame still meets the deadline T (the period), by the error term of Davis et al. (2007): each error costs 31 bit times at the nominal rate and the retransmission of the longest frame of equal or higher priority; '-': the tick misses T without errors.";
 
 /// The two tables of one plant: frames by kind, then the ticks on both buses.
 fn render(plant: &BusPlant, period_ns: u64) -> String {
@@ -410,7 +516,7 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<14} {:>7} {:>8} {:>9} {:>9} {:>10} {:>10} {:>7} {:>11} {:>7}",
+        "{:<20} {:>7} {:>8} {:>9} {:>9} {:>10} {:>10} {:>7} {:>11} {:>7} {:>7}",
         "bus / tick",
         "frames",
         "payload",
@@ -420,12 +526,22 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
         "us max",
         "util %",
         "R lowest us",
-        "R <= T"
+        "R <= T",
+        "errors"
     );
-    for classic_only in [false, true] {
+    let buses = [
+        (false, Rates::FD_500K_2M),
+        (false, Rates::FD_1M_5M),
+        (true, Rates::FD_500K_2M),
+    ];
+    for (classic_only, rates) in buses {
         for tick in TickKind::ALL {
-            let l = tick_load(plant, tick, classic_only, period_ns);
-            let bus = if classic_only { "classic" } else { "CAN FD" };
+            let l = tick_load_at(plant, tick, classic_only, rates, period_ns);
+            let bus = if classic_only {
+                "classic 500k".to_string()
+            } else {
+                format!("CAN FD {}", rates.name())
+            };
             let (r, ok) = match l.lowest_response_ns {
                 Some(r) => (
                     format!("{:.1}", r as f64 / 1e3),
@@ -433,9 +549,14 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
                 ),
                 None => ("unbounded".to_string(), "NO"),
             };
+            let errors = match l.errors_survived {
+                Some(k) if k >= MAX_ERRORS => format!(">={MAX_ERRORS}"),
+                Some(k) => k.to_string(),
+                None => "-".to_string(),
+            };
             let _ = writeln!(
                 s,
-                "{:<14} {:>7} {:>8} {:>9} {:>9} {:>10.1} {:>10.1} {:>7.2} {r:>11} {ok:>7}",
+                "{:<20} {:>7} {:>8} {:>9} {:>9} {:>10.1} {:>10.1} {:>7.2} {r:>11} {ok:>7} {errors:>7}",
                 format!("{bus} {}", tick.name()),
                 l.frames,
                 l.payload_bytes,
