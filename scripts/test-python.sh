@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Python bus tests (tests/python/): the pinned venv (scripts/python-env.sh),
 # a release dswmpc-sim (cargo builds it if anything changed), then
-#  1. the host suites (test_protocol, test_faults, test_restart) over python-can's
+#  1. the host suites (test_protocol, test_faults, test_restart, test_identity) over python-can's
 #     UDP multicast, in a network namespace of their own (`unshare --net`, only
 #     loopback, with a multicast route): multicast never touches the machine's
 #     own network;
