@@ -150,6 +150,12 @@ struct FaultsArgs {
     /// Worker threads (default: the available cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Instead of the campaign: the spec's x0 and signal (else run's random
+    /// one of --seed), once per frame of the run with exactly that frame lost
+    /// (--steps sets the length; --runs, --rates, --targets and --faults do
+    /// not apply).
+    #[arg(long)]
+    single: bool,
 }
 
 #[derive(Args)]
@@ -513,6 +519,13 @@ fn main() -> ExitCode {
             .map_err(dswmpc_sim::app::AppError::input)
             .and_then(|o| run_command(&o))
             .map(|r| (r, true)),
+        Command::Faults(a) if a.single => {
+            let threads = a
+                .threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            dswmpc_sim::faults::single::single_command(&a.spec, a.steps, a.seed, threads, true)
+                .map(|r| (r.lines(), r.guarantees_hold()))
+        }
         Command::Faults(a) => faults_options(a)
             .and_then(|o| dswmpc_sim::faults::faults_command(&o))
             .map(|r| (r.lines(), r.constraints_hold())),
@@ -648,7 +661,7 @@ fn main() -> ExitCode {
         Ok((report, false)) => {
             println!("{report}");
             eprintln!(
-                "dswmpc-sim: guarantees violated (failing runs in montecarlo.json or falsify.json with --out)"
+                "dswmpc-sim: guarantees violated (the report above; montecarlo and falsify write the failing runs to montecarlo.json or falsify.json with --out)"
             );
             ExitCode::from(5)
         }

@@ -71,3 +71,78 @@ fn lost_inputs_are_seen_to_break_constraints() {
         r.cells[1]
     );
 }
+
+/// `faults --single` on Example 1 (its x0 and switching signal, 15 steps):
+/// one run per frame of the clean run, each losing exactly that frame. The
+/// frame counts are the protocol's (docs/frames.md), every run lost one
+/// frame, and the first violating loss it lists breaks a constraint when
+/// run again alone: the table measures the single-fault gaps of docs/bus.md.
+#[test]
+fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
+    use dswmpc_sim::faults::single::{single_command, OneLossBus, KINDS};
+    let spec_path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
+    let steps = 15;
+    let r = single_command(&spec_path, steps, 1, 2, false).expect("single losses");
+    println!("{}", r.lines());
+    let (m, n) = (4, 5);
+    let spec = dswmpc_codegen::spec::read_spec(&spec_path).unwrap();
+    let signal = dswmpc_sim::signal::Signal::from_spec(&spec, steps)
+        .unwrap()
+        .unwrap();
+    let switches = signal.switches().len() - 1;
+    let runs: Vec<usize> = r.rows.iter().map(|k| k.runs).collect();
+    // Sync, Measurement, Actuation, Reference (with the start plan), Replan
+    assert_eq!(
+        runs,
+        vec![
+            steps,
+            m * steps,
+            m * steps,
+            m * steps + m * n,
+            m * n * switches
+        ]
+    );
+    assert_eq!(r.rows.len(), KINDS.len());
+    // a listed violation reproduces
+    let Some((k, row)) = r
+        .rows
+        .iter()
+        .enumerate()
+        .find(|(_, row)| !row.violating.is_empty())
+    else {
+        assert!(r.guarantees_hold());
+        return;
+    };
+    let (index, id) = row.violating[0];
+    let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
+    let arena = bumpalo::Bump::new();
+    let tables = v.lowered.plant.tables_in::<f32>(&arena);
+    let x0: Vec<_> = spec
+        .subsystems
+        .iter()
+        .map(|s| s.x0.clone().unwrap())
+        .collect();
+    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
+    let plant = dswmpc_sim::plant::Plant::new(&spec);
+    let mut bus = OneLossBus::new(KINDS[k], Some(index));
+    let run = dswmpc_sim::sim::run_nodes(
+        "dswmpc",
+        tables,
+        &plant,
+        &signal,
+        &x0,
+        Some(&plan),
+        &mut bus,
+        None,
+    )
+    .unwrap();
+    assert_eq!(bus.lost, Some(id));
+    let s = dswmpc_sim::output::summarize(&run, &plant, 100);
+    assert!(
+        s.violations > 0,
+        "the loss of {:?} frame {index} did not break a constraint again",
+        KINDS[k]
+    );
+    assert!(!r.guarantees_hold());
+}

@@ -12,6 +12,8 @@
 //! lost is late for good, the nodes step on the deadline (after the rounds
 //! of delivery), as a node process does on its timer.
 
+pub mod single;
+
 use crate::app::{iteration_bound, AppError};
 use crate::bus::{Bus, CanFrame, InProcessBus};
 use crate::montecarlo::{campaign_seed, draw_start};
@@ -52,7 +54,7 @@ impl Target {
         Target::All,
     ];
 
-    fn hits(self, id: u32) -> bool {
+    pub(crate) fn hits(self, id: u32) -> bool {
         let Ok((kind, _)) = FrameKind::classify(id) else {
             return false;
         };

@@ -1,0 +1,315 @@
+//! `dswmpc-sim faults SPEC --single`: the exhaustive single-loss runs. The
+//! closed loop of the spec's x0 under its own switching signal (or `run`'s
+//! random one of the same seed) runs once
+//! clean, to count the frames of each kind, and then once per frame of the
+//! run with exactly that one frame lost (the k-th frame of its kind that the
+//! in-process bus would deliver). Each row of the table is a frame kind: how
+//! many of its single losses broke a constraint, left a QP infeasible,
+//! stepped on a fallback or raised an alarm.
+//!
+//! A lost frame on the in-process bus is late for good: the receivers step on
+//! their deadline. Frames late past the deadline but delivered afterwards
+//! and a node restarted at each tick are not in this campaign.
+
+use super::Target;
+use crate::app::{iteration_bound, AppError};
+use crate::bus::{Bus, CanFrame, InProcessBus};
+use crate::output::summarize;
+use crate::plant::Plant;
+use crate::record::{RowQp, Run};
+use crate::signal::Signal;
+use dswmpc_codegen::startup::StartPlan;
+use dswmpc_kernel::real::Real;
+use dswmpc_kernel::tables::PlantTable;
+use nalgebra::DVector;
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// The frame kinds a single loss is tried on, in the table's order.
+pub const KINDS: [Target; 5] = [
+    Target::Sync,
+    Target::Measurement,
+    Target::Actuation,
+    Target::Reference,
+    Target::Replan,
+];
+
+/// The in-process bus that loses the `index`-th delivered frame of `target`
+/// (`None`: nothing, and counts the frames of each kind).
+pub struct OneLossBus {
+    inner: InProcessBus,
+    target: Target,
+    index: Option<u64>,
+    /// Frames of each of [`KINDS`] delivered or lost so far.
+    pub seen: [u64; KINDS.len()],
+    /// The id of the frame lost, once it was.
+    pub lost: Option<u32>,
+}
+
+impl OneLossBus {
+    pub fn new(target: Target, index: Option<u64>) -> Self {
+        OneLossBus {
+            inner: InProcessBus::new(),
+            target,
+            index,
+            seen: [0; KINDS.len()],
+            lost: None,
+        }
+    }
+}
+
+impl Bus for OneLossBus {
+    fn send(&mut self, frame: CanFrame) {
+        self.inner.send(frame);
+    }
+
+    fn deliver(&mut self) -> Vec<CanFrame> {
+        let mut out = Vec::new();
+        for f in self.inner.deliver() {
+            let mut keep = true;
+            for (k, kind) in KINDS.iter().enumerate() {
+                if kind.hits(f.id) {
+                    if *kind == self.target && Some(self.seen[k]) == self.index {
+                        keep = false;
+                        self.lost = Some(f.id);
+                    }
+                    self.seen[k] += 1;
+                }
+            }
+            if keep {
+                out.push(f);
+            }
+        }
+        out
+    }
+}
+
+/// One row of the table: the single losses of one frame kind.
+#[derive(Debug, Clone, Serialize)]
+pub struct KindRow {
+    pub kind: Target,
+    /// Runs: one per frame of this kind in the clean run.
+    pub runs: usize,
+    /// Runs with a state or input outside X or U, and the violations in all.
+    pub runs_violated: usize,
+    pub violations: usize,
+    /// Runs with an infeasible QP, and such steps in all.
+    pub runs_infeasible: usize,
+    pub infeasible: usize,
+    /// Runs with a step that was not Optimal (a fallback, or no actuation:
+    /// the tick whose frame was lost counts).
+    pub runs_fallback: usize,
+    /// Runs with a Heartbeat alarm.
+    pub runs_alarmed: usize,
+    /// The first losses that broke a constraint: (index of the frame of its
+    /// kind, CAN id).
+    pub violating: Vec<(u64, u32)>,
+}
+
+/// The report of `faults --single`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SingleReport {
+    pub spec: String,
+    pub steps: usize,
+    pub rows: Vec<KindRow>,
+}
+
+impl SingleReport {
+    /// The table printed by the command.
+    pub fn lines(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "single losses on {}: the spec's x0 and switching signal, {} steps; one run per frame of the clean run, that frame lost",
+            self.spec, self.steps
+        );
+        let _ = writeln!(
+            s,
+            "{:<12} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  first violating (index, id)",
+            "frame",
+            "runs",
+            "runs violated",
+            "violations",
+            "runs infeasible",
+            "not Optimal",
+            "runs alarmed"
+        );
+        for r in &self.rows {
+            let first: Vec<String> = r
+                .violating
+                .iter()
+                .map(|(k, id)| format!("({k}, {id:#05x})"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "{:<12} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  {}",
+                r.kind.name(),
+                r.runs,
+                r.runs_violated,
+                r.violations,
+                r.runs_infeasible,
+                r.runs_fallback,
+                r.runs_alarmed,
+                first.join(" ")
+            );
+        }
+        s
+    }
+
+    /// True if no single loss broke a constraint or left a QP infeasible.
+    pub fn guarantees_hold(&self) -> bool {
+        self.rows
+            .iter()
+            .all(|r| r.violations == 0 && r.infeasible == 0)
+    }
+}
+
+/// How many violating losses a row lists.
+const LISTED: usize = 8;
+
+/// The runs of one spec's closed loop (`tables` at f32 as the firmware runs
+/// them), one per frame of the clean run; `threads` workers, progress on
+/// stderr if asked.
+#[allow(clippy::too_many_arguments)]
+pub fn single_losses<T: Real + Sync>(
+    spec_name: &str,
+    tables: &PlantTable<'_, T>,
+    plant: &Plant,
+    signal: &Signal,
+    x0: &[DVector<f64>],
+    plan: &StartPlan,
+    threads: usize,
+    progress: bool,
+) -> Result<SingleReport, AppError> {
+    let run_with = |target: Target, index: Option<u64>| -> Result<(Run, OneLossBus), AppError> {
+        let mut bus = OneLossBus::new(target, index);
+        let run = crate::sim::run_nodes(
+            "dswmpc",
+            tables,
+            plant,
+            signal,
+            x0,
+            Some(plan),
+            &mut bus,
+            None,
+        )
+        .map_err(|e| AppError::design(e.to_string()))?;
+        Ok((run, bus))
+    };
+    let (_, clean) = run_with(Target::All, None)?;
+    let bound = iteration_bound(tables);
+    let jobs: Vec<(usize, u64)> = KINDS
+        .iter()
+        .enumerate()
+        .flat_map(|(k, _)| (0..clean.seen[k]).map(move |i| (k, i)))
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new((0..jobs.len()).map(|_| None).collect::<Vec<_>>());
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&(k, i)) = jobs.get(j) else { break };
+                let r = run_with(KINDS[k], Some(i)).map(|(run, bus)| {
+                    let sm = summarize(&run, plant, bound);
+                    let infeasible = run
+                        .rows
+                        .iter()
+                        .filter(|r| r.qp_status == RowQp::Infeasible)
+                        .count();
+                    (sm.violations, infeasible, sm.fallbacks, sm.alarms, bus.lost)
+                });
+                if progress && (j + 1).is_multiple_of(100) {
+                    eprintln!("faults --single: {}/{} runs", j + 1, jobs.len());
+                }
+                if let Ok(mut v) = results.lock() {
+                    v[j] = Some(r);
+                }
+            });
+        }
+    });
+    let results = results
+        .into_inner()
+        .map_err(|_| AppError::design("a worker of the campaign panicked"))?;
+    let mut rows: Vec<KindRow> = KINDS
+        .iter()
+        .map(|&kind| KindRow {
+            kind,
+            runs: 0,
+            runs_violated: 0,
+            violations: 0,
+            runs_infeasible: 0,
+            infeasible: 0,
+            runs_fallback: 0,
+            runs_alarmed: 0,
+            violating: Vec::new(),
+        })
+        .collect();
+    for (&(k, i), r) in jobs.iter().zip(results) {
+        let (violations, infeasible, fallbacks, alarms, lost) =
+            r.unwrap_or_else(|| Err(AppError::design("a run of the campaign did not run")))?;
+        let row = &mut rows[k];
+        row.runs += 1;
+        row.violations += violations;
+        row.runs_violated += usize::from(violations > 0);
+        row.infeasible += infeasible;
+        row.runs_infeasible += usize::from(infeasible > 0);
+        row.runs_fallback += usize::from(fallbacks > 0);
+        row.runs_alarmed += usize::from(alarms > 0);
+        if violations > 0 && row.violating.len() < LISTED {
+            row.violating.push((i, lost.unwrap_or(0)));
+        }
+    }
+    Ok(SingleReport {
+        spec: spec_name.to_string(),
+        steps: signal.len(),
+        rows,
+    })
+}
+
+/// `dswmpc-sim faults SPEC --single`: the spec's x0 (a spec without one is
+/// refused) under its own switching signal, or else the random one that
+/// `run --seed SEED` draws, for `steps` steps.
+pub fn single_command(
+    spec_path: &std::path::Path,
+    steps: usize,
+    seed: u64,
+    threads: usize,
+    progress: bool,
+) -> Result<SingleReport, AppError> {
+    let spec =
+        dswmpc_codegen::spec::read_spec(spec_path).map_err(|e| AppError::input(e.to_string()))?;
+    let x0: Vec<DVector<f64>> = spec
+        .subsystems
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.x0.clone().ok_or_else(|| {
+                AppError::input(format!(
+                    "{}: subsystem {} has no x0: --single runs from the spec's x0",
+                    spec_path.display(),
+                    i + 1
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let signal = match Signal::from_spec(&spec, steps) {
+        Ok(Some(s)) => s,
+        Ok(None) => Signal::random(&spec, steps, seed, None),
+        Err(e) => return Err(AppError::input(format!("{}: {e}", spec_path.display()))),
+    };
+    let data = crate::app::design(&spec, progress)?.lowered.plant;
+    let arena = bumpalo::Bump::new();
+    let tables = data.tables_in::<f32>(&arena);
+    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time)
+        .map_err(|e| {
+            AppError::design(format!(
+                "{}: the spec's x0 has no start-up plan: {e}",
+                spec_path.display()
+            ))
+        })?;
+    let plant = Plant::new(&spec);
+    single_losses(
+        &spec.name, tables, &plant, &signal, &x0, &plan, threads, progress,
+    )
+}
