@@ -520,10 +520,7 @@ fn main() -> ExitCode {
             .and_then(|o| run_command(&o))
             .map(|r| (r, true)),
         Command::Faults(a) if a.single => {
-            let threads = a
-                .threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            dswmpc_sim::faults::single::single_command(&a.spec, a.steps, a.seed, threads, true)
+            dswmpc_sim::faults::single::single_command(&a.spec, a.steps, a.seed, true)
                 .map(|r| (r.lines(), r.guarantees_hold()))
         }
         Command::Faults(a) => faults_options(a)

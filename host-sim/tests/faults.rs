@@ -83,7 +83,7 @@ fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
     let spec_path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
     let steps = 15;
-    let r = single_command(&spec_path, steps, 1, 2, false).expect("single losses");
+    let r = single_command(&spec_path, steps, 1, false).expect("single losses");
     println!("{}", r.lines());
     let (m, n) = (4, 5);
     let spec = dswmpc_codegen::spec::read_spec(&spec_path).unwrap();

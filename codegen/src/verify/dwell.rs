@@ -29,7 +29,7 @@ use crate::lower::certify::support;
 use crate::lower::{HostController, PlantData};
 use crate::qpdump::dense;
 use dswmpc_kernel::controller::Settings;
-use dswmpc_kernel::tables::SetTable;
+use dswmpc_kernel::tables::{PlantTable, SetTable};
 use nalgebra::{DMatrix, DVector};
 
 /// The growth bound of one subsystem's QP value, at its worst (mode, delta).
@@ -152,8 +152,10 @@ pub fn certificate(d: &Design, plant: &PlantData) -> Result<DwellCertificate, St
         .map(|s| min_eig(&s.q))
         .fold(f64::INFINITY, f64::min);
     let mu = super::stability::figures(d).jump_factor;
+    let arena = bumpalo::Bump::new();
+    let tables = plant.tables_in::<f64>(&arena);
     let per_subsystem = (0..spec.subsystems.len())
-        .map(|i| growth(d, plant, i))
+        .map(|i| growth(d, tables, i))
         .collect::<Result<Vec<_>, _>>()?;
     let c_s = per_subsystem.iter().map(|g| g.constant).fold(0.0, f64::max);
     let rate = if eps > 0.0 && c_s.is_finite() && c_s > 0.0 {
@@ -231,7 +233,7 @@ fn largest_norm(set: &SetTable<'_, f64>, w: &DMatrix<f64>) -> Result<f64, String
 
 /// The growth bound c_i of subsystem `i` (module doc): the worst over its
 /// local modes and remaining dwell times of max(lambda_max(M), C / r^2).
-pub fn growth(d: &Design, plant: &PlantData, i: usize) -> Result<Growth, String> {
+pub fn growth(d: &Design, tables: &PlantTable<'_, f64>, i: usize) -> Result<Growth, String> {
     let spec = &d.spec;
     let s = &spec.subsystems[i];
     let sd = &d.subsystems[i];
@@ -286,8 +288,6 @@ pub fn growth(d: &Design, plant: &PlantData, i: usize) -> Result<Growth, String>
     let m = &opp - oup.transpose() * &ouu_inv * &oup;
     let quadratic = m.symmetric_eigen().eigenvalues.max().max(0.0);
     // the kernel's rows, affine in (x, c, xref, uref)
-    let arena = bumpalo::Bump::new();
-    let tables = plant.tables_in(&arena);
     let table = tables
         .subsystems
         .get(i)

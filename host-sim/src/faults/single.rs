@@ -168,7 +168,8 @@ impl SingleReport {
 const LISTED: usize = 8;
 
 /// The runs of one spec's closed loop (`tables` at f32 as the firmware runs
-/// them), one per frame of the clean run; `threads` workers, progress on
+/// them), one per frame of the clean run, in parallel (`parallel::map_ordered`: the
+/// table does not depend on the threads); progress on
 /// stderr if asked.
 #[allow(clippy::too_many_arguments)]
 pub fn single_losses<T: Real + Sync>(
@@ -178,7 +179,6 @@ pub fn single_losses<T: Real + Sync>(
     signal: &Signal,
     x0: &[DVector<f64>],
     plan: &StartPlan,
-    threads: usize,
     progress: bool,
 ) -> Result<SingleReport, AppError> {
     let run_with = |target: Target, index: Option<u64>| -> Result<(Run, OneLossBus), AppError> {
@@ -203,34 +203,23 @@ pub fn single_losses<T: Real + Sync>(
         .enumerate()
         .flat_map(|(k, _)| (0..clean.seen[k]).map(move |i| (k, i)))
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new((0..jobs.len()).map(|_| None).collect::<Vec<_>>());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&(k, i)) = jobs.get(j) else { break };
-                let r = run_with(KINDS[k], Some(i)).map(|(run, bus)| {
-                    let sm = summarize(&run, plant, bound);
-                    let infeasible = run
-                        .rows
-                        .iter()
-                        .filter(|r| r.qp_status == RowQp::Infeasible)
-                        .count();
-                    (sm.violations, infeasible, sm.fallbacks, sm.alarms, bus.lost)
-                });
-                if progress && (j + 1).is_multiple_of(100) {
-                    eprintln!("faults --single: {}/{} runs", j + 1, jobs.len());
-                }
-                if let Ok(mut v) = results.lock() {
-                    v[j] = Some(r);
-                }
-            });
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(k, i)| {
+        let r = run_with(KINDS[k], Some(i)).map(|(run, bus)| {
+            let sm = summarize(&run, plant, bound);
+            let infeasible = run
+                .rows
+                .iter()
+                .filter(|r| r.qp_status == RowQp::Infeasible)
+                .count();
+            (sm.violations, infeasible, sm.fallbacks, sm.alarms, bus.lost)
+        });
+        let j = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if progress && j.is_multiple_of(100) {
+            eprintln!("faults --single: {j}/{} runs", jobs.len());
         }
+        r
     });
-    let results = results
-        .into_inner()
-        .map_err(|_| AppError::design("a worker of the campaign panicked"))?;
     let mut rows: Vec<KindRow> = KINDS
         .iter()
         .map(|&kind| KindRow {
@@ -246,8 +235,7 @@ pub fn single_losses<T: Real + Sync>(
         })
         .collect();
     for (&(k, i), r) in jobs.iter().zip(results) {
-        let (violations, infeasible, fallbacks, alarms, lost) =
-            r.unwrap_or_else(|| Err(AppError::design("a run of the campaign did not run")))?;
+        let (violations, infeasible, fallbacks, alarms, lost) = r?;
         let row = &mut rows[k];
         row.runs += 1;
         row.violations += violations;
@@ -274,30 +262,13 @@ pub fn single_command(
     spec_path: &std::path::Path,
     steps: usize,
     seed: u64,
-    threads: usize,
     progress: bool,
 ) -> Result<SingleReport, AppError> {
-    let spec =
-        dswmpc_codegen::spec::read_spec(spec_path).map_err(|e| AppError::input(e.to_string()))?;
-    let x0: Vec<DVector<f64>> = spec
-        .subsystems
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            s.x0.clone().ok_or_else(|| {
-                AppError::input(format!(
-                    "{}: subsystem {} has no x0: --single runs from the spec's x0",
-                    spec_path.display(),
-                    i + 1
-                ))
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    let signal = match Signal::from_spec(&spec, steps) {
-        Ok(Some(s)) => s,
-        Ok(None) => Signal::random(&spec, steps, seed, None),
-        Err(e) => return Err(AppError::input(format!("{}: {e}", spec_path.display()))),
-    };
+    // the spec, signal and x0 exactly as `run` reads them
+    let mut o = crate::app::RunOptions::new(spec_path, std::path::PathBuf::new());
+    o.steps = steps;
+    o.seed = seed;
+    let crate::app::Inputs { spec, signal, x0 } = crate::app::read_inputs(&o)?;
     let data = crate::app::design(&spec, progress)?.lowered.plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
@@ -309,7 +280,5 @@ pub fn single_command(
             ))
         })?;
     let plant = Plant::new(&spec);
-    single_losses(
-        &spec.name, tables, &plant, &signal, &x0, &plan, threads, progress,
-    )
+    single_losses(&spec.name, tables, &plant, &signal, &x0, &plan, progress)
 }

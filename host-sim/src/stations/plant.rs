@@ -61,6 +61,19 @@ pub enum PlantError {
     Bus(#[from] io::Error),
 }
 
+/// The end of the run into `outbox`, said three times: a lost frame must
+/// not leave a node waiting for its idle timeout.
+fn end_run<T: Real>(coord: &mut SimCoordinator<'_, T>, outbox: &mut Vec<CanFrame>) {
+    for _ in 0..3 {
+        coord.end(&mut |id: u16, data: &[u8]| {
+            outbox.push(CanFrame {
+                id: u32::from(id),
+                data: data.to_vec(),
+            })
+        });
+    }
+}
+
 /// Run the plant of `tables` for `signal.len()` ticks from `x0` on `bus`,
 /// with the host's start-up plan if given; the run's rows as the plant saw
 /// them (the nodes' own records complete them, [`super::run`]).
@@ -133,14 +146,7 @@ pub fn run_plant<T: Real>(
         let reports = coord.deadline();
         if let Err(e) = crate::sim::foreign_tables(t, tables.digest, &reports[..]) {
             // a node of another design: refused, and every node told to stop
-            for _ in 0..3 {
-                coord.end(&mut |id: u16, data: &[u8]| {
-                    outbox.push(CanFrame {
-                        id: u32::from(id),
-                        data: data.to_vec(),
-                    })
-                });
-            }
+            end_run(&mut coord, &mut outbox);
             send_all(bus, &mut outbox)?;
             return Err(e.into());
         }
@@ -177,16 +183,7 @@ pub fn run_plant<T: Real>(
         tick_ns.push(tick_start.elapsed().as_nanos() as u64);
         progress(t);
     }
-    // the end of the run, said three times: a lost frame must not leave a
-    // node waiting for its idle timeout
-    for _ in 0..3 {
-        coord.end(&mut |id: u16, data: &[u8]| {
-            outbox.push(CanFrame {
-                id: u32::from(id),
-                data: data.to_vec(),
-            })
-        });
-    }
+    end_run(&mut coord, &mut outbox);
     send_all(bus, &mut outbox)?;
     stats.coordinator = coord.stats();
     stats.transport = bus.stats();
