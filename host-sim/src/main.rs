@@ -152,8 +152,8 @@ struct FaultsArgs {
     threads: Option<usize>,
     /// Instead of the campaign: the spec's x0 and signal (else run's random
     /// one of --seed), once per frame of the run with exactly that frame lost
-    /// (--steps sets the length; --runs, --rates, --targets and --faults do
-    /// not apply).
+    /// (--steps and --seed apply; --runs, --rates, --targets, --faults and
+    /// --threads do not).
     #[arg(long)]
     single: bool,
 }
