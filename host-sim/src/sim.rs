@@ -354,22 +354,11 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 }
             }
         }
-        // the deadline: what each node reported; a missing input is zero
+        // the deadline: what each node reported; a missing input is replaced
+        // from the node's packet
         let reports = self.coord.deadline();
         foreign_tables(t, tables.digest, &reports[..])?;
-        let inputs: Vec<Option<Vec<f64>>> = (0..m)
-            .map(|i| {
-                reports[i]
-                    .u
-                    .map(|u| u[..dims[i].1].iter().map(|v| f64::from(*v)).collect())
-            })
-            .collect();
-        let u: Vec<DVector<f64>> = (0..m)
-            .map(|i| match &inputs[i] {
-                Some(v) => DVector::from_vec(v.clone()),
-                None => DVector::zeros(dims[i].1),
-            })
-            .collect();
+        let (u, actuated) = plant_inputs(&mut self.coord, &self.x, &dims);
         for i in 0..m {
             let (status, qp_status, iterations, x_nominal) = match &outputs[i] {
                 Some(o) => (
@@ -387,7 +376,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 ),
                 None => (RowStatus::NoStep, RowQp::None, 0, Vec::new()),
             };
-            let status = if inputs[i].is_none() {
+            let status = if !actuated[i] {
                 RowStatus::NoActuation
             } else {
                 status
@@ -411,7 +400,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             .map(|i| {
                 NodeTick::of(
                     outputs[i].as_ref().map(|o| o.status),
-                    inputs[i].is_some(),
+                    actuated[i],
                     reports[i].replanned,
                     self.nodes[i].controller().plan_cost(),
                     t as u32,
@@ -430,6 +419,32 @@ impl<'p, T: Real> NodeLoop<'p, T> {
 /// and, if `plan` is given (at t0, or a restart), every node's window of it
 /// as Reference frames on the node's own id. Shared by the in-process loop
 /// and the plant process.
+/// The inputs the plant applies at the deadline of a tick, after
+/// [`SimCoordinator::deadline`]: each node's Actuation, or the coordinator's
+/// replacement from the node's packet (docs/notes.md, "Single faults"),
+/// computed from the measured state as the Measurement carried it (f32).
+/// Also whether each input came from an Actuation.
+pub fn plant_inputs<T: Real>(
+    coord: &mut SimCoordinator<'_, T>,
+    x: &[DVector<f64>],
+    dims: &[(usize, usize)],
+) -> (Vec<DVector<f64>>, Vec<bool>) {
+    (0..x.len())
+        .map(|i| {
+            let xs: Vec<f32> = x[i].iter().map(|v| *v as f32).collect();
+            let input = coord.input(i, &xs);
+            let u = DVector::from_iterator(
+                dims[i].1,
+                input.u.iter().take(dims[i].1).map(|v| f64::from(*v)),
+            );
+            (
+                u,
+                input.source == dswmpc_kernel::coordinator::InputSource::Actuation,
+            )
+        })
+        .unzip()
+}
+
 pub fn begin_tick<T: Real>(
     coord: &mut SimCoordinator<'_, T>,
     t: usize,

@@ -242,9 +242,30 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 dims,
             }
         }
+        FrameKind::Recovery => {
+            want.insert("Topology".into(), 0x0302);
+            let mut replaced = NodeMask::default();
+            let mut resend = NodeMask::default();
+            for k in 0..16 {
+                replaced.0[k] = 0x10 + k as u8;
+                resend.0[k] = 0xC0 + k as u8;
+                want.insert(format!("Replaced{k}"), u64::from(replaced.0[k]));
+                want.insert(format!("Resend{k}"), u64::from(resend.0[k]));
+            }
+            Frame::Recovery(RecoveryFrame {
+                tick,
+                topology: 0x0302,
+                counter,
+                replaced,
+                resend,
+            })
+        }
         FrameKind::Actuation => {
             want.extend([("Status".into(), 0x11), ("Iterations".into(), 0x22)]);
             floats(&mut want, "U", &u[..dims.nu]);
+            let offset: [f32; 4] =
+                std::array::from_fn(|k| 0.75 + k as f32 + 10.0 * f32::from(node));
+            floats(&mut want, "Offset", &offset[..dims.nu]);
             let frame = Actuation {
                 node,
                 tick,
@@ -252,6 +273,7 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 iterations: 0x22,
                 counter,
                 u,
+                offset,
             };
             Frame::Actuation { frame, dims }
         }
@@ -300,7 +322,7 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
     dbc_command(&spec, &out).map_err(|e| e.message).unwrap();
     let text = std::fs::read_to_string(&out).unwrap();
     let msgs = read_dbc(&text);
-    assert_eq!(msgs.len(), 1 + 5 * DIMS.len());
+    assert_eq!(msgs.len(), 2 + 5 * DIMS.len());
     let mut buf = [0u8; 64];
     let mut kinds = BTreeMap::new();
     for (&id, m) in &msgs {
@@ -361,7 +383,9 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
             }
             FrameKind::Actuation => "PLANT".into(),
             FrameKind::Measurement => name(usize::from(node)),
-            FrameKind::Sync => (0..DIMS.len()).map(name).collect::<Vec<_>>().join(","),
+            FrameKind::Sync | FrameKind::Recovery => {
+                (0..DIMS.len()).map(name).collect::<Vec<_>>().join(",")
+            }
             FrameKind::Heartbeat => std::iter::once("PLANT".to_string())
                 .chain(
                     (0..DIMS.len())

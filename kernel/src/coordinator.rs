@@ -11,15 +11,19 @@
 //!    (plan tick t + k - N, counter k; docs/frames.md, "Start-up");
 //! 3. [`Coordinator::receive`] for every frame on the bus: the Actuations of
 //!    this tick, the nodes' Heartbeat alarm bits, their Replan frames;
-//! 4. [`Coordinator::inputs`] at the deadline: each node's input, or `None`
-//!    when it did not arrive (counted; the plant applies its fallback).
+//! 4. [`Coordinator::deadline`], then [`Coordinator::input`] for each node:
+//!    its Actuation's input, or, when that did not come, the input of the
+//!    node's shifted plan from the packet of its Actuation before (packetized
+//!    actuation, docs/notes.md, "Single faults"). What the deadline found
+//!    missing is announced at the next tick: a Sync with
+//!    [`SYNC_FLAG_RECOVERY`] and a [`RecoveryFrame`].
 //!
 //! Nothing here panics on any frame (the lints of [`crate::frames`] apply to
 //! the codec; here indexing goes through `get`).
 
 use crate::frames::{
-    Dims, Frame, FrameError, Measurement, Reference, RejectCounts, SyncFrame, TxCounter,
-    MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_START_PLAN,
+    Dims, Frame, FrameError, Measurement, NodeMask, RecoveryFrame, Reference, RejectCounts,
+    SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
 };
 use crate::linalg::mul_add;
 use crate::node::STATE_STATUS_MASK;
@@ -50,6 +54,37 @@ pub struct CoordinatorStats {
     /// Heartbeats that announced tables other than the coordinator's (a
     /// node of another design): the plant side refuses such a node.
     pub foreign_tables: u32,
+    /// Inputs taken from a packet (the shifted plan's) in place of a
+    /// missing Actuation, and inputs with no packet to take (the terminal
+    /// law scaled into U: a second fault in a row, not covered).
+    pub replaced: u32,
+    pub unrecovered: u32,
+    /// References of the tick's plan that the plant did not see (their
+    /// senders were asked to send them again).
+    pub references_missing: u32,
+    /// Recovery frames sent.
+    pub recoveries: u32,
+}
+
+/// Where the input the plant applies comes from ([`Coordinator::input`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputSource {
+    /// The node's Actuation of this tick.
+    Actuation,
+    /// The packet of the node's Actuation before: the shifted plan's tube
+    /// input v + K x (at a switch of the node's local mode, the re-plan's
+    /// candidate input K x).
+    Packet,
+    /// No packet (no plan known, or the Actuation before was missing too):
+    /// the terminal law scaled into U.
+    TerminalLaw,
+}
+
+/// The input the plant applies to one subsystem at the deadline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantInput<const NU: usize> {
+    pub u: [f32; NU],
+    pub source: InputSource,
 }
 
 /// What the coordinator read of node i during the current tick.
@@ -71,6 +106,11 @@ pub struct NodeReport<const NU: usize> {
     /// The digest of the tables the node announced in that Heartbeat, if it
     /// is not the coordinator's own: the node runs another design.
     pub foreign: Option<crate::tables::TablesDigest>,
+    /// The packet of this tick's Actuation (for the next tick's input if the
+    /// next Actuation does not come).
+    pub offset: [f32; NU],
+    /// True once the node's Reference of this tick's plan was seen.
+    pub reference: bool,
 }
 
 impl<const NU: usize> NodeReport<NU> {
@@ -82,6 +122,8 @@ impl<const NU: usize> NodeReport<NU> {
         replanned: false,
         heartbeat: false,
         foreign: None,
+        offset: [0.0; NU],
+        reference: false,
     };
 }
 
@@ -97,6 +139,16 @@ pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: u
     stats: CoordinatorStats,
     /// A node stepped without a plan at the last deadline.
     restart: bool,
+    /// The topology of this tick and of the tick before.
+    topology: usize,
+    topology_before: Option<usize>,
+    /// Each node's packet for this tick's input (from its Actuation before,
+    /// or from the start plan), and for the next tick's.
+    packets: [Option<[f32; NU]>; M],
+    next_packets: [Option<[f32; NU]>; M],
+    /// What the last deadline found missing, to announce at the next tick.
+    pending: Option<RecoveryFrame>,
+    tx_recovery: TxCounter,
 }
 
 /// Why a coordinator cannot be built for some tables.
@@ -141,6 +193,12 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             reports: [NodeReport::EMPTY; M],
             stats: CoordinatorStats::default(),
             restart: false,
+            topology: 0,
+            topology_before: None,
+            packets: [None; M],
+            next_packets: [None; M],
+            pending: None,
+            tx_recovery: TxCounter::default(),
         })
     }
 
@@ -183,14 +241,29 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
     ) {
         self.tick = tick;
         self.reports = [NodeReport::EMPTY; M];
+        self.topology_before = (self.stats.ticks > 0).then_some(self.topology);
         self.stats.ticks = self.stats.ticks.saturating_add(1);
+        self.topology = topology;
+        self.packets = self.next_packets;
+        self.next_packets = [None; M];
+        let recovery = self.pending.take();
+        let mut flags = if start_plan { SYNC_FLAG_START_PLAN } else { 0 };
+        if recovery.is_some() {
+            flags |= SYNC_FLAG_RECOVERY;
+        }
         let sync = SyncFrame {
             tick,
             topology: u16::try_from(topology).unwrap_or(u16::MAX),
-            flags: if start_plan { SYNC_FLAG_START_PLAN } else { 0 },
+            flags,
             counter: self.tx_sync.next_value(),
         };
         self.send(&Frame::Sync(sync), tx);
+        if let Some(mut r) = recovery {
+            r.tick = tick;
+            r.counter = self.tx_recovery.next_value();
+            self.stats.recoveries = self.stats.recoveries.saturating_add(1);
+            self.send(&Frame::Recovery(r), tx);
+        }
         for i in 0..self.plant.subsystems.len().min(M) {
             let mut xs = [0f32; NX];
             x(i, &mut xs);
@@ -259,6 +332,14 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         for (d, v) in u_ref.iter_mut().zip(u) {
             *d = v;
         }
+        if k == 0 {
+            // the plan is the node's first plan: its candidate input at this
+            // tick is u~ + K (x - x~), the packet u~ - K x~
+            let packet = self.packet_of(node, &x_ref, &u_ref);
+            if let Some(p) = self.packets.get_mut(node) {
+                *p = packet;
+            }
+        }
         let frame = Frame::Reference {
             frame: Reference {
                 node: u8::try_from(node).unwrap_or(u8::MAX),
@@ -324,8 +405,14 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                     self.stats.duplicates = self.stats.duplicates.saturating_add(1);
                 } else {
                     r.u = Some(frame.u);
+                    r.offset = frame.offset;
                     r.status = frame.status;
                     r.iterations = frame.iterations;
+                }
+            }
+            Frame::Reference { frame, .. } if frame.tick == tick => {
+                if let Some(r) = self.reports.get_mut(usize::from(frame.node)) {
+                    r.reference = true;
                 }
             }
             // the Heartbeat's layout has no dimensions: the codec takes any node
@@ -358,22 +445,122 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
     }
 
     /// The deadline of this tick: every node's report, the missing inputs
-    /// counted. Call once per tick.
+    /// counted, what is missing kept for the next tick's Recovery. Call once
+    /// per tick, before [`Self::input`].
     pub fn deadline(&mut self) -> [NodeReport<NU>; M] {
         let m = self.plant.subsystems.len().min(M);
-        let missing = self
-            .reports
-            .iter()
-            .take(m)
-            .filter(|r| r.u.is_none())
-            .count();
-        self.stats.missing = self.stats.missing.saturating_add(missing as u32);
+        let mut replaced = NodeMask::default();
+        let mut resend = NodeMask::default();
+        for (i, r) in self.reports.iter().enumerate().take(m) {
+            let planless = r.status == crate::controller::StepStatus::NoPlan as u8
+                || r.status == crate::controller::StepStatus::BadInput as u8;
+            match r.u {
+                None => {
+                    self.stats.missing = self.stats.missing.saturating_add(1);
+                    replaced.insert(i);
+                    resend.insert(i);
+                }
+                Some(_) => {
+                    // the packet for the next tick; a node with no plan sends
+                    // no Reference and its offset is 0 (the terminal law)
+                    if let Some(p) = self.next_packets.get_mut(i) {
+                        *p = Some(r.offset);
+                    }
+                    if !r.reference && !planless {
+                        self.stats.references_missing =
+                            self.stats.references_missing.saturating_add(1);
+                        resend.insert(i);
+                    }
+                }
+            }
+        }
+        self.pending = (!resend.is_empty()).then_some(RecoveryFrame {
+            tick: 0,
+            topology: u16::try_from(self.topology).unwrap_or(u16::MAX),
+            counter: 0,
+            replaced,
+            resend,
+        });
         self.restart = self
             .reports
             .iter()
             .take(m)
             .any(|r| r.u.is_some() && r.status == crate::controller::StepStatus::NoPlan as u8);
         self.reports
+    }
+
+    /// The input the plant applies to subsystem i at this tick's deadline,
+    /// with `x` its measured state (as sent in its Measurement):
+    /// - its Actuation's input if it came;
+    /// - else the input of the node's shifted plan, v + K_i x with v the
+    ///   packet of its Actuation before; at a switch of the node's local
+    ///   mode, the re-plan's candidate input K_i x (docs/notes.md, "Single
+    ///   faults");
+    /// - else (no packet) the terminal law scaled into U_i.
+    ///
+    /// Counts the replaced inputs. Never panics; a node index past the plant
+    /// gets a zero input.
+    pub fn input(&mut self, i: usize, x: &[f32]) -> PlantInput<NU> {
+        let mut out = PlantInput {
+            u: [0.0; NU],
+            source: InputSource::TerminalLaw,
+        };
+        let (Some(report), Some(sub)) = (self.reports.get(i), self.plant.subsystems.get(i)) else {
+            return out;
+        };
+        if let Some(u) = report.u {
+            out.u = u;
+            out.source = InputSource::Actuation;
+            return out;
+        }
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let mut xs = [T::ZERO; NX];
+        for (d, v) in xs.iter_mut().zip(x).take(nx) {
+            *d = T::from_f64(f64::from(*v));
+        }
+        let mode = |top: usize| sub.mode_of_topology.get(top).copied();
+        let switched = self
+            .topology_before
+            .is_some_and(|b| mode(b) != mode(self.topology));
+        let packet = self.packets.get(i).copied().flatten();
+        let mut u = [T::ZERO; NU];
+        match packet {
+            Some(v) => {
+                crate::linalg::matvec(sub.k, nu, nx, &xs, &mut u);
+                if !switched {
+                    for (d, p) in u.iter_mut().zip(v.iter()).take(nu) {
+                        *d += T::from_f64(f64::from(*p));
+                    }
+                }
+                out.source = InputSource::Packet;
+                self.stats.replaced = self.stats.replaced.saturating_add(1);
+            }
+            None => {
+                sub.terminal_law_in_u(&xs, &mut u);
+                self.stats.unrecovered = self.stats.unrecovered.saturating_add(1);
+            }
+        }
+        for (d, v) in out.u.iter_mut().zip(u.iter()) {
+            *d = v.to_f64() as f32;
+        }
+        out
+    }
+
+    /// The packet u~ - K_i x~ of a plan entry of node i (None past the plant).
+    fn packet_of(&self, i: usize, x: &[f32; NX], u: &[f32; NU]) -> Option<[f32; NU]> {
+        let sub = self.plant.subsystems.get(i)?;
+        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
+        let mut xs = [T::ZERO; NX];
+        for (d, v) in xs.iter_mut().zip(x).take(nx) {
+            *d = T::from_f64(f64::from(*v));
+        }
+        let mut kx = [T::ZERO; NU];
+        crate::linalg::matvec(sub.k, nu, nx, &xs, &mut kx);
+        let mut p = [0f32; NU];
+        for ((d, uv), k) in p.iter_mut().zip(u).zip(kx.iter()).take(nu) {
+            *d = (T::from_f64(f64::from(*uv)) - *k).to_f64() as f32;
+        }
+        Some(p)
     }
 }
 

@@ -230,6 +230,32 @@ impl<T> SubsystemTable<'_, T> {
     }
 }
 
+impl<T: crate::real::Real> SubsystemTable<'_, T> {
+    /// The terminal law u = K_i x scaled back along its ray into U_i (0 is
+    /// inside U, so a scaling in [0, 1] exists for any polytope): the input of
+    /// a station with no plan to rely on, which keeps the actuator's limits.
+    /// Entries of `x` past nx and of `u` past nu are ignored.
+    pub fn terminal_law_in_u(&self, x: &[T], u: &mut [T]) {
+        let nu = self.nu;
+        crate::linalg::matvec(self.k, nu, self.nx, x, u);
+        let uh = &self.u_set;
+        let mut scale = T::ONE;
+        for r in 0..uh.rows {
+            let au = uh.row_dot(r, u);
+            let h = uh.h.get(r).copied().unwrap_or(T::ZERO);
+            if au > h && au > T::ZERO {
+                let s = if h > T::ZERO { h / au } else { T::ZERO };
+                if s < scale {
+                    scale = s;
+                }
+            }
+        }
+        for v in u.iter_mut().take(nu) {
+            *v *= scale;
+        }
+    }
+}
+
 impl<T> PlantTable<'_, T> {
     /// True when every subsystem is full: the whole plant's tables, not a node's.
     pub fn is_whole(&self) -> bool {

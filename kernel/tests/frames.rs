@@ -135,6 +135,7 @@ fn golden_actuation() -> (Actuation<1>, u16, Vec<u8>) {
         iterations: 3,
         counter: 9,
         u: [0.125],
+        offset: [-0.5],
     };
     #[rustfmt::skip]
     let bytes = vec![
@@ -143,8 +144,9 @@ fn golden_actuation() -> (Actuation<1>, u16, Vec<u8>) {
         0x03, // iterations
         0x09, // counter
         0x00, 0x00, 0x00, 0x3E, // u[0] = 0.125
-        0x00, // padding to 12
-        0x54, 0xD5, // CRC-16
+        0x00, 0x00, 0x00, 0xBF, // offset[0] = -0.5
+        0x00, // padding to 16
+        0x7B, 0x98, // CRC-16
     ];
     (f, 0x102, bytes)
 }
@@ -343,11 +345,12 @@ fn layouts_and_lengths() {
     assert_eq!(
         Actuation::<1>::LAYOUT,
         Layout {
-            body: 9,
+            body: 13,
             crc: CrcKind::Crc16Ibm3740,
-            len: 12
+            len: 16
         }
     );
+    assert_eq!(RecoveryFrame::LEN, 48);
     assert_eq!(
         Reference::<2, 1>::LAYOUT,
         Layout {
@@ -362,7 +365,7 @@ fn layouts_and_lengths() {
     assert!(!Actuation::<1>::LAYOUT.is_classic());
     // The largest that fit 64 bytes.
     assert_eq!(Measurement::<14>::LEN, 64);
-    assert_eq!(Actuation::<14>::LEN, 64);
+    assert_eq!(Actuation::<7>::LEN, 64);
     assert_eq!(Reference::<7, 7>::LEN, 64);
     assert_eq!(Reference::<13, 1>::LEN, 64);
     // Every length is a DLC length.
@@ -415,6 +418,7 @@ fn roundtrip_actuation<const NU: usize>(node: u8, tick: u16, counter: u8) {
         iterations: 255,
         counter,
         u,
+        offset: u.map(|v| -v),
     };
     let bytes = enc(|b| f.encode(b));
     assert_eq!(bytes.len(), Actuation::<NU>::LEN);
@@ -474,7 +478,7 @@ fn roundtrip_every_type_and_several_dims() {
         roundtrip_measurement::<14>(node, tick, counter);
         roundtrip_actuation::<1>(node, tick, counter);
         roundtrip_actuation::<2>(node, tick, counter);
-        roundtrip_actuation::<14>(node, tick, counter);
+        roundtrip_actuation::<7>(node, tick, counter);
         roundtrip_reference::<2, 1>(node, tick, counter);
         roundtrip_reference::<1, 1>(node, tick, counter);
         roundtrip_reference::<3, 2>(node, tick, counter);
@@ -529,7 +533,7 @@ fn every_single_bit_flip_of_the_payload_is_rejected_by_the_crc() {
             flips += 1;
         }
     }
-    assert_eq!(flips, 8 * (7 + 8 + 16 + 8 + 12 + 20));
+    assert_eq!(flips, 8 * (7 + 8 + 16 + 8 + 16 + 20));
 }
 
 #[test]
@@ -633,7 +637,7 @@ fn non_finite_floats_are_rejected_on_both_sides() {
 
 #[test]
 fn non_zero_padding_is_rejected_even_with_a_valid_crc() {
-    let pads = [0..0, 0..0, 11..14, 0..0, 9..10, 15..18];
+    let pads = [0..0, 0..0, 11..14, 0..0, 13..14, 15..18];
     for (g, pad) in goldens().into_iter().zip(pads) {
         for k in pad {
             for byte in [0x01, 0x80, 0xFF] {
@@ -670,7 +674,7 @@ fn ids_are_checked() {
     for id in [
         0u32,
         0x07F,
-        0x081,
+        0x082,
         0x0FF,
         0x300,
         0x6FF,
@@ -1041,7 +1045,7 @@ proptest! {
     ) {
         let m = Measurement { node, tick, counter, x };
         prop_assert_eq!(Measurement::<2>::decode(m.can_id().unwrap(), &enc(|b| m.encode(b))), Ok(m));
-        let a = Actuation { node, tick, status, iterations, counter, u };
+        let a = Actuation { node, tick, status, iterations, counter, u, offset: u };
         prop_assert_eq!(Actuation::<1>::decode(a.can_id().unwrap(), &enc(|b| a.encode(b))), Ok(a));
         let r = Reference { node, tick, counter, x_ref: x, u_ref: u };
         let bytes = enc(|b| r.encode(b));
@@ -1068,7 +1072,7 @@ proptest! {
         prop_assert_eq!(Reference::<5, 3>::decode(r.can_id().unwrap(), &bytes), Ok(r));
         let m = Measurement { node, tick, counter, x };
         prop_assert_eq!(Measurement::<5>::decode(m.can_id().unwrap(), &enc(|b| m.encode(b))), Ok(m));
-        let a = Actuation { node, tick, status: 1, iterations: 2, counter, u };
+        let a = Actuation { node, tick, status: 1, iterations: 2, counter, u, offset: u };
         prop_assert_eq!(Actuation::<3>::decode(a.can_id().unwrap(), &enc(|b| a.encode(b))), Ok(a));
     }
 
@@ -1154,6 +1158,7 @@ fn valid_frame() -> impl Strategy<Value = Vec<u8>> {
                         iterations: 4,
                         counter,
                         u: [v[2]],
+                        offset: [v[1]],
                     };
                     (f.can_id().unwrap(), f.encode(&mut buf).unwrap())
                 }
@@ -1301,8 +1306,8 @@ fn dbc_matches_the_codec() {
     let msgs = read_dbc();
     assert_eq!(
         msgs.len(),
-        21,
-        "Sync + 4 x (actuation, measurement, reference, replan, heartbeat)"
+        22,
+        "Sync + Recovery + 4 x (actuation, measurement, reference, replan, heartbeat)"
     );
     let mut buf = [0u8; 64];
     for m in &msgs {
@@ -1330,6 +1335,52 @@ fn dbc_matches_the_codec() {
                 ];
                 (n, v)
             }
+            FrameKind::Recovery => {
+                let mut replaced = NodeMask::default();
+                let mut resend = NodeMask::default();
+                replaced.insert(1);
+                resend.insert(1);
+                resend.insert(3);
+                let f = RecoveryFrame {
+                    tick: 0xA1B2,
+                    topology: 0x0302,
+                    counter: 0x55,
+                    replaced,
+                    resend,
+                };
+                let n = f.encode(&mut buf).unwrap();
+                const NAMES: [[&str; 16]; 2] = [
+                    [
+                        "Replaced0",
+                        "Replaced1",
+                        "Replaced2",
+                        "Replaced3",
+                        "Replaced4",
+                        "Replaced5",
+                        "Replaced6",
+                        "Replaced7",
+                        "Replaced8",
+                        "Replaced9",
+                        "Replaced10",
+                        "Replaced11",
+                        "Replaced12",
+                        "Replaced13",
+                        "Replaced14",
+                        "Replaced15",
+                    ],
+                    [
+                        "Resend0", "Resend1", "Resend2", "Resend3", "Resend4", "Resend5",
+                        "Resend6", "Resend7", "Resend8", "Resend9", "Resend10", "Resend11",
+                        "Resend12", "Resend13", "Resend14", "Resend15",
+                    ],
+                ];
+                let mut v = vec![("Tick", 0xA1B2), ("Topology", 0x0302), ("Counter", 0x55)];
+                for (k, (a, b)) in NAMES[0].iter().zip(NAMES[1]).enumerate() {
+                    v.push((a, u64::from(replaced.0[k])));
+                    v.push((b, u64::from(resend.0[k])));
+                }
+                (n, v)
+            }
             FrameKind::Actuation => {
                 let f = Actuation {
                     node,
@@ -1338,6 +1389,7 @@ fn dbc_matches_the_codec() {
                     iterations: 0x22,
                     counter: 0x55,
                     u,
+                    offset: u.map(|v| v + 0.5),
                 };
                 let n = f.encode(&mut buf).unwrap();
                 let v = vec![
@@ -1346,6 +1398,7 @@ fn dbc_matches_the_codec() {
                     ("Iterations", 0x22),
                     ("Counter", 0x55),
                     ("U0", u64::from(u[0].to_bits())),
+                    ("Offset0", u64::from((u[0] + 0.5).to_bits())),
                 ];
                 (n, v)
             }
@@ -1436,7 +1489,10 @@ fn dbc_matches_the_codec() {
                 "{name} of {:#x}",
                 m.id
             );
-            assert_eq!(s.float, name.contains('X') || name.contains('U'));
+            assert_eq!(
+                s.float,
+                name.contains('X') || name.contains('U') || name.starts_with("Offset")
+            );
         }
         // The CRC is the last signal and ends the payload.
         let crc = m.signals.iter().find(|s| s.name == "Crc").unwrap();
@@ -1493,6 +1549,13 @@ fn field_offsets_match_the_codec() {
                     flags: 0x44,
                     counter,
                 }),
+                FrameKind::Recovery => Frame::Recovery(RecoveryFrame {
+                    tick,
+                    topology: 0x0302,
+                    counter,
+                    replaced: NodeMask([0x5A; MASK_BYTES]),
+                    resend: NodeMask([0xA5; MASK_BYTES]),
+                }),
                 FrameKind::Heartbeat => Frame::Heartbeat(Heartbeat {
                     node,
                     tick,
@@ -1517,6 +1580,7 @@ fn field_offsets_match_the_codec() {
                         iterations: 0x22,
                         counter,
                         u,
+                        offset: u,
                     },
                     dims,
                 },
@@ -1566,13 +1630,16 @@ fn field_offsets_match_the_codec() {
                     (_, "iterations") => 0x22,
                     (_, "x" | "x_ref") => u64::from(x[k].to_bits()),
                     (_, "u" | "u_ref") => u64::from(u[k].to_bits()),
+                    (FrameKind::Actuation, "offset") => u64::from(u[k].to_bits()),
+                    (FrameKind::Recovery, "replaced") => 0x5A,
+                    (FrameKind::Recovery, "resend") => 0xA5,
                     (_, "digest") => u64::from([0xa5u8, 0x0f, 0x81][k]),
                     (_, other) => panic!("{kind:?}: field {other} not checked"),
                 };
                 assert_eq!(got, want, "{kind:?} {dims:?} {}[{k}]", f.name);
                 assert_eq!(
                     f.element.is_some(),
-                    f.ty == FieldType::F32 || f.name == "digest"
+                    f.ty == FieldType::F32 || matches!(f.name, "digest" | "replaced" | "resend")
                 );
             }
             assert_eq!(
@@ -1623,6 +1690,7 @@ fn fuzz_seeds() -> Vec<(&'static str, Vec<u8>)> {
         iterations: 3,
         counter: 9,
         u: [0.125, -8.0],
+        offset: [0.5, 2.0],
     };
     let n = a.encode(&mut buf).unwrap();
     out.push(("actuation2_nu2", seed(a.can_id().unwrap(), n, &buf)));

@@ -98,6 +98,7 @@ fn lost_late_duplicated_and_corrupted_actuations_are_counted_by_reason() {
             iterations: 1,
             counter: 9,
             u: [0.1; NU],
+            offset: [0.0; NU],
         },
         dims: Dims { nx: NX, nu: NU },
     };

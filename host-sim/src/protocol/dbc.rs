@@ -32,7 +32,7 @@ pub fn dbc_command(spec: &Path, out: &Path) -> Result<String, AppError> {
     Ok(format!(
         "{}: {} messages for {} nodes of {} ({} bytes)",
         out.display(),
-        1 + 5 * plant.dims.len(),
+        2 + 5 * plant.dims.len(),
         plant.dims.len(),
         spec.display(),
         text.len()
@@ -71,7 +71,7 @@ fn messages(plant: &BusPlant) -> Vec<Message> {
     let others = |i: usize| (0..m).filter(move |&j| j != i).map(node_name);
     let mut out = Vec::new();
     for kind in FrameKind::ALL {
-        let nodes: Vec<usize> = if kind == FrameKind::Sync {
+        let nodes: Vec<usize> = if matches!(kind, FrameKind::Sync | FrameKind::Recovery) {
             vec![0]
         } else {
             (0..m).collect()
@@ -85,6 +85,7 @@ fn messages(plant: &BusPlant) -> Vec<Message> {
             let Ok(id) = kind.id(i as u8) else { continue };
             let (name, sender, receivers) = match kind {
                 FrameKind::Sync => ("SYNC".to_string(), "PLANT".to_string(), all_nodes()),
+                FrameKind::Recovery => ("RECOVERY".to_string(), "PLANT".to_string(), all_nodes()),
                 FrameKind::Actuation => (
                     format!("ACTUATION_{i}"),
                     node_name(i),
@@ -126,6 +127,7 @@ fn messages(plant: &BusPlant) -> Vec<Message> {
 fn kind_upper(kind: FrameKind) -> &'static str {
     match kind {
         FrameKind::Sync => "SYNC",
+        FrameKind::Recovery => "RECOVERY",
         FrameKind::Actuation => "ACTUATION",
         FrameKind::Measurement => "MEASUREMENT",
         FrameKind::Reference => "REFERENCE",
@@ -173,6 +175,7 @@ fn message_comment(m: &Message) -> String {
     let i = m.node;
     match m.kind {
         FrameKind::Sync => "Sync: plant/host to all, starts a tick.".into(),
+        FrameKind::Recovery => "Recovery: plant to all, after a Sync with flag 0x04: which nodes' Actuation of the tick before was replaced by the packet's input, and whose Reference of that tick is sent again.".into(),
         FrameKind::Actuation => format!("Actuation: node {i} to plant, u_{i}(t)."),
         FrameKind::Measurement => format!("Measurement: plant to node {i}, x_{i}(t)."),
         FrameKind::Reference => format!(
@@ -191,12 +194,17 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
     match (kind, f.name) {
         (FrameKind::Sync, "tick") => "Tick (sampling instant t) that starts now; wraps at 2^16.".into(),
         (FrameKind::Sync, "topology") => "Index of the topology in force at this tick.".into(),
-        (FrameKind::Sync, "flags") => "Loop flags (bit field): bit 0 (0x01) = start-up plan follows (the coordinator sends every node's first references on its Reference id); other bits reserved, 0.".into(),
+        (FrameKind::Sync, "flags") => "Loop flags (bit field): bit 0 (0x01) = start-up plan follows (the coordinator sends every node's first references on its Reference id); bit 1 (0x02) = the run ends; bit 2 (0x04) = a Recovery frame follows; other bits reserved, 0.".into(),
+        (FrameKind::Recovery, "tick") => "The tick that starts now (the Sync's); the masks are about the tick before.".into(),
+        (FrameKind::Recovery, "topology") => "The topology in force at the tick before.".into(),
+        (FrameKind::Recovery, "replaced") => format!("Nodes whose Actuation of the tick before was replaced by the shifted plan's input (packet), byte {k}: bit b is node 8 * {k} + b."),
+        (FrameKind::Recovery, "resend") => format!("Nodes whose Reference of the tick before is sent again (neighbours wait for it), byte {k}: bit b is node 8 * {k} + b."),
         (_, "counter") => "Frame counter of the stream, wraps at 256.".into(),
         (FrameKind::Actuation, "tick") => "Echo of the tick of the measurement answered.".into(),
         (FrameKind::Actuation, "status") => "Controller step status.".into(),
         (FrameKind::Actuation, "iterations") => "QP solver iterations (saturating).".into(),
         (FrameKind::Actuation, "u") => format!("u_{i}(t), input {k} (IEEE 754 float)."),
+        (FrameKind::Actuation, "offset") => format!("Packet for the next tick, v_{i}(t) = u^_{i}(1|t) - K_{i} x^_{i}(1|t), input {k}: the plant applies v + K x(t+1) if the next Actuation does not come."),
         (FrameKind::Measurement, "tick") => "Tick the state was measured at.".into(),
         (FrameKind::Measurement, "x") => format!("x_{i}(t), state {k} (IEEE 754 float)."),
         (FrameKind::Reference, "tick") => "Tick t of the plan the samples come from.".into(),
@@ -209,7 +217,7 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
         (FrameKind::Replan, "u") => format!("K_{i} y_{i}(l), input {k}."),
         (FrameKind::Heartbeat, "tick") => "Sender's latest tick.".into(),
         (FrameKind::Heartbeat, "digest") => format!("Tables identity, byte {k}: the first 3 bytes of the SHA-256 of the design's tables file body; the plant refuses a node whose digest is not its own."),
-        (FrameKind::Heartbeat, "state") => "Bits 0..3: the step status (as in Actuation); bit 4 (0x10) re-plan incomplete at the deadline; bit 5 (0x20) switch inside the dwell time; bit 6 (0x40) re-plan from the measured state (no plan).".into(),
+        (FrameKind::Heartbeat, "state") => "Bits 0..3: the step status (as in Actuation); bit 4 (0x10) re-plan incomplete at the deadline; bit 5 (0x20) switch inside the dwell time; bit 6 (0x40) re-plan from the measured state (no plan); bit 7 (0x80) a fault the single-fault rules do not cover (Recovery missing, replaced plan not taken, a missed switch).".into(),
         // a field added to the kernel's table and not yet described here
         (_, name) => format!("Field `{name}` (docs/frames.md)."),
     }

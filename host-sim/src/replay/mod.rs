@@ -83,6 +83,7 @@ fn hex(data: &[u8]) -> String {
 fn kind_name(id: u32) -> &'static str {
     match FrameKind::classify(id) {
         Ok((FrameKind::Sync, _)) => "Sync",
+        Ok((FrameKind::Recovery, _)) => "Recovery",
         Ok((FrameKind::Actuation, _)) => "Actuation",
         Ok((FrameKind::Measurement, _)) => "Measurement",
         Ok((FrameKind::Reference, _)) => "Reference",
@@ -152,7 +153,7 @@ impl<'t, T: Real> Replayer<'t, T> {
         };
         let i = usize::from(node);
         match kind {
-            FrameKind::Sync | FrameKind::Measurement => Sender::Plant,
+            FrameKind::Sync | FrameKind::Recovery | FrameKind::Measurement => Sender::Plant,
             _ if i >= m => Sender::Unknown,
             FrameKind::Reference => match self.start_left.get_mut(i) {
                 // the coordinator's plan on the node's own id, before its first

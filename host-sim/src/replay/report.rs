@@ -30,12 +30,20 @@ pub enum Decoded {
         counter: u8,
         x: Vec<f32>,
     },
+    Recovery {
+        tick: u16,
+        topology: u16,
+        counter: u8,
+        replaced: Vec<usize>,
+        resend: Vec<usize>,
+    },
     Actuation {
         tick: u16,
         status: u8,
         iterations: u8,
         counter: u8,
         u: Vec<f32>,
+        offset: Vec<f32>,
     },
     Reference {
         tick: u16,
@@ -84,12 +92,27 @@ impl Decoded {
                 counter: frame.counter,
                 x,
             },
-            Frame::Actuation { frame, .. } => Decoded::Actuation {
+            Frame::Recovery(r) => {
+                let nodes = |m: &dswmpc_kernel::frames::NodeMask| {
+                    (0..=usize::from(dswmpc_kernel::frames::MAX_NODE))
+                        .filter(|&i| m.contains(i))
+                        .collect()
+                };
+                Decoded::Recovery {
+                    tick: r.tick,
+                    topology: r.topology,
+                    counter: r.counter,
+                    replaced: nodes(&r.replaced),
+                    resend: nodes(&r.resend),
+                }
+            }
+            Frame::Actuation { frame, dims } => Decoded::Actuation {
                 tick: frame.tick,
                 status: frame.status,
                 iterations: frame.iterations,
                 counter: frame.counter,
                 u,
+                offset: frame.offset[..dims.nu.min(frame.offset.len())].to_vec(),
             },
             Frame::Reference { frame, .. } => Decoded::Reference {
                 tick: frame.tick,
@@ -128,15 +151,26 @@ impl std::fmt::Display for Decoded {
             Decoded::Measurement { tick, counter, x } => {
                 write!(f, "tick {tick} counter {counter} x {x:?}")
             }
+            Decoded::Recovery {
+                tick,
+                topology,
+                counter,
+                replaced,
+                resend,
+            } => write!(
+                f,
+                "replaced {replaced:?} resend {resend:?} (tick {tick} topology before {topology} counter {counter})"
+            ),
             Decoded::Actuation {
                 tick,
                 status,
                 iterations,
                 counter,
                 u,
+                offset,
             } => write!(
                 f,
-                "u {u:?} status {status} iterations {iterations} (tick {tick} counter {counter})"
+                "u {u:?} offset {offset:?} status {status} iterations {iterations} (tick {tick} counter {counter})"
             ),
             Decoded::Reference {
                 tick,

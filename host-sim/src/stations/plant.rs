@@ -150,15 +150,7 @@ pub fn run_plant<T: Real>(
             send_all(bus, &mut outbox)?;
             return Err(e.into());
         }
-        let u: Vec<DVector<f64>> = (0..m)
-            .map(|i| match reports[i].u {
-                Some(u) => DVector::from_iterator(
-                    dims[i].1,
-                    u.iter().take(dims[i].1).map(|v| f64::from(*v)),
-                ),
-                None => DVector::zeros(dims[i].1),
-            })
-            .collect();
+        let (u, _) = crate::sim::plant_inputs(&mut coord, &x, &dims);
         for i in 0..m {
             let r = &reports[i];
             rows.push(Row {

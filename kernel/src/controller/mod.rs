@@ -117,6 +117,10 @@ pub struct StepOutput<T: Real, const NX: usize, const NU: usize> {
     pub ref_tick: u32,
     /// The nominal initial state x^(0|t).
     pub x_nominal: [T; NX],
+    /// The packet for the next tick, v = u^(1|t) - K x^(1|t) (u^(1|t) is
+    /// K x^(1|t) when N = 1): the plant's input at t + 1 is v + K x(t+1), the
+    /// shifted plan's tube input, if the next Actuation does not come.
+    pub offset: [T; NU],
     pub qp: QpResult,
     /// Local mode in force and remaining dwell time after this step's update.
     pub mode: u8,
@@ -151,6 +155,16 @@ pub struct Controller<
     plan_x: [[T; NX]; NK],
     plan_u: [[T; NU]; NK],
     plan_tick: Option<u32>,
+    /// The shifted candidate of the last step's tick `alt_tick` (the previous
+    /// plan shifted by one step and closed with the terminal law): the plan
+    /// the node takes instead when the plant reports that it applied this
+    /// candidate's input ([`Controller::adopt_shifted`]).
+    alt_x: [[T; NX]; NK],
+    alt_u: [[T; NU]; NK],
+    alt_tick: Option<u32>,
+    /// The last input of a plan taken from a window ([`Controller::replan_finish`]):
+    /// the window's u~(t+N-1), which the next shift keeps in place of K x^(N-1).
+    tail_u: Option<[T; NU]>,
     /// The active rows of the last optimal QP, for the warm start, and its mode.
     warm: [RowKey; NZ],
     warm_len: usize,
@@ -294,6 +308,10 @@ impl<
             plan_x: [[T::ZERO; NX]; NK],
             plan_u: [[T::ZERO; NU]; NK],
             plan_tick: None,
+            alt_x: [[T::ZERO; NX]; NK],
+            alt_u: [[T::ZERO; NU]; NK],
+            alt_tick: None,
+            tail_u: None,
             warm: [RowKey {
                 block: Block::Z,
                 k: 0,

@@ -160,8 +160,30 @@ impl<
                 }
             }
         }
+        // the window's last input closes the plan (K y(N-1) after a re-plan,
+        // the plan's own u~(tick+N-1) for a coordinator's start plan)
+        self.tail_u = self
+            .own
+            .get(tick.wrapping_add(n as u32).wrapping_sub(1))
+            .map(|(_, u)| *u);
         self.plan_tick = Some(tick.wrapping_sub(1));
         true
+    }
+
+    /// Forget neighbour `owner`'s entry for `tick` (it will be sent again:
+    /// docs/notes.md, "Single faults"). False for an owner that is not a
+    /// potential neighbour.
+    pub fn forget_reference(&mut self, owner: usize, tick: u32) -> bool {
+        let count = self.nbr_count.min(NB);
+        match self.nbr_index.iter().take(count).position(|&j| j == owner) {
+            Some(k) => {
+                if let Some(w) = self.nbr.get_mut(k) {
+                    w.forget(tick);
+                }
+                true
+            }
+            None => false,
+        }
     }
 
     /// True if the own reference window holds x~(tick..tick+N-1): the node

@@ -7,6 +7,7 @@ use super::{Controller, StepOutput, StepStatus};
 use crate::linalg::{dot_from, dot_short, matvec};
 use crate::qp::{QpResult, QpStatus};
 use crate::real::Real;
+use crate::tables::ModeTable;
 
 impl<
         't,
@@ -30,6 +31,7 @@ impl<
             u_ref: [T::ZERO; NU],
             ref_tick: tick.wrapping_add(n as u32),
             x_nominal: [T::ZERO; NX],
+            offset: [T::ZERO; NU],
             qp: QpResult {
                 status: QpStatus::BadInput,
                 iterations: 0,
@@ -54,18 +56,11 @@ impl<
         }
         // remaining dwell time, Eq. 24
         self.last.valid = false;
-        let d = self.plant.dwell_time;
-        if !self.started {
-            self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);
-            self.started = true;
-        } else if m != self.mode {
-            self.dwell = d;
-        } else {
-            self.dwell = self.dwell.saturating_sub(1);
-        }
-        self.mode = m;
+        self.advance_dwell(m);
         out.mode = m.min(255) as u8;
         out.dwell = self.dwell.min(255) as u8;
+        // the shifted candidate of this tick, before the QP replaces the plan
+        self.shift_into_alt(tick, mode);
 
         // the warm-start rows are those of the last step's QP only
         let warm_len = core::mem::take(&mut self.warm_len);
@@ -90,7 +85,6 @@ impl<
             refs_ok = false;
         }
         let psi = self.reference_part(&coupling);
-        let mut c = [T::ZERO; NX];
         if refs_ok {
             let f = self.linear_term(&coupling);
             let cons = Eq35 {
@@ -180,6 +174,7 @@ impl<
                     }
                 }
                 self.plan_tick = Some(tick);
+                self.tail_u = None;
                 out.status = StepStatus::Optimal;
                 self.finish(tick, &xs, &mut out);
                 return out;
@@ -191,60 +186,118 @@ impl<
         } else {
             StepStatus::FallbackReference
         };
-        if self.plan_tick == Some(tick.wrapping_sub(1)) && n < NK {
-            for k in 0..n {
-                self.plan_x[k] = self.plan_x[k + 1];
-            }
-            for k in 0..n.saturating_sub(1) {
-                self.plan_u[k] = self.plan_u[k + 1];
-            }
-            let xn = self.plan_x[n.saturating_sub(1)];
-            let mut ku = [T::ZERO; NU];
-            matvec(sub.k, nu, nx, &xn, &mut ku);
-            if n >= 1 {
-                self.plan_u[n - 1] = ku;
-            }
-            // x^(N|t) = A x + B K x + coupling at t + N - 1 (zero where missing)
-            let mut next = [T::ZERO; NX];
-            matvec(sub.a, nx, nx, &xn, &mut next);
-            let mut bu = [T::ZERO; NX];
-            matvec(sub.b, nx, nu, &ku, &mut bu);
-            let _ = self.coupling(mode, tick.wrapping_add(n as u32).wrapping_sub(1), &mut c);
-            for i in 0..nx {
-                self.plan_x[n][i] = next[i] + bu[i] + c[i];
-            }
+        if self.alt_tick == Some(tick) {
+            self.plan_x = self.alt_x;
+            self.plan_u = self.alt_u;
             self.plan_tick = Some(tick);
+            self.tail_u = None;
             out.status = status;
             self.finish(tick, &xs, &mut out);
             return out;
         }
         // nothing to fall back on: the terminal law on the measured state,
-        // scaled back along its ray into U (0 is inside U, so a scaling in
-        // [0, 1] exists for any polytope): the actuator's limits still hold
+        // scaled back along its ray into U: the actuator's limits still hold
         let mut ku = [T::ZERO; NU];
-        matvec(sub.k, nu, nx, &xs, &mut ku);
-        let mut scale = T::ONE;
-        let uh = &sub.u_set;
-        for r in 0..uh.rows {
-            let mut au = T::ZERO;
-            for (i, v) in ku.iter().enumerate().take(nu.min(uh.cols)) {
-                au += uh.h_mat.get(r * uh.cols + i).copied().unwrap_or(T::ZERO) * *v;
-            }
-            let h = uh.h.get(r).copied().unwrap_or(T::ZERO);
-            if au > h && au > T::ZERO {
-                let s = if h > T::ZERO { h / au } else { T::ZERO };
-                if s < scale {
-                    scale = s;
-                }
-            }
-        }
-        for v in ku.iter_mut() {
-            *v *= scale;
-        }
+        sub.terminal_law_in_u(&xs, &mut ku);
         out.u = ku;
         out.status = StepStatus::NoPlan;
         self.plan_tick = None;
         out
+    }
+
+    /// Eq. 24's remaining dwell time for a step in local mode `m`: d at the
+    /// first step (or the settings' start value) and when the mode changes,
+    /// one less otherwise.
+    fn advance_dwell(&mut self, m: usize) {
+        let d = self.plant.dwell_time;
+        if !self.started {
+            self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);
+            self.started = true;
+        } else if m != self.mode {
+            self.dwell = d;
+        } else {
+            self.dwell = self.dwell.saturating_sub(1);
+        }
+        self.mode = m;
+    }
+
+    /// The shifted candidate at `tick` from the plan of tick - 1 (Farina and
+    /// Scattolini): x^(k|tick) = x^(k+1|tick-1), u^(k|tick) = u^(k+1|tick-1),
+    /// closed with the terminal law u^(N-1|tick) = K x^(N|tick-1) (or a
+    /// window's last input, `tail_u`) and x^(N|tick) = A x^(N-1) + B u^(N-1)
+    /// plus the coupling at tick + N - 1 (zero where a reference is missing),
+    /// into `alt_x`, `alt_u`. Nothing (alt_tick None) without a plan of tick - 1.
+    fn shift_into_alt(&mut self, tick: u32, mode: &ModeTable<'_, T>) {
+        let sub = self.sub;
+        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        self.alt_tick = None;
+        if self.plan_tick != Some(tick.wrapping_sub(1)) || n == 0 || n >= NK {
+            return;
+        }
+        for k in 0..n {
+            self.alt_x[k] = self.plan_x[k + 1];
+        }
+        for k in 0..n - 1 {
+            self.alt_u[k] = self.plan_u[k + 1];
+        }
+        let xn = self.alt_x[n - 1];
+        let mut ku = [T::ZERO; NU];
+        match self.tail_u {
+            Some(u) => ku = u,
+            None => matvec(sub.k, nu, nx, &xn, &mut ku),
+        }
+        self.alt_u[n - 1] = ku;
+        let mut next = [T::ZERO; NX];
+        matvec(sub.a, nx, nx, &xn, &mut next);
+        let mut bu = [T::ZERO; NX];
+        matvec(sub.b, nx, nu, &ku, &mut bu);
+        let mut c = [T::ZERO; NX];
+        let _ = self.coupling(mode, tick.wrapping_add(n as u32).wrapping_sub(1), &mut c);
+        for i in 0..nx {
+            self.alt_x[n][i] = next[i] + bu[i] + c[i];
+        }
+        self.alt_tick = Some(tick);
+    }
+
+    /// The plant applied the shifted candidate's input at `tick` in place of
+    /// this controller's (its Actuation did not come; docs/notes.md, "Single
+    /// faults"). The candidate becomes the plan of `tick`, as if the step had
+    /// fallen back on it: the plan the plant followed. `topology` is the one
+    /// in force at `tick`. Returns the reference entry x~(tick+N), u~(tick+N)
+    /// of that plan (stored in the own window, to send again), or None if
+    /// there is no plan of tick - 1 to shift (nothing changes).
+    pub fn adopt_shifted(&mut self, tick: u32, topology: usize) -> Option<([T; NX], [T; NU])> {
+        let sub = self.sub;
+        let m = usize::from(*sub.mode_of_topology.get(topology)?);
+        let mode = sub.modes.get(m)?;
+        if self.plan_tick == Some(tick) && self.alt_tick == Some(tick) {
+            // stepped at `tick`: the candidate computed before its QP
+        } else if self.plan_tick == Some(tick.wrapping_sub(1)) {
+            // never stepped at `tick` (no Measurement or no Sync): the dwell
+            // time counts that tick as a step would
+            self.advance_dwell(m);
+            self.shift_into_alt(tick, mode);
+            self.alt_tick?;
+        } else {
+            return None;
+        }
+        self.plan_x = self.alt_x;
+        self.plan_u = self.alt_u;
+        self.plan_tick = Some(tick);
+        self.tail_u = None;
+        self.last.valid = false;
+        self.warm_len = 0;
+        let (nx, nu, n) = (
+            sub.nx.min(NX),
+            sub.nu.min(NU),
+            self.plant.horizon.min(NK.saturating_sub(1)),
+        );
+        let x_ref = self.plan_x[n];
+        let mut u_ref = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &x_ref, &mut u_ref);
+        self.own
+            .set(tick.wrapping_add(n as u32), &x_ref[..nx], &u_ref[..nu]);
+        Some((x_ref, u_ref))
     }
 
     /// psi_k, the reference part of the predicted state: psi_0 = 0,
@@ -322,6 +375,15 @@ impl<
             out.u[i] = self.plan_u[0][i] + ke[i];
         }
         out.x_nominal = x0;
+        // the packet: the next tick's candidate input u^(1|t) (K x^(1|t) when
+        // N = 1, the terminal law) less K x^(1|t)
+        if n >= 2 {
+            let mut k1 = [T::ZERO; NU];
+            matvec(sub.k, nu, nx, &self.plan_x[1], &mut k1);
+            for i in 0..nu {
+                out.offset[i] = self.plan_u[1][i] - k1[i];
+            }
+        }
         out.x_ref = self.plan_x[n];
         matvec(sub.k, nu, nx, &self.plan_x[n], &mut out.u_ref);
         out.ref_tick = tick.wrapping_add(n as u32);

@@ -51,6 +51,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, N
             }
         }
     }
+    /// Forget the entry for `tick` alone.
+    pub(super) fn forget(&mut self, tick: u32) {
+        if NK == 0 {
+            return;
+        }
+        let s = (tick as usize) % NK;
+        if let (Some(t), Some(v)) = (self.tick.get(s), self.valid.get_mut(s)) {
+            if *t == tick {
+                *v = false;
+            }
+        }
+    }
     pub(super) fn get(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
         if NK == 0 {
             return None;

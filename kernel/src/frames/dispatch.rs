@@ -50,10 +50,12 @@ impl<T: 'static> SenderDims for PlantTable<'_, T> {
 /// `MX`, `MU` are the receiver's capacities: the largest state and input
 /// dimensions of the plant. A vector of a sender with smaller dimensions fills
 /// the first `dims.nx` (`dims.nu`) entries; the rest are zero.
-/// `Reference<MX, MU>` must fit 64 bytes (MX + MU <= 14), checked at compile time.
+/// `Reference<MX, MU>` must fit 64 bytes (MX + MU <= 14), and `Actuation<MU>`
+/// too (MU <= 7), checked at compile time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Frame<const MX: usize, const MU: usize> {
     Sync(SyncFrame),
+    Recovery(RecoveryFrame),
     Measurement {
         frame: Measurement<MX>,
         dims: Dims,
@@ -110,9 +112,10 @@ pub(crate) fn regroup(
 pub(crate) fn dyn_layout(kind: FrameKind, dims: Dims) -> Result<Layout, FrameError> {
     let body = match kind {
         FrameKind::Sync => SYNC_BODY,
+        FrameKind::Recovery => RECOVERY_BODY,
         FrameKind::Heartbeat => HEARTBEAT_BODY,
         FrameKind::Measurement => body_len(MEASUREMENT_HEAD, dims.nx, 0),
-        FrameKind::Actuation => body_len(ACTUATION_HEAD, dims.nu, 0),
+        FrameKind::Actuation => body_len(ACTUATION_HEAD, dims.nu, dims.nu),
         FrameKind::Reference => body_len(REFERENCE_HEAD, dims.nx, dims.nu),
         FrameKind::Replan => body_len(REPLAN_HEAD, dims.nx, dims.nu),
     };
@@ -140,6 +143,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
         let (kind, node) = FrameKind::classify(id)?;
         let d = match kind {
             FrameKind::Sync => return SyncFrame::decode(id, bytes).map(Frame::Sync),
+            FrameKind::Recovery => return RecoveryFrame::decode(id, bytes).map(Frame::Recovery),
             FrameKind::Heartbeat => return Heartbeat::decode(id, bytes).map(Frame::Heartbeat),
             _ => dims.dims(node).ok_or(FrameError::UnknownNode)?,
         };
@@ -157,7 +161,8 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
                 Frame::Measurement { frame, dims: d }
             }
             FrameKind::Actuation => {
-                let n = regroup(body, ACTUATION_HEAD, &[(d.nu, d.nu, MU)], &mut wide)?;
+                let groups = [(d.nu, d.nu, MU), (d.nu, d.nu, MU)];
+                let n = regroup(body, ACTUATION_HEAD, &groups, &mut wide)?;
                 let mut frame: Actuation<MU> = from_body(wide.get(..n).ok_or(FrameError::Codec)?)?;
                 frame.node = node;
                 Frame::Actuation { frame, dims: d }
@@ -190,6 +195,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
         let _ = Self::CAPACITY;
         let (head, d) = match self {
             Frame::Sync(f) => return f.encode(buf),
+            Frame::Recovery(f) => return f.encode(buf),
             Frame::Heartbeat(f) => return f.encode(buf),
             Frame::Measurement { dims, .. } => (MEASUREMENT_HEAD, *dims),
             Frame::Actuation { dims, .. } => (ACTUATION_HEAD, *dims),
@@ -215,7 +221,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
         let src = wide.get(..n).ok_or(FrameError::Codec)?;
         let body = match kind {
             FrameKind::Measurement => regroup(src, head, &[(d.nx, MX, d.nx)], buf)?,
-            FrameKind::Actuation => regroup(src, head, &[(d.nu, MU, d.nu)], buf)?,
+            FrameKind::Actuation => regroup(src, head, &[(d.nu, MU, d.nu), (d.nu, MU, d.nu)], buf)?,
             _ => regroup(src, head, &[(d.nx, MX, d.nx), (d.nu, MU, d.nu)], buf)?,
         };
         let layout = dyn_layout(kind, d)?;
@@ -229,6 +235,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
     pub fn kind(&self) -> FrameKind {
         match self {
             Frame::Sync(_) => FrameKind::Sync,
+            Frame::Recovery(_) => FrameKind::Recovery,
             Frame::Measurement { .. } => FrameKind::Measurement,
             Frame::Actuation { .. } => FrameKind::Actuation,
             Frame::Reference { .. } => FrameKind::Reference,
@@ -237,10 +244,11 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
         }
     }
 
-    /// The node in the id (sender, or addressee of a Measurement); `None` for Sync.
+    /// The node in the id (sender, or addressee of a Measurement); `None` for
+    /// Sync and Recovery.
     pub fn node(&self) -> Option<u8> {
         match self {
-            Frame::Sync(_) => None,
+            Frame::Sync(_) | Frame::Recovery(_) => None,
             Frame::Measurement { frame, .. } => Some(frame.node),
             Frame::Actuation { frame, .. } => Some(frame.node),
             Frame::Reference { frame, .. } => Some(frame.node),
@@ -258,6 +266,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
     pub fn tick(&self) -> u16 {
         match self {
             Frame::Sync(f) => f.tick,
+            Frame::Recovery(f) => f.tick,
             Frame::Measurement { frame, .. } => frame.tick,
             Frame::Actuation { frame, .. } => frame.tick,
             Frame::Reference { frame, .. } => frame.tick,
@@ -270,6 +279,7 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
     pub fn counter(&self) -> u8 {
         match self {
             Frame::Sync(f) => f.counter,
+            Frame::Recovery(f) => f.counter,
             Frame::Measurement { frame, .. } => frame.counter,
             Frame::Actuation { frame, .. } => frame.counter,
             Frame::Reference { frame, .. } => frame.counter,
@@ -299,6 +309,10 @@ impl<const MX: usize, const MU: usize> Frame<MX, MU> {
     }
 
     fn finite(&self) -> bool {
-        all_finite(self.x()) && all_finite(self.u())
+        let offset = match self {
+            Frame::Actuation { frame, dims } => frame.offset.get(..dims.nu).unwrap_or(&[]),
+            _ => &[],
+        };
+        all_finite(self.x()) && all_finite(self.u()) && all_finite(offset)
     }
 }

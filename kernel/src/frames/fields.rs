@@ -76,6 +76,14 @@ pub const SYNC_FIELDS: &[FieldDef] = &[
     def("flags", U8, One),
     def("counter", U8, One),
 ];
+/// [`RecoveryFrame`]'s body.
+pub const RECOVERY_FIELDS: &[FieldDef] = &[
+    def("tick", U16, One),
+    def("topology", U16, One),
+    def("counter", U8, One),
+    def("replaced", U8, FieldCount::Fixed(MASK_BYTES)),
+    def("resend", U8, FieldCount::Fixed(MASK_BYTES)),
+];
 /// [`Actuation`]'s body.
 pub const ACTUATION_FIELDS: &[FieldDef] = &[
     def("tick", U16, One),
@@ -83,6 +91,7 @@ pub const ACTUATION_FIELDS: &[FieldDef] = &[
     def("iterations", U8, One),
     def("counter", U8, One),
     def("u", F32, Nu),
+    def("offset", F32, Nu),
 ];
 /// [`Measurement`]'s body.
 pub const MEASUREMENT_FIELDS: &[FieldDef] = &[
@@ -130,10 +139,11 @@ const D0: Dims = Dims { nx: 0, nu: 0 };
 const D1: Dims = Dims { nx: 3, nu: 5 };
 const _: () = assert!(body_size(SYNC_FIELDS, D1) == SYNC_BODY);
 const _: () = assert!(body_size(HEARTBEAT_FIELDS, D1) == HEARTBEAT_BODY);
+const _: () = assert!(body_size(RECOVERY_FIELDS, D1) == RECOVERY_BODY);
 const _: () = assert!(body_size(MEASUREMENT_FIELDS, D0) == MEASUREMENT_HEAD);
 const _: () = assert!(body_size(MEASUREMENT_FIELDS, D1) == body_len(MEASUREMENT_HEAD, 3, 0));
 const _: () = assert!(body_size(ACTUATION_FIELDS, D0) == ACTUATION_HEAD);
-const _: () = assert!(body_size(ACTUATION_FIELDS, D1) == body_len(ACTUATION_HEAD, 5, 0));
+const _: () = assert!(body_size(ACTUATION_FIELDS, D1) == body_len(ACTUATION_HEAD, 5, 5));
 const _: () = assert!(body_size(REFERENCE_FIELDS, D0) == REFERENCE_HEAD);
 const _: () = assert!(body_size(REFERENCE_FIELDS, D1) == body_len(REFERENCE_HEAD, 3, 5));
 const _: () = assert!(body_size(REPLAN_FIELDS, D0) == REPLAN_HEAD);
@@ -141,8 +151,9 @@ const _: () = assert!(body_size(REPLAN_FIELDS, D1) == body_len(REPLAN_HEAD, 3, 5
 
 impl FrameKind {
     /// Every kind, in id order.
-    pub const ALL: [FrameKind; 6] = [
+    pub const ALL: [FrameKind; 7] = [
         FrameKind::Sync,
+        FrameKind::Recovery,
         FrameKind::Actuation,
         FrameKind::Measurement,
         FrameKind::Reference,
@@ -154,6 +165,7 @@ impl FrameKind {
     pub const fn fields(self) -> &'static [FieldDef] {
         match self {
             FrameKind::Sync => SYNC_FIELDS,
+            FrameKind::Recovery => RECOVERY_FIELDS,
             FrameKind::Actuation => ACTUATION_FIELDS,
             FrameKind::Measurement => MEASUREMENT_FIELDS,
             FrameKind::Reference => REFERENCE_FIELDS,
@@ -163,7 +175,7 @@ impl FrameKind {
     }
 
     /// The payload layout of this kind for a subsystem of `dims` (ignored for
-    /// Sync and Heartbeat): [`FrameError::DimsTooLarge`] if over 64 bytes.
+    /// Sync, Recovery and Heartbeat): [`FrameError::DimsTooLarge`] if over 64 bytes.
     pub fn layout(self, dims: Dims) -> Result<Layout, FrameError> {
         dyn_layout(self, dims)
     }

@@ -73,6 +73,7 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
         _ => None,
     };
     let sync = fuzz_one::<SyncFrame>("SyncFrame", id, bytes)?;
+    let recovery = fuzz_one::<RecoveryFrame>("RecoveryFrame", id, bytes)?;
     let heartbeat = fuzz_one::<Heartbeat>("Heartbeat", id, bytes)?;
     let m0 = fuzz_one::<Measurement<0>>("Measurement<0>", id, bytes)?;
     let m1 = fuzz_one::<Measurement<1>>("Measurement<1>", id, bytes)?;
@@ -81,7 +82,7 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
     let m14 = fuzz_one::<Measurement<14>>("Measurement<14>", id, bytes)?;
     let a1 = fuzz_one::<Actuation<1>>("Actuation<1>", id, bytes)?;
     let a2 = fuzz_one::<Actuation<2>>("Actuation<2>", id, bytes)?;
-    let a14 = fuzz_one::<Actuation<14>>("Actuation<14>", id, bytes)?;
+    let a7 = fuzz_one::<Actuation<7>>("Actuation<7>", id, bytes)?;
     let r11 = fuzz_one::<Reference<1, 1>>("Reference<1, 1>", id, bytes)?;
     let r21 = fuzz_one::<Reference<2, 1>>("Reference<2, 1>", id, bytes)?;
     let r42 = fuzz_one::<Reference<4, 2>>("Reference<4, 2>", id, bytes)?;
@@ -96,7 +97,7 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
 
     // The dispatcher accepts exactly what the typed decoder of the sender's
     // dimensions accepts.
-    let paper_typed = sync || heartbeat || m2 || a1 || r21 || p21;
+    let paper_typed = sync || recovery || heartbeat || m2 || a1 || r21 || p21;
     if paper != paper_typed {
         return Err(FuzzFailure {
             decoder: "Frame<2, 1> disagrees with the typed decoders",
@@ -105,6 +106,7 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
     }
     let node = (id & 0x7F) as u8;
     let mixed_typed = sync
+        || recovery
         || heartbeat
         || match mixed(node) {
             Some(Dims { nx: 2, nu: 1 }) => m2 || a1 || r21 || p21,
@@ -119,8 +121,8 @@ pub fn fuzz_decode(data: &[u8]) -> Result<usize, FuzzFailure> {
         });
     }
     let results = [
-        sync, heartbeat, m0, m1, m2, m4, m14, a1, a2, a14, r11, r21, r42, r77, p11, p21, p42, p77,
-        paper, mixed42, mixed122,
+        sync, recovery, heartbeat, m0, m1, m2, m4, m14, a1, a2, a7, r11, r21, r42, r77, p11, p21,
+        p42, p77, paper, mixed42, mixed122,
     ];
     Ok(results.iter().filter(|&&ok| ok).count())
 }

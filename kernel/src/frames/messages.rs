@@ -22,6 +22,52 @@ pub struct SyncFrame {
     pub counter: u8,
 }
 
+/// Recovery (plant -> all, id 0x081): follows a Sync that carries
+/// [`SYNC_FLAG_RECOVERY`]; says what the plant did at the tick before
+/// (docs/notes.md, "Single faults"). Bit i of a mask (byte i / 8, bit i % 8)
+/// is node i.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct RecoveryFrame {
+    /// The tick that starts now (the Sync's); the masks are about tick - 1.
+    #[serde(with = "postcard::fixint::le")]
+    pub tick: u16,
+    /// The topology in force at tick - 1.
+    #[serde(with = "postcard::fixint::le")]
+    pub topology: u16,
+    pub counter: u8,
+    /// Nodes whose Actuation of tick - 1 did not come by the deadline: the
+    /// plant applied the packet of their Actuation before (the shifted plan's
+    /// input), and each of them takes the shifted plan as its plan of tick - 1.
+    pub replaced: NodeMask,
+    /// Nodes whose Reference of tick - 1 must be sent again (every replaced
+    /// node, and every node whose Reference the plant did not see): their
+    /// neighbours drop the sample x~_i(tick - 1 + N) they hold and wait for it.
+    pub resend: NodeMask,
+}
+
+/// One bit per node index 0..=[`MAX_NODE`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct NodeMask(pub [u8; MASK_BYTES]);
+
+impl NodeMask {
+    /// True if node `i`'s bit is set.
+    pub fn contains(&self, i: usize) -> bool {
+        self.0.get(i / 8).is_some_and(|b| b & (1u8 << (i % 8)) != 0)
+    }
+
+    /// Set node `i`'s bit (nothing for an index past the mask).
+    pub fn insert(&mut self, i: usize) {
+        if let Some(b) = self.0.get_mut(i / 8) {
+            *b |= 1u8 << (i % 8);
+        }
+    }
+
+    /// True if no bit is set.
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(|&b| b == 0)
+    }
+}
+
 /// Measurement (plant -> node `node`, id 0x180 + node): the state x_i(t).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Measurement<const NX: usize> {
@@ -54,6 +100,12 @@ pub struct Actuation<const NU: usize> {
     /// u_i(t).
     #[serde(with = "f32_array")]
     pub u: [f32; NU],
+    /// The packet for the next tick (packetized actuation, docs/notes.md,
+    /// "Single faults"): v_i(t) = u^_i(1|t) - K_i x^_i(1|t), so that the plant
+    /// can apply u_i(t+1) = v_i(t) + K_i x_i(t+1), the shifted plan's tube
+    /// input, when Actuation_i(t+1) does not come.
+    #[serde(with = "f32_array")]
+    pub offset: [f32; NU],
 }
 
 /// Reference (node `node` -> neighbours, id 0x200 + node): the newest samples
@@ -307,6 +359,14 @@ impl SyncFrame {
     inherent_codec!();
 }
 
+impl RecoveryFrame {
+    /// Where body, padding and CRC lie (CAN FD).
+    pub const LAYOUT: Layout = Layout::fixed(RECOVERY_BODY);
+    /// Payload length.
+    pub const LEN: usize = Self::LAYOUT.len;
+    inherent_codec!();
+}
+
 impl Heartbeat {
     /// Where body, padding and CRC lie (classic CAN).
     pub const LAYOUT: Layout = Layout::fixed(HEARTBEAT_BODY);
@@ -324,8 +384,8 @@ impl<const NX: usize> Measurement<NX> {
 }
 
 impl<const NU: usize> Actuation<NU> {
-    /// Where body, padding and CRC lie; a compile error if over 64 bytes (NU > 14).
-    pub const LAYOUT: Layout = Layout::fixed(body_len(ACTUATION_HEAD, NU, 0));
+    /// Where body, padding and CRC lie; a compile error if over 64 bytes (NU > 7).
+    pub const LAYOUT: Layout = Layout::fixed(body_len(ACTUATION_HEAD, NU, NU));
     /// Payload length.
     pub const LEN: usize = Self::LAYOUT.len;
     inherent_codec!();
@@ -352,13 +412,26 @@ const _: () = assert!(SyncFrame::LAYOUT.is_classic() && SyncFrame::LEN == 7);
 const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 8);
 // The paper's subsystems (NX = 2, NU = 1) fit CAN FD.
 const _: () = assert!(Measurement::<2>::LEN == 16);
-const _: () = assert!(Actuation::<1>::LEN == 12);
+const _: () = assert!(Actuation::<1>::LEN == 16);
+const _: () = assert!(RecoveryFrame::LEN == 48);
 const _: () = assert!(Reference::<2, 1>::LEN == 20);
 const _: () = assert!(Replan::<2, 1>::LEN == 20);
 
 impl Wire for SyncFrame {
     const KIND: FrameKind = FrameKind::Sync;
     const LAYOUT: Layout = SyncFrame::LAYOUT;
+    fn node(&self) -> u8 {
+        0
+    }
+    fn set_node(&mut self, _: u8) {}
+    fn finite(&self) -> bool {
+        true
+    }
+}
+
+impl Wire for RecoveryFrame {
+    const KIND: FrameKind = FrameKind::Recovery;
+    const LAYOUT: Layout = RecoveryFrame::LAYOUT;
     fn node(&self) -> u8 {
         0
     }
@@ -406,7 +479,7 @@ impl<const NU: usize> Wire for Actuation<NU> {
         self.node = node;
     }
     fn finite(&self) -> bool {
-        all_finite(&self.u)
+        all_finite(&self.u) && all_finite(&self.offset)
     }
 }
 

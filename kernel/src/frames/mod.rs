@@ -29,6 +29,7 @@
 //! | id | message | node i |
 //! |---|---|---|
 //! | `0x080` | [`SyncFrame`] | (none) |
+//! | `0x081` | [`RecoveryFrame`] | (none) |
 //! | `0x100 + i` | [`Actuation`] | sender |
 //! | `0x180 + i` | [`Measurement`] | receiver |
 //! | `0x200 + i` | [`Reference`] | sender |
@@ -111,6 +112,8 @@ pub const MAX_NODE: u8 = 0x7F;
 
 /// CAN id of [`SyncFrame`].
 pub const SYNC_ID: u16 = 0x080;
+/// CAN id of [`RecoveryFrame`].
+pub const RECOVERY_ID: u16 = 0x081;
 /// CAN id of node 0's [`Actuation`]; node i sends `0x100 + i`.
 pub const ACTUATION_BASE: u16 = 0x100;
 /// CAN id of node 0's [`Measurement`]; node i receives `0x180 + i`.
@@ -134,12 +137,20 @@ pub const SYNC_FLAG_START_PLAN: u8 = 0x01;
 /// node process exits (docs/frames.md, "Sync").
 pub const SYNC_FLAG_END: u8 = 0x02;
 
+/// [`SyncFrame::flags`] bit: a [`RecoveryFrame`] follows this Sync (some
+/// node's Actuation or Reference of the tick before did not come). A node
+/// waits for it before it steps (docs/notes.md, "Single faults").
+pub const SYNC_FLAG_RECOVERY: u8 = 0x04;
+
+/// Bytes of a [`NodeMask`]: one bit per node index 0..=[`MAX_NODE`].
+pub const MASK_BYTES: usize = (MAX_NODE as usize + 1) / 8;
+
 /// The payload lengths a CAN FD frame can have (DLC 0..=15).
 pub const DLC_LENGTHS: [usize; 16] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64];
 
 /// Bytes of a [`Measurement`] body before `x`: tick u16, counter u8.
 pub(crate) const MEASUREMENT_HEAD: usize = 3;
-/// Bytes of an [`Actuation`] body before `u`: tick u16, status u8, iterations u8, counter u8.
+/// Bytes of an [`Actuation`] body before `u` and `offset`: tick u16, status u8, iterations u8, counter u8.
 pub(crate) const ACTUATION_HEAD: usize = 5;
 /// Bytes of a [`Reference`] body before `x_ref`: tick u16, counter u8.
 pub(crate) const REFERENCE_HEAD: usize = 3;
@@ -147,6 +158,8 @@ pub(crate) const REFERENCE_HEAD: usize = 3;
 pub(crate) const REPLAN_HEAD: usize = 4;
 /// Bytes of a [`SyncFrame`] body: tick u16, topology u16, flags u8, counter u8.
 pub(crate) const SYNC_BODY: usize = 6;
+/// Bytes of a [`RecoveryFrame`] body: tick u16, topology u16, counter u8, two masks.
+pub(crate) const RECOVERY_BODY: usize = 5 + 2 * MASK_BYTES;
 /// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8, digest 3 x u8.
 pub(crate) const HEARTBEAT_BODY: usize = 7;
 
@@ -332,6 +345,7 @@ pub(crate) const fn body_len(head: usize, n1: usize, n2: usize) -> usize {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FrameKind {
     Sync,
+    Recovery,
     Actuation,
     Measurement,
     Reference,
@@ -344,6 +358,7 @@ impl FrameKind {
     pub const fn base(self) -> u16 {
         match self {
             FrameKind::Sync => SYNC_ID,
+            FrameKind::Recovery => RECOVERY_ID,
             FrameKind::Actuation => ACTUATION_BASE,
             FrameKind::Measurement => MEASUREMENT_BASE,
             FrameKind::Reference => REFERENCE_BASE,
@@ -356,17 +371,19 @@ impl FrameKind {
     pub const fn id(self, node: u8) -> Result<u16, FrameError> {
         match self {
             FrameKind::Sync => Ok(SYNC_ID),
+            FrameKind::Recovery => Ok(RECOVERY_ID),
             _ if node > MAX_NODE => Err(FrameError::NodeOutOfRange),
             // The bases are multiples of 0x80 and node <= 0x7F: `|` is `+`.
             _ => Ok(self.base() | node as u16),
         }
     }
 
-    /// The kind and node index of a received id (node 0 for Sync).
+    /// The kind and node index of a received id (node 0 for Sync and Recovery).
     pub const fn classify(id: u32) -> Result<(FrameKind, u8), FrameError> {
         let node = (id & 0x7F) as u8;
         let kind = match id {
             0x080 => FrameKind::Sync,
+            0x081 => FrameKind::Recovery,
             0x100..=0x17F => FrameKind::Actuation,
             0x180..=0x1FF => FrameKind::Measurement,
             0x200..=0x27F => FrameKind::Reference,

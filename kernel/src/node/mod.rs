@@ -38,17 +38,19 @@
 use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus};
 use crate::frames::{
     Actuation, Dims, Frame, FrameError, Heartbeat, RejectCounts, Replan, RxPolicy, RxState,
-    TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_START_PLAN,
+    TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
 use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
 
+mod recovery;
 mod replan;
 mod rx;
 mod tx;
 
+use crate::linalg::to_f32;
 use tx::{emit, send_reference};
 
 /// Heartbeat state bit: the re-plan at this tick's switch was incomplete at
@@ -61,6 +63,11 @@ pub const ALARM_INADMISSIBLE: u8 = 0x20;
 /// Heartbeat state bit: the re-plan started from the measured state, as the
 /// node had no plan of the previous tick.
 pub const ALARM_NO_PLAN: u8 = 0x40;
+/// Heartbeat state bit: a fault the single-fault rules do not cover (docs/notes.md,
+/// "Single faults"): the Recovery frame a Sync announced did not come by the
+/// deadline, the node could not take the shifted plan the plant applied, or
+/// it missed the Sync of a switch tick.
+pub const ALARM_UNRECOVERED: u8 = 0x80;
 /// The low bits of the Heartbeat state: the step's [`StepStatus`].
 pub const STATE_STATUS_MASK: u8 = 0x0F;
 
@@ -71,6 +78,17 @@ struct ReplanState {
     /// Samples y(0..sent-1) sent so far (0: not begun).
     sent: usize,
     done: bool,
+}
+
+/// What a node knew of the tick before the current one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct PrevTick {
+    /// That tick's Sync came (its tick and topology below).
+    seen: bool,
+    tick: u32,
+    topology: usize,
+    /// The node re-planned a switch at that tick (all rounds in).
+    replanned: bool,
 }
 
 /// What became of a received frame.
@@ -101,6 +119,10 @@ pub struct NodeStats {
     /// Re-plans at a switch begun, and those incomplete at the deadline.
     pub replans: u32,
     pub replans_late: u32,
+    /// Ticks whose Actuation the plant replaced by the shifted plan's input
+    /// (the node took that plan), and own References sent again on request.
+    pub replaced: u32,
+    pub resent: u32,
     /// Restarts from a coordinator's plan announced after the first tick
     /// (a node rejoined; docs/frames.md, "Start-up").
     pub restarts: u32,
@@ -133,6 +155,7 @@ pub struct Node<
     /// The first tick's Sync announced a coordinator's start-up plan.
     plan_announced: bool,
     rx_sync: RxState,
+    rx_recovery: RxState,
     rx_meas: RxState,
     /// The coordinator's start-up plan on the node's own Reference id.
     rx_own: RxState,
@@ -151,6 +174,15 @@ pub struct Node<
     reference_floor: Option<u32>,
     /// Alarm bits of the current tick (ALARM_*).
     alarm: u8,
+    /// The Sync of this tick announced a Recovery frame, not yet read: the
+    /// node does not step before it (or the deadline).
+    recovery_pending: bool,
+    /// The tick and topology of the last Sync before the current one, and
+    /// whether the node stepped or re-planned at it (what a Recovery about
+    /// that tick needs to know).
+    prev: PrevTick,
+    /// The plan tick of an own Reference to send again (a Recovery asked).
+    resend: Option<u32>,
     last: Option<StepOutput<T, NX, NU>>,
     stats: NodeStats,
     /// A Sync with [`SYNC_FLAG_END`] came after the last tick.
@@ -223,6 +255,7 @@ impl<
             started: false,
             plan_announced: false,
             rx_sync: RxState::new(),
+            rx_recovery: RxState::new(),
             rx_meas: RxState::new(),
             rx_own: RxState::new(),
             rx_ref: [RxState::new(); NB],
@@ -236,6 +269,9 @@ impl<
             replan: None,
             reference_floor: None,
             alarm: 0,
+            recovery_pending: false,
+            prev: PrevTick::default(),
+            resend: None,
             last: None,
             stats: NodeStats::default(),
             ended: false,
@@ -299,22 +335,35 @@ impl<
         tx: &mut impl FnMut(u16, &[u8]),
     ) -> Option<StepOutput<T, NX, NU>> {
         let tick = self.tick?;
+        if self.recovery_pending {
+            if !deadline {
+                return None; // the Recovery frame the Sync announced is still to come
+            }
+            self.recovery_pending = false;
+            self.alarm |= ALARM_UNRECOVERED;
+        }
+        self.send_again(tx);
         if self.stepped {
             return None;
         }
         if !self.replan_rounds(tick, deadline, tx) {
             return None; // the neighbours' re-plan samples are still arriving
         }
-        let x = self.measured?;
-        let nx = self.ctrl.subsystem().nx.min(NX);
         let n = self.ctrl.plant().horizon as u32;
         if !self.started && self.plan_announced {
             if !deadline && !self.ctrl.references_ready(tick, self.topology) {
                 return None; // the coordinator's plan is still arriving
             }
-            // with the own plan in, the node starts on it; without, alone (below)
-            self.started = self.ctrl.own_ready(tick);
+            // with the own plan in, the node starts on it (the plan is also
+            // the one to fall back on, and the one the plant applies if this
+            // first Actuation is lost); without, alone (below)
+            self.started = self.ctrl.own_ready(tick) && self.ctrl.replan_finish(tick);
+            if self.started {
+                self.last_topology = Some(self.topology);
+            }
         }
+        let x = self.measured?;
+        let nx = self.ctrl.subsystem().nx.min(NX);
         if !self.started {
             self.started = true;
             let (node, dims) = (self.node, self.dims());
@@ -348,6 +397,7 @@ impl<
             iterations: out.qp.iterations.min(255) as u8,
             counter: self.tx_act.next_value(),
             u,
+            offset: to_f32(&out.offset),
         };
         let dims = self.dims();
         let act = Frame::<NX, NU>::Actuation { frame: act, dims };

@@ -37,15 +37,16 @@ impl<
 
     /// The acceptance filter of the node, as a CAN controller's hardware
     /// filters would hold it: true for the ids whose frames the node uses
-    /// (Sync, its own Measurement, the Reference and Replan of every potential
+    /// (Sync, Recovery, its own Measurement, the Reference and Replan of every potential
     /// neighbour, and its own Reference id, which carries a coordinator's
     /// start-up plan).
     /// A transport may drop every other frame before [`Node::receive`]; the
     /// node would ignore them anyway.
     pub fn accepts(&self, id: u32) -> bool {
-        use crate::frames::{MEASUREMENT_BASE, REFERENCE_BASE, REPLAN_BASE, SYNC_ID};
+        use crate::frames::{MEASUREMENT_BASE, RECOVERY_ID, REFERENCE_BASE, REPLAN_BASE, SYNC_ID};
         let node = u32::from(self.node);
         id == u32::from(SYNC_ID)
+            || id == u32::from(RECOVERY_ID)
             || id == u32::from(MEASUREMENT_BASE) + node
             || id == u32::from(REFERENCE_BASE) + node
             || self.ctrl.subsystem().potential_neighbors.iter().any(|&j| {
@@ -94,6 +95,16 @@ impl<
                 if !fresh || next < 0 || next > i64::from(u32::MAX) {
                     return RxEvent::Stale;
                 }
+                // what a Recovery about the tick before will ask about
+                self.prev = match self.tick {
+                    Some(t) => PrevTick {
+                        seen: true,
+                        tick: t,
+                        topology: self.topology,
+                        replanned: self.replan.is_some_and(|r| r.done),
+                    },
+                    None => PrevTick::default(),
+                };
                 self.tick = Some(next as u32);
                 self.topology = usize::from(s.topology);
                 let plan = s.flags & SYNC_FLAG_START_PLAN != 0;
@@ -118,20 +129,19 @@ impl<
                 self.stepped = false;
                 self.alarm = 0;
                 self.replan = None;
-                // a new topology: the references for now and later are the
-                // old topology's; forget them before any re-plan sample arrives
+                self.resend = None;
                 let tick = next as u32;
-                if self.started && self.last_topology.is_some_and(|p| p != self.topology) {
-                    self.ctrl.replan_forget(tick);
-                    self.reference_floor = Some(tick);
-                    self.replan = Some(ReplanState {
-                        tick,
-                        sent: 0,
-                        done: false,
-                    });
+                if s.flags & SYNC_FLAG_RECOVERY != 0 && self.started {
+                    // a switch check waits for the Recovery: a replaced step
+                    // changes the plan a re-plan starts from
+                    self.recovery_pending = true;
+                } else {
+                    self.recovery_pending = false;
+                    self.switch_check(tick);
                 }
                 RxEvent::Used
             }
+            Frame::Recovery(r) => self.on_recovery(r),
             Frame::Measurement { frame, dims } => {
                 if frame.node != self.node {
                     return RxEvent::Ignored;

@@ -1,0 +1,118 @@
+//! The node's part of single-fault recovery (docs/notes.md, "Single faults"):
+//! the Recovery frame that follows a flagged Sync, the shifted plan taken when
+//! the plant replaced the node's input, own References sent again, and the
+//! switch check that waits for both.
+
+use super::*;
+use crate::frames::RecoveryFrame;
+
+impl<
+        't,
+        T: Real,
+        const NX: usize,
+        const NU: usize,
+        const NB: usize,
+        const NZ: usize,
+        const NK: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK>
+{
+    /// The Recovery frame about tick `now - 1`:
+    /// - replaced: the plant applied the packet of this node's Actuation of
+    ///   now - 2, the shifted plan's input, at now - 1; the node takes the
+    ///   shifted plan as its plan of now - 1 and sends its terminal state
+    ///   again as x~(now - 1 + N);
+    /// - resend: a neighbour's x~_j(now - 1 + N) is dropped (it was never
+    ///   seen, or belongs to the plan its plant did not apply) and awaited
+    ///   again; the node's own is sent again.
+    pub(super) fn on_recovery(&mut self, r: RecoveryFrame) -> RxEvent {
+        let Some(now) = self.tick else {
+            return RxEvent::Stale;
+        };
+        let policy = RxPolicy {
+            max_age: 0,
+            max_lead: 0,
+        };
+        if !self.recovery_pending
+            || !self
+                .rx_recovery
+                .check(r.counter, r.tick, now as u16, policy)
+                .accepted()
+        {
+            return RxEvent::Stale;
+        }
+        self.recovery_pending = false;
+        let before = now.wrapping_sub(1);
+        let me = usize::from(self.node);
+        let topology = usize::from(r.topology);
+        if r.replaced.contains(me) {
+            // the plan the plant followed at `before` is the shift of the plan
+            // of before - 1 in `before`'s topology: sound if the node stepped
+            // in that topology or re-planned into it at `before`
+            let planned = self.last_topology == Some(topology)
+                || (self.prev.seen && self.prev.tick == before && self.prev.replanned);
+            match planned.then(|| self.ctrl.adopt_shifted(before, topology)) {
+                Some(Some(_)) => {
+                    self.last_topology = Some(topology);
+                    self.stats.replaced = self.stats.replaced.saturating_add(1);
+                    self.resend = Some(before);
+                }
+                _ => self.alarm |= ALARM_UNRECOVERED,
+            }
+        } else if r.resend.contains(me) {
+            self.resend = Some(before);
+        }
+        let n = self.ctrl.plant().horizon as u32;
+        for &j in self.ctrl.subsystem().potential_neighbors {
+            if r.resend.contains(usize::from(j)) {
+                self.ctrl
+                    .forget_reference(usize::from(j), before.wrapping_add(n));
+            }
+        }
+        self.switch_check(now);
+        RxEvent::Used
+    }
+
+    /// At a Sync whose topology differs from the one of the node's last step:
+    /// the re-plan begins (the references for `tick` and later are the old
+    /// topology's; forget them before any re-plan sample arrives).
+    pub(super) fn switch_check(&mut self, tick: u32) {
+        if self.started && self.last_topology.is_some_and(|p| p != self.topology) {
+            self.ctrl.replan_forget(tick);
+            self.reference_floor = Some(tick);
+            self.replan = Some(ReplanState {
+                tick,
+                sent: 0,
+                done: false,
+            });
+        }
+    }
+
+    /// Send the own Reference a Recovery asked for, once.
+    pub(super) fn send_again(&mut self, tx: &mut impl FnMut(u16, &[u8])) {
+        let Some(plan) = self.resend.take() else {
+            return;
+        };
+        let n = self.ctrl.plant().horizon as u32;
+        let Some((x, u)) = self
+            .ctrl
+            .own_reference(plan.wrapping_add(n))
+            .map(|(x, u)| (*x, *u))
+        else {
+            return;
+        };
+        let mut buf = [0u8; MAX_PAYLOAD];
+        let dims = self.dims();
+        send_reference(
+            self.node,
+            dims,
+            plan as u16,
+            &mut self.tx_ref,
+            &x,
+            &u,
+            &mut buf,
+            tx,
+            &mut self.stats.unencodable,
+        );
+        self.stats.resent = self.stats.resent.saturating_add(1);
+    }
+}
