@@ -208,6 +208,10 @@ fn main() -> ! {
     let Ok(mut coord) = Coord::new(plant) else {
         fail("coordinator setup", 0, 0)
     };
+    // the one-node image simulates the other subsystems itself
+    for j in NODES..M {
+        coord.simulate(j);
+    }
 
     let mem = &raw mut NODES_MEM;
     // SAFETY: main runs once and is the only user of NODES_MEM.

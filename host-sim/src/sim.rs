@@ -154,6 +154,9 @@ pub struct NodeLoop<'p, T: Real> {
     x: Vec<DVector<f64>>,
     t: usize,
     start: Option<StartPlan>,
+    /// The plan sent at the tick before, if any (a node that missed a frame
+    /// of it gets its window again).
+    plan_before: Option<StartPlan>,
     coord: SimCoordinator<'p, T>,
     rows: Vec<Row>,
     tick_ns: Vec<u64>,
@@ -194,6 +197,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             x: x0.to_vec(),
             t: 0,
             start: start.cloned(),
+            plan_before: None,
             coord,
             rows: Vec::new(),
             tick_ns: Vec::new(),
@@ -295,7 +299,16 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             (0, Some(p)) => Some(p),
             _ => restart.as_ref().and_then(|r| r.as_ref()),
         };
-        begin_tick(&mut self.coord, t, topology, &self.x, plan, &mut send)?;
+        begin_tick(
+            &mut self.coord,
+            t,
+            topology,
+            &self.x,
+            plan,
+            self.plan_before.as_ref(),
+            &mut send,
+        )?;
+        self.plan_before = plan.cloned();
         let mut outputs = vec![None; m];
         let mut step_ns = vec![0u64; m];
         // rounds of delivery until the bus is quiet; then the deadline: the
@@ -451,6 +464,7 @@ pub fn begin_tick<T: Real>(
     topology: usize,
     x: &[DVector<f64>],
     plan: Option<&StartPlan>,
+    before: Option<&StartPlan>,
     tx: &mut impl FnMut(u16, &[u8]),
 ) -> Result<(), SimError> {
     let horizon = coord.plant().horizon;
@@ -471,6 +485,21 @@ pub fn begin_tick<T: Real>(
                 let xs = plan.x[i][k].iter().map(|v| *v as f32);
                 let us = plan.u[i][k].iter().map(|v| *v as f32);
                 coord.send_plan_entry(i, k, xs, us, tx);
+            }
+        }
+    }
+    // a node that missed a frame of the plan of the tick before did not
+    // start on it: its window for this tick (the plan one step on; the last
+    // entry x~(N) with u~ = K x~(N)) once more
+    if let Some(before) = before {
+        let due: Vec<usize> = (0..x.len()).filter(|&i| coord.plan_resend_due(i)).collect();
+        for i in due {
+            for k in 0..horizon {
+                let xs = before.x[i][k + 1].iter().map(|v| *v as f32);
+                let us: Option<Vec<f32>> = before.u[i]
+                    .get(k + 1)
+                    .map(|u| u.iter().map(|v| *v as f32).collect());
+                coord.resend_plan_entry(i, k, xs, us.as_deref(), tx);
             }
         }
     }

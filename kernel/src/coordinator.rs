@@ -149,6 +149,15 @@ pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: u
     /// What the last deadline found missing, to announce at the next tick.
     pending: Option<RecoveryFrame>,
     tx_recovery: TxCounter,
+    /// Subsystems whose inputs the caller makes without the bus (the
+    /// simulated neighbours of a one-node self-test): nothing is expected
+    /// from them, nothing announced about them.
+    simulated: NodeMask,
+    /// A plan was sent at this tick, at the tick before; the nodes replaced
+    /// at the tick before.
+    plan_sent: bool,
+    plan_sent_before: bool,
+    replaced_before: NodeMask,
 }
 
 /// Why a coordinator cannot be built for some tables.
@@ -199,7 +208,18 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             next_packets: [None; M],
             pending: None,
             tx_recovery: TxCounter::default(),
+            simulated: NodeMask::default(),
+            plan_sent: false,
+            plan_sent_before: false,
+            replaced_before: NodeMask::default(),
         })
+    }
+
+    /// Subsystem i's inputs are made by the caller, not a node on the bus
+    /// (a one-node self-test's simulated neighbours): its missing Actuations
+    /// and References are neither counted nor announced.
+    pub fn simulate(&mut self, i: usize) {
+        self.simulated.insert(i);
     }
 
     /// What was counted so far.
@@ -247,6 +267,8 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         self.packets = self.next_packets;
         self.next_packets = [None; M];
         let recovery = self.pending.take();
+        self.plan_sent_before = core::mem::take(&mut self.plan_sent);
+        self.replaced_before = recovery.map_or(NodeMask::default(), |r| r.replaced);
         let mut flags = if start_plan { SYNC_FLAG_START_PLAN } else { 0 };
         if recovery.is_some() {
             flags |= SYNC_FLAG_RECOVERY;
@@ -324,7 +346,6 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         u: impl IntoIterator<Item = f32>,
         tx: &mut impl FnMut(u16, &[u8]),
     ) {
-        let n = self.plant.horizon;
         let (mut x_ref, mut u_ref) = ([0f32; NX], [0f32; NU]);
         for (d, v) in x_ref.iter_mut().zip(x) {
             *d = v;
@@ -332,10 +353,73 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         for (d, v) in u_ref.iter_mut().zip(u) {
             *d = v;
         }
+        self.plan_sent = true;
+        self.plan_entry(node, k, k as u8, &x_ref, &u_ref, tx);
+    }
+
+    /// True if node i's Actuation was replaced at the tick before, at which
+    /// a plan was sent: the node never started on it (a frame of its window
+    /// was lost), and its window is to be sent again for this tick
+    /// ([`Self::resend_plan_entry`]; docs/notes.md, "Single faults").
+    pub fn plan_resend_due(&self, i: usize) -> bool {
+        self.plan_sent_before && self.replaced_before.contains(i)
+    }
+
+    /// Entry k of node i's plan window for this tick, x~_i(t+k) and u~_i(t+k)
+    /// (`None`: K_i x~_i(t+k), the reference convention of the window's
+    /// last entry), sent again after [`Self::plan_resend_due`]: plan tick
+    /// t + k - N, counter N + k (the plan stream of the tick before went up
+    /// to N - 1).
+    pub fn resend_plan_entry(
+        &mut self,
+        node: usize,
+        k: usize,
+        x: impl IntoIterator<Item = f32>,
+        u: Option<&[f32]>,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let (mut x_ref, mut u_ref) = ([0f32; NX], [0f32; NU]);
+        for (d, v) in x_ref.iter_mut().zip(x) {
+            *d = v;
+        }
+        match u {
+            Some(u) => {
+                for (d, v) in u_ref.iter_mut().zip(u) {
+                    *d = *v;
+                }
+            }
+            None => {
+                if let Some(sub) = self.plant.subsystems.get(node) {
+                    let mut xs = [T::ZERO; NX];
+                    for (d, v) in xs.iter_mut().zip(x_ref.iter()) {
+                        *d = T::from_f64(f64::from(*v));
+                    }
+                    let mut ku = [T::ZERO; NU];
+                    crate::linalg::matvec(sub.k, sub.nu.min(NU), sub.nx.min(NX), &xs, &mut ku);
+                    for (d, v) in u_ref.iter_mut().zip(ku.iter()) {
+                        *d = v.to_f64() as f32;
+                    }
+                }
+            }
+        }
+        let n = self.plant.horizon;
+        self.plan_entry(node, k, (n + k) as u8, &x_ref, &u_ref, tx);
+    }
+
+    fn plan_entry(
+        &mut self,
+        node: usize,
+        k: usize,
+        counter: u8,
+        x_ref: &[f32; NX],
+        u_ref: &[f32; NU],
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let n = self.plant.horizon;
         if k == 0 {
             // the plan is the node's first plan: its candidate input at this
             // tick is u~ + K (x - x~), the packet u~ - K x~
-            let packet = self.packet_of(node, &x_ref, &u_ref);
+            let packet = self.packet_of(node, x_ref, u_ref);
             if let Some(p) = self.packets.get_mut(node) {
                 *p = packet;
             }
@@ -346,9 +430,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 // plan ticks t-N..t-1 of the tick begun (t0 = 0 at start-up,
                 // later a restart's tick)
                 tick: self.tick.wrapping_add(k as u16).wrapping_sub(n as u16),
-                counter: k as u8,
-                x_ref,
-                u_ref,
+                counter,
+                x_ref: *x_ref,
+                u_ref: *u_ref,
             },
             dims: self.dims(node),
         };
@@ -452,6 +536,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         let mut replaced = NodeMask::default();
         let mut resend = NodeMask::default();
         for (i, r) in self.reports.iter().enumerate().take(m) {
+            if self.simulated.contains(i) {
+                continue;
+            }
             let planless = r.status == crate::controller::StepStatus::NoPlan as u8
                 || r.status == crate::controller::StepStatus::BadInput as u8;
             match r.u {

@@ -7,9 +7,11 @@
 //! many of its single losses broke a constraint, left a QP infeasible,
 //! stepped on a fallback or raised an alarm.
 //!
-//! A lost frame on the in-process bus is late for good: the receivers step on
-//! their deadline. Frames late past the deadline but delivered afterwards
-//! and a node restarted at each tick are not in this campaign.
+//! Each frame is also tried late: held back past the deadline of the tick
+//! that uses it and delivered after a later Sync (the next one; for a
+//! Reference, whose sample is first used at the next tick, the one after),
+//! as a frame retransmitted past its deadline would be. A node restarted at
+//! each tick is not in this campaign yet.
 
 use super::Target;
 use crate::app::{iteration_bound, AppError};
@@ -34,24 +36,58 @@ pub const KINDS: [Target; 5] = [
     Target::Replan,
 ];
 
-/// The in-process bus that loses the `index`-th delivered frame of `target`
-/// (`None`: nothing, and counts the frames of each kind).
+/// What happens to the one frame a run is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fault {
+    /// Never delivered.
+    Lost,
+    /// Delivered after the deadline of the tick that uses it: after the next
+    /// Sync (a Reference: the Sync after that).
+    Late,
+}
+
+impl Fault {
+    pub const ALL: [Fault; 2] = [Fault::Lost, Fault::Late];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Fault::Lost => "lost",
+            Fault::Late => "late",
+        }
+    }
+}
+
+/// The in-process bus that loses, or delays past the deadline, the
+/// `index`-th delivered frame of `target` (`None`: nothing, and counts the
+/// frames of each kind).
 pub struct OneLossBus {
     inner: InProcessBus,
     target: Target,
     index: Option<u64>,
+    fault: Fault,
+    /// The late frame, and the Syncs still to pass before it comes.
+    held: Option<CanFrame>,
+    syncs_left: usize,
     /// Frames of each of [`KINDS`] delivered or lost so far.
     pub seen: [u64; KINDS.len()],
-    /// The id of the frame lost, once it was.
+    /// The id of the frame lost (or delayed), once it was.
     pub lost: Option<u32>,
 }
 
 impl OneLossBus {
     pub fn new(target: Target, index: Option<u64>) -> Self {
+        Self::with_fault(target, index, Fault::Lost)
+    }
+
+    pub fn with_fault(target: Target, index: Option<u64>, fault: Fault) -> Self {
         OneLossBus {
             inner: InProcessBus::new(),
             target,
             index,
+            fault,
+            held: None,
+            syncs_left: 0,
             seen: [0; KINDS.len()],
             lost: None,
         }
@@ -65,6 +101,7 @@ impl Bus for OneLossBus {
 
     fn deliver(&mut self) -> Vec<CanFrame> {
         let mut out = Vec::new();
+        let mut just_held = false;
         for f in self.inner.deliver() {
             let mut keep = true;
             for (k, kind) in KINDS.iter().enumerate() {
@@ -72,12 +109,24 @@ impl Bus for OneLossBus {
                     if *kind == self.target && Some(self.seen[k]) == self.index {
                         keep = false;
                         self.lost = Some(f.id);
+                        if self.fault == Fault::Late {
+                            self.held = Some(f.clone());
+                            self.syncs_left = if *kind == Target::Reference { 2 } else { 1 };
+                            just_held = true;
+                        }
                     }
                     self.seen[k] += 1;
                 }
             }
             if keep {
                 out.push(f);
+            }
+        }
+        if self.held.is_some() && !just_held {
+            let syncs = out.iter().filter(|f| Target::Sync.hits(f.id)).count();
+            self.syncs_left = self.syncs_left.saturating_sub(syncs);
+            if self.syncs_left == 0 {
+                out.extend(self.held.take());
             }
         }
         out
@@ -88,6 +137,7 @@ impl Bus for OneLossBus {
 #[derive(Debug, Clone, Serialize)]
 pub struct KindRow {
     pub kind: Target,
+    pub fault: Fault,
     /// Runs: one per frame of this kind in the clean run.
     pub runs: usize,
     /// Runs with a state or input outside X or U, and the violations in all.
@@ -120,12 +170,12 @@ impl SingleReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "single losses on {}: the spec's x0 and switching signal, {} steps; one run per frame of the clean run, that frame lost",
+            "single faults on {}: the spec's x0 and switching signal, {} steps; one run per frame of the clean run and fault, that frame lost or late past the deadline",
             self.spec, self.steps
         );
         let _ = writeln!(
             s,
-            "{:<12} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  first violating (index, id)",
+            "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  first violating (index, id)",
             "frame",
             "runs",
             "runs violated",
@@ -142,8 +192,8 @@ impl SingleReport {
                 .collect();
             let _ = writeln!(
                 s,
-                "{:<12} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  {}",
-                r.kind.name(),
+                "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  {}",
+                format!("{} {}", r.kind.name(), r.fault.name()),
                 r.runs,
                 r.runs_violated,
                 r.violations,
@@ -181,31 +231,37 @@ pub fn single_losses<T: Real + Sync>(
     plan: &StartPlan,
     progress: bool,
 ) -> Result<SingleReport, AppError> {
-    let run_with = |target: Target, index: Option<u64>| -> Result<(Run, OneLossBus), AppError> {
-        let mut bus = OneLossBus::new(target, index);
-        let run = crate::sim::run_nodes(
-            "dswmpc",
-            tables,
-            plant,
-            signal,
-            x0,
-            Some(plan),
-            &mut bus,
-            None,
-        )
-        .map_err(|e| AppError::design(e.to_string()))?;
-        Ok((run, bus))
-    };
-    let (_, clean) = run_with(Target::All, None)?;
+    let run_with =
+        |target: Target, index: Option<u64>, fault: Fault| -> Result<(Run, OneLossBus), AppError> {
+            let mut bus = OneLossBus::with_fault(target, index, fault);
+            let run = crate::sim::run_nodes(
+                "dswmpc",
+                tables,
+                plant,
+                signal,
+                x0,
+                Some(plan),
+                &mut bus,
+                None,
+            )
+            .map_err(|e| AppError::design(e.to_string()))?;
+            Ok((run, bus))
+        };
+    let (_, clean) = run_with(Target::All, None, Fault::Lost)?;
     let bound = iteration_bound(tables);
-    let jobs: Vec<(usize, u64)> = KINDS
+    // rows in the table's order: each kind lost, then late
+    let rows_of: Vec<(usize, Fault)> = (0..KINDS.len())
+        .flat_map(|k| Fault::ALL.map(|f| (k, f)))
+        .collect();
+    let jobs: Vec<(usize, u64)> = rows_of
         .iter()
         .enumerate()
-        .flat_map(|(k, _)| (0..clean.seen[k]).map(move |i| (k, i)))
+        .flat_map(|(r, &(k, _))| (0..clean.seen[k]).map(move |i| (r, i)))
         .collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(k, i)| {
-        let r = run_with(KINDS[k], Some(i)).map(|(run, bus)| {
+    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(r, i)| {
+        let (k, fault) = rows_of[r];
+        let r = run_with(KINDS[k], Some(i), fault).map(|(run, bus)| {
             let sm = summarize(&run, plant, bound);
             let infeasible = run
                 .rows
@@ -220,10 +276,11 @@ pub fn single_losses<T: Real + Sync>(
         }
         r
     });
-    let mut rows: Vec<KindRow> = KINDS
+    let mut rows: Vec<KindRow> = rows_of
         .iter()
-        .map(|&kind| KindRow {
-            kind,
+        .map(|&(k, fault)| KindRow {
+            kind: KINDS[k],
+            fault,
             runs: 0,
             runs_violated: 0,
             violations: 0,

@@ -96,6 +96,7 @@ pub fn run_plant<T: Real>(
     let mut rows = Vec::with_capacity(signal.len() * m);
     let mut stats = PlantStats::default();
     let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut plan_before: Option<dswmpc_codegen::startup::StartPlan> = None;
     let send_all = |bus: &mut dyn Transport, outbox: &mut Vec<CanFrame>| -> io::Result<()> {
         for f in outbox.drain(..) {
             bus.send(&f)?;
@@ -130,7 +131,16 @@ pub fn run_plant<T: Real>(
                 data: data.to_vec(),
             })
         };
-        begin_tick(&mut coord, t, topology, &x, plan_now, &mut push)?;
+        begin_tick(
+            &mut coord,
+            t,
+            topology,
+            &x,
+            plan_now,
+            plan_before.as_ref(),
+            &mut push,
+        )?;
+        plan_before = plan_now.cloned();
         send_all(bus, &mut outbox)?;
         let deadline = tick_start + timing.deadline;
         while !coord.complete() {

@@ -221,6 +221,15 @@ impl<
         self.mode = m;
     }
 
+    /// A tick at which the node did not step but the plant applied its plan's
+    /// input (it waited for its start window): Eq. 24's remaining dwell time
+    /// counts it as a step in `topology`'s local mode.
+    pub fn skip_tick(&mut self, topology: usize) {
+        if let Some(&m) = self.sub.mode_of_topology.get(topology) {
+            self.advance_dwell(usize::from(m));
+        }
+    }
+
     /// The shifted candidate at `tick` from the plan of tick - 1 (Farina and
     /// Scattolini): x^(k|tick) = x^(k+1|tick-1), u^(k|tick) = u^(k+1|tick-1),
     /// closed with the terminal law u^(N-1|tick) = K x^(N|tick-1) (or a

@@ -154,6 +154,9 @@ pub struct Node<
     started: bool,
     /// The first tick's Sync announced a coordinator's start-up plan.
     plan_announced: bool,
+    /// The tick at whose deadline the announced plan was incomplete: the
+    /// node did not step and waits for the window to be sent again.
+    plan_wait: Option<u32>,
     rx_sync: RxState,
     rx_recovery: RxState,
     rx_meas: RxState,
@@ -254,6 +257,7 @@ impl<
             stepped: false,
             started: false,
             plan_announced: false,
+            plan_wait: None,
             rx_sync: RxState::new(),
             rx_recovery: RxState::new(),
             rx_meas: RxState::new(),
@@ -360,6 +364,12 @@ impl<
             self.started = self.ctrl.own_ready(tick) && self.ctrl.replan_finish(tick);
             if self.started {
                 self.last_topology = Some(self.topology);
+            } else if self.plan_wait.is_none_or(|w| w == tick) {
+                // a frame of the own plan was lost: no step this tick (the
+                // plant applies the plan's input) and the coordinator sends
+                // the window again at the next; a second miss starts alone
+                self.plan_wait = Some(tick);
+                return None;
             }
         }
         let x = self.measured?;

@@ -44,6 +44,15 @@ impl<
         let before = now.wrapping_sub(1);
         let me = usize::from(self.node);
         let topology = usize::from(r.topology);
+        if !self.started {
+            // a node that waits for its start window: the plant applied the
+            // plan's input at `before`, and the window for now comes again
+            if r.replaced.contains(me) && self.plan_wait.is_some() {
+                self.plan_announced = true;
+                self.ctrl.skip_tick(topology);
+            }
+            return RxEvent::Used;
+        }
         if r.replaced.contains(me) {
             // the plan the plant followed at `before` is the shift of the plan
             // of before - 1 in `before`'s topology: sound if the node stepped

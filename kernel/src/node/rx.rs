@@ -131,7 +131,7 @@ impl<
                 self.replan = None;
                 self.resend = None;
                 let tick = next as u32;
-                if s.flags & SYNC_FLAG_RECOVERY != 0 && self.started {
+                if s.flags & SYNC_FLAG_RECOVERY != 0 {
                     // a switch check waits for the Recovery: a replaced step
                     // changes the plan a re-plan starts from
                     self.recovery_pending = true;
