@@ -246,11 +246,14 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
             want.insert("Topology".into(), 0x0302);
             let mut replaced = NodeMask::default();
             let mut resend = NodeMask::default();
+            let mut replan = NodeMask::default();
             for k in 0..16 {
                 replaced.0[k] = 0x10 + k as u8;
                 resend.0[k] = 0xC0 + k as u8;
+                replan.0[k] = 0x60 + k as u8;
                 want.insert(format!("Replaced{k}"), u64::from(replaced.0[k]));
                 want.insert(format!("Resend{k}"), u64::from(resend.0[k]));
+                want.insert(format!("Replan{k}"), u64::from(replan.0[k]));
             }
             Frame::Recovery(RecoveryFrame {
                 tick,
@@ -258,6 +261,7 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 counter,
                 replaced,
                 resend,
+                replan,
             })
         }
         FrameKind::Actuation => {

@@ -72,8 +72,8 @@ pub enum InputSource {
     /// The node's Actuation of this tick.
     Actuation,
     /// The packet of the node's Actuation before: the shifted plan's tube
-    /// input v + K x (at a switch of the node's local mode, the re-plan's
-    /// candidate input K x).
+    /// input v + K x (at a switch of the topology, the re-plan's candidate
+    /// input K x).
     Packet,
     /// No packet (no plan known, or the Actuation before was missing too):
     /// the terminal law scaled into U.
@@ -100,6 +100,8 @@ pub struct NodeReport<const NU: usize> {
     pub alarm: u8,
     /// True if the node sent a Replan frame during this tick.
     pub replanned: bool,
+    /// The re-plan rounds of this tick seen from the node, one bit per round.
+    pub rounds: u64,
     /// True once the node's Heartbeat of this tick arrived (its last frame
     /// of the tick: its Actuation and Reference were sent before it).
     pub heartbeat: bool,
@@ -120,6 +122,7 @@ impl<const NU: usize> NodeReport<NU> {
         iterations: 0,
         alarm: 0,
         replanned: false,
+        rounds: 0,
         heartbeat: false,
         foreign: None,
         offset: [0.0; NU],
@@ -517,6 +520,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             Frame::Replan { frame, .. } if frame.tick == tick => {
                 if let Some(r) = self.reports.get_mut(usize::from(frame.node)) {
                     r.replanned = true;
+                    r.rounds |= 1u64.checked_shl(u32::from(frame.round)).unwrap_or(0);
                 }
             }
             _ => {}
@@ -535,9 +539,17 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         let m = self.plant.subsystems.len().min(M);
         let mut replaced = NodeMask::default();
         let mut resend = NodeMask::default();
+        let mut replan = NodeMask::default();
+        // at a topology switch every node sends the N rounds of its re-plan
+        let switch = self.topology_before.is_some_and(|b| b != self.topology);
+        let n = self.plant.horizon.min(64);
+        let all_rounds = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
         for (i, r) in self.reports.iter().enumerate().take(m) {
             if self.simulated.contains(i) {
                 continue;
+            }
+            if switch && r.rounds & all_rounds != all_rounds {
+                replan.insert(i);
             }
             let planless = r.status == crate::controller::StepStatus::NoPlan as u8
                 || r.status == crate::controller::StepStatus::BadInput as u8;
@@ -561,12 +573,13 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 }
             }
         }
-        self.pending = (!resend.is_empty()).then_some(RecoveryFrame {
+        self.pending = (!resend.is_empty() || !replan.is_empty()).then_some(RecoveryFrame {
             tick: 0,
             topology: u16::try_from(self.topology).unwrap_or(u16::MAX),
             counter: 0,
             replaced,
             resend,
+            replan,
         });
         self.restart = self
             .reports
@@ -580,9 +593,8 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
     /// with `x` its measured state (as sent in its Measurement):
     /// - its Actuation's input if it came;
     /// - else the input of the node's shifted plan, v + K_i x with v the
-    ///   packet of its Actuation before; at a switch of the node's local
-    ///   mode, the re-plan's candidate input K_i x (docs/notes.md, "Single
-    ///   faults");
+    ///   packet of its Actuation before; at a switch of the topology, the
+    ///   re-plan's candidate input K_i x (docs/notes.md, "Single faults");
     /// - else (no packet) the terminal law scaled into U_i.
     ///
     /// Counts the replaced inputs. Never panics; a node index past the plant
@@ -605,10 +617,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         for (d, v) in xs.iter_mut().zip(x).take(nx) {
             *d = T::from_f64(f64::from(*v));
         }
-        let mode = |top: usize| sub.mode_of_topology.get(top).copied();
-        let switched = self
-            .topology_before
-            .is_some_and(|b| mode(b) != mode(self.topology));
+        // every node re-plans at a switch of the topology (its local mode
+        // changed or not): the re-plan's candidate input is K x
+        let switched = self.topology_before.is_some_and(|b| b != self.topology);
         let packet = self.packets.get(i).copied().flatten();
         let mut u = [T::ZERO; NU];
         match packet {

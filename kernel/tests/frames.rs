@@ -350,7 +350,7 @@ fn layouts_and_lengths() {
             len: 16
         }
     );
-    assert_eq!(RecoveryFrame::LEN, 48);
+    assert_eq!(RecoveryFrame::LEN, 64);
     assert_eq!(
         Reference::<2, 1>::LAYOUT,
         Layout {
@@ -1347,9 +1347,10 @@ fn dbc_matches_the_codec() {
                     counter: 0x55,
                     replaced,
                     resend,
+                    replan: NodeMask::default(),
                 };
                 let n = f.encode(&mut buf).unwrap();
-                const NAMES: [[&str; 16]; 2] = [
+                const NAMES: [[&str; 16]; 3] = [
                     [
                         "Replaced0",
                         "Replaced1",
@@ -1373,11 +1374,17 @@ fn dbc_matches_the_codec() {
                         "Resend6", "Resend7", "Resend8", "Resend9", "Resend10", "Resend11",
                         "Resend12", "Resend13", "Resend14", "Resend15",
                     ],
+                    [
+                        "Replan0", "Replan1", "Replan2", "Replan3", "Replan4", "Replan5",
+                        "Replan6", "Replan7", "Replan8", "Replan9", "Replan10", "Replan11",
+                        "Replan12", "Replan13", "Replan14", "Replan15",
+                    ],
                 ];
                 let mut v = vec![("Tick", 0xA1B2), ("Topology", 0x0302), ("Counter", 0x55)];
-                for (k, (a, b)) in NAMES[0].iter().zip(NAMES[1]).enumerate() {
+                for (k, ((a, b), c)) in NAMES[0].iter().zip(NAMES[1]).zip(NAMES[2]).enumerate() {
                     v.push((a, u64::from(replaced.0[k])));
                     v.push((b, u64::from(resend.0[k])));
+                    v.push((c, 0));
                 }
                 (n, v)
             }
@@ -1555,6 +1562,7 @@ fn field_offsets_match_the_codec() {
                     counter,
                     replaced: NodeMask([0x5A; MASK_BYTES]),
                     resend: NodeMask([0xA5; MASK_BYTES]),
+                    replan: NodeMask([0x3C; MASK_BYTES]),
                 }),
                 FrameKind::Heartbeat => Frame::Heartbeat(Heartbeat {
                     node,
@@ -1633,13 +1641,15 @@ fn field_offsets_match_the_codec() {
                     (FrameKind::Actuation, "offset") => u64::from(u[k].to_bits()),
                     (FrameKind::Recovery, "replaced") => 0x5A,
                     (FrameKind::Recovery, "resend") => 0xA5,
+                    (FrameKind::Recovery, "replan") => 0x3C,
                     (_, "digest") => u64::from([0xa5u8, 0x0f, 0x81][k]),
                     (_, other) => panic!("{kind:?}: field {other} not checked"),
                 };
                 assert_eq!(got, want, "{kind:?} {dims:?} {}[{k}]", f.name);
                 assert_eq!(
                     f.element.is_some(),
-                    f.ty == FieldType::F32 || matches!(f.name, "digest" | "replaced" | "resend")
+                    f.ty == FieldType::F32
+                        || matches!(f.name, "digest" | "replaced" | "resend" | "replan")
                 );
             }
             assert_eq!(
@@ -1727,6 +1737,22 @@ fn fuzz_seeds() -> Vec<(&'static str, Vec<u8>)> {
     };
     let n = r.encode(&mut buf).unwrap();
     out.push(("reference0_nx7_nu7", seed(r.can_id().unwrap(), n, &buf)));
+    let mut replaced = NodeMask::default();
+    replaced.insert(1);
+    let mut resend = replaced;
+    resend.insert(2);
+    let mut replan = NodeMask::default();
+    replan.insert(127);
+    let rc = RecoveryFrame {
+        tick: 7,
+        topology: 1,
+        counter: 3,
+        replaced,
+        resend,
+        replan,
+    };
+    let n = rc.encode(&mut buf).unwrap();
+    out.push(("recovery", seed(rc.can_id().unwrap(), n, &buf)));
     out
 }
 

@@ -175,7 +175,7 @@ fn message_comment(m: &Message) -> String {
     let i = m.node;
     match m.kind {
         FrameKind::Sync => "Sync: plant/host to all, starts a tick.".into(),
-        FrameKind::Recovery => "Recovery: plant to all, after a Sync with flag 0x04: which nodes' Actuation of the tick before was replaced by the packet's input, and whose Reference of that tick is sent again.".into(),
+        FrameKind::Recovery => "Recovery: plant to all, after a Sync with flag 0x04: which nodes' Actuation of the tick before was replaced by the packet's input, whose Reference of that tick is sent again, and whose Replan frames of it.".into(),
         FrameKind::Actuation => format!("Actuation: node {i} to plant, u_{i}(t)."),
         FrameKind::Measurement => format!("Measurement: plant to node {i}, x_{i}(t)."),
         FrameKind::Reference => format!(
@@ -198,6 +198,7 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
         (FrameKind::Recovery, "tick") => "The tick that starts now (the Sync's); the masks are about the tick before.".into(),
         (FrameKind::Recovery, "topology") => "The topology in force at the tick before.".into(),
         (FrameKind::Recovery, "replaced") => format!("Nodes whose Actuation of the tick before was replaced by the shifted plan's input (packet), byte {k}: bit b is node 8 * {k} + b."),
+        (FrameKind::Recovery, "replan") => format!("Nodes whose Replan frames of the tick before (a switch) the plant did not all see; each sends them again, byte {k}: bit b is node 8 * {k} + b."),
         (FrameKind::Recovery, "resend") => format!("Nodes whose Reference of the tick before is sent again (neighbours wait for it), byte {k}: bit b is node 8 * {k} + b."),
         (_, "counter") => "Frame counter of the stream, wraps at 256.".into(),
         (FrameKind::Actuation, "tick") => "Echo of the tick of the measurement answered.".into(),

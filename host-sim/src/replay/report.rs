@@ -36,6 +36,7 @@ pub enum Decoded {
         counter: u8,
         replaced: Vec<usize>,
         resend: Vec<usize>,
+        replan: Vec<usize>,
     },
     Actuation {
         tick: u16,
@@ -104,6 +105,7 @@ impl Decoded {
                     counter: r.counter,
                     replaced: nodes(&r.replaced),
                     resend: nodes(&r.resend),
+                    replan: nodes(&r.replan),
                 }
             }
             Frame::Actuation { frame, dims } => Decoded::Actuation {
@@ -157,9 +159,10 @@ impl std::fmt::Display for Decoded {
                 counter,
                 replaced,
                 resend,
+                replan,
             } => write!(
                 f,
-                "replaced {replaced:?} resend {resend:?} (tick {tick} topology before {topology} counter {counter})"
+                "replaced {replaced:?} resend {resend:?} replan {replan:?} (tick {tick} topology before {topology} counter {counter})"
             ),
             Decoded::Actuation {
                 tick,

@@ -186,6 +186,25 @@ impl<
         }
     }
 
+    /// True if the neighbours' entries that the shifted candidate at `tick`
+    /// reads are in (the coupling of `topology`'s local mode at tick + N - 1,
+    /// its last step).
+    pub fn shift_ready(&self, tick: u32, topology: usize) -> bool {
+        let Some(mode) = self
+            .sub
+            .mode_of_topology
+            .get(topology)
+            .and_then(|&m| self.sub.modes.get(m as usize))
+        else {
+            return false;
+        };
+        let t = tick.wrapping_add(self.plant.horizon as u32).wrapping_sub(1);
+        mode.neighbors.iter().all(|nb| {
+            self.neighbor_window(nb.index)
+                .is_some_and(|w| w.get(t).is_some())
+        })
+    }
+
     /// True if the own reference window holds x~(tick..tick+N-1): the node
     /// has its start-up plan (or has stepped before).
     pub fn own_ready(&self, tick: u32) -> bool {

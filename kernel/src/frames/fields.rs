@@ -83,6 +83,7 @@ pub const RECOVERY_FIELDS: &[FieldDef] = &[
     def("counter", U8, One),
     def("replaced", U8, FieldCount::Fixed(MASK_BYTES)),
     def("resend", U8, FieldCount::Fixed(MASK_BYTES)),
+    def("replan", U8, FieldCount::Fixed(MASK_BYTES)),
 ];
 /// [`Actuation`]'s body.
 pub const ACTUATION_FIELDS: &[FieldDef] = &[

@@ -43,6 +43,9 @@ pub struct RecoveryFrame {
     /// node, and every node whose Reference the plant did not see): their
     /// neighbours drop the sample x~_i(tick - 1 + N) they hold and wait for it.
     pub resend: NodeMask,
+    /// Nodes whose Replan frames of tick - 1 (a switch tick) the plant did
+    /// not all see: each sends its samples of that re-plan again.
+    pub replan: NodeMask,
 }
 
 /// One bit per node index 0..=[`MAX_NODE`].
@@ -413,7 +416,7 @@ const _: () = assert!(Heartbeat::LAYOUT.is_classic() && Heartbeat::LEN == 8);
 // The paper's subsystems (NX = 2, NU = 1) fit CAN FD.
 const _: () = assert!(Measurement::<2>::LEN == 16);
 const _: () = assert!(Actuation::<1>::LEN == 16);
-const _: () = assert!(RecoveryFrame::LEN == 48);
+const _: () = assert!(RecoveryFrame::LEN == 64);
 const _: () = assert!(Reference::<2, 1>::LEN == 20);
 const _: () = assert!(Replan::<2, 1>::LEN == 20);
 

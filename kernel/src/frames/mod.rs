@@ -158,8 +158,8 @@ pub(crate) const REFERENCE_HEAD: usize = 3;
 pub(crate) const REPLAN_HEAD: usize = 4;
 /// Bytes of a [`SyncFrame`] body: tick u16, topology u16, flags u8, counter u8.
 pub(crate) const SYNC_BODY: usize = 6;
-/// Bytes of a [`RecoveryFrame`] body: tick u16, topology u16, counter u8, two masks.
-pub(crate) const RECOVERY_BODY: usize = 5 + 2 * MASK_BYTES;
+/// Bytes of a [`RecoveryFrame`] body: tick u16, topology u16, counter u8, three masks.
+pub(crate) const RECOVERY_BODY: usize = 5 + 3 * MASK_BYTES;
 /// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8, digest 3 x u8.
 pub(crate) const HEARTBEAT_BODY: usize = 7;
 

@@ -51,6 +51,7 @@ mod rx;
 mod tx;
 
 use crate::linalg::to_f32;
+use replan::ReplanProgress;
 use tx::{emit, send_reference};
 
 /// Heartbeat state bit: the re-plan at this tick's switch was incomplete at
@@ -89,6 +90,8 @@ struct PrevTick {
     topology: usize,
     /// The node re-planned a switch at that tick (all rounds in).
     replanned: bool,
+    /// Where its re-plan of that tick stood.
+    replan: Option<ReplanState>,
 }
 
 /// What became of a received frame.
@@ -186,6 +189,12 @@ pub struct Node<
     prev: PrevTick,
     /// The plan tick of an own Reference to send again (a Recovery asked).
     resend: Option<u32>,
+    /// The tick whose own re-plan samples to send again (a Recovery asked).
+    replan_again: Option<u32>,
+    /// The tick (and its topology) whose plan the plant replaced: the node
+    /// takes the shifted plan once it can (after a re-plan of that tick
+    /// finished late, and with the neighbours' samples its last step needs).
+    adopt: Option<(u32, usize)>,
     last: Option<StepOutput<T, NX, NU>>,
     stats: NodeStats,
     /// A Sync with [`SYNC_FLAG_END`] came after the last tick.
@@ -276,6 +285,8 @@ impl<
             recovery_pending: false,
             prev: PrevTick::default(),
             resend: None,
+            replan_again: None,
+            adopt: None,
             last: None,
             stats: NodeStats::default(),
             ended: false,
@@ -346,12 +357,26 @@ impl<
             self.recovery_pending = false;
             self.alarm |= ALARM_UNRECOVERED;
         }
+        if !self.recover(tick, deadline, tx) {
+            return None; // the plan of the tick before is still to be taken
+        }
         self.send_again(tx);
         if self.stepped {
             return None;
         }
-        if !self.replan_rounds(tick, deadline, tx) {
-            return None; // the neighbours' re-plan samples are still arriving
+        match self.replan_rounds(tick, self.topology, deadline, tx) {
+            ReplanProgress::Waiting => return None, // the neighbours' samples are still arriving
+            ReplanProgress::Late => {
+                // no step on an incomplete re-plan: the plant applies the
+                // re-plan's candidate input, and the re-plan finishes at the
+                // next tick (docs/notes.md, "Single faults")
+                if self.alarm & ALARM_REPLAN_LATE == 0 {
+                    self.stats.replans_late = self.stats.replans_late.saturating_add(1);
+                }
+                self.alarm |= ALARM_REPLAN_LATE;
+                return None;
+            }
+            ReplanProgress::NotDue | ReplanProgress::Done => {}
         }
         let n = self.ctrl.plant().horizon as u32;
         if !self.started && self.plan_announced {
@@ -389,6 +414,12 @@ impl<
             return None;
         }
         if !ready {
+            if self.replan.is_some_and(|r| r.tick == tick) {
+                // a switch tick with a neighbour's re-plan sample missing:
+                // no step either (the plant applies K x; the samples come
+                // at the next tick)
+                return None;
+            }
             self.stats.forced = self.stats.forced.saturating_add(1);
         }
         let out = self.ctrl.step(tick, self.topology, &x[..nx]);

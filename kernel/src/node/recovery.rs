@@ -5,6 +5,7 @@
 
 use super::*;
 use crate::frames::RecoveryFrame;
+use replan::ReplanProgress;
 
 impl<
         't,
@@ -45,30 +46,46 @@ impl<
         let me = usize::from(self.node);
         let topology = usize::from(r.topology);
         if !self.started {
-            // a node that waits for its start window: the plant applied the
-            // plan's input at `before`, and the window for now comes again
-            if r.replaced.contains(me) && self.plan_wait.is_some() {
+            // a node that waits for its start window (a frame of it was
+            // lost, or the first Sync): the plant applied the plan's input at
+            // `before`, and the window for now comes again
+            if r.replaced.contains(me) && (self.plan_wait.is_some() || !self.prev.seen) {
                 self.plan_announced = true;
                 self.ctrl.skip_tick(topology);
             }
             return RxEvent::Used;
         }
+        // where the re-plan of `before` stood, if there was one
+        let prev = (self.prev.seen && self.prev.tick == before)
+            .then_some(self.prev.replan)
+            .flatten()
+            .filter(|r| r.tick == before);
+        if r.replan.contains(me) {
+            self.replan_again = Some(before);
+        }
         if r.replaced.contains(me) {
             // the plan the plant followed at `before` is the shift of the plan
-            // of before - 1 in `before`'s topology: sound if the node stepped
-            // in that topology or re-planned into it at `before`
-            let planned = self.last_topology == Some(topology)
-                || (self.prev.seen && self.prev.tick == before && self.prev.replanned);
-            match planned.then(|| self.ctrl.adopt_shifted(before, topology)) {
-                Some(Some(_)) => {
-                    self.last_topology = Some(topology);
-                    self.stats.replaced = self.stats.replaced.saturating_add(1);
-                    self.resend = Some(before);
-                }
-                _ => self.alarm |= ALARM_UNRECOVERED,
+            // of before - 1 in `before`'s topology; at a switch at `before`,
+            // of the re-plan, finished now if it was not then (a lost Sync,
+            // Replan sample or Measurement)
+            if self.last_topology != Some(topology) {
+                self.replan = Some(prev.unwrap_or_else(|| {
+                    self.ctrl.replan_forget(before);
+                    self.reference_floor = Some(before);
+                    ReplanState {
+                        tick: before,
+                        sent: 0,
+                        done: false,
+                    }
+                }));
             }
-        } else if r.resend.contains(me) {
-            self.resend = Some(before);
+            self.adopt = Some((before, topology));
+        } else {
+            if r.resend.contains(me) {
+                self.resend = Some(before);
+            }
+            // its samples to send again, and the neighbours' late ones to take
+            self.replan = prev;
         }
         let n = self.ctrl.plant().horizon as u32;
         for &j in self.ctrl.subsystem().potential_neighbors {
@@ -77,8 +94,58 @@ impl<
                     .forget_reference(usize::from(j), before.wrapping_add(n));
             }
         }
-        self.switch_check(now);
+        if self.adopt.is_none() {
+            self.switch_check(now);
+        }
         RxEvent::Used
+    }
+
+    /// What a Recovery asked of this node at tick `now`, in order: its
+    /// re-plan samples of the tick before once more; a re-plan of that tick
+    /// finished; the shifted plan the plant applied taken as its plan of that
+    /// tick (once the neighbours' samples its last step reads are in), its
+    /// terminal state to send again; then the switch check of `now`. False
+    /// while something is still to come (before the deadline).
+    pub(super) fn recover(
+        &mut self,
+        now: u32,
+        deadline: bool,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) -> bool {
+        if let Some(b) = self.replan_again.take() {
+            self.send_replan_again(b, tx);
+        }
+        let Some((before, topology)) = self.adopt else {
+            return true;
+        };
+        match self.replan_rounds(before, topology, deadline, tx) {
+            ReplanProgress::Waiting => return false,
+            ReplanProgress::Late => {
+                // not covered: the old topology's plan stays, the switch
+                // check of `now` starts a re-plan of its own
+                self.alarm |= ALARM_UNRECOVERED;
+                self.adopt = None;
+                self.replan = None;
+                self.switch_check(now);
+                return true;
+            }
+            ReplanProgress::NotDue | ReplanProgress::Done => {}
+        }
+        if !deadline && !self.ctrl.shift_ready(before, topology) {
+            return false;
+        }
+        match self.ctrl.adopt_shifted(before, topology) {
+            Some(_) => {
+                self.last_topology = Some(topology);
+                self.stats.replaced = self.stats.replaced.saturating_add(1);
+                self.resend = Some(before);
+            }
+            None => self.alarm |= ALARM_UNRECOVERED,
+        }
+        self.adopt = None;
+        self.replan = None;
+        self.switch_check(now);
+        true
     }
 
     /// At a Sync whose topology differs from the one of the node's last step:

@@ -4,6 +4,19 @@
 use super::*;
 use crate::linalg::to_f32;
 
+/// Where a re-plan stands ([`Node::replan_rounds`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum ReplanProgress {
+    /// No re-plan at that tick.
+    NotDue,
+    /// Every round is in: the re-plan is the plan to fall back on.
+    Done,
+    /// A neighbour's sample (or the measurement) is still to come.
+    Waiting,
+    /// Incomplete at the deadline.
+    Late,
+}
+
 impl<
         't,
         T: Real,
@@ -14,18 +27,22 @@ impl<
         const NK: usize,
     > Node<'t, T, NX, NU, NB, NZ, NK>
 {
-    /// The re-plan rounds of a switch tick, as far as the neighbours' samples
-    /// allow. True when the step may go on: no re-plan due, the re-plan
-    /// complete, or the deadline (then [`ALARM_REPLAN_LATE`]).
+    /// The re-plan rounds of the switch at `tick` (the current tick, or the
+    /// tick before for a re-plan finished late) in `topology`, as far as the
+    /// neighbours' samples allow.
     pub(super) fn replan_rounds(
         &mut self,
         tick: u32,
+        topology: usize,
         deadline: bool,
         tx: &mut impl FnMut(u16, &[u8]),
-    ) -> bool {
-        let Some(mut rp) = self.replan.filter(|r| r.tick == tick && !r.done) else {
-            return true;
+    ) -> ReplanProgress {
+        let Some(mut rp) = self.replan.filter(|r| r.tick == tick) else {
+            return ReplanProgress::NotDue;
         };
+        if rp.done {
+            return ReplanProgress::Done;
+        }
         let n = self.ctrl.plant().horizon;
         let nx = self.ctrl.subsystem().nx.min(NX);
         if rp.sent == 0 {
@@ -44,12 +61,12 @@ impl<
                     rp.sent = 1;
                 }
                 // no plan and no measurement yet: wait for the measurement
-                None if !deadline => return false,
+                None if !deadline => return ReplanProgress::Waiting,
                 None => {}
             }
         }
         while rp.sent > 0 && rp.sent < n {
-            if !self.ctrl.replan_advance(tick, self.topology, rp.sent - 1) {
+            if !self.ctrl.replan_advance(tick, topology, rp.sent - 1) {
                 break;
             }
             self.send_replan(tick, rp.sent, tx);
@@ -60,16 +77,26 @@ impl<
         }
         self.replan = Some(rp);
         if rp.done {
-            return true;
+            ReplanProgress::Done
+        } else if deadline {
+            ReplanProgress::Late
+        } else {
+            ReplanProgress::Waiting
         }
-        if deadline {
-            self.alarm |= ALARM_REPLAN_LATE;
-            self.stats.replans_late = self.stats.replans_late.saturating_add(1);
-            rp.done = true;
-            self.replan = Some(rp);
-            return true;
+    }
+
+    /// Send the own samples of the re-plan at `tick` again (a Recovery
+    /// asked: the plant did not see them all): the rounds sent so far.
+    pub(super) fn send_replan_again(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) {
+        let n = self.ctrl.plant().horizon;
+        let sent = match self.replan.filter(|r| r.tick == tick) {
+            Some(r) if r.done => n,
+            Some(r) => r.sent,
+            None => 0,
+        };
+        for l in 0..sent {
+            self.send_replan(tick, l, tx);
         }
-        false
     }
 
     /// Send the own re-plan sample y(l) (x~(tick + l) in the own window).

@@ -102,6 +102,7 @@ impl<
                         tick: t,
                         topology: self.topology,
                         replanned: self.replan.is_some_and(|r| r.done),
+                        replan: self.replan,
                     },
                     None => PrevTick::default(),
                 };
@@ -130,6 +131,8 @@ impl<
                 self.alarm = 0;
                 self.replan = None;
                 self.resend = None;
+                self.replan_again = None;
+                self.adopt = None;
                 let tick = next as u32;
                 if s.flags & SYNC_FLAG_RECOVERY != 0 {
                     // a switch check waits for the Recovery: a replaced step
@@ -252,20 +255,28 @@ impl<
                 let Some(now) = self.tick else {
                     return RxEvent::Stale;
                 };
-                // a neighbour re-plans a switch this node takes no part in
-                // (its own mode did not change): not for this node
-                let Some(rp) = self.replan else {
-                    return RxEvent::Ignored;
+                // the re-plan this node runs (of now, or of the tick before
+                // when it finishes late), or, once its own is done, the
+                // neighbours' samples of the switch at the tick before that
+                // come late (docs/notes.md, "Single faults")
+                let at = self
+                    .replan
+                    .map(|r| r.tick)
+                    .or(self.reference_floor.filter(|&f| f == now.wrapping_sub(1)));
+                let Some(at) = at else {
+                    return RxEvent::Ignored; // a re-plan this node takes no part in
                 };
                 let policy = RxPolicy {
-                    max_age: 0,
+                    max_age: 1,
                     max_lead: 0,
                 };
+                let of_at = self.unwrap(frame.tick) == i64::from(at);
+                let stepped = self.stepped;
                 let Some(rx) = self.rx_replan.get_mut(k) else {
                     return RxEvent::Ignored;
                 };
-                if rp.tick != now
-                    || self.stepped
+                if !of_at
+                    || stepped
                     || usize::from(frame.round) >= plant.horizon
                     || !rx
                         .check(frame.counter, frame.tick, now as u16, policy)
@@ -282,7 +293,7 @@ impl<
                 for (d, v) in u.iter_mut().zip(frame.u.iter()).take(nu) {
                     *d = T::from_f64(f64::from(*v));
                 }
-                let sample = now.wrapping_add(u32::from(frame.round));
+                let sample = at.wrapping_add(u32::from(frame.round));
                 if self.ctrl.set_reference(owner, sample, &x[..nx], &u[..nu]) {
                     RxEvent::Used
                 } else {
