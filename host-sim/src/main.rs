@@ -99,7 +99,7 @@ struct TraceArgs {
     seed: u64,
     /// The frame lost: KIND:NODE@TICK (node from 1; KIND sync, measurement,
     /// actuation, reference, replan, heartbeat) or sync@TICK.
-    #[arg(long, default_value = "reference:1@1")]
+    #[arg(long, default_value = "actuation:1@1")]
     lose: String,
     /// Also write a copy with one step's u one ulp off (the replay must fail on it).
     #[arg(long, value_name = "FILE")]

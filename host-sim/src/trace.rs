@@ -348,6 +348,11 @@ fn record_on(
     let replans: u32 = (0..m)
         .filter_map(|i| lp.node(i).map(|n| n.stats().replans))
         .sum();
+    // steps of a node whose input the plant replaced, and References sent
+    // again (docs/notes.md, "Single faults")
+    let recovered: u32 = (0..m)
+        .filter_map(|i| lp.node(i).map(|n| n.stats().replaced + n.stats().resent))
+        .sum();
     let r = Recording {
         magic: MAGIC,
         version: VERSION,
@@ -370,8 +375,8 @@ fn record_on(
             r.switches, r.replans
         ));
     }
-    if r.fallbacks == 0 {
-        missing.push("a fallback step".to_string());
+    if r.fallbacks == 0 && recovered == 0 {
+        missing.push("a fallback step or a recovery".to_string());
     }
     if r.lost == 0 {
         missing.push(format!(

@@ -1,8 +1,8 @@
 //! The fault campaign's guarantees that hold: duplicated frames of every kind
 //! and lost or corrupted Replan samples keep every constraint (the counters
-//! reject repetitions; an incomplete re-plan falls back on the shifted plan),
-//! while a lost input (u = 0) is outside the fault model and does break
-//! constraints on this plant (the campaign must be able to see that).
+//! reject repetitions; a re-plan finishes at the next tick), single lost
+//! frames of every kind are recovered (docs/notes.md, "Single faults"), and
+//! losses in a row, beyond those rules, are seen to break constraints.
 
 use dswmpc_sim::faults::{faults_command, Fault, FaultOptions, Target};
 use std::path::PathBuf;
@@ -56,34 +56,53 @@ fn duplicates_and_replan_losses_keep_every_constraint() {
 }
 
 #[test]
-fn lost_inputs_are_seen_to_break_constraints() {
-    let o = options(vec![Target::Actuation], vec![Fault::Drop], vec![0.0, 0.3]);
+fn one_percent_losses_are_recovered_and_thirty_percent_are_seen_to_break_constraints() {
+    let o = options(
+        vec![Target::Actuation, Target::Reference, Target::All],
+        vec![Fault::Drop],
+        vec![0.0, 0.01, 0.3],
+    );
     let r = faults_command(&o).expect("campaign");
     println!("{}", r.lines());
-    assert_eq!(
-        r.cells[0].violations + r.cells[0].missing_inputs,
-        0,
-        "rate 0 is the fault-free loop"
-    );
-    assert!(
-        r.cells[1].missing_inputs > 0 && r.cells[1].violations > 0,
-        "{:?}",
-        r.cells[1]
-    );
+    let cell = |t: Target, rate: f64| {
+        r.cells
+            .iter()
+            .find(|c| c.target == t && c.rate == rate)
+            .expect("cell")
+    };
+    for t in [Target::Actuation, Target::Reference, Target::All] {
+        let c = cell(t, 0.0);
+        assert_eq!(
+            c.violations + c.missing_inputs,
+            0,
+            "rate 0 is the fault-free loop"
+        );
+        // at 1 % the losses are single faults (docs/notes.md, "Single faults")
+        let c = cell(t, 0.01);
+        assert!(c.frames_hit > 0, "{t:?}: no frame lost");
+        assert_eq!(c.violations, 0, "{t:?} at 1 %");
+    }
+    // the plant replaced the lost inputs from the packets
+    assert!(cell(Target::Actuation, 0.01).missing_inputs > 0);
+    // 30 % of every frame: faults in a row, beyond the single-fault rules;
+    // the campaign must be able to see what they break
+    assert!(cell(Target::All, 0.3).violations > 0);
 }
 
 /// `faults --single` on Example 1 (its x0 and switching signal, 15 steps):
-/// one run per frame of the clean run, each losing exactly that frame. The
-/// frame counts are the protocol's (docs/frames.md), every run lost one
-/// frame, and the first violating loss it lists breaks a constraint when
-/// run again alone: the table measures the single-fault gaps of docs/bus.md.
+/// one run per frame of the clean run and fault (lost, late), each with
+/// exactly that frame. The frame counts are the protocol's (docs/frames.md),
+/// and no single lost or late frame of any kind breaks a constraint, leaves
+/// a QP infeasible or raises an alarm (docs/notes.md, "Single faults"). A
+/// lost Actuation shows as the plant's replacement in its tick, and the
+/// loop is Optimal again from the next.
 #[test]
-fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
-    use dswmpc_sim::faults::single::{single_command, OneLossBus, KINDS};
+fn no_single_lost_or_late_frame_breaks_a_constraint() {
+    use dswmpc_sim::faults::single::{single_command, Fault, OneLossBus, KINDS};
     let spec_path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml");
     let steps = 15;
-    let r = single_command(&spec_path, steps, 1, false).expect("single losses");
+    let r = single_command(&spec_path, steps, 1, false).expect("single faults");
     println!("{}", r.lines());
     let (m, n) = (4, 5);
     let spec = dswmpc_codegen::spec::read_spec(&spec_path).unwrap();
@@ -91,30 +110,22 @@ fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
         .unwrap()
         .unwrap();
     let switches = signal.switches().len() - 1;
+    // Sync, Measurement, Actuation, Reference (with the start plan), Replan;
+    // each lost, then late
+    let per_kind = [
+        steps,
+        m * steps,
+        m * steps,
+        m * steps + m * n,
+        m * n * switches,
+    ];
     let runs: Vec<usize> = r.rows.iter().map(|k| k.runs).collect();
-    // Sync, Measurement, Actuation, Reference (with the start plan), Replan
-    assert_eq!(
-        runs,
-        vec![
-            steps,
-            m * steps,
-            m * steps,
-            m * steps + m * n,
-            m * n * switches
-        ]
-    );
-    assert_eq!(r.rows.len(), KINDS.len());
-    // a listed violation reproduces
-    let Some((k, row)) = r
-        .rows
-        .iter()
-        .enumerate()
-        .find(|(_, row)| !row.violating.is_empty())
-    else {
-        assert!(r.guarantees_hold());
-        return;
-    };
-    let (index, id) = row.violating[0];
+    let want: Vec<usize> = per_kind.iter().flat_map(|&c| [c, c]).collect();
+    assert_eq!(runs, want);
+    assert_eq!(r.rows.len(), 2 * KINDS.len());
+    assert!(r.rows.iter().all(|k| k.runs_alarmed == 0), "an alarm");
+    assert!(r.guarantees_hold(), "a violation or an infeasible QP");
+    // one lost Actuation (node 2's at tick 3), run again alone
     let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
     let arena = bumpalo::Bump::new();
     let tables = v.lowered.plant.tables_in::<f32>(&arena);
@@ -125,7 +136,11 @@ fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
         .collect();
     let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
     let plant = dswmpc_sim::plant::Plant::new(&spec);
-    let mut bus = OneLossBus::new(KINDS[k], Some(index));
+    let k = KINDS
+        .iter()
+        .position(|&k| k == dswmpc_sim::faults::Target::Actuation)
+        .unwrap();
+    let mut bus = OneLossBus::with_fault(KINDS[k], Some(3 * m as u64 + 1), Fault::Lost);
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
         tables,
@@ -137,12 +152,28 @@ fn single_losses_run_once_per_frame_and_their_violations_reproduce() {
         None,
     )
     .unwrap();
-    assert_eq!(bus.lost, Some(id));
-    let s = dswmpc_sim::output::summarize(&run, &plant, 100);
-    assert!(
-        s.violations > 0,
-        "the loss of {:?} frame {index} did not break a constraint again",
-        KINDS[k]
+    assert_eq!(bus.lost, Some(0x101));
+    let status = |t: usize, i: usize| {
+        run.rows
+            .iter()
+            .find(|r| r.t == t && r.subsystem == i)
+            .map(|r| r.status)
+            .unwrap()
+    };
+    use dswmpc_sim::record::RowStatus;
+    assert_eq!(status(3, 1), RowStatus::NoActuation);
+    for t in 4..steps {
+        for i in 0..m {
+            assert_eq!(
+                status(t, i),
+                RowStatus::Optimal,
+                "t {t} subsystem {}",
+                i + 1
+            );
+        }
+    }
+    assert_eq!(
+        dswmpc_sim::output::summarize(&run, &plant, 100).violations,
+        0
     );
-    assert!(!r.guarantees_hold());
 }

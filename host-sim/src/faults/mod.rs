@@ -185,7 +185,8 @@ pub struct Cell {
     pub violations: usize,
     /// Steps that were not Optimal (fallbacks, no actuation), in all.
     pub fallback_steps: usize,
-    /// Steps whose input did not reach the plant (input 0 applied).
+    /// Steps whose Actuation did not reach the plant (the plant replaced the
+    /// input from the node's packet, docs/notes.md, "Single faults").
     pub missing_inputs: usize,
     pub steps: usize,
 }
@@ -219,7 +220,7 @@ impl FaultReport {
             "runs violated",
             "violations",
             "fallback %",
-            "inputs lost"
+            "inputs replaced"
         );
         for c in &self.cells {
             let _ = writeln!(

@@ -8,11 +8,13 @@ pub const NU: usize = CAPACITY.nu;
 
 pub type Bus = Vec<(u16, Vec<u8>)>;
 /// Sees every node frame before delivery; false drops it.
+#[allow(dead_code)] // tests/recovery.rs runs its own loop
 pub type Tamper<'a> = &'a mut dyn FnMut(&mut (u16, Vec<u8>)) -> bool;
 
 /// One tick of the loop on a broadcast bus: the coordinator's frames, the
 /// start plan at t = 0, rounds of node polls until quiet, then the deadline.
 /// `tamper` sees every node frame before it is delivered and may drop it (false).
+#[allow(dead_code)] // tests/recovery.rs runs its own loop
 pub fn tick(
     coord: &mut Coordinator<'static, f32>,
     nodes: &mut [Node<'static, f32>],
