@@ -6,6 +6,8 @@
 //! and the steps against a reference computed here from the frames and the
 //! tables.
 
+#![allow(clippy::needless_range_loop)] // index loops over the small dimensions
+
 use dswmpc_kernel::coordinator::{plant_step, InputSource};
 use dswmpc_kernel::frames::{Frame, RecoveryFrame, SYNC_ID};
 use dswmpc_kernel::node::STATE_STATUS_MASK;
