@@ -123,10 +123,19 @@ pub enum TickKind {
     Switch,
     /// A steady tick and the coordinator's N start-up References per subsystem.
     Start,
+    /// The worst tick after a single fault (docs/notes.md, "Single faults"):
+    /// after a lost Sync of a switch, a switch tick with the Recovery frame
+    /// and every subsystem's Reference sent again.
+    Recovery,
 }
 
 impl TickKind {
-    pub const ALL: [TickKind; 3] = [TickKind::Steady, TickKind::Switch, TickKind::Start];
+    pub const ALL: [TickKind; 4] = [
+        TickKind::Steady,
+        TickKind::Switch,
+        TickKind::Start,
+        TickKind::Recovery,
+    ];
 }
 
 /// One tick's frames on the bus.
@@ -168,6 +177,10 @@ pub fn tick_load<T>(
     };
     let sync = FrameKind::Sync.layout(Dims { nx: 0, nu: 0 });
     add(sync.map_or(0, |l| l.len), 1);
+    if kind == TickKind::Recovery {
+        let r = FrameKind::Recovery.layout(Dims { nx: 0, nu: 0 });
+        add(r.map_or(0, |l| l.len), 1);
+    }
     let n = plant.horizon;
     for (i, sub) in plant.subsystems.iter().enumerate() {
         let dims = Dims {
@@ -191,6 +204,10 @@ pub fn tick_load<T>(
             TickKind::Steady => {}
             TickKind::Switch => add(len(FrameKind::Replan)?, n),
             TickKind::Start => add(len(FrameKind::Reference)?, n),
+            TickKind::Recovery => {
+                add(len(FrameKind::Replan)?, n);
+                add(len(FrameKind::Reference)?, 1);
+            }
         }
     }
     Ok(load)

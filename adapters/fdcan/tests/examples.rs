@@ -44,11 +44,12 @@ fn check_node<'t>(node: &HostNode<'t, f32>, plant: &PlantTable<'t, f32>, what: &
         // never by the global filter: the last element rejects the rest
         assert!(!matches!(v, Verdict::Stored { element: None, .. }));
     }
-    // Sync, Measurement, own Reference, and two ids per potential neighbour
+    // Sync, Recovery, Measurement, own Reference, and two ids per potential
+    // neighbour
     let p = plant.subsystems[usize::from(node.index())]
         .potential_neighbors
         .len();
-    assert_eq!(accepted, 3 + 2 * p, "{what}");
+    assert_eq!(accepted, 4 + 2 * p, "{what}");
     assert!(setup.filters.elements().len() <= p + 2, "{what}");
     setup
 }
@@ -75,8 +76,9 @@ fn example(n: usize) -> (String, Vec<BusSetup>) {
 }
 
 /// Example 1's figures, as the README's bus-load table has them at 500
-/// kbit/s / 2 Mbit/s (`scripts/bench-bus.sh`): 17 frames and 3,409 bits in
-/// a steady tick (3.30 ms), 37 frames and 8,849 bits at a switch (7.01 ms).
+/// kbit/s / 2 Mbit/s (`dswmpc-sim busload`): 17 frames and 3,569 bits in a
+/// steady tick (3.38 ms), 37 frames and 9,009 bits at a switch (7.09 ms),
+/// 42 frames and 10,809 bits in the recovery tick (8.23 ms).
 fn example1_load(plant: &PlantTable<f32>) {
     let r = BusRates {
         nominal: 500_000,
@@ -84,10 +86,13 @@ fn example1_load(plant: &PlantTable<f32>) {
     };
     let steady = tick_load(plant, TickKind::Steady, r).unwrap();
     let switch = tick_load(plant, TickKind::Switch, r).unwrap();
-    assert_eq!((steady.frames, steady.bits), (17, 3_409));
-    assert_eq!((switch.frames, switch.bits), (37, 8_849));
-    assert_eq!(steady.ns.div_ceil(10_000), 330);
-    assert_eq!(switch.ns.div_ceil(10_000), 701);
+    let recovery = tick_load(plant, TickKind::Recovery, r).unwrap();
+    assert_eq!((steady.frames, steady.bits), (17, 3_569));
+    assert_eq!((switch.frames, switch.bits), (37, 9_009));
+    assert_eq!((recovery.frames, recovery.bits), (42, 10_809));
+    assert_eq!(steady.ns.div_ceil(10_000), 338);
+    assert_eq!(switch.ns.div_ceil(10_000), 709);
+    assert_eq!(recovery.ns.div_ceil(10_000), 824);
     // at 250 kbit/s the switch tick is over the 8 ms budget: 500 kbit/s it is
     let slow = tick_load(
         plant,
@@ -105,16 +110,18 @@ fn example1_load(plant: &PlantTable<f32>) {
 fn example1() {
     let (_, setups) = example(1);
     let s = &setups[0];
-    assert_eq!(s.plan.rates.nominal, 500_000);
-    assert_eq!(s.plan.worst.kind, TickKind::Switch);
+    // the recovery tick after a lost Sync of a switch (8.24 ms at 500
+    // kbit/s) is over the 8 ms budget: 1 Mbit/s
+    assert_eq!(s.plan.rates.nominal, 1_000_000);
+    assert_eq!(s.plan.worst.kind, TickKind::Recovery);
     assert_eq!(
         (s.timing.nominal, s.timing.data),
         (
             BitTiming {
                 prescaler: 1,
-                seg1: 127,
-                seg2: 32,
-                sjw: 32
+                seg1: 63,
+                seg2: 16,
+                sjw: 16
             },
             BitTiming {
                 prescaler: 1,
@@ -162,7 +169,7 @@ fn the_tables_crate() {
     let plant: &'static PlantTable<'static, f32> = &PLANT_F32;
     example1_load(plant);
     let plan = choose_rates(plant, BUDGET_US).unwrap();
-    assert_eq!(plan.rates.nominal, 500_000);
+    assert_eq!(plan.rates.nominal, 1_000_000);
     for i in 0..SUBSYSTEMS {
         let node = Node::<f32>::new(plant, i, Settings::default()).unwrap();
         let s = bus_setup(&node, plant, CLOCK_HZ, BUDGET_US).unwrap();

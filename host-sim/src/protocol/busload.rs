@@ -253,15 +253,26 @@ pub enum TickKind {
     Switch,
     /// A steady tick and the coordinator's M N start-plan References.
     Start,
+    /// The worst tick after a single fault (docs/notes.md, "Single
+    /// faults"): the tick after a lost Sync of a switch, which carries the
+    /// Recovery frame, the whole re-plan (N rounds of M Replan frames,
+    /// finished late) and M References sent again besides a steady tick.
+    Recovery,
 }
 
 impl TickKind {
-    pub const ALL: [TickKind; 3] = [TickKind::Steady, TickKind::Switch, TickKind::Start];
+    pub const ALL: [TickKind; 4] = [
+        TickKind::Steady,
+        TickKind::Switch,
+        TickKind::Start,
+        TickKind::Recovery,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             TickKind::Steady => "steady",
             TickKind::Switch => "switch",
             TickKind::Start => "start",
+            TickKind::Recovery => "recovery",
         }
     }
 }
@@ -290,12 +301,18 @@ pub fn tick_frames(plant: &BusPlant, tick: TickKind) -> Vec<TxFrame> {
     let per_node = |kind: FrameKind, rounds: usize| {
         (0..rounds).flat_map(move |_| (0..m).filter_map(move |i| frame(kind, i)))
     };
+    if tick == TickKind::Recovery {
+        out.extend(frame(FrameKind::Recovery, 0));
+    }
     if tick == TickKind::Start {
         out.extend(per_node(FrameKind::Reference, plant.horizon));
     }
     out.extend(per_node(FrameKind::Measurement, 1));
-    if tick == TickKind::Switch {
+    if matches!(tick, TickKind::Switch | TickKind::Recovery) {
         out.extend(per_node(FrameKind::Replan, plant.horizon));
+    }
+    if tick == TickKind::Recovery {
+        out.extend(per_node(FrameKind::Reference, 1));
     }
     for kind in [
         FrameKind::Actuation,
@@ -465,21 +482,29 @@ const LEGEND: &str = "CAN FD: 11-bit ids, arbitration 500 kbit/s / data phase 2 
 classic only: every frame at 500 kbit/s, a frame over 8 bytes split into ceil(len/8) classic frames of its id (no segmentation header: a lower bound).
 bits: min without stuff bits, max with worst-case stuffing (Davis et al. 2007; ISO 11898-1:2015 for CAN FD); time and utilisation with worst-case stuffing.
 R lowest: worst-case response time of the lowest-priority frame of the tick (the last node's Heartbeat) by the revised CAN analysis of Davis et al. (2007), every frame of the tick queued at once (the critical instant) and every tick like this one.
+recovery: the worst tick after a single fault, the one after a lost Sync of a switch tick (the Recovery frame, the re-plan finished late, every Reference sent again; docs/notes.md, Single faults).
 errors: the largest burst of bus errors in one tick after which every frame still meets the deadline T (the period), by the error term of Davis et al. (2007): each error costs 31 bit times at the nominal rate and the retransmission of the longest frame of equal or higher priority; '-': the tick misses T without errors.";
 
 /// The two tables of one plant: frames by kind, then the ticks on both buses.
 fn render(plant: &BusPlant, period_ns: u64) -> String {
     let mut s = String::new();
     let switch = tick_frames(plant, TickKind::Switch);
+    let recovery = tick_frames(plant, TickKind::Recovery);
     let _ = writeln!(
         s,
         "{:<12} {:>12} {:>10} {:>12} {:>16}",
         "frame", "per tick", "bytes", "bits max", "classic split"
     );
     for kind in FrameKind::ALL {
-        let of: Vec<&TxFrame> = switch.iter().filter(|f| f.kind == kind).collect();
+        let from = if kind == FrameKind::Recovery {
+            &recovery
+        } else {
+            &switch
+        };
+        let of: Vec<&TxFrame> = from.iter().filter(|f| f.kind == kind).collect();
         let per_tick = match kind {
             FrameKind::Replan => format!("{} (switch)", of.len()),
+            FrameKind::Recovery => format!("{} (recovery)", of.len()),
             _ => of.len().to_string(),
         };
         let range = |v: Vec<u64>| {
