@@ -151,9 +151,11 @@ struct FaultsArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Instead of the campaign: the spec's x0 and signal (else run's random
-    /// one of --seed), once per frame of the run with exactly that frame lost
-    /// (--steps and --seed apply; --runs, --rates, --targets, --faults and
-    /// --threads do not).
+    /// one of --seed), once per frame of the run with exactly that frame lost,
+    /// once with it late, and once per node and tick with that node restarted
+    /// (reported, not covered); exit 5 if a lost or late frame breaks a
+    /// constraint or leaves a QP infeasible (--steps and --seed apply;
+    /// --runs, --rates, --targets, --faults and --threads do not).
     #[arg(long)]
     single: bool,
 }

@@ -150,6 +150,8 @@ pub struct NodeLoop<'p, T: Real> {
     tables: &'p PlantTable<'p, T>,
     plant: &'p Plant,
     nodes: Vec<SimNode<'p, T>>,
+    /// The nodes' settings (a restarted node gets them too).
+    settings: Settings,
     dims: Vec<(usize, usize)>,
     x: Vec<DVector<f64>>,
     t: usize,
@@ -193,6 +195,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             tables,
             plant,
             nodes,
+            settings,
             dims: tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect(),
             x: x0.to_vec(),
             t: 0,
@@ -204,6 +207,21 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             restarts: 0,
             witness: Witness::default(),
         })
+    }
+
+    /// Node i loses its memory: a fresh node in its place, as a node process
+    /// killed and started again between two ticks would be.
+    pub fn restart_node(&mut self, i: usize) -> Result<(), SimError> {
+        let node = SimNode::<'p, T>::new(self.tables, i, self.settings).map_err(|source| {
+            SimError::NodeSetup {
+                subsystem: i + 1,
+                source,
+            }
+        })?;
+        if let Some(slot) = self.nodes.get_mut(i) {
+            *slot = node;
+        }
+        Ok(())
     }
 
     /// The next tick's index.

@@ -125,6 +125,9 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
     assert_eq!(r.rows.len(), 2 * KINDS.len());
     assert!(r.rows.iter().all(|k| k.runs_alarmed == 0), "an alarm");
     assert!(r.guarantees_hold(), "a violation or an infeasible QP");
+    // beside them, every node restarted before every tick but the first
+    assert_eq!(r.restarts.len(), 1);
+    assert_eq!(r.restarts[0].runs, (steps - 1) * m);
     // one lost Actuation (node 2's at tick 3), run again alone
     let v = dswmpc_codegen::design_and_verify(&spec, &dswmpc_codegen::design::NoProgress).unwrap();
     let arena = bumpalo::Bump::new();

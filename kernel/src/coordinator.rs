@@ -24,6 +24,7 @@
 use crate::frames::{
     Dims, Frame, FrameError, Measurement, NodeMask, RecoveryFrame, Reference, RejectCounts,
     SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
+    SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::linalg::mul_add;
 use crate::node::STATE_STATUS_MASK;
@@ -275,6 +276,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         let mut flags = if start_plan { SYNC_FLAG_START_PLAN } else { 0 };
         if recovery.is_some() {
             flags |= SYNC_FLAG_RECOVERY;
+        }
+        if self.plan_sent_before && !self.replaced_before.is_empty() {
+            flags |= SYNC_FLAG_WINDOW_AGAIN;
         }
         let sync = SyncFrame {
             tick,

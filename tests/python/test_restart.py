@@ -1,12 +1,12 @@
 """A node dies and comes back: `lower`, four `node` processes and a `plant
 --period-ms 50 --steps 80` started by hand on one bus; node 2 is killed
 (SIGKILL) at about tick 20 and started again at about tick 30. The plant must
-finish; node 2's Actuations are missing only while it was down (u = 0 at the
-plant, status NoActuation); once back it steps again and is Optimal within
-N + 2 ticks of its first step. The violations of summary.json are reported
-(pytest -s), not asserted: an input of zero for ten ticks is outside what the
-design guarantees (its invariance argument assumes every node applies its
-plan)."""
+finish; node 2's Actuations are missing only while it was down (status
+NoActuation: the plant applies its packet once, then the terminal law scaled
+into U); once back it steps again and is Optimal within N + 2 ticks of its
+first step. The violations of summary.json are reported (pytest -s), not
+asserted: ten ticks without the node are a fault in every tick, outside what
+the design guarantees (docs/notes.md, "Single faults")."""
 
 import signal
 import time

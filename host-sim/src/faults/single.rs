@@ -10,8 +10,10 @@
 //! Each frame is also tried late: held back past the deadline of the tick
 //! that uses it and delivered after a later Sync (the next one; for a
 //! Reference, whose sample is first used at the next tick, the one after),
-//! as a frame retransmitted past its deadline would be. A node restarted at
-//! each tick is not in this campaign yet.
+//! as a frame retransmitted past its deadline would be. Beside the frames,
+//! every node is restarted (its memory lost) before every tick but the
+//! first, once per run: a fault the single-fault rules do not cover yet,
+//! reported and not counted in [`SingleReport::guarantees_hold`].
 
 use super::Target;
 use crate::app::{iteration_bound, AppError};
@@ -45,6 +47,9 @@ pub enum Fault {
     /// Delivered after the deadline of the tick that uses it: after the next
     /// Sync (a Reference: the Sync after that).
     Late,
+    /// Not a frame: one node loses its memory before a tick (a fresh node in
+    /// its place). Not covered by the single-fault rules yet.
+    Restart,
 }
 
 impl Fault {
@@ -54,6 +59,7 @@ impl Fault {
         match self {
             Fault::Lost => "lost",
             Fault::Late => "late",
+            Fault::Restart => "restart",
         }
     }
 }
@@ -162,6 +168,10 @@ pub struct SingleReport {
     pub spec: String,
     pub steps: usize,
     pub rows: Vec<KindRow>,
+    /// One node restarted before one tick, for every node and tick: what
+    /// the single-fault rules do not cover yet (docs/notes.md, "Single
+    /// faults"); the first violating runs list (tick, node).
+    pub restarts: Vec<KindRow>,
 }
 
 impl SingleReport {
@@ -184,16 +194,22 @@ impl SingleReport {
             "not Optimal",
             "runs alarmed"
         );
-        for r in &self.rows {
+        for r in self.rows.iter().chain(&self.restarts) {
             let first: Vec<String> = r
                 .violating
                 .iter()
-                .map(|(k, id)| format!("({k}, {id:#05x})"))
+                .map(|(k, id)| match r.fault {
+                    Fault::Restart => format!("(t {k}, node {id})"),
+                    _ => format!("({k}, {id:#05x})"),
+                })
                 .collect();
             let _ = writeln!(
                 s,
                 "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  {}",
-                format!("{} {}", r.kind.name(), r.fault.name()),
+                match r.fault {
+                    Fault::Restart => "node restarted".to_string(),
+                    _ => format!("{} {}", r.kind.name(), r.fault.name()),
+                },
                 r.runs,
                 r.runs_violated,
                 r.violations,
@@ -206,7 +222,8 @@ impl SingleReport {
         s
     }
 
-    /// True if no single loss broke a constraint or left a QP infeasible.
+    /// True if no single lost or late frame broke a constraint or left a QP
+    /// infeasible (the restarts are reported beside, not covered yet).
     pub fn guarantees_hold(&self) -> bool {
         self.rows
             .iter()
@@ -305,11 +322,82 @@ pub fn single_losses<T: Real + Sync>(
             row.violating.push((i, lost.unwrap_or(0)));
         }
     }
+    let restarts = restart_runs(tables, plant, signal, x0, plan, bound)?;
     Ok(SingleReport {
         spec: spec_name.to_string(),
         steps: signal.len(),
         rows,
+        restarts: vec![restarts],
     })
+}
+
+/// The loop once per (tick, node) with that node restarted before that tick.
+fn restart_runs<T: Real + Sync>(
+    tables: &PlantTable<'_, T>,
+    plant: &Plant,
+    signal: &Signal,
+    x0: &[DVector<f64>],
+    plan: &StartPlan,
+    bound: u16,
+) -> Result<KindRow, AppError> {
+    let m = tables.subsystems.len();
+    let jobs: Vec<(usize, usize)> = (1..signal.len())
+        .flat_map(|t| (0..m).map(move |i| (t, i)))
+        .collect();
+    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(tick, node)| {
+        let mut lp = crate::sim::NodeLoop::new(
+            "dswmpc",
+            tables,
+            plant,
+            x0,
+            Some(plan),
+            dswmpc_kernel::controller::Settings::default(),
+        )
+        .map_err(|e| AppError::design(e.to_string()))?;
+        let mut bus = InProcessBus::new();
+        for t in 0..signal.len() {
+            if t == tick {
+                lp.restart_node(node)
+                    .map_err(|e| AppError::design(e.to_string()))?;
+            }
+            lp.step(signal.at(t), &mut bus, &mut None)
+                .map_err(|e| AppError::design(e.to_string()))?;
+        }
+        let run = lp.finish();
+        let sm = summarize(&run, plant, bound);
+        let infeasible = run
+            .rows
+            .iter()
+            .filter(|r| r.qp_status == RowQp::Infeasible)
+            .count();
+        Ok::<_, AppError>((sm.violations, infeasible, sm.fallbacks, sm.alarms))
+    });
+    let mut row = KindRow {
+        kind: Target::All,
+        fault: Fault::Restart,
+        runs: 0,
+        runs_violated: 0,
+        violations: 0,
+        runs_infeasible: 0,
+        infeasible: 0,
+        runs_fallback: 0,
+        runs_alarmed: 0,
+        violating: Vec::new(),
+    };
+    for (&(tick, node), r) in jobs.iter().zip(results) {
+        let (violations, infeasible, fallbacks, alarms) = r?;
+        row.runs += 1;
+        row.violations += violations;
+        row.runs_violated += usize::from(violations > 0);
+        row.infeasible += infeasible;
+        row.runs_infeasible += usize::from(infeasible > 0);
+        row.runs_fallback += usize::from(fallbacks > 0);
+        row.runs_alarmed += usize::from(alarms > 0);
+        if violations > 0 && row.violating.len() < LISTED {
+            row.violating.push((tick as u64, node as u32 + 1));
+        }
+    }
+    Ok(row)
 }
 
 /// `dswmpc-sim faults SPEC --single`: the spec's x0 (a spec without one is

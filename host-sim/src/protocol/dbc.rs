@@ -194,7 +194,7 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
     match (kind, f.name) {
         (FrameKind::Sync, "tick") => "Tick (sampling instant t) that starts now; wraps at 2^16.".into(),
         (FrameKind::Sync, "topology") => "Index of the topology in force at this tick.".into(),
-        (FrameKind::Sync, "flags") => "Loop flags (bit field): bit 0 (0x01) = start-up plan follows (the coordinator sends every node's first references on its Reference id); bit 1 (0x02) = the run ends; bit 2 (0x04) = a Recovery frame follows; other bits reserved, 0.".into(),
+        (FrameKind::Sync, "flags") => "Loop flags (bit field): bit 0 (0x01) = start-up plan follows (the coordinator sends every node's first references on its Reference id); bit 1 (0x02) = the run ends; bit 2 (0x04) = a Recovery frame follows; bit 3 (0x08) = the start windows of the nodes it names replaced are sent again; other bits reserved, 0.".into(),
         (FrameKind::Recovery, "tick") => "The tick that starts now (the Sync's); the masks are about the tick before.".into(),
         (FrameKind::Recovery, "topology") => "The topology in force at the tick before.".into(),
         (FrameKind::Recovery, "replaced") => format!("Nodes whose Actuation of the tick before was replaced by the shifted plan's input (packet), byte {k}: bit b is node 8 * {k} + b."),

@@ -142,6 +142,12 @@ pub const SYNC_FLAG_END: u8 = 0x02;
 /// waits for it before it steps (docs/notes.md, "Single faults").
 pub const SYNC_FLAG_RECOVERY: u8 = 0x04;
 
+/// [`SyncFrame::flags`] bit, beside [`SYNC_FLAG_RECOVERY`]: the tick before
+/// was a start-plan tick, and the coordinator sends again the windows of the
+/// nodes the Recovery names replaced (they did not start on the plan: a
+/// frame of it was lost, or the Sync). Such a node waits for its window.
+pub const SYNC_FLAG_WINDOW_AGAIN: u8 = 0x08;
+
 /// Bytes of a [`NodeMask`]: one bit per node index 0..=[`MAX_NODE`].
 pub const MASK_BYTES: usize = (MAX_NODE as usize + 1) / 8;
 

@@ -39,6 +39,7 @@ use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus
 use crate::frames::{
     Actuation, Dims, Frame, FrameError, Heartbeat, RejectCounts, Replan, RxPolicy, RxState,
     TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
+    SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
@@ -160,6 +161,9 @@ pub struct Node<
     /// The tick at whose deadline the announced plan was incomplete: the
     /// node did not step and waits for the window to be sent again.
     plan_wait: Option<u32>,
+    /// This tick's Sync said the coordinator sends start windows again
+    /// ([`SYNC_FLAG_WINDOW_AGAIN`]).
+    window_again: bool,
     rx_sync: RxState,
     rx_recovery: RxState,
     rx_meas: RxState,
@@ -267,6 +271,7 @@ impl<
             started: false,
             plan_announced: false,
             plan_wait: None,
+            window_again: false,
             rx_sync: RxState::new(),
             rx_recovery: RxState::new(),
             rx_meas: RxState::new(),

@@ -46,10 +46,10 @@ impl<
         let me = usize::from(self.node);
         let topology = usize::from(r.topology);
         if !self.started {
-            // a node that waits for its start window (a frame of it was
-            // lost, or the first Sync): the plant applied the plan's input at
-            // `before`, and the window for now comes again
-            if r.replaced.contains(me) && (self.plan_wait.is_some() || !self.prev.seen) {
+            // a node that did not start on the plan of `before` (a frame of
+            // it was lost, or the Sync): the plant applied the plan's input
+            // at `before`, and the window for now comes again
+            if r.replaced.contains(me) && self.window_again {
                 self.plan_announced = true;
                 self.ctrl.skip_tick(topology);
             }

@@ -134,6 +134,7 @@ impl<
                 self.replan_again = None;
                 self.adopt = None;
                 let tick = next as u32;
+                self.window_again = s.flags & SYNC_FLAG_WINDOW_AGAIN != 0;
                 if s.flags & SYNC_FLAG_RECOVERY != 0 {
                     // a switch check waits for the Recovery: a replaced step
                     // changes the plan a re-plan starts from
