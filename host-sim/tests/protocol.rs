@@ -358,7 +358,8 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
                 .get(name)
                 .unwrap_or_else(|| panic!("{name} of {id:#x}"));
             assert_eq!(extract(bytes, s), *value, "{name} of {id:#x}");
-            let float = name.starts_with('X') || name.starts_with('U');
+            let float =
+                name.starts_with('X') || name.starts_with('U') || name.starts_with("Offset");
             assert_eq!(s.float, float, "{name} of {id:#x}");
         }
         // the CRC ends the payload and reads the codec's CRC bytes
@@ -400,7 +401,10 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
                 .join(","),
         };
         assert_eq!(m.receivers, expect_rx, "receivers of {id:#x}");
-        let sender = if matches!(kind, FrameKind::Sync | FrameKind::Measurement) {
+        let sender = if matches!(
+            kind,
+            FrameKind::Sync | FrameKind::Recovery | FrameKind::Measurement
+        ) {
             "PLANT".into()
         } else {
             name(usize::from(node))
@@ -409,11 +413,11 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
     }
     assert_eq!(
         kinds.values().copied().collect::<Vec<_>>(),
-        vec![4, 4, 4, 4, 4, 1]
+        vec![4, 4, 4, 1, 4, 4, 1]
     );
     // some of each: classic and FD, CRC-17 and CRC-21 sizes, 64 bytes
     let lens: Vec<usize> = msgs.values().map(|m| m.len).collect();
-    for len in [7, 8, 12, 16, 32, 48, 64] {
+    for len in [7, 8, 16, 20, 24, 32, 48, 64] {
         assert!(lens.contains(&len), "a {len}-byte frame in {lens:?}");
     }
     // deterministic bytes
@@ -577,16 +581,21 @@ fn busload_of_example1() {
     assert_eq!(steady.len(), 1 + 4 * 4);
     assert_eq!(tick_frames(&plant, TickKind::Switch).len(), 17 + 4 * 5);
     assert_eq!(tick_frames(&plant, TickKind::Start).len(), 17 + 4 * 5);
+    // the Recovery frame, the re-plan and every Reference sent again
+    assert_eq!(
+        tick_frames(&plant, TickKind::Recovery).len(),
+        1 + 17 + 4 * 5 + 4
+    );
     let period = 10_000_000;
     let l = tick_load(&plant, TickKind::Steady, false, period);
-    // Sync 7, and per node Measurement 16, Actuation 12, Reference 20, Heartbeat 8
-    assert_eq!(l.payload_bytes, 7 + 4 * (16 + 12 + 20 + 8));
+    // Sync 7, and per node Measurement 16, Actuation 16, Reference 20, Heartbeat 8
+    assert_eq!(l.payload_bytes, 7 + 4 * (16 + 16 + 20 + 8));
     let c = |len: usize| frame_bits(len).max_ns();
-    let total = c(7) + 4 * (c(16) + c(12) + c(20) + c(8));
+    let total = c(7) + 4 * (c(16) + c(16) + c(20) + c(8));
     assert_eq!(l.ns_max, total);
     // the lowest frame, nothing blocks it, everything else once: the whole tick
     assert_eq!(l.lowest_response_ns, Some(total));
-    // classic only: 16 -> 2, 12 -> 2, 20 -> 3 frames
+    // classic only: 16 -> 2, 16 -> 2, 20 -> 3 frames
     let k = tick_load(&plant, TickKind::Steady, true, period);
     assert_eq!(k.frames, 1 + 4 * (2 + 2 + 3 + 1));
     assert_eq!(k.payload_bytes, l.payload_bytes);
@@ -642,7 +651,7 @@ fn the_error_burst_each_tick_survives() {
     let period = 10_000_000;
     let mut seen = Vec::new();
     for rates in [Rates::FD_500K_2M, Rates::FD_1M_5M] {
-        for tick in [TickKind::Steady, TickKind::Switch] {
+        for tick in [TickKind::Steady, TickKind::Switch, TickKind::Recovery] {
             let l = tick_load_at(&plant, tick, false, rates, period);
             let k = l.errors_survived.expect("the tick fits without errors");
             let rta: Vec<RtaFrame> = tick_frames(&plant, tick)
@@ -669,10 +678,15 @@ fn the_error_burst_each_tick_survives() {
             seen.push(k);
         }
     }
-    println!("errors survived (500k/2M steady, switch; 1M/5M steady, switch): {seen:?}");
+    println!(
+        "errors survived (500k/2M steady, switch, recovery; 1M/5M steady, switch, recovery): {seen:?}"
+    );
     assert!(
-        seen[0] > seen[1] && seen[2] > seen[0] && seen[3] > seen[1],
+        seen[0] > seen[1] && seen[1] > seen[2] && seen[3] > seen[0] && seen[5] > seen[2],
         "{seen:?}"
     );
-    assert!(seen[1] >= 1, "a switch tick at 500k/2M survives no error");
+    assert!(
+        seen[2] >= 1,
+        "the recovery tick at 500k/2M survives no error"
+    );
 }

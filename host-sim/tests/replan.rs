@@ -11,7 +11,7 @@
 
 use dswmpc_codegen::spec::Spec;
 use dswmpc_kernel::frames::Frame;
-use dswmpc_kernel::node::{ALARM_INADMISSIBLE, ALARM_REPLAN_LATE};
+use dswmpc_kernel::node::ALARM_INADMISSIBLE;
 use dswmpc_kernel::tables::PlantTable;
 use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
 use dswmpc_sim::bus::{Bus, CanFrame, InProcessBus};
@@ -251,8 +251,14 @@ fn the_replan_is_the_coupled_terminal_law_and_feasible_for_every_first_qp() {
     assert!(checked >= 40, "only {checked} switches checked");
 }
 
+/// A lost re-plan sample is a single fault (docs/notes.md, "Single
+/// faults"): the nodes that wait for it do not step at the switch (the plant
+/// applies K x, the re-plan's candidate input), the re-plan finishes at the
+/// next tick, and every step from then on is Optimal, with no alarm and no
+/// violation.
 #[test]
-fn a_lost_replan_frame_raises_the_late_alarm() {
+fn a_lost_replan_frame_is_recovered_at_the_next_tick() {
+    use dswmpc_sim::record::RowStatus;
     let p = example("example1.toml");
     let tau = p.signal.switches()[1].0;
     // node 1's round-1 sample at the first switch never reaches the bus
@@ -268,27 +274,38 @@ fn a_lost_replan_frame_raises_the_late_alarm() {
         .filter(|&i| top.neighbors[i].contains(&1))
         .collect();
     assert!(!waiting.is_empty());
-    // the nodes that wait for the lost sample are late, and so is every node
-    // whose later rounds wait for theirs (node 1 itself among them)
-    for r in o.run.rows.iter().filter(|r| r.t == tau) {
-        let late = r.alarm & ALARM_REPLAN_LATE != 0;
-        if waiting.contains(&r.subsystem) {
-            assert!(late, "t {tau} S{}: alarm {:#x}", r.subsystem + 1, r.alarm);
-        }
-        if late {
-            assert_ne!(
+    for r in o.run.rows.iter() {
+        if r.t == tau && waiting.contains(&r.subsystem) {
+            assert_eq!(
                 r.status,
-                dswmpc_sim::record::RowStatus::Optimal,
-                "a late re-plan steps on what it has"
+                RowStatus::NoActuation,
+                "t {tau} S{}: a node waiting for the lost sample stepped",
+                r.subsystem + 1
             );
         }
+        if r.t > tau {
+            assert_eq!(
+                r.status,
+                RowStatus::Optimal,
+                "t {} S{}",
+                r.t,
+                r.subsystem + 1
+            );
+        }
+        assert_eq!(
+            r.alarm,
+            0,
+            "t {} S{}: alarm {:#x}",
+            r.t,
+            r.subsystem + 1,
+            r.alarm
+        );
     }
-    assert!(o
-        .run
-        .rows
-        .iter()
-        .filter(|r| r.t != tau)
-        .all(|r| r.alarm == 0));
+    let plant = Plant::new(&p.spec);
+    assert_eq!(
+        dswmpc_sim::output::summarize(&o.run, &plant, 100).violations,
+        0
+    );
 }
 
 #[test]

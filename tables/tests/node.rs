@@ -4,7 +4,7 @@
 
 use dswmpc_kernel::controller::{Settings, StepStatus};
 use dswmpc_kernel::frames::{Dims, Frame, Measurement, Replan, SyncFrame, MAX_PAYLOAD};
-use dswmpc_kernel::node::{Node, RxEvent};
+use dswmpc_kernel::node::{Node, RxEvent, ALARM_REPLAN_LATE};
 use dswmpc_tables::PLANT_F32;
 use proptest::prelude::*;
 
@@ -148,8 +148,11 @@ proptest! {
             let (id, d) = measurement(0, next, c, [0.05, -0.02]);
             let _ = node.receive(id, &d);
         }
+        // it steps, unless the tick is a switch whose re-plan cannot finish
+        // (no neighbour sends its samples): then it withholds the step, for
+        // the plant's re-plan candidate input, and says so
         let out = node.poll(true, &mut |_, _| {});
-        prop_assert!(out.is_some());
+        prop_assert!(out.is_some() || node.alarm() & ALARM_REPLAN_LATE != 0);
     }
 
     #[test]
@@ -246,7 +249,9 @@ fn a_node_starts_on_the_coordinators_plan() {
     assert_eq!(node.receive(id, &d), RxEvent::Ignored);
 }
 
-/// A plan announced but never sent: at the deadline the node starts alone.
+/// A plan announced but never sent: at the deadline the node does not step
+/// (the plant applies the plan's input, and the coordinator would send the
+/// window again at the next tick); without it, the next tick starts alone.
 #[test]
 fn a_node_starts_alone_when_the_announced_plan_does_not_come() {
     let mut node = N::new(&PLANT_F32, 0, Settings::default()).unwrap();
@@ -256,12 +261,19 @@ fn a_node_starts_alone_when_the_announced_plan_does_not_come() {
     node.receive(id, &d);
     assert!(node.poll(false, &mut |_, _| {}).is_none());
     let mut ids = Vec::new();
+    assert!(node.poll(true, &mut |id, _| ids.push(id)).is_none());
+    assert!(node.poll(true, &mut |id, _| ids.push(id)).is_none());
+    assert!(ids.is_empty(), "{ids:x?}");
+    let (id, d) = sync(1, 1);
+    node.receive(id, &d);
+    let (id, d) = measurement(0, 1, 1, [0.05, -0.02]);
+    node.receive(id, &d);
     assert!(node.poll(true, &mut |id, _| ids.push(id)).is_some());
     let n = PLANT_F32.horizon;
     assert!(ids[..n].iter().all(|&id| id == 0x200), "{ids:x?}");
 }
 
-/// The acceptance filter holds exactly Sync, the own Measurement, the own
+/// The acceptance filter holds exactly Sync, Recovery, the own Measurement, the own
 /// and the potential neighbours' Reference ids, and the potential
 /// neighbours' Replan ids.
 #[test]
@@ -270,6 +282,7 @@ fn the_acceptance_filter_matches_what_the_node_uses() {
     let nbrs = PLANT_F32.subsystems[0].potential_neighbors;
     for id in 0u32..0x800 {
         let want = id == 0x080
+            || id == 0x081
             || id == 0x180
             || id == 0x200
             || nbrs.iter().any(|&j| id == 0x200 + u32::from(j))
