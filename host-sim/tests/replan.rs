@@ -261,14 +261,20 @@ fn a_lost_replan_frame_is_recovered_at_the_next_tick() {
     use dswmpc_sim::record::RowStatus;
     let p = example("example1.toml");
     let tau = p.signal.switches()[1].0;
-    // node 1's round-1 sample at the first switch never reaches the bus
+    // node 1's round-1 sample at the first switch never reaches the bus (the
+    // first one: the one sent again at the next tick does)
     let arena = bumpalo::Bump::new();
+    let mut lost = false;
     let (o, _) = run(&p, &p.signal, &arena, |f| {
-        f.id == 0x281
+        let hit = !lost
+            && f.id == 0x281
             && f.data.len() > 2
             && usize::from(u16::from_le_bytes([f.data[0], f.data[1]])) == tau
-            && f.data[2] == 1
+            && f.data[2] == 1;
+        lost |= hit;
+        hit
     });
+    assert!(lost);
     let top = &p.spec.topologies[p.signal.at(tau)];
     let waiting: Vec<usize> = (0..p.spec.subsystems.len())
         .filter(|&i| top.neighbors[i].contains(&1))

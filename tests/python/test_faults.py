@@ -60,10 +60,21 @@ def isolated(tables, tmp_path, transport, faults, seed=7, steps=STEPS):
         counts = gw.stop()
     assert counts.received > steps * 4 * M, f"the gateway saw only {counts.received} frames"
     assert ps["ticks"] == steps
+    rows = trajectory.rows(st.out)
     for i, n in ns.items():
-        # a node steps on its Measurement: none (lost, corrupted), no step
+        # a node steps on its Measurement: none (lost, corrupted), no step.
+        # It also withholds a step, for the plant's replacement of its input,
+        # at t0 while its start window is incomplete and at a switch tick
+        # while a re-plan sample or reference it reads is missing
+        # (docs/notes.md, "Single faults"). Its own count of steps is the
+        # plant's count of its Actuations.
         lost = sum(counts.by_action_id.get((a, 0x180 + i - 1), 0) for a in ("drop", "corrupt"))
-        assert n["steps"] == steps - lost, f"node {i} stepped {n['steps']} times, {lost} Measurements lost"
+        skipped = sum(1 for r in rows if r["subsystem"] == str(i) and r["status"] == "NoActuation")
+        late = sum(counts.by_action_id.get((a, 0x100 + i - 1), 0) for a in ("drop", "corrupt", "delay"))
+        assert n["steps"] == steps - skipped + late, (
+            f"node {i} stepped {n['steps']} times; the plant missed {skipped} of its Actuations, {late} of them lost or late"
+        )
+        assert skipped >= lost, f"node {i}: {lost} Measurements lost, {skipped} Actuations missing"
     return ps, ns, counts, trajectory.summary(st.out), st.out
 
 
@@ -94,7 +105,7 @@ def test_isolated_stations_without_faults(transport, tmp_path, tables, inproc):
 @pytest.mark.parametrize("kind", ["actuation", "reference"])
 @pytest.mark.parametrize("rate", [0.01, 0.05, 0.10, 0.20])
 def test_loss(kind, rate, transport, tmp_path, tables):
-    ps, ns, counts, s, _ = isolated(tables, tmp_path, transport, [Fault("drop", (kind,), rate)])
+    ps, ns, counts, s, out = isolated(tables, tmp_path, transport, [Fault("drop", (kind,), rate)])
     dropped = counts.n("drop", kind)
     forced = sum(n["forced"] for n in ns.values())
     LOSS_TABLE.append((kind, rate, dropped, ps["missing"], forced, s["violations"], s["fallbacks"], s["sse"]["total"]))
@@ -103,18 +114,26 @@ def test_loss(kind, rate, transport, tmp_path, tables):
         f"forced node steps {forced:3d}, fallbacks {s['fallbacks']:3d}, violations {s['violations']:3d}, SSE {s['sse']['total']:.3f}"
     )
     if kind == "actuation":
-        # every dropped Actuation is one missing input (u = 0) at the plant
+        # every dropped Actuation is one missing input at the plant, which
+        # applies the node's packet instead (docs/notes.md, "Single faults")
         assert ps["missing"] == dropped
     else:
-        assert ps["missing"] == 0
+        # an input is missing only where a node withheld its step: at 1 %
+        # (single faults) only at t0, where a node whose start window lost a
+        # frame waits for it to be sent again
+        waited = [r for r in trajectory.rows(out) if r["status"] == "NoActuation"]
+        assert ps["missing"] == len(waited), waited
+        if rate <= 0.01:
+            assert all(r["t"] == "0" for r in waited), waited
         # a node without a neighbour's reference steps on the deadline, on its
         # fallback reference (not every lost Reference is needed: one just
         # before a switch is replaced by the re-plan, the last one by
         # nothing): the design's answer to a lost Reference, which keeps the
         # constraints (the measured table: none at up to 20 %)
         assert s["violations"] == 0
-    # a lost Actuation is an input of zero at the plant, which the design does
-    # not cover: its violations are measured and reported, not asserted
+    # Actuations lost in a row leave the plant without a packet, which the
+    # design does not cover: their violations are measured and reported, not
+    # asserted
     assert ps["rejected"] == 0
 
 
@@ -187,7 +206,8 @@ def test_duplicates_change_nothing(transport, tmp_path, tables, inproc):
 
 def test_delays(transport, tmp_path, tables, inproc):
     """References held 20 ms (inside the node deadline) change nothing but
-    time; Actuations held past the plant's deadline arrive late (u = 0)."""
+    time; Actuations held past the plant's deadline arrive late (the plant
+    applies the packet's input instead)."""
     ps, ns, counts, s, out = isolated(tables, tmp_path, transport, [Fault("delay", ("reference",), 0.2, ms=20)])
     assert counts.n("delay") > 0
     assert ps["missing"] == 0

@@ -45,6 +45,27 @@ impl<
         let before = now.wrapping_sub(1);
         let me = usize::from(self.node);
         let topology = usize::from(r.topology);
+        if self.window_again {
+            // the coordinator sends the windows of the replaced nodes again,
+            // plan ticks from before + 1 - N on: older than the stream's last
+            // accepted frame, so each such stream starts afresh
+            for i in (0..=usize::from(crate::frames::MAX_NODE)).filter(|&i| r.replaced.contains(i))
+            {
+                if i == me {
+                    self.rx_own = RxState::new();
+                } else if let Some(k) = self
+                    .ctrl
+                    .subsystem()
+                    .potential_neighbors
+                    .iter()
+                    .position(|&j| usize::from(j) == i)
+                {
+                    if let Some(rx) = self.rx_ref.get_mut(k) {
+                        *rx = RxState::new();
+                    }
+                }
+            }
+        }
         if !self.started {
             // a node that did not start on the plan of `before` (a frame of
             // it was lost, or the Sync): the plant applied the plan's input

@@ -10,6 +10,7 @@ import cantools
 from . import crc
 
 SYNC_ID = 0x080
+RECOVERY_ID = 0x081
 BASES = {
     "actuation": 0x100,
     "measurement": 0x180,
@@ -19,12 +20,15 @@ BASES = {
 }
 SYNC_FLAG_START_PLAN = 0x01
 SYNC_FLAG_END = 0x02
+SYNC_FLAG_RECOVERY = 0x04
 
 
 def classify(can_id):
     """(kind, node index) of a protocol id, or None."""
     if can_id == SYNC_ID:
         return ("sync", None)
+    if can_id == RECOVERY_ID:
+        return ("recovery", None)
     for kind, base in BASES.items():
         if base <= can_id < base + 0x80:
             return (kind, can_id - base)
@@ -32,7 +36,11 @@ def classify(can_id):
 
 
 def frame_id(kind, node=None):
-    return SYNC_ID if kind == "sync" else BASES[kind] + node
+    if kind == "sync":
+        return SYNC_ID
+    if kind == "recovery":
+        return RECOVERY_ID
+    return BASES[kind] + node
 
 
 def load_dbc(path):
