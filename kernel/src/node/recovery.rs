@@ -24,7 +24,12 @@ impl<
     ///   again as x~(now - 1 + N);
     /// - resend: a neighbour's x~_j(now - 1 + N) is dropped (it was never
     ///   seen, or belongs to the plan its plant did not apply) and awaited
-    ///   again; the node's own is sent again.
+    ///   again; the node's own is sent again;
+    /// - replan: the node's samples of the re-plan at now - 1 are sent again;
+    /// - with [`SYNC_FLAG_WINDOW_AGAIN`], the replaced nodes' start windows
+    ///   come again, and their streams start afresh.
+    ///
+    /// What needs sending or waiting is done by [`Node::recover`] in `poll`.
     pub(super) fn on_recovery(&mut self, r: RecoveryFrame) -> RxEvent {
         let Some(now) = self.tick else {
             return RxEvent::Stale;
