@@ -173,6 +173,7 @@ impl<
     /// Forget neighbour `owner`'s entry for `tick` (it will be sent again:
     /// docs/notes.md, "Single faults"). False for an owner that is not a
     /// potential neighbour.
+    #[inline(never)]
     pub fn forget_reference(&mut self, owner: usize, tick: u32) -> bool {
         let count = self.nbr_count.min(NB);
         match self.nbr_index.iter().take(count).position(|&j| j == owner) {
@@ -189,6 +190,7 @@ impl<
     /// True if the neighbours' entries that the shifted candidate at `tick`
     /// reads are in (the coupling of `topology`'s local mode at tick + N - 1,
     /// its last step).
+    #[inline(never)]
     pub fn shift_ready(&self, tick: u32, topology: usize) -> bool {
         let Some(mode) = self
             .sub

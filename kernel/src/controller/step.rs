@@ -224,6 +224,7 @@ impl<
     /// A tick at which the node did not step but the plant applied its plan's
     /// input (it waited for its start window): Eq. 24's remaining dwell time
     /// counts it as a step in `topology`'s local mode.
+    #[inline(never)]
     pub fn skip_tick(&mut self, topology: usize) {
         if let Some(&m) = self.sub.mode_of_topology.get(topology) {
             self.advance_dwell(usize::from(m));
@@ -236,6 +237,7 @@ impl<
     /// window's last input, `tail_u`) and x^(N|tick) = A x^(N-1) + B u^(N-1)
     /// plus the coupling at tick + N - 1 (zero where a reference is missing),
     /// into `alt_x`, `alt_u`. Nothing (alt_tick None) without a plan of tick - 1.
+    #[inline(never)]
     fn shift_into_alt(&mut self, tick: u32, mode: &ModeTable<'_, T>) {
         let sub = self.sub;
         let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
@@ -275,6 +277,7 @@ impl<
     /// in force at `tick`. Returns the reference entry x~(tick+N), u~(tick+N)
     /// of that plan (stored in the own window, to send again), or None if
     /// there is no plan of tick - 1 to shift (nothing changes).
+    #[inline(never)]
     pub fn adopt_shifted(&mut self, tick: u32, topology: usize) -> Option<([T; NX], [T; NU])> {
         let sub = self.sub;
         let m = usize::from(*sub.mode_of_topology.get(topology)?);

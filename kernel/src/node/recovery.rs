@@ -30,6 +30,7 @@ impl<
     ///   come again, and their streams start afresh.
     ///
     /// What needs sending or waiting is done by [`Node::recover`] in `poll`.
+    #[inline(never)]
     pub(super) fn on_recovery(&mut self, r: RecoveryFrame) -> RxEvent {
         let Some(now) = self.tick else {
             return RxEvent::Stale;
@@ -132,6 +133,7 @@ impl<
     /// tick (once the neighbours' samples its last step reads are in), its
     /// terminal state to send again; then the switch check of `now`. False
     /// while something is still to come (before the deadline).
+    #[inline(never)]
     pub(super) fn recover(
         &mut self,
         now: u32,
@@ -177,6 +179,7 @@ impl<
     /// At a Sync whose topology differs from the one of the node's last step:
     /// the re-plan begins (the references for `tick` and later are the old
     /// topology's; forget them before any re-plan sample arrives).
+    #[inline(never)]
     pub(super) fn switch_check(&mut self, tick: u32) {
         if self.started && self.last_topology.is_some_and(|p| p != self.topology) {
             self.ctrl.replan_forget(tick);
@@ -190,6 +193,7 @@ impl<
     }
 
     /// Send the own Reference a Recovery asked for, once.
+    #[inline(never)]
     pub(super) fn send_again(&mut self, tx: &mut impl FnMut(u16, &[u8])) {
         let Some(plan) = self.resend.take() else {
             return;

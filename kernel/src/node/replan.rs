@@ -87,6 +87,7 @@ impl<
 
     /// Send the own samples of the re-plan at `tick` again (a Recovery
     /// asked: the plant did not see them all): the rounds sent so far.
+    #[inline(never)]
     pub(super) fn send_replan_again(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) {
         let n = self.ctrl.plant().horizon;
         let sent = match self.replan.filter(|r| r.tick == tick) {
