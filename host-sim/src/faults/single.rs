@@ -162,6 +162,44 @@ pub struct KindRow {
     pub violating: Vec<(u64, u32)>,
 }
 
+impl KindRow {
+    fn empty(kind: Target, fault: Fault) -> Self {
+        KindRow {
+            kind,
+            fault,
+            runs: 0,
+            runs_violated: 0,
+            violations: 0,
+            runs_infeasible: 0,
+            infeasible: 0,
+            runs_fallback: 0,
+            runs_alarmed: 0,
+            violating: Vec::new(),
+        }
+    }
+
+    /// One run's outcome; `what` names it in the list of violating runs.
+    fn add(
+        &mut self,
+        violations: usize,
+        infeasible: usize,
+        fallbacks: usize,
+        alarms: usize,
+        what: (u64, u32),
+    ) {
+        self.runs += 1;
+        self.violations += violations;
+        self.runs_violated += usize::from(violations > 0);
+        self.infeasible += infeasible;
+        self.runs_infeasible += usize::from(infeasible > 0);
+        self.runs_fallback += usize::from(fallbacks > 0);
+        self.runs_alarmed += usize::from(alarms > 0);
+        if violations > 0 && self.violating.len() < LISTED {
+            self.violating.push(what);
+        }
+    }
+}
+
 /// The report of `faults --single`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SingleReport {
@@ -295,32 +333,17 @@ pub fn single_losses<T: Real + Sync>(
     });
     let mut rows: Vec<KindRow> = rows_of
         .iter()
-        .map(|&(k, fault)| KindRow {
-            kind: KINDS[k],
-            fault,
-            runs: 0,
-            runs_violated: 0,
-            violations: 0,
-            runs_infeasible: 0,
-            infeasible: 0,
-            runs_fallback: 0,
-            runs_alarmed: 0,
-            violating: Vec::new(),
-        })
+        .map(|&(k, fault)| KindRow::empty(KINDS[k], fault))
         .collect();
     for (&(k, i), r) in jobs.iter().zip(results) {
         let (violations, infeasible, fallbacks, alarms, lost) = r?;
-        let row = &mut rows[k];
-        row.runs += 1;
-        row.violations += violations;
-        row.runs_violated += usize::from(violations > 0);
-        row.infeasible += infeasible;
-        row.runs_infeasible += usize::from(infeasible > 0);
-        row.runs_fallback += usize::from(fallbacks > 0);
-        row.runs_alarmed += usize::from(alarms > 0);
-        if violations > 0 && row.violating.len() < LISTED {
-            row.violating.push((i, lost.unwrap_or(0)));
-        }
+        rows[k].add(
+            violations,
+            infeasible,
+            fallbacks,
+            alarms,
+            (i, lost.unwrap_or(0)),
+        );
     }
     let restarts = restart_runs(tables, plant, signal, x0, plan, bound)?;
     Ok(SingleReport {
@@ -372,30 +395,16 @@ fn restart_runs<T: Real + Sync>(
             .count();
         Ok::<_, AppError>((sm.violations, infeasible, sm.fallbacks, sm.alarms))
     });
-    let mut row = KindRow {
-        kind: Target::All,
-        fault: Fault::Restart,
-        runs: 0,
-        runs_violated: 0,
-        violations: 0,
-        runs_infeasible: 0,
-        infeasible: 0,
-        runs_fallback: 0,
-        runs_alarmed: 0,
-        violating: Vec::new(),
-    };
+    let mut row = KindRow::empty(Target::All, Fault::Restart);
     for (&(tick, node), r) in jobs.iter().zip(results) {
         let (violations, infeasible, fallbacks, alarms) = r?;
-        row.runs += 1;
-        row.violations += violations;
-        row.runs_violated += usize::from(violations > 0);
-        row.infeasible += infeasible;
-        row.runs_infeasible += usize::from(infeasible > 0);
-        row.runs_fallback += usize::from(fallbacks > 0);
-        row.runs_alarmed += usize::from(alarms > 0);
-        if violations > 0 && row.violating.len() < LISTED {
-            row.violating.push((tick as u64, node as u32 + 1));
-        }
+        row.add(
+            violations,
+            infeasible,
+            fallbacks,
+            alarms,
+            (tick as u64, node as u32 + 1),
+        );
     }
     Ok(row)
 }
