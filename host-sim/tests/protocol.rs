@@ -255,6 +255,24 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 want.insert(format!("Resend{k}"), u64::from(resend.0[k]));
                 want.insert(format!("Replan{k}"), u64::from(replan.0[k]));
             }
+            let rejoin = RejoinGrant {
+                node: 0x42,
+                dwell: 0x03,
+                topology: 0x0201,
+                actuation: 0x91,
+                reference: 0x92,
+                replan: 0x93,
+                heartbeat: 0x94,
+            };
+            want.extend([
+                ("RejoinNode".into(), 0x42),
+                ("RejoinDwell".into(), 0x03),
+                ("RejoinTopology".into(), 0x0201),
+                ("RejoinActuation".into(), 0x91),
+                ("RejoinReference".into(), 0x92),
+                ("RejoinReplan".into(), 0x93),
+                ("RejoinHeartbeat".into(), 0x94),
+            ]);
             Frame::Recovery(RecoveryFrame {
                 tick,
                 topology: 0x0302,
@@ -262,6 +280,7 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 replaced,
                 resend,
                 replan,
+                rejoin,
             })
         }
         FrameKind::Actuation => {

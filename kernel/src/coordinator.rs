@@ -18,16 +18,23 @@
 //!    missing is announced at the next tick: a Sync with
 //!    [`SYNC_FLAG_RECOVERY`] and a [`RecoveryFrame`].
 //!
+//! The coordinator also keeps what every station holds of each node's
+//! reference window (every Reference and Replan sample it sees, and the plans
+//! it sends), and the remaining dwell time each node counts: a node that
+//! restarted and asks to rejoin gets both back at the next tick (docs/notes.md,
+//! "A restarted node"). Hence the capacity `NK` of window entries per node.
+//!
 //! Nothing here panics on any frame (the lints of [`crate::frames`] apply to
 //! the codec; here indexing goes through `get`).
 
+use crate::frames::tick_diff;
 use crate::frames::{
     Dims, Frame, FrameError, Measurement, NodeMask, RecoveryFrame, Reference, RejectCounts,
-    SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
-    SYNC_FLAG_WINDOW_AGAIN,
+    RejoinGrant, Replan, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY,
+    SYNC_FLAG_RUNNING, SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::linalg::mul_add;
-use crate::node::STATE_STATUS_MASK;
+use crate::node::{STATE_REJOIN, STATE_STATUS_MASK};
 use crate::real::Real;
 use crate::tables::{PlantTable, StartTable, StartWindow};
 
@@ -65,6 +72,11 @@ pub struct CoordinatorStats {
     pub references_missing: u32,
     /// Recovery frames sent.
     pub recoveries: u32,
+    /// Restarted nodes let back in with their windows, and those that asked
+    /// but could not be (their windows or packet were not complete: a
+    /// longer outage; they start alone and the plant restarts every node).
+    pub rejoins: u32,
+    pub rejoins_refused: u32,
 }
 
 /// Where the input the plant applies comes from ([`Coordinator::input`]).
@@ -114,6 +126,9 @@ pub struct NodeReport<const NU: usize> {
     pub offset: [f32; NU],
     /// True once the node's Reference of this tick's plan was seen.
     pub reference: bool,
+    /// The node's Heartbeat of this tick asked to rejoin ([`STATE_REJOIN`]:
+    /// it restarted and has no plan).
+    pub rejoin: bool,
 }
 
 impl<const NU: usize> NodeReport<NU> {
@@ -128,13 +143,53 @@ impl<const NU: usize> NodeReport<NU> {
         foreign: None,
         offset: [0.0; NU],
         reference: false,
+        rejoin: false,
     };
 }
 
+/// One entry x~_i(s), u~_i(s) of a node's reference window as the stations
+/// hold it (the wire's f32), with the counter of the frame that carried it
+/// (`None`: one of the coordinator's plan frames, whose stream is not the
+/// node's) and whether that was a Replan frame (else a Reference).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HeldEntry<const NX: usize, const NU: usize> {
+    sample: u16,
+    counter: Option<u8>,
+    replan: bool,
+    x: [f32; NX],
+    u: [f32; NU],
+}
+
+/// How held entries go on the bus again ([`Coordinator::send_held`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum HeldAs {
+    /// Reference frames, plan tick s - N.
+    Reference,
+    /// Replan frames of the re-plan at this tick, round s - tick.
+    Replan(u16),
+}
+
+/// The next counters of a node's streams, as the plant saw them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct StreamCounters {
+    actuation: u8,
+    reference: u8,
+    replan: u8,
+    heartbeat: u8,
+}
+
 /// The plant side of the bus for at most M subsystems of at most NX states
-/// and NU inputs.
+/// and NU inputs, keeping NK window entries per node (at least the horizon
+/// N + 1).
 #[derive(Debug, Clone)]
-pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: usize> {
+pub struct Coordinator<
+    't,
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const M: usize,
+    const NK: usize,
+> {
     plant: &'t PlantTable<'t, T>,
     tick: u16,
     tx_sync: TxCounter,
@@ -162,12 +217,25 @@ pub struct Coordinator<'t, T: Real, const NX: usize, const NU: usize, const M: u
     plan_sent: bool,
     plan_sent_before: bool,
     replaced_before: NodeMask,
+    /// A plan was sent at some tick before this one: the nodes run on
+    /// coordinated plans ([`SYNC_FLAG_RUNNING`]).
+    running: bool,
+    /// What every station holds of each node's window, ring by sample tick.
+    held: [[Option<HeldEntry<NX, NU>>; NK]; M],
+    /// Each node's remaining dwell time after its step of the tick begun
+    /// (Eq. 24, counted as the node counts it) and its local mode then.
+    dwell: [u8; M],
+    mode: [u8; M],
+    /// The same after the tick before.
+    dwell_before: [u8; M],
+    counters: [StreamCounters; M],
 }
 
 /// Why a coordinator cannot be built for some tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CoordinatorError {
-    /// More subsystems than M, or a subsystem larger than NX or NU.
+    /// More subsystems than M, a subsystem larger than NX or NU, or a
+    /// horizon of NK or more.
     Capacity,
     /// A node's tables (another subsystem by its dimensions only): the plant
     /// side simulates every subsystem and needs the whole plant's tables.
@@ -189,10 +257,15 @@ impl core::fmt::Display for CoordinatorError {
 
 impl core::error::Error for CoordinatorError {}
 
-impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<'t, T, NX, NU, M> {
+impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: usize>
+    Coordinator<'t, T, NX, NU, M, NK>
+{
     /// The coordinator of `plant`'s subsystems.
     pub fn new(plant: &'t PlantTable<'t, T>) -> Result<Self, CoordinatorError> {
-        if plant.subsystems.len() > M || plant.subsystems.iter().any(|s| s.nx > NX || s.nu > NU) {
+        if plant.subsystems.len() > M
+            || plant.subsystems.iter().any(|s| s.nx > NX || s.nu > NU)
+            || plant.horizon >= NK
+        {
             return Err(CoordinatorError::Capacity);
         }
         if !plant.is_whole() {
@@ -216,6 +289,12 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             plan_sent: false,
             plan_sent_before: false,
             replaced_before: NodeMask::default(),
+            running: false,
+            held: [[None; NK]; M],
+            dwell: [0; M],
+            mode: [0; M],
+            dwell_before: [0; M],
+            counters: [StreamCounters::default(); M],
         })
     }
 
@@ -268,6 +347,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         self.topology_before = (self.stats.ticks > 0).then_some(self.topology);
         self.stats.ticks = self.stats.ticks.saturating_add(1);
         self.topology = topology;
+        let grant = self.pending.map_or(RejoinGrant::default(), |r| r.rejoin);
+        // the grant carries the dwell after the tick before; then this tick's
+        self.count_dwell(topology);
         self.packets = self.next_packets;
         self.next_packets = [None; M];
         let recovery = self.pending.take();
@@ -280,6 +362,10 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
         if self.plan_sent_before && !self.replaced_before.is_empty() {
             flags |= SYNC_FLAG_WINDOW_AGAIN;
         }
+        if self.running && !start_plan {
+            flags |= SYNC_FLAG_RUNNING;
+        }
+        self.running |= start_plan;
         let sync = SyncFrame {
             tick,
             topology: u16::try_from(topology).unwrap_or(u16::MAX),
@@ -292,6 +378,16 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             r.counter = self.tx_recovery.next_value();
             self.stats.recoveries = self.stats.recoveries.saturating_add(1);
             self.send(&Frame::Recovery(r), tx);
+        }
+        if let Some(i) = grant.node() {
+            // after a switch the re-plan of that tick replaces the windows
+            let switched = self.topology_before.map(|t| t as u16) != Some(grant.topology);
+            if switched {
+                self.send_rejoin_replans(i, tx);
+            } else {
+                self.send_rejoin_windows(i, tx);
+            }
+            self.stats.rejoins = self.stats.rejoins.saturating_add(1);
         }
         for i in 0..self.plant.subsystems.len().min(M) {
             let mut xs = [0f32; NX];
@@ -431,12 +527,16 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 *p = packet;
             }
         }
+        let sample = self.tick.wrapping_add(k as u16);
+        // the stations hold this entry now; its counter is the plan stream's,
+        // not the node's own Reference stream's
+        self.hold(node, sample, None, false, x_ref, u_ref);
         let frame = Frame::Reference {
             frame: Reference {
                 node: u8::try_from(node).unwrap_or(u8::MAX),
                 // plan ticks t-N..t-1 of the tick begun (t0 = 0 at start-up,
                 // later a restart's tick)
-                tick: self.tick.wrapping_add(k as u16).wrapping_sub(n as u16),
+                tick: sample.wrapping_sub(n as u16),
                 counter,
                 x_ref: *x_ref,
                 u_ref: *u_ref,
@@ -444,6 +544,195 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             dims: self.dims(node),
         };
         self.send(&frame, tx);
+        if let Some(c) = self.counters.get_mut(node) {
+            c.reference = counter.wrapping_add(1);
+        }
+    }
+
+    /// Keep entry `sample` of node i's window as the stations now hold it.
+    fn hold(
+        &mut self,
+        i: usize,
+        sample: u16,
+        counter: Option<u8>,
+        replan: bool,
+        x: &[f32; NX],
+        u: &[f32; NU],
+    ) {
+        if NK == 0 {
+            return;
+        }
+        if let Some(slot) = self
+            .held
+            .get_mut(i)
+            .and_then(|w| w.get_mut(usize::from(sample) % NK))
+        {
+            *slot = Some(HeldEntry {
+                sample,
+                counter,
+                replan,
+                x: *x,
+                u: *u,
+            });
+        }
+    }
+
+    /// Entry `sample` of node i's window as the stations hold it.
+    fn held(&self, i: usize, sample: u16) -> Option<&HeldEntry<NX, NU>> {
+        if NK == 0 {
+            return None;
+        }
+        self.held
+            .get(i)
+            .and_then(|w| w.get(usize::from(sample) % NK))
+            .and_then(|e| e.as_ref())
+            .filter(|e| e.sample == sample)
+    }
+
+    /// True if the plant holds what node i needs to rejoin at the next tick
+    /// (this tick t): at a switch, nothing (the re-plan of t, which the
+    /// others finish at the next tick, replaces every window; the plant
+    /// applied K x, that re-plan's input for any y(0)); else its own
+    /// x~(t+1..t+N-1) and every potential neighbour's x~(t+1..t+N) (the
+    /// neighbours' References of this tick are in), and a packet it
+    /// applied at this tick.
+    fn can_rejoin(&self, i: usize) -> bool {
+        let (Some(sub), n) = (self.plant.subsystems.get(i), self.plant.horizon as u16) else {
+            return false;
+        };
+        if self.topology_before.is_some_and(|b| b != self.topology) {
+            return true;
+        }
+        let packet = self.packets.get(i).is_some_and(|p| p.is_some());
+        let t = self.tick;
+        packet
+            && (1..n).all(|k| self.held(i, t.wrapping_add(k)).is_some())
+            && sub
+                .potential_neighbors
+                .iter()
+                .all(|&j| (1..=n).all(|k| self.held(usize::from(j), t.wrapping_add(k)).is_some()))
+    }
+
+    /// The windows a rejoining node i lost, after the Recovery that grants
+    /// it (this tick t): its own x~(t..t+N-2) and every potential neighbour's
+    /// x~(t..t+N-1), as Reference frames on the owners' ids with plan ticks
+    /// s - N, in order. A frame that carried the entry is sent with its
+    /// counter (a repetition, or stale, to every station that holds it); a
+    /// re-plan sample, which had none, with the counter before the next
+    /// entry's, so the node's fresh streams take each frame in turn and then
+    /// the owner's next Reference.
+    fn send_rejoin_windows(&mut self, i: usize, tx: &mut impl FnMut(u16, &[u8])) {
+        let Some(sub) = self.plant.subsystems.get(i) else {
+            return;
+        };
+        let n = self.plant.horizon as u16;
+        let t = self.tick;
+        self.send_held(i, t, n.saturating_sub(1), HeldAs::Reference, tx);
+        for &j in sub.potential_neighbors {
+            self.send_held(usize::from(j), t, n, HeldAs::Reference, tx);
+        }
+    }
+
+    /// The neighbours' part of a rejoin after a switch at the tick before
+    /// (this tick t): the samples of their re-plans of t - 1, as Replan
+    /// frames of that tick, and their References of t - 1 (x~(t - 1 + N)).
+    /// A neighbour that finished its re-plan then has no reason to send them
+    /// again, and the node ignored them while it asked.
+    fn send_rejoin_replans(&mut self, i: usize, tx: &mut impl FnMut(u16, &[u8])) {
+        let Some(sub) = self.plant.subsystems.get(i) else {
+            return;
+        };
+        let n = self.plant.horizon as u16;
+        let before = self.tick.wrapping_sub(1);
+        for &j in sub.potential_neighbors {
+            let j = usize::from(j);
+            self.send_held(j, before, n, HeldAs::Replan(before), tx);
+            self.send_held(j, before.wrapping_add(n), 1, HeldAs::Reference, tx);
+        }
+    }
+
+    /// Node j's held entries `from .. from + count - 1` as frames again.
+    fn send_held(
+        &mut self,
+        j: usize,
+        from: u16,
+        count: u16,
+        kind: HeldAs,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let n = self.plant.horizon as u16;
+        let replan = matches!(kind, HeldAs::Replan(_));
+        // counters from the last entry back: each entry's own (of a frame of
+        // this kind), or one before the next entry's (the stream's next
+        // counter after the last)
+        let mut counters = [0u8; NK];
+        let mut next = self
+            .counters
+            .get(j)
+            .map_or(0, |c| if replan { c.replan } else { c.reference });
+        for k in (0..count).rev() {
+            let c = self
+                .held(j, from.wrapping_add(k))
+                .filter(|e| e.replan == replan)
+                .and_then(|e| e.counter)
+                .unwrap_or(next.wrapping_sub(1));
+            if let Some(slot) = counters.get_mut(usize::from(k)) {
+                *slot = c;
+            }
+            next = c;
+        }
+        for k in 0..count {
+            let Some(e) = self.held(j, from.wrapping_add(k)).copied() else {
+                continue;
+            };
+            let node = u8::try_from(j).unwrap_or(u8::MAX);
+            let counter = counters.get(usize::from(k)).copied().unwrap_or(0);
+            let dims = self.dims(j);
+            let frame = match kind {
+                HeldAs::Reference => Frame::Reference {
+                    frame: Reference {
+                        node,
+                        tick: e.sample.wrapping_sub(n),
+                        counter,
+                        x_ref: e.x,
+                        u_ref: e.u,
+                    },
+                    dims,
+                },
+                HeldAs::Replan(at) => Frame::Replan {
+                    frame: Replan {
+                        node,
+                        tick: at,
+                        round: u8::try_from(e.sample.wrapping_sub(at)).unwrap_or(u8::MAX),
+                        counter,
+                        x: e.x,
+                        u: e.u,
+                    },
+                    dims,
+                },
+            };
+            self.send(&frame, tx);
+        }
+    }
+
+    /// Eq. 24's remaining dwell time of every node for its step at the tick
+    /// begun in `topology`, as [`crate::controller::Controller`] counts it: d
+    /// at the first tick and when its local mode changes, one less otherwise.
+    fn count_dwell(&mut self, topology: usize) {
+        let first = self.stats.ticks <= 1;
+        self.dwell_before = self.dwell;
+        let d = u8::try_from(self.plant.dwell_time).unwrap_or(u8::MAX);
+        for (i, sub) in self.plant.subsystems.iter().enumerate().take(M) {
+            let m = sub.mode_of_topology.get(topology).copied().unwrap_or(0);
+            if let (Some(dw), Some(mo)) = (self.dwell.get_mut(i), self.mode.get_mut(i)) {
+                *dw = if first || m != *mo {
+                    d
+                } else {
+                    dw.saturating_sub(1)
+                };
+                *mo = m;
+            }
+        }
     }
 
     /// Node i's start-up window `w` (N entries).
@@ -500,10 +789,27 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                     r.status = frame.status;
                     r.iterations = frame.iterations;
                 }
+                if let Some(c) = self.counters.get_mut(usize::from(frame.node)) {
+                    c.actuation = frame.counter.wrapping_add(1);
+                }
             }
-            Frame::Reference { frame, .. } if frame.tick == tick => {
-                if let Some(r) = self.reports.get_mut(usize::from(frame.node)) {
-                    r.reference = true;
+            Frame::Reference { frame, .. } => {
+                let i = usize::from(frame.node);
+                if frame.tick == tick {
+                    if let Some(r) = self.reports.get_mut(i) {
+                        r.reference = true;
+                    }
+                }
+                // of this tick or sent again for the tick before: what the
+                // stations hold of x~_i(tick + N) from now on
+                if i < self.plant.subsystems.len() && (0..=1).contains(&tick_diff(tick, frame.tick))
+                {
+                    let sample = frame.tick.wrapping_add(self.plant.horizon as u16);
+                    let (x, u) = (frame.x_ref, frame.u_ref);
+                    self.hold(i, sample, Some(frame.counter), false, &x, &u);
+                    if let Some(c) = self.counters.get_mut(i) {
+                        c.reference = frame.counter.wrapping_add(1);
+                    }
                 }
             }
             // the Heartbeat's layout has no dimensions: the codec takes any node
@@ -512,8 +818,12 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 self.stats.rejects.count(FrameError::UnknownNode);
             }
             Frame::Heartbeat(h) if h.tick == tick => {
+                if let Some(c) = self.counters.get_mut(usize::from(h.node)) {
+                    c.heartbeat = h.counter.wrapping_add(1);
+                }
                 if let Some(r) = self.reports.get_mut(usize::from(h.node)) {
                     r.alarm = h.state & !STATE_STATUS_MASK;
+                    r.rejoin = h.state & STATE_STATUS_MASK == STATE_REJOIN;
                     r.heartbeat = true;
                     if h.digest != self.plant.digest {
                         r.foreign = Some(h.digest);
@@ -521,10 +831,27 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                     }
                 }
             }
-            Frame::Replan { frame, .. } if frame.tick == tick => {
-                if let Some(r) = self.reports.get_mut(usize::from(frame.node)) {
-                    r.replanned = true;
-                    r.rounds |= 1u64.checked_shl(u32::from(frame.round)).unwrap_or(0);
+            Frame::Replan { frame, .. } => {
+                let i = usize::from(frame.node);
+                if let Some(c) = self.counters.get_mut(i) {
+                    c.replan = frame.counter.wrapping_add(1);
+                }
+                // a re-plan of this tick (or finished at the next): its
+                // sample y_i(round) is x~_i(tick + round) at every station
+                let of = frame.tick;
+                if i < self.plant.subsystems.len()
+                    && (0..=1).contains(&tick_diff(tick, of))
+                    && usize::from(frame.round) < self.plant.horizon
+                {
+                    let sample = of.wrapping_add(u16::from(frame.round));
+                    let (x, u) = (frame.x, frame.u);
+                    self.hold(i, sample, Some(frame.counter), true, &x, &u);
+                }
+                if frame.tick == tick {
+                    if let Some(r) = self.reports.get_mut(i) {
+                        r.replanned = true;
+                        r.rounds |= 1u64.checked_shl(u32::from(frame.round)).unwrap_or(0);
+                    }
                 }
             }
             _ => {}
@@ -577,6 +904,30 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
                 }
             }
         }
+        // one restarted node let back in per tick (a single fault); one that
+        // cannot be (a longer outage) starts alone at the next tick
+        let mut rejoin = RejoinGrant::default();
+        for (i, r) in self.reports.iter().enumerate().take(m) {
+            if !r.rejoin || r.u.is_some() || self.simulated.contains(i) {
+                continue;
+            }
+            if rejoin.node().is_none() && self.can_rejoin(i) {
+                let c = self.counters.get(i).copied().unwrap_or_default();
+                rejoin = RejoinGrant {
+                    node: u8::try_from(i).unwrap_or(RejoinGrant::NONE),
+                    dwell: self.dwell_before.get(i).copied().unwrap_or(0),
+                    topology: self
+                        .topology_before
+                        .map_or(u16::MAX, |t| u16::try_from(t).unwrap_or(u16::MAX)),
+                    actuation: c.actuation,
+                    reference: c.reference,
+                    replan: c.replan,
+                    heartbeat: c.heartbeat,
+                };
+            } else {
+                self.stats.rejoins_refused = self.stats.rejoins_refused.saturating_add(1);
+            }
+        }
         self.pending = (!resend.is_empty() || !replan.is_empty()).then_some(RecoveryFrame {
             tick: 0,
             topology: u16::try_from(self.topology).unwrap_or(u16::MAX),
@@ -584,6 +935,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize> Coordinator<
             replaced,
             resend,
             replan,
+            rejoin,
         });
         self.restart = self
             .reports

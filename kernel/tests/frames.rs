@@ -1348,6 +1348,15 @@ fn dbc_matches_the_codec() {
                     replaced,
                     resend,
                     replan: NodeMask::default(),
+                    rejoin: RejoinGrant {
+                        node: 2,
+                        dwell: 1,
+                        topology: 0x0403,
+                        actuation: 0x11,
+                        reference: 0x22,
+                        replan: 0x33,
+                        heartbeat: 0x44,
+                    },
                 };
                 let n = f.encode(&mut buf).unwrap();
                 const NAMES: [[&str; 16]; 3] = [
@@ -1386,6 +1395,15 @@ fn dbc_matches_the_codec() {
                     v.push((b, u64::from(resend.0[k])));
                     v.push((c, 0));
                 }
+                v.extend([
+                    ("RejoinNode", 2),
+                    ("RejoinDwell", 1),
+                    ("RejoinTopology", 0x0403),
+                    ("RejoinActuation", 0x11),
+                    ("RejoinReference", 0x22),
+                    ("RejoinReplan", 0x33),
+                    ("RejoinHeartbeat", 0x44),
+                ]);
                 (n, v)
             }
             FrameKind::Actuation => {
@@ -1563,6 +1581,15 @@ fn field_offsets_match_the_codec() {
                     replaced: NodeMask([0x5A; MASK_BYTES]),
                     resend: NodeMask([0xA5; MASK_BYTES]),
                     replan: NodeMask([0x3C; MASK_BYTES]),
+                    rejoin: RejoinGrant {
+                        node: 0x05,
+                        dwell: 0x06,
+                        topology: 0x0B0C,
+                        actuation: 0x07,
+                        reference: 0x08,
+                        replan: 0x09,
+                        heartbeat: 0x0A,
+                    },
                 }),
                 FrameKind::Heartbeat => Frame::Heartbeat(Heartbeat {
                     node,
@@ -1642,6 +1669,13 @@ fn field_offsets_match_the_codec() {
                     (FrameKind::Recovery, "replaced") => 0x5A,
                     (FrameKind::Recovery, "resend") => 0xA5,
                     (FrameKind::Recovery, "replan") => 0x3C,
+                    (FrameKind::Recovery, "rejoin_node") => 0x05,
+                    (FrameKind::Recovery, "rejoin_dwell") => 0x06,
+                    (FrameKind::Recovery, "rejoin_topology") => 0x0B0C,
+                    (FrameKind::Recovery, "rejoin_actuation") => 0x07,
+                    (FrameKind::Recovery, "rejoin_reference") => 0x08,
+                    (FrameKind::Recovery, "rejoin_replan") => 0x09,
+                    (FrameKind::Recovery, "rejoin_heartbeat") => 0x0A,
                     (_, "digest") => u64::from([0xa5u8, 0x0f, 0x81][k]),
                     (_, other) => panic!("{kind:?}: field {other} not checked"),
                 };
@@ -1750,6 +1784,15 @@ fn fuzz_seeds() -> Vec<(&'static str, Vec<u8>)> {
         replaced,
         resend,
         replan,
+        rejoin: RejoinGrant {
+            node: 1,
+            dwell: 2,
+            topology: 1,
+            actuation: 3,
+            reference: 4,
+            replan: 5,
+            heartbeat: 6,
+        },
     };
     let n = rc.encode(&mut buf).unwrap();
     out.push(("recovery", seed(rc.can_id().unwrap(), n, &buf)));

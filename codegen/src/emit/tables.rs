@@ -300,7 +300,7 @@ pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz
 /// A node of this plant (`dswmpc_kernel::node::Node` at [`CAPACITY`]).
 pub type Node<'t, T> = dswmpc_kernel::node::Node<'t, T, {nx}, {nu}, {nb}, {nz}, {nk}>;
 /// The plant side of the bus for this plant (`dswmpc_kernel::coordinator`).
-pub type Coordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<'t, T, {nx}, {nu}, {m}>;
+pub type Coordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<'t, T, {nx}, {nu}, {m}, {nk}>;
 /// The frames of this plant.
 pub type Frame = dswmpc_kernel::frames::Frame<{nx}, {nu}>;
 /// Number of subsystems.

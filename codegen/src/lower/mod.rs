@@ -70,6 +70,7 @@ pub type HostCoordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<
     { HOST_CAPACITY.nx },
     { HOST_CAPACITY.nu },
     HOST_SUBSYSTEMS,
+    { HOST_CAPACITY.nk },
 >;
 
 use crate::design::qp::condensed;

@@ -12,15 +12,17 @@
 //! Reference, whose sample is first used at the next tick, the one after),
 //! as a frame retransmitted past its deadline would be. Beside the frames,
 //! every node is restarted (its memory lost) before every tick but the
-//! first, once per run: a fault the single-fault rules do not cover yet,
-//! reported and not counted in [`SingleReport::guarantees_hold`].
+//! first, once per run. A restart away from a topology switch is covered
+//! (the node rejoins from the windows the plant keeps: docs/notes.md, "A
+//! restarted node") and counts in [`SingleReport::guarantees_hold`]; one
+//! at a switch tick or just before it is reported beside, not covered.
 
 use super::Target;
 use crate::app::{iteration_bound, AppError};
 use crate::bus::{Bus, CanFrame, InProcessBus};
 use crate::output::summarize;
 use crate::plant::Plant;
-use crate::record::{RowQp, Run};
+use crate::record::{RowQp, RowStatus, Run};
 use crate::signal::Signal;
 use dswmpc_codegen::startup::StartPlan;
 use dswmpc_kernel::real::Real;
@@ -48,8 +50,11 @@ pub enum Fault {
     /// Sync (a Reference: the Sync after that).
     Late,
     /// Not a frame: one node loses its memory before a tick (a fresh node in
-    /// its place). Not covered by the single-fault rules yet.
+    /// its place), neither a switch tick nor the tick before one.
     Restart,
+    /// The same before a switch tick or the tick before one: not covered
+    /// (the re-plan starts from a state of the plan the node lost).
+    RestartAtSwitch,
 }
 
 impl Fault {
@@ -60,6 +65,7 @@ impl Fault {
             Fault::Lost => "lost",
             Fault::Late => "late",
             Fault::Restart => "restart",
+            Fault::RestartAtSwitch => "restart at a switch",
         }
     }
 }
@@ -157,6 +163,8 @@ pub struct KindRow {
     pub runs_fallback: usize,
     /// Runs with a Heartbeat alarm.
     pub runs_alarmed: usize,
+    /// Runs in which some node was silent at the end ([`Outcome::silent`]).
+    pub runs_silent: usize,
     /// The first losses that broke a constraint: (index of the frame of its
     /// kind, CAN id).
     pub violating: Vec<(u64, u32)>,
@@ -174,28 +182,61 @@ impl KindRow {
             infeasible: 0,
             runs_fallback: 0,
             runs_alarmed: 0,
+            runs_silent: 0,
             violating: Vec::new(),
         }
     }
 
     /// One run's outcome; `what` names it in the list of violating runs.
-    fn add(
-        &mut self,
-        violations: usize,
-        infeasible: usize,
-        fallbacks: usize,
-        alarms: usize,
-        what: (u64, u32),
-    ) {
+    fn add(&mut self, o: Outcome, what: (u64, u32)) {
         self.runs += 1;
-        self.violations += violations;
-        self.runs_violated += usize::from(violations > 0);
-        self.infeasible += infeasible;
-        self.runs_infeasible += usize::from(infeasible > 0);
-        self.runs_fallback += usize::from(fallbacks > 0);
-        self.runs_alarmed += usize::from(alarms > 0);
-        if violations > 0 && self.violating.len() < LISTED {
+        self.violations += o.violations;
+        self.runs_violated += usize::from(o.violations > 0);
+        self.infeasible += o.infeasible;
+        self.runs_infeasible += usize::from(o.infeasible > 0);
+        self.runs_fallback += usize::from(o.fallbacks > 0);
+        self.runs_alarmed += usize::from(o.alarms > 0);
+        self.runs_silent += usize::from(o.silent);
+        if o.violations > 0 && self.violating.len() < LISTED {
             self.violating.push(what);
+        }
+    }
+}
+
+/// What one run of the campaign came to.
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    violations: usize,
+    infeasible: usize,
+    fallbacks: usize,
+    alarms: usize,
+    /// Some node sent no Actuation at either of the last two ticks: it
+    /// never came back (a fault that is not recovered, alarmed or not).
+    silent: bool,
+}
+
+impl Outcome {
+    fn of(run: &Run, plant: &Plant, bound: u16) -> Self {
+        let sm = summarize(run, plant, bound);
+        let infeasible = run
+            .rows
+            .iter()
+            .filter(|r| r.qp_status == RowQp::Infeasible)
+            .count();
+        let last = run.rows.iter().map(|r| r.t).max().unwrap_or(0);
+        let missing = |t: usize, i: usize| {
+            run.rows
+                .iter()
+                .any(|r| r.t == t && r.subsystem == i && r.status == RowStatus::NoActuation)
+        };
+        let silent =
+            last >= 1 && (0..run.dims.len()).any(|i| missing(last, i) && missing(last - 1, i));
+        Outcome {
+            violations: sm.violations,
+            infeasible,
+            fallbacks: sm.fallbacks,
+            alarms: sm.alarms,
+            silent,
         }
     }
 }
@@ -206,10 +247,16 @@ pub struct SingleReport {
     pub spec: String,
     pub steps: usize,
     pub rows: Vec<KindRow>,
-    /// One node restarted before one tick, for every node and tick: what
-    /// the single-fault rules do not cover yet (docs/notes.md, "Single
-    /// faults"); the first violating runs list (tick, node).
+    /// One node restarted before one tick, for every node and tick: away
+    /// from the switches ([`Fault::Restart`], covered), then at a switch tick
+    /// or the tick before ([`Fault::RestartAtSwitch`], not covered); the
+    /// first violating runs list (tick, node).
     pub restarts: Vec<KindRow>,
+    /// Runs of the first restart row with a tick after the restart's (a
+    /// restart before the last tick has none to rejoin at), and those in
+    /// which the restarted node rejoined from the windows.
+    pub rejoin_due: usize,
+    pub rejoined: usize,
 }
 
 impl SingleReport {
@@ -223,29 +270,31 @@ impl SingleReport {
         );
         let _ = writeln!(
             s,
-            "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  first violating (index, id)",
+            "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13} {:>14}  first violating (index, id)",
             "frame",
             "runs",
             "runs violated",
             "violations",
             "runs infeasible",
             "not Optimal",
-            "runs alarmed"
+            "runs alarmed",
+            "silent at end"
         );
         for r in self.rows.iter().chain(&self.restarts) {
             let first: Vec<String> = r
                 .violating
                 .iter()
                 .map(|(k, id)| match r.fault {
-                    Fault::Restart => format!("(t {k}, node {id})"),
+                    Fault::Restart | Fault::RestartAtSwitch => format!("(t {k}, node {id})"),
                     _ => format!("({k}, {id:#05x})"),
                 })
                 .collect();
             let _ = writeln!(
                 s,
-                "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13}  {}",
+                "{:<17} {:>6} {:>14} {:>10} {:>15} {:>14} {:>13} {:>14}  {}",
                 match r.fault {
                     Fault::Restart => "node restarted".to_string(),
+                    Fault::RestartAtSwitch => "restart by switch".to_string(),
                     _ => format!("{} {}", r.kind.name(), r.fault.name()),
                 },
                 r.runs,
@@ -254,18 +303,27 @@ impl SingleReport {
                 r.runs_infeasible,
                 r.runs_fallback,
                 r.runs_alarmed,
+                r.runs_silent,
                 first.join(" ")
+            );
+        }
+        if let Some(r) = self.restarts.first() {
+            let _ = writeln!(
+                s,
+                "node restarted: rejoined from the plant's windows in {} of the {} runs with a tick after the restart ({} in all); \"restart by switch\" (before a switch tick or the tick before) is not covered",
+                self.rejoined, self.rejoin_due, r.runs
             );
         }
         s
     }
 
-    /// True if no single lost or late frame broke a constraint or left a QP
-    /// infeasible (the restarts are reported beside, not covered yet).
+    /// True if no single lost or late frame and no restarted node broke a
+    /// constraint, left a QP infeasible or left a node silent at the end.
     pub fn guarantees_hold(&self) -> bool {
         self.rows
             .iter()
-            .all(|r| r.violations == 0 && r.infeasible == 0)
+            .chain(&self.restarts)
+            .all(|r| r.violations == 0 && r.infeasible == 0 && r.runs_silent == 0)
     }
 }
 
@@ -316,15 +374,8 @@ pub fn single_losses<T: Real + Sync>(
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(r, i)| {
         let (k, fault) = rows_of[r];
-        let r = run_with(KINDS[k], Some(i), fault).map(|(run, bus)| {
-            let sm = summarize(&run, plant, bound);
-            let infeasible = run
-                .rows
-                .iter()
-                .filter(|r| r.qp_status == RowQp::Infeasible)
-                .count();
-            (sm.violations, infeasible, sm.fallbacks, sm.alarms, bus.lost)
-        });
+        let r = run_with(KINDS[k], Some(i), fault)
+            .map(|(run, bus)| (Outcome::of(&run, plant, bound), bus.lost));
         let j = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         if progress && j.is_multiple_of(100) {
             eprintln!("faults --single: {j}/{} runs", jobs.len());
@@ -336,25 +387,23 @@ pub fn single_losses<T: Real + Sync>(
         .map(|&(k, fault)| KindRow::empty(KINDS[k], fault))
         .collect();
     for (&(k, i), r) in jobs.iter().zip(results) {
-        let (violations, infeasible, fallbacks, alarms, lost) = r?;
-        rows[k].add(
-            violations,
-            infeasible,
-            fallbacks,
-            alarms,
-            (i, lost.unwrap_or(0)),
-        );
+        let (outcome, lost) = r?;
+        rows[k].add(outcome, (i, lost.unwrap_or(0)));
     }
-    let restarts = restart_runs(tables, plant, signal, x0, plan, bound)?;
+    let (restarts, rejoin_due, rejoined) = restart_runs(tables, plant, signal, x0, plan, bound)?;
     Ok(SingleReport {
         spec: spec_name.to_string(),
         steps: signal.len(),
         rows,
-        restarts: vec![restarts],
+        restarts,
+        rejoin_due,
+        rejoined,
     })
 }
 
-/// The loop once per (tick, node) with that node restarted before that tick.
+/// The loop once per (tick, node) with that node restarted before that tick:
+/// the rows away from the switches and by them, and how many runs of the
+/// first had a tick to rejoin at and rejoined.
 fn restart_runs<T: Real + Sync>(
     tables: &PlantTable<'_, T>,
     plant: &Plant,
@@ -362,7 +411,7 @@ fn restart_runs<T: Real + Sync>(
     x0: &[DVector<f64>],
     plan: &StartPlan,
     bound: u16,
-) -> Result<KindRow, AppError> {
+) -> Result<(Vec<KindRow>, usize, usize), AppError> {
     let m = tables.subsystems.len();
     let jobs: Vec<(usize, usize)> = (1..signal.len())
         .flat_map(|t| (0..m).map(move |i| (t, i)))
@@ -386,27 +435,26 @@ fn restart_runs<T: Real + Sync>(
             lp.step(signal.at(t), &mut bus, &mut None)
                 .map_err(|e| AppError::design(e.to_string()))?;
         }
+        let rejoined = lp.node(node).is_some_and(|n| n.stats().rejoins > 0);
         let run = lp.finish();
-        let sm = summarize(&run, plant, bound);
-        let infeasible = run
-            .rows
-            .iter()
-            .filter(|r| r.qp_status == RowQp::Infeasible)
-            .count();
-        Ok::<_, AppError>((sm.violations, infeasible, sm.fallbacks, sm.alarms))
+        Ok::<_, AppError>((Outcome::of(&run, plant, bound), rejoined))
     });
-    let mut row = KindRow::empty(Target::All, Fault::Restart);
+    let mut away = KindRow::empty(Target::All, Fault::Restart);
+    let mut by = KindRow::empty(Target::All, Fault::RestartAtSwitch);
+    let (mut due, mut rejoins) = (0, 0);
+    let switch_at = |t: usize| t > 0 && t < signal.len() && signal.at(t) != signal.at(t - 1);
     for (&(tick, node), r) in jobs.iter().zip(results) {
-        let (violations, infeasible, fallbacks, alarms) = r?;
-        row.add(
-            violations,
-            infeasible,
-            fallbacks,
-            alarms,
-            (tick as u64, node as u32 + 1),
-        );
+        let (outcome, rejoined) = r?;
+        let row = if switch_at(tick) || switch_at(tick + 1) {
+            &mut by
+        } else {
+            due += usize::from(tick + 1 < signal.len());
+            rejoins += usize::from(rejoined);
+            &mut away
+        };
+        row.add(outcome, (tick as u64, node as u32 + 1));
     }
-    Ok(row)
+    Ok((vec![away, by], due, rejoins))
 }
 
 /// `dswmpc-sim faults SPEC --single`: the spec's x0 (a spec without one is

@@ -18,6 +18,7 @@ use core::mem::MaybeUninit;
 
 mod cost;
 mod export;
+mod project;
 mod references;
 mod rows;
 mod step;
@@ -97,8 +98,12 @@ pub enum StepStatus {
 /// How a re-plan began ([`Controller::replan_begin`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReplanOrigin {
-    /// y(0) is the last plan's x^(1|tau-1) (else the measured state).
+    /// y(0) is the last plan's x^(1|tau-1).
     pub from_plan: bool,
+    /// Without a plan, y(0) is the point of T (of the mode before) with
+    /// x - y(0) in Z nearest to the measured state x: the lemma's premises
+    /// hold as well. False with neither: y(0) = x, not covered.
+    pub projected: bool,
     /// The remaining dwell time at tau - 1 was at most 1 (Eq. 24): the lemma's
     /// premise x^(1|tau-1) in T holds.
     pub admissible: bool,

@@ -67,15 +67,17 @@ impl<
 
     /// Re-plan part 2, at the switch tick `tick`: y(0) = x^(1|tick-1), the
     /// nominal state the last plan predicted for now, becomes x~(tick), with
-    /// u~(tick) = K y(0). Without a plan of the previous tick, y(0) is the
-    /// measured state `x` if one is given (not covered by the lemma:
-    /// [`ReplanOrigin::from_plan`] is false). None if there is neither, or x
-    /// is not finite.
+    /// u~(tick) = K y(0). Without a plan of the previous tick (a node that
+    /// rejoined at this tick), y(0) is the point of T with x - y(0) in Z
+    /// nearest to the measured state `x` ([`ReplanOrigin::projected`]), or
+    /// x itself if there is none (not covered by the lemma). None if there
+    /// is neither plan nor x, or x is not finite.
     pub fn replan_begin(&mut self, tick: u32, x: Option<&[T]>) -> Option<ReplanOrigin> {
         let sub = self.sub;
         let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
         let from_plan = self.plan_tick == Some(tick.wrapping_sub(1)) && NK > 1;
         let mut y = [T::ZERO; NX];
+        let mut projected = false;
         if from_plan {
             y = self.plan_x[1];
         } else {
@@ -86,12 +88,19 @@ impl<
             for (d, v) in y.iter_mut().zip(x) {
                 *d = *v;
             }
+            if self.started {
+                if let Some(p) = self.lemma_start(&y) {
+                    y = p;
+                    projected = true;
+                }
+            }
         }
         let mut u = [T::ZERO; NU];
         matvec(sub.k, nu, nx, &y, &mut u);
         self.own.set(tick, &y[..nx], &u[..nu]);
         Some(ReplanOrigin {
             from_plan,
+            projected,
             // (35g) at tick - 1 put x^(1|tick-1) in T only if the remaining
             // dwell time was at most 1 then (Eq. 24): the switch is admissible
             admissible: self.dwell <= 1,
@@ -185,6 +194,74 @@ impl<
             }
             None => false,
         }
+    }
+
+    /// True if the windows hold what [`Self::rejoin`] at `before` in
+    /// `topology` reads: the own x~(before+1..before+N-1) and the
+    /// neighbours' entries at before+N-1.
+    pub fn rejoin_ready(&self, before: u32, topology: usize) -> bool {
+        let n = self.plant.horizon as u32;
+        (1..n).all(|k| self.own.get(before.wrapping_add(k)).is_some())
+            && self.shift_ready(before, topology)
+    }
+
+    /// A restarted node takes the state the plant counted for it after some
+    /// tick: the local mode of `topology` and the remaining dwell time
+    /// `dwell` (Eq. 24), with no plan (docs/notes.md, "A restarted node").
+    /// False (nothing changes) for a topology past the tables.
+    pub fn rejoin_state(&mut self, topology: usize, dwell: usize) -> bool {
+        let Some(&m) = self.sub.mode_of_topology.get(topology) else {
+            return false;
+        };
+        self.mode = usize::from(m);
+        self.dwell = dwell.min(self.plant.dwell_time);
+        self.started = true;
+        self.plan_tick = None;
+        self.alt_tick = None;
+        self.tail_u = None;
+        self.warm_len = 0;
+        self.last.valid = false;
+        true
+    }
+
+    /// A restarted node rejoins at `before + 1` (docs/notes.md, "A restarted
+    /// node"), after [`Self::rejoin_state`] of `before - 1`. At `before`
+    /// (in `topology`) the plant applied the packet of the plan it lost, so
+    /// it followed that plan's shifted candidate c. Of c only the last step
+    /// is needed, and the windows hold it: x^_c(N-1) = x~(before+N-1) and
+    /// u^_c(N-1) = u~(before+N-1) (the reference convention), so x^_c(N) =
+    /// A x^_c(N-1) + B u^_c(N-1) plus the coupling at before+N-1 becomes
+    /// x~(before+N), u~(before+N) = K x^_c(N), which is returned (to send
+    /// again); the dwell time counts `before` as a step. No plan is kept:
+    /// the next step's QP is feasible (c shifted once more is a feasible
+    /// point) but has no candidate to fall back on. None (nothing changes)
+    /// if an entry is missing.
+    pub fn rejoin(&mut self, before: u32, topology: usize) -> Option<([T; NX], [T; NU])> {
+        let sub = self.sub;
+        let m = usize::from(*sub.mode_of_topology.get(topology)?);
+        let mode = sub.modes.get(m)?;
+        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        if n == 0 || n >= NK || !self.started || !self.rejoin_ready(before, topology) {
+            return None;
+        }
+        let last = before.wrapping_add(n as u32).wrapping_sub(1);
+        let (x, u) = self.own.get(last).map(|(x, u)| (*x, *u))?;
+        let mut c = [T::ZERO; NX];
+        self.coupling(mode, last, &mut c)?;
+        let mut ax = [T::ZERO; NX];
+        matvec(sub.a, nx, nx, &x, &mut ax);
+        let mut bu = [T::ZERO; NX];
+        matvec(sub.b, nx, nu, &u, &mut bu);
+        let mut next = [T::ZERO; NX];
+        for (d, ((a, b), c)) in next.iter_mut().zip(ax.iter().zip(&bu).zip(&c)) {
+            *d = *a + *b + *c;
+        }
+        let mut ku = [T::ZERO; NU];
+        matvec(sub.k, nu, nx, &next, &mut ku);
+        self.own
+            .set(before.wrapping_add(n as u32), &next[..nx], &ku[..nu]);
+        self.advance_dwell(m);
+        Some((next, ku))
     }
 
     /// True if the neighbours' entries that the shifted candidate at `tick`

@@ -208,7 +208,7 @@ impl<
     /// Eq. 24's remaining dwell time for a step in local mode `m`: d at the
     /// first step (or the settings' start value) and when the mode changes,
     /// one less otherwise.
-    fn advance_dwell(&mut self, m: usize) {
+    pub(super) fn advance_dwell(&mut self, m: usize) {
         let d = self.plant.dwell_time;
         if !self.started {
             self.dwell = self.settings.initial_dwell.unwrap_or(d).min(d);

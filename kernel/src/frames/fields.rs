@@ -84,6 +84,13 @@ pub const RECOVERY_FIELDS: &[FieldDef] = &[
     def("replaced", U8, FieldCount::Fixed(MASK_BYTES)),
     def("resend", U8, FieldCount::Fixed(MASK_BYTES)),
     def("replan", U8, FieldCount::Fixed(MASK_BYTES)),
+    def("rejoin_node", U8, One),
+    def("rejoin_dwell", U8, One),
+    def("rejoin_topology", U16, One),
+    def("rejoin_actuation", U8, One),
+    def("rejoin_reference", U8, One),
+    def("rejoin_replan", U8, One),
+    def("rejoin_heartbeat", U8, One),
 ];
 /// [`Actuation`]'s body.
 pub const ACTUATION_FIELDS: &[FieldDef] = &[

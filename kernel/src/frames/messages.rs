@@ -46,6 +46,57 @@ pub struct RecoveryFrame {
     /// Nodes whose Replan frames of tick - 1 (a switch tick) the plant did
     /// not all see: each sends its samples of that re-plan again.
     pub replan: NodeMask,
+    /// A restarted node let back in, with what it lost beside its windows.
+    pub rejoin: RejoinGrant,
+}
+
+/// The part of a [`RecoveryFrame`] that lets a restarted node back in
+/// (docs/notes.md, "A restarted node"). The node asked in its Heartbeat of
+/// tick - 1 ([`crate::node::STATE_REJOIN`]) and the plant applied its packet
+/// then (or, at a switch, K x); its own window x~(tick..tick+N-2) and its
+/// potential neighbours' x~(tick..tick+N-1) follow this frame as Reference
+/// frames on the owners' ids (none after a switch at tick - 1: the re-plan
+/// of that tick, finished now, replaces the windows). The counters are the next ones of the node's streams, as the plant
+/// saw them, so its receivers take its frames as the stream's next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct RejoinGrant {
+    /// The node let back in; [`RejoinGrant::NONE`] (or any index past
+    /// [`MAX_NODE`]) if none.
+    pub node: u8,
+    /// Its remaining dwell time after its step of tick - 2 (Eq. 24), as the
+    /// plant counts it from the topologies, and the topology of tick - 2.
+    pub dwell: u8,
+    #[serde(with = "postcard::fixint::le")]
+    pub topology: u16,
+    /// The next counters of its Actuation, Reference, Replan and Heartbeat streams.
+    pub actuation: u8,
+    pub reference: u8,
+    pub replan: u8,
+    pub heartbeat: u8,
+}
+
+impl RejoinGrant {
+    /// The node index of "no node".
+    pub const NONE: u8 = 0xFF;
+
+    /// The node granted, if any.
+    pub fn node(&self) -> Option<usize> {
+        (self.node <= MAX_NODE).then_some(usize::from(self.node))
+    }
+}
+
+impl Default for RejoinGrant {
+    fn default() -> Self {
+        RejoinGrant {
+            node: Self::NONE,
+            dwell: 0,
+            topology: 0,
+            actuation: 0,
+            reference: 0,
+            replan: 0,
+            heartbeat: 0,
+        }
+    }
 }
 
 /// One bit per node index 0..=[`MAX_NODE`].

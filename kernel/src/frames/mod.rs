@@ -148,6 +148,13 @@ pub const SYNC_FLAG_RECOVERY: u8 = 0x04;
 /// frame of it was lost, or the Sync). Such a node waits for its window.
 pub const SYNC_FLAG_WINDOW_AGAIN: u8 = 0x08;
 
+/// [`SyncFrame::flags`] bit: the nodes run on a coordinated plan (one was
+/// sent at an earlier tick). A node without a plan (it restarted) does not
+/// start alone: it asks to rejoin in its Heartbeat, and the Recovery of the
+/// next tick grants it with the windows it lost (docs/notes.md, "Single
+/// faults", "A restarted node").
+pub const SYNC_FLAG_RUNNING: u8 = 0x10;
+
 /// Bytes of a [`NodeMask`]: one bit per node index 0..=[`MAX_NODE`].
 pub const MASK_BYTES: usize = (MAX_NODE as usize + 1) / 8;
 
@@ -164,8 +171,10 @@ pub(crate) const REFERENCE_HEAD: usize = 3;
 pub(crate) const REPLAN_HEAD: usize = 4;
 /// Bytes of a [`SyncFrame`] body: tick u16, topology u16, flags u8, counter u8.
 pub(crate) const SYNC_BODY: usize = 6;
-/// Bytes of a [`RecoveryFrame`] body: tick u16, topology u16, counter u8, three masks.
-pub(crate) const RECOVERY_BODY: usize = 5 + 3 * MASK_BYTES;
+/// Bytes of a [`RecoveryFrame`] body: tick u16, topology u16, counter u8,
+/// three masks, a rejoin grant (node u8, dwell u8, topology u16, four u8
+/// counters).
+pub(crate) const RECOVERY_BODY: usize = 5 + 3 * MASK_BYTES + 8;
 /// Bytes of a [`Heartbeat`] body: tick u16, state u8, counter u8, digest 3 x u8.
 pub(crate) const HEARTBEAT_BODY: usize = 7;
 

@@ -37,9 +37,9 @@
 
 use crate::controller::{Controller, Settings, SetupError, StepOutput, StepStatus};
 use crate::frames::{
-    Actuation, Dims, Frame, FrameError, Heartbeat, RejectCounts, Replan, RxPolicy, RxState,
-    TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_START_PLAN,
-    SYNC_FLAG_WINDOW_AGAIN,
+    Actuation, Dims, Frame, FrameError, Heartbeat, RejectCounts, RejoinGrant, Replan, RxPolicy,
+    RxState, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_RUNNING,
+    SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
@@ -72,6 +72,31 @@ pub const ALARM_NO_PLAN: u8 = 0x40;
 pub const ALARM_UNRECOVERED: u8 = 0x80;
 /// The low bits of the Heartbeat state: the step's [`StepStatus`].
 pub const STATE_STATUS_MASK: u8 = 0x0F;
+/// Heartbeat state, in the low bits in place of a step's status: the node
+/// restarted without a plan while the others run on one
+/// ([`SYNC_FLAG_RUNNING`]); it did not step and asks to rejoin
+/// (docs/notes.md, "A restarted node").
+pub const STATE_REJOIN: u8 = 0x0F;
+
+/// Where a restarted node stands in rejoining the others' plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rejoin {
+    /// Not rejoining: started, or starting on a start plan or alone.
+    No,
+    /// A Sync with [`SYNC_FLAG_RUNNING`] came before any plan: no step this
+    /// tick; the Heartbeat asks (`asked` once sent).
+    Asking { asked: bool },
+    /// The tick after: the Recovery that grants it is awaited (without a
+    /// grant the node starts alone, as before a coordinated plan).
+    Awaiting,
+    /// Granted: the plan the plant followed at `before` (in `topology`) is
+    /// rebuilt from the windows that follow the Recovery.
+    Granted {
+        before: u32,
+        topology: usize,
+        grant: RejoinGrant,
+    },
+}
 
 /// Where a node stands in the re-plan of a switch tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,6 +155,9 @@ pub struct NodeStats {
     /// Restarts from a coordinator's plan announced after the first tick
     /// (a node rejoined; docs/frames.md, "Start-up").
     pub restarts: u32,
+    /// Rejoins after a restart from the windows the plant sent
+    /// (docs/notes.md, "A restarted node").
+    pub rejoins: u32,
     /// Switches inside the dwell time ([`ALARM_INADMISSIBLE`]).
     pub inadmissible: u32,
     /// Frames the node could not encode (never sent).
@@ -154,6 +182,9 @@ pub struct Node<
     tick: Option<u32>,
     topology: usize,
     measured: Option<[T; NX]>,
+    /// The measurement of the tick before, and that tick (a re-plan of it
+    /// finished late starts from it when there is no plan).
+    measured_before: Option<(u32, [T; NX])>,
     stepped: bool,
     started: bool,
     /// The first tick's Sync announced a coordinator's start-up plan.
@@ -187,6 +218,8 @@ pub struct Node<
     /// The Sync of this tick announced a Recovery frame, not yet read: the
     /// node does not step before it (or the deadline).
     recovery_pending: bool,
+    /// Where a restarted node stands in rejoining.
+    rejoin: Rejoin,
     /// The tick and topology of the last Sync before the current one, and
     /// whether the node stepped or re-planned at it (what a Recovery about
     /// that tick needs to know).
@@ -267,6 +300,7 @@ impl<
             tick: None,
             topology: 0,
             measured: None,
+            measured_before: None,
             stepped: false,
             started: false,
             plan_announced: false,
@@ -288,6 +322,7 @@ impl<
             reference_floor: None,
             alarm: 0,
             recovery_pending: false,
+            rejoin: Rejoin::No,
             prev: PrevTick::default(),
             resend: None,
             replan_again: None,
@@ -361,6 +396,20 @@ impl<
             }
             self.recovery_pending = false;
             self.alarm |= ALARM_UNRECOVERED;
+        }
+        match self.rejoin {
+            Rejoin::No => {}
+            Rejoin::Asking { .. } => {
+                self.ask_rejoin(tick, tx);
+                return None; // no plan: the plant applies the lost plan's packet
+            }
+            // no grant came: the node starts alone
+            Rejoin::Awaiting => self.rejoin = Rejoin::No,
+            Rejoin::Granted { .. } => {
+                if !self.rejoin_now(tick, deadline) {
+                    return None; // the windows are still arriving
+                }
+            }
         }
         if !self.recover(tick, deadline, tx) {
             return None; // the plan of the tick before is still to be taken

@@ -72,6 +72,25 @@ impl<
                 }
             }
         }
+        if !self.started && self.rejoin == Rejoin::Awaiting && r.rejoin.node() == Some(me) {
+            // let back in: the windows it lost follow, from plan ticks
+            // before + 1 - N on, older than what its streams may have taken
+            // while it asked; they start afresh
+            self.rx_own = RxState::new();
+            self.rx_ref = [RxState::new(); NB];
+            self.rx_replan = [RxState::new(); NB];
+            self.rejoin = Rejoin::Granted {
+                before,
+                topology,
+                grant: r.rejoin,
+            };
+            if usize::from(r.rejoin.topology) != topology {
+                // after a switch nothing is awaited: the re-plan of `before`
+                // is set up now, as the neighbours' samples may come first
+                self.rejoin_now(now, true);
+            }
+            return RxEvent::Used;
+        }
         if !self.started {
             // a node that did not start on the plan of `before` (a frame of
             // it was lost, or the Sync): the plant applied the plan's input
@@ -190,6 +209,92 @@ impl<
                 done: false,
             });
         }
+    }
+
+    /// A restarted node's Heartbeat that asks to rejoin ([`STATE_REJOIN`]),
+    /// once per tick; it carries the tables' digest like every Heartbeat.
+    #[inline(never)]
+    pub(super) fn ask_rejoin(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) {
+        if self.rejoin != (Rejoin::Asking { asked: false }) {
+            return;
+        }
+        self.rejoin = Rejoin::Asking { asked: true };
+        let beat = Heartbeat {
+            node: self.node,
+            tick: tick as u16,
+            state: STATE_REJOIN | self.alarm,
+            counter: self.tx_beat.next_value(),
+            digest: self.digest,
+        };
+        let mut buf = [0u8; MAX_PAYLOAD];
+        emit(
+            &Frame::<NX, NU>::Heartbeat(beat),
+            &mut buf,
+            tx,
+            &mut self.stats.unencodable,
+        );
+    }
+
+    /// A granted rejoin (docs/notes.md, "A restarted node"). The node takes
+    /// the grant's dwell time and topology of `before - 1` and its counters.
+    /// - `before` was no switch: once the windows are in, the plan the plant
+    ///   followed at `before` (the shifted candidate of the plan the node
+    ///   lost) gives the terminal state to send again
+    ///   ([`Controller::rejoin`]); the node steps at `now` on a QP with no
+    ///   candidate to fall back on.
+    /// - `before` was a switch (the node restarted just before it, and its
+    ///   neighbours' re-plans waited for it): the node finishes the re-plan
+    ///   of `before` like a replaced node, from the point of T with x - y(0)
+    ///   in Z nearest to its measurement of `before`, and takes its shift.
+    ///
+    /// False while the windows are still arriving; at the deadline without
+    /// them, not covered: the node starts alone.
+    #[inline(never)]
+    pub(super) fn rejoin_now(&mut self, now: u32, deadline: bool) -> bool {
+        let Rejoin::Granted {
+            before,
+            topology,
+            grant,
+        } = self.rejoin
+        else {
+            return true;
+        };
+        let prior = usize::from(grant.topology);
+        let switched = prior != topology;
+        if !switched && !deadline && !self.ctrl.rejoin_ready(before, topology) {
+            return false;
+        }
+        self.rejoin = Rejoin::No;
+        let taken = self.ctrl.rejoin_state(prior, usize::from(grant.dwell))
+            && (switched || self.ctrl.rejoin(before, topology).is_some());
+        if !taken {
+            self.alarm |= ALARM_UNRECOVERED;
+            return true;
+        }
+        self.started = true;
+        self.plan_announced = false;
+        self.tx_act = TxCounter(grant.actuation);
+        self.tx_ref = TxCounter(grant.reference);
+        self.tx_replan = TxCounter(grant.replan);
+        self.tx_beat = TxCounter(grant.heartbeat);
+        self.stats.rejoins = self.stats.rejoins.saturating_add(1);
+        if switched {
+            // as a replaced node at a switch whose Sync it missed
+            self.last_topology = Some(prior);
+            self.ctrl.replan_forget(before);
+            self.reference_floor = Some(before);
+            self.replan = Some(ReplanState {
+                tick: before,
+                sent: 0,
+                done: false,
+            });
+            self.adopt = Some((before, topology));
+        } else {
+            self.last_topology = Some(topology);
+            self.resend = Some(before);
+            self.switch_check(now);
+        }
+        true
     }
 
     /// Send the own Reference a Recovery asked for, once.

@@ -46,7 +46,15 @@ impl<
         let n = self.ctrl.plant().horizon;
         let nx = self.ctrl.subsystem().nx.min(NX);
         if rp.sent == 0 {
-            let x = self.measured;
+            // the measurement of the re-plan's tick (it is the tick before
+            // when the re-plan finishes late)
+            let x = if self.tick == Some(tick) {
+                self.measured
+            } else {
+                self.measured_before
+                    .filter(|(t, _)| *t == tick)
+                    .map(|(_, x)| x)
+            };
             match self.ctrl.replan_begin(tick, x.as_ref().map(|x| &x[..nx])) {
                 Some(origin) => {
                     self.stats.replans = self.stats.replans.saturating_add(1);
@@ -54,7 +62,7 @@ impl<
                         self.alarm |= ALARM_INADMISSIBLE;
                         self.stats.inadmissible = self.stats.inadmissible.saturating_add(1);
                     }
-                    if !origin.from_plan {
+                    if !origin.from_plan && !origin.projected {
                         self.alarm |= ALARM_NO_PLAN;
                     }
                     self.send_replan(tick, 0, tx);

@@ -106,6 +106,7 @@ impl<
                     },
                     None => PrevTick::default(),
                 };
+                self.measured_before = self.tick.zip(self.measured);
                 self.tick = Some(next as u32);
                 self.topology = usize::from(s.topology);
                 let plan = s.flags & SYNC_FLAG_START_PLAN != 0;
@@ -126,6 +127,19 @@ impl<
                 if !self.started {
                     self.plan_announced = plan;
                 }
+                // a node without a plan while the others run on one (it
+                // restarted) asks to rejoin, then awaits the grant; not one
+                // whose start window comes again (it missed the plan's tick)
+                let again = s.flags & SYNC_FLAG_WINDOW_AGAIN != 0;
+                let running = s.flags & SYNC_FLAG_RUNNING != 0;
+                self.rejoin = match self.rejoin {
+                    _ if self.started || plan => Rejoin::No,
+                    Rejoin::No if running && !again && self.plan_wait.is_none() => {
+                        Rejoin::Asking { asked: false }
+                    }
+                    Rejoin::Asking { .. } => Rejoin::Awaiting,
+                    _ => Rejoin::No,
+                };
                 self.measured = None;
                 self.stepped = false;
                 self.alarm = 0;

@@ -165,7 +165,25 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 jinv[c][r] = s / l(r, r);
             }
         }
-        Ok(QpSolver {
+        Ok(Self::from_inverse_factor(n, jinv))
+    }
+
+    /// Set up for H = I (n x n): the solver of a nearest-point problem.
+    pub fn identity(n: usize) -> Result<Self, QpSetupError> {
+        if n == 0 || n > NZ {
+            return Err(QpSetupError::Dimension);
+        }
+        let mut jinv = [[T::ZERO; NZ]; NZ];
+        for (k, r) in jinv.iter_mut().enumerate().take(n) {
+            if let Some(d) = r.get_mut(k) {
+                *d = T::ONE;
+            }
+        }
+        Ok(Self::from_inverse_factor(n, jinv))
+    }
+
+    fn from_inverse_factor(n: usize, jinv: [[T; NZ]; NZ]) -> Self {
+        QpSolver {
             n,
             jinv,
             j: jinv,
@@ -173,7 +191,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             act: [0; NZ],
             u: [T::ZERO; NZ],
             q: 0,
-        })
+        }
     }
 
     pub fn dim(&self) -> usize {
