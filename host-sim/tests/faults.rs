@@ -139,6 +139,7 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
         .count();
     assert_eq!(r.restarts[1].runs, by_switch * m);
     assert_eq!(r.restarts[0].runs_alarmed, 0, "an alarm after a restart");
+    assert_eq!(r.replanned_all, 0, "a restart of every node");
     assert!(
         r.rejoin_due > 0 && r.rejoined == r.rejoin_due,
         "{} of {}",

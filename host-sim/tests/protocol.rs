@@ -709,3 +709,34 @@ fn the_error_burst_each_tick_survives() {
         "the recovery tick at 500k/2M survives no error"
     );
 }
+
+/// The tick after a restart away from a switch (the Recovery and the windows
+/// of the node with the most) is within the recovery tick in bits, on the
+/// paper's examples, so the timing plans that have the recovery tick (the
+/// board's) cover it (docs/notes.md, "A restarted node").
+#[test]
+fn the_rejoin_tick_is_within_the_recovery_tick() {
+    for e in 1..=3 {
+        let plant =
+            BusPlant::read(&Path::new(ROOT).join(format!("examples/paper/example{e}.toml")))
+                .map_err(|e| e.message)
+                .unwrap();
+        let (m, n) = (plant.dims.len(), plant.horizon);
+        let rejoin = tick_frames(&plant, TickKind::Rejoin);
+        let steady = tick_frames(&plant, TickKind::Steady).len();
+        // the Recovery, N - 1 own entries and N per potential neighbour
+        let extra = rejoin.len() - steady - 1;
+        assert!(extra >= n - 1 && extra < n * m, "example {e}: {extra}");
+        assert_eq!((extra - (n - 1)) % n, 0, "example {e}: {extra}");
+        let period = 10_000_000;
+        let r = tick_load(&plant, TickKind::Rejoin, false, period);
+        let c = tick_load(&plant, TickKind::Recovery, false, period);
+        assert!(
+            r.ns_max <= c.ns_max,
+            "example {e}: {} > {}",
+            r.ns_max,
+            c.ns_max
+        );
+        assert!(r.ns_max > tick_load(&plant, TickKind::Steady, false, period).ns_max);
+    }
+}

@@ -347,7 +347,11 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         self.topology_before = (self.stats.ticks > 0).then_some(self.topology);
         self.stats.ticks = self.stats.ticks.saturating_add(1);
         self.topology = topology;
-        let grant = self.pending.map_or(RejoinGrant::default(), |r| r.rejoin);
+        let (grant, replanning) = self
+            .pending
+            .map_or((RejoinGrant::default(), NodeMask::default()), |r| {
+                (r.rejoin, r.replan)
+            });
         // the grant carries the dwell after the tick before; then this tick's
         self.count_dwell(topology);
         self.packets = self.next_packets;
@@ -383,7 +387,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
             // after a switch the re-plan of that tick replaces the windows
             let switched = self.topology_before.map(|t| t as u16) != Some(grant.topology);
             if switched {
-                self.send_rejoin_replans(i, tx);
+                self.send_rejoin_replans(i, &replanning, tx);
             } else {
                 self.send_rejoin_windows(i, tx);
             }
@@ -635,10 +639,16 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
 
     /// The neighbours' part of a rejoin after a switch at the tick before
     /// (this tick t): the samples of their re-plans of t - 1, as Replan
-    /// frames of that tick, and their References of t - 1 (x~(t - 1 + N)).
-    /// A neighbour that finished its re-plan then has no reason to send them
-    /// again, and the node ignored them while it asked.
-    fn send_rejoin_replans(&mut self, i: usize, tx: &mut impl FnMut(u16, &[u8])) {
+    /// frames of that tick, and their References of t - 1 (x~(t - 1 + N)),
+    /// of the neighbours that finished that re-plan (not in `replanning`:
+    /// the others send their samples again themselves). Those have no
+    /// reason to send them again, and the node ignored them while it asked.
+    fn send_rejoin_replans(
+        &mut self,
+        i: usize,
+        replanning: &NodeMask,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
         let Some(sub) = self.plant.subsystems.get(i) else {
             return;
         };
@@ -646,6 +656,9 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         let before = self.tick.wrapping_sub(1);
         for &j in sub.potential_neighbors {
             let j = usize::from(j);
+            if replanning.contains(j) {
+                continue;
+            }
             self.send_held(j, before, n, HeldAs::Replan(before), tx);
             self.send_held(j, before.wrapping_add(n), 1, HeldAs::Reference, tx);
         }

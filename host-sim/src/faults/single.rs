@@ -12,10 +12,12 @@
 //! Reference, whose sample is first used at the next tick, the one after),
 //! as a frame retransmitted past its deadline would be. Beside the frames,
 //! every node is restarted (its memory lost) before every tick but the
-//! first, once per run. A restart away from a topology switch is covered
-//! (the node rejoins from the windows the plant keeps: docs/notes.md, "A
-//! restarted node") and counts in [`SingleReport::guarantees_hold`]; one
-//! at a switch tick or just before it is reported beside, not covered.
+//! first, once per run (docs/notes.md, "A restarted node", Lemma 5): away
+//! from a topology switch the node rejoins from the windows the plant
+//! keeps; at a switch tick or just before it, it also starts that re-plan
+//! from the nearest point of T. Both rows count in
+//! [`SingleReport::guarantees_hold`], and so does a node left silent at the
+//! end of any run.
 
 use super::Target;
 use crate::app::{iteration_bound, AppError};
@@ -52,8 +54,8 @@ pub enum Fault {
     /// Not a frame: one node loses its memory before a tick (a fresh node in
     /// its place), neither a switch tick nor the tick before one.
     Restart,
-    /// The same before a switch tick or the tick before one: not covered
-    /// (the re-plan starts from a state of the plan the node lost).
+    /// The same before a switch tick or the tick before one (the node's
+    /// re-plan starts from the nearest point of T, not from the plan it lost).
     RestartAtSwitch,
 }
 
@@ -248,15 +250,18 @@ pub struct SingleReport {
     pub steps: usize,
     pub rows: Vec<KindRow>,
     /// One node restarted before one tick, for every node and tick: away
-    /// from the switches ([`Fault::Restart`], covered), then at a switch tick
-    /// or the tick before ([`Fault::RestartAtSwitch`], not covered); the
-    /// first violating runs list (tick, node).
+    /// from the switches ([`Fault::Restart`]), then at a switch tick or the
+    /// tick before ([`Fault::RestartAtSwitch`]); the first violating runs
+    /// list (tick, node).
     pub restarts: Vec<KindRow>,
     /// Runs of the first restart row with a tick after the restart's (a
     /// restart before the last tick has none to rejoin at), and those in
     /// which the restarted node rejoined from the windows.
     pub rejoin_due: usize,
     pub rejoined: usize,
+    /// Restart runs (both rows) in which the plant restarted every node
+    /// from a new plan (the restarted node was not let back in).
+    pub replanned_all: usize,
 }
 
 impl SingleReport {
@@ -310,8 +315,8 @@ impl SingleReport {
         if let Some(r) = self.restarts.first() {
             let _ = writeln!(
                 s,
-                "node restarted: rejoined from the plant's windows in {} of the {} runs with a tick after the restart ({} in all); \"restart by switch\" (before a switch tick or the tick before) is not covered",
-                self.rejoined, self.rejoin_due, r.runs
+                "node restarted: rejoined from the plant's windows in {} of the {} runs with a tick after the restart ({} in all); every node restarted from a new plan in {} restart runs",
+                self.rejoined, self.rejoin_due, r.runs, self.replanned_all
             );
         }
         s
@@ -390,7 +395,8 @@ pub fn single_losses<T: Real + Sync>(
         let (outcome, lost) = r?;
         rows[k].add(outcome, (i, lost.unwrap_or(0)));
     }
-    let (restarts, rejoin_due, rejoined) = restart_runs(tables, plant, signal, x0, plan, bound)?;
+    let (restarts, rejoin_due, rejoined, replanned_all) =
+        restart_runs(tables, plant, signal, x0, plan, bound)?;
     Ok(SingleReport {
         spec: spec_name.to_string(),
         steps: signal.len(),
@@ -398,12 +404,14 @@ pub fn single_losses<T: Real + Sync>(
         restarts,
         rejoin_due,
         rejoined,
+        replanned_all,
     })
 }
 
 /// The loop once per (tick, node) with that node restarted before that tick:
-/// the rows away from the switches and by them, and how many runs of the
-/// first had a tick to rejoin at and rejoined.
+/// the rows away from the switches and by them, how many runs of the first
+/// had a tick to rejoin at and rejoined, and how many runs restarted every
+/// node from a new plan.
 fn restart_runs<T: Real + Sync>(
     tables: &PlantTable<'_, T>,
     plant: &Plant,
@@ -411,7 +419,7 @@ fn restart_runs<T: Real + Sync>(
     x0: &[DVector<f64>],
     plan: &StartPlan,
     bound: u16,
-) -> Result<(Vec<KindRow>, usize, usize), AppError> {
+) -> Result<(Vec<KindRow>, usize, usize, usize), AppError> {
     let m = tables.subsystems.len();
     let jobs: Vec<(usize, usize)> = (1..signal.len())
         .flat_map(|t| (0..m).map(move |i| (t, i)))
@@ -436,15 +444,17 @@ fn restart_runs<T: Real + Sync>(
                 .map_err(|e| AppError::design(e.to_string()))?;
         }
         let rejoined = lp.node(node).is_some_and(|n| n.stats().rejoins > 0);
+        let all = (0..m).any(|i| lp.node(i).is_some_and(|n| n.stats().restarts > 0));
         let run = lp.finish();
-        Ok::<_, AppError>((Outcome::of(&run, plant, bound), rejoined))
+        Ok::<_, AppError>((Outcome::of(&run, plant, bound), rejoined, all))
     });
     let mut away = KindRow::empty(Target::All, Fault::Restart);
     let mut by = KindRow::empty(Target::All, Fault::RestartAtSwitch);
-    let (mut due, mut rejoins) = (0, 0);
+    let (mut due, mut rejoins, mut replanned) = (0, 0, 0);
     let switch_at = |t: usize| t > 0 && t < signal.len() && signal.at(t) != signal.at(t - 1);
     for (&(tick, node), r) in jobs.iter().zip(results) {
-        let (outcome, rejoined) = r?;
+        let (outcome, rejoined, all) = r?;
+        replanned += usize::from(all);
         let row = if switch_at(tick) || switch_at(tick + 1) {
             &mut by
         } else {
@@ -454,7 +464,7 @@ fn restart_runs<T: Real + Sync>(
         };
         row.add(outcome, (tick as u64, node as u32 + 1));
     }
-    Ok((vec![away, by], due, rejoins))
+    Ok((vec![away, by], due, rejoins, replanned))
 }
 
 /// `dswmpc-sim faults SPEC --single`: the spec's x0 (a spec without one is

@@ -258,14 +258,23 @@ pub enum TickKind {
     /// Recovery frame, the whole re-plan (N rounds of M Replan frames,
     /// finished late) and M References sent again besides a steady tick.
     Recovery,
+    /// The tick after a node restarted away from a switch (docs/notes.md,
+    /// "A restarted node"): the Recovery frame and the windows the plant
+    /// sends the node, its own N - 1 entries and N of each potential
+    /// neighbour's, as References, for the node with the most, besides a
+    /// steady tick. Frame for frame it is no longer than the recovery tick
+    /// (the test `the_rejoin_tick_is_within_the_recovery_tick`), so the
+    /// board's timing plan, which has the recovery tick, covers it.
+    Rejoin,
 }
 
 impl TickKind {
-    pub const ALL: [TickKind; 4] = [
+    pub const ALL: [TickKind; 5] = [
         TickKind::Steady,
         TickKind::Switch,
         TickKind::Start,
         TickKind::Recovery,
+        TickKind::Rejoin,
     ];
     pub fn name(self) -> &'static str {
         match self {
@@ -273,6 +282,7 @@ impl TickKind {
             TickKind::Switch => "switch",
             TickKind::Start => "start",
             TickKind::Recovery => "recovery",
+            TickKind::Rejoin => "rejoin",
         }
     }
 }
@@ -301,8 +311,22 @@ pub fn tick_frames(plant: &BusPlant, tick: TickKind) -> Vec<TxFrame> {
     let per_node = |kind: FrameKind, rounds: usize| {
         (0..rounds).flat_map(move |_| (0..m).filter_map(move |i| frame(kind, i)))
     };
-    if tick == TickKind::Recovery {
+    if matches!(tick, TickKind::Recovery | TickKind::Rejoin) {
         out.extend(frame(FrameKind::Recovery, 0));
+    }
+    if tick == TickKind::Rejoin {
+        // node i listens to j when i is among j's subscribers
+        let listens = |i: usize| (0..m).filter(move |&j| plant.subscribers[j].contains(&i));
+        let windows = |i: usize| -> Vec<TxFrame> {
+            let own = (1..plant.horizon).filter_map(|_| frame(FrameKind::Reference, i));
+            let theirs = listens(i).flat_map(|j| {
+                (0..plant.horizon).filter_map(move |_| frame(FrameKind::Reference, j))
+            });
+            own.chain(theirs).collect()
+        };
+        let bytes = |v: &Vec<TxFrame>| v.iter().map(|f| f.len).sum::<usize>();
+        let worst = (0..m).map(windows).max_by_key(bytes).unwrap_or_default();
+        out.extend(worst);
     }
     if tick == TickKind::Start {
         out.extend(per_node(FrameKind::Reference, plant.horizon));
