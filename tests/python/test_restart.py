@@ -6,7 +6,8 @@ NoActuation: the plant applies its packet once, then the terminal law scaled
 into U); once back it steps again and is Optimal within N + 2 ticks of its
 first step. The violations of summary.json are reported (pytest -s), not
 asserted: ten ticks without the node are a fault in every tick, outside what
-the design guarantees (docs/notes.md, "Single faults")."""
+the design guarantees (docs/notes.md, "Single faults"). A node killed and
+started again within one tick rejoins instead (the last test)."""
 
 import signal
 import time
@@ -123,3 +124,62 @@ def test_node_restart_recovers(restart):
     assert all(status[t] != "NoPlan" for t in range(back + 2, STEPS)), status
     assert "Optimal" in window, window
     assert status[STEPS - 1] == "Optimal"
+
+
+QUICK_STEPS = 30
+QUICK_PERIOD_MS = 300
+
+
+def _heartbeat_of(frames, node_id, tick):
+    """The state byte of node `node_id`'s (1-based) Heartbeat of `tick`, if seen."""
+    for m in frames:
+        if m.arbitration_id == 0x700 + node_id - 1 and int.from_bytes(m.data[:2], "little") == tick:
+            return m.data[2]
+    return None
+
+
+def test_node_restarted_within_a_tick_rejoins(tmp_path):
+    """A node killed right after its step of tick 10 and started again at
+    once is back before the next Sync (period 300 ms). It asks to rejoin in
+    its Heartbeat (state 0x0F), the plant applies its packet, and the next
+    tick's Recovery lets it back in with the windows the plant keeps
+    (docs/notes.md, "A restarted node"): one input missing, no NoPlan step,
+    no restart of the others, Optimal from the tick after on."""
+    m, horizon = runs.spec_info(SPEC)
+    tables = runs.lower(SPEC, tmp_path)
+    bus = buses.BusSpec.fresh("udp" if not _in_vm() else "vcan")
+    watch = TickWatch(bus)
+    node_args = ["--deadline-ms", "150", "--idle-timeout-s", "20"]
+    try:
+        with runs.Stations(SPEC, tables, lambda k: bus, tmp_path, m, node_args,
+                           ["--period-ms", QUICK_PERIOD_MS], QUICK_STEPS) as st:
+            st.start_nodes()
+            st.start_plant()
+            watch.wait_tick(10, timeout=60)
+            # node 2's Actuation of tick 10 (id 0x101): its step is done
+            until = time.monotonic() + 5
+            while time.monotonic() < until and not any(
+                mm.arbitration_id == 0x101 and int.from_bytes(mm.data[:2], "little") == 10
+                for _, mm in watch.rec.frames[-60:]
+            ):
+                time.sleep(0.002)
+            st.nodes[2].kill(signal.SIGKILL)
+            killed_at = watch.tick()
+            st.start_node(2, tag="-restarted")
+            ps, ns = st.finish()
+    finally:
+        frames = watch.rec.stop()
+    assert killed_at == 10, f"killed at tick {killed_at}, not right after its step of tick 10"
+    rows = trajectory.rows(st.out)
+    status = {int(r["t"]): r["status"] for r in rows if r["subsystem"] == "2"}
+    missing = sorted(t for t, s in status.items() if s == "NoActuation")
+    print(f"\nquick restart: node 2 missing at {missing}; plant {ps}; restarted node {ns[2]}")
+    assert missing == [11], missing
+    assert _heartbeat_of(frames, 2, 11) == 0x0F, "no rejoin request in the Heartbeat of tick 11"
+    assert ps["rejoins"] == 1 and ps["restarts"] == 0, ps
+    assert ns[2]["rejoins"] == 1, ns[2]
+    assert all(status[t] == "Optimal" for t in range(12, QUICK_STEPS)), status
+    for row in rows:
+        if row["subsystem"] != "2":
+            assert row["status"] == "Optimal", row
+    assert trajectory.summary(st.out)["violations"] == 0

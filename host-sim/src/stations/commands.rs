@@ -149,7 +149,7 @@ pub fn node_command(o: &NodeOptions) -> Result<String, AppError> {
     );
     let s = summary.node;
     Ok(format!(
-        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} rejected {} ({}), re-plans {} ({} late), error frames {}, send errors {}",
+        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} rejected {} ({}), re-plans {} ({} late), error frames {}, send errors {}, rejoins {}",
         o.id,
         summary.steps,
         s.forced,
@@ -161,7 +161,8 @@ pub fn node_command(o: &NodeOptions) -> Result<String, AppError> {
         s.replans,
         s.replans_late,
         summary.transport.error_frames,
-        summary.send_errors
+        summary.send_errors,
+        s.rejoins
     ))
 }
 
@@ -220,7 +221,7 @@ pub fn plant_command(o: &PlantOptions) -> Result<String, AppError> {
     crate::output::commit(&tmp, &o.run.out).map_err(AppError::io)?;
     let c = stats.coordinator;
     Ok(format!(
-        "plant: {} ticks, SSE {:.4}, violations {}, actuations missing {} late {} duplicated {}, frames rejected {} ({}), unknown ids {}, restarts {} ({} without a plan), ticks on the deadline {}, error frames {}, tick wall time mean {:.0} us max {} us\noutputs in {}",
+        "plant: {} ticks, SSE {:.4}, violations {}, actuations missing {} late {} duplicated {}, frames rejected {} ({}), unknown ids {}, restarts {} ({} without a plan), ticks on the deadline {}, error frames {}, rejoins {} ({} refused), tick wall time mean {:.0} us max {} us\noutputs in {}",
         c.ticks,
         s.sse.total,
         s.violations,
@@ -234,6 +235,8 @@ pub fn plant_command(o: &PlantOptions) -> Result<String, AppError> {
         stats.restarts_failed,
         stats.deadline_ticks,
         stats.transport.error_frames,
+        c.rejoins,
+        c.rejoins_refused,
         s.mean_tick_us,
         s.max_tick_us,
         o.run.out.display()
