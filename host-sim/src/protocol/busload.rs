@@ -316,7 +316,9 @@ pub fn tick_frames(plant: &BusPlant, tick: TickKind) -> Vec<TxFrame> {
     }
     if tick == TickKind::Rejoin {
         // node i listens to j when i is among j's subscribers
-        let listens = |i: usize| (0..m).filter(move |&j| plant.subscribers[j].contains(&i));
+        let listens = |i: usize| {
+            (0..m).filter(move |&j| plant.subscribers.get(j).is_some_and(|s| s.contains(&i)))
+        };
         let windows = |i: usize| -> Vec<TxFrame> {
             let own = (1..plant.horizon).filter_map(|_| frame(FrameKind::Reference, i));
             let theirs = listens(i).flat_map(|j| {
