@@ -3,8 +3,11 @@
 //!
 //! A line is `(SECONDS.MICROS) IFACE ID#DATA` for a classic frame and
 //! `ID##F DATA` for a CAN FD frame, F the FD flags as one hex digit (1: bit-rate
-//! switch, 2: error state indicator), as can-utils' `candump -L` writes them
-//! and `canplayer` reads them.
+//! switch, 2: error state indicator), as can-utils' `candump -L` and `-l`
+//! write them and `canplayer` reads them. python-can's `can.Logger` (its
+//! `CanutilsLogWriter`, for a `.log` file) writes the same lines with a
+//! direction flag after them, `R` (received) or `T` (sent by its bus), and an
+//! error frame as `20000080#` with no data: both are read too.
 
 use super::transport::{Received, Transport, TransportStats};
 use super::CanFrame;
@@ -32,14 +35,22 @@ pub struct LogLine {
     pub frame: Received,
 }
 
-/// Parse one `candump -L` line; `Err` says what is wrong with it.
+/// Parse one `candump -L` line (with python-can's direction flag or
+/// without); `Err` says what is wrong with it.
 pub fn parse_line(line: &str) -> Result<LogLine, String> {
     let mut parts = line.split_whitespace();
-    let (Some(time), Some(iface), Some(body), None) =
-        (parts.next(), parts.next(), parts.next(), parts.next())
-    else {
-        return Err("expected `(TIME) IFACE ID#DATA`".into());
+    let (Some(time), Some(iface), Some(body), direction, None) = (
+        parts.next(),
+        parts.next(),
+        parts.next(),
+        parts.next(),
+        parts.next(),
+    ) else {
+        return Err("expected `(TIME) IFACE ID#DATA`, then `R` or `T` or nothing".into());
     };
+    if direction.is_some_and(|d| d != "R" && d != "T") {
+        return Err("the direction flag after the frame is not `R` or `T`".into());
+    }
     let time = time
         .strip_prefix('(')
         .and_then(|t| t.strip_suffix(')'))
@@ -193,11 +204,29 @@ mod tests {
         );
         let err = parse_line("(1.000000) vcan0 20000004#0000000000000000").unwrap();
         assert_eq!(err.frame, Received::Error(4));
+        // python-can 4.6's CanutilsLogWriter: the direction flag, FD flags 0
+        // (no bit-rate switch), and its error frame with no data
+        let rx = parse_line("(1798052252.921774) vcan0 080#0000000001004B T").unwrap();
+        assert_eq!(rx.time_us, 1_798_052_252_921_774);
+        assert_eq!(
+            rx.frame,
+            Received::Frame(CanFrame {
+                id: 0x080,
+                data: vec![0, 0, 0, 0, 1, 0, 0x4B]
+            })
+        );
+        let fd = parse_line("(1.000001) 239.74.163.2 202##0000102030405060708090A0B R").unwrap();
+        assert_eq!(fd.iface, "239.74.163.2");
+        assert!(matches!(fd.frame, Received::Frame(ref f) if f.id == 0x202 && f.data.len() == 12));
+        let err = parse_line("(2.000000) vcan0 20000080#").unwrap();
+        assert_eq!(err.frame, Received::Error(0x80));
         for bad in [
             "",
             "(1.0) vcan0 080#00",
             "(1.000000) vcan0 080#0",
             "(x) a b",
+            "(1.000000) vcan0 080#00 X",
+            "(1.000000) vcan0 080#00 R extra",
         ] {
             assert!(parse_line(bad).is_err(), "{bad}");
         }
