@@ -24,7 +24,28 @@ mod transport;
 pub mod udp;
 
 pub use candump::candump_line;
-pub use transport::{open, BusSpec, Received, Transport, TransportStats};
+pub use transport::{BusSpec, Received, Transport, TransportStats};
+
+/// Open the bus of `spec` for one station. It lives here, beside the
+/// modules of the transports, so that `transport.rs` (the trait and the
+/// spec) imports neither of them.
+pub fn open(spec: &BusSpec) -> std::io::Result<Box<dyn Transport>> {
+    use std::io::{Error, ErrorKind};
+    match spec {
+        BusSpec::InProcess => Err(Error::new(
+            ErrorKind::Unsupported,
+            "the in-process bus has no stations in other processes: choose socketcan:IFACE or udp-multicast",
+        )),
+        BusSpec::UdpMulticast { group, port } => Ok(Box::new(udp::UdpMulticast::open(*group, *port)?)),
+        #[cfg(target_os = "linux")]
+        BusSpec::SocketCan { iface } => Ok(Box::new(socketcan::SocketCan::open(iface)?)),
+        #[cfg(not(target_os = "linux"))]
+        BusSpec::SocketCan { .. } => Err(Error::new(
+            ErrorKind::Unsupported,
+            "SocketCAN exists only on Linux",
+        )),
+    }
+}
 
 /// A CAN (FD) frame: an 11-bit id and up to 64 payload bytes.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -151,26 +151,6 @@ impl BusSpec {
     }
 }
 
-/// Open the bus of `spec` for one station.
-pub fn open(spec: &BusSpec) -> io::Result<Box<dyn Transport>> {
-    match spec {
-        BusSpec::InProcess => Err(io::Error::new(
-            io::ErrorKind::Unsupported,
-            "the in-process bus has no stations in other processes: choose socketcan:IFACE or udp-multicast",
-        )),
-        BusSpec::UdpMulticast { group, port } => {
-            Ok(Box::new(super::udp::UdpMulticast::open(*group, *port)?))
-        }
-        #[cfg(target_os = "linux")]
-        BusSpec::SocketCan { iface } => Ok(Box::new(super::socketcan::SocketCan::open(iface)?)),
-        #[cfg(not(target_os = "linux"))]
-        BusSpec::SocketCan { .. } => Err(io::Error::new(
-            io::ErrorKind::Unsupported,
-            "SocketCAN exists only on Linux",
-        )),
-    }
-}
-
 /// Every standard (11-bit) id for which `accepts` holds.
 pub fn accepted_ids(accepts: &dyn Fn(u32) -> bool) -> Vec<u32> {
     (0..0x800).filter(|&id| accepts(id)).collect()
