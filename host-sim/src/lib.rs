@@ -1,10 +1,27 @@
-//! dswmpc-sim: the host simulator of DSwMPC (issue 4).
+//! dswmpc-sim: the host simulator of DSwMPC, and the host's stations on a
+//! real bus.
 //!
-//! The closed loop of a designed plant on the host: the plant of the spec, one
-//! kernel controller per subsystem, the bus between them. This part reads its
-//! inputs: [`signal`] is the switching signal (scripted in the spec or a CSV file,
-//! or random and admissible), [`inputs`] the initial states and the errors of
-//! every input file (file, line, field).
+//! The pipeline, spec -> design -> tables -> kernel -> bus -> simulation,
+//! reaches this crate at its last two steps. By stage:
+//! - inputs: [`inputs`] (initial states and the errors of every input file),
+//!   [`signal`] (the switching signal: scripted, from a CSV file, or random
+//!   and admissible);
+//! - the closed loop: [`plant`] (the coupled switched system in f64),
+//!   [`sim`] (the plant as time master, one kernel node per subsystem, the
+//!   kernel's coordinator), [`bus`] (the in-process bus, SocketCAN and
+//!   python-can's UDP multicast, `candump -L` logs), [`stations`] (a node
+//!   and the plant as processes on a real bus), [`baselines`] (the paper's
+//!   CSwMPC and DeSwMPC);
+//! - what a run records and proves: [`record`], [`output`], [`stability`]
+//!   (the witness of the stability argument), [`bound`] (the clairvoyant
+//!   lower bound of the SSE), [`plot`];
+//! - campaigns: [`montecarlo`], [`falsify`], [`faults`] (random and single
+//!   faults), [`scale`] (many subsystems on several cores);
+//! - the bus described and checked for others: [`protocol`] (DBC, bus load),
+//!   [`trace`] and [`replay`] (recorded runs, logs re-run through fresh
+//!   nodes);
+//! - [`app`] (`run` and the shared plumbing of the commands) and [`paper`]
+//!   (the paper's tables and figures).
 #![forbid(unsafe_code)]
 
 pub mod app;
