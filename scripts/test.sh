@@ -4,36 +4,66 @@
 # in the VM of scripts/vcan-vm.sh), the python-can bus tests
 # (scripts/test-python.sh), the firmware cross-build, the build.rs
 # regeneration check, and the design of the three paper examples through the CLI.
+# At the end (also after a failure) it prints each stage's wall time and CPU
+# time, and the slowest test binaries: where the time goes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup.sh
+mkdir -p target
+log=target/test-timing
+: >"$log.stages"
+tck=$(getconf CLK_TCK)
+start=$SECONDS
+# CPU ticks of this shell's finished children (user + system, /proc/PID/stat fields 16-17)
+cpu() { awk '{print $16 + $17}' "/proc/$$/stat"; }
+current="" w0=0 c0=0
+record() { printf '%6d %6d  %s\n' $((SECONDS - w0)) $((($(cpu) - c0) / tck)) "$1" >>"$log.stages"; }
+stage() { # NAME CMD...: run CMD as the stage NAME and record its times
+  current=$1 w0=$SECONDS c0=$(cpu)
+  shift
+  echo "== $current"
+  "$@"
+  record "$current"
+  current=""
+}
+summary() {
+  [ -n "$current" ] && record "$current (FAILED)"
+  echo "== timing (wall s, CPU s; $(nproc) cores)"
+  cat "$log.stages"
+  printf '%6d         total\n' $((SECONDS - start))
+  if [ -s "$log.cargo" ]; then
+    echo "   slowest test binaries (s):"
+    awk '/^ +(Running|Doc-tests) /{bin=$2} /^test result:/{sub(/s$/, "", $NF); printf "%8.1f  %s\n", $NF, bin}' "$log.cargo" |
+      sort -rn | head -8
+  fi
+}
+trap summary EXIT
+cargo_test() { cargo test --workspace --release 2>&1 | tee "$log.cargo"; }
+paper_examples() {
+  cargo build -q --release -p dswmpc-codegen
+  for e in 1 2 3; do
+    ./target/release/dswmpc-codegen design "examples/paper/example$e.toml" --out "target/ci-designs/example$e" -q
+  done
+}
+main_job() {
+  cargo build -q --release -p dswmpc-sim
+  rm -rf target/ci-sim/example1
+  ./target/release/dswmpc-sim run examples/paper/example1.toml --controller all --out target/ci-sim/example1
+}
+: >"$log.cargo"
 
-echo "== minimum Rust version (rust-version) against the dependencies"
-scripts/check-msrv.sh
-echo "== cargo fmt --check"
-cargo fmt --all -- --check
-echo "== cargo clippy -D warnings"
-cargo clippy -q --workspace --all-targets -- -D warnings
-echo "== cargo test (release)"
-cargo test --workspace --release
-echo "== python-can bus tests: udp-multicast in a fresh network namespace, vcan in the VM"
-scripts/test-python.sh
-echo "== firmware cross-build (thumbv7em-none-eabihf)"
-cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
-echo "== firmware image: footprint, Cortex-M4 emulation, panic-free link"
-scripts/firmware.sh
-scripts/board.sh # the NUCLEO-G474RE node image for every node of Examples 1-3 (built, not run; flash <= 64 KiB)
-echo "== build.rs regeneration"
-scripts/check-regeneration.sh
-echo "== the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)"
-scripts/check-determinism.sh
-echo "== paper examples through the CLI"
-cargo build -q --release -p dswmpc-codegen
-for e in 1 2 3; do
-  ./target/release/dswmpc-codegen design "examples/paper/example$e.toml" --out "target/ci-designs/example$e" -q
-done
-echo "== Example 1 closed loop through the simulator CLI (the main job)"
-cargo build -q --release -p dswmpc-sim
-rm -rf target/ci-sim/example1
-./target/release/dswmpc-sim run examples/paper/example1.toml --controller all --out target/ci-sim/example1
+stage "set-up (Debian packages, Rust target)" scripts/setup.sh
+stage "minimum Rust version (rust-version) against the dependencies" scripts/check-msrv.sh
+stage "cargo fmt --check" cargo fmt --all -- --check
+stage "cargo clippy -D warnings" cargo clippy -q --workspace --all-targets -- -D warnings
+stage "cargo test (release)" cargo_test
+stage "python-can bus tests: udp-multicast in a fresh network namespace, vcan in the VM" scripts/test-python.sh
+stage "firmware cross-build (thumbv7em-none-eabihf)" \
+  cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
+stage "firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
+stage "board image: NUCLEO-G474RE, every node of Examples 1-3 (built, not run)" scripts/board.sh
+stage "build.rs regeneration" scripts/check-regeneration.sh
+stage "the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)" \
+  scripts/check-determinism.sh
+stage "paper examples through the CLI" paper_examples
+stage "Example 1 closed loop through the simulator CLI (the main job)" main_job
 echo "all tests passed"
