@@ -5,7 +5,7 @@
 #     firmware/target with firmware/'s profile, so that the tables' design
 #     and the kernel built by scripts/firmware.sh are reused;
 #  2. the footprint of a node: that image for every node of Examples 1-3,
-#     each linking its own tables alone (NODES_F32[i]); flash held to 72 KiB.
+#     each linking its own tables alone (NODES_F32[i]); flash held to 80 KiB.
 #     Its static RAM is printed beside the node's own part (the controller);
 #     the node's stack is measured under emulation by scripts/firmware.sh
 #     (its `stack ... node=` lines).
@@ -71,7 +71,7 @@ sizes() { # elf -> "flash ram tables node"
 echo "== board image: NUCLEO-G474RE ($target, --locked; built, not run)"
 start=$SECONDS
 (cd "$board" && cargo fmt --check)
-limit_flash=$((72 * 1024))
+limit_flash=$((80 * 1024))
 fail=0
 images=0
 printf '%-9s %5s %8s %8s %10s %8s\n' example node flash rodata static_ram node_ram

@@ -482,58 +482,6 @@ fn dbc_errors_name_the_file() {
 }
 
 // ---------------------------------------------------------------------------
-// Frame bit counts
-
-#[test]
-fn classic_frame_bits_are_davis_et_al() {
-    // 8 data bytes, 11-bit id: 47 + 64 = 111 bits, worst-case stuffing
-    // floor((34 + 64 - 1) / 4) = 24 more: 135 = 55 + 10 * 8
-    let b = classic_bits(8);
-    assert_eq!((b.min_bits(), b.max_bits()), (111, 135));
-    assert_eq!(b.max_ns(), 135 * 2_000);
-    for s in 0..=8u64 {
-        let b = classic_bits(s as usize);
-        assert_eq!(b.min_bits(), 47 + 8 * s);
-        assert_eq!(b.max_bits(), 55 + 10 * s, "s = {s}");
-        assert_eq!((b.data, b.data_stuff), (0, 0));
-    }
-    // the Heartbeat (8 bytes): 111 .. 135 bits, 270 us at worst
-    assert_eq!(frame_bits(Heartbeat::LEN), classic_bits(8));
-    assert_eq!(classic_bits(8).max_ns(), 270_000);
-}
-
-#[test]
-fn fd_frame_bits_are_iso_11898_1_2015() {
-    // 12 bytes, CRC-17: 29 nominal bits (SOF..BRS 17, ACK..IFS 12); data phase
-    // ESI 1 + DLC 4 + 96 + stuff count 4 + CRC 17 + delimiter 1 + 6 fixed
-    // stuff bits = 129; dynamic stuffing over 22 + 96 bits: floor(117 / 4) = 29,
-    // 4 of them at the nominal rate
-    let b = fd_bits(12);
-    assert_eq!(
-        (b.nominal, b.data, b.nominal_stuff, b.data_stuff),
-        (29, 129, 4, 25)
-    );
-    assert_eq!(b.min_ns(), 29 * 2_000 + 129 * 500);
-    assert_eq!(b.max_ns(), 33 * 2_000 + 154 * 500);
-    // 16 bytes is the last CRC-17 length
-    assert_eq!(fd_bits(16).data, 10 + 128 + 17 + 6);
-    // 20 bytes, CRC-21 and 7 fixed stuff bits: 157 us without stuffing (the
-    // "about 0.15 ms" of docs/frames.md), 185.5 us at worst
-    let b = fd_bits(20);
-    assert_eq!(
-        (b.nominal, b.data, b.nominal_stuff, b.data_stuff),
-        (29, 198, 4, 41)
-    );
-    assert_eq!((b.min_ns(), b.max_ns()), (157_000, 185_500));
-    // 64 bytes
-    let b = fd_bits(64);
-    assert_eq!((b.data, b.data_stuff), (10 + 512 + 21 + 7, 133 - 4));
-    // the codec's frames over 8 bytes are FD, up to 8 classic
-    assert_eq!(frame_bits(Reference::<2, 1>::LEN), fd_bits(20));
-    assert_eq!(frame_bits(Measurement::<1>::LEN), classic_bits(8));
-}
-
-// ---------------------------------------------------------------------------
 // Response-time analysis
 
 #[test]
@@ -609,7 +557,7 @@ fn busload_of_example1() {
     let l = tick_load(&plant, TickKind::Steady, false, period);
     // Sync 7, and per node Measurement 16, Actuation 16, Reference 20, Heartbeat 8
     assert_eq!(l.payload_bytes, 7 + 4 * (16 + 16 + 20 + 8));
-    let c = |len: usize| frame_bits(len).max_ns();
+    let c = |len: usize| FrameBits::of(len).max_ns(BitRates::FD_500K_2M);
     let total = c(7) + 4 * (c(16) + c(16) + c(20) + c(8));
     assert_eq!(l.ns_max, total);
     // the lowest frame, nothing blocks it, everything else once: the whole tick
@@ -669,7 +617,7 @@ fn the_error_burst_each_tick_survives() {
         .unwrap();
     let period = 10_000_000;
     let mut seen = Vec::new();
-    for rates in [Rates::FD_500K_2M, Rates::FD_1M_5M] {
+    for rates in [BitRates::FD_500K_2M, BitRates::FD_1M_5M] {
         for tick in [TickKind::Steady, TickKind::Switch, TickKind::Recovery] {
             let l = tick_load_at(&plant, tick, false, rates, period);
             let k = l.errors_survived.expect("the tick fits without errors");
@@ -677,11 +625,12 @@ fn the_error_burst_each_tick_survives() {
                 .iter()
                 .map(|f| RtaFrame {
                     id: u32::from(f.id),
-                    c_ns: frame_bits(f.len).max_ns_at(rates),
+                    c_ns: FrameBits::of(f.len).max_ns(rates),
                     period_ns: period,
                 })
                 .collect();
-            let r = |m: usize, e: u64| response_time_with_errors(&rta, m, rates.nominal_ns, e);
+            let r =
+                |m: usize, e: u64| response_time_with_errors(&rta, m, rates.nominal_bit_ns(), e);
             for m in 0..rta.len() {
                 assert!(
                     r(m, k).is_some_and(|r| r <= period),

@@ -8,8 +8,9 @@
 //!   to the CAN FD lengths);
 //! - [`filter`]: [`Node::accepts`] compressed into the FDCAN's 28 standard
 //!   filter elements, exactly, or an error;
-//! - [`timing`]: the bit rates the tables' bus load needs and their bit
-//!   timing for a kernel clock, exact, or an error;
+//! - [`rates`]: the bit rates the tables' bus load needs (the kernel's
+//!   [`dswmpc_kernel::frames::wire`] counts the frames of each tick);
+//! - [`timing`]: their bit timing for a kernel clock, exact, or an error;
 //! - [`Queue`], [`drain_fifo0`] and [`Station`]: frames from RX FIFO 0 into
 //!   a queue (from the FDCAN interrupt: the G4's FIFO holds 3 frames, fewer
 //!   than arrive during one QP step), from the queue into the node, the
@@ -25,6 +26,7 @@ extern crate std;
 
 pub mod filter;
 pub mod frame;
+pub mod rates;
 pub mod timing;
 
 use dswmpc_kernel::controller::StepOutput;
@@ -38,7 +40,8 @@ use fdcan::{ConfigMode, FdCan, Fifo0, Instance, ReceiveOverrun, Rx, Transmit, Tx
 
 use filter::{FilterError, FilterSet};
 use frame::{rx_kind, tx_header, RxKind};
-use timing::{BusTiming, RateError, RatePlan, TimingError};
+use rates::{RateError, RatePlan};
+use timing::{BusTiming, TimingError};
 
 /// One frame: a standard id and up to 64 payload bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -377,7 +380,7 @@ pub fn bus_setup<
     budget_us: u32,
 ) -> Result<BusSetup, SetupError> {
     let filters = FilterSet::from_accepts(|id| node.accepts(id)).map_err(SetupError::Filter)?;
-    let plan = timing::choose_rates(plant, budget_us).map_err(SetupError::Rate)?;
+    let plan = rates::choose_rates(plant, budget_us).map_err(SetupError::Rate)?;
     let timing = timing::bus_timing(clock_hz, plan.rates).map_err(SetupError::Timing)?;
     Ok(BusSetup {
         filters,

@@ -1,27 +1,14 @@
-//! The bus's bit rates from the tables, and their bit timing on the FDCAN.
+//! The bit timing of the bus's bit rates on the FDCAN ([`crate::rates`]
+//! chooses the rates).
 //!
-//! # The rule
-//!
-//! - **Data rate: 2 Mbit/s** ([`DATA_RATE`]), the highest of the usual CAN FD
-//!   data rates (1, 2, 4, 5, 8 Mbit/s) that needs no transmitter delay
-//!   compensation: a transmitter reads its own bits back through the
-//!   transceiver, and without compensation the data phase's sample point must
-//!   come after that loop delay (at most 255 ns for an ISO 11898-2:2016
-//!   transceiver, [`LOOP_DELAY_NS`]). At 2 Mbit/s and a 75 % sample point that
-//!   is 375 ns; at 4 Mbit/s 187.5 ns, too early. The `fdcan` crate 0.2.1
-//!   cannot switch the compensation on (its data bit timing leaves the TDC
-//!   bit clear and it has no TDCR offset), so [`bus_timing`] refuses a data
-//!   rate that would need it.
-//! - **Nominal rate: the lowest of 125, 250, 500 and 1000 kbit/s**
-//!   ([`NOMINAL_RATES`]) at which the plant's worst tick fits the bus before
-//!   the nodes' deadline ([`choose_rates`]): the frames of a steady tick (Sync,
-//!   then per subsystem Measurement, Actuation, Reference, Heartbeat), of a
-//!   switch tick (and N rounds of Replan), and of the start tick (and the
-//!   coordinator's N start-up References per subsystem), with the payload
-//!   lengths of the kernel's codec and worst-case bit stuffing, counted as
-//!   `dswmpc-sim busload` counts them (host-sim/src/protocol/busload.rs). A
-//!   lower rate tolerates a longer bus and slower edges; a plant whose worst
-//!   tick does not fit even at 1 Mbit/s is an error naming the tick.
+//! - **No transmitter delay compensation**: a transmitter reads its own bits
+//!   back through the transceiver, and without compensation the data phase's
+//!   sample point must come after that loop delay (at most 255 ns for an ISO
+//!   11898-2:2016 transceiver, [`LOOP_DELAY_NS`]). At 2 Mbit/s and a 75 %
+//!   sample point that is 375 ns; at 4 Mbit/s 187.5 ns, too early. The
+//!   `fdcan` crate 0.2.1 cannot switch the compensation on (its data bit
+//!   timing leaves the TDC bit clear and it has no TDCR offset), so
+//!   [`bus_timing`] refuses a data rate that would need it.
 //! - **Bit timing** ([`solve`]): for the FDCAN kernel clock, the smallest
 //!   prescaler (the most time quanta per bit) that divides the clock into an
 //!   exact bit rate, the same in both phases where possible (CiA 601-3's
@@ -30,16 +17,11 @@
 //!   quanta (the information processing time) and equal. No setting with an
 //!   exact bit rate is an error, never a rounded rate.
 
-use dswmpc_kernel::frames::{Dims, FrameKind, CLASSIC_PAYLOAD};
-use dswmpc_kernel::tables::PlantTable;
+use dswmpc_kernel::frames::wire::BitRates;
 use fdcan::config::{DataBitTiming, NominalBitTiming};
 
 use core::num::{NonZeroU16, NonZeroU8};
 
-/// The data-phase bit rate, bit/s.
-pub const DATA_RATE: u32 = 2_000_000;
-/// The nominal (arbitration) bit rates to choose from, lowest first, bit/s.
-pub const NOMINAL_RATES: [u32; 4] = [125_000, 250_000, 500_000, 1_000_000];
 /// The transceiver loop delay the data phase's sample point must follow
 /// without delay compensation, ns (ISO 11898-2:2016's bound).
 pub const LOOP_DELAY_NS: u32 = 255;
@@ -50,263 +32,6 @@ pub const NOMINAL_SAMPLE_POINT: u16 = 800;
 pub const DATA_SAMPLE_POINT: u16 = 750;
 /// How far the achieved sample point may be from the one asked for, per mille.
 pub const SAMPLE_POINT_TOLERANCE: u16 = 25;
-
-/// The two bit rates of a CAN FD bus with bit-rate switch, bit/s.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BusRates {
-    pub nominal: u32,
-    pub data: u32,
-}
-
-// ---------------------------------------------------------------------------
-// Frames on the wire (as host-sim/src/protocol/busload.rs counts them)
-
-/// Bits of one frame: at the nominal rate and at the data rate, worst-case
-/// stuff bits included.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct WireBits {
-    pub nominal: u32,
-    pub data: u32,
-}
-
-/// The bits of a frame of `len` payload bytes as the adapter sends it: a
-/// classic frame (11-bit id) up to 8 bytes, CAN FD with bit-rate switch
-/// above. Classic: 34 + 8 len stuffable bits, 13 unstuffed, a stuff bit
-/// after every 4 of the stuffable ones but the first (Davis et al. 2007).
-/// CAN FD (ISO 11898-1:2015): 17 bits before and 12 after the data phase at
-/// the nominal rate with up to 4 stuff bits; ESI, DLC, the data, the stuff
-/// count (4), the CRC (17 bits up to 16 bytes, 21 above), its delimiter and
-/// the fixed stuff bits of the CRC field at the data rate, with the rest of
-/// the dynamic stuff bits of the 22 + 8 len bits from SOF to the data.
-pub const fn wire_bits(len: usize) -> WireBits {
-    let len = len as u32;
-    if len as usize <= CLASSIC_PAYLOAD {
-        let stuffable = 34 + 8 * len;
-        return WireBits {
-            nominal: stuffable + 13 + (stuffable - 1) / 4,
-            data: 0,
-        };
-    }
-    let crc: u32 = if len <= 16 { 17 } else { 21 };
-    let fixed_stuff = (4 + crc).div_ceil(4);
-    let dynamic = (22 + 8 * len - 1) / 4;
-    WireBits {
-        nominal: 17 + 12 + 4,
-        data: 1 + 4 + 8 * len + 4 + crc + 1 + fixed_stuff + (dynamic - 4),
-    }
-}
-
-/// `bits` at `rate` bit/s, ns (rounded up).
-const fn bits_ns(bits: u32, rate: u32) -> u64 {
-    if rate == 0 {
-        return u64::MAX / 4;
-    }
-    (bits as u64 * 1_000_000_000).div_ceil(rate as u64)
-}
-
-impl WireBits {
-    /// Time on the bus at `rates`, ns (rounded up).
-    pub const fn ns(&self, rates: BusRates) -> u64 {
-        bits_ns(self.nominal, rates.nominal) + bits_ns(self.data, rates.data)
-    }
-    pub const fn total(&self) -> u32 {
-        self.nominal + self.data
-    }
-}
-
-/// The ticks of the protocol (docs/frames.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TickKind {
-    /// Sync, and per subsystem Measurement, Actuation, Reference, Heartbeat.
-    Steady,
-    /// A steady tick and N rounds of Replan per subsystem.
-    Switch,
-    /// A steady tick and the coordinator's N start-up References per subsystem.
-    Start,
-    /// The worst tick after a single fault (docs/notes.md, "Single faults"):
-    /// after a lost Sync of a switch, a switch tick with the Recovery frame
-    /// and every subsystem's Reference sent again.
-    Recovery,
-}
-
-impl TickKind {
-    pub const ALL: [TickKind; 4] = [
-        TickKind::Steady,
-        TickKind::Switch,
-        TickKind::Start,
-        TickKind::Recovery,
-    ];
-}
-
-/// One tick's frames on the bus.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TickLoad {
-    pub kind: TickKind,
-    pub frames: u32,
-    /// Bits with worst-case stuffing.
-    pub bits: u64,
-    /// Time on the bus at the rates asked for, ns.
-    pub ns: u64,
-}
-
-/// A frame of a subsystem the codec cannot lay out (the tables' dimensions
-/// do not fit a 64-byte payload).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FrameTooLarge {
-    pub subsystem: usize,
-    pub kind: FrameKind,
-}
-
-/// The frames of one tick of `kind` for `plant`, on a bus at `rates`.
-pub fn tick_load<T>(
-    plant: &PlantTable<'_, T>,
-    kind: TickKind,
-    rates: BusRates,
-) -> Result<TickLoad, FrameTooLarge> {
-    let mut load = TickLoad {
-        kind,
-        frames: 0,
-        bits: 0,
-        ns: 0,
-    };
-    let mut add = |len: usize, count: usize| {
-        let b = wire_bits(len);
-        load.frames += count as u32;
-        load.bits += count as u64 * u64::from(b.total());
-        load.ns += count as u64 * b.ns(rates);
-    };
-    let sync = FrameKind::Sync.layout(Dims { nx: 0, nu: 0 });
-    add(sync.map_or(0, |l| l.len), 1);
-    if kind == TickKind::Recovery {
-        let r = FrameKind::Recovery.layout(Dims { nx: 0, nu: 0 });
-        add(r.map_or(0, |l| l.len), 1);
-    }
-    let n = plant.horizon;
-    for (i, sub) in plant.subsystems.iter().enumerate() {
-        let dims = Dims {
-            nx: sub.nx,
-            nu: sub.nu,
-        };
-        let len = |kind: FrameKind| {
-            kind.layout(dims)
-                .map(|l| l.len)
-                .map_err(|_| FrameTooLarge { subsystem: i, kind })
-        };
-        for k in [
-            FrameKind::Measurement,
-            FrameKind::Actuation,
-            FrameKind::Reference,
-            FrameKind::Heartbeat,
-        ] {
-            add(len(k)?, 1);
-        }
-        match kind {
-            TickKind::Steady => {}
-            TickKind::Switch => add(len(FrameKind::Replan)?, n),
-            TickKind::Start => add(len(FrameKind::Reference)?, n),
-            TickKind::Recovery => {
-                add(len(FrameKind::Replan)?, n);
-                add(len(FrameKind::Reference)?, 1);
-            }
-        }
-    }
-    Ok(load)
-}
-
-/// The bit rates of [`choose_rates`] and the tick that decided them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct RatePlan {
-    pub rates: BusRates,
-    /// The longest tick at these rates.
-    pub worst: TickLoad,
-    /// The time the frames of a tick must fit in, us.
-    pub budget_us: u32,
-}
-
-/// Why no bit rate carries the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RateError {
-    /// Even at the highest nominal rate the worst tick takes `worst.ns`,
-    /// more than the budget.
-    TooSlow {
-        worst: TickLoad,
-        budget_us: u32,
-    },
-    Frame(FrameTooLarge),
-}
-
-impl core::fmt::Display for RateError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            RateError::TooSlow { worst, budget_us } => write!(
-                f,
-                "the {:?} tick's {} frames take {} us at {} kbit/s / {} Mbit/s with \
-                 worst-case stuffing, more than the {} us before the deadline",
-                worst.kind,
-                worst.frames,
-                worst.ns.div_ceil(1000),
-                NOMINAL_RATES[NOMINAL_RATES.len() - 1] / 1000,
-                DATA_RATE / 1_000_000,
-                budget_us
-            ),
-            RateError::Frame(e) => write!(
-                f,
-                "subsystem {}'s {:?} frame does not fit a CAN FD payload",
-                e.subsystem + 1,
-                e.kind
-            ),
-        }
-    }
-}
-
-impl core::error::Error for RateError {}
-
-/// The lowest nominal rate of [`NOMINAL_RATES`] (data rate [`DATA_RATE`])
-/// at which every tick of `plant` fits `budget_us` (the nodes' deadline
-/// after the Sync).
-pub fn choose_rates<T>(plant: &PlantTable<'_, T>, budget_us: u32) -> Result<RatePlan, RateError> {
-    let mut last = None;
-    for nominal in NOMINAL_RATES {
-        let rates = BusRates {
-            nominal,
-            data: DATA_RATE,
-        };
-        let mut worst: Option<TickLoad> = None;
-        for kind in TickKind::ALL {
-            let t = tick_load(plant, kind, rates).map_err(RateError::Frame)?;
-            if worst.is_none_or(|w| t.ns > w.ns) {
-                worst = Some(t);
-            }
-        }
-        let Some(worst) = worst else { continue };
-        if worst.ns <= u64::from(budget_us) * 1000 {
-            return Ok(RatePlan {
-                rates,
-                worst,
-                budget_us,
-            });
-        }
-        last = Some(worst);
-    }
-    match last {
-        Some(worst) => Err(RateError::TooSlow { worst, budget_us }),
-        None => unreachable_rates(),
-    }
-}
-
-#[cold]
-fn unreachable_rates() -> Result<RatePlan, RateError> {
-    // NOMINAL_RATES is not empty
-    Err(RateError::TooSlow {
-        worst: TickLoad {
-            kind: TickKind::Steady,
-            frames: 0,
-            bits: 0,
-            ns: 0,
-        },
-        budget_us: 0,
-    })
-}
 
 // ---------------------------------------------------------------------------
 // Bit timing
@@ -585,7 +310,7 @@ pub fn solve(
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BusTiming {
     pub clock_hz: u32,
-    pub rates: BusRates,
+    pub rates: BitRates,
     pub nominal: BitTiming,
     pub data: BitTiming,
 }
@@ -607,7 +332,7 @@ impl BusTiming {
 /// The bit timing of `rates` from an FDCAN kernel clock of `clock_hz`: the
 /// same prescaler in both phases if one works (the smallest such), otherwise
 /// each phase's smallest; the data phase checked against the loop delay.
-pub fn bus_timing(clock_hz: u32, rates: BusRates) -> Result<BusTiming, TimingError> {
+pub fn bus_timing(clock_hz: u32, rates: BitRates) -> Result<BusTiming, TimingError> {
     if rates.data < rates.nominal {
         return Err(TimingError::DataSlowerThanNominal {
             nominal: rates.nominal,
@@ -664,43 +389,13 @@ pub fn bus_timing(clock_hz: u32, rates: BusRates) -> Result<BusTiming, TimingErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rates::{DATA_RATE, NOMINAL_RATES};
     use std::string::ToString;
 
-    const R500: BusRates = BusRates {
+    const R500: BitRates = BitRates {
         nominal: 500_000,
         data: 2_000_000,
     };
-
-    /// The formulas of host-sim/src/protocol/busload.rs: 8 bytes classic is
-    /// 135 bits (Davis et al.'s 55 + 10 s); a 20-byte FD frame.
-    #[test]
-    fn wire_bits_as_busload_counts_them() {
-        assert_eq!(
-            wire_bits(8),
-            WireBits {
-                nominal: 135,
-                data: 0
-            }
-        );
-        assert_eq!(
-            wire_bits(0),
-            WireBits {
-                nominal: 55,
-                data: 0
-            }
-        );
-        // 20 bytes: 1 + 4 + 160 + 4 + 21 + 1 + 7 + (181 / 4 - 4) = 239
-        assert_eq!(
-            wire_bits(20),
-            WireBits {
-                nominal: 33,
-                data: 239
-            }
-        );
-        // 12 bytes: CRC-17, 6 fixed stuff bits: 1+4+96+4+17+1+6 + (117/4 - 4)
-        assert_eq!(wire_bits(12).data, 129 + 25);
-        assert_eq!(wire_bits(20).ns(R500), 33 * 2000 + 239 * 500);
-    }
 
     /// 80 MHz (the board's PLL Q): one prescaler, 160 and 40 tq.
     #[test]
@@ -740,7 +435,7 @@ mod tests {
     fn the_ladder_from_usual_clocks() {
         for clock in [40_000_000, 80_000_000, 160_000_000, 24_000_000, 48_000_000] {
             for nominal in NOMINAL_RATES {
-                let rates = BusRates {
+                let rates = BitRates {
                     nominal,
                     data: DATA_RATE,
                 };
@@ -787,7 +482,7 @@ mod tests {
         // 5 Mbit/s needs delay compensation (150 ns < 255 ns)
         let e = bus_timing(
             80_000_000,
-            BusRates {
+            BitRates {
                 nominal: 1_000_000,
                 data: 5_000_000,
             },
@@ -824,7 +519,7 @@ mod tests {
         );
         let e = bus_timing(
             80_000_000,
-            BusRates {
+            BitRates {
                 nominal: 1_000_000,
                 data: 500_000,
             },

@@ -3,8 +3,8 @@
 //! - for every subsystem's node, the FDCAN filter elements (as the `fdcan`
 //!   crate writes them, evaluated as RM0440 says) store exactly the standard
 //!   ids `Node::accepts` says true for, and nothing else;
-//! - the bit rates and bit timing the board derives, with Example 1's bus
-//!   load equal to the figures of `dswmpc-sim busload` in the README;
+//! - the bit rates and bit timing the board derives, and the rule of the
+//!   rates on Example 1's ticks;
 //! - the same through `dswmpc-tables` (the board's own tables and `Node`
 //!   type, Example 1).
 //!
@@ -15,11 +15,11 @@ use dswmpc_codegen::design::NoProgress;
 use dswmpc_codegen::lower::{lower, HostNode};
 use dswmpc_codegen::spec::read_spec;
 use dswmpc_fdcan::filter::{hardware_verdict, Element, FilterSet, Verdict};
-use dswmpc_fdcan::timing::{
-    bus_timing, choose_rates, tick_load, BitTiming, BusRates, TickKind, DATA_RATE,
-};
+use dswmpc_fdcan::rates::{choose_rates, DATA_RATE};
+use dswmpc_fdcan::timing::{bus_timing, BitTiming};
 use dswmpc_fdcan::{bus_setup, BusSetup};
 use dswmpc_kernel::controller::Settings;
+use dswmpc_kernel::frames::wire::{tick_sum, BitRates, TickKind};
 use dswmpc_kernel::tables::PlantTable;
 use std::path::PathBuf;
 
@@ -75,35 +75,27 @@ fn example(n: usize) -> (String, Vec<BusSetup>) {
     (plant.name.to_string(), setups)
 }
 
-/// Example 1's figures, as the README's bus-load table has them at 500
-/// kbit/s / 2 Mbit/s (`dswmpc-sim busload`): 17 frames and 3,569 bits in a
-/// steady tick (3.38 ms), 37 frames and 9,009 bits at a switch (7.09 ms),
-/// 42 frames and 10,809 bits in the recovery tick (8.23 ms).
-fn example1_load(plant: &PlantTable<f32>) {
-    let r = BusRates {
-        nominal: 500_000,
+/// The rule of `choose_rates` on Example 1, with the kernel's tick counts:
+/// the worst tick is over the 8 ms budget at 500 kbit/s and within it at
+/// 1 Mbit/s, so 1 Mbit/s is chosen, with that tick as the plan's worst.
+fn example1_rates(plant: &PlantTable<f32>) {
+    let at = |nominal| BitRates {
+        nominal,
         data: DATA_RATE,
     };
-    let steady = tick_load(plant, TickKind::Steady, r).unwrap();
-    let switch = tick_load(plant, TickKind::Switch, r).unwrap();
-    let recovery = tick_load(plant, TickKind::Recovery, r).unwrap();
-    assert_eq!((steady.frames, steady.bits), (17, 3_569));
-    assert_eq!((switch.frames, switch.bits), (37, 9_009));
-    assert_eq!((recovery.frames, recovery.bits), (42, 10_809));
-    assert_eq!(steady.ns.div_ceil(10_000), 338);
-    assert_eq!(switch.ns.div_ceil(10_000), 709);
-    assert_eq!(recovery.ns.div_ceil(10_000), 824);
-    // at 250 kbit/s the switch tick is over the 8 ms budget: 500 kbit/s it is
-    let slow = tick_load(
-        plant,
-        TickKind::Switch,
-        BusRates {
-            nominal: 250_000,
-            data: DATA_RATE,
-        },
-    )
-    .unwrap();
-    assert!(slow.ns > u64::from(BUDGET_US) * 1000, "{slow:?}");
+    let worst = |r: BitRates| {
+        TickKind::ALL
+            .iter()
+            .map(|&k| tick_sum(plant, k).unwrap())
+            .max_by_key(|t| t.ns_max(r))
+            .unwrap()
+    };
+    let budget_ns = u64::from(BUDGET_US) * 1000;
+    assert!(worst(at(500_000)).ns_max(at(500_000)) > budget_ns);
+    let w = worst(at(1_000_000));
+    assert!(w.ns_max(at(1_000_000)) <= budget_ns, "{w:?}");
+    let plan = choose_rates(plant, BUDGET_US).unwrap();
+    assert_eq!((plan.rates, plan.worst), (at(1_000_000), w));
 }
 
 #[test]
@@ -167,7 +159,7 @@ fn example3() {
 fn the_tables_crate() {
     use dswmpc_tables::{Node, PLANT_F32, SUBSYSTEMS};
     let plant: &'static PlantTable<'static, f32> = &PLANT_F32;
-    example1_load(plant);
+    example1_rates(plant);
     let plan = choose_rates(plant, BUDGET_US).unwrap();
     assert_eq!(plan.rates.nominal, 1_000_000);
     for i in 0..SUBSYSTEMS {

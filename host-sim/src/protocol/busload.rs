@@ -5,158 +5,28 @@
 //! One tick: Sync, M Measurements, M Actuations, M References, M Heartbeats.
 //! A switch tick adds N rounds of M Replan frames, the start tick the
 //! coordinator's M N start-plan References. Payload lengths come from the
-//! kernel's codec (`FrameKind::layout`); the frame bit counts from the CAN
-//! frame formats below, with worst-case bit stuffing; the response time from
+//! kernel's codec (`FrameKind::layout`); the frames of each tick and their
+//! bit counts with worst-case bit stuffing from `dswmpc_kernel::frames::wire`
+//! (which the board adapter chooses its bit rates by); the response time from
 //! the revised CAN schedulability analysis of Davis, Burns, Bril and Lukkien,
 //! "Controller Area Network (CAN) schedulability analysis: Refuted,
 //! revisited and revised", Real-Time Systems 35(3):239-272, 2007.
 
 use super::BusPlant;
 use crate::app::AppError;
-use dswmpc_kernel::frames::{Dims, FrameKind, CLASSIC_PAYLOAD};
+use dswmpc_kernel::frames::wire;
+pub use dswmpc_kernel::frames::wire::{BitRates, FrameBits, TickKind, TxFrame, ERROR_FRAME_BITS};
+use dswmpc_kernel::frames::{FrameKind, CLASSIC_PAYLOAD};
 use std::fmt::Write;
 use std::path::PathBuf;
 
-/// Nominal (arbitration) bit time at 500 kbit/s, ns.
-pub const NOMINAL_BIT_NS: u64 = 2_000;
-/// Data-phase bit time of CAN FD at 2 Mbit/s (with BRS), ns.
-pub const DATA_BIT_NS: u64 = 500;
-
-/// The bit times of a bus, ns: the nominal (arbitration) rate and the CAN FD
-/// data rate (classic frames use only the first).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Rates {
-    pub nominal_ns: u64,
-    pub data_ns: u64,
-}
-
-impl Rates {
-    /// 500 kbit/s arbitration, 2 Mbit/s data: the figures of the README.
-    pub const FD_500K_2M: Rates = Rates {
-        nominal_ns: NOMINAL_BIT_NS,
-        data_ns: DATA_BIT_NS,
+/// A rate pair's name: "500k/2M".
+pub fn rates_name(r: BitRates) -> String {
+    let rate = |bits: u32| match bits {
+        b if b % 1_000_000 == 0 => format!("{}M", b / 1_000_000),
+        b => format!("{}k", b / 1_000),
     };
-    /// 1 Mbit/s arbitration, 5 Mbit/s data.
-    pub const FD_1M_5M: Rates = Rates {
-        nominal_ns: 1_000,
-        data_ns: 200,
-    };
-    pub fn name(self) -> String {
-        let rate = |ns: u64| match 1_000_000_000 / ns {
-            r if r % 1_000_000 == 0 => format!("{}M", r / 1_000_000),
-            r => format!("{}k", r / 1_000),
-        };
-        format!("{}/{}", rate(self.nominal_ns), rate(self.data_ns))
-    }
-}
-
-/// Bit times of the error frame and the recovery after an error, in nominal
-/// bits: the error flag (6), its superposition by other nodes (up to 6
-/// more), the error delimiter (8) and the intermission (3), rounded up to
-/// the 31 of Tindell and Burns' error model, which Davis et al. (2007) keep:
-/// each error costs E = 31 tau_bit plus the retransmission of the longest
-/// frame of equal or higher priority.
-pub const ERROR_FRAME_BITS: u64 = 31;
-
-/// The bits of one frame on the wire, by bit rate, with the worst-case
-/// number of (dynamic) stuff bits apart. Fixed stuff bits of the CAN FD CRC
-/// field are part of `data`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FrameBits {
-    /// Bits at the nominal rate, without stuff bits.
-    pub nominal: u64,
-    /// Bits at the data rate (0 for classic CAN), without dynamic stuff bits.
-    pub data: u64,
-    /// Worst-case stuff bits at the nominal rate.
-    pub nominal_stuff: u64,
-    /// Worst-case stuff bits at the data rate.
-    pub data_stuff: u64,
-}
-
-impl FrameBits {
-    /// All bits without dynamic stuffing.
-    pub fn min_bits(&self) -> u64 {
-        self.nominal + self.data
-    }
-    /// All bits with worst-case stuffing.
-    pub fn max_bits(&self) -> u64 {
-        self.min_bits() + self.nominal_stuff + self.data_stuff
-    }
-    /// Time on the bus without dynamic stuffing, ns.
-    pub fn min_ns(&self) -> u64 {
-        self.nominal * NOMINAL_BIT_NS + self.data * DATA_BIT_NS
-    }
-    /// Time on the bus with worst-case stuffing, ns.
-    pub fn max_ns(&self) -> u64 {
-        self.max_ns_at(Rates::FD_500K_2M)
-    }
-    /// Time on the bus with worst-case stuffing at `r`, ns.
-    pub fn max_ns_at(&self, r: Rates) -> u64 {
-        (self.nominal + self.nominal_stuff) * r.nominal_ns
-            + (self.data + self.data_stuff) * r.data_ns
-    }
-    /// Time on the bus without dynamic stuffing at `r`, ns.
-    pub fn min_ns_at(&self, r: Rates) -> u64 {
-        self.nominal * r.nominal_ns + self.data * r.data_ns
-    }
-}
-
-/// A classic CAN frame with an 11-bit id and `len` <= 8 data bytes, as in
-/// Davis et al. (2007), the transmission time of their system model: C = (g + 8 s + 13 + floor((g + 8 s - 1) / 4))
-/// bit times with g = 34. The g + 8 s stuffable bits are SOF, id (11), RTR,
-/// IDE, r0, DLC (4), the data and the CRC (15); the 13 unstuffed ones the CRC
-/// delimiter, ACK slot and delimiter, EOF (7) and the 3-bit interframe space.
-/// After the first 5 bits every 4 can need a stuff bit, hence
-/// floor((n - 1) / 4) for n stuffable bits: for 8 bytes 111 + 24 = 135 bits,
-/// the paper's 55 + 10 s.
-pub fn classic_bits(len: usize) -> FrameBits {
-    let stuffable = 34 + 8 * len as u64;
-    FrameBits {
-        nominal: stuffable + 13,
-        data: 0,
-        nominal_stuff: (stuffable - 1) / 4,
-        data_stuff: 0,
-    }
-}
-
-/// A CAN FD frame in the base format (11-bit id) with bit rate switching and
-/// `len` data bytes, as ISO 11898-1:2015 lays out the FD base frame format:
-///
-/// - at the nominal rate: SOF, id (11), RRS, IDE, FDF, res, BRS (17 bits;
-///   the rate switches at BRS's sample point), and after the CRC delimiter
-///   ACK slot, ACK delimiter, EOF (7) and the 3-bit intermission (12 bits);
-/// - at the data rate: ESI, DLC (4), the data, the stuff count (3-bit Gray
-///   code and a parity bit), the CRC (17 bits for up to 16 data bytes, 21
-///   above) and the CRC delimiter (the rate switches back at its sample
-///   point), whole bits counted where the switch falls inside one;
-/// - fixed stuff bits in the CRC field: one before the stuff count and one
-///   after every 4 bits of stuff count and CRC, ceil((4 + crc) / 4): 6 for
-///   CRC-17, 7 for CRC-21 (always sent, so counted in `data`);
-/// - dynamic stuff bits from SOF to the end of the data (n = 22 + 8 len
-///   bits): at most floor((n - 1) / 4), as for classic CAN, of which at most
-///   floor((17 - 1) / 4) = 4 fall in the 17 bits at the nominal rate. Counting
-///   4 at the nominal rate and the rest at the data rate bounds the time from
-///   above whatever the bits.
-pub fn fd_bits(len: usize) -> FrameBits {
-    let crc: u64 = if len <= 16 { 17 } else { 21 };
-    let fixed_stuff = (4 + crc).div_ceil(4);
-    let dynamic = (22 + 8 * len as u64 - 1) / 4;
-    FrameBits {
-        nominal: 17 + 12,
-        data: 1 + 4 + 8 * len as u64 + 4 + crc + 1 + fixed_stuff,
-        nominal_stuff: 4,
-        data_stuff: dynamic - 4,
-    }
-}
-
-/// The bits of a frame of `len` bytes as the codec sends it: classic CAN up
-/// to 8 bytes (CRC-8 payloads), CAN FD with BRS above.
-pub fn frame_bits(len: usize) -> FrameBits {
-    if len <= CLASSIC_PAYLOAD {
-        classic_bits(len)
-    } else {
-        fd_bits(len)
-    }
+    format!("{}/{}", rate(r.nominal), rate(r.data))
 }
 
 /// A frame for the response-time analysis: priority (the CAN id; lower wins
@@ -244,109 +114,13 @@ pub fn response_time_with_errors(
     Some(worst)
 }
 
-/// The ticks of the protocol.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TickKind {
-    /// Sync, M Measurements, M Actuations, M References, M Heartbeats.
-    Steady,
-    /// A steady tick and N rounds of M Replan frames.
-    Switch,
-    /// A steady tick and the coordinator's M N start-plan References.
-    Start,
-    /// The worst tick after a single fault (docs/notes.md, "Single
-    /// faults"): the tick after a lost Sync of a switch, which carries the
-    /// Recovery frame, the whole re-plan (N rounds of M Replan frames,
-    /// finished late) and M References sent again besides a steady tick.
-    Recovery,
-    /// The tick after a node restarted away from a switch (docs/notes.md,
-    /// "A restarted node"): the Recovery frame and the windows the plant
-    /// sends the node, its own N - 1 entries and N of each potential
-    /// neighbour's, as References, for the node with the most, besides a
-    /// steady tick. Frame for frame it is no longer than the recovery tick
-    /// (the test `the_rejoin_tick_is_within_the_recovery_tick`), so the
-    /// board's timing plan, which has the recovery tick, covers it.
-    Rejoin,
-}
-
-impl TickKind {
-    pub const ALL: [TickKind; 5] = [
-        TickKind::Steady,
-        TickKind::Switch,
-        TickKind::Start,
-        TickKind::Recovery,
-        TickKind::Rejoin,
-    ];
-    pub fn name(self) -> &'static str {
-        match self {
-            TickKind::Steady => "steady",
-            TickKind::Switch => "switch",
-            TickKind::Start => "start",
-            TickKind::Recovery => "recovery",
-            TickKind::Rejoin => "rejoin",
-        }
-    }
-}
-
-/// One frame a tick puts on the bus.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TxFrame {
-    pub kind: FrameKind,
-    pub id: u16,
-    /// Payload bytes (the codec's length).
-    pub len: usize,
-}
-
-/// Every frame of one tick of `tick`'s kind, in the order they are queued.
+/// Every frame of one tick of `tick`'s kind, in the order they are queued
+/// (`dswmpc_kernel::frames::wire::tick_frames`). [`BusPlant::from_spec`]
+/// refuses a plant with a frame the bus cannot carry, so the list is whole.
 pub fn tick_frames(plant: &BusPlant, tick: TickKind) -> Vec<TxFrame> {
-    let m = plant.dims.len();
-    let frame = |kind: FrameKind, i: usize| -> Option<TxFrame> {
-        let dims = plant.dims.get(i).copied().unwrap_or(Dims { nx: 0, nu: 0 });
-        Some(TxFrame {
-            kind,
-            id: kind.id(u8::try_from(i).ok()?).ok()?,
-            len: kind.layout(dims).ok()?.len,
-        })
-    };
-    let mut out: Vec<TxFrame> = frame(FrameKind::Sync, 0).into_iter().collect();
-    let per_node = |kind: FrameKind, rounds: usize| {
-        (0..rounds).flat_map(move |_| (0..m).filter_map(move |i| frame(kind, i)))
-    };
-    if matches!(tick, TickKind::Recovery | TickKind::Rejoin) {
-        out.extend(frame(FrameKind::Recovery, 0));
-    }
-    if tick == TickKind::Rejoin {
-        // node i listens to j when i is among j's subscribers
-        let listens = |i: usize| {
-            (0..m).filter(move |&j| plant.subscribers.get(j).is_some_and(|s| s.contains(&i)))
-        };
-        let windows = |i: usize| -> Vec<TxFrame> {
-            let own = (1..plant.horizon).filter_map(|_| frame(FrameKind::Reference, i));
-            let theirs = listens(i).flat_map(|j| {
-                (0..plant.horizon).filter_map(move |_| frame(FrameKind::Reference, j))
-            });
-            own.chain(theirs).collect()
-        };
-        let bytes = |v: &Vec<TxFrame>| v.iter().map(|f| f.len).sum::<usize>();
-        let worst = (0..m).map(windows).max_by_key(bytes).unwrap_or_default();
-        out.extend(worst);
-    }
-    if tick == TickKind::Start {
-        out.extend(per_node(FrameKind::Reference, plant.horizon));
-    }
-    out.extend(per_node(FrameKind::Measurement, 1));
-    if matches!(tick, TickKind::Switch | TickKind::Recovery) {
-        out.extend(per_node(FrameKind::Replan, plant.horizon));
-    }
-    if tick == TickKind::Recovery {
-        out.extend(per_node(FrameKind::Reference, 1));
-    }
-    for kind in [
-        FrameKind::Actuation,
-        FrameKind::Reference,
-        FrameKind::Heartbeat,
-    ] {
-        out.extend(per_node(kind, 1));
-    }
+    let mut out = Vec::new();
+    let whole = wire::tick_frames(plant, tick, |f| out.push(f));
+    debug_assert!(whole.is_ok(), "{whole:?}");
     out
 }
 
@@ -362,13 +136,13 @@ fn wire_frames(frames: &[TxFrame], classic_only: bool) -> Vec<(u16, FrameBits)> 
             let mut left = f.len;
             while left > 0 {
                 let n = left.min(CLASSIC_PAYLOAD);
-                out.push((f.id, classic_bits(n)));
+                out.push((f.id, FrameBits::classic(n)));
                 left -= n;
             }
         } else if classic_only {
-            out.push((f.id, classic_bits(f.len)));
+            out.push((f.id, FrameBits::classic(f.len)));
         } else {
-            out.push((f.id, frame_bits(f.len)));
+            out.push((f.id, FrameBits::of(f.len)));
         }
     }
     out
@@ -397,7 +171,7 @@ pub const MAX_ERRORS: u64 = 1_000;
 /// The load of one tick of `tick`'s kind with period `period_ns`, on CAN FD
 /// at 500 kbit/s / 2 Mbit/s or on classic CAN at 500 kbit/s.
 pub fn tick_load(plant: &BusPlant, tick: TickKind, classic_only: bool, period_ns: u64) -> TickLoad {
-    tick_load_at(plant, tick, classic_only, Rates::FD_500K_2M, period_ns)
+    tick_load_at(plant, tick, classic_only, BitRates::FD_500K_2M, period_ns)
 }
 
 /// [`tick_load`] at the bit rates `rates` (classic CAN at its nominal rate).
@@ -405,7 +179,7 @@ pub fn tick_load_at(
     plant: &BusPlant,
     tick: TickKind,
     classic_only: bool,
-    rates: Rates,
+    rates: BitRates,
     period_ns: u64,
 ) -> TickLoad {
     let frames = tick_frames(plant, tick);
@@ -414,13 +188,13 @@ pub fn tick_load_at(
         .iter()
         .map(|(id, b)| RtaFrame {
             id: u32::from(*id),
-            c_ns: b.max_ns_at(rates),
+            c_ns: b.max_ns(rates),
             period_ns,
         })
         .collect();
     // the lowest priority: the highest id, the last queued of it
     let lowest = (0..rta.len()).max_by_key(|&k| (rta[k].id, k));
-    let tau = rates.nominal_ns;
+    let tau = rates.nominal_bit_ns();
     let meets = |errors: u64| {
         lowest.is_some_and(|m| {
             response_time_with_errors(&rta, m, tau, errors).is_some_and(|r| r <= period_ns)
@@ -444,8 +218,8 @@ pub fn tick_load_at(
         payload_bytes: frames.iter().map(|f| f.len).sum(),
         bits_min: wire.iter().map(|(_, b)| b.min_bits()).sum(),
         bits_max: wire.iter().map(|(_, b)| b.max_bits()).sum(),
-        ns_min: wire.iter().map(|(_, b)| b.min_ns_at(rates)).sum(),
-        ns_max: wire.iter().map(|(_, b)| b.max_ns_at(rates)).sum(),
+        ns_min: wire.iter().map(|(_, b)| b.min_ns(rates)).sum(),
+        ns_max: wire.iter().map(|(_, b)| b.max_ns(rates)).sum(),
         lowest_response_ns: lowest.and_then(|m| response_time(&rta, m, tau)),
         errors_survived,
     }
@@ -545,7 +319,7 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
             }
         };
         let bytes = range(of.iter().map(|f| f.len as u64).collect());
-        let bits = range(of.iter().map(|f| frame_bits(f.len).max_bits()).collect());
+        let bits = range(of.iter().map(|f| FrameBits::of(f.len).max_bits()).collect());
         let classic = range(
             of.iter()
                 .map(|f| f.len.div_ceil(CLASSIC_PAYLOAD).max(1) as u64)
@@ -581,9 +355,9 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
         "errors"
     );
     let buses = [
-        (false, Rates::FD_500K_2M),
-        (false, Rates::FD_1M_5M),
-        (true, Rates::FD_500K_2M),
+        (false, BitRates::FD_500K_2M),
+        (false, BitRates::FD_1M_5M),
+        (true, BitRates::FD_500K_2M),
     ];
     for (classic_only, rates) in buses {
         for tick in TickKind::ALL {
@@ -591,7 +365,7 @@ fn render(plant: &BusPlant, period_ns: u64) -> String {
             let bus = if classic_only {
                 "classic 500k".to_string()
             } else {
-                format!("CAN FD {}", rates.name())
+                format!("CAN FD {}", rates_name(rates))
             };
             let (r, ok) = match l.lowest_response_ns {
                 Some(r) => (

@@ -11,6 +11,7 @@ pub mod dbc;
 
 use crate::app::AppError;
 use dswmpc_codegen::spec::Spec;
+use dswmpc_kernel::frames::wire::WirePlant;
 use dswmpc_kernel::frames::{Dims, FrameKind, MAX_NODE};
 use std::path::Path;
 
@@ -87,5 +88,20 @@ impl BusPlant {
         let spec =
             dswmpc_codegen::spec::read_spec(path).map_err(|e| AppError::input(e.to_string()))?;
         BusPlant::from_spec(&spec).map_err(AppError::input)
+    }
+}
+
+impl WirePlant for BusPlant {
+    fn nodes(&self) -> usize {
+        self.dims.len()
+    }
+    fn dims(&self, i: usize) -> Dims {
+        self.dims.get(i).copied().unwrap_or(Dims { nx: 0, nu: 0 })
+    }
+    fn horizon(&self) -> usize {
+        self.horizon
+    }
+    fn listens(&self, i: usize, j: usize) -> bool {
+        self.subscribers.get(j).is_some_and(|s| s.contains(&i))
     }
 }

@@ -416,6 +416,7 @@ mod fields;
 mod fuzz;
 mod messages;
 mod rx;
+pub mod wire;
 
 pub use dispatch::*;
 pub use fields::*;
