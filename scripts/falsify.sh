@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The falsifier campaign of the README: `dswmpc-sim falsify` (adversarial
+# The falsifier campaign of docs/benchmarks.md: `dswmpc-sim falsify` (adversarial
 # switching from points on the boundary of the start set, three policies per
 # start) on the paper's Examples 1-3 and on generated rings of 5 and 8
 # subsystems. Reports in target/falsify/<name>/falsify.json (and x0.csv +

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The guarantee runs of the README: 10,000 closed loops of 30 steps per paper
+# The guarantee runs of docs/benchmarks.md: 10,000 closed loops of 30 steps per paper
 # example (seeded random admissible switching signals, x(0) drawn from the set
 # where DSwMPC can start), on every core. Reports in target/montecarlo/example<k>/
 # (montecarlo.json, and x0.csv + switching.csv of any failing run, replayable
