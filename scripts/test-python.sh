@@ -5,12 +5,19 @@
 #     UDP multicast, in a network namespace of their own (`unshare --net`, only
 #     loopback, with a multicast route): multicast never touches the machine's
 #     own network;
-#  2. tests/python/vcan in the vcan VM (scripts/test-vcan.sh).
+#  2. tests/python/vcan in the vcan VM (scripts/test-vcan.sh), unless the
+#     first argument is --host-only (scripts/test.sh runs the VM suites
+#     itself, beside other stages).
 # Both always run; the exit status is non-zero if either failed. Extra
 # arguments go to the host's pytest (e.g. -k loss).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 start=$(date +%s)
+vm=1
+if [ "${1:-}" = --host-only ]; then
+  vm=0
+  shift
+fi
 py="$(scripts/python-env.sh | tail -1)"
 cargo build --release -q -p dswmpc-sim
 
@@ -27,9 +34,11 @@ unshare --net "${userns[@]}" sh -c '
   exec "$py" -m pytest -q -s -rfEsx --ignore=tests/python/vcan tests/python "$@"
 ' sh "$py" "$@" || host=$?
 
-echo "test-python: the vcan suites, in the VM"
 vcan=0
-scripts/test-vcan.sh || vcan=$?
+if [ "$vm" -eq 1 ]; then
+  echo "test-python: the vcan suites, in the VM"
+  scripts/test-vcan.sh || vcan=$?
+fi
 
 echo "test-python: host suites exit $host, vcan suites exit $vcan, $(( $(date +%s) - start )) s"
 [ "$host" -eq 0 ] && [ "$vcan" -eq 0 ]

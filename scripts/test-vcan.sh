@@ -15,10 +15,14 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/python-env.sh >/dev/null
-sim=target/release/dswmpc-sim
 pre="$PWD/target/python-prebuilt"
 rm -rf "$pre"
 mkdir -p "$pre"
+# a copy of the binary: scripts/test.sh builds beside this run, and a relinked
+# target/release/dswmpc-sim would change under the VM's processes
+sim="$pre/dswmpc-sim"
+cp target/release/dswmpc-sim "$sim"
+export DSWMPC_SIM="$sim"
 "$sim" lower examples/paper/example1.toml --out "$pre/host-example1-tables.bin" >/dev/null
 for k in 1; do
   "$sim" run "examples/paper/example$k.toml" --no-plots --out "$pre/inproc-example$k-15" > "$pre/stdout.txt"

@@ -26,18 +26,20 @@ stage() { # NAME CMD...: run CMD as the stage NAME and record its times
   current=""
 }
 summary() {
+  if [ -n "${vcan_pid:-}" ]; then
+    kill -- "-$vcan_pid" 2>/dev/null || true
+    echo "(the background vcan suites were stopped; their log: $vcan_log)"
+  fi
   [ -n "$current" ] && record "$current (FAILED)"
   echo "== timing (wall s, CPU s; $(nproc) cores)"
   cat "$log.stages"
   printf '%6d         total\n' $((SECONDS - start))
-  if [ -s "$log.cargo" ]; then
-    echo "   slowest test binaries (s):"
-    awk '/^ +(Running|Doc-tests) /{bin=$2} /^test result:/{sub(/s$/, "", $NF); printf "%8.1f  %s\n", $NF, bin}' "$log.cargo" |
-      sort -rn | head -8
+  if [ -s "$log.binaries" ]; then
+    echo "   slowest test binaries (wall s, run 2 at a time by scripts/run-tests.py):"
+    head -8 "$log.binaries"
   fi
 }
 trap summary EXIT
-cargo_test() { cargo test --workspace --release 2>&1 | tee "$log.cargo"; }
 paper_examples() {
   cargo build -q --release -p dswmpc-codegen
   for e in 1 2 3; do
@@ -49,14 +51,30 @@ main_job() {
   rm -rf target/ci-sim/example1
   ./target/release/dswmpc-sim run examples/paper/example1.toml --controller all --out target/ci-sim/example1
 }
-: >"$log.cargo"
+
 
 stage "set-up (Debian packages, Rust target)" scripts/setup.sh
 stage "minimum Rust version (rust-version) against the dependencies" scripts/check-msrv.sh
 stage "cargo fmt --check" cargo fmt --all -- --check
 stage "cargo clippy -D warnings" cargo clippy -q --workspace --all-targets -- -D warnings
-stage "cargo test (release)" cargo_test
-stage "python-can bus tests: udp-multicast in a fresh network namespace, vcan in the VM" scripts/test-python.sh
+stage "cargo test (release; the test binaries side by side, scripts/run-tests.py)" scripts/run-tests.py
+stage "python-can bus tests over udp-multicast, in a fresh network namespace" scripts/test-python.sh --host-only
+# The vcan suites run in an emulated VM on one core, with their bus clock slowed
+# and their timeouts stretched for it (scripts/test-vcan.sh): in the background,
+# in a process group of their own, beside the stages below, whose results do not
+# depend on the time they take (builds, designs, emulation with -icount).
+vcan_log=$log.vcan
+setsid scripts/test-vcan.sh >"$vcan_log" 2>&1 &
+vcan_pid=$!
+vcan_w0=$SECONDS
+vcan_stage() {
+  local rc=0
+  wait "$vcan_pid" || rc=$?
+  vcan_pid=""
+  cat "$vcan_log"
+  echo "(the vcan suites ran in the background for $((SECONDS - vcan_w0)) s)"
+  return "$rc"
+}
 stage "firmware cross-build (thumbv7em-none-eabihf)" \
   cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
 stage "firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
@@ -66,4 +84,5 @@ stage "the same tables in every environment (threads, glibc's CPU level, OpenBLA
   scripts/check-determinism.sh
 stage "paper examples through the CLI" paper_examples
 stage "Example 1 closed loop through the simulator CLI (the main job)" main_job
+stage "python-can bus tests over vcan, in the VM (waited for; started after the udp suites)" vcan_stage
 echo "all tests passed"
