@@ -47,6 +47,92 @@ pub fn powers(f: &DMatrix<f64>, max_terms: usize) -> Vec<DMatrix<f64>> {
     out
 }
 
+/// Where each scaling sits among the LP's variables: alpha_i (auto E), then
+/// beta_i (auto Eu), then t, the smallest scaling.
+struct Layout {
+    alpha: Vec<Option<usize>>,
+    beta: Vec<Option<usize>>,
+    /// t's index, the number of automatic scalings.
+    t: usize,
+}
+
+impl Layout {
+    fn new(spec: &Spec) -> Self {
+        let m = spec.subsystems.len();
+        let mut alpha = vec![None; m];
+        let mut beta = vec![None; m];
+        let mut nv = 0;
+        for (i, s) in spec.subsystems.iter().enumerate() {
+            if matches!(s.e, DeviationChoice::Auto) {
+                alpha[i] = Some(nv);
+                nv += 1;
+            }
+        }
+        for (i, s) in spec.subsystems.iter().enumerate() {
+            if matches!(s.eu, DeviationChoice::Auto) {
+                beta[i] = Some(nv);
+                nv += 1;
+            }
+        }
+        Layout { alpha, beta, t: nv }
+    }
+
+    /// The number of variables.
+    fn len(&self) -> usize {
+        self.t + 1
+    }
+}
+
+/// The deviation sets the spec fixes: E_i, E_i^u, None where they are automatic.
+struct Fixed {
+    e: Vec<Option<Polytope>>,
+    eu: Vec<Option<Polytope>>,
+}
+
+impl Fixed {
+    fn new(spec: &Spec) -> Self {
+        let fixed = |c: &DeviationChoice, shape: &Polytope| match c {
+            DeviationChoice::Set(p) => Some(p.clone()),
+            DeviationChoice::Scale(s) => Some(shape.scale(*s)),
+            DeviationChoice::Auto => None,
+        };
+        Fixed {
+            e: spec.subsystems.iter().map(|s| fixed(&s.e, &s.x)).collect(),
+            eu: spec.subsystems.iter().map(|s| fixed(&s.eu, &s.u)).collect(),
+        }
+    }
+}
+
+/// An affine function of the LP's variables: (coefficients, constant).
+type Affine = (Vec<f64>, f64);
+
+/// The LP's rows a'x <= b, in the variables of [`Layout`].
+#[derive(Default)]
+struct Rows {
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+}
+
+impl Rows {
+    fn push(&mut self, coef: Vec<f64>, b: f64) {
+        self.a.push(coef);
+        self.b.push(b);
+    }
+}
+
+/// What the tube rows of the LP read: the supports of X_j, U_j and of the
+/// fixed E_j, E_j^u.
+struct TubeTerms<'a> {
+    spec: &'a Spec,
+    g: &'a Gains,
+    vars: &'a Layout,
+    fixed: &'a Fixed,
+    sx: Vec<Support>,
+    su: Vec<Support>,
+    sfe: Vec<Option<Support>>,
+    sfu: Vec<Option<Support>>,
+}
+
 /// The deviation sets: the user's where the spec gives them, else the LP's
 /// largest common scaling times `scale` (in (0, 1]: the LP's conditions are
 /// homogeneous in the scalings, so a smaller factor keeps them, with a smaller
@@ -57,156 +143,174 @@ pub fn choose_deviation_sets(
     local: &LocalModes,
     scale: f64,
 ) -> Result<(Vec<Polytope>, Vec<Polytope>), DesignError> {
-    let m = spec.subsystems.len();
-    let prm = &spec.design;
-    // variable layout: alpha_i (auto E), beta_i (auto Eu), t
-    let mut alpha_var = vec![None; m];
-    let mut beta_var = vec![None; m];
-    let mut nv = 0;
-    for (i, s) in spec.subsystems.iter().enumerate() {
-        if matches!(s.e, DeviationChoice::Auto) {
-            alpha_var[i] = Some(nv);
-            nv += 1;
-        }
-    }
-    for (i, s) in spec.subsystems.iter().enumerate() {
-        if matches!(s.eu, DeviationChoice::Auto) {
-            beta_var[i] = Some(nv);
-            nv += 1;
-        }
-    }
-    let fixed = |c: &DeviationChoice, shape: &Polytope| match c {
-        DeviationChoice::Set(p) => Some(p.clone()),
-        DeviationChoice::Scale(s) => Some(shape.scale(*s)),
-        DeviationChoice::Auto => None,
-    };
-    let fixed_e: Vec<Option<Polytope>> =
-        spec.subsystems.iter().map(|s| fixed(&s.e, &s.x)).collect();
-    let fixed_eu: Vec<Option<Polytope>> =
-        spec.subsystems.iter().map(|s| fixed(&s.eu, &s.u)).collect();
-    if nv == 0 {
+    let vars = Layout::new(spec);
+    let fixed = Fixed::new(spec);
+    if vars.t == 0 {
         return Ok((
-            fixed_e.into_iter().flatten().collect(),
-            fixed_eu.into_iter().flatten().collect(),
+            fixed.e.into_iter().flatten().collect(),
+            fixed.eu.into_iter().flatten().collect(),
         ));
     }
-    let t_var = nv;
-    nv += 1;
-    let sx: Vec<Support> = spec.subsystems.iter().map(|s| Support::new(&s.x)).collect();
-    let su: Vec<Support> = spec.subsystems.iter().map(|s| Support::new(&s.u)).collect();
-    let sfe: Vec<Option<Support>> = fixed_e
-        .iter()
-        .map(|p| p.as_ref().map(Support::new))
-        .collect();
-    let sfu: Vec<Option<Support>> = fixed_eu
-        .iter()
-        .map(|p| p.as_ref().map(Support::new))
-        .collect();
+    let terms = TubeTerms::new(spec, g, &vars, &fixed);
+    let mut rows = Rows::default();
+    for i in 0..spec.subsystems.len() {
+        terms.tube_rows(local, i, &mut rows);
+    }
+    scaling_bounds(&vars, &mut rows);
+    let x = solve_scalings(&vars, &rows)?;
+    Ok(scaled_sets(spec, &vars, &fixed, &x, scale))
+}
 
-    let mut rows: Vec<Vec<f64>> = Vec::new();
-    let mut rhs: Vec<f64> = Vec::new();
-    for i in 0..m {
-        let s = &spec.subsystems[i];
-        let f = &s.a + &s.b * &g.k[i];
-        let pw = powers(&f, prm.rpi_max_terms);
-        for cover in cover_sets(spec, local, i) {
-            // h_Z(a) as (coefficients on the variables, constant)
-            let hz = |a: &[f64]| -> (Vec<f64>, f64) {
-                let mut coef = vec![0.0; nv];
-                let mut cst = 0.0;
-                for p in &pw {
-                    let fa = mt_a(p, a);
-                    for &j in &cover {
-                        let Some(c) = spec.coupling(i, j) else {
-                            continue;
-                        };
-                        let ax = mt_a(&c.a, &fa);
-                        let bx = mt_a(&c.b, &fa);
-                        if c.a.iter().any(|v| *v != 0.0) {
-                            match (&sfe[j], alpha_var[j]) {
-                                (Some(se), _) => cst += se.eval(&ax),
-                                (None, Some(v)) => coef[v] += sx[j].eval(&ax),
-                                (None, None) => {}
-                            }
-                        }
-                        if c.b.iter().any(|v| *v != 0.0) {
-                            match (&sfu[j], beta_var[j]) {
-                                (Some(se), _) => cst += se.eval(&bx),
-                                (None, Some(v)) => coef[v] += su[j].eval(&bx),
-                                (None, None) => {}
-                            }
-                        }
-                    }
-                }
-                let k = 1.0 + RPI_SLACK;
-                (coef.iter().map(|c| c * k).collect(), cst * k)
-            };
-            // (a) Z inside (1 - margin) E_i, (c) Z takes at most a share of X_i
-            let xs = s.x.normalized();
-            let e_shape = fixed_e[i]
-                .as_ref()
-                .map(|p| p.normalized())
-                .unwrap_or_else(|| xs.clone());
-            for r in 0..e_shape.len() {
-                let a = e_shape.row(r);
-                let (mut coef, cst) = hz(&a);
-                if let Some(v) = alpha_var[i] {
-                    coef[v] -= (1.0 - prm.deviation_margin) * e_shape.h[r];
-                }
-                let b = if alpha_var[i].is_some() {
-                    -cst
-                } else {
-                    (1.0 - prm.deviation_margin) * e_shape.h[r] - cst
-                };
-                rows.push(coef);
-                rhs.push(b);
-            }
-            for r in 0..xs.len() {
-                let (coef, cst) = hz(&xs.row(r));
-                rows.push(coef);
-                rhs.push(prm.max_state_tightening * xs.h[r] - cst);
-            }
-            // (b) K Z inside (1 - margin) E^u_i, (d) K Z takes at most a share of U_i
-            let us = s.u.normalized();
-            let eu_shape = fixed_eu[i]
-                .as_ref()
-                .map(|p| p.normalized())
-                .unwrap_or_else(|| us.clone());
-            for r in 0..eu_shape.len() {
-                let (mut coef, cst) = hz(&mt_a(&g.k[i], &eu_shape.row(r)));
-                if let Some(v) = beta_var[i] {
-                    coef[v] -= (1.0 - prm.deviation_margin) * eu_shape.h[r];
-                }
-                let b = if beta_var[i].is_some() {
-                    -cst
-                } else {
-                    (1.0 - prm.deviation_margin) * eu_shape.h[r] - cst
-                };
-                rows.push(coef);
-                rhs.push(b);
-            }
-            for r in 0..us.len() {
-                let (coef, cst) = hz(&mt_a(&g.k[i], &us.row(r)));
-                rows.push(coef);
-                rhs.push(prm.max_input_tightening * us.h[r] - cst);
-            }
+impl<'a> TubeTerms<'a> {
+    fn new(spec: &'a Spec, g: &'a Gains, vars: &'a Layout, fixed: &'a Fixed) -> Self {
+        let sx: Vec<Support> = spec.subsystems.iter().map(|s| Support::new(&s.x)).collect();
+        let su: Vec<Support> = spec.subsystems.iter().map(|s| Support::new(&s.u)).collect();
+        let sfe: Vec<Option<Support>> = fixed
+            .e
+            .iter()
+            .map(|p| p.as_ref().map(Support::new))
+            .collect();
+        let sfu: Vec<Option<Support>> = fixed
+            .eu
+            .iter()
+            .map(|p| p.as_ref().map(Support::new))
+            .collect();
+        TubeTerms {
+            spec,
+            g,
+            vars,
+            fixed,
+            sx,
+            su,
+            sfe,
+            sfu,
         }
     }
-    // t <= scaling <= 1
+
+    /// The rows of subsystem i's tubes, one per cover set.
+    fn tube_rows(&self, local: &LocalModes, i: usize, rows: &mut Rows) {
+        let s = &self.spec.subsystems[i];
+        let f = &s.a + &s.b * &self.g.k[i];
+        let pw = powers(&f, self.spec.design.rpi_max_terms);
+        for cover in cover_sets(self.spec, local, i) {
+            let hz = |a: &[f64]| self.tube_support(i, &cover, &pw, a);
+            self.state_rows(i, &hz, rows);
+            self.input_rows(i, &hz, rows);
+        }
+    }
+
+    /// h_Z(a) of subsystem i's tube over `cover`, the sum truncated at the
+    /// powers `pw` of F_ii, as (coefficients on the variables, constant).
+    fn tube_support(&self, i: usize, cover: &[usize], pw: &[DMatrix<f64>], a: &[f64]) -> Affine {
+        let vars = self.vars;
+        let mut coef = vec![0.0; vars.len()];
+        let mut cst = 0.0;
+        for p in pw {
+            let fa = mt_a(p, a);
+            for &j in cover {
+                let Some(c) = self.spec.coupling(i, j) else {
+                    continue;
+                };
+                let ax = mt_a(&c.a, &fa);
+                let bx = mt_a(&c.b, &fa);
+                if c.a.iter().any(|v| *v != 0.0) {
+                    match (&self.sfe[j], vars.alpha[j]) {
+                        (Some(se), _) => cst += se.eval(&ax),
+                        (None, Some(v)) => coef[v] += self.sx[j].eval(&ax),
+                        (None, None) => {}
+                    }
+                }
+                if c.b.iter().any(|v| *v != 0.0) {
+                    match (&self.sfu[j], vars.beta[j]) {
+                        (Some(se), _) => cst += se.eval(&bx),
+                        (None, Some(v)) => coef[v] += self.su[j].eval(&bx),
+                        (None, None) => {}
+                    }
+                }
+            }
+        }
+        let k = 1.0 + RPI_SLACK;
+        (coef.iter().map(|c| c * k).collect(), cst * k)
+    }
+
+    /// (a) Z inside (1 - margin) E_i, (c) Z takes at most a share of X_i.
+    fn state_rows(&self, i: usize, hz: &dyn Fn(&[f64]) -> Affine, rows: &mut Rows) {
+        let prm = &self.spec.design;
+        let xs = self.spec.subsystems[i].x.normalized();
+        let e_shape = self.fixed.e[i]
+            .as_ref()
+            .map(|p| p.normalized())
+            .unwrap_or_else(|| xs.clone());
+        let alpha = self.vars.alpha[i];
+        for r in 0..e_shape.len() {
+            let a = e_shape.row(r);
+            let (mut coef, cst) = hz(&a);
+            if let Some(v) = alpha {
+                coef[v] -= (1.0 - prm.deviation_margin) * e_shape.h[r];
+            }
+            let b = if alpha.is_some() {
+                -cst
+            } else {
+                (1.0 - prm.deviation_margin) * e_shape.h[r] - cst
+            };
+            rows.push(coef, b);
+        }
+        for r in 0..xs.len() {
+            let (coef, cst) = hz(&xs.row(r));
+            rows.push(coef, prm.max_state_tightening * xs.h[r] - cst);
+        }
+    }
+
+    /// (b) K Z inside (1 - margin) E^u_i, (d) K Z takes at most a share of U_i.
+    fn input_rows(&self, i: usize, hz: &dyn Fn(&[f64]) -> Affine, rows: &mut Rows) {
+        let prm = &self.spec.design;
+        let k = &self.g.k[i];
+        let us = self.spec.subsystems[i].u.normalized();
+        let eu_shape = self.fixed.eu[i]
+            .as_ref()
+            .map(|p| p.normalized())
+            .unwrap_or_else(|| us.clone());
+        let beta = self.vars.beta[i];
+        for r in 0..eu_shape.len() {
+            let (mut coef, cst) = hz(&mt_a(k, &eu_shape.row(r)));
+            if let Some(v) = beta {
+                coef[v] -= (1.0 - prm.deviation_margin) * eu_shape.h[r];
+            }
+            let b = if beta.is_some() {
+                -cst
+            } else {
+                (1.0 - prm.deviation_margin) * eu_shape.h[r] - cst
+            };
+            rows.push(coef, b);
+        }
+        for r in 0..us.len() {
+            let (coef, cst) = hz(&mt_a(k, &us.row(r)));
+            rows.push(coef, prm.max_input_tightening * us.h[r] - cst);
+        }
+    }
+}
+
+/// t <= scaling <= 1 for every automatic scaling.
+fn scaling_bounds(vars: &Layout, rows: &mut Rows) {
+    let t_var = vars.t;
     for v in 0..t_var {
-        let mut r = vec![0.0; nv];
+        let mut r = vec![0.0; vars.len()];
         r[v] = 1.0;
-        rows.push(r.clone());
-        rhs.push(1.0);
+        rows.push(r.clone(), 1.0);
         r[v] = -1.0;
         r[t_var] = 1.0;
-        rows.push(r);
-        rhs.push(0.0);
+        rows.push(r, 0.0);
     }
-    let a = DMatrix::from_fn(rows.len(), nv, |r, c| rows[r][c]);
+}
+
+/// The LP's maximizer: the largest smallest scaling t (with a small reward
+/// on every scaling), an error unless t is positive.
+fn solve_scalings(vars: &Layout, rows: &Rows) -> Result<Vec<f64>, DesignError> {
+    let (nv, t_var) = (vars.len(), vars.t);
+    let a = DMatrix::from_fn(rows.a.len(), nv, |r, c| rows.a[r][c]);
     let mut c = vec![1e-3; nv];
     c[t_var] = 1.0;
-    let res = maximize(&c, &a, &rhs, None);
+    let res = maximize(&c, &a, &rows.b, None);
     let t = if res.status == LpStatus::Optimal {
         res.x[t_var]
     } else {
@@ -223,21 +327,33 @@ pub fn choose_deviation_sets(
             ),
         ));
     }
+    Ok(res.x)
+}
+
+/// E_i and E_i^u: the fixed sets, and X_i, U_i scaled by the LP's scalings
+/// (at most 1) times `scale`.
+fn scaled_sets(
+    spec: &Spec,
+    vars: &Layout,
+    fixed: &Fixed,
+    x: &[f64],
+    scale: f64,
+) -> (Vec<Polytope>, Vec<Polytope>) {
     let mut e = Vec::new();
     let mut eu = Vec::new();
     for (i, s) in spec.subsystems.iter().enumerate() {
-        e.push(match (&fixed_e[i], alpha_var[i]) {
+        e.push(match (&fixed.e[i], vars.alpha[i]) {
             (Some(p), _) => p.clone(),
-            (None, Some(v)) => s.x.scale(res.x[v].min(1.0) * scale),
+            (None, Some(v)) => s.x.scale(x[v].min(1.0) * scale),
             (None, None) => unreachable_set(&s.x),
         });
-        eu.push(match (&fixed_eu[i], beta_var[i]) {
+        eu.push(match (&fixed.eu[i], vars.beta[i]) {
             (Some(p), _) => p.clone(),
-            (None, Some(v)) => s.u.scale(res.x[v].min(1.0) * scale),
+            (None, Some(v)) => s.u.scale(x[v].min(1.0) * scale),
             (None, None) => unreachable_set(&s.u),
         });
     }
-    Ok((e, eu))
+    (e, eu)
 }
 
 /// Every subsystem has either a fixed or an automatic set; this is never reached,

@@ -19,6 +19,7 @@ pub mod gains;
 pub mod modes;
 pub mod qp;
 pub mod terminal;
+mod terminal_sets;
 pub mod tube;
 
 use crate::error::DesignError;

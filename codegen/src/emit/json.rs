@@ -1,11 +1,11 @@
 //! design.json: every matrix and set of the design (schema: docs/design-json.md).
 
 use crate::design::qp::condensed;
-use crate::design::Design;
+use crate::design::{Design, ModeDesign};
 use crate::error::DesignError;
-use crate::lower::Lowered;
+use crate::lower::{IterationBound, Lowered};
 use crate::poly::Polytope;
-use crate::spec::Transitions;
+use crate::spec::{Spec, Transitions};
 use crate::verify::dwell::DwellCertificate;
 use crate::verify::Check;
 use nalgebra::DMatrix;
@@ -52,8 +52,44 @@ pub fn design_json(
 ) -> Result<Value, DesignError> {
     let st = crate::verify::stability::figures(d);
     let spec = &d.spec;
-    let topologies: Vec<Value> = spec
-        .topologies
+    let topologies = topologies_json(spec);
+    let transitions = transitions_json(spec);
+    let couplings: Vec<Value> = spec
+        .couplings
+        .iter()
+        .map(|c| json!({"to": c.to + 1, "from": c.from + 1, "A": matrix(&c.a), "B": matrix(&c.b)}))
+        .collect();
+    let mut subsystems = Vec::new();
+    for i in 0..d.subsystems.len() {
+        subsystems.push(subsystem_json(d, lowered, i)?);
+    }
+    Ok(json!({
+        "schema": "dswmpc-design/1",
+        "name": spec.name,
+        "horizon": spec.horizon,
+        "dwell_time": spec.dwell_time,
+        "next_topology": if spec.next_known { "known" } else { "unknown" },
+        "topologies": topologies,
+        "transitions": transitions,
+        "couplings": couplings,
+        "subsystems": subsystems,
+        "design_parameters": design_parameters_json(d),
+        "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
+        "lyapunov_margin": d.lyapunov_margin,
+        "tables_digest": crate::lower::file::hex(&crate::lower::file::digest(&lowered.plant)),
+        "stability": {
+            "p_contraction": st.contraction,
+            "jump_factor": st.jump_factor,
+            "dwell_certificate": dwell_json(dwell),
+        },
+        "baselines": {"cswmpc": centralized_json(d), "deswmpc": decentralized_json(d)},
+        "checks": checks_json(checks),
+    }))
+}
+
+/// Each topology's neighbour sets, by 1-based subsystem.
+fn topologies_json(spec: &Spec) -> Vec<Value> {
+    spec.topologies
         .iter()
         .map(|t| {
             let mut nb = Map::new();
@@ -62,8 +98,12 @@ pub fn design_json(
             }
             json!({"name": t.name, "neighbors": nb})
         })
-        .collect();
-    let transitions = match &spec.transitions {
+        .collect()
+}
+
+/// "any", or the allowed topology switches by name.
+fn transitions_json(spec: &Spec) -> Value {
+    match &spec.transitions {
         Transitions::Any => json!("any"),
         Transitions::Edges(e) => json!(e
             .iter()
@@ -72,73 +112,79 @@ pub fn design_json(
                 spec.topologies[*b].name.clone()
             ])
             .collect::<Vec<_>>()),
-    };
-    let couplings: Vec<Value> = spec
-        .couplings
-        .iter()
-        .map(|c| json!({"to": c.to + 1, "from": c.from + 1, "A": matrix(&c.a), "B": matrix(&c.b)}))
-        .collect();
-    let mut subsystems = Vec::new();
-    for (i, (s, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
-        let qp = condensed(&s.a, &s.b, &s.q, &s.r, &sd.p, spec.horizon, i)?;
-        let modes: Vec<Value> = sd
-            .modes
-            .iter()
-            .map(|m| {
-                json!({
-                    "name": m.name,
-                    "topologies": names(d, &m.topologies),
-                    "neighbors": one_based(&m.cover),
-                    "active_neighbors": one_based(&m.active),
-                    "W": set(&m.w), "Z": set(&m.z), "dE": set(&m.de), "dU": set(&m.du),
-                    "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
-                    "R": set(&m.law), "xf_iterations": m.xf_iterations, "xf_capped": m.xf_capped,
-                    "t_last_shrink": m.t_shrunk_until,
-                    "tube": tube_form(&m.z_form),
-                })
-            })
-            .collect();
-        let trans: Vec<Value> = sd
-            .transitions
-            .iter()
-            .map(|(a, b)| json!([sd.modes[*a].name, sd.modes[*b].name]))
-            .collect();
-        subsystems.push(json!({
-            "index": i + 1,
-            "name": s.name,
-            "A": matrix(&s.a), "B": matrix(&s.b), "K": matrix(&sd.k), "P": matrix(&sd.p),
-            "Q": matrix(&s.q), "R": matrix(&s.r), "X": set(&s.x), "U": set(&s.u),
-            "E": set(&sd.e), "Eu": set(&sd.eu),
-            "x0": s.x0.as_ref().map(|x| x.iter().copied().collect::<Vec<_>>()),
-            "potential_neighbors": one_based(&spec.possible_neighbors[i]),
-            "modes": modes,
-            "mode_transitions": trans,
-            "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
-            "switch_rci_iterations": sd.rci_iterations,
-            "reference_scale": sd.reference_scale,
-            "qp_rows": sd.qp_rows(d.spec.horizon),
-            "qp_iteration_bound": lowered.iteration_bounds.get(i).map(|b| json!({
-                "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
-                "theta_max_seen": b.theta_max_seen, "theta_samples": b.theta_samples,
-                "certified": b.certificate.certified(),
-                "certificate": b.certificate.describe(),
-                "method": if b.certificate.certified().is_some() {
-                    "certified: the exact worst case of the kernel's cold-start method over the parameter set Theta of every mode and dwell time (lower::certify, exact arithmetic); bound = max(certified, max_seen, theta_max_seen), max_seen and theta_max_seen from the kernel's solves in f64 and f32 on random states and references (samples) and on uniform draws of Theta (theta_samples)"
-                } else {
-                    "sampled, not certified: kernel QP on random states and references over every mode and dwell time (samples), and on uniform draws of the certificate's parameter set Theta per mode and dwell time (theta_samples), f64 and f32; bound = 2 max(max_seen, theta_max_seen) + 5"
-                },
-            })),
-            "qp": {
-                "nz": qp.nz,
-                "variables": "z = (xhat(0), uhat(0), ..., uhat(N-1)); cost 0.5 z' H z + f' z",
-                "prediction": qp.prediction.iter().map(matrix).collect::<Vec<_>>(),
-                "hessian": matrix(&qp.hessian),
-                "hessian_chol": matrix(&qp.chol),
-                "f_map": matrix(&qp.f_map),
-            },
-        }));
     }
-    let centralized = match &d.centralized {
+}
+
+/// Subsystem i: its model, gains, sets per mode, QP and iteration bound.
+fn subsystem_json(d: &Design, lowered: &Lowered, i: usize) -> Result<Value, DesignError> {
+    let spec = &d.spec;
+    let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
+    let qp = condensed(&s.a, &s.b, &s.q, &s.r, &sd.p, spec.horizon, i)?;
+    let modes: Vec<Value> = sd.modes.iter().map(|m| mode_json(d, m)).collect();
+    let trans: Vec<Value> = sd
+        .transitions
+        .iter()
+        .map(|(a, b)| json!([sd.modes[*a].name, sd.modes[*b].name]))
+        .collect();
+    Ok(json!({
+        "index": i + 1,
+        "name": s.name,
+        "A": matrix(&s.a), "B": matrix(&s.b), "K": matrix(&sd.k), "P": matrix(&sd.p),
+        "Q": matrix(&s.q), "R": matrix(&s.r), "X": set(&s.x), "U": set(&s.u),
+        "E": set(&sd.e), "Eu": set(&sd.eu),
+        "x0": s.x0.as_ref().map(|x| x.iter().copied().collect::<Vec<_>>()),
+        "potential_neighbors": one_based(&spec.possible_neighbors[i]),
+        "modes": modes,
+        "mode_transitions": trans,
+        "mode_of_topology": sd.mode_of_topology.iter().map(|&k| sd.modes[k].name.clone()).collect::<Vec<_>>(),
+        "switch_rci_iterations": sd.rci_iterations,
+        "reference_scale": sd.reference_scale,
+        "qp_rows": sd.qp_rows(d.spec.horizon),
+        "qp_iteration_bound": lowered.iteration_bounds.get(i).map(iteration_bound_json),
+        "qp": {
+            "nz": qp.nz,
+            "variables": "z = (xhat(0), uhat(0), ..., uhat(N-1)); cost 0.5 z' H z + f' z",
+            "prediction": qp.prediction.iter().map(matrix).collect::<Vec<_>>(),
+            "hessian": matrix(&qp.hessian),
+            "hessian_chol": matrix(&qp.chol),
+            "f_map": matrix(&qp.f_map),
+        },
+    }))
+}
+
+/// The sets of one local mode.
+fn mode_json(d: &Design, m: &ModeDesign) -> Value {
+    json!({
+        "name": m.name,
+        "topologies": names(d, &m.topologies),
+        "neighbors": one_based(&m.cover),
+        "active_neighbors": one_based(&m.active),
+        "W": set(&m.w), "Z": set(&m.z), "dE": set(&m.de), "dU": set(&m.du),
+        "Xhat": set(&m.xhat), "Uhat": set(&m.uhat), "Xf": set(&m.xf), "T": set(&m.t),
+        "R": set(&m.law), "xf_iterations": m.xf_iterations, "xf_capped": m.xf_capped,
+        "t_last_shrink": m.t_shrunk_until,
+        "tube": tube_form(&m.z_form),
+    })
+}
+
+/// A subsystem's QP iteration bound and how it was found.
+fn iteration_bound_json(b: &IterationBound) -> Value {
+    json!({
+        "bound": b.bound, "max_seen": b.max_seen, "samples": b.samples,
+        "theta_max_seen": b.theta_max_seen, "theta_samples": b.theta_samples,
+        "certified": b.certificate.certified(),
+        "certificate": b.certificate.describe(),
+        "method": if b.certificate.certified().is_some() {
+            "certified: the exact worst case of the kernel's cold-start method over the parameter set Theta of every mode and dwell time (lower::certify, exact arithmetic); bound = max(certified, max_seen, theta_max_seen), max_seen and theta_max_seen from the kernel's solves in f64 and f32 on random states and references (samples) and on uniform draws of Theta (theta_samples)"
+        } else {
+            "sampled, not certified: kernel QP on random states and references over every mode and dwell time (samples), and on uniform draws of the certificate's parameter set Theta per mode and dwell time (theta_samples), f64 and f32; bound = 2 max(max_seen, theta_max_seen) + 5"
+        },
+    })
+}
+
+/// The CSwMPC baseline, or why it could not be designed.
+fn centralized_json(d: &Design) -> Value {
+    match &d.centralized {
         Ok(c) => json!({
             "feasible": true,
             "K": matrix(&c.k), "P": matrix(&c.p), "Q": matrix(&c.q), "R": matrix(&c.r),
@@ -148,8 +194,12 @@ pub fn design_json(
             "iterations": c.iterations,
         }),
         Err(e) => json!({"feasible": false, "error": e.to_string()}),
-    };
-    let decentralized = match &d.decentralized {
+    }
+}
+
+/// The DeSwMPC baseline, or why it is infeasible.
+fn decentralized_json(d: &Design) -> Value {
+    match &d.decentralized {
         Ok(dec) => json!({
             "feasible": true,
             "subsystems": dec.modes.iter().enumerate().map(|(i, ms)| json!({
@@ -163,8 +213,12 @@ pub fn design_json(
             })).collect::<Vec<_>>(),
         }),
         Err(e) => json!({"feasible": false, "error": e.to_string()}),
-    };
-    let checks: Vec<Value> = checks
+    }
+}
+
+/// Every check with its margin.
+fn checks_json(checks: &[Check]) -> Vec<Value> {
+    checks
         .iter()
         .map(|c| {
             json!({
@@ -175,45 +229,28 @@ pub fn design_json(
                 "passed": c.passed(),
             })
         })
-        .collect();
-    let p = &spec.design;
-    Ok(json!({
-        "schema": "dswmpc-design/1",
-        "name": spec.name,
-        "horizon": spec.horizon,
-        "dwell_time": spec.dwell_time,
-        "next_topology": if spec.next_known { "known" } else { "unknown" },
-        "topologies": topologies,
-        "transitions": transitions,
-        "couplings": couplings,
-        "subsystems": subsystems,
-        "design_parameters": {
-            "deviation_margin": p.deviation_margin,
-            "deviation_scale": d.deviation_scale.chosen,
-            "admissible_share": d.deviation_scale.admissible,
-            "start_share_unestimated": d.deviation_scale.unestimated,
-            "deviation_scale_candidates": d.deviation_scale.candidates.iter().map(|(c, r)| json!({
-                "scale": c,
-                "start_share": r.as_ref().ok(),
-                "error": r.as_ref().err(),
-            })).collect::<Vec<_>>(),
-            "max_state_tightening": p.max_state_tightening,
-            "max_input_tightening": p.max_input_tightening,
-            "rpi_epsilon": p.rpi_epsilon,
-            "lyapunov_slack": p.lyapunov_slack,
-            "certify_dwell": p.certify_dwell,
-        },
-        "collective_spectral_radius": d.collective_radius.iter().copied().fold(0.0, f64::max),
-        "lyapunov_margin": d.lyapunov_margin,
-        "tables_digest": crate::lower::file::hex(&crate::lower::file::digest(&lowered.plant)),
-        "stability": {
-            "p_contraction": st.contraction,
-            "jump_factor": st.jump_factor,
-            "dwell_certificate": dwell_json(dwell),
-        },
-        "baselines": {"cswmpc": centralized, "deswmpc": decentralized},
-        "checks": checks,
-    }))
+        .collect()
+}
+
+/// The spec's design parameters and the chosen deviation scale.
+fn design_parameters_json(d: &Design) -> Value {
+    let p = &d.spec.design;
+    json!({
+        "deviation_margin": p.deviation_margin,
+        "deviation_scale": d.deviation_scale.chosen,
+        "admissible_share": d.deviation_scale.admissible,
+        "start_share_unestimated": d.deviation_scale.unestimated,
+        "deviation_scale_candidates": d.deviation_scale.candidates.iter().map(|(c, r)| json!({
+            "scale": c,
+            "start_share": r.as_ref().ok(),
+            "error": r.as_ref().err(),
+        })).collect::<Vec<_>>(),
+        "max_state_tightening": p.max_state_tightening,
+        "max_input_tightening": p.max_input_tightening,
+        "rpi_epsilon": p.rpi_epsilon,
+        "lyapunov_slack": p.lyapunov_slack,
+        "certify_dwell": p.certify_dwell,
+    })
 }
 
 /// The dwell-time certificate's constants (docs/design-json.md).

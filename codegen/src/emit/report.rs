@@ -1,7 +1,7 @@
 //! report.md: a short human report of a design (sizes, Chebyshev radii, every
 //! check with its margin). Deterministic: no timings in it.
 
-use crate::design::Design;
+use crate::design::{Design, ScaleChoice, SubsystemDesign};
 use crate::lower::Lowered;
 use crate::poly::Polytope;
 use crate::verify::dwell::DwellCertificate;
@@ -63,9 +63,22 @@ pub fn report_md(
     checks: &[Check],
     dwell: &Result<DwellCertificate, String>,
 ) -> String {
-    let spec = &d.spec;
     let mut s = String::new();
-    let w = &mut s;
+    write_overview(&mut s, d, dwell);
+    write_deviation_sets(&mut s, &d.deviation_scale);
+    write_verification(&mut s, checks);
+    let _ = writeln!(s, "## Subsystems\n");
+    for i in 0..d.subsystems.len() {
+        write_subsystem(&mut s, d, lowered, i);
+    }
+    write_baselines(&mut s, d);
+    write_checks(&mut s, checks);
+    s
+}
+
+/// The title, the plant's sizes and the stability figures.
+fn write_overview(w: &mut String, d: &Design, dwell: &Result<DwellCertificate, String>) {
+    let spec = &d.spec;
     let _ = writeln!(w, "# Design report: {}\n", spec.name);
     let _ = writeln!(
         w,
@@ -85,7 +98,10 @@ pub fn report_md(
         st.jump_factor, st.contraction
     );
     let _ = writeln!(w, "{}", dwell_paragraph(dwell));
-    let sc = &d.deviation_scale;
+}
+
+/// How the deviation scale was chosen.
+fn write_deviation_sets(w: &mut String, sc: &ScaleChoice) {
     if let Some(why) = &sc.unestimated {
         let _ = writeln!(
             w,
@@ -118,6 +134,10 @@ pub fn report_md(
             100.0 * sc.admissible.unwrap_or(f64::NAN)
         );
     }
+}
+
+/// How many checks passed, and the smallest margin.
+fn write_verification(w: &mut String, checks: &[Check]) {
     let passed = checks.iter().filter(|c| c.passed()).count();
     let worst = checks
         .iter()
@@ -128,75 +148,87 @@ pub fn report_md(
         "Verification: {passed} of {} checks passed; smallest margin {worst:.3e}.\n",
         checks.len()
     );
-    let _ = writeln!(w, "## Subsystems\n");
-    for (i, (sub, sd)) in spec.subsystems.iter().zip(&d.subsystems).enumerate() {
-        let _ = writeln!(w, "### Subsystem {} ({})\n", i + 1, sub.name);
-        let _ = writeln!(w, "K = {}, P = {}.\n", mat(&sd.k), mat(&sd.p));
+}
+
+/// Subsystem i: its gains and deviation sets, the table of its modes' sets,
+/// its QP's size and iteration bound.
+fn write_subsystem(w: &mut String, d: &Design, lowered: &Lowered, i: usize) {
+    let (sub, sd) = (&d.spec.subsystems[i], &d.subsystems[i]);
+    let _ = writeln!(w, "### Subsystem {} ({})\n", i + 1, sub.name);
+    let _ = writeln!(w, "K = {}, P = {}.\n", mat(&sd.k), mat(&sd.p));
+    let _ = writeln!(
+        w,
+        "E: {} facets, Chebyshev radius {}; Eu: {} facets, radius {}. Reference bound R = {:.3} (X^ intersected with {{x : K x in U^}}). Switch-RCI iterations (Fig. 1): {}.\n",
+        sd.e.len(),
+        radius(&sd.e),
+        sd.eu.len(),
+        radius(&sd.eu),
+        sd.reference_scale,
+        sd.rci_iterations
+    );
+    write_mode_table(w, sd);
+    let _ = writeln!(
+        w,
+        "QP rows (Eq. 35c-g, largest over the modes, remaining dwell 0): {} ({} variables).\n",
+        sd.qp_rows(d.spec.horizon),
+        d.spec.subsystems[i].nx() + d.spec.horizon * d.spec.subsystems[i].nu()
+    );
+    if let Some(b) = lowered.iteration_bounds.get(i) {
+        let rule = if b.certificate.certified().is_some() {
+            "bound = the larger of the certified worst case and the largest seen"
+        } else {
+            "bound = 2 x largest + 5"
+        };
         let _ = writeln!(
             w,
-            "E: {} facets, Chebyshev radius {}; Eu: {} facets, radius {}. Reference bound R = {:.3} (X^ intersected with {{x : K x in U^}}). Switch-RCI iterations (Fig. 1): {}.\n",
-            sd.e.len(),
-            radius(&sd.e),
-            sd.eu.len(),
-            radius(&sd.eu),
-            sd.reference_scale,
-            sd.rci_iterations
+            "QP iteration bound: {} ({}; largest of {} closed-loop-like solves in f64 and f32: {}; of {} solves at uniform draws of the parameter set Theta: {}; {rule}).\n",
+            b.bound,
+            b.certificate.describe(),
+            2 * b.samples,
+            b.max_seen,
+            2 * b.theta_samples,
+            b.theta_max_seen
         );
-        let _ = writeln!(
-            w,
-            "| mode | topologies | W | Z (s, alpha; or template blocks, excess) | dE | dU | X^ | U^ | R | Xf (iterations) | T (last Fig. 1 shrink) |"
-        );
-        let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
-        for m in &sd.modes {
-            let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
-            let _ = writeln!(
-                w,
-                "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} ({}) | {} ({}) |",
-                m.name,
-                m.topologies.len(),
-                cell(&m.w),
-                cell(&m.z),
-                tube_cell(&m.z_form),
-                cell(&m.de),
-                cell(&m.du),
-                cell(&m.xhat),
-                cell(&m.uhat),
-                cell(&m.law),
-                cell(&m.xf),
-                if m.xf_capped {
-                    format!("{}, row cap: template", m.xf_iterations)
-                } else {
-                    m.xf_iterations.to_string()
-                },
-                cell(&m.t),
-                m.t_shrunk_until
-            );
-        }
-        let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
-        let _ = writeln!(
-            w,
-            "QP rows (Eq. 35c-g, largest over the modes, remaining dwell 0): {} ({} variables).\n",
-            sd.qp_rows(d.spec.horizon),
-            d.spec.subsystems[i].nx() + d.spec.horizon * d.spec.subsystems[i].nu()
-        );
-        if let Some(b) = lowered.iteration_bounds.get(i) {
-            let rule = if b.certificate.certified().is_some() {
-                "bound = the larger of the certified worst case and the largest seen"
-            } else {
-                "bound = 2 x largest + 5"
-            };
-            let _ = writeln!(
-                w,
-                "QP iteration bound: {} ({}; largest of {} closed-loop-like solves in f64 and f32: {}; of {} solves at uniform draws of the parameter set Theta: {}; {rule}).\n",
-                b.bound,
-                b.certificate.describe(),
-                2 * b.samples,
-                b.max_seen,
-                2 * b.theta_samples,
-                b.theta_max_seen
-            );
-        }
     }
+}
+
+/// One row per mode: the size and Chebyshev radius of each of its sets.
+fn write_mode_table(w: &mut String, sd: &SubsystemDesign) {
+    let _ = writeln!(
+        w,
+        "| mode | topologies | W | Z (s, alpha; or template blocks, excess) | dE | dU | X^ | U^ | R | Xf (iterations) | T (last Fig. 1 shrink) |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for m in &sd.modes {
+        let cell = |p: &Polytope| format!("{} / {}", p.len(), radius(p));
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} ({}) | {} ({}) |",
+            m.name,
+            m.topologies.len(),
+            cell(&m.w),
+            cell(&m.z),
+            tube_cell(&m.z_form),
+            cell(&m.de),
+            cell(&m.du),
+            cell(&m.xhat),
+            cell(&m.uhat),
+            cell(&m.law),
+            cell(&m.xf),
+            if m.xf_capped {
+                format!("{}, row cap: template", m.xf_iterations)
+            } else {
+                m.xf_iterations.to_string()
+            },
+            cell(&m.t),
+            m.t_shrunk_until
+        );
+    }
+    let _ = writeln!(w, "\n(cells: facets / Chebyshev radius)\n");
+}
+
+/// Whether each baseline could be designed.
+fn write_baselines(w: &mut String, d: &Design) {
     let _ = writeln!(w, "## Baselines\n");
     match &d.centralized {
         Ok(c) => {
@@ -220,6 +252,10 @@ pub fn report_md(
             let _ = writeln!(w, "- DeSwMPC: infeasible: {e}");
         }
     }
+}
+
+/// Every check with its margin.
+fn write_checks(w: &mut String, checks: &[Check]) {
     let _ = writeln!(w, "\n## Checks\n");
     let _ = writeln!(w, "| subsystem | mode | check | margin | result |");
     let _ = writeln!(w, "|---|---|---|---|---|");
@@ -236,7 +272,6 @@ pub fn report_md(
             if c.passed() { "pass" } else { "FAIL" }
         );
     }
-    s
 }
 
 /// "s, alpha" of an exact tube, "template L, +excess" of a template one.

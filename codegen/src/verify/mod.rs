@@ -14,10 +14,11 @@ use crate::design::tube::QP_BACKOFF;
 use crate::design::{mt_a, Design};
 use crate::linalg::{block_diag, spectral_radius};
 use crate::poly::Polytope;
+use crate::spec::Spec;
 use nalgebra::DMatrix;
-use std::collections::HashMap;
 
 pub mod dwell;
+mod local;
 pub mod stability;
 
 /// The margin every check must have (units of normalized rows; for the
@@ -77,29 +78,6 @@ fn origin_margin(p: &Polytope) -> f64 {
     n.h.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-/// Margin of "sum_k M_k P_k + D_R^mode inside outer", with D_R the support of
-/// sum_{j active} (A_ij + B_ij K_j) R_j.
-fn robust_step_margin(
-    outer: &Polytope,
-    parts: &[(&DMatrix<f64>, &Polytope)],
-    active: &[usize],
-    coupled: &dyn Fn(usize, usize) -> DMatrix<f64>,
-    i: usize,
-    h_r: &mut dyn FnMut(usize, &[f64]) -> f64,
-) -> f64 {
-    let o = outer.normalized();
-    let mut margin = f64::INFINITY;
-    for r in 0..o.len() {
-        let a = o.row(r);
-        let mut lhs: f64 = parts.iter().map(|(m, p)| p.support(&mt_a(m, &a))).sum();
-        for &j in active {
-            lhs += h_r(j, &mt_a(&coupled(i, j), &a));
-        }
-        margin = margin.min(o.h[r] - lhs);
-    }
-    margin
-}
-
 fn push(out: &mut Vec<Check>, i: Option<usize>, mode: Option<&str>, name: &str, margin: f64) {
     out.push(Check {
         subsystem: i,
@@ -109,35 +87,93 @@ fn push(out: &mut Vec<Check>, i: Option<usize>, mode: Option<&str>, name: &str, 
     });
 }
 
-/// Run every check on a design.
-#[allow(clippy::needless_range_loop)]
+fn id(n: usize) -> DMatrix<f64> {
+    DMatrix::identity(n, n)
+}
+
+/// The terms A_ij S_j, B_ij S^u_j of the coupling into subsystem i from the
+/// neighbours in `cover` that drive it, with (S_j, S^u_j) = sets(j).
+fn coupling_terms<'a>(
+    spec: &Spec,
+    i: usize,
+    cover: &[usize],
+    sets: impl Fn(usize) -> (&'a Polytope, &'a Polytope),
+) -> Vec<(DMatrix<f64>, &'a Polytope)> {
+    let mut parts = Vec::new();
+    for &j in cover {
+        if let Some(c) = spec.coupling(i, j) {
+            let (x, u) = sets(j);
+            parts.push((c.a.clone(), x));
+            parts.push((c.b.clone(), u));
+        }
+    }
+    parts
+}
+
+/// What every phase of [`verify`] reads: the design and its gains.
+struct Ctx<'a> {
+    d: &'a Design,
+    spec: &'a Spec,
+    /// K_i of each subsystem.
+    k: Vec<DMatrix<f64>>,
+}
+
+impl<'a> Ctx<'a> {
+    fn new(d: &'a Design) -> Self {
+        Ctx {
+            d,
+            spec: &d.spec,
+            k: d.subsystems.iter().map(|s| s.k.clone()).collect(),
+        }
+    }
+
+    /// F_ii = A_ii + B_ii K_i.
+    fn closed_loop(&self, i: usize) -> DMatrix<f64> {
+        let s = &self.spec.subsystems[i];
+        &s.a + &s.b * &self.k[i]
+    }
+
+    /// A_ij + B_ij K_j, zero if j does not drive i.
+    fn coupled(&self, i: usize, j: usize) -> DMatrix<f64> {
+        match self.spec.coupling(i, j) {
+            Some(c) => &c.a + &c.b * &self.k[j],
+            None => DMatrix::zeros(self.spec.subsystems[i].nx(), self.spec.subsystems[j].nx()),
+        }
+    }
+}
+
+/// Run every check on a design: the gains (Assumption 1 and the Lyapunov
+/// inequality, by eigenvalues), each subsystem's sets, then the baselines.
 pub fn verify(d: &Design) -> Vec<Check> {
-    let spec = &d.spec;
-    let msub = spec.subsystems.len();
+    let ctx = Ctx::new(d);
     let mut out = Vec::new();
-    let id = |n: usize| DMatrix::<f64>::identity(n, n);
-    // Assumption 1 and the Lyapunov inequality, by eigenvalues
-    let k: Vec<DMatrix<f64>> = d.subsystems.iter().map(|s| s.k.clone()).collect();
-    let kbig = block_diag(&k);
-    let pbig = block_diag(&d.subsystems.iter().map(|s| s.p.clone()).collect::<Vec<_>>());
-    let qbar = crate::design::gains::closed_loop_weight(spec, &k);
-    for (i, s) in spec.subsystems.iter().enumerate() {
-        let rho = spectral_radius(&(&s.a + &s.b * &k[i]));
+    check_local_gains(&ctx, &mut out);
+    check_collective(&ctx, &mut out);
+    out.extend(local::check_subsystems(&ctx));
+    check_centralized(d, &mut out);
+    check_decentralized(&ctx, &mut out);
+    out
+}
+
+/// Each F_ii is Schur and P_i, Q_i, R_i are positive definite.
+fn check_local_gains(ctx: &Ctx, out: &mut Vec<Check>) {
+    for (i, s) in ctx.spec.subsystems.iter().enumerate() {
+        let rho = spectral_radius(&ctx.closed_loop(i));
         push(
-            &mut out,
+            out,
             Some(i),
             None,
             "F_ii = A_ii + B_ii K_i is Schur (1 - spectral radius)",
             1.0 - rho,
         );
-        let pmin = d.subsystems[i]
+        let pmin = ctx.d.subsystems[i]
             .p
             .clone()
             .symmetric_eigen()
             .eigenvalues
             .min();
         push(
-            &mut out,
+            out,
             Some(i),
             None,
             "P_i is positive definite (smallest eigenvalue)",
@@ -145,20 +181,35 @@ pub fn verify(d: &Design) -> Vec<Check> {
         );
         // the convergence theorem: L(t) -> 0 forces x^(0), u^(0) -> 0
         push(
-            &mut out,
+            out,
             Some(i),
             None,
             "Q_i is positive definite (smallest eigenvalue)",
             stability::min_eig(&s.q),
         );
         push(
-            &mut out,
+            out,
             Some(i),
             None,
             "R_i is positive definite (smallest eigenvalue)",
             stability::min_eig(&s.r),
         );
     }
+}
+
+/// In every topology the collective F^m is Schur, meets the Lyapunov
+/// inequality and contracts in the P-norm.
+fn check_collective(ctx: &Ctx, out: &mut Vec<Check>) {
+    let spec = ctx.spec;
+    let kbig = block_diag(&ctx.k);
+    let pbig = block_diag(
+        &ctx.d
+            .subsystems
+            .iter()
+            .map(|s| s.p.clone())
+            .collect::<Vec<_>>(),
+    );
+    let qbar = crate::design::gains::closed_loop_weight(spec, &ctx.k);
     let mut worst_rho: f64 = 0.0;
     let mut worst_lyap = f64::NEG_INFINITY;
     for t in 0..spec.topologies.len() {
@@ -174,14 +225,14 @@ pub fn verify(d: &Design) -> Vec<Check> {
         );
     }
     push(
-        &mut out,
+        out,
         None,
         None,
         "every collective F^m is Schur (1 - largest spectral radius)",
         1.0 - worst_rho,
     );
     push(
-        &mut out,
+        out,
         None,
         None,
         "F'PF - P + Q + K'RK <= 0 in every topology (minus largest eigenvalue)",
@@ -189,317 +240,94 @@ pub fn verify(d: &Design) -> Vec<Check> {
     );
     // the true state's convergence under any switching (docs/notes.md)
     push(
-        &mut out,
+        out,
         None,
         None,
         "every collective F^m contracts in the P-norm (1 - largest ||P^1/2 F^m P^-1/2||)",
-        1.0 - stability::figures(d).contraction,
+        1.0 - stability::figures(ctx.d).contraction,
     );
+}
 
-    // R_j, the emitted reference bound: where every reference of j lies (the
-    // terminal states of plans, and the re-planned terminal-law trajectory after
-    // a switch, docs/notes.md); checked below to lie in X^_j with K_j R_j in U^_j.
-    // Its support in a direction is an LP, cached.
-    let r_sets: Vec<Vec<Polytope>> = d
-        .subsystems
-        .iter()
-        .map(|sd| sd.modes.iter().map(|md| md.law.clone()).collect())
-        .collect();
-    let coupled = |i: usize, j: usize| -> DMatrix<f64> {
-        match spec.coupling(i, j) {
-            Some(c) => &c.a + &c.b * &k[j],
-            None => DMatrix::zeros(spec.subsystems[i].nx(), spec.subsystems[j].nx()),
-        }
+/// The CSwMPC baseline's terminal set, if it was designed.
+fn check_centralized(d: &Design, out: &mut Vec<Check>) {
+    let Ok(c) = &d.centralized else {
+        return;
     };
+    let mut m = f64::INFINITY;
+    for (a, b) in c.a.iter().zip(&c.b) {
+        let f = a + b * &c.k;
+        m = m.min(sum_inside(&c.terminal, &[(&f, &c.terminal)]));
+    }
+    push(
+        out,
+        None,
+        Some("CSwMPC"),
+        "terminal set invariant under every F^m",
+        m,
+    );
+    push(
+        out,
+        None,
+        Some("CSwMPC"),
+        "terminal set inside X",
+        sum_inside(&c.x, &[(&id(c.x.dim()), &c.terminal)]),
+    );
+    push(
+        out,
+        None,
+        Some("CSwMPC"),
+        "K terminal set inside U",
+        sum_inside(&c.u, &[(&c.k, &c.terminal)]),
+    );
+}
 
-    // The checks of each subsystem are independent: one worker per core, each
-    // a contiguous run of subsystems with its own support cache, the checks
-    // in subsystem order (the same list on any number of threads).
-    let one = |i: usize| -> Vec<Check> {
-        let mut out = Vec::new();
-        let mut r_cache: HashMap<(usize, Vec<u64>), f64> = HashMap::new();
-        let mut h_r = |j: usize, a: &[f64]| -> f64 {
-            let key = (j, a.iter().map(|v| v.to_bits()).collect());
-            *r_cache.entry(key).or_insert_with(|| {
-                r_sets[j]
-                    .iter()
-                    .map(|r| r.support(a))
-                    .fold(f64::NEG_INFINITY, f64::max)
-            })
-        };
-
+/// The DeSwMPC baseline's sets, if it was designed.
+fn check_decentralized(ctx: &Ctx, out: &mut Vec<Check>) {
+    let Ok(dec) = &ctx.d.decentralized else {
+        return;
+    };
+    let spec = ctx.spec;
+    for (i, modes) in dec.modes.iter().enumerate() {
         let s = &spec.subsystems[i];
-        let sd = &d.subsystems[i];
-        let f = &s.a + &s.b * &k[i];
-        let (n, mu) = (s.nx(), s.nu());
-        for (mi, md) in sd.modes.iter().enumerate() {
-            let mode = Some(md.name.as_str());
-            let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
-            for &j in &md.cover {
-                if let Some(c) = spec.coupling(i, j) {
-                    parts.push((c.a.clone(), &d.subsystems[j].e));
-                    parts.push((c.b.clone(), &d.subsystems[j].eu));
-                }
-            }
+        let f = ctx.closed_loop(i);
+        let n = s.nx();
+        for md in modes {
+            let mode = format!("DeSwMPC {}", md.name);
+            // W = sum_j A_ij X_j + B_ij U_j over the cover, term by term
+            let parts = coupling_terms(spec, i, &md.cover, |j| {
+                (&spec.subsystems[j].x, &spec.subsystems[j].u)
+            });
             let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
-            // with no coupling the sum is {0}: the margin is W's (relaxed
-            // by SET_MARGIN around the origin)
-            let w_margin = sum_inside(&md.w, &pr);
             push(
-                &mut out,
+                out,
                 Some(i),
-                mode,
-                "W covers the coupling: sum_j A_ij E_j + B_ij Eu_j inside W",
-                w_margin,
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
+                Some(&mode),
                 "Z is RPI: F Z + W inside Z",
                 sum_inside(&md.z, &with(&[(&f, &md.z)], &pr)),
             );
-            // (35c) across a switch: the error of mode mi, in F Z + W, must
-            // lie in the tube of every mode that may follow
-            for &(_, to) in sd.transitions.iter().filter(|(from, _)| *from == mi) {
-                push(
-                    &mut out,
-                    Some(i),
-                    mode,
-                    &format!(
-                        "the tube survives the switch to {}: F Z + W inside its Z",
-                        sd.modes[to].name
-                    ),
-                    sum_inside(&sd.modes[to].z, &with(&[(&f, &md.z)], &pr)),
-                );
-            }
             push(
-                &mut out,
+                out,
                 Some(i),
-                mode,
-                "dE + Z inside E, with the QP back-off",
-                sum_inside(&sd.e, &[(&id(n), &md.de), (&id(n), &md.z)]) - QP_BACKOFF,
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
-                "dU + K Z inside Eu, with the QP back-off",
-                sum_inside(&sd.eu, &[(&id(mu), &md.du), (&k[i], &md.z)]) - QP_BACKOFF,
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
+                Some(&mode),
                 "X^ + Z inside X, with the QP back-off",
                 sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]) - QP_BACKOFF,
             );
             push(
-                &mut out,
+                out,
                 Some(i),
-                mode,
-                "U^ + K Z inside U, with the QP back-off",
-                sum_inside(&s.u, &[(&id(mu), &md.uhat), (&k[i], &md.z)]) - QP_BACKOFF,
-            );
-            for (set, name) in [
-                (&md.de, "dE"),
-                (&md.du, "dU"),
-                (&md.xhat, "X^"),
-                (&md.uhat, "U^"),
-                (&md.xf, "Xf"),
-                (&md.t, "T"),
-            ] {
-                push(
-                    &mut out,
-                    Some(i),
-                    mode,
-                    &format!("{name} keeps the origin in its interior"),
-                    origin_margin(set),
-                );
-            }
-            push(
-                &mut out,
-                Some(i),
-                mode,
-                "Xf inside X^",
-                sum_inside(&md.xhat, &[(&id(n), &md.xf)]),
+                Some(&mode),
+                "Xf invariant under F",
+                sum_inside(&md.xf, &[(&f, &md.xf)]),
             );
             push(
-                &mut out,
+                out,
                 Some(i),
-                mode,
-                "K Xf inside U^",
-                sum_inside(&md.uhat, &[(&k[i], &md.xf)]),
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
+                Some(&mode),
                 "T inside Xf",
                 sum_inside(&md.xf, &[(&id(n), &md.t)]),
             );
-            push(
-                &mut out,
-                Some(i),
-                mode,
-                "R (reference bound) inside X^",
-                sum_inside(&md.xhat, &[(&id(n), &md.law)]),
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
-                "K R inside U^",
-                sum_inside(&md.uhat, &[(&k[i], &md.law)]),
-            );
-            push(
-                &mut out,
-                Some(i),
-                mode,
-                "Xf inside R",
-                sum_inside(&md.law, &[(&id(n), &md.xf)]),
-            );
-            for (set, name) in [
-                (
-                    &md.xf,
-                    "Xf invariant under the terminal law: F Xf + D_R inside Xf",
-                ),
-                (
-                    &md.t,
-                    "T invariant under the terminal law: F T + D_R inside T",
-                ),
-            ] {
-                let margin =
-                    robust_step_margin(set, &[(&f, set)], &md.active, &coupled, i, &mut h_r);
-                push(&mut out, Some(i), mode, name, margin);
-            }
-        }
-        // the switch condition of Fig. 1 (Definition 1), as the re-plan at a
-        // switch uses it: from T of the old mode, the terminal law of the new mode
-        // (neighbour terms in D_R of the new mode) stays in R (so in X^ and U^)
-        // for d steps and is in T of the new mode after d. Checked step by step on the closed form
-        // x(l) = F^l x(0) + sum_{l' < l} F^(l-1-l') c(l'), every support an LP.
-        for &(from, to) in &sd.transitions {
-            let (mf, mt) = (&sd.modes[from], &sd.modes[to]);
-            let mut margin = f64::INFINITY;
-            let mut fl = id(n);
-            let mut powers = vec![id(n)];
-            for l in 1..=spec.dwell_time {
-                fl = &f * &fl;
-                powers.push(fl.clone());
-                let target = if l < spec.dwell_time { &mt.law } else { &mt.t };
-                {
-                    let tn = target.normalized();
-                    for r in 0..tn.len() {
-                        let a = tn.row(r);
-                        let mut lhs = mf.t.support(&mt_a(&powers[l], &a));
-                        for lp in 0..l {
-                            let al = mt_a(&powers[l - 1 - lp], &a);
-                            for &j in &mt.active {
-                                lhs += h_r(j, &mt_a(&coupled(i, j), &al));
-                            }
-                        }
-                        margin = margin.min(tn.h[r] - lhs);
-                    }
-                }
-            }
-            push(
-                &mut out,
-                Some(i),
-                Some(&mf.name),
-                &format!(
-                    "T reaches T of mode {} within d steps under its terminal law, inside R",
-                    mt.name
-                ),
-                margin,
-            );
-        }
-        out
-    };
-    let indices: Vec<usize> = (0..msub).collect();
-    let local: Vec<Check> = crate::parallel::map_ordered(&indices, &|&i| one(i))
-        .into_iter()
-        .flatten()
-        .collect();
-    out.extend(local);
-    // baselines
-    if let Ok(c) = &d.centralized {
-        let mut m = f64::INFINITY;
-        for (a, b) in c.a.iter().zip(&c.b) {
-            let f = a + b * &c.k;
-            m = m.min(sum_inside(&c.terminal, &[(&f, &c.terminal)]));
-        }
-        push(
-            &mut out,
-            None,
-            Some("CSwMPC"),
-            "terminal set invariant under every F^m",
-            m,
-        );
-        push(
-            &mut out,
-            None,
-            Some("CSwMPC"),
-            "terminal set inside X",
-            sum_inside(&c.x, &[(&id(c.x.dim()), &c.terminal)]),
-        );
-        push(
-            &mut out,
-            None,
-            Some("CSwMPC"),
-            "K terminal set inside U",
-            sum_inside(&c.u, &[(&c.k, &c.terminal)]),
-        );
-    }
-    if let Ok(dec) = &d.decentralized {
-        for (i, modes) in dec.modes.iter().enumerate() {
-            let s = &spec.subsystems[i];
-            let f = &s.a + &s.b * &k[i];
-            let n = s.nx();
-            for md in modes {
-                let mode = format!("DeSwMPC {}", md.name);
-                // W = sum_j A_ij X_j + B_ij U_j over the cover, term by term
-                let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
-                for &j in &md.cover {
-                    if let Some(c) = spec.coupling(i, j) {
-                        parts.push((c.a.clone(), &spec.subsystems[j].x));
-                        parts.push((c.b.clone(), &spec.subsystems[j].u));
-                    }
-                }
-                let pr: Vec<(&DMatrix<f64>, &Polytope)> =
-                    parts.iter().map(|(m, p)| (m, *p)).collect();
-                push(
-                    &mut out,
-                    Some(i),
-                    Some(&mode),
-                    "Z is RPI: F Z + W inside Z",
-                    sum_inside(&md.z, &with(&[(&f, &md.z)], &pr)),
-                );
-                push(
-                    &mut out,
-                    Some(i),
-                    Some(&mode),
-                    "X^ + Z inside X, with the QP back-off",
-                    sum_inside(&s.x, &[(&id(n), &md.xhat), (&id(n), &md.z)]) - QP_BACKOFF,
-                );
-                push(
-                    &mut out,
-                    Some(i),
-                    Some(&mode),
-                    "Xf invariant under F",
-                    sum_inside(&md.xf, &[(&f, &md.xf)]),
-                );
-                push(
-                    &mut out,
-                    Some(i),
-                    Some(&mode),
-                    "T inside Xf",
-                    sum_inside(&md.xf, &[(&id(n), &md.t)]),
-                );
-            }
         }
     }
-    out
 }
 
 /// Checks of the lowered tables that the set checks above do not reach: each
