@@ -6,6 +6,8 @@ use crate::qp::{Constraints, Judge, RowMetric, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
 
+mod constraints;
+
 /// The six blocks of rows of Eq. 35, in QP order (the order of
 /// [`ModeTable::origin_ball`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -476,135 +478,6 @@ fn excess_rhs<T: Real, const NX: usize, const NU: usize, const NK: usize>(
         Block::Du => h + q.uref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO),
         Block::Xhat | Block::T => h - psi(k),
         Block::Uhat => h,
-    }
-}
-
-impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize> Constraints<T, NZ>
-    for Eq35<'_, T, NX, NU, NK>
-{
-    fn count(&self) -> usize {
-        Block::ALL.iter().map(|b| self.block_rows(*b)).sum()
-    }
-
-    /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
-    /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
-    /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
-    fn most_violated(
-        &self,
-        z: &[T; NZ],
-        _n: usize,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
-    ) -> Scan {
-        let sub = self.sub;
-        let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
-        let horizon = self.horizon.min(NK.saturating_sub(1));
-        let mut xk = [[T::ZERO; NX]; NK];
-        // x^(k) = Phi_k z + psi_k: Phi_k's rows are consecutive chunks of nz
-        for ((xr, ps), phi) in xk
-            .iter_mut()
-            .zip(self.psi)
-            .zip(sub.prediction.chunks_exact((sub.nx * sub.nz).max(1)))
-            .take(horizon + 1)
-        {
-            for ((x, p), phi_r) in xr
-                .iter_mut()
-                .zip(ps)
-                .zip(phi.chunks_exact(sub.nz.max(1)))
-                .take(nx)
-            {
-                // a row of exactly NZ entries (nz = NZ, as on a node built
-                // for its own tables): a product of a length known at
-                // compile time, unrolled
-                *x = match <&[T; NZ]>::try_from(phi_r) {
-                    Ok(phi_r) => dot_from(*p, phi_r, z),
-                    Err(_) => dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z),
-                };
-            }
-        }
-        // u^(k), k = 0..N-1, zero from nu on
-        let mut uk = [[T::ZERO; NU]; NK];
-        for (k, u) in uk.iter_mut().enumerate().take(horizon) {
-            for (j, uj) in u.iter_mut().enumerate().take(nu) {
-                *uj = z.get(nx + k * nu + j).copied().unwrap_or(T::ZERO);
-            }
-        }
-        let mut judge = Judge::new();
-        // the norms hold every block from k = 0 (T's too: its rows start at
-        // k = delta), in the layout of `norms_len`
-        let norms = (self.mode.row_norms.len() == self.norms_len()).then_some(self.mode.row_norms);
-        let mut first = 0;
-        macro_rules! block {
-            ($block:expr, $args:expr) => {
-                if let Some(scan) =
-                    self.scan_block($block, &mut first, norms, &mut judge, row, metric, $args)
-                {
-                    return scan;
-                }
-            };
-        }
-        // a - b entry by entry over the whole arrays (of a length known at
-        // compile time: no loop; the entries from nx or nu on only make the
-        // origin-ball test more cautious, the rows read the set's width)
-        fn minus<T: Real, const C: usize>(a: &[T; C], b: &[T; C]) -> [T; C] {
-            core::array::from_fn(|i| a[i] - b[i])
-        }
-        // (35c) x - x^(0) in Z
-        block!(Block::Z, xk.first().map(|x0| minus(self.x, x0)).into_iter());
-        // (35d) x^(k) - x~(t+k) in dE
-        block!(
-            Block::De,
-            xk.iter().zip(self.xref).map(|(a, b)| minus(a, b))
-        );
-        // (35e) u^(k) - u~(t+k) in dU
-        block!(
-            Block::Du,
-            uk.iter().zip(self.uref).map(|(a, b)| minus(a, b))
-        );
-        // (35f) x^(k) in X^, u^(k) in U^
-        block!(Block::Xhat, xk.iter().copied());
-        block!(Block::Uhat, uk.iter().copied());
-        // (35g) x^(k) in T for k >= delta
-        block!(Block::T, xk.iter().skip(self.delta).copied());
-        judge.verdict()
-    }
-
-    fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
-        let Some(key) = self.locate(i) else {
-            *row = [T::ZERO; NZ];
-            return T::ZERO;
-        };
-        let (k, r) = (key.k as usize, key.r as usize);
-        let s = self.set(key.block);
-        match key.block {
-            // (35c) x - x^(0) in Z:  -H_Z Phi_0 z <= h_Z - H_Z x
-            Block::Z => {
-                let (h, _) = self.state_row(s, r, 0, row);
-                for v in row.iter_mut() {
-                    *v = -*v;
-                }
-                h - s.row_dot(r, self.x)
-            }
-            // (35d) x^(k) - x~(t+k) in dE
-            Block::De => {
-                let (h, hpsi) = self.state_row(s, r, k, row);
-                let xr = self.xref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO);
-                h + xr - hpsi
-            }
-            // (35e) u^(k) - u~(t+k) in dU
-            Block::Du => {
-                let h = self.input_row(s, r, k, row);
-                let ur = self.uref.get(k).map(|v| s.row_dot(r, v)).unwrap_or(T::ZERO);
-                h + ur
-            }
-            // (35f) x^(k) in X^, (35g) x^(k) in T for k >= delta
-            Block::Xhat | Block::T => {
-                let (h, hpsi) = self.state_row(s, r, k, row);
-                h - hpsi
-            }
-            // (35f) u^(k) in U^
-            Block::Uhat => self.input_row(s, r, k, row),
-        }
     }
 }
 

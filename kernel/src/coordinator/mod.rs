@@ -24,22 +24,27 @@
 //! restarted and asks to rejoin gets both back at the next tick (docs/notes.md,
 //! "A restarted node"). Hence the capacity `NK` of window entries per node.
 //!
+//! The files: this one has the tick (begin, deadline, input); `plan.rs` the
+//! start-up plans, `rx.rs` what is read from the bus, `held.rs` what a rejoin
+//! needs, `plant.rs` the plant step of a coordinator that simulates it.
+//!
 //! Nothing here panics on any frame (the lints of [`crate::frames`] apply to
 //! the codec; here indexing goes through `get`).
 
-use crate::frames::tick_diff;
 use crate::frames::{
-    Dims, Frame, FrameError, Measurement, NodeMask, RecoveryFrame, Reference, RejectCounts,
-    RejoinGrant, SyncFrame, TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY,
-    SYNC_FLAG_RUNNING, SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
+    Dims, Frame, Measurement, NodeMask, RecoveryFrame, RejectCounts, RejoinGrant, SyncFrame,
+    TxCounter, MAX_PAYLOAD, SYNC_FLAG_END, SYNC_FLAG_RECOVERY, SYNC_FLAG_RUNNING,
+    SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
 };
-use crate::linalg::mul_add;
-use crate::node::{STATE_REJOIN, STATE_STATUS_MASK};
 use crate::real::Real;
-use crate::tables::{PlantTable, StartTable, StartWindow};
+use crate::tables::PlantTable;
 
 mod held;
+mod plan;
+mod plant;
+mod rx;
 use held::{HeldEntry, StreamCounters};
+pub use plant::plant_step;
 
 /// What the coordinator counted since it was built.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -414,240 +419,6 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
             .all(|r| r.u.is_some() && r.heartbeat)
     }
 
-    /// One entry of node i's start-up window: x~_i(t+k), u~_i(t+k) as a
-    /// Reference on the node's own id with plan tick t + k - N and counter k,
-    /// t the tick begun.
-    pub fn send_plan_entry(
-        &mut self,
-        node: usize,
-        k: usize,
-        x: impl IntoIterator<Item = f32>,
-        u: impl IntoIterator<Item = f32>,
-        tx: &mut impl FnMut(u16, &[u8]),
-    ) {
-        let (mut x_ref, mut u_ref) = ([0f32; NX], [0f32; NU]);
-        for (d, v) in x_ref.iter_mut().zip(x) {
-            *d = v;
-        }
-        for (d, v) in u_ref.iter_mut().zip(u) {
-            *d = v;
-        }
-        self.plan_sent = true;
-        self.plan_entry(node, k, k as u8, &x_ref, &u_ref, tx);
-    }
-
-    /// True if node i's Actuation was replaced at the tick before, at which
-    /// a plan was sent: the node never started on it (a frame of its window
-    /// was lost), and its window is to be sent again for this tick
-    /// ([`Self::resend_plan_entry`]; docs/notes.md, "Single faults").
-    pub fn plan_resend_due(&self, i: usize) -> bool {
-        self.plan_sent_before && self.replaced_before.contains(i)
-    }
-
-    /// Entry k of node i's plan window for this tick, x~_i(t+k) and u~_i(t+k)
-    /// (`None`: K_i x~_i(t+k), the reference convention of the window's
-    /// last entry), sent again after [`Self::plan_resend_due`]: plan tick
-    /// t + k - N, counter N + k (the plan stream of the tick before went up
-    /// to N - 1).
-    pub fn resend_plan_entry(
-        &mut self,
-        node: usize,
-        k: usize,
-        x: impl IntoIterator<Item = f32>,
-        u: Option<&[f32]>,
-        tx: &mut impl FnMut(u16, &[u8]),
-    ) {
-        let (mut x_ref, mut u_ref) = ([0f32; NX], [0f32; NU]);
-        for (d, v) in x_ref.iter_mut().zip(x) {
-            *d = v;
-        }
-        match u {
-            Some(u) => {
-                for (d, v) in u_ref.iter_mut().zip(u) {
-                    *d = *v;
-                }
-            }
-            None => {
-                if let Some(sub) = self.plant.subsystems.get(node) {
-                    let mut xs = [T::ZERO; NX];
-                    for (d, v) in xs.iter_mut().zip(x_ref.iter()) {
-                        *d = T::from_f64(f64::from(*v));
-                    }
-                    let mut ku = [T::ZERO; NU];
-                    crate::linalg::matvec(sub.k, sub.nu.min(NU), sub.nx.min(NX), &xs, &mut ku);
-                    for (d, v) in u_ref.iter_mut().zip(ku.iter()) {
-                        *d = v.to_f64() as f32;
-                    }
-                }
-            }
-        }
-        let n = self.plant.horizon;
-        self.plan_entry(node, k, (n + k) as u8, &x_ref, &u_ref, tx);
-    }
-
-    fn plan_entry(
-        &mut self,
-        node: usize,
-        k: usize,
-        counter: u8,
-        x_ref: &[f32; NX],
-        u_ref: &[f32; NU],
-        tx: &mut impl FnMut(u16, &[u8]),
-    ) {
-        let n = self.plant.horizon;
-        if k == 0 {
-            // the plan is the node's first plan: its candidate input at this
-            // tick is u~ + K (x - x~), the packet u~ - K x~
-            let packet = self.packet_of(node, x_ref, u_ref);
-            if let Some(p) = self.packets.get_mut(node) {
-                *p = packet;
-            }
-        }
-        let sample = self.tick.wrapping_add(k as u16);
-        // the stations hold this entry now; its counter is the plan stream's,
-        // not the node's own Reference stream's
-        self.hold(node, sample, None, false, x_ref, u_ref);
-        let frame = Frame::Reference {
-            frame: Reference {
-                node: u8::try_from(node).unwrap_or(u8::MAX),
-                // plan ticks t-N..t-1 of the tick begun (t0 = 0 at start-up,
-                // later a restart's tick)
-                tick: sample.wrapping_sub(n as u16),
-                counter,
-                x_ref: *x_ref,
-                u_ref: *u_ref,
-            },
-            dims: self.dims(node),
-        };
-        self.send(&frame, tx);
-        if let Some(c) = self.counters.get_mut(node) {
-            c.reference = counter.wrapping_add(1);
-        }
-    }
-
-    /// Node i's start-up window `w` (N entries).
-    pub fn send_start_window(
-        &mut self,
-        node: usize,
-        w: &StartWindow<'_, T>,
-        tx: &mut impl FnMut(u16, &[u8]),
-    ) {
-        let (nx, nu) = (self.dims(node).nx, self.dims(node).nu);
-        let f = |v: &T| v.to_f64() as f32; // the wire's f32
-        for k in 0..self.plant.horizon {
-            let x = w.x.get(k * nx..(k + 1) * nx).unwrap_or(&[]);
-            let u = w.u.get(k * nu..(k + 1) * nu).unwrap_or(&[]);
-            self.send_plan_entry(node, k, x.iter().map(f), u.iter().map(f), tx);
-        }
-    }
-
-    /// Every node's start-up window of `start` (the tables' plan from x0).
-    pub fn send_start_table(&mut self, start: &StartTable<'_, T>, tx: &mut impl FnMut(u16, &[u8])) {
-        for (i, w) in start.windows.iter().enumerate() {
-            self.send_start_window(i, w, tx);
-        }
-    }
-
-    /// Read one frame of the bus. Frames of other kinds (Sync, Measurement,
-    /// Reference) are the coordinator's own or the nodes' business.
-    pub fn receive(&mut self, id: impl Into<u32>, data: &[u8]) {
-        let frame = match Frame::<NX, NU>::decode(id, data, self.plant) {
-            Ok(f) => f,
-            Err(FrameError::UnknownId) => {
-                self.stats.unknown_ids = self.stats.unknown_ids.saturating_add(1);
-                return;
-            }
-            Err(e) => {
-                self.stats.rejected = self.stats.rejected.saturating_add(1);
-                self.stats.rejects.count(e);
-                return;
-            }
-        };
-        let tick = self.tick;
-        match frame {
-            Frame::Actuation { frame, .. } => {
-                let Some(r) = self.reports.get_mut(usize::from(frame.node)) else {
-                    return;
-                };
-                if frame.tick != tick {
-                    self.stats.late = self.stats.late.saturating_add(1);
-                } else if r.u.is_some() {
-                    self.stats.duplicates = self.stats.duplicates.saturating_add(1);
-                } else {
-                    r.u = Some(frame.u);
-                    r.offset = frame.offset;
-                    r.status = frame.status;
-                    r.iterations = frame.iterations;
-                }
-                if let Some(c) = self.counters.get_mut(usize::from(frame.node)) {
-                    c.actuation = frame.counter.wrapping_add(1);
-                }
-            }
-            Frame::Reference { frame, .. } => {
-                let i = usize::from(frame.node);
-                if frame.tick == tick {
-                    if let Some(r) = self.reports.get_mut(i) {
-                        r.reference = true;
-                    }
-                }
-                // of this tick or sent again for the tick before: what the
-                // stations hold of x~_i(tick + N) from now on
-                if i < self.plant.subsystems.len() && (0..=1).contains(&tick_diff(tick, frame.tick))
-                {
-                    let sample = frame.tick.wrapping_add(self.plant.horizon as u16);
-                    let (x, u) = (frame.x_ref, frame.u_ref);
-                    self.hold(i, sample, Some(frame.counter), false, &x, &u);
-                    if let Some(c) = self.counters.get_mut(i) {
-                        c.reference = frame.counter.wrapping_add(1);
-                    }
-                }
-            }
-            // the Heartbeat's layout has no dimensions: the codec takes any node
-            Frame::Heartbeat(h) if usize::from(h.node) >= self.plant.subsystems.len() => {
-                self.stats.rejected = self.stats.rejected.saturating_add(1);
-                self.stats.rejects.count(FrameError::UnknownNode);
-            }
-            Frame::Heartbeat(h) if h.tick == tick => {
-                if let Some(c) = self.counters.get_mut(usize::from(h.node)) {
-                    c.heartbeat = h.counter.wrapping_add(1);
-                }
-                if let Some(r) = self.reports.get_mut(usize::from(h.node)) {
-                    r.alarm = h.state & !STATE_STATUS_MASK;
-                    r.rejoin = h.state & STATE_STATUS_MASK == STATE_REJOIN;
-                    r.heartbeat = true;
-                    if h.digest != self.plant.digest {
-                        r.foreign = Some(h.digest);
-                        self.stats.foreign_tables = self.stats.foreign_tables.saturating_add(1);
-                    }
-                }
-            }
-            Frame::Replan { frame, .. } => {
-                let i = usize::from(frame.node);
-                if let Some(c) = self.counters.get_mut(i) {
-                    c.replan = frame.counter.wrapping_add(1);
-                }
-                // a re-plan of this tick (or finished at the next): its
-                // sample y_i(round) is x~_i(tick + round) at every station
-                let of = frame.tick;
-                if i < self.plant.subsystems.len()
-                    && (0..=1).contains(&tick_diff(tick, of))
-                    && usize::from(frame.round) < self.plant.horizon
-                {
-                    let sample = of.wrapping_add(u16::from(frame.round));
-                    let (x, u) = (frame.x, frame.u);
-                    self.hold(i, sample, Some(frame.counter), true, &x, &u);
-                }
-                if frame.tick == tick {
-                    if let Some(r) = self.reports.get_mut(i) {
-                        r.replanned = true;
-                        r.rounds |= 1u64.checked_shl(u32::from(frame.round)).unwrap_or(0);
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-
     /// What node i reported during this tick so far.
     pub fn report(&self, i: usize) -> NodeReport<NU> {
         self.reports.get(i).copied().unwrap_or(NodeReport::EMPTY)
@@ -806,36 +577,4 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         }
         Some(p)
     }
-}
-
-/// One step of the coupled plant (Eqs. 10-11) on the tables, in topology
-/// `top`: x_i+ = A_ii x_i + B_ii u_i + sum_{j in N_i} (A_ij x_j + B_ij u_j),
-/// written to `next(i)`. The target's plant model (self-tests, the terminal-law
-/// neighbours of a one-node image); the host simulator keeps its own f64 plant
-/// built from the spec, independent of the designed tables it checks.
-pub fn plant_step<T: Real, const NX: usize, const NU: usize, const M: usize>(
-    plant: &PlantTable<'_, T>,
-    top: usize,
-    x: &[[T; NX]; M],
-    u: &[[T; NU]; M],
-) -> [[T; NX]; M] {
-    let mut next = [[T::ZERO; NX]; M];
-    for (i, (s, xn)) in plant.subsystems.iter().zip(next.iter_mut()).enumerate() {
-        let (Some(xi), Some(ui)) = (x.get(i), u.get(i)) else {
-            continue;
-        };
-        mul_add(s.a, s.nx, s.nx, xi, xn);
-        mul_add(s.b, s.nx, s.nu, ui, xn);
-        let mode = s
-            .mode_of_topology
-            .get(top)
-            .and_then(|&m| s.modes.get(m as usize));
-        for nb in mode.map_or(&[][..], |m| m.neighbors) {
-            if let (Some(xj), Some(uj)) = (x.get(nb.index), u.get(nb.index)) {
-                mul_add(nb.a, s.nx, nb.nx, xj, xn);
-                mul_add(nb.b, s.nx, nb.nu, uj, xn);
-            }
-        }
-    }
-    next
 }
