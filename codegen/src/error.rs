@@ -162,3 +162,12 @@ impl DesignError {
         }
     }
 }
+
+impl From<dswmpc_host::file::WriteError> for DesignError {
+    fn from(e: dswmpc_host::file::WriteError) -> Self {
+        DesignError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}

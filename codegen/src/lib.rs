@@ -3,11 +3,14 @@
 //! Pipeline ([`pipeline`]): [`spec`] (read and check a plant) -> [`design`]
 //! (gains, weights, deviation sets, tubes, tightened and terminal sets,
 //! switch-RCI sets, per subsystem and mode) -> [`lower`] (the kernel's table
-//! data, the QP iteration bound sampled on it) -> [`verify`] (independent
-//! checks of every set) -> [`emit`] (design.json, static tables, report,
-//! plots). [`startup`] plans the
-//! nodes' first references from a measured state (the coordinator's job, on the
-//! host).
+//! data, `dswmpc_host::data::PlantData`, with the QP's iteration cap
+//! certified or sampled on it) -> [`verify`] (independent checks of every
+//! set) -> [`emit`] (design.json, static tables, report, plots).
+//!
+//! What a host runs with the tables (the tables file, the host's node and
+//! coordinator types, the start-up plan, QP dumps) is `dswmpc-host`'s; this
+//! crate shares its Clarabel glue ([`lp`], [`qp`]) and [`parallel`] map, and
+//! [`startup`] estimates from how much of X a design can start.
 #![forbid(unsafe_code)]
 
 // The BLAS and LAPACK symbols of Clarabel's SDP cone, the same bits on every CPU.
@@ -19,15 +22,15 @@ pub mod emit;
 pub mod error;
 pub mod linalg;
 pub mod lower;
-pub mod lp;
-pub mod parallel;
 pub mod pipeline;
 pub mod poly;
-pub mod qp;
-pub mod qpdump;
 pub mod spec;
 pub mod startup;
 pub mod verify;
+
+// The host's modules the design shares (the Clarabel glue, the parallel map)
+// and the start-up plan's, under their old paths.
+pub use dswmpc_host::{lp, parallel, qp, qpdump};
 
 pub use error::DesignError;
 pub use pipeline::{design_and_verify, Verified};

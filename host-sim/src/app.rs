@@ -8,41 +8,15 @@ use crate::plant::Plant;
 use crate::record::{Run, Summary};
 use crate::signal::Signal;
 use dswmpc_codegen::design::Design;
-use dswmpc_codegen::lower::{plant_data_decentralized, Lowered, PlantData};
+use dswmpc_codegen::lower::{plant_data_decentralized, Lowered};
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::Verified;
+use dswmpc_host::data::PlantData;
 use nalgebra::DVector;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// An error of the command: its exit code (2 bad input, 3 infeasible design,
-/// 4 cannot write) and message.
-#[derive(Debug)]
-pub struct AppError {
-    pub code: u8,
-    pub message: String,
-}
-
-impl AppError {
-    pub fn input(m: impl Into<String>) -> Self {
-        AppError {
-            code: 2,
-            message: m.into(),
-        }
-    }
-    pub fn design(m: impl Into<String>) -> Self {
-        AppError {
-            code: 3,
-            message: m.into(),
-        }
-    }
-    pub fn io(m: impl Into<String>) -> Self {
-        AppError {
-            code: 4,
-            message: m.into(),
-        }
-    }
-}
+pub use crate::error::AppError;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -204,6 +178,29 @@ pub fn iteration_bound<T>(tables: &dswmpc_kernel::tables::PlantTable<T>) -> u16 
         .unwrap_or(0)
 }
 
+/// Where a node's or a replay's tables come from.
+#[derive(Debug, Clone)]
+pub enum TablesSource {
+    /// A tables file (`lower::file`), as `run` writes it.
+    File(PathBuf),
+    /// A spec, designed here.
+    Spec(PathBuf),
+}
+
+impl TablesSource {
+    /// The tables: read from the file, or the spec designed here.
+    pub fn load(&self) -> Result<PlantData, AppError> {
+        match self {
+            TablesSource::File(p) => dswmpc_host::file::read(p).map_err(AppError::input),
+            TablesSource::Spec(p) => {
+                let spec = dswmpc_codegen::spec::read_spec(p)
+                    .map_err(|e| AppError::input(e.to_string()))?;
+                Ok(design(&spec, false)?.lowered.plant)
+            }
+        }
+    }
+}
+
 /// One controller's run, or why its design is infeasible.
 pub fn run_one(
     p: &Prepared,
@@ -274,8 +271,7 @@ pub fn run_tables(
             let bound = iteration_bound(tables);
             // the host coordinates the start; from an x0 it cannot plan
             // for, the nodes start alone (and the summary says so)
-            let plan =
-                dswmpc_codegen::startup::plan(tables, signal.at(0), x0, tables.dwell_time).ok();
+            let plan = dswmpc_host::startup::plan(tables, signal.at(0), x0, tables.dwell_time).ok();
             let run = match real {
                 None => {
                     let mut bus = InProcessBus::new();
@@ -348,7 +344,7 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
     if o.steps == 0 {
         return Err(AppError::input("--steps must be at least 1"));
     }
-    crate::output::check_output_dir(&o.out).map_err(AppError::io)?;
+    crate::output::check_output_dir(&o.out)?;
     // the side files are written beside their destination and renamed with the run
     let side: Vec<&PathBuf> = o.dump_qp.iter().chain(&o.candump).collect();
     for path in &side {
@@ -377,8 +373,8 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
                 ));
             }
             let inputs = read_inputs(o)?;
-            let data = dswmpc_codegen::lower::file::read(file).map_err(AppError::input)?;
-            tmp = staging(&o.out).map_err(AppError::io)?;
+            let data = dswmpc_host::file::read(file).map_err(AppError::input)?;
+            tmp = staging(&o.out)?;
             let mut runner: Box<Runner<'_>> = Box::new(|kind, dump, candump| {
                 let i = (&inputs.spec, &inputs.signal, &inputs.x0[..]);
                 run_tables(kind, &data, i, o.f64, dump, candump, o.bus.as_ref())
@@ -387,7 +383,7 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
         }
         None => {
             let p = prepare(o)?;
-            tmp = staging(&o.out).map_err(AppError::io)?;
+            tmp = staging(&o.out)?;
             let mut runner: Box<Runner<'_>> = Box::new(|kind, dump, candump| {
                 run_one_on(&p, kind, o.f64, dump, candump, o.bus.as_ref())
             });
@@ -406,7 +402,7 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
         Ok((report, deferred)) => {
             if let Err(e) = crate::output::commit(&tmp, &o.out) {
                 discard(Some(&tmp));
-                return Err(AppError::io(e));
+                return Err(e);
             }
             for path in &side {
                 let from = partial(path);
@@ -440,6 +436,23 @@ fn partial(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "file".into());
     path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+}
+
+/// A controller's line of the report: its SSE and counters.
+fn summary_line(kind: Kind, s: &Summary) -> String {
+    format!(
+        "{:8} SSE {:.4}  violations {}  infeasible QPs {}  fallbacks {}  re-plans {}  alarms {}  final |x|inf {:.2e}  max iterations {} (bound {})",
+        kind.name(),
+        s.sse.total,
+        s.violations,
+        s.infeasible,
+        s.fallbacks,
+        s.replans,
+        s.alarms,
+        s.final_norm,
+        s.max_iterations,
+        s.iteration_bound
+    )
 }
 
 /// Write every output into `tmp`; the report, and an error to return once the
@@ -489,23 +502,11 @@ fn write_all(
         match run(kind, sink, candump) {
             Ok((run, bound)) => {
                 let s = summarize(&run, &Plant::new(spec), bound);
-                write_run(&dir, Some(&run), &s).map_err(AppError::io)?;
+                write_run(&dir, Some(&run), &s)?;
                 if o.plots {
                     crate::plot::plot_run(&run, &bounds, &dir).map_err(AppError::io)?;
                 }
-                lines.push(format!(
-                    "{:8} SSE {:.4}  violations {}  infeasible QPs {}  fallbacks {}  re-plans {}  alarms {}  final |x|inf {:.2e}  max iterations {} (bound {})",
-                    kind.name(),
-                    s.sse.total,
-                    s.violations,
-                    s.infeasible,
-                    s.fallbacks,
-                    s.replans,
-                    s.alarms,
-                    s.final_norm,
-                    s.max_iterations,
-                    s.iteration_bound
-                ));
+                lines.push(summary_line(kind, &s));
                 if let Some(w) = &s.stability {
                     lines.push(format!("{:8} {}", "", w.line()));
                 }
@@ -537,7 +538,7 @@ fn write_all(
             }
             Err(e) => {
                 let s = infeasible_summary(kind.name(), &spec.name, e.clone());
-                write_run(&dir, None, &s).map_err(AppError::io)?;
+                write_run(&dir, None, &s)?;
                 lines.push(format!(
                     "{:8} design infeasible for this spec: {e}",
                     kind.name()

@@ -16,9 +16,9 @@
 
 use crate::signal::Signal;
 use dswmpc_codegen::design::gains::{collective, offsets};
-use dswmpc_codegen::lp::LpStatus;
-use dswmpc_codegen::qp::SparseQp;
 use dswmpc_codegen::spec::Spec;
+use dswmpc_host::lp::LpStatus;
+use dswmpc_host::qp::SparseQp;
 use nalgebra::DVector;
 
 /// What the clairvoyant trajectory minimizes.

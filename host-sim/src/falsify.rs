@@ -216,9 +216,9 @@ fn depth(qp: &serde_json::Value) -> f64 {
     bv.push(1.0);
     let mut c = vec![0.0; n + 1];
     c[n] = 1.0;
-    let r = dswmpc_codegen::lp::maximize(&c, &am, &bv, None);
+    let r = dswmpc_host::lp::maximize(&c, &am, &bv, None);
     match r.status {
-        dswmpc_codegen::lp::LpStatus::Optimal => r.value,
+        dswmpc_host::lp::LpStatus::Optimal => r.value,
         _ => f64::NEG_INFINITY,
     }
 }
@@ -269,7 +269,7 @@ fn search<'t, T: Real>(
     start: usize,
     policy: Policy,
     x0: &[DVector<f64>],
-    plan: &dswmpc_codegen::startup::StartPlan,
+    plan: &dswmpc_host::startup::StartPlan,
     first: usize,
 ) -> Result<Outcome, AppError> {
     let settings = dswmpc_kernel::controller::Settings {
@@ -381,7 +381,7 @@ fn start_state<'t, T: Real>(
     tables: &'t PlantTable<'t, T>,
     seed: u64,
     first: usize,
-) -> Result<(Vec<DVector<f64>>, dswmpc_codegen::startup::StartPlan), AppError> {
+) -> Result<(Vec<DVector<f64>>, dswmpc_host::startup::StartPlan), AppError> {
     let mut rng = Pcg64::seed_from_u64(seed);
     let boxes: Vec<(Vec<f64>, Vec<f64>)> =
         spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
@@ -411,7 +411,7 @@ fn start_state<'t, T: Real>(
 /// counterexamples to DIR/counterexamples/, with --out).
 pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
     if let Some(out) = &o.out {
-        crate::output::check_output_dir(out).map_err(AppError::io)?;
+        crate::output::check_output_dir(out)?;
     }
     if o.starts == 0 || o.steps == 0 {
         return Err(AppError::input("--starts and --steps must be at least 1"));
@@ -519,13 +519,13 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         counterexamples,
     };
     if let Some(out) = &o.out {
-        write_report(&report, out).map_err(AppError::io)?;
+        write_report(&report, out)?;
     }
     Ok(report)
 }
 
-fn write_report(report: &FalsifyReport, out: &std::path::Path) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+fn write_report(report: &FalsifyReport, out: &std::path::Path) -> Result<(), AppError> {
+    let text = serde_json::to_string_pretty(report).map_err(|e| AppError::io(e.to_string()))?;
     let cases: Vec<(String, &str, &str)> = report
         .counterexamples
         .iter()

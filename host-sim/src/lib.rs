@@ -20,14 +20,16 @@
 //! - the bus described and checked for others: [`protocol`] (DBC, bus load),
 //!   [`trace`] and [`replay`] (recorded runs, logs re-run through fresh
 //!   nodes);
-//! - [`app`] (`run` and the shared plumbing of the commands) and [`paper`]
-//!   (the paper's tables and figures).
+//! - [`app`] (`run` and the shared plumbing of the commands), [`error`]
+//!   (the commands' error and its exit codes) and [`paper`] (the paper's
+//!   tables and figures).
 #![forbid(unsafe_code)]
 
 pub mod app;
 pub mod baselines;
 pub mod bound;
 pub mod bus;
+pub mod error;
 pub mod falsify;
 pub mod faults;
 pub mod inputs;

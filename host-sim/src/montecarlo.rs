@@ -9,7 +9,7 @@
 //!   switch probability past the dwell time of 1 (as often as allowed), 0.5
 //!   or 0.2 in turn;
 //! - x(0) uniformly in the product of the X_i, by rejection: a draw is kept if
-//!   the coupled start-up plan ([`dswmpc_codegen::startup::plan`]) exists for it, i.e.
+//!   the coupled start-up plan ([`dswmpc_host::startup::plan`]) exists for it, i.e.
 //!   if every node's first QP is feasible. The acceptance rate is reported.
 //!
 //! The nodes then run as in `dswmpc-sim run` (kernel nodes on the in-process
@@ -23,7 +23,7 @@ use crate::plant::Plant;
 use crate::signal::Signal;
 use crate::stability::Stability;
 use dswmpc_codegen::spec::Spec;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -257,7 +257,7 @@ pub fn draw_start<T: Real>(
                 )
             })
             .collect();
-        if let Ok(p) = dswmpc_codegen::startup::plan(tables, topology, &x0, tables.dwell_time) {
+        if let Ok(p) = dswmpc_host::startup::plan(tables, topology, &x0, tables.dwell_time) {
             return Ok((x0, p, draws));
         }
     }
@@ -283,7 +283,7 @@ pub fn boundary_start<T: Real>(
 ) -> Option<(Vec<DVector<f64>>, StartPlan)> {
     let feasible = |lambda: f64| {
         let x: Vec<DVector<f64>> = x0.iter().map(|v| v * lambda).collect();
-        dswmpc_codegen::startup::plan(tables, topology, &x, tables.dwell_time)
+        dswmpc_host::startup::plan(tables, topology, &x, tables.dwell_time)
             .ok()
             .map(|p| (x, p))
     };
@@ -371,7 +371,7 @@ fn campaign<'t, T: Real + Sync>(
 /// failing runs to DIR/failures/ with --out).
 pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
     if let Some(out) = &o.out {
-        crate::output::check_output_dir(out).map_err(AppError::io)?;
+        crate::output::check_output_dir(out)?;
     }
     if o.runs == 0 || o.steps == 0 {
         return Err(AppError::input("--runs and --steps must be at least 1"));
@@ -415,13 +415,13 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         failures: outcomes.into_iter().filter_map(|x| x.failure).collect(),
     };
     if let Some(out) = &o.out {
-        write_report(&report, out).map_err(AppError::io)?;
+        write_report(&report, out)?;
     }
     Ok(report)
 }
 
-fn write_report(report: &McReport, out: &std::path::Path) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+fn write_report(report: &McReport, out: &std::path::Path) -> Result<(), AppError> {
+    let text = serde_json::to_string_pretty(report).map_err(|e| AppError::io(e.to_string()))?;
     let cases: Vec<(String, &str, &str)> = report
         .failures
         .iter()

@@ -3,6 +3,7 @@
 //! final norm), written into a staging directory that replaces the output
 //! directory only when everything is written (nothing half-written).
 
+use crate::error::AppError;
 use crate::plant::Plant;
 use crate::record::{RowQp, RowStatus, Run, Sse, Summary};
 use nalgebra::DVector;
@@ -147,9 +148,14 @@ pub fn trajectory_csv(run: &Run) -> String {
     out
 }
 
+/// An I/O error on `path`, as the commands report it (`PATH: ERROR`).
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> AppError + '_ {
+    move |e| AppError::io(format!("{}: {e}", path.display()))
+}
+
 /// Refuse to replace a directory that is not a run's output (no summary.json
 /// and not empty).
-pub fn check_output_dir(out: &Path) -> Result<(), String> {
+pub fn check_output_dir(out: &Path) -> Result<(), AppError> {
     if out.exists() {
         let is_run = [
             "summary.json",
@@ -159,63 +165,60 @@ pub fn check_output_dir(out: &Path) -> Result<(), String> {
         ]
         .iter()
         .any(|f| out.join(f).exists());
-        let empty = std::fs::read_dir(out)
-            .map_err(|e| format!("{}: {e}", out.display()))?
-            .next()
-            .is_none();
+        let empty = std::fs::read_dir(out).map_err(io_at(out))?.next().is_none();
         if !is_run && !empty {
-            return Err(format!(
+            return Err(AppError::io(format!(
                 "{} exists and is not a run's output directory (no summary.json); refusing to replace it",
                 out.display()
-            ));
+            )));
         }
     }
     Ok(())
 }
 
 /// A staging directory beside `out`; [`commit`] moves it into place.
-pub fn staging(out: &Path) -> Result<PathBuf, String> {
+pub fn staging(out: &Path) -> Result<PathBuf, AppError> {
     check_output_dir(out)?;
     let parent = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    std::fs::create_dir_all(parent).map_err(io_at(parent))?;
     let name = out
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::remove_dir_all(&tmp).map_err(io_at(&tmp))?;
     }
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::create_dir_all(&tmp).map_err(io_at(&tmp))?;
     Ok(tmp)
 }
 
 /// Replace `out` by the finished staging directory.
-pub fn commit(tmp: &Path, out: &Path) -> Result<(), String> {
+pub fn commit(tmp: &Path, out: &Path) -> Result<(), AppError> {
     if out.exists() {
-        std::fs::remove_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+        std::fs::remove_dir_all(out).map_err(io_at(out))?;
     }
-    std::fs::rename(tmp, out).map_err(|e| format!("{}: {e}", out.display()))
+    std::fs::rename(tmp, out).map_err(io_at(out))
 }
 
 /// Write the run's files into `dir`.
-pub fn write_run(dir: &Path, run: Option<&Run>, summary: &Summary) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+pub fn write_run(dir: &Path, run: Option<&Run>, summary: &Summary) -> Result<(), AppError> {
+    std::fs::create_dir_all(dir).map_err(io_at(dir))?;
     if let Some(run) = run {
         let p = dir.join("trajectory.csv");
-        std::fs::write(&p, trajectory_csv(run)).map_err(|e| format!("{}: {e}", p.display()))?;
+        std::fs::write(&p, trajectory_csv(run)).map_err(io_at(&p))?;
     }
     if let Some(bus) = run.and_then(|r| r.bus.as_ref()) {
         let p = dir.join("bus.json");
-        let text = serde_json::to_string_pretty(bus).map_err(|e| e.to_string())?;
-        std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))?;
+        let text = serde_json::to_string_pretty(bus).map_err(|e| AppError::io(e.to_string()))?;
+        std::fs::write(&p, text + "\n").map_err(io_at(&p))?;
     }
     let p = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
-    std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))
+    let text = serde_json::to_string_pretty(summary).map_err(|e| AppError::io(e.to_string()))?;
+    std::fs::write(&p, text + "\n").map_err(io_at(&p))
 }
 
 /// Write a campaign's report into `out` (replacing it only when all is
@@ -226,15 +229,15 @@ pub fn write_replay_report(
     json_name: &str,
     json: &str,
     cases: &[(String, &str, &str)],
-) -> Result<(), String> {
+) -> Result<(), AppError> {
     let tmp = staging(out)?;
-    let write = || -> Result<(), String> {
-        std::fs::write(tmp.join(json_name), format!("{json}\n")).map_err(|e| e.to_string())?;
+    let write = || -> std::io::Result<()> {
+        std::fs::write(tmp.join(json_name), format!("{json}\n"))?;
         for (dir, x0, switching) in cases {
             let dir = tmp.join(dir);
-            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("x0.csv"), x0).map_err(|e| e.to_string())?;
-            std::fs::write(dir.join("switching.csv"), switching).map_err(|e| e.to_string())?;
+            std::fs::create_dir_all(&dir)?;
+            std::fs::write(dir.join("x0.csv"), x0)?;
+            std::fs::write(dir.join("switching.csv"), switching)?;
         }
         Ok(())
     };
@@ -242,7 +245,7 @@ pub fn write_replay_report(
         Ok(()) => commit(&tmp, out),
         Err(e) => {
             let _ = std::fs::remove_dir_all(&tmp);
-            Err(format!("{}: {e}", out.display()))
+            Err(AppError::io(format!("{}: {e}", out.display())))
         }
     }
 }

@@ -12,7 +12,7 @@
 
 use crate::plant::Plant;
 use crate::signal::Signal;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::controller::{Controller, Settings, StepOutput, StepStatus};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;

@@ -15,8 +15,8 @@ use crate::plant::Plant;
 use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
 use crate::stability::{NodeTick, Witness};
-use dswmpc_codegen::lower::HOST_CAPACITY;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::capacity::HOST_CAPACITY;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, SetupError, StepOutput, StepStatus};
 use dswmpc_kernel::coordinator::CoordinatorError;
 use dswmpc_kernel::real::Real;
@@ -25,13 +25,13 @@ use nalgebra::DVector;
 use std::time::Instant;
 
 /// The simulator's nodes: the kernel node at the host capacities
-/// (`dswmpc_codegen::lower::HOST_CAPACITY`; any plant a host tool designs fits;
+/// (`dswmpc_host::capacity::HOST_CAPACITY`; any plant a host tool designs fits;
 /// the firmware uses the exact sizes of its tables).
-pub type SimNode<'t, T> = dswmpc_codegen::lower::HostNode<'t, T>;
+pub type SimNode<'t, T> = dswmpc_host::capacity::HostNode<'t, T>;
 
 /// The plant side of the simulator's bus: the kernel's coordinator at the host
 /// capacities, for every node id of the frame format.
-pub type SimCoordinator<'t, T> = dswmpc_codegen::lower::HostCoordinator<'t, T>;
+pub type SimCoordinator<'t, T> = dswmpc_host::capacity::HostCoordinator<'t, T>;
 
 /// Rounds of delivery per tick before the deadline, beyond the N rounds of a
 /// re-plan at a switch (start plan, steps, actuations, and slack).
@@ -79,8 +79,8 @@ pub fn foreign_tables<const NU: usize>(
         Some(i) => Err(SimError::ForeignTables {
             tick,
             node: i + 1,
-            theirs: dswmpc_codegen::lower::file::hex(&reports[i].foreign.unwrap_or_default().0),
-            ours: dswmpc_codegen::lower::file::hex(&ours.0),
+            theirs: dswmpc_host::file::hex(&reports[i].foreign.unwrap_or_default().0),
+            ours: dswmpc_host::file::hex(&ours.0),
         }),
     }
 }
@@ -120,7 +120,7 @@ impl<T: Real> Tap<T> for () {}
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 
 /// Run the nodes of `tables` on `bus` for `signal.len()` steps from `x0`.
-/// With a start-up plan ([`dswmpc_codegen::startup`]) the first Sync announces it and
+/// With a start-up plan ([`dswmpc_host::startup`]) the first Sync announces it and
 /// the host sends it as each node's Reference frames; without, every node
 /// starts alone.
 #[allow(clippy::too_many_arguments)]
@@ -373,7 +373,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                     step_ns[i] = elapsed;
                     outputs[i] = Some(out);
                     if let (Some(sink), Some(qp)) = (dump.as_mut(), node.controller().last_qp()) {
-                        let mut rec = dswmpc_codegen::qpdump::record(
+                        let mut rec = dswmpc_host::qpdump::record(
                             &qp,
                             serde_json::json!({ "controller": controller, "t": t, "subsystem": i + 1 }),
                         );
@@ -542,7 +542,7 @@ pub fn restart_plan<T: Real>(
         return None;
     }
     let tables = coord.plant();
-    Some(dswmpc_codegen::startup::plan(tables, topology, x, tables.dwell_time).ok())
+    Some(dswmpc_host::startup::plan(tables, topology, x, tables.dwell_time).ok())
 }
 
 /// Run the centralized CSwMPC (it reads the whole state; no bus).

@@ -119,9 +119,9 @@ pub struct Loss {
 impl Loss {
     /// `KIND:NODE@TICK` (node 1-based; `sync@TICK` has no node), KIND one of
     /// sync, measurement, actuation, reference, replan, heartbeat.
-    pub fn parse(s: &str) -> Result<Loss, String> {
+    pub fn parse(s: &str) -> Result<Loss, AppError> {
         let bad = || {
-            format!("`{s}`: expected KIND:NODE@TICK (KIND sync, measurement, actuation, reference, replan, heartbeat; NODE from 1) or sync@TICK")
+            AppError::input(format!("`{s}`: expected KIND:NODE@TICK (KIND sync, measurement, actuation, reference, replan, heartbeat; NODE from 1) or sync@TICK"))
         };
         let (what, tick) = s.split_once('@').ok_or_else(bad)?;
         let tick: usize = tick.parse().map_err(|_| bad())?;
@@ -315,7 +315,7 @@ fn record_on(
     x0: &[nalgebra::DVector<f64>],
     o: &TraceOptions,
 ) -> Result<Recording, AppError> {
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), x0, tables.dwell_time)
+    let plan = dswmpc_host::startup::plan(tables, signal.at(0), x0, tables.dwell_time)
         .map_err(|e| AppError::design(format!("no start-up plan from the spec's x0: {e}")))?;
     let mut lp = NodeLoop::new(
         "dswmpc",

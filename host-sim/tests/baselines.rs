@@ -9,9 +9,9 @@
 use dswmpc_codegen::design::{Design, NoProgress};
 use dswmpc_codegen::lower::plant_data_decentralized;
 use dswmpc_codegen::pipeline::design;
-use dswmpc_codegen::qp::reference_qp;
 use dswmpc_codegen::spec::Spec;
 use dswmpc_codegen::DesignError;
+use dswmpc_host::qp::reference_qp;
 use dswmpc_kernel::controller::{Controller, Settings, StepStatus};
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::PlantTable;

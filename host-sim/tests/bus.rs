@@ -12,7 +12,7 @@
 //!
 //! If the namespace or the VM cannot be made, the test fails; it never skips.
 
-use dswmpc_codegen::lower::PlantData;
+use dswmpc_host::data::PlantData;
 use dswmpc_sim::app::{read_inputs, run_tables, Kind, RealBus, RunOptions};
 use dswmpc_sim::bus::BusSpec;
 use dswmpc_sim::record::Run;
@@ -130,7 +130,7 @@ fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bo
 fn tables(k: usize) -> PlantData {
     let spec = dswmpc_codegen::spec::read_spec(&example(k)).expect("spec");
     dswmpc_sim::app::design(&spec, false)
-        .unwrap_or_else(|e| panic!("example {k}: {}", e.message))
+        .unwrap_or_else(|e| panic!("example {k}: {}", e.message()))
         .lowered
         .plant
 }
@@ -166,7 +166,7 @@ fn socketcan_vcan_runs_equal_in_process_bit_for_bit() {
         std::fs::create_dir_all(&dir).unwrap();
         for k in [1, 3] {
             let f = dir.join(format!("example{k}.tables"));
-            dswmpc_codegen::lower::file::write(&f, &tables(k)).unwrap();
+            dswmpc_host::file::write(&f, &tables(k)).unwrap();
         }
         let vm = root().join("scripts/vcan-vm.sh");
         let vm = vm.to_str().unwrap();
@@ -179,7 +179,7 @@ fn socketcan_vcan_runs_equal_in_process_bit_for_bit() {
     }
     let dir = PathBuf::from(std::env::var("DSWMPC_TEST_TABLES").expect("DSWMPC_TEST_TABLES"));
     let read = |k: usize| {
-        dswmpc_codegen::lower::file::read(&Path::new(&dir).join(format!("example{k}.tables")))
+        dswmpc_host::file::read(&Path::new(&dir).join(format!("example{k}.tables")))
             .expect("tables file")
     };
     let bus: BusSpec = "socketcan:vcan0".parse().unwrap();

@@ -27,7 +27,7 @@ fn example(name: &str, steps: usize) -> Prepared {
         bus: None,
         tables: None,
     };
-    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message))
+    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message()))
 }
 
 #[test]

@@ -41,7 +41,7 @@ fn no_counterexample_on_the_paper_examples_and_a_ring() {
         (ring, 2),
     ] {
         let r = falsify_command(&options(spec.clone(), starts, 24))
-            .unwrap_or_else(|e| panic!("{}: {}", spec.display(), e.message));
+            .unwrap_or_else(|e| panic!("{}: {}", spec.display(), e.message()));
         let what = format!("{}:\n{}", spec.display(), r.lines());
         assert!(r.guarantees_hold(), "{what}");
         assert_eq!(r.runs, Policy::ALL.len() * starts, "{what}");

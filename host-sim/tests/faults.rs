@@ -155,7 +155,7 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
         .iter()
         .map(|s| s.x0.clone().unwrap())
         .collect();
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
+    let plan = dswmpc_host::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
     let plant = dswmpc_sim::plant::Plant::new(&spec);
     let k = KINDS
         .iter()
@@ -228,7 +228,7 @@ fn a_restarted_node_rejoins_as_after_a_lost_actuation() {
         .iter()
         .map(|s| s.x0.clone().unwrap())
         .collect();
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
+    let plan = dswmpc_host::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).unwrap();
     let plant = dswmpc_sim::plant::Plant::new(&spec);
     let restarted = |tick: usize| {
         let mut lp = dswmpc_sim::sim::NodeLoop::new(

@@ -7,9 +7,9 @@
 //! adversarial switching from the boundary of the start set.
 
 use dswmpc_codegen::design::tube::TubeForm;
-use dswmpc_codegen::lower::HOST_CAPACITY;
 use dswmpc_codegen::spec::generate::{random_spec, RandomPlant};
 use dswmpc_codegen::spec::parse_spec;
+use dswmpc_host::capacity::HOST_CAPACITY;
 use dswmpc_sim::falsify::{falsify_command, FalsifyOptions};
 use dswmpc_sim::plant::Plant;
 use dswmpc_sim::signal::Signal;
@@ -63,7 +63,7 @@ fn check_plant(shape: &RandomPlant) {
         .iter()
         .map(|s| s.x0.clone().unwrap())
         .collect();
-    let start = dswmpc_codegen::startup::plan(tables, 0, &x0, tables.dwell_time)
+    let start = dswmpc_host::startup::plan(tables, 0, &x0, tables.dwell_time)
         .unwrap_or_else(|e| panic!("{name}: no start plan from x0: {e:?}"));
     for seed in [1, 2] {
         let signal = Signal::random_with(&spec, 40, seed, Some(0), 0.5);
@@ -109,7 +109,7 @@ fn check_plant(shape: &RandomPlant) {
         progress: false,
         max_iterations: None,
     })
-    .unwrap_or_else(|e| panic!("{name}: {}", e.message));
+    .unwrap_or_else(|e| panic!("{name}: {}", e.message()));
     assert!(r.guarantees_hold(), "{name}:\n{}", r.lines());
     // the stability witness ran (guarantees_hold includes it)
     assert!(r.stability.decrease_checked > 0, "{name}:\n{}", r.lines());

@@ -24,7 +24,7 @@ fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
         progress: false,
         boundary,
     };
-    let r = montecarlo_command(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message));
+    let r = montecarlo_command(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message()));
     println!("{}", r.lines());
     assert_eq!(r.runs, runs);
     assert!(

@@ -54,7 +54,7 @@ fn tables_2_and_3_on_the_paper_examples() {
         out: Some(out.clone()),
         progress: false,
     };
-    let text = tables_command(&o).unwrap_or_else(|e| panic!("{}", e.message));
+    let text = tables_command(&o).unwrap_or_else(|e| panic!("{}", e.message()));
     println!("{text}");
 
     assert!(text.contains("Table 2: State square errors of DSwMPC for Examples 1-3"));
@@ -183,7 +183,7 @@ fn a_missing_example_is_an_input_error_before_any_run() {
         progress: false,
     })
     .expect_err("no examples");
-    assert_eq!(e.code, 2);
-    assert!(e.message.contains("example1.toml"), "{}", e.message);
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.message().contains("example1.toml"), "{}", e.message());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -27,7 +27,9 @@ fn temp_dir(name: &str) -> PathBuf {
 #[test]
 fn committed_dbc_is_the_generated_one() {
     let spec = Path::new(ROOT).join("examples/paper/example1.toml");
-    let plant = BusPlant::read(&spec).map_err(|e| e.message).unwrap();
+    let plant = BusPlant::read(&spec)
+        .map_err(|e| e.message().to_string())
+        .unwrap();
     let committed = std::fs::read_to_string(Path::new(ROOT).join("docs/dswmpc.dbc")).unwrap();
     assert!(
         committed == dbc(&plant),
@@ -342,7 +344,9 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
     let spec = dir.join("unequal.toml");
     std::fs::write(&spec, unequal_spec()).unwrap();
     let out = dir.join("unequal.dbc");
-    dbc_command(&spec, &out).map_err(|e| e.message).unwrap();
+    dbc_command(&spec, &out)
+        .map_err(|e| e.message().to_string())
+        .unwrap();
     let text = std::fs::read_to_string(&out).unwrap();
     let msgs = read_dbc(&text);
     assert_eq!(msgs.len(), 2 + 5 * DIMS.len());
@@ -441,7 +445,9 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
     }
     // deterministic bytes
     let again = dir.join("again.dbc");
-    dbc_command(&spec, &again).map_err(|e| e.message).unwrap();
+    dbc_command(&spec, &again)
+        .map_err(|e| e.message().to_string())
+        .unwrap();
     assert_eq!(std::fs::read(&again).unwrap(), text.as_bytes());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -451,8 +457,8 @@ fn dbc_errors_name_the_file() {
     let dir = temp_dir("errors");
     let missing = dir.join("missing.toml");
     let e = dbc_command(&missing, &dir.join("a.dbc")).unwrap_err();
-    assert_eq!(e.code, 2);
-    assert!(e.message.contains("missing.toml"), "{}", e.message);
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.message().contains("missing.toml"), "{}", e.message());
     // a frame over 64 bytes: NX + NU = 15
     let big = "name = \"big\"\nhorizon = 2\ndwell_time = 1\nnext_topology = \"known\"\ntransitions = \"any\"\n\n[[subsystem]]\n"
         .to_string()
@@ -466,18 +472,18 @@ fn dbc_errors_name_the_file() {
     let spec = dir.join("big.toml");
     std::fs::write(&spec, big).unwrap();
     let e = dbc_command(&spec, &dir.join("b.dbc")).unwrap_err();
-    assert_eq!(e.code, 2);
+    assert_eq!(e.exit_code(), 2);
     assert!(
-        e.message.contains("big.toml") && e.message.contains("subsystem 1"),
+        e.message().contains("big.toml") && e.message().contains("subsystem 1"),
         "{}",
-        e.message
+        e.message()
     );
     // an output directory that does not exist: nothing written, the file named
     let spec1 = Path::new(ROOT).join("examples/paper/example1.toml");
     let out = dir.join("no/such/dir/x.dbc");
     let e = dbc_command(&spec1, &out).unwrap_err();
-    assert_eq!(e.code, 4);
-    assert!(e.message.contains("x.dbc"), "{}", e.message);
+    assert_eq!(e.exit_code(), 4);
+    assert!(e.message().contains("x.dbc"), "{}", e.message());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -542,7 +548,7 @@ fn response_time_of_the_refuted_example() {
 #[test]
 fn busload_of_example1() {
     let plant = BusPlant::read(&Path::new(ROOT).join("examples/paper/example1.toml"))
-        .map_err(|e| e.message)
+        .map_err(|e| e.message().to_string())
         .unwrap();
     let steady = tick_frames(&plant, TickKind::Steady);
     assert_eq!(steady.len(), 1 + 4 * 4);
@@ -571,7 +577,7 @@ fn busload_of_example1() {
         rings: vec![8],
         period_ms: None,
     })
-    .map_err(|e| e.message)
+    .map_err(|e| e.message().to_string())
     .unwrap();
     assert!(
         text.contains("ring-8")
@@ -613,7 +619,7 @@ fn each_bus_error_costs_an_error_frame_and_a_retransmission() {
 #[test]
 fn the_error_burst_each_tick_survives() {
     let plant = BusPlant::read(&Path::new(ROOT).join("examples/paper/example1.toml"))
-        .map_err(|e| e.message)
+        .map_err(|e| e.message().to_string())
         .unwrap();
     let period = 10_000_000;
     let mut seen = Vec::new();
@@ -668,7 +674,7 @@ fn the_rejoin_tick_is_within_the_recovery_tick() {
     for e in 1..=3 {
         let plant =
             BusPlant::read(&Path::new(ROOT).join(format!("examples/paper/example{e}.toml")))
-                .map_err(|e| e.message)
+                .map_err(|e| e.message().to_string())
                 .unwrap();
         let (m, n) = (plant.dims.len(), plant.horizon);
         let rejoin = tick_frames(&plant, TickKind::Rejoin);

@@ -41,7 +41,7 @@ fn example(name: &str) -> Prepared {
         bus: None,
         tables: None,
     };
-    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message))
+    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message()))
 }
 
 /// The in-process bus, recording every frame sent, and dropping those `drop` says.
@@ -78,7 +78,7 @@ fn run<'a>(
     drop: impl FnMut(&CanFrame) -> bool,
 ) -> (Outcome, &'a PlantTable<'a, f32>) {
     let tables: &PlantTable<f32> = p.lowered.plant.tables_in(arena);
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &p.x0, tables.dwell_time)
+    let plan = dswmpc_host::startup::plan(tables, signal.at(0), &p.x0, tables.dwell_time)
         .expect("the example's x0 has a start plan");
     let mut bus = Recorder {
         inner: InProcessBus::new(),

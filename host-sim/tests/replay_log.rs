@@ -284,7 +284,7 @@ proptest! {
         ),
         flips in proptest::collection::vec((0usize..320, 0usize..64, any::<u8>()), 0..20),
     ) {
-        let data = dswmpc_codegen::lower::file::read(&fixture().join("tables.bin")).unwrap();
+        let data = dswmpc_host::file::read(&fixture().join("tables.bin")).unwrap();
         let arena = bumpalo::Bump::new();
         let tables = data.tables_in::<f32>(&arena);
         let mut frames: Vec<CanFrame> = log_lines()

@@ -25,7 +25,7 @@ fn a_ring_runs_the_same_on_one_and_two_threads() {
         .collect();
     let signal = Signal::random_with(&spec, 30, 5, Some(0), 1.0);
     assert!(!signal.switches().is_empty());
-    let start = dswmpc_codegen::startup::plan(tables, 0, &x0, tables.dwell_time).unwrap();
+    let start = dswmpc_host::startup::plan(tables, 0, &x0, tables.dwell_time).unwrap();
     let one = dswmpc_sim::scale::run::<f32, 2, 1, 2, 7, 8>(tables, &plant, &signal, &x0, &start, 1)
         .unwrap();
     let two = dswmpc_sim::scale::run::<f32, 2, 1, 2, 7, 8>(tables, &plant, &signal, &x0, &start, 2)

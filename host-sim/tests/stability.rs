@@ -5,8 +5,8 @@
 //! witness weighs the plans with weights that break its lemma (R x 100 for
 //! the decrease, P / 20 for the jump bound).
 
-use dswmpc_codegen::lower::PlantData;
 use dswmpc_codegen::spec::read_spec;
+use dswmpc_host::data::PlantData;
 use dswmpc_sim::bus::InProcessBus;
 use dswmpc_sim::plant::Plant;
 use dswmpc_sim::signal::Signal;
@@ -52,7 +52,7 @@ fn witness_on(
 ) -> Stability {
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
+    let plan = dswmpc_host::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
         .expect("the example's x0 has a start plan");
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
@@ -162,7 +162,7 @@ fn the_growth_bound_of_the_dwell_certificate_holds_on_closed_loops() {
     // the same check with a bound below what the runs show: it must fail
     let mut below = 0;
     for signal in &signals {
-        let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
+        let plan = dswmpc_host::startup::plan(tables, signal.at(0), &e.x0, tables.dwell_time)
             .expect("the example's x0 has a start plan");
         let mut nodes = dswmpc_sim::sim::NodeLoop::new(
             "dswmpc",

@@ -1,10 +1,10 @@
-//! The coordinated start-up plan (`dswmpc_codegen::startup`), checked against the
+//! The coordinated start-up plan (`dswmpc_host::startup`), checked against the
 //! spec's model and the design's sets, independently of the tables the
 //! planner reads: the coupled nominal model of the topology in force, the
 //! tube around x(0), the tightened sets and the terminal sets from the dwell
 //! time on. And from far outside, no plan.
 
-use dswmpc_codegen::startup::{plan, StartError};
+use dswmpc_host::startup::{plan, StartError};
 use dswmpc_sim::app::{prepare, Kind, Prepared, RunOptions};
 use nalgebra::DVector;
 use std::path::PathBuf;
@@ -28,7 +28,7 @@ fn example(name: &str) -> Prepared {
         bus: None,
         tables: None,
     };
-    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message))
+    prepare(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message()))
 }
 
 #[test]

@@ -9,8 +9,7 @@
 //! digest (a flipped bit, a truncation) is refused. The digest's first three
 //! bytes are the tables' identity on the bus ([`short_digest`]).
 
-use super::PlantData;
-use crate::error::DesignError;
+use crate::data::PlantData;
 use dswmpc_kernel::tables::TablesDigest;
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -90,9 +89,33 @@ pub fn from_bytes(bytes: &[u8]) -> Result<PlantData, String> {
     Ok(data)
 }
 
+/// A tables file that could not be written: the path and the system's error.
+#[derive(Debug, Clone)]
+pub struct WriteError {
+    pub path: std::path::PathBuf,
+    pub source: Arc<std::io::Error>,
+}
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "cannot write the outputs: {}: {}",
+            self.path.display(),
+            self.source
+        )
+    }
+}
+
+impl std::error::Error for WriteError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(self.source.as_ref())
+    }
+}
+
 /// Write `data` to `path` atomically (a temporary file beside it, renamed).
-pub fn write(path: &Path, data: &PlantData) -> Result<(), DesignError> {
-    let io = |source: std::io::Error| DesignError::Io {
+pub fn write(path: &Path, data: &PlantData) -> Result<(), WriteError> {
+    let io = |source: std::io::Error| WriteError {
         path: path.to_path_buf(),
         source: Arc::new(source),
     };

@@ -1,77 +1,32 @@
 //! Lowering: a design turned into the kernel's view of it (the content of
-//! `dswmpc_kernel::tables`) as owned data. A stage of its own between
-//! [`crate::design`] and [`crate::emit`]: written out as `tables.rs` by
-//! [`crate::emit::tables`], or laid out in an arena at run time by
+//! `dswmpc_kernel::tables`) as owned data, `dswmpc_host`'s [`PlantData`]. A
+//! stage of its own between [`crate::design`] and [`crate::emit`]: written out
+//! as `tables.rs` by [`crate::emit::tables`], as a tables file by
+//! `dswmpc_host::file`, or laid out in an arena at run time by
 //! [`PlantData::tables_in`] (host tools and tests that run the kernel on any
 //! spec without a build step).
 
 //!
 //! The pipeline ([`crate::pipeline`]) lowers a design with [`lower`]: the
-//! tables, then the kernel QP's iteration bound sampled on them
+//! tables, then the kernel QP's iteration cap (certified, or sampled) on them
 //! ([`bound`]), written into them. [`plant_data_decentralized`] lowers the
 //! DeSwMPC baseline the same way.
 
-mod arena;
 pub mod bound;
 pub mod certify;
 mod decentralized;
-pub mod file;
 pub mod sample;
 
 pub use bound::IterationBound;
 pub use decentralized::plant_data_decentralized;
 
-use dswmpc_kernel::controller::Controller;
-use dswmpc_kernel::node::Node;
-use dswmpc_kernel::tables::Capacity;
-
-/// The capacities of the host's controllers and nodes: the controller that
-/// samples the iteration bound ([`bound`]) and the simulator's nodes. Large,
-/// so that any plant a host tool designs fits; a plant that does not fit is a
-/// [`DesignError::Capacity`].
-pub const HOST_CAPACITY: Capacity = Capacity {
-    nx: 6,
-    nu: 3,
-    nb: 12,
-    nz: 48,
-    nk: 24,
+pub use dswmpc_host::capacity::{
+    HostController, HostCoordinator, HostNode, HOST_CAPACITY, HOST_SUBSYSTEMS,
 };
+pub use dswmpc_host::data::{ModeData, NeighborData, PlantData, SetData, SubsystemData};
+pub use dswmpc_host::file;
 
-/// A kernel controller at [`HOST_CAPACITY`].
-pub type HostController<'t, T> = Controller<
-    't,
-    T,
-    { HOST_CAPACITY.nx },
-    { HOST_CAPACITY.nu },
-    { HOST_CAPACITY.nb },
-    { HOST_CAPACITY.nz },
-    { HOST_CAPACITY.nk },
->;
-
-/// A kernel node at [`HOST_CAPACITY`].
-pub type HostNode<'t, T> = Node<
-    't,
-    T,
-    { HOST_CAPACITY.nx },
-    { HOST_CAPACITY.nu },
-    { HOST_CAPACITY.nb },
-    { HOST_CAPACITY.nz },
-    { HOST_CAPACITY.nk },
->;
-
-/// The most subsystems a host tool runs: every node id of the frame format
-/// (`dswmpc_kernel::frames::MAX_NODE` + 1).
-pub const HOST_SUBSYSTEMS: usize = dswmpc_kernel::frames::MAX_NODE as usize + 1;
-
-/// The plant side of the bus at [`HOST_CAPACITY`], for [`HOST_SUBSYSTEMS`].
-pub type HostCoordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<
-    't,
-    T,
-    { HOST_CAPACITY.nx },
-    { HOST_CAPACITY.nu },
-    HOST_SUBSYSTEMS,
-    { HOST_CAPACITY.nk },
->;
+use dswmpc_kernel::controller::Controller;
 
 use crate::design::qp::condensed;
 use crate::design::{Design, SubsystemDesign};
@@ -79,94 +34,6 @@ use crate::error::DesignError;
 use crate::poly::Polytope;
 use crate::spec::Spec;
 use nalgebra::DMatrix;
-
-/// A polytope {x : H x <= h} as the tables hold it (H row-major).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SetData {
-    pub rows: usize,
-    pub cols: usize,
-    pub h_mat: Vec<f64>,
-    pub h: Vec<f64>,
-}
-
-impl SetData {
-    /// The number of leading pairs of exactly opposite rows (H_{2j+1} =
-    /// -H_{2j}), the kernel's `SetTable::pairs`: the sets' constructions put a
-    /// symmetric set's facets, and a box's, in such pairs. Exact in f32 too
-    /// (rounding is symmetric).
-    pub fn pairs(&self) -> usize {
-        dswmpc_kernel::tables::opposite_pairs(&self.h_mat, self.rows, self.cols)
-    }
-}
-
-/// A neighbour's coupling into a subsystem in one local mode (A_ij, B_ij).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct NeighborData {
-    pub index: usize,
-    pub nx: usize,
-    pub nu: usize,
-    pub a: Vec<f64>,
-    pub b: Vec<f64>,
-}
-
-/// One local mode of a subsystem: its topologies, coupled neighbours and sets.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct ModeData {
-    pub name: String,
-    pub topologies: Vec<u16>,
-    pub neighbors: Vec<NeighborData>,
-    pub z: SetData,
-    pub de: SetData,
-    pub du: SetData,
-    pub xhat: SetData,
-    pub uhat: SetData,
-    pub t: SetData,
-    /// |a_r| of every row of Eq. 35c-g at every step, in the layout of
-    /// `dswmpc_kernel::tables::ModeTable::row_norms` ([`fill_row_norms`]).
-    pub row_norms: Vec<f64>,
-    /// `ModeTable::origin_ball`: per set (Z, dE, dU, X^, U^, T) the squared
-    /// radius of a ball about the origin inside it ([`origin_ball`]).
-    pub origin_ball: [f64; 6],
-}
-
-/// One subsystem's tables: model, weights, gain, sets, modes and condensed QP.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SubsystemData {
-    pub index: usize,
-    pub nx: usize,
-    pub nu: usize,
-    pub a: Vec<f64>,
-    pub b: Vec<f64>,
-    pub k: Vec<f64>,
-    pub q: Vec<f64>,
-    pub r: Vec<f64>,
-    pub p: Vec<f64>,
-    pub x_set: SetData,
-    pub u_set: SetData,
-    pub modes: Vec<ModeData>,
-    pub mode_of_topology: Vec<u8>,
-    pub transitions: Vec<(u8, u8)>,
-    pub potential_neighbors: Vec<u8>,
-    pub nz: usize,
-    pub prediction: Vec<f64>,
-    pub hessian: Vec<f64>,
-    pub hessian_chol: Vec<f64>,
-    pub f_map: Vec<f64>,
-    pub max_iterations: u16,
-}
-
-/// The whole plant's tables as owned data (`dswmpc_kernel::tables::PlantTable`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PlantData {
-    pub name: String,
-    pub horizon: usize,
-    pub dwell_time: usize,
-    pub next_known: bool,
-    pub topologies: Vec<String>,
-    pub subsystems: Vec<SubsystemData>,
-    /// The spec's switching signal: (t, topology index), empty if it has none.
-    pub switching: Vec<(u32, u16)>,
-}
 
 /// Row-major entries of a matrix.
 pub fn row_major(m: &DMatrix<f64>) -> Vec<f64> {

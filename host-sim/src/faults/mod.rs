@@ -21,7 +21,7 @@ use crate::output::summarize;
 use crate::plant::Plant;
 use crate::record::RowStatus;
 use crate::signal::Signal;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::frames::FrameKind;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;

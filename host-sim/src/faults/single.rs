@@ -26,7 +26,7 @@ use crate::output::summarize;
 use crate::plant::Plant;
 use crate::record::{RowQp, RowStatus, Run};
 use crate::signal::Signal;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -377,7 +377,7 @@ pub fn single_losses<T: Real + Sync>(
         .flat_map(|(r, &(k, _))| (0..clean.seen[k]).map(move |i| (r, i)))
         .collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(r, i)| {
+    let results = dswmpc_host::parallel::map_ordered(&jobs, &|&(r, i)| {
         let (k, fault) = rows_of[r];
         let r = run_with(KINDS[k], Some(i), fault)
             .map(|(run, bus)| (Outcome::of(&run, plant, bound), bus.lost));
@@ -424,7 +424,7 @@ fn restart_runs<T: Real + Sync>(
     let jobs: Vec<(usize, usize)> = (1..signal.len())
         .flat_map(|t| (0..m).map(move |i| (t, i)))
         .collect();
-    let results = dswmpc_codegen::parallel::map_ordered(&jobs, &|&(tick, node)| {
+    let results = dswmpc_host::parallel::map_ordered(&jobs, &|&(tick, node)| {
         let mut lp = crate::sim::NodeLoop::new(
             "dswmpc",
             tables,
@@ -484,8 +484,8 @@ pub fn single_command(
     let data = crate::app::design(&spec, progress)?.lowered.plant;
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
-    let plan = dswmpc_codegen::startup::plan(tables, signal.at(0), &x0, tables.dwell_time)
-        .map_err(|e| {
+    let plan =
+        dswmpc_host::startup::plan(tables, signal.at(0), &x0, tables.dwell_time).map_err(|e| {
             AppError::design(format!(
                 "{}: the spec's x0 has no start-up plan: {e}",
                 spec_path.display()

@@ -22,12 +22,11 @@
 //! [`Replayer`] is sans-IO and deterministic (frames in, report out);
 //! [`replay_command`] reads the files.
 
-use crate::app::AppError;
+use crate::app::{AppError, TablesSource};
 use crate::bus::candump::{parse_line, LogLine};
 use crate::bus::Received;
 use crate::sim::SimNode;
-use crate::stations::commands::TablesSource;
-use dswmpc_codegen::lower::HOST_CAPACITY;
+use dswmpc_host::capacity::HOST_CAPACITY;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::frames::{Frame, FrameKind, SYNC_FLAG_END, SYNC_FLAG_START_PLAN};
 use dswmpc_kernel::real::Real;

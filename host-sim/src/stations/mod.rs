@@ -7,7 +7,6 @@
 //! protocol; a station owns the clock (deadlines), the transport
 //! ([`crate::bus::Transport`]) and the records.
 
-pub mod commands;
 pub mod node;
 pub mod plant;
 pub mod run;

@@ -12,7 +12,7 @@ use crate::plant::Plant;
 use crate::record::{Row, RowQp, RowStatus, Run};
 use crate::signal::Signal;
 use crate::sim::{begin_tick, restart_plan, SimCoordinator, SimError};
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::coordinator::CoordinatorStats;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -96,7 +96,7 @@ pub fn run_plant<T: Real>(
     let mut rows = Vec::with_capacity(signal.len() * m);
     let mut stats = PlantStats::default();
     let mut outbox: Vec<CanFrame> = Vec::new();
-    let mut plan_before: Option<dswmpc_codegen::startup::StartPlan> = None;
+    let mut plan_before: Option<dswmpc_host::startup::StartPlan> = None;
     let send_all = |bus: &mut dyn Transport, outbox: &mut Vec<CanFrame>| -> io::Result<()> {
         for f in outbox.drain(..) {
             bus.send(&f)?;

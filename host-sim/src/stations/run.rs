@@ -10,8 +10,8 @@ use crate::plant::Plant;
 use crate::record::Run;
 use crate::record::{BusReport, StationCounts};
 use crate::signal::Signal;
-use dswmpc_codegen::lower::PlantData;
-use dswmpc_codegen::startup::StartPlan;
+use dswmpc_host::data::PlantData;
+use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -141,7 +141,7 @@ pub fn run_over_bus<T: Real>(
 ) -> Result<(Run, PlantStats), String> {
     std::fs::create_dir_all(&o.work).map_err(|e| format!("{}: {e}", o.work.display()))?;
     let file = o.work.join("tables.bin");
-    dswmpc_codegen::lower::file::write(&file, data).map_err(|e| e.to_string())?;
+    dswmpc_host::file::write(&file, data).map_err(|e| e.to_string())?;
     // the plant joins the bus first: nothing a node sends is lost
     let plant_bus = o.station(0)?;
     let mut bus: Box<dyn Transport> =

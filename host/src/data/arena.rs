@@ -74,7 +74,7 @@ impl PlantData {
             arena.alloc_slice_fill_iter(self.topologies.iter().map(|t| &*arena.alloc_str(t)));
         arena.alloc(PlantTable {
             name: arena.alloc_str(&self.name),
-            digest: super::file::short_digest(self),
+            digest: crate::file::short_digest(self),
             horizon: self.horizon,
             dwell_time: self.dwell_time,
             next_known: self.next_known,

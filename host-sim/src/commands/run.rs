@@ -1,0 +1,123 @@
+//! `dswmpc-sim run`.
+
+use super::{plant_timing, print, steps_arg};
+use clap::{Args, ValueEnum};
+use dswmpc_sim::app::{run_command, AppError, Kind, RealBus, RunOptions};
+use dswmpc_sim::bus::BusSpec;
+use dswmpc_sim::stations::node::NodeTiming;
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ControllerArg {
+    Dswmpc,
+    Cswmpc,
+    Deswmpc,
+    /// The three in turn, each in DIR/<controller>/, and a comparison plot.
+    All,
+}
+
+/// Design SPEC and run it in closed loop; write trajectory.csv, summary.json and plots.
+#[derive(Args)]
+pub struct RunArgs {
+    spec: PathBuf,
+    #[arg(long, value_enum, default_value = "dswmpc")]
+    controller: ControllerArg,
+    /// Switching signal, CSV `t,mode` (default: the spec's `switching`, else random with --seed).
+    #[arg(long)]
+    switching: Option<PathBuf>,
+    /// Initial states, CSV `subsystem,x1..xn` (default: the spec's x0).
+    #[arg(long)]
+    x0: Option<PathBuf>,
+    /// Steps of the run (at most 1,000,000).
+    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
+    steps: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run the nodes' kernels in f64 (default f32, as on the target).
+    #[arg(long)]
+    f64: bool,
+    /// Write every QP the nodes solved as JSON lines.
+    #[arg(long)]
+    dump_qp: Option<PathBuf>,
+    /// Write the DSwMPC bus traffic as a candump -L log.
+    #[arg(long)]
+    candump: Option<PathBuf>,
+    #[arg(long)]
+    no_plots: bool,
+    #[arg(long)]
+    out: PathBuf,
+    /// The nodes' bus: `inproc` (one process), `socketcan:IFACE` or
+    /// `udp-multicast[:GROUP:PORT]` (one process per node, the plant here).
+    #[arg(long, default_value = "inproc")]
+    bus: BusSpec,
+    /// On a real bus: the control period (0: the next tick once every node answered).
+    #[arg(long, default_value_t = 0)]
+    period_ms: u64,
+    /// On a real bus: the plant's deadline after the Sync (default: the period, or 1000 ms).
+    #[arg(long)]
+    deadline_ms: Option<u64>,
+    /// On a real bus: the nodes' deadline after the Sync (their forced step).
+    #[arg(long)]
+    node_deadline_ms: Option<u64>,
+    /// On a real bus: the plant on segment 0 and node i on segment i (UDP
+    /// port + i, or vcanN + i); a gateway (tests/python's fault injector)
+    /// forwards between them.
+    #[arg(long)]
+    isolate: bool,
+    /// The nodes' tables file (`dswmpc-sim lower`) instead of designing SPEC
+    /// here (for a machine or VM that should not design; DSwMPC or DeSwMPC only).
+    #[arg(long)]
+    tables: Option<PathBuf>,
+}
+
+impl RunArgs {
+    fn options(self) -> Result<RunOptions, AppError> {
+        let controllers = match self.controller {
+            ControllerArg::Dswmpc => vec![Kind::Dswmpc],
+            ControllerArg::Cswmpc => vec![Kind::Cswmpc],
+            ControllerArg::Deswmpc => vec![Kind::Deswmpc],
+            ControllerArg::All => Kind::ALL.to_vec(),
+        };
+        let bus = match self.bus {
+            BusSpec::InProcess => None,
+            spec => {
+                let plant = plant_timing(self.period_ms, self.deadline_ms)?;
+                // the nodes step before the plant's deadline
+                let node_ms = self
+                    .node_deadline_ms
+                    .unwrap_or((plant.deadline.as_millis() as u64 / 2).max(1));
+                Some(RealBus {
+                    spec,
+                    plant,
+                    node: NodeTiming {
+                        deadline: Duration::from_millis(node_ms),
+                        ..NodeTiming::default()
+                    },
+                    exe: std::env::current_exe().map_err(|e| AppError::input(e.to_string()))?,
+                    isolate: self.isolate,
+                })
+            }
+        };
+        Ok(RunOptions {
+            spec: self.spec,
+            controllers,
+            switching: self.switching,
+            x0: self.x0,
+            steps: self.steps,
+            seed: self.seed,
+            f64: self.f64,
+            dump_qp: self.dump_qp,
+            candump: self.candump,
+            out: self.out,
+            plots: !self.no_plots,
+            progress: true,
+            bus,
+            tables: self.tables,
+        })
+    }
+}
+
+pub fn run(args: RunArgs) -> Result<(), AppError> {
+    print(run_command(&args.options()?)?)
+}
