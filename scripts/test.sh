@@ -26,10 +26,6 @@ stage() { # NAME CMD...: run CMD as the stage NAME and record its times
   current=""
 }
 summary() {
-  if [ -n "${vcan_pid:-}" ]; then
-    kill -- "-$vcan_pid" 2>/dev/null || true
-    echo "(the background vcan suites were stopped; their log: $vcan_log)"
-  fi
   [ -n "$current" ] && record "$current (FAILED)"
   echo "== timing (wall s, CPU s; $(nproc) cores)"
   cat "$log.stages"
@@ -59,22 +55,9 @@ stage "cargo fmt --check" cargo fmt --all -- --check
 stage "cargo clippy -D warnings" cargo clippy -q --workspace --all-targets -- -D warnings
 stage "cargo test (release; the test binaries side by side, scripts/run-tests.py)" scripts/run-tests.py
 stage "python-can bus tests over udp-multicast, in a fresh network namespace" scripts/test-python.sh --host-only
-# The vcan suites run in an emulated VM on one core, with their bus clock slowed
-# and their timeouts stretched for it (scripts/test-vcan.sh): in the background,
-# in a process group of their own, beside the stages below, whose results do not
-# depend on the time they take (builds, designs, emulation with -icount).
-vcan_log=$log.vcan
-setsid scripts/test-vcan.sh >"$vcan_log" 2>&1 &
-vcan_pid=$!
-vcan_w0=$SECONDS
-vcan_stage() {
-  local rc=0
-  wait "$vcan_pid" || rc=$?
-  vcan_pid=""
-  cat "$vcan_log"
-  echo "(the vcan suites ran in the background for $((SECONDS - vcan_w0)) s)"
-  return "$rc"
-}
+# The vcan suites in the emulated VM, in the foreground: their deadlines are
+# wall-clock ones, which CPU-heavy stages beside them would make pass.
+stage "python-can bus tests over vcan, in the VM" scripts/test-vcan.sh
 stage "firmware cross-build (thumbv7em-none-eabihf)" \
   cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
 stage "firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
@@ -84,5 +67,4 @@ stage "the same tables in every environment (threads, glibc's CPU level, OpenBLA
   scripts/check-determinism.sh
 stage "paper examples through the CLI" paper_examples
 stage "Example 1 closed loop through the simulator CLI (the main job)" main_job
-stage "python-can bus tests over vcan, in the VM (waited for; started after the udp suites)" vcan_stage
 echo "all tests passed"
