@@ -25,9 +25,9 @@ pub const DEVIATION_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.1];
 pub const SCALE_MIN_GAIN: f64 = 0.01;
 
 /// Above this many states in all the start share is not estimated: uniform
-/// draws in the box X of a plant this large almost never hold a start point
-/// (a 64-subsystem plant of 256 states gave 0% at every scale, 130 s each),
-/// so it cannot tell the scales apart.
+/// draws in the box X of a plant this large almost never hold a start point,
+/// so the estimate cannot tell the scales apart, and it costs minutes
+/// (docs/benchmarks.md, "Design: a plant of 64 subsystems").
 pub const SHARE_MAX_STATES: usize = 32;
 
 /// The progress step of the start-share estimates (a plant-wide step).

@@ -16,9 +16,8 @@ use std::time::Instant;
 /// Tolerance of the switch-RCI fixed point: Omega^(k+1) (inside Omega^k by
 /// construction) is taken as equal to Omega^k when Omega^k sticks out of it by
 /// at most this (per unit row). The LPs' own error is about 1e-9, so a tighter
-/// value can leave a converged iteration running (the ring of 4 with one tube
-/// per subsystem sat at a margin of -1.05e-9 forever); `verify` checks the
-/// result's invariance independently.
+/// value can leave a converged iteration running forever on a margin just
+/// below zero; `verify` checks the result's invariance independently.
 const RCI_TOL: f64 = 1e-8;
 
 /// What the terminal sets are designed from, whatever the reference bound.

@@ -25,9 +25,9 @@
 //! the certificate's parameter set Theta (`certify::mpqp_of`: the set the
 //! design guarantees, a superset of what the closed loop presents), solved
 //! cold by the controller's own rows and scan in f64 and f32: Theta's draws
-//! need about twice what the closed-loop-like draws do (a cap from those
-//! alone was exceeded in Theta on 11 of Example 1's 48 (subsystem, mode,
-//! delta): `scripts/bench-certify.sh`). The stored bound is twice the largest
+//! need more iterations than closed-loop-like draws, and a cap from those
+//! alone would not hold on all of Theta (docs/benchmarks.md, "Iteration cap:
+//! the census"). The stored bound is twice the largest
 //! count seen plus 5; the tests check that no solve, in sampling with other
 //! seeds and in the closed loops, exceeds it.
 

@@ -6,11 +6,10 @@
 //! and adds the most violated constraint, dropping active ones whose multiplier
 //! would turn negative. "Most violated" is measured in the metric of H
 //! ([`RowMetric`]: the slack over |L^-1 a|, the distance to the half-space in
-//! the norm |v|_H), which a change of variables z = T w leaves alone; on the
-//! paper's examples it takes a third fewer active-set changes than the slack
-//! over the Euclidean |a| (Example 2's 60 QPs: 46 against 72, at most 7
-//! against 11). Every iterate is dual feasible; the iteration count is
-//! capped, so a solve always ends. The constraint rows are read through
+//! the norm |v|_H), which a change of variables z = T w leaves alone, and
+//! which takes fewer active-set changes than the slack over the Euclidean |a|
+//! (docs/notes.md, "Kernel speed"). Every iterate is dual feasible; the
+//! iteration count is capped, so a solve always ends. The constraint rows are read through
 //! [`Constraints`], so the MPC can generate them from the set tables on the fly
 //! instead of storing the whole constraint matrix.
 //!
