@@ -4,7 +4,7 @@
 `cargo test` runs one test binary after another, and most of ours hold one or
 two long tests, so one core idles. This builds them with
 `cargo test --workspace --release --no-run`, runs the binaries in parallel
-(each in its package's directory with the environment cargo gives it, the
+(each in its package's directory with CARGO_MANIFEST_DIR set, as cargo runs it, the
 longest of the last run first), prints each binary's output whole when it
 ends, then runs the doc tests. Exits non-zero if any binary failed. Writes
 each binary's time to target/test-timing.binaries (the order of the next run,
@@ -25,7 +25,7 @@ TIMES = os.path.join(ROOT, "target", "test-timing.binaries")
 
 
 def build():
-    """The test executables: (name, executable, package directory, package)."""
+    """The test executables: (name, executable, package directory)."""
     cmd = ["cargo", "test", "--workspace", "--release", "--no-run", "--message-format=json-render-diagnostics"]
     out = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, check=False)
     if out.returncode != 0:
@@ -41,9 +41,9 @@ def build():
         if not msg.get("profile", {}).get("test"):
             continue
         target = msg["target"]
-        pkg = msg["package_id"]
-        name = f"{os.path.basename(os.path.dirname(msg['manifest_path']))}/{target['kind'][0]}:{target['name']}"
-        tests.append((name, msg["executable"], os.path.dirname(msg["manifest_path"]), pkg))
+        pkg_dir = os.path.dirname(msg["manifest_path"])
+        name = f"{os.path.basename(pkg_dir)}/{target['kind'][0]}:{target['name']}"
+        tests.append((name, msg["executable"], pkg_dir))
     return tests
 
 
@@ -60,10 +60,9 @@ def previous_times():
 
 
 def run(test, args):
-    name, exe, cwd, pkg = test
+    name, exe, cwd = test
     env = dict(os.environ)
     env["CARGO_MANIFEST_DIR"] = cwd
-    env["CARGO_PKG_NAME"] = os.path.basename(cwd)
     start = time.monotonic()
     p = subprocess.run([exe, *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, check=False)
     secs = time.monotonic() - start

@@ -18,8 +18,8 @@ scripts/python-env.sh >/dev/null
 pre="$PWD/target/python-prebuilt"
 rm -rf "$pre"
 mkdir -p "$pre"
-# a copy of the binary: scripts/test.sh builds beside this run, and a relinked
-# target/release/dswmpc-sim would change under the VM's processes
+# a copy of the binary: a build beside this run (by hand) would relink
+# target/release/dswmpc-sim under the VM's processes
 sim="$pre/dswmpc-sim"
 cp target/release/dswmpc-sim "$sim"
 export DSWMPC_SIM="$sim"

@@ -75,7 +75,7 @@ impl core::fmt::Display for RateError {
 impl core::error::Error for RateError {}
 
 /// The longest of `ticks` at `rates` (the first of equals).
-fn longest(ticks: &[TickSum; 5], rates: BitRates) -> TickSum {
+fn longest(ticks: &[TickSum; TickKind::ALL.len()], rates: BitRates) -> TickSum {
     let mut worst = ticks[0];
     for t in ticks {
         if t.ns_max(rates) > worst.ns_max(rates) {
@@ -89,7 +89,7 @@ fn longest(ticks: &[TickSum; 5], rates: BitRates) -> TickSum {
 /// at which every tick of `plant` fits `budget_us` (the nodes' deadline
 /// after the Sync).
 pub fn choose_rates<T>(plant: &PlantTable<'_, T>, budget_us: u32) -> Result<RatePlan, RateError> {
-    let mut ticks = [TickSum::empty(TickKind::Steady); 5];
+    let mut ticks = [TickSum::empty(TickKind::Steady); TickKind::ALL.len()];
     for (t, kind) in ticks.iter_mut().zip(TickKind::ALL) {
         *t = tick_sum(plant, kind).map_err(RateError::Frame)?;
     }

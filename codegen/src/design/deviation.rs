@@ -120,6 +120,30 @@ impl Rows {
     }
 }
 
+/// The rows of "the support of the tube term in each facet direction a of
+/// `shape` is at most `factor` h_a", times the scaling variable `scale` when
+/// the set is scaled (else its fixed size): `support(a)` is the term's affine
+/// support in the LP's variables.
+fn inside_rows(
+    shape: &Polytope,
+    factor: f64,
+    scale: Option<usize>,
+    support: &dyn Fn(&[f64]) -> Affine,
+    rows: &mut Rows,
+) {
+    for r in 0..shape.len() {
+        let (mut coef, cst) = support(&shape.row(r));
+        let b = match scale {
+            Some(v) => {
+                coef[v] -= factor * shape.h[r];
+                -cst
+            }
+            None => factor * shape.h[r] - cst,
+        };
+        rows.push(coef, b);
+    }
+}
+
 /// What the tube rows of the LP read: the supports of X_j, U_j and of the
 /// fixed E_j, E_j^u.
 struct TubeTerms<'a> {
@@ -241,24 +265,9 @@ impl<'a> TubeTerms<'a> {
             .as_ref()
             .map(|p| p.normalized())
             .unwrap_or_else(|| xs.clone());
-        let alpha = self.vars.alpha[i];
-        for r in 0..e_shape.len() {
-            let a = e_shape.row(r);
-            let (mut coef, cst) = hz(&a);
-            if let Some(v) = alpha {
-                coef[v] -= (1.0 - prm.deviation_margin) * e_shape.h[r];
-            }
-            let b = if alpha.is_some() {
-                -cst
-            } else {
-                (1.0 - prm.deviation_margin) * e_shape.h[r] - cst
-            };
-            rows.push(coef, b);
-        }
-        for r in 0..xs.len() {
-            let (coef, cst) = hz(&xs.row(r));
-            rows.push(coef, prm.max_state_tightening * xs.h[r] - cst);
-        }
+        let margin = 1.0 - prm.deviation_margin;
+        inside_rows(&e_shape, margin, self.vars.alpha[i], &|a| hz(a), rows);
+        inside_rows(&xs, prm.max_state_tightening, None, &|a| hz(a), rows);
     }
 
     /// (b) K Z inside (1 - margin) E^u_i, (d) K Z takes at most a share of U_i.
@@ -270,23 +279,10 @@ impl<'a> TubeTerms<'a> {
             .as_ref()
             .map(|p| p.normalized())
             .unwrap_or_else(|| us.clone());
-        let beta = self.vars.beta[i];
-        for r in 0..eu_shape.len() {
-            let (mut coef, cst) = hz(&mt_a(k, &eu_shape.row(r)));
-            if let Some(v) = beta {
-                coef[v] -= (1.0 - prm.deviation_margin) * eu_shape.h[r];
-            }
-            let b = if beta.is_some() {
-                -cst
-            } else {
-                (1.0 - prm.deviation_margin) * eu_shape.h[r] - cst
-            };
-            rows.push(coef, b);
-        }
-        for r in 0..us.len() {
-            let (coef, cst) = hz(&mt_a(k, &us.row(r)));
-            rows.push(coef, prm.max_input_tightening * us.h[r] - cst);
-        }
+        let margin = 1.0 - prm.deviation_margin;
+        let hkz = |a: &[f64]| hz(&mt_a(k, a));
+        inside_rows(&eu_shape, margin, self.vars.beta[i], &hkz, rows);
+        inside_rows(&us, prm.max_input_tightening, None, &hkz, rows);
     }
 }
 

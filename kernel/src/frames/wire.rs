@@ -312,32 +312,10 @@ fn per_node(
     Ok(())
 }
 
-/// Payload bytes of the windows the plant sends a rejoining node `i`: its
-/// own N - 1 entries, then N of each node it listens to, as References.
-fn window_bytes(plant: &dyn WirePlant, i: usize) -> Result<usize, UnsendableFrame> {
+/// The windows the plant sends a rejoining node `i`: its own N - 1
+/// entries, then N of each node it listens to, as References.
+fn windows(plant: &dyn WirePlant, i: usize, emit: Emit<'_>) -> Result<(), UnsendableFrame> {
     let n = plant.horizon();
-    let len = |j: usize| frame(plant, FrameKind::Reference, j).map(|f| f.len);
-    let mut bytes = len(i)?.saturating_mul(n.saturating_sub(1));
-    for j in 0..plant.nodes() {
-        if plant.listens(i, j) {
-            bytes = bytes.saturating_add(len(j)?.saturating_mul(n));
-        }
-    }
-    Ok(bytes)
-}
-
-/// The windows of the rejoining node with the most bytes of them (the last
-/// of equals): its own N - 1 entries, then N of each node it listens to.
-fn rejoin_windows(plant: &dyn WirePlant, emit: Emit<'_>) -> Result<(), UnsendableFrame> {
-    let n = plant.horizon();
-    let mut worst: Option<(usize, usize)> = None;
-    for i in 0..plant.nodes() {
-        let bytes = window_bytes(plant, i)?;
-        if worst.is_none_or(|(_, b)| bytes >= b) {
-            worst = Some((i, bytes));
-        }
-    }
-    let Some((i, _)) = worst else { return Ok(()) };
     emit(frame(plant, FrameKind::Reference, i)?, n.saturating_sub(1));
     for j in 0..plant.nodes() {
         if plant.listens(i, j) {
@@ -345,6 +323,25 @@ fn rejoin_windows(plant: &dyn WirePlant, emit: Emit<'_>) -> Result<(), Unsendabl
         }
     }
     Ok(())
+}
+
+/// The windows of the rejoining node with the most bytes of them (the last
+/// of equals).
+fn rejoin_windows(plant: &dyn WirePlant, emit: Emit<'_>) -> Result<(), UnsendableFrame> {
+    let mut worst: Option<(usize, usize)> = None;
+    for i in 0..plant.nodes() {
+        let mut bytes = 0usize;
+        windows(plant, i, &mut |f, count| {
+            bytes = bytes.saturating_add(f.len.saturating_mul(count));
+        })?;
+        if worst.is_none_or(|(_, b)| bytes >= b) {
+            worst = Some((i, bytes));
+        }
+    }
+    match worst {
+        Some((i, _)) => windows(plant, i, emit),
+        None => Ok(()),
+    }
 }
 
 /// How many rounds of every node's frame a tick queues: one, or N.
