@@ -2,8 +2,9 @@
 # The CAN FD board adapter (docs/bus.md, "The CAN FD board adapter"):
 #  1. the NUCLEO-G474RE image (firmware/boards/nucleo-g474re, its own
 #     workspace and lock file) for thumbv7em-none-eabihf, --locked, built in
-#     firmware/target with firmware/'s profile, so that the tables' design
-#     and the kernel built by scripts/firmware.sh are reused;
+#     firmware/target with firmware/'s profile, so that the kernel built by
+#     scripts/firmware.sh is reused, without the tables' `design` feature:
+#     the tables are the host's design (scripts/paper-tables.sh);
 #  2. the footprint of a node: that image for every node of Examples 1-3,
 #     each linking its own tables alone (NODES_F32[i]); flash held to 80 KiB.
 #     Its static RAM is printed beside the node's own part (the controller);
@@ -18,9 +19,9 @@
 # the STM32G4's FDCAN). DSWMPC_NODE=<0-based subsystem> picks the node.
 #
 # The board's lock file holds the tables' build dependencies (dswmpc-codegen
-# and its crates) as firmware/Cargo.lock does: when they change, update both
-# (`cargo update -w` in each; scripts/check-msrv.sh reads both --locked), and
-# keep their versions equal, or the design is built and run a second time.
+# and its crates, for the `design` feature) as firmware/Cargo.lock does: when
+# they change, update both (`cargo update -w` in each; scripts/check-msrv.sh
+# reads both --locked), and keep their versions equal.
 #
 # Needs: the rustup target thumbv7em-none-eabihf and the component
 # llvm-tools (scripts/setup.sh installs both).
@@ -42,15 +43,13 @@ fi
 target_dir=$PWD/firmware/target
 board=firmware/boards/nucleo-g474re
 elf=$target_dir/$target/release/dswmpc-board-nucleo-g474re
-build() { # example node: the board image of that node of that example's tables
+tables=$(scripts/paper-tables.sh)
+# the board's image of that node of that example's tables, built without the
+# tables' `design` feature from the host's design (scripts/paper-tables.sh)
+build() { # example node
   local e=$1 n=$2
-  if [ "$e" = 1 ]; then
-    (cd "$board" && env -u DSWMPC_SPEC DSWMPC_NODE="$n" CARGO_TARGET_DIR="$target_dir" \
-      cargo build -q --release --locked --target "$target")
-  else
-    (cd "$board" && DSWMPC_SPEC="$PWD/../../../examples/paper/example$e.toml" DSWMPC_NODE="$n" \
-      CARGO_TARGET_DIR="$target_dir" cargo build -q --release --locked --target "$target")
-  fi
+  (cd "$board" && DSWMPC_TABLES_RS="$tables/example$e/tables.rs" DSWMPC_NODE="$n" \
+    CARGO_TARGET_DIR="$target_dir" cargo build -q --release --locked --no-default-features --target "$target")
 }
 host=$(rustc -vV | sed -n 's/^host: //p')
 bin="$(rustc --print sysroot)/lib/rustlib/$host/bin"

@@ -20,7 +20,7 @@
 #     example's closed loop recorded on the host (`dswmpc-sim trace`: every
 #     frame each f32 node received, every poll, every frame sent and step
 #     output; with switches, a lost frame and fallbacks), replayed through the
-#     firmware's nodes built from that example's tables (DSWMPC_SPEC,
+#     firmware's nodes built from that example's tables (DSWMPC_TABLES_RS,
 #     DSWMPC_REPLAY): exit status, the summary line (no mismatch, every
 #     recorded step), instructions per step; a recording with one ulp flipped
 #     must fail; the replay image links panic-free too;
@@ -32,8 +32,10 @@
 # Needs: the Debian package qemu-system-arm, the rustup target
 # thumbv7em-none-eabihf and the rustup component llvm-tools (llvm-size,
 # llvm-nm, llvm-objdump), python3 (only to list panic sites on a failure).
-# The first build also compiles dswmpc-codegen for the host (the tables'
-# build.rs designs Example 1), in firmware/target.
+# The images are built without the tables' `design` feature: the tables of
+# Examples 1-3 are designed on the host by the main workspace's dswmpc-codegen
+# (scripts/paper-tables.sh) and read from DSWMPC_TABLES_RS, so this workspace
+# compiles nothing of the design stack.
 set -euo pipefail
 cd "$(dirname "$0")/../firmware"
 
@@ -64,6 +66,11 @@ if [ "${#missing[@]}" -gt 0 ]; then
   exit 1
 fi
 
+tables=$(../scripts/paper-tables.sh)
+# Example 1's tables unless a step says otherwise (the tables crate's own spec)
+export DSWMPC_TABLES_RS=$tables/example1/tables.rs
+nodesign=--no-default-features
+
 images=target/images  # under firmware/
 mkdir -p "$images"
 elf=target/$target/release/dswmpc-firmware
@@ -77,7 +84,7 @@ build() { # name features...
     echo "$*"
   )")
   # explicit returns: set -e does not apply inside `if build ...`
-  cargo build -q --release --bin dswmpc-firmware "${feat[@]}" || return 1
+  cargo build -q --release $nodesign --bin dswmpc-firmware "${feat[@]}" || return 1
   cp "$elf" "$images/$name.elf" || return 1
 }
 
@@ -221,31 +228,26 @@ done
 [ "$panic_free" -eq 1 ] || exit 1
 
 # --- 5. replay harness: recorded host runs of Examples 1-3 -----------------------
-# Example 1 last, with DSWMPC_SPEC unset (its spec is the tables' default):
-# the tables are left as sections 1-4 want them, so a rerun rebuilds nothing.
+# Example 1 last: the tables are left as sections 1-4 want them, so a rerun
+# rebuilds nothing.
 echo "== replay: host runs of Examples 1-3, frame by frame, through the firmware nodes"
 replay_started=$SECONDS
 repo=$(cd .. && pwd)
-(cd .. && cargo build -q --release -p dswmpc-sim)
-sim=$repo/target/release/dswmpc-sim
+sim=$repo/target/release/dswmpc-sim # built by scripts/paper-tables.sh
 recordings=$PWD/target/replay # under firmware/
 mkdir -p "$recordings"
 replay_elf=target/$target/release/dswmpc-replay
 node_elf=$elf
 
-with_spec() { # example command...: the command with that example's tables
+with_tables() { # example command...: the command with that example's tables
   local e=$1
   shift
-  if [ "$e" = 1 ]; then
-    env -u DSWMPC_SPEC "$@"
-  else
-    DSWMPC_SPEC="$repo/examples/paper/example$e.toml" "$@"
-  fi
+  DSWMPC_TABLES_RS="$tables/example$e/tables.rs" "$@"
 }
 build_replay() { # example recording image [features]
   local feat=()
   [ -n "${4:-}" ] && feat=(--features "$4")
-  with_spec "$1" env DSWMPC_REPLAY="$2" cargo build -q --release --bin dswmpc-replay "${feat[@]}" || return 1
+  with_tables "$1" env DSWMPC_REPLAY="$2" cargo build -q --release $nodesign --bin dswmpc-replay "${feat[@]}" || return 1
   cp "$replay_elf" "$images/$3.elf"
 }
 # run a replay image: its exit status, the summary; `want_fail` for the
@@ -302,7 +304,7 @@ for e in 2 3 1; do
     node_log=$images/node.log
     cp "$images/node.elf" "$images/node-example1.elf"
   else
-    with_spec "$e" cargo build -q --release --bin dswmpc-firmware --features one-node
+    with_tables "$e" cargo build -q --release $nodesign --bin dswmpc-firmware --features one-node
     cp "$node_elf" "$images/node-example$e.elf"
     node_log=$images/node-example$e.log
     qemu "$images/node-example$e.elf" "$node_log" ||
@@ -321,7 +323,7 @@ else
   grep -E 'ERROR|error:' "$images/replay-panic-never.err" | head -n 5 >&2 || true
   exit 1
 fi
-echo "replay: $((SECONDS - replay_started)) s (3 recordings, 3 table designs, 7 images)"
+echo "replay: $((SECONDS - replay_started)) s (3 recordings, 7 images)"
 
 # --- 6. footprint per example ---------------------------------------------------
 # The one-node image of each example: its node reads its own tables

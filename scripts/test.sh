@@ -36,14 +36,18 @@ summary() {
   fi
 }
 trap summary EXIT
+# The workspace's binaries, with the features the test stage built them with
+# (the Cargo.toml files keep `--workspace --bins` and the tests' units the
+# same), so nothing is compiled again.
+bins() { cargo build -q --release --workspace --bins; }
 paper_examples() {
-  cargo build -q --release -p dswmpc-codegen
+  bins
   for e in 1 2 3; do
     ./target/release/dswmpc-codegen design "examples/paper/example$e.toml" --out "target/ci-designs/example$e" -q
   done
 }
 main_job() {
-  cargo build -q --release -p dswmpc-sim
+  bins
   rm -rf target/ci-sim/example1
   ./target/release/dswmpc-sim run examples/paper/example1.toml --controller all --out target/ci-sim/example1
 }
@@ -52,7 +56,9 @@ main_job() {
 stage "set-up (Debian packages, Rust target)" scripts/setup.sh
 stage "minimum Rust version (rust-version) against the dependencies" scripts/check-msrv.sh
 stage "cargo fmt --check" cargo fmt --all -- --check
-stage "cargo clippy -D warnings" cargo clippy -q --workspace --all-targets -- -D warnings
+# clippy in the release profile: the build script's design stack it compiles
+# (build-dependencies are built, not checked) is the one the tests link.
+stage "cargo clippy -D warnings" cargo clippy -q --release --workspace --all-targets -- -D warnings
 stage "cargo test (release; the test binaries side by side, scripts/run-tests.py)" scripts/run-tests.py
 stage "python-can bus tests over udp-multicast, in a fresh network namespace" scripts/test-python.sh --host-only
 # The vcan suites in the emulated VM, in the foreground: their deadlines are

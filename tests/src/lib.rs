@@ -18,7 +18,8 @@ pub fn workspace() -> PathBuf {
 /// only set for the binary's own package), so it is built with the profile of this
 /// test (this executable lives in `target/<profile>/deps/`) and found next to it.
 /// Building even when a binary is there keeps a stale one from being tested; when
-/// it is up to date this costs a fraction of a second.
+/// it is up to date (as after `cargo test --workspace`) this costs a fraction of a
+/// second.
 pub fn codegen_binary() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
@@ -32,14 +33,10 @@ pub fn codegen_binary() -> &'static Path {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let mut cmd = Command::new(cargo);
         cmd.current_dir(workspace())
-            .args([
-                "build",
-                "--quiet",
-                "-p",
-                "dswmpc-codegen",
-                "--bin",
-                "dswmpc-codegen",
-            ])
+            // all the workspace's binaries: `-p dswmpc-codegen` alone would
+            // resolve other features than the test run did and build the
+            // design stack a second time
+            .args(["build", "--quiet", "--workspace", "--bins"])
             .arg("--target-dir")
             .arg(target_dir);
         match profile {

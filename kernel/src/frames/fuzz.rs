@@ -1,5 +1,6 @@
-//! The fuzz harness of the decoders (the `fuzz` feature, and the kernel's
-//! own tests): every accepted frame must re-encode to the same bytes.
+//! The fuzz harness of the decoders (the cargo-fuzz target in `fuzz/` and the
+//! kernel's own tests): every accepted frame must re-encode to the same bytes.
+//! Compiled on hosted targets only, not into a firmware image.
 
 use super::*;
 

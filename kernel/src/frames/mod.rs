@@ -412,7 +412,8 @@ impl FrameKind {
 
 mod dispatch;
 mod fields;
-#[cfg(any(test, feature = "fuzz"))]
+// the fuzz harness serves cargo-fuzz and the tests, on a host: no image has it
+#[cfg(not(target_os = "none"))]
 mod fuzz;
 mod messages;
 mod rx;
@@ -420,7 +421,7 @@ pub mod wire;
 
 pub use dispatch::*;
 pub use fields::*;
-#[cfg(any(test, feature = "fuzz"))]
+#[cfg(not(target_os = "none"))]
 pub use fuzz::*;
 pub use messages::*;
 pub use rx::*;

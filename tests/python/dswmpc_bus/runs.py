@@ -43,14 +43,20 @@ def inproc(spec, out, steps=15):
     return res
 
 
-def lower(spec, tmp):
-    """The tables file of spec: the one the VM designed before the suite
+def vm_tables(spec):
+    """The tables file of spec that the VM designed before the suite
     (scripts/test-vcan.sh sets DSWMPC_TABLES_DIR, after checking it has the
-    host's bytes), else made now."""
+    host's bytes), or None (on the host, or another spec)."""
     d = os.environ.get("DSWMPC_TABLES_DIR")
-    name = pathlib.Path(spec).stem + "-tables.bin"
-    if d and (pathlib.Path(d) / name).exists():
-        return pathlib.Path(d) / name
+    p = pathlib.Path(d or ".") / (pathlib.Path(spec).stem + "-tables.bin")
+    return p if d and p.exists() else None
+
+
+def lower(spec, tmp):
+    """The tables file of spec: the VM's (vm_tables), else made now."""
+    pre = vm_tables(spec)
+    if pre is not None:
+        return pre
     out = pathlib.Path(tmp) / (pathlib.Path(spec).stem + "-tables.bin")
     sim(["lower", spec, "--out", out], tmp, f"lower-{out.stem}", timeout=120)
     return out
@@ -64,6 +70,12 @@ def run(spec, out, bus=None, extra=(), timeout=120, name=None):
     if bus is not None:
         args += ["--bus", bus.arg()]
     args += list(extra)
+    # in the VM, the tables it designed once, not a design per run (minutes
+    # under TCG); the tests still compare the run with the host's in-process
+    # run of the designed spec
+    pre = vm_tables(spec)
+    if pre is not None and "--controller" not in args:
+        args += ["--tables", pre]
     text = sim(args, out.parent, name or f"run-{out.name}", timeout=timeout)
     return stats.run_line(text), text
 
