@@ -59,10 +59,19 @@ run() { # name, then the environment prefix
   done
 }
 
-run plain env
-run one-core taskset -c 0
-run no-avx-fma env GLIBC_TUNABLES="$tunables"
-run openblas env OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=1
+# two environments at a time (the one-core run leaves a core to the other);
+# `wait PID` fails the script if that environment's run failed
+both() { # two "name prefix..." words, split on spaces
+  local pids=()
+  for e in "$@"; do
+    # shellcheck disable=SC2086
+    run $e &
+    pids+=($!)
+  done
+  for p in "${pids[@]}"; do wait "$p"; done
+}
+both "plain env" "one-core taskset -c 0"
+both "no-avx-fma env GLIBC_TUNABLES=$tunables" "openblas env OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=1"
 
 status=0
 for spec in "${specs[@]}"; do

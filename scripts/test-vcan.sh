@@ -9,9 +9,12 @@
 # needs no bus is made here on the host first, in target/python-prebuilt/
 # (visible read-only in the VM, DSWMPC_PREBUILT): the in-process reference
 # runs, and the host's tables file of example 1. The VM designs example 1
-# itself first and must get the host's bytes (the determinism promise
-# across machines: an emulated CPU, another kernel); the bus tests then read
-# the VM's own tables (DSWMPC_TABLES_DIR), nothing carried in.
+# itself first, at the deviation scale the host's design chose (the spec
+# with `[design] deviation_scale` set: the same sets, lowering, bounds and
+# checks, without trying the other scales, a third of the time), and must
+# get the host's bytes of example 1 (the determinism promise across
+# machines: an emulated CPU, another kernel); the bus tests then read the
+# VM's own tables (DSWMPC_TABLES_DIR), nothing carried in.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/python-env.sh >/dev/null
@@ -24,6 +27,17 @@ sim="$pre/dswmpc-sim"
 cp target/release/dswmpc-sim "$sim"
 export DSWMPC_SIM="$sim"
 "$sim" lower examples/paper/example1.toml --out "$pre/host-example1-tables.bin" >/dev/null
+target/release/dswmpc-codegen design examples/paper/example1.toml --out "$pre/host-example1" --no-plots -q >/dev/null
+scale=$(.venv/bin/python -c 'import json, sys; print(json.load(open(sys.argv[1]))["design_parameters"]["deviation_scale"])' "$pre/host-example1/design.json")
+mkdir -p "$pre/at-scale"
+.venv/bin/python - "$scale" examples/paper/example1.toml "$pre/at-scale/example1.toml" <<'PY'
+import sys
+scale, src, dst = sys.argv[1:]
+text = open(src).read()
+assert "[design]" not in text, "example 1 has a [design] table: set deviation_scale in it"
+i = text.index("[[subsystem]]")
+open(dst, "w").write(text[:i] + f"[design]\ndeviation_scale = {scale}\n\n" + text[i:])
+PY
 for k in 1; do
   "$sim" run "examples/paper/example$k.toml" --no-plots --out "$pre/inproc-example$k-15" > "$pre/stdout.txt"
   mv "$pre/stdout.txt" "$pre/inproc-example$k-15/stdout.txt"
@@ -35,9 +49,9 @@ export DSWMPC_PREBUILT="$pre"
 export DSWMPC_TIMEOUT_SCALE="${DSWMPC_TIMEOUT_SCALE:-8}" DSWMPC_TIME_SCALE="${DSWMPC_TIME_SCALE:-10}"
 exec scripts/vcan-vm.sh --ifaces 5 --timeout "${DSWMPC_VCAN_TIMEOUT:-2400}" -- \
   sh -c 'mkdir -p /tmp/vm-tables &&
-    "$0" lower examples/paper/example1.toml --out /tmp/vm-tables/example1-tables.bin >/dev/null &&
+    "$0" lower "$DSWMPC_PREBUILT/at-scale/example1.toml" --out /tmp/vm-tables/example1-tables.bin >/dev/null &&
     if cmp "$DSWMPC_PREBUILT/host-example1-tables.bin" /tmp/vm-tables/example1-tables.bin; then
-      echo "vcan: example 1 designed in the VM: the host'"'"'s tables file, byte for byte"
+      echo "vcan: example 1 designed in the VM (at the host'"'"'s deviation scale): the host'"'"'s tables file, byte for byte"
     else
       echo "vcan: example 1 designed in the VM gives other tables than the host" >&2; exit 1
     fi && DSWMPC_TABLES_DIR=/tmp/vm-tables exec "$@"' "$sim" \

@@ -159,13 +159,41 @@ pub fn prepare(o: &RunOptions) -> Result<Prepared, AppError> {
 }
 
 /// Design, lower and verify `spec` (progress bars on the terminal if `progress`).
+///
+/// A process designs each spec once: the design is a function of the spec
+/// alone (the same bytes on every run and machine, scripts/check-determinism.sh),
+/// so a later call with an equal spec gets a copy of the first one's result
+/// (a campaign's or a test suite's runs of one plant; a CLI command designs
+/// once anyway). Failures are not kept.
 pub fn design(spec: &Spec, progress: bool) -> Result<Verified, AppError> {
-    if progress {
+    use std::sync::{Arc, Mutex};
+    type Slot = Arc<Mutex<Option<Verified>>>;
+    static DESIGNED: Mutex<Vec<(String, Slot)>> = Mutex::new(Vec::new());
+    let key = format!("{spec:?}");
+    let slot = {
+        let mut all = DESIGNED.lock().unwrap_or_else(|e| e.into_inner());
+        match all.iter().find(|(k, _)| *k == key) {
+            Some((_, s)) => s.clone(),
+            None => {
+                let s = Slot::default();
+                all.push((key, s.clone()));
+                s
+            }
+        }
+    };
+    // held while designing: another thread with the same spec waits for it
+    let mut kept = slot.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(v) = kept.as_ref() {
+        return Ok(v.clone());
+    }
+    let v = if progress {
         dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::Bars::new())
     } else {
         dswmpc_codegen::design_and_verify(spec, &dswmpc_codegen::design::NoProgress)
     }
-    .map_err(|e| AppError::design(e.to_string()))
+    .map_err(|e| AppError::design(e.to_string()))?;
+    *kept = Some(v.clone());
+    Ok(v)
 }
 
 /// The largest QP iteration bound of the tables (the nodes' default cap).
@@ -302,17 +330,15 @@ pub fn run_tables(
                         ready_timeout: std::time::Duration::from_secs(30),
                         isolate: real.isolate,
                     };
-                    let r = crate::stations::run::run_over_bus(
-                        kind.name(),
-                        data,
+                    let job = crate::stations::plant::PlantJob {
+                        controller: kind.name(),
                         tables,
-                        &plant,
+                        plant: &plant,
                         signal,
                         x0,
-                        plan.as_ref(),
-                        o,
-                        &mut |_| {},
-                    );
+                        start: plan.as_ref(),
+                    };
+                    let r = crate::stations::run::run_over_bus(&job, data, o, &mut |_| {});
                     let _ = std::fs::remove_dir_all(&work);
                     r?.0
                 }

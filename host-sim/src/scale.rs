@@ -71,42 +71,9 @@ pub fn run<
     threads: usize,
 ) -> Result<ScaleRun, String> {
     let m = tables.subsystems.len();
-    let n = tables.horizon;
     let threads = threads.clamp(1, m.max(1));
-    let mut ctrls: Vec<Controller<'t, T, NX, NU, NB, NZ, NK>> = (0..m)
-        .map(|i| {
-            Controller::<'t, T, NX, NU, NB, NZ, NK>::new(tables, i, Settings::default())
-                .map_err(|e| format!("subsystem {}: {e}", i + 1))
-        })
-        .collect::<Result<_, _>>()?;
-    // whose references each controller keeps windows of, and who keeps i's
-    let publishers: Vec<Vec<usize>> = tables
-        .subsystems
-        .iter()
-        .map(|s| {
-            s.potential_neighbors
-                .iter()
-                .map(|&i| usize::from(i))
-                .collect()
-        })
-        .collect();
-    let mut subscribers: Vec<Vec<usize>> = vec![Vec::new(); m];
-    for (j, p) in publishers.iter().enumerate() {
-        for &i in p {
-            subscribers[i].push(j);
-        }
-    }
-    let conv = |v: &[f64]| -> Vec<T> { v.iter().map(|x| T::from_f64(*x)).collect() };
-    // the start-up plan: every window x~(0..N-1), u~(0..N-1)
-    for i in 0..m {
-        for k in 0..n {
-            let (x, u) = (conv(&start.x[i][k]), conv(&start.u[i][k]));
-            ctrls[i].set_reference(i, k as u32, &x, &u);
-            for &j in &subscribers[i] {
-                ctrls[j].set_reference(i, k as u32, &x, &u);
-            }
-        }
-    }
+    let mut ctrls = controllers::<T, NX, NU, NB, NZ, NK>(tables, start)?;
+    let publishers = publishers(tables);
     // one chunk of controllers per thread: the main thread's own chunk and
     // `threads - 1` persistent workers, in four phases per tick separated by
     // barriers: (1) every thread steps its chunk on x(t); (2) the main thread
@@ -120,7 +87,7 @@ pub fn run<
     let slots: Vec<Slot<T, NX, NU>> = (0..chunks).map(|_| Mutex::new(Vec::new())).collect();
     let all: RwLock<Vec<StepOutput<T, NX, NU>>> = RwLock::new(Vec::new());
     let steps = signal.len();
-    let (mut violations, mut fallbacks, mut max_iterations, mut kernel_ns) = (0, 0, 0u16, 0u128);
+    let mut tally = Tally::default();
     // phase (1) of one chunk
     let step_part = |c: usize, part: &mut [Controller<'t, T, NX, NU, NB, NZ, NK>], t: usize| {
         let tp = topology.load(Ordering::Acquire);
@@ -177,21 +144,8 @@ pub fn run<
             for slot in &slots {
                 outs.append(&mut slot.lock().unwrap_or_else(|e| e.into_inner()));
             }
-            let mut u = Vec::with_capacity(m);
             let x = xs.read().unwrap_or_else(|e| e.into_inner()).clone();
-            for (i, (out, ns)) in outs.iter().enumerate() {
-                kernel_ns += u128::from(*ns);
-                max_iterations = max_iterations.max(out.qp.iterations);
-                if out.status != StepStatus::Optimal {
-                    fallbacks += 1;
-                }
-                let nu = tables.subsystems[i].nu;
-                let ui = DVector::from_iterator(nu, out.u[..nu].iter().map(|v| v.to_f64()));
-                if !plant.admissible(i, &x[i], &ui) {
-                    violations += 1;
-                }
-                u.push(ui);
-            }
+            let u = tally.inputs(&outs, tables, plant, &x);
             *all.write().unwrap_or_else(|e| e.into_inner()) =
                 outs.into_iter().map(|(o, _)| o).collect();
             barrier.wait();
@@ -202,23 +156,123 @@ pub fn run<
         }
     });
     let x = xs.into_inner().unwrap_or_else(|e| e.into_inner());
-    let seconds = t0.elapsed().as_secs_f64();
-    let final_norm = x
+    Ok(tally.report(&x, steps, threads, t0.elapsed().as_secs_f64()))
+}
+
+/// Whose references each subsystem's controller keeps windows of: its
+/// potential neighbours.
+fn publishers<T: Real>(tables: &PlantTable<'_, T>) -> Vec<Vec<usize>> {
+    tables
+        .subsystems
         .iter()
-        .flat_map(|v| v.iter())
-        .fold(0.0f64, |a, v| a.max(v.abs()));
-    let sub_steps = (steps * m).max(1) as f64;
-    Ok(ScaleRun {
-        subsystems: m,
-        steps,
-        threads,
-        seconds,
-        steps_per_second: steps as f64 / seconds.max(1e-12),
-        ns_per_subsystem_step: seconds * 1e9 / sub_steps,
-        kernel_ns_per_subsystem_step: kernel_ns as f64 / sub_steps,
-        violations,
-        fallbacks,
-        max_iterations,
-        final_norm,
-    })
+        .map(|s| {
+            s.potential_neighbors
+                .iter()
+                .map(|&i| usize::from(i))
+                .collect()
+        })
+        .collect()
+}
+
+/// Every subsystem's controller, its windows holding the start-up plan of
+/// itself and of the subsystems it listens to.
+fn controllers<
+    't,
+    T: Real,
+    const NX: usize,
+    const NU: usize,
+    const NB: usize,
+    const NZ: usize,
+    const NK: usize,
+>(
+    tables: &'t PlantTable<'t, T>,
+    start: &StartPlan,
+) -> Result<Vec<Controller<'t, T, NX, NU, NB, NZ, NK>>, String> {
+    let m = tables.subsystems.len();
+    let mut ctrls: Vec<Controller<'t, T, NX, NU, NB, NZ, NK>> = (0..m)
+        .map(|i| {
+            Controller::<'t, T, NX, NU, NB, NZ, NK>::new(tables, i, Settings::default())
+                .map_err(|e| format!("subsystem {}: {e}", i + 1))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut subscribers: Vec<Vec<usize>> = vec![Vec::new(); m];
+    for (j, p) in publishers(tables).iter().enumerate() {
+        for &i in p {
+            subscribers[i].push(j);
+        }
+    }
+    let conv = |v: &[f64]| -> Vec<T> { v.iter().map(|x| T::from_f64(*x)).collect() };
+    // the start-up plan: every window x~(0..N-1), u~(0..N-1)
+    for i in 0..m {
+        for k in 0..tables.horizon {
+            let (x, u) = (conv(&start.x[i][k]), conv(&start.u[i][k]));
+            ctrls[i].set_reference(i, k as u32, &x, &u);
+            for &j in &subscribers[i] {
+                ctrls[j].set_reference(i, k as u32, &x, &u);
+            }
+        }
+    }
+    Ok(ctrls)
+}
+
+/// What the main thread counts over the run.
+#[derive(Default)]
+struct Tally {
+    violations: usize,
+    fallbacks: usize,
+    max_iterations: u16,
+    kernel_ns: u128,
+}
+
+impl Tally {
+    /// Phase (2) of a tick: the inputs of the gathered step outputs in the
+    /// state `x`, each step counted (its time, iterations, status, and
+    /// whether its state and input were admissible).
+    fn inputs<T: Real, const NX: usize, const NU: usize>(
+        &mut self,
+        outs: &[(StepOutput<T, NX, NU>, u64)],
+        tables: &PlantTable<'_, T>,
+        plant: &Plant,
+        x: &[DVector<f64>],
+    ) -> Vec<DVector<f64>> {
+        let mut u = Vec::with_capacity(outs.len());
+        for (i, (out, ns)) in outs.iter().enumerate() {
+            self.kernel_ns += u128::from(*ns);
+            self.max_iterations = self.max_iterations.max(out.qp.iterations);
+            if out.status != StepStatus::Optimal {
+                self.fallbacks += 1;
+            }
+            let nu = tables.subsystems[i].nu;
+            let ui = DVector::from_iterator(nu, out.u[..nu].iter().map(|v| v.to_f64()));
+            if !plant.admissible(i, &x[i], &ui) {
+                self.violations += 1;
+            }
+            u.push(ui);
+        }
+        u
+    }
+
+    /// The run's figures: `steps` ticks of the plant ending in `x`, on
+    /// `threads` threads, in `seconds`.
+    fn report(self, x: &[DVector<f64>], steps: usize, threads: usize, seconds: f64) -> ScaleRun {
+        let m = x.len();
+        let final_norm = x
+            .iter()
+            .flat_map(|v| v.iter())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let sub_steps = (steps * m).max(1) as f64;
+        ScaleRun {
+            subsystems: m,
+            steps,
+            threads,
+            seconds,
+            steps_per_second: steps as f64 / seconds.max(1e-12),
+            ns_per_subsystem_step: seconds * 1e9 / sub_steps,
+            kernel_ns_per_subsystem_step: self.kernel_ns as f64 / sub_steps,
+            violations: self.violations,
+            fallbacks: self.fallbacks,
+            max_iterations: self.max_iterations,
+            final_norm,
+        }
+    }
 }

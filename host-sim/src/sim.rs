@@ -18,7 +18,7 @@ use crate::stability::{NodeTick, Witness};
 use dswmpc_host::capacity::HOST_CAPACITY;
 use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::controller::{Settings, SetupError, StepOutput, StepStatus};
-use dswmpc_kernel::coordinator::CoordinatorError;
+use dswmpc_kernel::coordinator::{CoordinatorError, NodeReport};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
 use nalgebra::DVector;
@@ -302,9 +302,30 @@ impl<'p, T: Real> NodeLoop<'p, T> {
     ) -> Result<(), SimError> {
         tap.tick(self.t, topology);
         let began = Instant::now();
-        let (t, m, tables) = (self.t, self.nodes.len(), self.tables);
-        let controller = self.controller.clone();
-        let dims = self.dims.clone();
+        self.open_tick(topology, bus)?;
+        let polled = self.deliver(bus, dump, tap);
+        // the deadline: what each node reported; a missing input is replaced
+        // from the node's packet
+        let reports = self.coord.deadline();
+        foreign_tables(self.t, self.tables.digest, &reports[..])?;
+        let (u, actuated) = plant_inputs(&mut self.coord, &self.x, &self.dims);
+        let applied = Applied {
+            topology,
+            reports: &reports[..],
+            u: &u,
+            actuated: &actuated,
+        };
+        self.record(&polled, &applied);
+        self.x = self.plant.step(topology, &self.x, &u);
+        self.t += 1;
+        self.tick_ns.push(began.elapsed().as_nanos() as u64);
+        Ok(())
+    }
+
+    /// The plant's Sync and Measurements, and the start-up plan (t = 0) or a
+    /// restart's plan as Reference frames.
+    fn open_tick(&mut self, topology: usize, bus: &mut dyn Bus) -> Result<(), SimError> {
+        let t = self.t;
         let mut send = |id: u16, data: &[u8]| {
             bus.send(CanFrame {
                 id: u32::from(id),
@@ -327,13 +348,25 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             &mut send,
         )?;
         self.plan_before = plan.cloned();
-        let mut outputs = vec![None; m];
-        let mut step_ns = vec![0u64; m];
-        // rounds of delivery until the bus is quiet; then the deadline: the
-        // nodes that have not stepped step with what they have, and their
-        // frames get one more round
+        Ok(())
+    }
+
+    /// Rounds of delivery until the bus is quiet; then the deadline: the
+    /// nodes that have not stepped step with what they have, and their
+    /// frames get one more round. Each node's step output and its time.
+    fn deliver(
+        &mut self,
+        bus: &mut dyn Bus,
+        dump: &mut QpSink<'_>,
+        tap: &mut dyn Tap<T>,
+    ) -> Polled<T> {
+        let m = self.nodes.len();
+        let mut polled = Polled {
+            outputs: vec![None; m],
+            step_ns: vec![0u64; m],
+        };
         let mut deadline = false;
-        let max_rounds = tables.horizon + EXTRA_ROUNDS;
+        let max_rounds = self.tables.horizon + EXTRA_ROUNDS;
         for round in 0..max_rounds + 2 {
             let frames = bus.deliver();
             let quiet = frames.is_empty() && round > 0;
@@ -353,45 +386,59 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                 }
                 self.coord.receive(f.id, &f.data);
             }
-            for (i, node) in self.nodes.iter_mut().enumerate() {
-                // what the node sends goes on the bus in its order, after the
-                // poll (the same queue as sending from inside it)
-                let mut sent = Vec::new();
-                let t0 = Instant::now();
-                let out = node.poll(deadline, &mut |id, data| {
-                    sent.push(CanFrame {
-                        id: u32::from(id),
-                        data: data.to_vec(),
-                    })
-                });
-                let elapsed = t0.elapsed().as_nanos() as u64;
-                tap.polled(i, deadline, &sent, out.as_ref());
-                for f in sent {
-                    bus.send(f);
-                }
-                if let Some(out) = out {
-                    step_ns[i] = elapsed;
-                    outputs[i] = Some(out);
-                    if let (Some(sink), Some(qp)) = (dump.as_mut(), node.controller().last_qp()) {
-                        let mut rec = dswmpc_host::qpdump::record(
-                            &qp,
-                            serde_json::json!({ "controller": controller, "t": t, "subsystem": i + 1 }),
-                        );
-                        if let serde_json::Value::Object(o) = &mut rec {
-                            o.insert("solve_ns".into(), serde_json::json!(step_ns[i]));
-                        }
-                        sink(rec);
-                    }
-                }
+            for i in 0..m {
+                self.poll_node(i, deadline, bus, dump, tap, &mut polled);
             }
         }
-        // the deadline: what each node reported; a missing input is replaced
-        // from the node's packet
-        let reports = self.coord.deadline();
-        foreign_tables(t, tables.digest, &reports[..])?;
-        let (u, actuated) = plant_inputs(&mut self.coord, &self.x, &dims);
+        polled
+    }
+
+    /// Poll node `i`: what it sends goes on the bus in its order, after the
+    /// poll (the same queue as sending from inside it); a step's output, its
+    /// time and its QP (to `dump`) are kept.
+    fn poll_node(
+        &mut self,
+        i: usize,
+        deadline: bool,
+        bus: &mut dyn Bus,
+        dump: &mut QpSink<'_>,
+        tap: &mut dyn Tap<T>,
+        polled: &mut Polled<T>,
+    ) {
+        let node = &mut self.nodes[i];
+        let mut sent = Vec::new();
+        let t0 = Instant::now();
+        let out = node.poll(deadline, &mut |id, data| {
+            sent.push(CanFrame {
+                id: u32::from(id),
+                data: data.to_vec(),
+            })
+        });
+        let elapsed = t0.elapsed().as_nanos() as u64;
+        tap.polled(i, deadline, &sent, out.as_ref());
+        for f in sent {
+            bus.send(f);
+        }
+        let Some(out) = out else { return };
+        polled.step_ns[i] = elapsed;
+        polled.outputs[i] = Some(out);
+        if let (Some(sink), Some(qp)) = (dump.as_mut(), node.controller().last_qp()) {
+            let mut rec = dswmpc_host::qpdump::record(
+                &qp,
+                serde_json::json!({ "controller": self.controller, "t": self.t, "subsystem": i + 1 }),
+            );
+            if let serde_json::Value::Object(o) = &mut rec {
+                o.insert("solve_ns".into(), serde_json::json!(elapsed));
+            }
+            sink(rec);
+        }
+    }
+
+    /// The tick's trajectory rows and the stability witness's observation.
+    fn record(&mut self, polled: &Polled<T>, a: &Applied<'_>) {
+        let (t, m) = (self.t, self.nodes.len());
         for i in 0..m {
-            let (status, qp_status, iterations, x_nominal) = match &outputs[i] {
+            let (status, qp_status, iterations, x_nominal) = match &polled.outputs[i] {
                 Some(o) => (
                     RowStatus::from(o.status),
                     if matches!(o.status, StepStatus::Optimal | StepStatus::FallbackQp) {
@@ -400,14 +447,14 @@ impl<'p, T: Real> NodeLoop<'p, T> {
                         RowQp::None
                     },
                     o.qp.iterations,
-                    o.x_nominal[..dims[i].0]
+                    o.x_nominal[..self.dims[i].0]
                         .iter()
                         .map(|v| v.to_f64())
                         .collect(),
                 ),
                 None => (RowStatus::NoStep, RowQp::None, 0, Vec::new()),
             };
-            let status = if !actuated[i] {
+            let status = if !a.actuated[i] {
                 RowStatus::NoActuation
             } else {
                 status
@@ -415,35 +462,46 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             self.rows.push(Row {
                 t,
                 subsystem: i,
-                topology,
+                topology: a.topology,
                 x: self.x[i].iter().copied().collect(),
-                u: u[i].iter().copied().collect(),
+                u: a.u[i].iter().copied().collect(),
                 x_nominal,
                 status,
                 qp_status,
                 iterations,
-                solve_ns: step_ns[i],
-                replanned: reports[i].replanned,
-                alarm: reports[i].alarm,
+                solve_ns: polled.step_ns[i],
+                replanned: a.reports[i].replanned,
+                alarm: a.reports[i].alarm,
             });
         }
         let parts: Vec<NodeTick> = (0..m)
             .map(|i| {
                 NodeTick::of(
-                    outputs[i].as_ref().map(|o| o.status),
-                    actuated[i],
-                    reports[i].replanned,
+                    polled.outputs[i].as_ref().map(|o| o.status),
+                    a.actuated[i],
+                    a.reports[i].replanned,
                     self.nodes[i].controller().plan_cost(),
                     t as u32,
                 )
             })
             .collect();
-        self.witness.observe(t, topology, &parts);
-        self.x = self.plant.step(topology, &self.x, &u);
-        self.t += 1;
-        self.tick_ns.push(began.elapsed().as_nanos() as u64);
-        Ok(())
+        self.witness.observe(t, a.topology, &parts);
     }
+}
+
+/// What the nodes' polls of one tick gave: each node's step output (if it
+/// stepped) and the time of that step.
+struct Polled<T: Real> {
+    outputs: Vec<Option<SimStep<T>>>,
+    step_ns: Vec<u64>,
+}
+
+/// What the plant applied at a tick's deadline.
+struct Applied<'a> {
+    topology: usize,
+    reports: &'a [NodeReport<{ HOST_CAPACITY.nu }>],
+    u: &'a [DVector<f64>],
+    actuated: &'a [bool],
 }
 
 /// Open tick `t` in `topology`: Sync and every Measurement of the state `x`,

@@ -159,6 +159,8 @@ pub fn centralized(
     })
 }
 
+/// The DeSwMPC baseline: every subsystem designed alone, its neighbours' whole
+/// X and U as the disturbance, in the local modes of DSwMPC.
 pub fn decentralized(
     spec: &Spec,
     g: &Gains,
@@ -170,117 +172,8 @@ pub fn decentralized(
     progress.step("DeSwMPC sets", mset as u64);
     let mut modes = Vec::new();
     for i in 0..mset {
-        let s = &spec.subsystems[i];
-        let f = &s.a + &s.b * &g.k[i];
-        let mut list: Vec<DecentralizedMode> = Vec::new();
-        for set in &local.sets[i] {
-            let cover = super::modes::baseline_cover(spec, i, set);
-            let label = format!("{} (DeSwMPC)", mode_name(set));
-            let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
-            let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();
-            let (dirs, scales) = tube_directions(&s.x, &s.x, &s.u, &s.u, &g.k[i]);
-            let w_sum = disturbance(spec, i, &cover, &e, &eu);
-            let w = disturbance_polytope(spec, i, &cover, &e, &eu, &w_sum, &dirs);
-            let (z, _) = tube_set(&f, &w_sum, &w, (&dirs, &scales), &spec.design)
-                .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
-            let sz = Support::new(&z);
-            let xhat = tightened(&s.x, |a| sz.eval(a));
-            let uhat = tightened(&s.u, |c| sz.eval(&mt_a(&g.k[i], c)));
-            check_interior(&xhat, i, &label, "Xhat")?;
-            check_interior(&uhat, i, &label, "Uhat")?;
-            let start = xhat.intersect(&uhat.preimage(&g.k[i]));
-            let (xf, _) = max_invariant(
-                &start,
-                std::slice::from_ref(&f),
-                spec.design.centralized_max_iterations,
-                progress,
-            )?
-            .ok_or_else(|| {
-                DesignError::at(
-                    Some(i),
-                    Some(&label),
-                    "Xf",
-                    "the invariant set did not converge",
-                )
-            })?;
-            list.push(DecentralizedMode {
-                name: mode_name(set),
-                cover,
-                w,
-                z,
-                xhat,
-                uhat,
-                // Fig. 1 below starts from Xf shrunk by SET_MARGIN ("T inside Xf")
-                t: xf.shrunk(SET_MARGIN).minimal(),
-                xf,
-            });
-        }
-        // Fig. 1 for the uncoupled nominal model (no reference terms). In the
-        // plane Pre is exact ("some input in U^", a projection); from
-        // dimension 3 it is the terminal law's Pre (u = K x in U^, a preimage),
-        // a subset of the exact one, so the sets stay sound and the
-        // projection, exponential in the dimension, is avoided.
-        let zero = |_: &[f64]| 0.0;
-        let law = s.nx() > 2;
-        let pre = |a: &DMatrix<f64>,
-                   b: &DMatrix<f64>,
-                   t: &Polytope,
-                   hd: &dyn Fn(&[f64]) -> f64,
-                   xhat: &Polytope,
-                   uhat: &Polytope| {
-            if law {
-                let r = xhat.intersect(&uhat.preimage(&g.k[i]));
-                super::terminal::law_pre(&(a + b * &g.k[i]), t, hd, &r)
-            } else {
-                pre(a, b, t, hd, xhat, uhat)
-            }
-        };
-        let mut converged = false;
-        for _ in 0..spec.design.rci_max_iterations {
-            progress.budget()?;
-            let reach: Vec<Polytope> = list
-                .iter()
-                .map(|md| {
-                    let mut r = md.t.clone();
-                    for _ in 0..spec.dwell_time {
-                        r = pre(&s.a, &s.b, &r, &zero, &md.xhat, &md.uhat);
-                    }
-                    r
-                })
-                .collect();
-            let mut changed = false;
-            let mut next = Vec::new();
-            for (k, md) in list.iter().enumerate() {
-                let mut set =
-                    md.t.intersect(&pre(&s.a, &s.b, &md.t, &zero, &md.xhat, &md.uhat));
-                for &(from, to) in &local.transitions[i] {
-                    if from == k {
-                        set = set.intersect(&reach[to]);
-                    }
-                }
-                let set = set.minimal();
-                check_interior(&set, i, &format!("{} (DeSwMPC)", md.name), "T")?;
-                if set.containment_margin(&md.t) < -1e-9 {
-                    changed = true;
-                }
-                next.push(set);
-            }
-            for (md, t) in list.iter_mut().zip(next) {
-                md.t = t;
-            }
-            if !changed {
-                converged = true;
-                break;
-            }
-        }
-        if !converged {
-            return Err(DesignError::at(
-                Some(i),
-                Some("DeSwMPC"),
-                "T",
-                "the switch-RCI algorithm did not converge (design.rci_max_iterations)",
-            ));
-        }
+        let mut list = decentralized_modes(spec, g, local, i, progress)?;
+        decentralized_terminal_sets(spec, g, local, i, &mut list, progress)?;
         modes.push(list);
         progress.tick();
     }
@@ -290,4 +183,137 @@ pub fn decentralized(
         mode_of_topology: local.of_topology.clone(),
         transitions: local.transitions.clone(),
     })
+}
+
+/// Subsystem `i`'s DeSwMPC modes, one per local mode of DSwMPC: the tube
+/// for every neighbour's whole X and U as disturbance, the tightened sets
+/// and the invariant set Xf of the uncoupled closed loop (T still Xf shrunk).
+fn decentralized_modes(
+    spec: &Spec,
+    g: &Gains,
+    local: &super::modes::LocalModes,
+    i: usize,
+    progress: &dyn Progress,
+) -> Result<Vec<DecentralizedMode>, DesignError> {
+    let s = &spec.subsystems[i];
+    let f = &s.a + &s.b * &g.k[i];
+    let mut list: Vec<DecentralizedMode> = Vec::new();
+    for set in &local.sets[i] {
+        let cover = super::modes::baseline_cover(spec, i, set);
+        let label = format!("{} (DeSwMPC)", mode_name(set));
+        let e: Vec<Polytope> = spec.subsystems.iter().map(|s| s.x.clone()).collect();
+        let eu: Vec<Polytope> = spec.subsystems.iter().map(|s| s.u.clone()).collect();
+        let (dirs, scales) = tube_directions(&s.x, &s.x, &s.u, &s.u, &g.k[i]);
+        let w_sum = disturbance(spec, i, &cover, &e, &eu);
+        let w = disturbance_polytope(spec, i, &cover, &e, &eu, &w_sum, &dirs);
+        let (z, _) = tube_set(&f, &w_sum, &w, (&dirs, &scales), &spec.design)
+            .map_err(|m| DesignError::at(Some(i), Some(&label), "Z", m))?;
+        let sz = Support::new(&z);
+        let xhat = tightened(&s.x, |a| sz.eval(a));
+        let uhat = tightened(&s.u, |c| sz.eval(&mt_a(&g.k[i], c)));
+        check_interior(&xhat, i, &label, "Xhat")?;
+        check_interior(&uhat, i, &label, "Uhat")?;
+        let start = xhat.intersect(&uhat.preimage(&g.k[i]));
+        let (xf, _) = max_invariant(
+            &start,
+            std::slice::from_ref(&f),
+            spec.design.centralized_max_iterations,
+            progress,
+        )?
+        .ok_or_else(|| {
+            DesignError::at(
+                Some(i),
+                Some(&label),
+                "Xf",
+                "the invariant set did not converge",
+            )
+        })?;
+        list.push(DecentralizedMode {
+            name: mode_name(set),
+            cover,
+            w,
+            z,
+            xhat,
+            uhat,
+            // Fig. 1 below starts from Xf shrunk by SET_MARGIN ("T inside Xf")
+            t: xf.shrunk(SET_MARGIN).minimal(),
+            xf,
+        });
+    }
+    Ok(list)
+}
+
+/// Fig. 1 for the uncoupled nominal model (no reference terms) on subsystem
+/// `i`'s modes: each T shrunk until it is invariant and reaches the T of
+/// every mode it may switch to within the dwell time.
+fn decentralized_terminal_sets(
+    spec: &Spec,
+    g: &Gains,
+    local: &super::modes::LocalModes,
+    i: usize,
+    list: &mut [DecentralizedMode],
+    progress: &dyn Progress,
+) -> Result<(), DesignError> {
+    let s = &spec.subsystems[i];
+    // In the plane Pre is exact ("some input in U^", a projection); from
+    // dimension 3 it is the terminal law's Pre (u = K x in U^, a preimage),
+    // a subset of the exact one, so the sets stay sound and the
+    // projection, exponential in the dimension, is avoided.
+    let zero = |_: &[f64]| 0.0;
+    let law = s.nx() > 2;
+    let pre = |a: &DMatrix<f64>,
+               b: &DMatrix<f64>,
+               t: &Polytope,
+               hd: &dyn Fn(&[f64]) -> f64,
+               xhat: &Polytope,
+               uhat: &Polytope| {
+        if law {
+            let r = xhat.intersect(&uhat.preimage(&g.k[i]));
+            super::terminal::law_pre(&(a + b * &g.k[i]), t, hd, &r)
+        } else {
+            pre(a, b, t, hd, xhat, uhat)
+        }
+    };
+    for _ in 0..spec.design.rci_max_iterations {
+        progress.budget()?;
+        let reach: Vec<Polytope> = list
+            .iter()
+            .map(|md| {
+                let mut r = md.t.clone();
+                for _ in 0..spec.dwell_time {
+                    r = pre(&s.a, &s.b, &r, &zero, &md.xhat, &md.uhat);
+                }
+                r
+            })
+            .collect();
+        let mut changed = false;
+        let mut next = Vec::new();
+        for (k, md) in list.iter().enumerate() {
+            let mut set =
+                md.t.intersect(&pre(&s.a, &s.b, &md.t, &zero, &md.xhat, &md.uhat));
+            for &(from, to) in &local.transitions[i] {
+                if from == k {
+                    set = set.intersect(&reach[to]);
+                }
+            }
+            let set = set.minimal();
+            check_interior(&set, i, &format!("{} (DeSwMPC)", md.name), "T")?;
+            if set.containment_margin(&md.t) < -1e-9 {
+                changed = true;
+            }
+            next.push(set);
+        }
+        for (md, t) in list.iter_mut().zip(next) {
+            md.t = t;
+        }
+        if !changed {
+            return Ok(());
+        }
+    }
+    Err(DesignError::at(
+        Some(i),
+        Some("DeSwMPC"),
+        "T",
+        "the switch-RCI algorithm did not converge (design.rci_max_iterations)",
+    ))
 }

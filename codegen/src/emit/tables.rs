@@ -4,7 +4,7 @@
 
 use crate::design::Design;
 use crate::error::DesignError;
-use crate::lower::{Lowered, PlantData, SetData};
+use crate::lower::{Lowered, ModeData, PlantData, SetData, SubsystemData};
 use std::fmt::Write;
 
 #[derive(Clone, Copy)]
@@ -89,9 +89,32 @@ nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], f_map: &[], max_iterati
 }
 
 fn plant(p: &PlantData, f: Float, view: View) -> String {
-    let t = f.name();
     let mut s = String::new();
     let w = &mut s;
+    plant_header(w, p, f, view);
+    let _ = writeln!(w, "    subsystems: &[");
+    for sub in &p.subsystems {
+        if view.holds(sub.index) {
+            subsystem(w, sub, f);
+        } else {
+            stub(w, sub.index, sub.nx, sub.nu);
+        }
+    }
+    let _ = writeln!(w, "    ],");
+    let sw: Vec<String> = p
+        .switching
+        .iter()
+        .map(|(t, k)| format!("({t}, {k})"))
+        .collect();
+    let _ = writeln!(w, "    switching: &[{}],", sw.join(", "));
+    let _ = writeln!(w, "}};");
+    s
+}
+
+/// The plant's static up to its subsystems: name, digest, horizon, dwell
+/// time and topologies (named in the whole view only).
+fn plant_header(w: &mut String, p: &PlantData, f: Float, view: View) {
+    let t = f.name();
     let name = match view {
         View::Whole => format!("PLANT_{}", t.to_uppercase()),
         View::Node(i) => format!("NODE_{i}_{}", t.to_uppercase()),
@@ -122,105 +145,99 @@ fn plant(p: &PlantData, f: Float, view: View) -> String {
         View::Node(_) => Vec::new(),
     };
     let _ = writeln!(w, "    topology_names: &[{}],", names.join(", "));
-    let _ = writeln!(w, "    subsystems: &[");
-    for sub in &p.subsystems {
-        if !view.holds(sub.index) {
-            stub(w, sub.index, sub.nx, sub.nu);
-            continue;
-        }
-        let _ = writeln!(w, "        SubsystemTable {{");
-        let _ = writeln!(w, "            index: {},", sub.index);
-        let _ = writeln!(w, "            nx: {},", sub.nx);
-        let _ = writeln!(w, "            nu: {},", sub.nu);
-        for (name, m) in [
-            ("a", &sub.a),
-            ("b", &sub.b),
-            ("k", &sub.k),
-            ("q", &sub.q),
-            ("r", &sub.r),
-            ("p", &sub.p),
-        ] {
-            let _ = writeln!(w, "            {name}: {},", f.slice(m));
-        }
-        let _ = writeln!(w, "            x_set: {},", f.set(&sub.x_set));
-        let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
-        let _ = writeln!(w, "            modes: &[");
-        for m in &sub.modes {
-            let _ = writeln!(w, "                ModeTable {{");
-            let _ = writeln!(w, "                    name: {:?},", m.name);
-            let _ = writeln!(w, "                    neighbors: &[");
-            for nb in &m.neighbors {
-                let _ = writeln!(
-                    w,
-                    "                        NeighborTable {{ index: {}, nx: {}, nu: {}, a: {}, b: {} }},",
-                    nb.index,
-                    nb.nx,
-                    nb.nu,
-                    f.slice(&nb.a),
-                    f.slice(&nb.b)
-                );
-            }
-            let _ = writeln!(w, "                    ],");
-            for (name, set) in [
-                ("z", &m.z),
-                ("de", &m.de),
-                ("du", &m.du),
-                ("xhat", &m.xhat),
-                ("uhat", &m.uhat),
-                ("t", &m.t),
-            ] {
-                let _ = writeln!(w, "                    {name}: {},", f.set(set));
-            }
-            let _ = writeln!(
-                w,
-                "                    row_norms: {},",
-                f.slice(&m.row_norms)
-            );
-            let _ = writeln!(
-                w,
-                "                    origin_ball: {},",
-                f.array(&m.origin_ball)
-            );
-            let _ = writeln!(w, "                }},");
-        }
-        let _ = writeln!(w, "            ],");
-        let _ = writeln!(
-            w,
-            "            mode_of_topology: &[{}],",
-            join(&sub.mode_of_topology)
-        );
-        let tr: Vec<String> = sub
-            .transitions
-            .iter()
-            .map(|(a, b)| format!("({a}, {b})"))
-            .collect();
-        let _ = writeln!(w, "            transitions: &[{}],", tr.join(", "));
-        let _ = writeln!(
-            w,
-            "            potential_neighbors: &[{}],",
-            join(&sub.potential_neighbors)
-        );
-        let _ = writeln!(w, "            nz: {},", sub.nz);
-        let _ = writeln!(w, "            prediction: {},", f.slice(&sub.prediction));
-        let _ = writeln!(w, "            hessian: {},", f.slice(&sub.hessian));
-        let _ = writeln!(
-            w,
-            "            hessian_chol: {},",
-            f.slice(&sub.hessian_chol)
-        );
-        let _ = writeln!(w, "            f_map: {},", f.slice(&sub.f_map));
-        let _ = writeln!(w, "            max_iterations: {},", sub.max_iterations);
-        let _ = writeln!(w, "        }},");
+}
+
+/// One subsystem in full: its model and weights, sets, modes (Eq. 35's
+/// tables of each), and its QP's fixed matrices.
+fn subsystem(w: &mut String, sub: &SubsystemData, f: Float) {
+    let _ = writeln!(w, "        SubsystemTable {{");
+    let _ = writeln!(w, "            index: {},", sub.index);
+    let _ = writeln!(w, "            nx: {},", sub.nx);
+    let _ = writeln!(w, "            nu: {},", sub.nu);
+    for (name, m) in [
+        ("a", &sub.a),
+        ("b", &sub.b),
+        ("k", &sub.k),
+        ("q", &sub.q),
+        ("r", &sub.r),
+        ("p", &sub.p),
+    ] {
+        let _ = writeln!(w, "            {name}: {},", f.slice(m));
     }
-    let _ = writeln!(w, "    ],");
-    let sw: Vec<String> = p
-        .switching
+    let _ = writeln!(w, "            x_set: {},", f.set(&sub.x_set));
+    let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
+    let _ = writeln!(w, "            modes: &[");
+    for m in &sub.modes {
+        mode(w, m, f);
+    }
+    let _ = writeln!(w, "            ],");
+    let _ = writeln!(
+        w,
+        "            mode_of_topology: &[{}],",
+        join(&sub.mode_of_topology)
+    );
+    let tr: Vec<String> = sub
+        .transitions
         .iter()
-        .map(|(t, k)| format!("({t}, {k})"))
+        .map(|(a, b)| format!("({a}, {b})"))
         .collect();
-    let _ = writeln!(w, "    switching: &[{}],", sw.join(", "));
-    let _ = writeln!(w, "}};");
-    s
+    let _ = writeln!(w, "            transitions: &[{}],", tr.join(", "));
+    let _ = writeln!(
+        w,
+        "            potential_neighbors: &[{}],",
+        join(&sub.potential_neighbors)
+    );
+    let _ = writeln!(w, "            nz: {},", sub.nz);
+    let _ = writeln!(w, "            prediction: {},", f.slice(&sub.prediction));
+    let _ = writeln!(w, "            hessian: {},", f.slice(&sub.hessian));
+    let _ = writeln!(
+        w,
+        "            hessian_chol: {},",
+        f.slice(&sub.hessian_chol)
+    );
+    let _ = writeln!(w, "            f_map: {},", f.slice(&sub.f_map));
+    let _ = writeln!(w, "            max_iterations: {},", sub.max_iterations);
+    let _ = writeln!(w, "        }},");
+}
+
+/// One local mode: its neighbours' models and its sets.
+fn mode(w: &mut String, m: &ModeData, f: Float) {
+    let _ = writeln!(w, "                ModeTable {{");
+    let _ = writeln!(w, "                    name: {:?},", m.name);
+    let _ = writeln!(w, "                    neighbors: &[");
+    for nb in &m.neighbors {
+        let _ = writeln!(
+            w,
+            "                        NeighborTable {{ index: {}, nx: {}, nu: {}, a: {}, b: {} }},",
+            nb.index,
+            nb.nx,
+            nb.nu,
+            f.slice(&nb.a),
+            f.slice(&nb.b)
+        );
+    }
+    let _ = writeln!(w, "                    ],");
+    for (name, set) in [
+        ("z", &m.z),
+        ("de", &m.de),
+        ("du", &m.du),
+        ("xhat", &m.xhat),
+        ("uhat", &m.uhat),
+        ("t", &m.t),
+    ] {
+        let _ = writeln!(w, "                    {name}: {},", f.set(set));
+    }
+    let _ = writeln!(
+        w,
+        "                    row_norms: {},",
+        f.slice(&m.row_norms)
+    );
+    let _ = writeln!(
+        w,
+        "                    origin_ball: {},",
+        f.array(&m.origin_ball)
+    );
+    let _ = writeln!(w, "                }},");
 }
 
 /// The start-up plan from the spec's x0 in the topology of its first step

@@ -238,55 +238,12 @@ pub fn growth(d: &Design, tables: &PlantTable<'_, f64>, i: usize) -> Result<Grow
     let s = &spec.subsystems[i];
     let sd = &d.subsystems[i];
     let (nx, nu, n) = (s.nx(), s.nu(), spec.horizon);
-    let nz = nx + n * nu;
-    // the cost of (x^(0), u, c) by simulation: V = v' Omega v
-    let dim = nz + n * nx;
-    let mut traj: Vec<DMatrix<f64>> = vec![DMatrix::zeros(nx, dim)];
-    for r in 0..nx {
-        traj[0][(r, r)] = 1.0;
-    }
-    for kk in 0..n {
-        let mut next = &s.a * &traj[kk];
-        for r in 0..nx {
-            for c in 0..nu {
-                next[(r, nx + kk * nu + c)] += s.b[(r, c)];
-            }
-            next[(r, nz + kk * nx + r)] += 1.0;
-        }
-        traj.push(next);
-    }
-    let mut omega = DMatrix::zeros(dim, dim);
-    for kk in 0..n {
-        omega += traj[kk].transpose() * &s.q * &traj[kk];
-        for a in 0..nu {
-            for b in 0..nu {
-                omega[(nx + kk * nu + a, nx + kk * nu + b)] += s.r[(a, b)];
-            }
-        }
-    }
-    omega += traj[n].transpose() * &sd.p * &traj[n];
-    // partition into u and p = (x^(0), c)
-    let u_idx: Vec<usize> = (nx..nz).collect();
-    let p_idx: Vec<usize> = (0..nx).chain(nz..dim).collect();
-    let pick = |rows: &[usize], cols: &[usize]| {
-        DMatrix::from_fn(rows.len(), cols.len(), |r, c| omega[(rows[r], cols[c])])
-    };
-    let ouu = pick(&u_idx, &u_idx);
-    let oup = pick(&u_idx, &p_idx);
-    let opp = pick(&p_idx, &p_idx);
-    let ouu_inv = ouu
-        .clone()
-        .cholesky()
-        .ok_or_else(|| {
-            format!(
-                "subsystem {}: the cost is not positive definite in u",
-                i + 1
-            )
-        })?
-        .inverse();
-    let gain = -(&ouu_inv * &oup); // u* = gain p
-    let m = &opp - oup.transpose() * &ouu_inv * &oup;
-    let quadratic = m.symmetric_eigen().eigenvalues.max().max(0.0);
+    let form = cost_form(s, &sd.p, n).ok_or_else(|| {
+        format!(
+            "subsystem {}: the cost is not positive definite in u",
+            i + 1
+        )
+    })?;
     // the kernel's rows, affine in (x, c, xref, uref)
     let table = tables
         .subsystems
@@ -329,58 +286,18 @@ pub fn growth(d: &Design, tables: &PlantTable<'_, f64>, i: usize) -> Result<Grow
                     .map(|(_, _, a, b)| (a, b))
                     .ok_or_else(|| format!("subsystem {}: no mode {mode}", i + 1))
             };
-            let (a0, b0) = probe(&vec![0.0; np])?;
-            let rows = b0.len();
-            let mut beta = DMatrix::zeros(rows, np);
-            for j in 0..np {
-                let mut th = vec![0.0; np];
-                th[j] = 1.0;
-                let (_, b) = probe(&th)?;
-                for r in 0..rows {
-                    beta[(r, j)] = b[r] - b0[r];
-                }
-            }
-            // theta_full = (x^(0), c, xref, uref); p = (x^(0), c) its head
-            let nt = nx + 2 * n * nx + n * nu;
-            let mut radius = f64::INFINITY;
-            for r in 0..rows {
-                if (0..nx).any(|j| beta[(r, j)] != 0.0) {
-                    continue; // the tube row (35c): x^(0) is fixed in W
-                }
-                let arow = &a0[r * nz..(r + 1) * nz];
-                let mut g = vec![0.0; nt];
-                for j in 0..nx {
-                    g[j] += arow[j];
-                }
-                for (ui, &zi) in u_idx.iter().enumerate() {
-                    for pj in 0..p_idx.len() {
-                        g[pj] += arow[zi] * gain[(ui, pj)];
-                    }
-                }
-                for j in nx..np {
-                    g[j] -= beta[(r, j)];
-                }
-                let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let rr = if b0[r] <= 0.0 {
-                    0.0
-                } else if norm == 0.0 {
-                    f64::INFINITY
-                } else {
-                    b0[r] / norm
-                };
-                radius = radius.min(rr);
-            }
+            let radius = unconstrained_radius(&probe, &form, np)?;
             let cost = n as f64 * largest_norm(&m_tab.xhat, &s.q)?
                 + n as f64 * largest_norm(&m_tab.uhat, &s.r)?
                 + largest_norm(&m_tab.t, &sd.p)?;
             let constant = if radius > 0.0 {
-                quadratic.max(cost / (radius * radius))
+                form.quadratic.max(cost / (radius * radius))
             } else {
                 f64::INFINITY
             };
             let here = Growth {
                 constant,
-                quadratic,
+                quadratic: form.quadratic,
                 largest_cost: cost,
                 radius,
                 mode,
@@ -392,6 +309,129 @@ pub fn growth(d: &Design, tables: &PlantTable<'_, f64>, i: usize) -> Result<Grow
         }
     }
     worst.ok_or_else(|| format!("subsystem {} has no mode", i + 1))
+}
+
+/// The cost of (x^(0), u, c) as a quadratic form V = v' Omega v (by
+/// simulating the nominal model over the horizon), minimized over u for a
+/// fixed p = (x^(0), c): u* = gain p, and V* = p' M p.
+struct CostForm {
+    nx: usize,
+    nz: usize,
+    /// Where u and p sit in v.
+    u_idx: Vec<usize>,
+    p_idx: Vec<usize>,
+    gain: DMatrix<f64>,
+    /// lambda_max(M), at least 0.
+    quadratic: f64,
+}
+
+/// [`CostForm`] of subsystem `s` with terminal weight `p` over `n` steps;
+/// None if the cost is not positive definite in u.
+fn cost_form(s: &crate::spec::Subsystem, p: &DMatrix<f64>, n: usize) -> Option<CostForm> {
+    let (nx, nu) = (s.nx(), s.nu());
+    let nz = nx + n * nu;
+    let dim = nz + n * nx;
+    let mut traj: Vec<DMatrix<f64>> = vec![DMatrix::zeros(nx, dim)];
+    for r in 0..nx {
+        traj[0][(r, r)] = 1.0;
+    }
+    for kk in 0..n {
+        let mut next = &s.a * &traj[kk];
+        for r in 0..nx {
+            for c in 0..nu {
+                next[(r, nx + kk * nu + c)] += s.b[(r, c)];
+            }
+            next[(r, nz + kk * nx + r)] += 1.0;
+        }
+        traj.push(next);
+    }
+    let mut omega = DMatrix::zeros(dim, dim);
+    for kk in 0..n {
+        omega += traj[kk].transpose() * &s.q * &traj[kk];
+        for a in 0..nu {
+            for b in 0..nu {
+                omega[(nx + kk * nu + a, nx + kk * nu + b)] += s.r[(a, b)];
+            }
+        }
+    }
+    omega += traj[n].transpose() * p * &traj[n];
+    // partition into u and p = (x^(0), c)
+    let u_idx: Vec<usize> = (nx..nz).collect();
+    let p_idx: Vec<usize> = (0..nx).chain(nz..dim).collect();
+    let pick = |rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |r, c| omega[(rows[r], cols[c])])
+    };
+    let ouu = pick(&u_idx, &u_idx);
+    let oup = pick(&u_idx, &p_idx);
+    let opp = pick(&p_idx, &p_idx);
+    let ouu_inv = ouu.clone().cholesky()?.inverse();
+    let gain = -(&ouu_inv * &oup); // u* = gain p
+    let m = &opp - oup.transpose() * &ouu_inv * &oup;
+    let quadratic = m.symmetric_eigen().eigenvalues.max().max(0.0);
+    Some(CostForm {
+        nx,
+        nz,
+        u_idx,
+        p_idx,
+        gain,
+        quadratic,
+    })
+}
+
+/// A QP's rows at one parameter: A (flattened, row-major) and b.
+type QpRows = (Vec<f64>, Vec<f64>);
+
+/// The radius r of the ball of parameters theta = (x^(0), c, xref, uref)
+/// in which the unconstrained optimum u* = gain p satisfies every row of the
+/// kernel's QP but the tube row (35c) that fixes x^(0); `probe` gives the
+/// rows (A flattened, b) at a theta, whose b is affine in theta.
+fn unconstrained_radius(
+    probe: &dyn Fn(&[f64]) -> Result<QpRows, String>,
+    form: &CostForm,
+    np: usize,
+) -> Result<f64, String> {
+    let (nx, nz) = (form.nx, form.nz);
+    let (a0, b0) = probe(&vec![0.0; np])?;
+    let rows = b0.len();
+    let mut beta = DMatrix::zeros(rows, np);
+    for j in 0..np {
+        let mut th = vec![0.0; np];
+        th[j] = 1.0;
+        let (_, b) = probe(&th)?;
+        for r in 0..rows {
+            beta[(r, j)] = b[r] - b0[r];
+        }
+    }
+    // theta_full = (x^(0), c, xref, uref); p = (x^(0), c) its head
+    let mut radius = f64::INFINITY;
+    for r in 0..rows {
+        if (0..nx).any(|j| beta[(r, j)] != 0.0) {
+            continue; // the tube row (35c): x^(0) is fixed in W
+        }
+        let arow = &a0[r * nz..(r + 1) * nz];
+        let mut g = vec![0.0; np];
+        for j in 0..nx {
+            g[j] += arow[j];
+        }
+        for (ui, &zi) in form.u_idx.iter().enumerate() {
+            for (pj, gj) in g.iter_mut().enumerate().take(form.p_idx.len()) {
+                *gj += arow[zi] * form.gain[(ui, pj)];
+            }
+        }
+        for j in nx..np {
+            g[j] -= beta[(r, j)];
+        }
+        let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let rr = if b0[r] <= 0.0 {
+            0.0
+        } else if norm == 0.0 {
+            f64::INFINITY
+        } else {
+            b0[r] / norm
+        };
+        radius = radius.min(rr);
+    }
+    Ok(radius)
 }
 
 /// The check that the spec's `design.certify_dwell` asks for: the

@@ -7,7 +7,7 @@ use dswmpc_sim::app::{design, iteration_bound, read_inputs, AppError, RunOptions
 use dswmpc_sim::bus::BusSpec;
 use dswmpc_sim::output::{check_output_dir, commit, staging, summarize, write_run};
 use dswmpc_sim::plant::Plant;
-use dswmpc_sim::stations::plant::{run_plant, PlantStats};
+use dswmpc_sim::stations::plant::{run_plant, PlantJob, PlantStats};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -80,18 +80,16 @@ pub fn run(a: PlantArgs) -> Result<(), AppError> {
             eprintln!("plant: tick {} of {steps}", t + 1);
         }
     };
-    let (run, stats) = run_plant(
-        "dswmpc",
+    let job = PlantJob {
+        controller: "dswmpc",
         tables,
-        &plant,
-        &p.signal,
-        &p.x0,
-        plan.as_ref(),
-        bus.as_mut(),
-        timing,
-        &mut progress,
-    )
-    .map_err(|e| AppError::io(e.to_string()))?;
+        plant: &plant,
+        signal: &p.signal,
+        x0: &p.x0,
+        start: plan.as_ref(),
+    };
+    let (run, stats) = run_plant(&job, bus.as_mut(), timing, &mut progress)
+        .map_err(|e| AppError::io(e.to_string()))?;
     let s = summarize(&run, &plant, iteration_bound(tables));
     let tmp = staging(&o.out)?;
     write_run(&tmp, Some(&run), &s)?;

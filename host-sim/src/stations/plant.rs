@@ -74,38 +74,30 @@ fn end_run<T: Real>(coord: &mut SimCoordinator<'_, T>, outbox: &mut Vec<CanFrame
     }
 }
 
-/// Run the plant of `tables` for `signal.len()` ticks from `x0` on `bus`,
-/// with the host's start-up plan if given; the run's rows as the plant saw
-/// them (the nodes' own records complete them, [`super::run`]).
-#[allow(clippy::too_many_arguments)]
+/// The run a plant station drives: `tables` for `signal.len()` ticks from
+/// `x0`, with the host's start-up plan if given.
+pub struct PlantJob<'a, T: Real> {
+    /// The controller's name in the run's record.
+    pub controller: &'a str,
+    pub tables: &'a PlantTable<'a, T>,
+    pub plant: &'a Plant,
+    pub signal: &'a Signal,
+    pub x0: &'a [DVector<f64>],
+    pub start: Option<&'a StartPlan>,
+}
+
+/// Run the plant of `job` on `bus`; the run's rows as the plant saw them (the
+/// nodes' own records complete them, [`super::run`]).
 pub fn run_plant<T: Real>(
-    controller: &str,
-    tables: &PlantTable<'_, T>,
-    plant: &Plant,
-    signal: &Signal,
-    x0: &[DVector<f64>],
-    start: Option<&StartPlan>,
+    job: &PlantJob<'_, T>,
     bus: &mut dyn Transport,
     timing: PlantTiming,
     progress: &mut dyn FnMut(usize),
 ) -> Result<(Run, PlantStats), PlantError> {
-    let m = tables.subsystems.len();
-    let dims: Vec<(usize, usize)> = tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect();
-    let mut coord = SimCoordinator::<T>::new(tables).map_err(SimError::from)?;
-    let mut x: Vec<DVector<f64>> = x0.to_vec();
-    let mut rows = Vec::with_capacity(signal.len() * m);
-    let mut stats = PlantStats::default();
-    let mut outbox: Vec<CanFrame> = Vec::new();
-    let mut plan_before: Option<dswmpc_host::startup::StartPlan> = None;
-    let send_all = |bus: &mut dyn Transport, outbox: &mut Vec<CanFrame>| -> io::Result<()> {
-        for f in outbox.drain(..) {
-            bus.send(&f)?;
-        }
-        Ok(())
-    };
+    let mut st = Station::new(job)?;
     let began = Instant::now();
-    let mut tick_ns = Vec::with_capacity(signal.len());
-    for t in 0..signal.len() {
+    let mut tick_ns = Vec::with_capacity(job.signal.len());
+    for t in 0..job.signal.len() {
         let tick_start = if timing.period.is_zero() {
             Instant::now()
         } else {
@@ -113,18 +105,96 @@ pub fn run_plant<T: Real>(
             std::thread::sleep(at.saturating_duration_since(Instant::now()));
             at
         };
-        let topology = signal.at(t);
-        // t = 0: the host's start plan; later, after a node stepped without a
-        // plan (it rejoined), a plan of the state now restarts every node
-        let restart = restart_plan(&coord, t, topology, &x);
+        let topology = job.signal.at(t);
+        st.open(t, topology, job.start)?;
+        st.send_all(bus)?;
+        st.collect(bus, tick_start + timing.deadline)?;
+        st.close(t, topology, job, bus)?;
+        tick_ns.push(tick_start.elapsed().as_nanos() as u64);
+        progress(t);
+    }
+    end_run(&mut st.coord, &mut st.outbox);
+    st.send_all(bus)?;
+    st.stats.coordinator = st.coord.stats();
+    st.stats.transport = bus.stats();
+    let tables = job.tables;
+    let run = Run {
+        controller: job.controller.to_string(),
+        startup: if job.start.is_some() {
+            "coordinated"
+        } else {
+            "local"
+        }
+        .to_string(),
+        spec_name: tables.name.to_string(),
+        topology_names: tables
+            .topology_names
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        dims: st.dims,
+        rows: st.rows,
+        final_x: st.x.iter().map(|v| v.iter().copied().collect()).collect(),
+        tick_ns,
+        bus: None,
+        stability: None,
+    };
+    Ok((run, st.stats))
+}
+
+/// The plant station's state over a run.
+struct Station<'a, T: Real> {
+    coord: SimCoordinator<'a, T>,
+    dims: Vec<(usize, usize)>,
+    x: Vec<DVector<f64>>,
+    rows: Vec<Row>,
+    stats: PlantStats,
+    /// Frames to send, in order.
+    outbox: Vec<CanFrame>,
+    /// The plan sent at the tick before, if any.
+    plan_before: Option<StartPlan>,
+}
+
+impl<'a, T: Real> Station<'a, T> {
+    fn new(job: &PlantJob<'a, T>) -> Result<Self, PlantError> {
+        let tables = job.tables;
+        Ok(Self {
+            coord: SimCoordinator::<T>::new(tables).map_err(SimError::from)?,
+            dims: tables.subsystems.iter().map(|s| (s.nx, s.nu)).collect(),
+            x: job.x0.to_vec(),
+            rows: Vec::with_capacity(job.signal.len() * tables.subsystems.len()),
+            stats: PlantStats::default(),
+            outbox: Vec::new(),
+            plan_before: None,
+        })
+    }
+
+    fn send_all(&mut self, bus: &mut dyn Transport) -> io::Result<()> {
+        for f in self.outbox.drain(..) {
+            bus.send(&f)?;
+        }
+        Ok(())
+    }
+
+    /// Sync and Measurements of tick `t`, with a plan: at t = 0 the host's
+    /// start plan; later, after a node stepped without a plan (it rejoined),
+    /// a plan of the state now restarts every node.
+    fn open(
+        &mut self,
+        t: usize,
+        topology: usize,
+        start: Option<&StartPlan>,
+    ) -> Result<(), PlantError> {
+        let restart = restart_plan(&self.coord, t, topology, &self.x);
         if let Some(plan) = &restart {
-            stats.restarts += 1;
-            stats.restarts_failed += u32::from(plan.is_none());
+            self.stats.restarts += 1;
+            self.stats.restarts_failed += u32::from(plan.is_none());
         }
         let plan_now = match (t, start) {
             (0, Some(p)) => Some(p),
             _ => restart.as_ref().and_then(|r| r.as_ref()),
         };
+        let outbox = &mut self.outbox;
         let mut push = |id: u16, data: &[u8]| {
             outbox.push(CanFrame {
                 id: u32::from(id),
@@ -132,42 +202,57 @@ pub fn run_plant<T: Real>(
             })
         };
         begin_tick(
-            &mut coord,
+            &mut self.coord,
             t,
             topology,
-            &x,
+            &self.x,
             plan_now,
-            plan_before.as_ref(),
+            self.plan_before.as_ref(),
             &mut push,
         )?;
-        plan_before = plan_now.cloned();
-        send_all(bus, &mut outbox)?;
-        let deadline = tick_start + timing.deadline;
-        while !coord.complete() {
+        self.plan_before = plan_now.cloned();
+        Ok(())
+    }
+
+    /// The nodes' frames until every Actuation and Heartbeat of the tick is
+    /// in, or the deadline.
+    fn collect(&mut self, bus: &mut dyn Transport, deadline: Instant) -> io::Result<()> {
+        while !self.coord.complete() {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
-                stats.deadline_ticks += 1;
+                self.stats.deadline_ticks += 1;
                 break;
             }
             if let Some(Received::Frame(f)) = bus.recv(left)? {
-                coord.receive(f.id, &f.data);
+                self.coord.receive(f.id, &f.data);
             }
         }
-        let reports = coord.deadline();
-        if let Err(e) = crate::sim::foreign_tables(t, tables.digest, &reports[..]) {
+        Ok(())
+    }
+
+    /// The deadline: the nodes' reports (a node of another design ends the
+    /// run), the inputs applied, the rows recorded, the plant stepped.
+    fn close(
+        &mut self,
+        t: usize,
+        topology: usize,
+        job: &PlantJob<'_, T>,
+        bus: &mut dyn Transport,
+    ) -> Result<(), PlantError> {
+        let reports = self.coord.deadline();
+        if let Err(e) = crate::sim::foreign_tables(t, job.tables.digest, &reports[..]) {
             // a node of another design: refused, and every node told to stop
-            end_run(&mut coord, &mut outbox);
-            send_all(bus, &mut outbox)?;
+            end_run(&mut self.coord, &mut self.outbox);
+            self.send_all(bus)?;
             return Err(e.into());
         }
-        let (u, _) = crate::sim::plant_inputs(&mut coord, &x, &dims);
-        for i in 0..m {
-            let r = &reports[i];
-            rows.push(Row {
+        let (u, _) = crate::sim::plant_inputs(&mut self.coord, &self.x, &self.dims);
+        for (i, r) in reports.iter().enumerate().take(self.dims.len()) {
+            self.rows.push(Row {
                 t,
                 subsystem: i,
                 topology,
-                x: x[i].iter().copied().collect(),
+                x: self.x[i].iter().copied().collect(),
                 u: u[i].iter().copied().collect(),
                 x_nominal: Vec::new(),
                 status: match r.u {
@@ -181,34 +266,7 @@ pub fn run_plant<T: Real>(
                 alarm: r.alarm,
             });
         }
-        x = plant.step(topology, &x, &u);
-        tick_ns.push(tick_start.elapsed().as_nanos() as u64);
-        progress(t);
+        self.x = job.plant.step(topology, &self.x, &u);
+        Ok(())
     }
-    end_run(&mut coord, &mut outbox);
-    send_all(bus, &mut outbox)?;
-    stats.coordinator = coord.stats();
-    stats.transport = bus.stats();
-    let run = Run {
-        controller: controller.to_string(),
-        startup: if start.is_some() {
-            "coordinated"
-        } else {
-            "local"
-        }
-        .to_string(),
-        spec_name: tables.name.to_string(),
-        topology_names: tables
-            .topology_names
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        dims,
-        rows,
-        final_x: x.iter().map(|v| v.iter().copied().collect()).collect(),
-        tick_ns,
-        bus: None,
-        stability: None,
-    };
-    Ok((run, stats))
 }

@@ -3,18 +3,13 @@
 //! plant saw, so the outputs are those of an in-process run.
 
 use super::node::NodeTiming;
-use super::plant::{run_plant, PlantStats, PlantTiming};
+use super::plant::{run_plant, PlantJob, PlantStats, PlantTiming};
 use super::{StepRecord, READY_LINE, STATS_PREFIX};
 use crate::bus::{candump::Logged, BusSpec, Transport};
-use crate::plant::Plant;
 use crate::record::Run;
 use crate::record::{BusReport, StationCounts};
-use crate::signal::Signal;
 use dswmpc_host::data::PlantData;
-use dswmpc_host::startup::StartPlan;
 use dswmpc_kernel::real::Real;
-use dswmpc_kernel::tables::PlantTable;
-use nalgebra::DVector;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -62,6 +57,67 @@ impl Nodes {
         let text = std::fs::read_to_string(&self.logs[i]).unwrap_or_default();
         let lines: Vec<&str> = text.lines().collect();
         lines[lines.len().saturating_sub(5)..].join("\n")
+    }
+
+    /// Until every node said it is on the bus (its ready line), or
+    /// `o.ready_timeout`, or a node exited.
+    fn wait_ready(&mut self, rx: &mpsc::Receiver<Said>, o: &BusRun) -> Result<(), String> {
+        let m = self.children.len();
+        let until = Instant::now() + o.ready_timeout;
+        let mut ready = vec![false; m];
+        while ready.iter().any(|r| !r) {
+            for (i, c) in self.children.iter_mut().enumerate() {
+                if let Ok(Some(status)) = c.try_wait() {
+                    return Err(format!(
+                        "node {} exited ({status}) before it was ready:\n{}",
+                        i + 1,
+                        self.log_tail(i)
+                    ));
+                }
+            }
+            let left = until.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                let late: Vec<String> = (0..m)
+                    .filter(|&i| !ready[i])
+                    .map(|i| (i + 1).to_string())
+                    .collect();
+                return Err(format!(
+                    "nodes {} did not open {} within {:?}",
+                    late.join(", "),
+                    o.bus,
+                    o.ready_timeout
+                ));
+            }
+            if let Ok(Said::Ready(i)) = rx.recv_timeout(left.min(Duration::from_millis(100))) {
+                ready[i] = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// The nodes end on the plant's end-of-run Sync: each must exit with
+    /// success within 10 s.
+    fn wait_end(&mut self) -> Result<(), String> {
+        let until = Instant::now() + Duration::from_secs(10);
+        for i in 0..self.children.len() {
+            loop {
+                match self.children[i].try_wait() {
+                    Ok(Some(s)) if s.success() => break,
+                    Ok(Some(s)) => {
+                        return Err(format!(
+                            "node {} failed ({s}):\n{}",
+                            i + 1,
+                            self.log_tail(i)
+                        ))
+                    }
+                    _ if Instant::now() > until => {
+                        return Err(format!("node {} did not end with the run", i + 1))
+                    }
+                    _ => std::thread::sleep(Duration::from_millis(10)),
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -126,16 +182,11 @@ fn spawn(
     Ok((child, log))
 }
 
-/// Run `data`'s plant over `o.bus`: the nodes as processes, the plant here.
-#[allow(clippy::too_many_arguments)]
+/// Run `data`'s plant (`job`, its tables) over `o.bus`: the nodes as
+/// processes, the plant here.
 pub fn run_over_bus<T: Real>(
-    controller: &str,
+    job: &PlantJob<'_, T>,
     data: &PlantData,
-    tables: &PlantTable<'_, T>,
-    plant: &Plant,
-    signal: &Signal,
-    x0: &[DVector<f64>],
-    start: Option<&StartPlan>,
     mut o: BusRun,
     progress: &mut dyn FnMut(usize),
 ) -> Result<(Run, PlantStats), String> {
@@ -149,7 +200,7 @@ pub fn run_over_bus<T: Real>(
     if let Some(log) = o.candump.take() {
         bus = Box::new(Logged::new(bus, log));
     }
-    let m = tables.subsystems.len();
+    let m = job.tables.subsystems.len();
     let (tx, rx) = mpsc::channel();
     let mut nodes = Nodes {
         children: Vec::new(),
@@ -161,67 +212,10 @@ pub fn run_over_bus<T: Real>(
         nodes.logs.push(log);
     }
     drop(tx); // the channel closes when the last node's stdout does
-    let until = Instant::now() + o.ready_timeout;
-    let mut ready = vec![false; m];
-    while ready.iter().any(|r| !r) {
-        for (i, c) in nodes.children.iter_mut().enumerate() {
-            if let Ok(Some(status)) = c.try_wait() {
-                return Err(format!(
-                    "node {} exited ({status}) before it was ready:\n{}",
-                    i + 1,
-                    nodes.log_tail(i)
-                ));
-            }
-        }
-        let left = until.saturating_duration_since(Instant::now());
-        if left.is_zero() {
-            let late: Vec<String> = (0..m)
-                .filter(|&i| !ready[i])
-                .map(|i| (i + 1).to_string())
-                .collect();
-            return Err(format!(
-                "nodes {} did not open {} within {:?}",
-                late.join(", "),
-                o.bus,
-                o.ready_timeout
-            ));
-        }
-        if let Ok(Said::Ready(i)) = rx.recv_timeout(left.min(Duration::from_millis(100))) {
-            ready[i] = true;
-        }
-    }
-    let (mut run, stats) = run_plant(
-        controller,
-        tables,
-        plant,
-        signal,
-        x0,
-        start,
-        bus.as_mut(),
-        o.plant,
-        progress,
-    )
-    .map_err(|e| e.to_string())?;
-    // the nodes end on the plant's end-of-run Sync
-    let until = Instant::now() + Duration::from_secs(10);
-    for (i, c) in nodes.children.iter_mut().enumerate() {
-        loop {
-            match c.try_wait() {
-                Ok(Some(s)) if s.success() => break,
-                Ok(Some(s)) => {
-                    return Err(format!(
-                        "node {} failed ({s}):\n{}",
-                        i + 1,
-                        nodes.log_tail(i)
-                    ))
-                }
-                _ if Instant::now() > until => {
-                    return Err(format!("node {} did not end with the run", i + 1))
-                }
-                _ => std::thread::sleep(Duration::from_millis(10)),
-            }
-        }
-    }
+    nodes.wait_ready(&rx, &o)?;
+    let (mut run, stats) =
+        run_plant(job, bus.as_mut(), o.plant, progress).map_err(|e| e.to_string())?;
+    nodes.wait_end()?;
     let mut report = BusReport {
         bus: o.bus.to_string(),
         plant: super::plant_counts(&stats),

@@ -5,7 +5,7 @@
 //! over Theta is proved (in exact arithmetic; see [`super::tree`] on
 //! rounding) and [`crate::lower::bound`] makes it the tables' cap.
 
-use super::tree::{certify, CertifyError, CertifySettings};
+use super::tree::{certify, Certificate, CertifyError, CertifySettings};
 use super::{mpqp_of, KernelAt};
 use crate::design::Progress;
 use crate::error::DesignError;
@@ -109,7 +109,7 @@ impl Outcome {
 /// One (mode, delta)'s partition, the controller's count at its worst
 /// region's center and the time it took.
 struct Partitioned {
-    result: Result<super::tree::Certificate, CertifyError>,
+    result: Result<Certificate, CertifyError>,
     witness_count: u16,
     seconds: f64,
 }
@@ -153,7 +153,6 @@ pub fn certify_subsystem(
             why: "the tables of a baseline",
         });
     }
-    let err = |e: String| DesignError::at(Some(i), label, "QP certificate", e);
     if let Some(Crowded {
         mode,
         delta,
@@ -172,14 +171,73 @@ pub fn certify_subsystem(
         ..CertifySettings::default()
     };
     progress.budget()?;
+    let partitions = partition_modes(p64, i, settings);
+    let err = |e: String| DesignError::at(Some(i), label, "QP certificate", e);
+    let mut total = Total::default();
+    for ((mode, delta), r) in partitions {
+        let Some(r) = r else {
+            continue;
+        };
+        let p = r.map_err(err)?;
+        let c = match p.result {
+            Ok(c) => c,
+            Err(CertifyError::Budget { nodes }) => {
+                return Ok(Outcome::Budget {
+                    mode,
+                    delta,
+                    regions: nodes,
+                    lp_failed: false,
+                })
+            }
+            Err(e) => {
+                progress.note(&format!(
+                    "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: {e}",
+                    i + 1
+                ));
+                return Ok(Outcome::Budget {
+                    mode,
+                    delta,
+                    regions: max_regions,
+                    lp_failed: true,
+                });
+            }
+        };
+        total.add(&c, p.witness_count);
+        progress.note(&format!(
+            "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: worst {} ({} at the witness), {} regions, {:.2} s",
+            i + 1,
+            c.worst,
+            p.witness_count,
+            c.nodes,
+            p.seconds
+        ));
+    }
+    Ok(Outcome::Certified {
+        worst: total.worst,
+        regions: total.regions,
+        leaves: total.leaves,
+        lps: total.lps,
+        attained: total.attained,
+    })
+}
+
+/// One (mode, delta)'s partition, or why its multiparametric QP could not
+/// be set up.
+type Attempt = Result<Partitioned, String>;
+
+/// The partition of every (mode, delta) of subsystem `i`, in order, on the
+/// cores (`parallel::map_ordered`); an item after one that failed is
+/// skipped (None). Every item before the first that fails is then computed,
+/// and that one is, on any timing: the outcome is the same on every run.
+fn partition_modes(
+    p64: &PlantTable<'_, f64>,
+    i: usize,
+    settings: CertifySettings,
+) -> Vec<((usize, usize), Option<Attempt>)> {
     let modes = p64.subsystems.get(i).map_or(0, |s| s.modes.len());
     let items: Vec<(usize, usize)> = (0..modes)
         .flat_map(|mode| (0..=p64.dwell_time).map(move |delta| (mode, delta)))
         .collect();
-    // the (mode, delta) on the cores (`parallel::map_ordered`); an item after
-    // one that failed is skipped. Every item before the first that fails is
-    // then computed, and that one is, on any timing: the outcome is the same
-    // on every run.
     let first_failed = std::sync::atomic::AtomicUsize::new(usize::MAX);
     let indexed: Vec<(usize, (usize, usize))> = items.iter().copied().enumerate().collect();
     let one =
@@ -212,60 +270,31 @@ pub fn certify_subsystem(
             Some(r)
         };
     let results = crate::parallel::map_ordered(&indexed, &one);
-    let (mut worst, mut regions, mut leaves, mut lps) = (0u16, 0, 0, 0);
-    let mut attained = false;
-    for (&(mode, delta), r) in items.iter().zip(results) {
-        let Some(r) = r else {
-            continue;
-        };
-        let p = r.map_err(err)?;
-        let c = match p.result {
-            Ok(c) => c,
-            Err(CertifyError::Budget { nodes }) => {
-                return Ok(Outcome::Budget {
-                    mode,
-                    delta,
-                    regions: nodes,
-                    lp_failed: false,
-                })
-            }
-            Err(e) => {
-                progress.note(&format!(
-                    "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: {e}",
-                    i + 1
-                ));
-                return Ok(Outcome::Budget {
-                    mode,
-                    delta,
-                    regions: max_regions,
-                    lp_failed: true,
-                });
-            }
-        };
-        if c.worst > worst {
-            worst = c.worst;
-            attained = false;
+    items.into_iter().zip(results).collect()
+}
+
+/// The certified (mode, delta) of a subsystem, summed: the worst count,
+/// whether a witness attained it, and the regions, leaves and LPs.
+#[derive(Default)]
+struct Total {
+    worst: u16,
+    attained: bool,
+    regions: usize,
+    leaves: usize,
+    lps: usize,
+}
+
+impl Total {
+    fn add(&mut self, c: &Certificate, witness_count: u16) {
+        if c.worst > self.worst {
+            self.worst = c.worst;
+            self.attained = false;
         }
-        if c.worst == worst && p.witness_count == c.worst {
-            attained = true;
+        if c.worst == self.worst && witness_count == c.worst {
+            self.attained = true;
         }
-        regions += c.nodes;
-        leaves += c.leaves;
-        lps += c.lps;
-        progress.note(&format!(
-            "subsystem {}: certificate of mode {mode}, remaining dwell {delta}: worst {} ({} at the witness), {} regions, {:.2} s",
-            i + 1,
-            c.worst,
-            p.witness_count,
-            c.nodes,
-            p.seconds
-        ));
+        self.regions += c.nodes;
+        self.leaves += c.leaves;
+        self.lps += c.lps;
     }
-    Ok(Outcome::Certified {
-        worst,
-        regions,
-        leaves,
-        lps,
-        attained,
-    })
 }

@@ -73,7 +73,7 @@ use super::HostController;
 use crate::lp::{maximize, LpStatus};
 use crate::qpdump::dense;
 use dswmpc_kernel::controller::Settings;
-use dswmpc_kernel::tables::{PlantTable, SetTable};
+use dswmpc_kernel::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
 use nalgebra::DMatrix;
 
 /// Where each kind of parameter sits in the certificate's parameter vector.
@@ -191,7 +191,53 @@ pub fn mpqp_of(
     let (nx, nu, n) = (sub.nx, sub.nu, plant.horizon);
     let ctl: HostController<'_, f64> =
         HostController::new(plant, i, Settings::default()).map_err(|e| e.to_string())?;
-    // the coupling box: support of sum_j A_ij X_j + B_ij U_j in +-e_r
+    let (lo, hi) = coupling_box(plant, m, nx)?;
+    let coupling: Vec<(usize, usize)> = (0..n)
+        .flat_map(|k| (0..nx).map(move |r| (k, r)))
+        .filter(|&(_, r)| hi[r] - lo[r] > 1e-12)
+        .collect();
+    let layout = Layout {
+        nx,
+        nu,
+        horizon: n,
+        coupling,
+    };
+    let probe = |th: &[f64]| -> Result<Probe, String> {
+        let (xa, ca, xr, ur) = layout.kernel_params::<f64>(sub.a, sub.b, th)?;
+        let (_, f, a, b) = ctl
+            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, dense)
+            .ok_or("no such mode")?;
+        Ok((f, a, b))
+    };
+    let AffineTerms {
+        f: fm,
+        b: bm,
+        a: a0,
+    } = affine_terms(&probe, layout.dim(), sub.nz)?;
+    let (g, g0) = theta(sub, m, &layout, (&lo, &hi));
+    let nz = sub.nz;
+    let h = DMatrix::from_row_slice(nz, nz, &sub.hessian[..nz * nz]);
+    let a = DMatrix::from_row_slice(bm.nrows(), nz, &a0);
+    Ok((
+        MpQp {
+            h,
+            f: fm,
+            a,
+            b: bm,
+            g,
+            g0,
+        },
+        layout,
+    ))
+}
+
+/// The coupling box (lo, hi): the support of sum_j A_ij X_j + B_ij U_j in
+/// -e_r and +e_r, over the neighbours of mode `m`.
+fn coupling_box(
+    plant: &PlantTable<'_, f64>,
+    m: &ModeTable<'_, f64>,
+    nx: usize,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
     let mut lo = vec![0.0; nx];
     let mut hi = vec![0.0; nx];
     for nb in m.neighbors {
@@ -208,26 +254,29 @@ pub fn mpqp_of(
             }
         }
     }
-    let coupling: Vec<(usize, usize)> = (0..n)
-        .flat_map(|k| (0..nx).map(move |r| (k, r)))
-        .filter(|&(_, r)| hi[r] - lo[r] > 1e-12)
-        .collect();
-    let layout = Layout {
-        nx,
-        nu,
-        horizon: n,
-        coupling,
-    };
-    let p = layout.dim();
-    let probe = |th: &[f64]| -> Result<Probe, String> {
-        let (xa, ca, xr, ur) = layout.kernel_params::<f64>(sub.a, sub.b, th)?;
-        let (_, f, a, b) = ctl
-            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, dense)
-            .ok_or("no such mode")?;
-        Ok((f, a, b))
-    };
+    Ok((lo, hi))
+}
+
+/// What of the QP depends on theta, affinely, and its rows.
+struct AffineTerms {
+    /// [F | f0]: f(theta) = F theta + f0.
+    f: DMatrix<f64>,
+    /// [B | b0]: b(theta) = B theta + b0.
+    b: DMatrix<f64>,
+    /// The rows A, row-major (the same at every theta).
+    a: Vec<f64>,
+}
+
+/// The linear term f(theta) and right-hand side b(theta) as affine maps
+/// [F | f0] and [B | b0] over the `p` parameters, read from the kernel's QP
+/// at theta = 0 and at each unit vector (`probe`), and checked at a point
+/// with every parameter nonzero; the rows A, which must not depend on theta.
+fn affine_terms(
+    probe: &dyn Fn(&[f64]) -> Result<Probe, String>,
+    p: usize,
+    nz: usize,
+) -> Result<AffineTerms, String> {
     let (f0, a0, b0) = probe(&vec![0.0; p])?;
-    let nz = sub.nz;
     let rows = b0.len();
     let mut fm = DMatrix::zeros(nz, p + 1);
     let mut bm = DMatrix::zeros(rows, p + 1);
@@ -271,7 +320,23 @@ pub fn mpqp_of(
             ));
         }
     }
-    // Theta
+    Ok(AffineTerms {
+        f: fm,
+        b: bm,
+        a: a0,
+    })
+}
+
+/// Theta as G theta <= g0: the tube row's set Z on e - x~(t), X and U on
+/// the references at every step, and the coupling box `(lo, hi)` on the
+/// free couplings.
+fn theta(
+    sub: &SubsystemTable<'_, f64>,
+    m: &ModeTable<'_, f64>,
+    layout: &Layout,
+    (lo, hi): (&[f64], &[f64]),
+) -> (DMatrix<f64>, Vec<f64>) {
+    let (nx, nu, n, p) = (layout.nx, layout.nu, layout.horizon, layout.dim());
     let lin = |th: &[f64]| layout.expand(sub.a, sub.b, th);
     let basis: Vec<_> = (0..p)
         .map(|j| {
@@ -312,20 +377,7 @@ pub fn mpqp_of(
         g_rows.push(down);
         g0.push(-lo[r]);
     }
-    let g = DMatrix::from_fn(g_rows.len(), p, |r, c| g_rows[r][c]);
-    let h = DMatrix::from_row_slice(nz, nz, &sub.hessian[..nz * nz]);
-    let a = DMatrix::from_row_slice(rows, nz, &a0);
-    Ok((
-        MpQp {
-            h,
-            f: fm,
-            a,
-            b: bm,
-            g,
-            g0,
-        },
-        layout,
-    ))
+    (DMatrix::from_fn(g_rows.len(), p, |r, c| g_rows[r][c]), g0)
 }
 
 pub(crate) fn support(set: &SetTable<'_, f64>, dir: &[f64]) -> Result<f64, String> {

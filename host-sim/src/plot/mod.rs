@@ -9,15 +9,18 @@
 //! `dswmpc_codegen::emit::plot`, whose font loader, text styles and palette
 //! these plots use.
 
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use dswmpc_codegen::emit::plot::{draw_err, ensure_font, text_font, title_font, PALETTE};
+use dswmpc_codegen::emit::plot::{draw_err, ensure_font, title_font, PALETTE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::record::Run;
+
+mod panel;
+
+use panel::{draw_panel, HLine, Line};
 
 /// Box bounds of one subsystem for the plot: per state (lo, hi), per input (lo, hi).
 ///
@@ -56,21 +59,6 @@ const SWITCH_GREY: RGBColor = RGBColor(150, 150, 150);
 const BOUND_GREY: RGBColor = RGBColor(110, 110, 110);
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-
-/// One polyline of a panel.
-struct Line {
-    label: String,
-    colour: RGBColor,
-    pts: Vec<(f64, f64)>,
-    /// 0: none, 1: circle, 2: triangle, 3: cross (cycled).
-    marker: usize,
-}
-
-/// One dashed horizontal bound line.
-struct HLine {
-    y: f64,
-    colour: RGBColor,
-}
 
 /// Per-subsystem PNG `dir/states_inputs_subsystem{i+1}.png`: states (top) and
 /// inputs (bottom) over t, bounds dashed, switching instants as grey vertical
@@ -363,180 +351,6 @@ fn draw_title<'a>(root: &Area<'a>, title: &str) -> Result<Area<'a>, String> {
 }
 
 /// y range covering the lines and bounds with a 5% margin.
-fn y_range(lines: &[Line], hlines: &[HLine]) -> Range<f64> {
-    let ys = lines
-        .iter()
-        .flat_map(|l| l.pts.iter().map(|p| p.1))
-        .chain(hlines.iter().map(|h| h.y))
-        .filter(|y| y.is_finite());
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for y in ys {
-        lo = lo.min(y);
-        hi = hi.max(y);
-    }
-    if !lo.is_finite() {
-        return -1.0..1.0;
-    }
-    let span = hi - lo;
-    let pad = if span > 0.0 {
-        0.05 * span
-    } else {
-        0.5 * lo.abs().max(1.0)
-    };
-    (lo - pad)..(hi + pad)
-}
-
-fn draw_panel(
-    area: &Area<'_>,
-    title: &str,
-    y_label: &str,
-    x_range: &Range<f64>,
-    lines: &[Line],
-    hlines: &[HLine],
-    switches: &[(f64, String)],
-) -> Result<(), String> {
-    let e2s = |e: DrawingAreaErrorKind<_>| e.to_string();
-    let yr = y_range(lines, hlines);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, title_font(20))
-        .margin_top(6)
-        .margin_left(14)
-        .margin_right(28)
-        .margin_bottom(6)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x_range.clone(), yr.clone())
-        .map_err(e2s)?;
-    chart
-        .configure_mesh()
-        .label_style(text_font(15))
-        .axis_desc_style(text_font(18))
-        .bold_line_style(RGBColor(214, 214, 214))
-        .light_line_style(RGBColor(242, 242, 242))
-        .max_light_lines(1)
-        .axis_style(RGBColor(90, 90, 90))
-        .x_labels(11)
-        .y_labels(9)
-        .x_desc("t")
-        .y_desc(y_label)
-        .x_label_formatter(&|v: &f64| format_tick(*v, x_range.end - x_range.start))
-        .y_label_formatter(&|v: &f64| format_tick(*v, yr.end - yr.start))
-        .draw()
-        .map_err(e2s)?;
-
-    // Switching instants first (behind the data); the first entry is the
-    // initial topology, labelled without a line.
-    let label_style = text_font(14)
-        .color(&RGBColor(80, 80, 80))
-        .pos(Pos::new(HPos::Left, VPos::Top));
-    for (j, (t, name)) in switches.iter().enumerate() {
-        if j > 0 {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(*t, yr.start), (*t, yr.end)],
-                    SWITCH_GREY.stroke_width(2),
-                )))
-                .map_err(e2s)?;
-        }
-        chart
-            .draw_series(std::iter::once(
-                EmptyElement::at((*t, yr.end))
-                    + Text::new(name.clone(), (4, 4), label_style.clone()),
-            ))
-            .map_err(e2s)?;
-    }
-    for h in hlines {
-        chart
-            .draw_series(DashedLineSeries::new(
-                vec![(x_range.start, h.y), (x_range.end, h.y)],
-                8,
-                6,
-                h.colour.mix(0.8).stroke_width(2),
-            ))
-            .map_err(e2s)?;
-    }
-    for l in lines {
-        let c = l.colour;
-        let s = chart
-            .draw_series(LineSeries::new(l.pts.iter().copied(), c.stroke_width(2)))
-            .map_err(e2s)?
-            .label(l.label.clone());
-        match l.marker % 4 {
-            0 => {
-                s.legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2))
-                });
-            }
-            1 => {
-                s.legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (24, 0)], c.stroke_width(2))
-                        + Circle::new((12, 0), 4, c.stroke_width(2))
-                });
-            }
-            2 => {
-                s.legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (24, 0)], c.stroke_width(2))
-                        + TriangleMarker::new((12, 0), 5, c.filled())
-                });
-            }
-            _ => {
-                s.legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (24, 0)], c.stroke_width(2))
-                        + Cross::new((12, 0), 4, c.stroke_width(2))
-                });
-            }
-        }
-        if l.marker % 4 != 0 {
-            // At most ~25 markers per line.
-            let every = l.pts.len().div_ceil(25).max(1);
-            let pts = l.pts.iter().copied().step_by(every);
-            match l.marker % 4 {
-                1 => chart.draw_series(pts.map(|p| Circle::new(p, 4, c.stroke_width(2)))),
-                2 => chart.draw_series(pts.map(|p| TriangleMarker::new(p, 5, c.filled()))),
-                _ => chart.draw_series(pts.map(|p| Cross::new(p, 4, c.stroke_width(2)))),
-            }
-            .map_err(e2s)?;
-        }
-    }
-    if !lines.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(170, 170, 170))
-            .label_font(text_font(15))
-            .draw()
-            .map_err(e2s)?;
-    }
-    Ok(())
-}
-
-/// Tick label: integers without decimals, others with up to 3 significant
-/// decimals (trailing zeros trimmed), tiny values in scientific notation.
-/// `span` is the axis span: values below 1e-9 of it are rounding noise and shown as 0.
-fn format_tick(v: f64, span: f64) -> String {
-    if v.abs() <= 1e-9 * span.abs() {
-        return "0".into();
-    }
-    if v == 0.0 || (v.fract() == 0.0 && v.abs() < 1e9) {
-        return format!("{v:.0}");
-    }
-    let a = v.abs();
-    if !(1e-3..1e6).contains(&a) {
-        return format!("{v:.2e}");
-    }
-    let s = format!("{v:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.into()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
