@@ -89,3 +89,49 @@ impl Bus for LossBus {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loss_parses() {
+        assert_eq!(
+            Loss::parse("reference:1@2"),
+            Ok(Loss {
+                id: u32::from(REFERENCE_BASE),
+                tick: 2
+            })
+        );
+        assert_eq!(
+            Loss::parse("sync@7"),
+            Ok(Loss {
+                id: u32::from(SYNC_ID),
+                tick: 7
+            })
+        );
+        assert!(Loss::parse("reference:0@2").is_err());
+        assert!(Loss::parse("sync:1@2").is_err());
+        assert!(Loss::parse("bogus:1@2").is_err());
+        assert!(Loss::parse("reference:1").is_err());
+    }
+
+    #[test]
+    fn loss_bus_drops_one_frame() {
+        let loss = Loss { id: 0x201, tick: 1 };
+        let mut bus = LossBus::new(loss);
+        let f = |id| CanFrame {
+            id,
+            data: vec![1, 2],
+        };
+        for t in 0..3 {
+            bus.tick = t;
+            bus.send(f(0x201));
+            bus.send(f(0x201));
+            bus.send(f(0x200));
+            let got = bus.deliver();
+            assert_eq!(got.len(), if t == 1 { 2 } else { 3 }, "tick {t}");
+        }
+        assert_eq!(bus.lost, vec![(1, 0x201)]);
+    }
+}
