@@ -22,60 +22,161 @@
 //! root-to-leaf probes) and the time the exhaustive search would take at
 //! its rate on the first 20,000 regions.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use dswmpc_codegen::design::NoProgress;
 use dswmpc_codegen::lower::certify::{
-    certify, estimate, kernel_at, mpqp_of, CertifySettings, DenseKernel, ThetaSampler,
+    certify, estimate, kernel_at, mpqp_of, CertifySettings, DenseKernel, MpQp, ThetaSampler,
 };
-use dswmpc_kernel::qp::QpEvent;
+use dswmpc_kernel::qp::{QpEvent, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
 
-/// The census of one (subsystem, mode, delta): samples, then a local search
-/// from the longest paths found (steps of shrinking length inside Theta, kept
-/// when the path is at least as long).
-#[allow(clippy::too_many_arguments)]
-fn census(
-    plant: &PlantTable<'_, f64>,
-    plant32: &PlantTable<'_, f32>,
+/// One (subsystem, mode, delta) to take the census of, and how.
+struct Job<'a> {
+    plant: &'a PlantTable<'a, f64>,
+    plant32: &'a PlantTable<'a, f32>,
     i: usize,
     mode: usize,
     delta: usize,
     samples: usize,
     verbose: bool,
+    /// `--exact REGIONS`.
     exact: Option<usize>,
+    /// `--estimate PROBES`.
     probes: Option<usize>,
-) -> Result<Census, String> {
-    let (qp, layout) = mpqp_of(plant, i, mode, delta)?;
-    let (n, m) = (qp.n(), qp.m());
+}
+
+impl Job<'_> {
+    /// A seed of this (subsystem, mode, delta).
+    fn seed(&self) -> u64 {
+        (self.i * 1000 + self.mode * 10 + self.delta) as u64
+    }
+}
+
+/// What the uniform draws over Theta found.
+struct Draws {
+    /// How often each active-set sequence (path) was followed.
+    seen: HashMap<Vec<QpEvent>, u32>,
+    /// The distinct active sets reached.
+    sets: HashSet<Vec<usize>>,
+    /// The 16 longest paths' lengths and parameters, longest first.
+    top: Vec<(usize, Vec<f64>)>,
+    /// The longest path on a draw solved to optimality.
+    optimal_seen: u16,
+}
+
+impl Draws {
+    /// Paths seen once and twice, and Chao1's estimate D + f1^2 / (2 f2).
+    fn chao1(&self) -> (usize, usize, f64) {
+        let f1 = self.seen.values().filter(|&&c| c == 1).count();
+        let f2 = self.seen.values().filter(|&&c| c == 2).count();
+        (
+            f1,
+            f2,
+            self.seen.len() as f64 + (f1 * f1) as f64 / (2.0 * f2.max(1) as f64),
+        )
+    }
+}
+
+/// The census of one (subsystem, mode, delta): samples, then a local search
+/// from the longest paths found (steps of shrinking length inside Theta, kept
+/// when the path is at least as long).
+fn census(job: &Job) -> Result<Census, String> {
+    let (qp, layout) = mpqp_of(job.plant, job.i, job.mode, job.delta)?;
     // the exact certificate first (its figures are printed with the census')
-    let cert = match exact {
-        None => None,
-        Some(regions) => {
-            let t0 = std::time::Instant::now();
-            let settings = CertifySettings {
-                max_nodes: regions,
-                report_every: if verbose { 100_000 } else { 0 },
-                ..CertifySettings::default()
-            };
-            Some((certify(&qp, settings), t0.elapsed().as_secs_f64()))
-        }
-    };
-    // the largest count of a draw the controller solves (Optimal) and of any
-    let mut optimal_seen = 0u16;
+    let cert = job.exact.map(|regions| {
+        let t0 = std::time::Instant::now();
+        let settings = CertifySettings {
+            max_nodes: regions,
+            report_every: if job.verbose { 100_000 } else { 0 },
+            ..CertifySettings::default()
+        };
+        (certify(&qp, settings), t0.elapsed().as_secs_f64())
+    });
     let mut dense = DenseKernel::new(&qp)?;
-    let mut rng = ThetaSampler::new(
-        &qp,
-        0x9e37_79b9_7f4a_7c15 ^ ((i * 1000 + mode * 10 + delta) as u64),
-    )?;
-    let mut seen: HashMap<Vec<QpEvent>, u32> = HashMap::new();
-    let mut sets: std::collections::HashSet<Vec<usize>> = std::collections::HashSet::new();
-    let mut top: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut rng = ThetaSampler::new(&qp, 0x9e37_79b9_7f4a_7c15 ^ job.seed())?;
+    let mut draws = draw_paths(job, &qp, &mut dense, &mut rng);
+    let sampled = draws.top.first().map_or(0, |t| t.0);
+    let (searched, worst_th) = local_search(&qp, &mut dense, &mut rng, &mut draws.top, sampled);
+    let (_, _, chao1) = draws.chao1();
+    let cap = job.plant.subsystems[job.i].max_iterations;
+    // the longest path, solved again by the controller's own rows and scan
+    let (i, mode, delta) = (job.i, job.mode, job.delta);
+    let (s64, k64) = kernel_at(job.plant, i, mode, delta, &layout, &worst_th, 1000)?;
+    let (s32, k32) = kernel_at(job.plant32, i, mode, delta, &layout, &worst_th, 1000)?;
+    let exceeds = k64.max(k32) > cap;
+    // a QP that is not solved to optimality ends in the controller's fallback
+    // whether it reaches the cap or not: only an optimal one that needs more
+    // than the cap is cut short
+    let cut_short = (optimal(s64) && k64 > cap) || (optimal(s32) && k32 > cap);
+    println!(
+        "subsystem {} mode {mode} delta {delta}: rows {}, samples {}, paths {}, chao1 {chao1:.0}, longest sampled {sampled} (on QPs solved to optimality {}), after local search {searched} (controller f64 {k64} {s64:?}, f32 {k32} {s32:?}), tables' cap {cap}{}",
+        i + 1,
+        qp.m(),
+        job.samples,
+        draws.seen.len(),
+        draws.optimal_seen,
+        match (exceeds, cut_short) {
+            (_, true) => "  EXCEEDS THE CAP on a QP solved to optimality",
+            (true, false) => "  exceeds the cap on a QP not solved to optimality (a fallback either way)",
+            _ => "",
+        }
+    );
+    let estimated = match job.probes {
+        Some(probes) => Some(estimate_partition(job, &qp, probes)?),
+        None => None,
+    };
+    let mut certified = None;
+    if let Some((c, secs)) = cert {
+        match c {
+            Ok(c) => {
+                let (_, w64) = kernel_at(job.plant, i, mode, delta, &layout, &c.witness, 1000)?;
+                let (_, w32) = kernel_at(job.plant32, i, mode, delta, &layout, &c.witness, 1000)?;
+                println!(
+                    "  certified {} ({} regions, {} sequences, {} LPs of which {} by Clarabel, {secs:.1} s); the controller at the worst region's center (radius {:.1e}): f64 {w64}, f32 {w32}; largest drawn {sampled} (on QPs solved to optimality {}), after the local search {searched}",
+                    c.worst, c.nodes, c.leaves, c.lps, c.fallbacks, c.witness_radius, draws.optimal_seen
+                );
+                certified = Some((c.worst, w64 == c.worst));
+            }
+            Err(e) => println!("  not certified: {e} ({secs:.1} s)"),
+        }
+    }
+    Ok(Census {
+        estimated,
+        certified,
+        paths: draws.seen.len(),
+        chao1,
+        sampled,
+        k64,
+        k32,
+        cap,
+        exceeds,
+    })
+}
+
+fn optimal(s: QpStatus) -> bool {
+    s == QpStatus::Optimal
+}
+
+/// `job.samples` uniform draws over Theta, each solved by the dense kernel:
+/// the paths they follow, the active sets they reach, the longest; with
+/// `verbose`, a table at every doubling of the draws.
+fn draw_paths(job: &Job, qp: &MpQp, dense: &mut DenseKernel, rng: &mut ThetaSampler) -> Draws {
+    let mut d = Draws {
+        seen: HashMap::new(),
+        sets: HashSet::new(),
+        top: Vec::new(),
+        optimal_seen: 0,
+    };
     let mut next_report = 1000;
-    if verbose {
+    if job.verbose {
         println!(
-            "subsystem {} mode {mode} delta {delta}: nz {n}, {m} rows, Theta of {} parameters and {} half-spaces",
-            i + 1,
+            "subsystem {} mode {} delta {}: nz {}, {} rows, Theta of {} parameters and {} half-spaces",
+            job.i + 1,
+            job.mode,
+            job.delta,
+            qp.n(),
+            qp.m(),
             qp.p(),
             qp.g.nrows()
         );
@@ -84,55 +185,55 @@ fn census(
             "samples", "paths", "once", "twice", "chao1", "worst", "act.sets"
         );
     }
-    let stats = |seen: &HashMap<Vec<QpEvent>, u32>| {
-        let f1 = seen.values().filter(|&&c| c == 1).count();
-        let f2 = seen.values().filter(|&&c| c == 2).count();
-        (
-            f1,
-            f2,
-            seen.len() as f64 + (f1 * f1) as f64 / (2.0 * f2.max(1) as f64),
-        )
-    };
-    for s in 1..=samples {
+    for s in 1..=job.samples {
         let th = rng.draw().to_vec();
-        let (status, _, path) = dense.solve(&qp, &th, 1000);
+        let (status, _, path) = dense.solve(qp, &th, 1000);
         let len = path.len();
-        if status == dswmpc_kernel::qp::QpStatus::Optimal {
-            optimal_seen = optimal_seen.max(len as u16);
+        if optimal(status) {
+            d.optimal_seen = d.optimal_seen.max(len as u16);
         }
-        if top.len() < 16 || len > top[top.len() - 1].0 {
-            top.push((len, th));
-            top.sort_by_key(|t| std::cmp::Reverse(t.0));
-            top.truncate(16);
+        if d.top.len() < 16 || len > d.top[d.top.len() - 1].0 {
+            d.top.push((len, th));
+            d.top.sort_by_key(|t| std::cmp::Reverse(t.0));
+            d.top.truncate(16);
         }
-        {
-            let mut act: Vec<usize> = Vec::new();
-            for e in &path {
-                match *e {
-                    QpEvent::Add(r) => {
-                        act.push(r);
-                        let mut k = act.clone();
-                        k.sort_unstable();
-                        sets.insert(k);
-                    }
-                    QpEvent::Drop(r) => act.retain(|&x| x != r),
+        let mut act: Vec<usize> = Vec::new();
+        for e in &path {
+            match *e {
+                QpEvent::Add(r) => {
+                    act.push(r);
+                    let mut k = act.clone();
+                    k.sort_unstable();
+                    d.sets.insert(k);
                 }
+                QpEvent::Drop(r) => act.retain(|&x| x != r),
             }
         }
-        *seen.entry(path).or_insert(0) += 1;
-        if verbose && (s == next_report || s == samples) {
-            let (f1, f2, chao1) = stats(&seen);
+        *d.seen.entry(path).or_insert(0) += 1;
+        if job.verbose && (s == next_report || s == job.samples) {
+            let (f1, f2, chao1) = d.chao1();
             println!(
                 "{s:>8} {:>8} {f1:>8} {f2:>8} {chao1:>10.0} {:>6} {:>8}",
-                seen.len(),
-                top[0].0,
-                sets.len()
+                d.seen.len(),
+                d.top[0].0,
+                d.sets.len()
             );
             next_report *= 2;
         }
     }
-    let sampled = top.first().map_or(0, |t| t.0);
-    // local search: random directions, steps shrinking, staying in Theta
+    d
+}
+
+/// From each of the longest draws: random directions, steps shrinking,
+/// staying in Theta, kept when the path is at least as long. The longest
+/// path found and its parameter.
+fn local_search(
+    qp: &MpQp,
+    dense: &mut DenseKernel,
+    rng: &mut ThetaSampler,
+    top: &mut [(usize, Vec<f64>)],
+    sampled: usize,
+) -> (usize, Vec<f64>) {
     let mut searched = sampled;
     let mut worst_th = top.first().map(|t| t.1.clone()).unwrap_or_default();
     for (len0, th0) in top.iter_mut() {
@@ -144,7 +245,7 @@ fn census(
                 step *= 0.97;
                 continue;
             }
-            let l = dense.solve(&qp, &cand, 1000).2.len();
+            let l = dense.solve(qp, &cand, 1000).2.len();
             if l >= len {
                 len = l;
                 *th0 = cand;
@@ -157,88 +258,38 @@ fn census(
             worst_th = th0.clone();
         }
     }
-    let (_, _, chao1) = stats(&seen);
-    let cap = plant.subsystems[i].max_iterations;
-    // the longest path, solved again by the controller's own rows and scan
-    let (s64, k64) = kernel_at(plant, i, mode, delta, &layout, &worst_th, 1000)?;
-    let (s32, k32) = kernel_at(plant32, i, mode, delta, &layout, &worst_th, 1000)?;
-    let exceeds = k64.max(k32) > cap;
-    // a QP that is not solved to optimality ends in the controller's fallback
-    // whether it reaches the cap or not: only an optimal one that needs more
-    // than the cap is cut short
-    let optimal = |s: dswmpc_kernel::qp::QpStatus| s == dswmpc_kernel::qp::QpStatus::Optimal;
-    let cut_short = (optimal(s64) && k64 > cap) || (optimal(s32) && k32 > cap);
-    println!(
-        "subsystem {} mode {mode} delta {delta}: rows {m}, samples {samples}, paths {}, chao1 {chao1:.0}, longest sampled {sampled} (on QPs solved to optimality {optimal_seen}), after local search {searched} (controller f64 {k64} {s64:?}, f32 {k32} {s32:?}), tables' cap {cap}{}",
-        i + 1,
-        seen.len(),
-        match (exceeds, cut_short) {
-            (_, true) => "  EXCEEDS THE CAP on a QP solved to optimality",
-            (true, false) => "  exceeds the cap on a QP not solved to optimality (a fallback either way)",
-            _ => "",
-        }
-    );
-    let mut estimated = None;
-    if let Some(probes) = probes {
-        // the partition's size by Knuth's estimator, and the exhaustive
-        // search's rate on its first 20,000 regions
-        let t0 = std::time::Instant::now();
-        let e = estimate(
-            &qp,
-            CertifySettings::default(),
-            probes,
-            0x5eed ^ (i * 1000 + mode * 10 + delta) as u64,
-        )
+    (searched, worst_th)
+}
+
+/// The partition's size by Knuth's estimator from `probes` probes, and the
+/// exhaustive search's rate on its first 20,000 regions: (regions, seconds
+/// the exhaustive search would take).
+fn estimate_partition(job: &Job, qp: &MpQp, probes: usize) -> Result<(f64, f64), String> {
+    let t0 = std::time::Instant::now();
+    let e = estimate(qp, CertifySettings::default(), probes, 0x5eed ^ job.seed())
         .map_err(|e| e.to_string())?;
-        let probe_secs = t0.elapsed().as_secs_f64();
-        let budget = 20_000;
-        let t1 = std::time::Instant::now();
-        let full = certify(
-            &qp,
-            CertifySettings {
-                max_nodes: budget,
-                ..CertifySettings::default()
-            },
-        );
-        let secs = t1.elapsed().as_secs_f64();
-        let per_region = match &full {
-            Ok(c) => secs / c.nodes.max(1) as f64,
-            Err(_) => secs / budget as f64,
-        };
-        println!(
-            "  estimated partition: {:.3e} regions (standard error {:.1e}), {:.3e} sequences ({:.1e}), from {} probes ({probe_secs:.1} s; longest sequence a probe followed {}); the exhaustive search at {:.0} regions/s would take {:.1e} s{}",
-            e.regions, e.regions_stderr, e.leaves, e.leaves_stderr, e.probes, e.longest,
-            1.0 / per_region, e.regions * per_region,
-            match &full { Ok(c) => format!(" (it finished: {} regions)", c.nodes), Err(_) => String::new() }
-        );
-        estimated = Some((e.regions, e.regions * per_region));
-    }
-    let mut certified = None;
-    if let Some((c, secs)) = cert {
-        match c {
-            Ok(c) => {
-                let (_, w64) = kernel_at(plant, i, mode, delta, &layout, &c.witness, 1000)?;
-                let (_, w32) = kernel_at(plant32, i, mode, delta, &layout, &c.witness, 1000)?;
-                println!(
-                    "  certified {} ({} regions, {} sequences, {} LPs of which {} by Clarabel, {secs:.1} s); the controller at the worst region's center (radius {:.1e}): f64 {w64}, f32 {w32}; largest drawn {sampled} (on QPs solved to optimality {optimal_seen}), after the local search {searched}",
-                    c.worst, c.nodes, c.leaves, c.lps, c.fallbacks, c.witness_radius
-                );
-                certified = Some((c.worst, w64 == c.worst));
-            }
-            Err(e) => println!("  not certified: {e} ({secs:.1} s)"),
-        }
-    }
-    Ok(Census {
-        estimated,
-        certified,
-        paths: seen.len(),
-        chao1,
-        sampled,
-        k64,
-        k32,
-        cap,
-        exceeds,
-    })
+    let probe_secs = t0.elapsed().as_secs_f64();
+    let budget = 20_000;
+    let t1 = std::time::Instant::now();
+    let full = certify(
+        qp,
+        CertifySettings {
+            max_nodes: budget,
+            ..CertifySettings::default()
+        },
+    );
+    let secs = t1.elapsed().as_secs_f64();
+    let per_region = match &full {
+        Ok(c) => secs / c.nodes.max(1) as f64,
+        Err(_) => secs / budget as f64,
+    };
+    println!(
+        "  estimated partition: {:.3e} regions (standard error {:.1e}), {:.3e} sequences ({:.1e}), from {} probes ({probe_secs:.1} s; longest sequence a probe followed {}); the exhaustive search at {:.0} regions/s would take {:.1e} s{}",
+        e.regions, e.regions_stderr, e.leaves, e.leaves_stderr, e.probes, e.longest,
+        1.0 / per_region, e.regions * per_region,
+        match &full { Ok(c) => format!(" (it finished: {} regions)", c.nodes), Err(_) => String::new() }
+    );
+    Ok((e.regions, e.regions * per_region))
 }
 
 /// One (subsystem, mode, delta)'s figures.
@@ -290,26 +341,34 @@ fn main() -> Result<(), String> {
     let plant = v.lowered.plant.tables_in::<f64>(&arena);
     let plant32 = v.lowered.plant.tables_in::<f32>(&arena);
     if sub > 0 {
-        return census(
+        let job = Job {
             plant,
             plant32,
-            sub - 1,
+            i: sub - 1,
             mode,
             delta,
             samples,
-            true,
+            verbose: true,
             exact,
             probes,
-        )
-        .map(|_| ());
+        };
+        return census(&job).map(|_| ());
     }
     let mut all = Vec::new();
     for (i, s) in plant.subsystems.iter().enumerate() {
         for mode in 0..s.modes.len() {
             for delta in 0..=plant.dwell_time {
-                all.push(census(
-                    plant, plant32, i, mode, delta, samples, false, exact, probes,
-                )?);
+                all.push(census(&Job {
+                    plant,
+                    plant32,
+                    i,
+                    mode,
+                    delta,
+                    samples,
+                    verbose: false,
+                    exact,
+                    probes,
+                })?);
             }
         }
     }

@@ -59,12 +59,12 @@ use core::mem::MaybeUninit;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 
-use dswmpc_kernel::controller::StepStatus;
+use dswmpc_kernel::controller::{StepOutput, StepStatus};
 use dswmpc_kernel::coordinator::plant_step;
 #[cfg(feature = "one-node")]
 use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
 use dswmpc_kernel::linalg::matvec;
-use dswmpc_kernel::tables::{PlantTable, SubsystemTable};
+use dswmpc_kernel::tables::{PlantTable, StartTable, SubsystemTable};
 use dswmpc_tables::{Coordinator, CAPACITY, NODES_F32, PLANT_F32, START_F32, SUBSYSTEMS};
 
 use line::Line;
@@ -195,74 +195,147 @@ fn main() -> ! {
         fail("peripherals", 0, 0)
     };
     start_systick(&mut cp.SYST);
-
     // calibration: a loop of a known instruction count (subs + bne)
     let mut con = Console(None);
     calibrate(&mut con);
-    let mut line = Line::new();
     check_sqrt(&mut con);
-
+    // the coordinator stays in main's frame: the loop borrows it (one copy on
+    // the 6 KiB stack)
     let plant: &'static PlantTable<f32> = &PLANT_F32;
-    #[cfg(feature = "one-node")]
-    let n = plant.horizon as u32;
     let Ok(mut coord) = Coord::new(plant) else {
         fail("coordinator setup", 0, 0)
     };
-    // the one-node image simulates the other subsystems itself
-    for j in NODES..M {
-        coord.simulate(j);
+    let mut run = ClosedLoop::set_up(con, plant, &mut coord);
+    for t in 0..STEPS {
+        run.tick(t);
     }
+    run.verdict()
+}
 
-    let mem = &raw mut NODES_MEM;
-    // SAFETY: main runs once and is the only user of NODES_MEM.
-    let mem = unsafe { &mut *mem };
-    let Some(nodes) = init_nodes(mem, &NODE_TABLES) else {
-        fail("controller setup", 0, 0)
-    };
+/// The self-test's closed loop: the plant and coordinator, the nodes, and
+/// what is measured of them.
+struct ClosedLoop<'c> {
+    plant: &'static PlantTable<'static, f32>,
+    coord: &'c mut Coord,
+    nodes: &'static mut [Ctl; NODES],
+    /// The coordinator's start-up plan from the spec's x0, in the tables.
+    start: &'static StartTable<'static, f32>,
+    con: Console,
+    line: Line,
+    probe: StackProbe,
+    /// The stack the setup needed.
+    setup_stack: usize,
+    /// The plant's state.
+    x: [[f32; NX]; M],
+    sse: f32,
+    /// The simulated neighbours' Reference and Replan streams.
+    #[cfg(feature = "one-node")]
+    sims: SimCounters,
+}
 
-    // the stack the setup needed; then measure the closed loop alone
-    let setup_stack = stack_used();
-    repaint_stack();
-    let mut probe = StackProbe::default();
+/// What one node's step took: SysTick ticks of its poll (step and encoding)
+/// and of the delivery of its frames (decoding).
+struct StepTicks {
+    poll: u32,
+    codec: u32,
+}
 
-    // the coordinator's start-up plan from X0 (the spec's x0), in the tables
-    let Some(start) = START_F32.as_ref() else {
-        fail("no start-up plan in the tables", 0, 0)
-    };
-    // the spec's x0, in the tables beside the plan made from it
-    let mut x = [[0.0f32; NX]; M];
-    for (xi, w) in x.iter_mut().zip(start.windows) {
-        for (d, v) in xi.iter_mut().zip(w.x0) {
-            *d = *v;
+impl<'c> ClosedLoop<'c> {
+    /// The nodes built in place, the plant at the spec's x0; then the stack
+    /// is painted again to measure the loop alone.
+    fn set_up(
+        con: Console,
+        plant: &'static PlantTable<'static, f32>,
+        coord: &'c mut Coord,
+    ) -> Self {
+        // the one-node image simulates the other subsystems itself
+        #[cfg(feature = "one-node")]
+        for j in NODES..M {
+            coord.simulate(j);
+        }
+        let mem = &raw mut NODES_MEM;
+        // SAFETY: main runs once and is the only user of NODES_MEM.
+        let mem = unsafe { &mut *mem };
+        let Some(nodes) = init_nodes(mem, &NODE_TABLES) else {
+            fail("controller setup", 0, 0)
+        };
+        let setup_stack = stack_used();
+        repaint_stack();
+        let Some(start) = START_F32.as_ref() else {
+            fail("no start-up plan in the tables", 0, 0)
+        };
+        // the spec's x0, in the tables beside the plan made from it
+        let mut x = [[0.0f32; NX]; M];
+        for (xi, w) in x.iter_mut().zip(start.windows) {
+            for (d, v) in xi.iter_mut().zip(w.x0) {
+                *d = *v;
+            }
+        }
+        ClosedLoop {
+            plant,
+            coord,
+            nodes,
+            start,
+            con,
+            line: Line::new(),
+            probe: StackProbe::default(),
+            setup_stack,
+            x,
+            sse: 0.0,
+            #[cfg(feature = "one-node")]
+            sims: SimCounters::new(plant),
         }
     }
-    let mut sse = 0.0f32;
-    // the simulated neighbours' Reference streams go on from the plan's N frames
-    #[cfg(feature = "one-node")]
-    let mut tx_sim = [TxCounter(n as u8); M];
-    #[cfg(feature = "one-node")]
-    let mut tx_sim_replan = [TxCounter::default(); M];
-    let rounds = plant.horizon + EXTRA_ROUNDS;
 
-    for t in 0..STEPS {
+    /// One tick: the plant's frames, the simulated neighbours' (one-node
+    /// image), the nodes' rounds, the deadline, and the plant's step with
+    /// the state checked against X.
+    fn tick(&mut self, t: u32) {
+        let plant = self.plant;
         let top = plant.scheduled_topology(t);
-        let tick = t as u16;
-        for xi in x.iter() {
+        for xi in self.x.iter() {
             for v in xi {
-                sse += v * v;
+                self.sse += v * v;
             }
         }
         // the inputs applied: the nodes' decoded Actuation frames; the
         // simulated neighbours of the one-node image use their terminal law
         let mut u = [[0.0f32; NU]; M];
-        for ((s, ui), xi) in plant.subsystems.iter().zip(u.iter_mut()).zip(x.iter()) {
+        for ((s, ui), xi) in plant.subsystems.iter().zip(u.iter_mut()).zip(self.x.iter()) {
             *ui = terminal_law(s, xi);
         }
+        self.plant_frames(t, top);
+        #[cfg(feature = "one-node")]
+        {
+            self.simulated_replan(t, top);
+            self.simulated_references(t);
+        }
+        self.node_rounds(t, top, &mut u);
+        // the deadline: every node of this image answered (checked in
+        // node_rounds); the coordinator counts what is missing
+        let _ = self.coord.deadline();
+        self.x = plant_step(plant, top, &self.x, &u);
+        for (i, xi) in self.x.iter().enumerate() {
+            // X_i from the tables (Eq. 11)
+            if !plant
+                .subsystems
+                .get(i)
+                .is_some_and(|s| s.x_set.contains(xi, TOL))
+            {
+                fail("state out of X", t.wrapping_add(1), i);
+            }
+        }
+    }
 
-        // the plant: Sync and every Measurement, through the coordinator
+    /// The plant's Sync and every Measurement, through the coordinator; at
+    /// t = 0 also every node's start-up window on the node's own Reference
+    /// id: x~_j(k), u~_j(k) with plan tick k - N and counter k
+    /// (docs/frames.md, "Start-up"), one node's window at a time.
+    fn plant_frames(&mut self, t: u32, top: usize) {
         let mut out = Outbox::new();
-        coord.begin(
-            tick,
+        let x = &self.x;
+        self.coord.begin(
+            t as u16,
             top,
             t == 0,
             |i, buf| {
@@ -275,92 +348,34 @@ fn main() -> ! {
         if out.overflow {
             fail("outbox overflow", t, 0);
         }
-        deliver(&out, nodes, &mut coord);
-
-        // at t = 0 the coordinator sends every node's start-up window on the
-        // node's own Reference id: x~_j(k), u~_j(k) with plan tick k - N and
-        // counter k (docs/frames.md, "Start-up"), one node's window at a time
-        if t == 0 {
-            for (j, w) in start.windows.iter().enumerate() {
-                let mut out = Outbox::new();
-                coord.send_start_window(j, w, &mut |id, d| out.push(id, d));
-                if out.overflow {
-                    fail("outbox overflow", t, j);
-                }
-                deliver(&out, nodes, &mut coord);
-            }
+        deliver(&out, self.nodes, self.coord);
+        if t != 0 {
+            return;
         }
-
-        // at a switch the simulated neighbours of the one-node image send
-        // their re-plan at once: the coupled terminal-law trajectory of the
-        // new topology from the measured states (they take x for x^)
-        #[cfg(feature = "one-node")]
-        if t > 0 && top != plant.scheduled_topology(t - 1) {
+        for (j, w) in self.start.windows.iter().enumerate() {
             let mut out = Outbox::new();
-            let mut p = x;
-            for l in 0..n {
-                for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
-                    let Some(yj) = p.get(j) else { continue };
-                    out.send(&Frame::Replan {
-                        frame: Replan {
-                            node: j as u8,
-                            tick,
-                            round: l as u8,
-                            counter: tx_sim_replan
-                                .get_mut(j)
-                                .map(|c| c.next_value())
-                                .unwrap_or(0),
-                            x: *yj,
-                            u: terminal_law(s, yj),
-                        },
-                        dims: DIMS,
-                    });
-                }
-                deliver(&out, nodes, &mut coord);
-                out = Outbox::new();
-                p = nominal_step(plant, top, &p);
+            self.coord
+                .send_start_window(j, w, &mut |id, d| out.push(id, d));
+            if out.overflow {
+                fail("outbox overflow", t, j);
             }
+            deliver(&out, self.nodes, self.coord);
         }
+    }
 
-        // the simulated neighbours of the one-node image publish their
-        // references x~_j(t+N) (plan tick t) after the plan
-        #[cfg(feature = "one-node")]
-        {
-            let mut out = Outbox::new();
-            let mut p = x;
-            let first = n;
-            for k in 0..=n {
-                if k >= first {
-                    for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
-                        let Some(xj) = p.get(j) else { continue };
-                        out.send(&Frame::Reference {
-                            frame: Reference {
-                                node: j as u8,
-                                tick: (t + k).wrapping_sub(n) as u16,
-                                counter: tx_sim.get_mut(j).map(|c| c.next_value()).unwrap_or(0),
-                                x_ref: *xj,
-                                u_ref: terminal_law(s, xj),
-                            },
-                            dims: DIMS,
-                        });
-                    }
-                    deliver(&out, nodes, &mut coord);
-                    out = Outbox::new();
-                }
-                p = nominal_step(plant, plant.scheduled_topology(t.wrapping_add(k)), &p);
-            }
-        }
-
-        // the nodes: rounds of polls, each node's frames delivered at once; the
-        // last round is the deadline (a switch tick's re-plan takes N rounds)
+    /// The nodes: rounds of polls, each node's frames delivered at once; the
+    /// last round is the deadline (a switch tick's re-plan takes N rounds).
+    /// The decoded inputs go into `u`.
+    fn node_rounds(&mut self, t: u32, top: usize, u: &mut [[f32; NU]; M]) {
+        let rounds = self.plant.horizon + EXTRA_ROUNDS;
         let mut stepped = [false; NODES];
         for round in 0..rounds {
             for i in 0..NODES {
                 let mut out = Outbox::new();
-                let Some(node) = nodes.get_mut(i) else {
+                let Some(node) = self.nodes.get_mut(i) else {
                     continue;
                 };
-                let (step, t0, t1) = probe.measure(|| {
+                let (step, t0, t1) = self.probe.measure(|| {
                     let t0 = SYST::get_current();
                     let step = node.poll(round + 1 == rounds, &mut |id, d| out.push(id, d));
                     (step, t0, SYST::get_current())
@@ -369,103 +384,207 @@ fn main() -> ! {
                     fail("outbox overflow", t, i);
                 }
                 let c0 = SYST::get_current();
-                deliver(&out, nodes, &mut coord);
+                deliver(&out, self.nodes, self.coord);
                 let c1 = SYST::get_current();
                 let Some(step) = step else { continue };
                 if let Some(s) = stepped.get_mut(i) {
                     *s = true;
                 }
-                let xi = x.get(i).copied().unwrap_or([0.0; NX]);
-                // the input the coordinator decoded is the one the node computed
-                let Some(ui) = coord.report(i).u else {
-                    fail("frame codec: no actuation", t, i)
+                let took = StepTicks {
+                    poll: ticks(t0, t1),
+                    codec: ticks(c0, c1),
                 };
-                if ui.iter().zip(step.u.iter()).any(|(a, b)| a != b) {
-                    fail("frame codec", t, i);
-                }
+                let ui = self.check_step(t, (i, top), &step, &took);
                 if let Some(slot) = u.get_mut(i) {
                     *slot = ui;
-                }
-                line.clear();
-                line.str("step t=")
-                    .u32(t)
-                    .str(" node=")
-                    .u32(i as u32 + 1)
-                    .str(" topology=")
-                    .str(plant.topology_names.get(top).copied().unwrap_or("?"))
-                    .str(" x=")
-                    .f32s(&xi)
-                    .str(" u=")
-                    .f32s(&ui)
-                    .str(" status=")
-                    .str(status_name(step.status))
-                    .str(" qp=")
-                    .str(qp_name(step.qp.status))
-                    .str(" iterations=")
-                    .u32(u32::from(step.qp.iterations))
-                    .str(" systick=")
-                    .u32(ticks(t0, t1))
-                    .str(" codec=")
-                    .u32(ticks(c0, c1));
-                con.write(&line);
-                if line.truncated {
-                    fail("output line truncated", t, i);
-                }
-                if step.status != StepStatus::Optimal {
-                    fail("step not Optimal", t, i);
-                }
-                // a re-plan late at the deadline, a switch inside the dwell time
-                if nodes.get(i).is_some_and(|n| n.alarm() != 0) {
-                    fail("node alarm", t, i);
-                }
-                // U_i from the tables (Eq. 11)
-                if !plant
-                    .subsystems
-                    .get(i)
-                    .is_some_and(|s| s.u_set.contains(&ui, TOL))
-                {
-                    fail("input out of U", t, i);
                 }
             }
         }
         if stepped.iter().any(|s| !s) {
             fail("a node did not step", t, 0);
         }
-        // the deadline: every node of this image answered (checked above);
-        // the coordinator counts what is missing
-        let _ = coord.deadline();
+    }
 
-        x = plant_step(plant, top, &x, &u);
-        for (i, xi) in x.iter().enumerate() {
-            // X_i from the tables (Eq. 11)
-            if !plant
-                .subsystems
-                .get(i)
-                .is_some_and(|s| s.x_set.contains(xi, TOL))
-            {
-                fail("state out of X", t.wrapping_add(1), i);
+    /// Node i's step at t in topology `top`: the input the coordinator
+    /// decoded is the one the node computed, the step line, then the
+    /// verdicts (Optimal, no alarm, the input in U). Returns the input.
+    fn check_step(
+        &mut self,
+        t: u32,
+        (i, top): (usize, usize),
+        step: &StepOutput<f32, NX, NU>,
+        took: &StepTicks,
+    ) -> [f32; NU] {
+        let plant = self.plant;
+        let xi = self.x.get(i).copied().unwrap_or([0.0; NX]);
+        let Some(ui) = self.coord.report(i).u else {
+            fail("frame codec: no actuation", t, i)
+        };
+        if ui.iter().zip(step.u.iter()).any(|(a, b)| a != b) {
+            fail("frame codec", t, i);
+        }
+        let line = &mut self.line;
+        line.clear();
+        line.str("step t=")
+            .u32(t)
+            .str(" node=")
+            .u32(i as u32 + 1)
+            .str(" topology=")
+            .str(plant.topology_names.get(top).copied().unwrap_or("?"))
+            .str(" x=")
+            .f32s(&xi)
+            .str(" u=")
+            .f32s(&ui)
+            .str(" status=")
+            .str(status_name(step.status))
+            .str(" qp=")
+            .str(qp_name(step.qp.status))
+            .str(" iterations=")
+            .u32(u32::from(step.qp.iterations))
+            .str(" systick=")
+            .u32(took.poll)
+            .str(" codec=")
+            .u32(took.codec);
+        self.con.write(line);
+        if line.truncated {
+            fail("output line truncated", t, i);
+        }
+        if step.status != StepStatus::Optimal {
+            fail("step not Optimal", t, i);
+        }
+        // a re-plan late at the deadline, a switch inside the dwell time
+        if self.nodes.get(i).is_some_and(|n| n.alarm() != 0) {
+            fail("node alarm", t, i);
+        }
+        // U_i from the tables (Eq. 11)
+        if !plant
+            .subsystems
+            .get(i)
+            .is_some_and(|s| s.u_set.contains(&ui, TOL))
+        {
+            fail("input out of U", t, i);
+        }
+        ui
+    }
+
+    /// After the loop: the stack, every node's re-plan at each switch, the
+    /// coordinator's counts of bad frames, and the SSE line.
+    fn verdict(mut self) -> ! {
+        let plant = self.plant;
+        let loop_stack = stack_used().max(self.probe.high);
+        if !report_stack(&mut self.con, self.setup_stack, loop_stack, self.probe.node) {
+            fail("stack reserve exhausted", STEPS, 0);
+        }
+        // every node re-planned at each switch of the signal in the run
+        let switches = (1..STEPS)
+            .filter(|&t| plant.scheduled_topology(t) != plant.scheduled_topology(t - 1))
+            .count() as u32;
+        let replans: u32 = self.nodes.iter().map(|n| n.stats().replans).sum();
+        if replans != switches * NODES as u32 {
+            fail("re-plans at the switches", STEPS, 0);
+        }
+        let stats = self.coord.stats();
+        if stats.encode_errors != 0
+            || stats.rejected != 0
+            || stats.late != 0
+            || stats.duplicates != 0
+        {
+            fail("coordinator counted a bad frame", STEPS, 0);
+        }
+        self.line.clear();
+        self.line.str("DONE sse=").f32(self.sse);
+        self.con.write(&self.line);
+        exit(!self.line.truncated)
+    }
+}
+
+/// The simulated neighbours' Reference streams (they go on from the plan's
+/// N frames) and Replan streams, in the one-node image.
+#[cfg(feature = "one-node")]
+struct SimCounters {
+    reference: [TxCounter; M],
+    replan: [TxCounter; M],
+}
+
+#[cfg(feature = "one-node")]
+impl SimCounters {
+    fn new(plant: &PlantTable<f32>) -> Self {
+        SimCounters {
+            reference: [TxCounter(plant.horizon as u8); M],
+            replan: [TxCounter::default(); M],
+        }
+    }
+}
+
+#[cfg(feature = "one-node")]
+impl ClosedLoop<'_> {
+    /// At a switch the simulated neighbours send their re-plan at once: the
+    /// coupled terminal-law trajectory of the new topology from the measured
+    /// states (they take x for x^).
+    fn simulated_replan(&mut self, t: u32, top: usize) {
+        let plant = self.plant;
+        if t == 0 || top == plant.scheduled_topology(t - 1) {
+            return;
+        }
+        let mut out = Outbox::new();
+        let mut p = self.x;
+        for l in 0..plant.horizon {
+            for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
+                let Some(yj) = p.get(j) else { continue };
+                out.send(&Frame::Replan {
+                    frame: Replan {
+                        node: j as u8,
+                        tick: t as u16,
+                        round: l as u8,
+                        counter: self
+                            .sims
+                            .replan
+                            .get_mut(j)
+                            .map(|c| c.next_value())
+                            .unwrap_or(0),
+                        x: *yj,
+                        u: terminal_law(s, yj),
+                    },
+                    dims: DIMS,
+                });
             }
+            deliver(&out, self.nodes, self.coord);
+            out = Outbox::new();
+            p = nominal_step(plant, top, &p);
         }
     }
 
-    let loop_stack = stack_used().max(probe.high);
-    if !report_stack(&mut con, setup_stack, loop_stack, probe.node) {
-        fail("stack reserve exhausted", STEPS, 0);
+    /// The simulated neighbours publish their references x~_j(t+N) (plan
+    /// tick t) after the plan.
+    fn simulated_references(&mut self, t: u32) {
+        let plant = self.plant;
+        let n = plant.horizon as u32;
+        let mut out = Outbox::new();
+        let mut p = self.x;
+        for k in 0..=n {
+            if k >= n {
+                for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
+                    let Some(xj) = p.get(j) else { continue };
+                    out.send(&Frame::Reference {
+                        frame: Reference {
+                            node: j as u8,
+                            tick: (t + k).wrapping_sub(n) as u16,
+                            counter: self
+                                .sims
+                                .reference
+                                .get_mut(j)
+                                .map(|c| c.next_value())
+                                .unwrap_or(0),
+                            x_ref: *xj,
+                            u_ref: terminal_law(s, xj),
+                        },
+                        dims: DIMS,
+                    });
+                }
+                deliver(&out, self.nodes, self.coord);
+                out = Outbox::new();
+            }
+            p = nominal_step(plant, plant.scheduled_topology(t.wrapping_add(k)), &p);
+        }
     }
-    // every node re-planned at each switch of the signal in the run
-    let switches = (1..STEPS)
-        .filter(|&t| plant.scheduled_topology(t) != plant.scheduled_topology(t - 1))
-        .count() as u32;
-    let replans: u32 = nodes.iter().map(|n| n.stats().replans).sum();
-    if replans != switches * NODES as u32 {
-        fail("re-plans at the switches", STEPS, 0);
-    }
-    let stats = coord.stats();
-    if stats.encode_errors != 0 || stats.rejected != 0 || stats.late != 0 || stats.duplicates != 0 {
-        fail("coordinator counted a bad frame", STEPS, 0);
-    }
-    line.clear();
-    line.str("DONE sse=").f32(sse);
-    con.write(&line);
-    exit(!line.truncated)
 }

@@ -22,14 +22,46 @@ impl<
     /// One control step at time `tick` with the topology in force and the
     /// measured state. Never panics; always returns an input.
     pub fn step(&mut self, tick: u32, topology: usize, x: &[T]) -> StepOutput<T, NX, NU> {
-        let sub = self.sub;
-        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
-        let mut out = StepOutput {
+        let mut out = self.blank_output(tick);
+        let Some((m, mode, xs)) = self.step_input(topology, x) else {
+            return out;
+        };
+        // remaining dwell time, Eq. 24
+        self.last.valid = false;
+        self.advance_dwell(m);
+        out.mode = m.min(255) as u8;
+        out.dwell = self.dwell.min(255) as u8;
+        // the shifted candidate of this tick, before the QP replaces the plan
+        self.shift_into_alt(tick, mode);
+        // the warm-start rows are those of the last step's QP only
+        let warm_len = core::mem::take(&mut self.warm_len);
+        let refs = self.horizon_references(mode, tick);
+        let psi = self.reference_part(&refs.coupling);
+        if refs.complete {
+            let qp = QpStep {
+                m,
+                mode,
+                xs: &xs,
+                psi: &psi,
+                refs: &refs,
+                warm_len,
+            };
+            if self.solve_and_plan(tick, &qp, &mut out) {
+                return out;
+            }
+        }
+        self.fall_back(tick, refs.complete, &xs, &mut out);
+        out
+    }
+
+    /// The output of a step that found nothing to act on (status BadInput).
+    fn blank_output(&self, tick: u32) -> StepOutput<T, NX, NU> {
+        StepOutput {
             status: StepStatus::BadInput,
             u: [T::ZERO; NU],
             x_ref: [T::ZERO; NX],
             u_ref: [T::ZERO; NU],
-            ref_tick: tick.wrapping_add(n as u32),
+            ref_tick: tick.wrapping_add(self.plant.horizon as u32),
             x_nominal: [T::ZERO; NX],
             offset: [T::ZERO; NU],
             qp: QpResult {
@@ -39,170 +71,216 @@ impl<
             },
             mode: self.mode.min(255) as u8,
             dwell: self.dwell.min(255) as u8,
-        };
-        let Some(&m) = sub.mode_of_topology.get(topology) else {
-            return out;
-        };
-        let m = m as usize;
-        let Some(mode) = sub.modes.get(m) else {
-            return out;
-        };
+        }
+    }
+
+    /// The local mode of `topology` and the measured state, if both are
+    /// valid (a known topology, nx finite values).
+    fn step_input(
+        &self,
+        topology: usize,
+        x: &[T],
+    ) -> Option<(usize, &'t ModeTable<'t, T>, [T; NX])> {
+        let sub = self.sub;
+        let nx = sub.nx.min(NX);
+        let m = usize::from(*sub.mode_of_topology.get(topology)?);
+        let mode = sub.modes.get(m)?;
         if x.len() < nx || x.iter().take(nx).any(|v| !v.is_finite()) {
-            return out;
+            return None;
         }
         let mut xs = [T::ZERO; NX];
         for (d, v) in xs.iter_mut().zip(x) {
             *d = *v;
         }
-        // remaining dwell time, Eq. 24
-        self.last.valid = false;
-        self.advance_dwell(m);
-        out.mode = m.min(255) as u8;
-        out.dwell = self.dwell.min(255) as u8;
-        // the shifted candidate of this tick, before the QP replaces the plan
-        self.shift_into_alt(tick, mode);
+        Some((m, mode, xs))
+    }
 
-        // the warm-start rows are those of the last step's QP only
-        let warm_len = core::mem::take(&mut self.warm_len);
-
-        // references over the horizon, the couplings and the reference part psi
-        // of the prediction
-        let mut xref = [[T::ZERO; NX]; NK];
-        let mut uref = [[T::ZERO; NU]; NK];
-        let mut refs_ok = true;
-        let mut coupling = [[T::ZERO; NX]; NK];
-        let steps = n.min(NK.saturating_sub(1));
-        for (k, (xr, ur)) in xref.iter_mut().zip(uref.iter_mut()).enumerate().take(steps) {
+    /// The own references over the horizon and the couplings through the
+    /// neighbours' (Eq. 32); `complete` is false if any is missing.
+    fn horizon_references(&self, mode: &ModeTable<'_, T>, tick: u32) -> HorizonRefs<T, NX, NU, NK> {
+        let mut refs = HorizonRefs {
+            x: [[T::ZERO; NX]; NK],
+            u: [[T::ZERO; NU]; NK],
+            coupling: [[T::ZERO; NX]; NK],
+            complete: true,
+        };
+        let steps = self.plant.horizon.min(NK.saturating_sub(1));
+        for (k, (xr, ur)) in refs
+            .x
+            .iter_mut()
+            .zip(refs.u.iter_mut())
+            .enumerate()
+            .take(steps)
+        {
             match self.own.get(tick.wrapping_add(k as u32)) {
                 Some((x, u)) => {
                     *xr = *x;
                     *ur = *u;
                 }
-                None => refs_ok = false,
+                None => refs.complete = false,
             }
         }
-        if self.couplings(mode, tick, steps, &mut coupling).is_none() {
-            refs_ok = false;
+        if self
+            .couplings(mode, tick, steps, &mut refs.coupling)
+            .is_none()
+        {
+            refs.complete = false;
         }
-        let psi = self.reference_part(&coupling);
-        if refs_ok {
-            let f = self.linear_term(&coupling);
-            let cons = Eq35 {
-                sub,
-                mode,
-                horizon: n,
-                delta: self.dwell,
-                x: &xs,
-                psi: &psi,
-                xref: &xref,
-                uref: &uref,
-            };
-            // warm start: the last optimal active set, one step further on (a row
-            // at step k then is the row at step k - 1 now; the tube row stays)
-            let mut hint = [0usize; NZ];
-            let mut hint_len = 0;
-            let warm_ok = self.settings.warm_start
-                && self.warm_mode == m
-                && self.plan_tick == Some(tick.wrapping_sub(1));
-            if warm_ok {
-                for key in self.warm.iter().take(warm_len.min(NZ)) {
-                    let shifted = if key.block == Block::Z {
-                        Some(*key)
-                    } else {
-                        key.k.checked_sub(1).map(|k| RowKey { k, ..*key })
-                    };
-                    if let Some(i) = shifted.and_then(|key| cons.index(key)) {
-                        if let Some(slot) = hint.get_mut(hint_len) {
-                            *slot = i;
-                            hint_len += 1;
-                        }
-                    }
-                }
-            }
-            let mut z = [T::ZERO; NZ];
-            let res = self.qp.solve_warm(
-                &f,
-                &cons,
-                self.settings
-                    .max_iterations
-                    .unwrap_or(self.sub.max_iterations),
-                &mut z,
-                &hint[..hint_len.min(NZ)],
-            );
-            self.warm_mode = m;
-            if res.status == QpStatus::Optimal {
-                for &i in self.qp.active_set() {
-                    if let (Some(key), Some(slot)) =
-                        (cons.locate(i), self.warm.get_mut(self.warm_len))
-                    {
-                        *slot = key;
-                        self.warm_len += 1;
-                    }
-                }
-            }
-            out.qp = res;
-            self.last = LastQpData {
-                valid: true,
-                mode: m,
-                delta: self.dwell,
-                x: xs,
-                psi,
-                xref,
-                uref,
-                f,
-                z,
-                result: res,
-            };
-            if res.status == QpStatus::Optimal {
-                // the plan: x^(k) = Phi_k z + psi_k, u^(k) = z[nx + k nu ..]
-                for k in 0..n.min(NK.saturating_sub(1)) + 1 {
-                    let mut xk = [T::ZERO; NX];
-                    matvec(
-                        sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]),
-                        nx,
-                        sub.nz,
-                        &z,
-                        &mut xk,
-                    );
-                    for (p, (a, b)) in self.plan_x[k].iter_mut().zip(xk.iter().zip(&psi[k])) {
-                        *p = *a + *b;
-                    }
-                    if k < n {
-                        for i in 0..nu {
-                            self.plan_u[k][i] = z.get(nx + k * nu + i).copied().unwrap_or(T::ZERO);
-                        }
-                    }
-                }
-                self.plan_tick = Some(tick);
-                self.tail_u = None;
-                out.status = StepStatus::Optimal;
-                self.finish(tick, &xs, &mut out);
-                return out;
-            }
-        }
-        // fallback: the previous plan shifted by one step, closed with the terminal law
-        let status = if refs_ok {
-            StepStatus::FallbackQp
-        } else {
-            StepStatus::FallbackReference
+        refs
+    }
+
+    /// Eq. 35's QP from the warm start; on Optimal the plan, the published
+    /// entry and `out` (true). The QP's data are kept for export either way.
+    fn solve_and_plan(
+        &mut self,
+        tick: u32,
+        qp: &QpStep<'_, 't, T, NX, NU, NK>,
+        out: &mut StepOutput<T, NX, NU>,
+    ) -> bool {
+        let sub = self.sub;
+        let f = self.linear_term(&qp.refs.coupling);
+        let cons = Eq35 {
+            sub,
+            mode: qp.mode,
+            horizon: self.plant.horizon,
+            delta: self.dwell,
+            x: qp.xs,
+            psi: qp.psi,
+            xref: &qp.refs.x,
+            uref: &qp.refs.u,
         };
+        let (hint, hint_len) = self.warm_hint(tick, qp, &cons);
+        let mut z = [T::ZERO; NZ];
+        let res = self.qp.solve_warm(
+            &f,
+            &cons,
+            self.settings
+                .max_iterations
+                .unwrap_or(self.sub.max_iterations),
+            &mut z,
+            &hint[..hint_len.min(NZ)],
+        );
+        self.warm_mode = qp.m;
+        if res.status == QpStatus::Optimal {
+            for &i in self.qp.active_set() {
+                if let (Some(key), Some(slot)) = (cons.locate(i), self.warm.get_mut(self.warm_len))
+                {
+                    *slot = key;
+                    self.warm_len += 1;
+                }
+            }
+        }
+        out.qp = res;
+        self.last = LastQpData {
+            valid: true,
+            mode: qp.m,
+            delta: self.dwell,
+            x: *qp.xs,
+            psi: *qp.psi,
+            xref: qp.refs.x,
+            uref: qp.refs.u,
+            f,
+            z,
+            result: res,
+        };
+        if res.status != QpStatus::Optimal {
+            return false;
+        }
+        self.plan_from(&z, qp.psi);
+        self.plan_tick = Some(tick);
+        self.tail_u = None;
+        out.status = StepStatus::Optimal;
+        self.finish(tick, qp.xs, out);
+        true
+    }
+
+    /// The warm start: the last optimal active set, one step further on (a
+    /// row at step k then is the row at step k - 1 now; the tube row stays),
+    /// as row indices of `cons`.
+    fn warm_hint(
+        &self,
+        tick: u32,
+        qp: &QpStep<'_, 't, T, NX, NU, NK>,
+        cons: &Eq35<'_, T, NX, NU, NK>,
+    ) -> ([usize; NZ], usize) {
+        let mut hint = [0usize; NZ];
+        let mut hint_len = 0;
+        let warm_ok = self.settings.warm_start
+            && self.warm_mode == qp.m
+            && self.plan_tick == Some(tick.wrapping_sub(1));
+        if !warm_ok {
+            return (hint, 0);
+        }
+        for key in self.warm.iter().take(qp.warm_len.min(NZ)) {
+            let shifted = if key.block == Block::Z {
+                Some(*key)
+            } else {
+                key.k.checked_sub(1).map(|k| RowKey { k, ..*key })
+            };
+            if let Some(i) = shifted.and_then(|key| cons.index(key)) {
+                if let Some(slot) = hint.get_mut(hint_len) {
+                    *slot = i;
+                    hint_len += 1;
+                }
+            }
+        }
+        (hint, hint_len)
+    }
+
+    /// The plan of the QP's solution: x^(k) = Phi_k z + psi_k,
+    /// u^(k) = z[nx + k nu ..].
+    fn plan_from(&mut self, z: &[T; NZ], psi: &[[T; NX]; NK]) {
+        let sub = self.sub;
+        let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        for k in 0..n.min(NK.saturating_sub(1)) + 1 {
+            let mut xk = [T::ZERO; NX];
+            matvec(
+                sub.prediction.get(k * sub.nx * sub.nz..).unwrap_or(&[]),
+                nx,
+                sub.nz,
+                z,
+                &mut xk,
+            );
+            for (p, (a, b)) in self.plan_x[k].iter_mut().zip(xk.iter().zip(&psi[k])) {
+                *p = *a + *b;
+            }
+            if k < n {
+                for i in 0..nu {
+                    self.plan_u[k][i] = z.get(nx + k * nu + i).copied().unwrap_or(T::ZERO);
+                }
+            }
+        }
+    }
+
+    /// Without an optimal QP: the previous plan shifted by one step, closed
+    /// with the terminal law; with nothing to fall back on, the terminal law
+    /// on the measured state, scaled back along its ray into U (the
+    /// actuator's limits still hold).
+    fn fall_back(
+        &mut self,
+        tick: u32,
+        refs_ok: bool,
+        xs: &[T; NX],
+        out: &mut StepOutput<T, NX, NU>,
+    ) {
         if self.alt_tick == Some(tick) {
             self.plan_x = self.alt_x;
             self.plan_u = self.alt_u;
             self.plan_tick = Some(tick);
             self.tail_u = None;
-            out.status = status;
-            self.finish(tick, &xs, &mut out);
-            return out;
+            out.status = if refs_ok {
+                StepStatus::FallbackQp
+            } else {
+                StepStatus::FallbackReference
+            };
+            self.finish(tick, xs, out);
+            return;
         }
-        // nothing to fall back on: the terminal law on the measured state,
-        // scaled back along its ray into U: the actuator's limits still hold
         let mut ku = [T::ZERO; NU];
-        sub.terminal_law_in_u(&xs, &mut ku);
+        self.sub.terminal_law_in_u(xs, &mut ku);
         out.u = ku;
         out.status = StepStatus::NoPlan;
         self.plan_tick = None;
-        out
     }
 
     /// Eq. 24's remaining dwell time for a step in local mode `m`: d at the
@@ -402,4 +480,29 @@ impl<
         let (xr, ur) = (out.x_ref, out.u_ref);
         self.own.set(out.ref_tick, &xr[..nx], &ur[..nu]);
     }
+}
+
+/// The references a step's QP reads over the horizon.
+struct HorizonRefs<T, const NX: usize, const NU: usize, const NK: usize> {
+    /// x~(t+k), u~(t+k), the own references.
+    x: [[T; NX]; NK],
+    u: [[T; NU]; NK],
+    /// c_k, the coupling through the neighbours' references (Eq. 32).
+    coupling: [[T; NX]; NK],
+    /// Every reference the QP reads is in.
+    complete: bool,
+}
+
+/// What the QP of one step is built from.
+struct QpStep<'a, 't, T, const NX: usize, const NU: usize, const NK: usize> {
+    /// The local mode and its tables.
+    m: usize,
+    mode: &'t ModeTable<'t, T>,
+    /// The measured state.
+    xs: &'a [T; NX],
+    /// psi_k, the reference part of the prediction.
+    psi: &'a [[T; NX]; NK],
+    refs: &'a HorizonRefs<T, NX, NU, NK>,
+    /// How many rows of the last step's active set to warm-start from.
+    warm_len: usize,
 }

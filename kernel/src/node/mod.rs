@@ -53,7 +53,7 @@ mod tx;
 
 use crate::linalg::to_f32;
 use replan::ReplanProgress;
-use tx::{emit, send_reference};
+use tx::{emit, ReferenceStream};
 
 /// Heartbeat state bit: the re-plan at this tick's switch was incomplete at
 /// the deadline; the step ran on what had arrived (a fallback, not covered
@@ -390,9 +390,40 @@ impl<
         tx: &mut impl FnMut(u16, &[u8]),
     ) -> Option<StepOutput<T, NX, NU>> {
         let tick = self.tick?;
+        if !self.faults_settled(tick, deadline, tx) || !self.replan_settled(tick, deadline, tx) {
+            return None;
+        }
+        if !self.start_settled(tick, deadline) {
+            return None;
+        }
+        let x = self.measured?;
+        let nx = self.ctrl.subsystem().nx.min(NX);
+        if !self.started {
+            self.start_alone(tick, &x[..nx], tx);
+        }
+        if !self.references_settled(tick, deadline) {
+            return None;
+        }
+        let out = self.ctrl.step(tick, self.topology, &x[..nx]);
+        self.stepped = true;
+        self.last_topology = Some(self.topology);
+        self.last = Some(out);
+        self.publish(tick, &out, tx);
+        Some(out)
+    }
+
+    /// The single-fault rules before a step: the Recovery a Sync announced,
+    /// a rejoin, what a Recovery asked. False while the node waits (or does
+    /// not step this tick).
+    fn faults_settled(
+        &mut self,
+        tick: u32,
+        deadline: bool,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) -> bool {
         if self.recovery_pending {
             if !deadline {
-                return None; // the Recovery frame the Sync announced is still to come
+                return false; // the Recovery frame the Sync announced is still to come
             }
             self.recovery_pending = false;
             self.alarm |= ALARM_UNRECOVERED;
@@ -401,25 +432,33 @@ impl<
             Rejoin::No => {}
             Rejoin::Asking { .. } => {
                 self.ask_rejoin(tick, tx);
-                return None; // no plan: the plant applies the lost plan's packet
+                return false; // no plan: the plant applies the lost plan's packet
             }
             // no grant came: the node starts alone
             Rejoin::Awaiting => self.rejoin = Rejoin::No,
             Rejoin::Granted { .. } => {
                 if !self.rejoin_now(tick, deadline) {
-                    return None; // the windows are still arriving
+                    return false; // the windows are still arriving
                 }
             }
         }
         if !self.recover(tick, deadline, tx) {
-            return None; // the plan of the tick before is still to be taken
+            return false; // the plan of the tick before is still to be taken
         }
         self.send_again(tx);
-        if self.stepped {
-            return None;
-        }
+        !self.stepped
+    }
+
+    /// The re-plan at a switch (Section 4 of docs/notes.md): false while its
+    /// rounds are still running, or when it was late.
+    fn replan_settled(
+        &mut self,
+        tick: u32,
+        deadline: bool,
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) -> bool {
         match self.replan_rounds(tick, self.topology, deadline, tx) {
-            ReplanProgress::Waiting => return None, // the neighbours' samples are still arriving
+            ReplanProgress::Waiting => false, // the neighbours' samples are still arriving
             ReplanProgress::Late => {
                 // no step on an incomplete re-plan: the plant applies the
                 // re-plan's candidate input, and the re-plan finishes at the
@@ -428,58 +467,72 @@ impl<
                     self.stats.replans_late = self.stats.replans_late.saturating_add(1);
                 }
                 self.alarm |= ALARM_REPLAN_LATE;
-                return None;
+                false
             }
-            ReplanProgress::NotDue | ReplanProgress::Done => {}
+            ReplanProgress::NotDue | ReplanProgress::Done => true,
         }
+    }
+
+    /// The first step on a coordinator's start-up plan: false while the plan
+    /// is still arriving, or when a frame of it was lost (once).
+    fn start_settled(&mut self, tick: u32, deadline: bool) -> bool {
+        if self.started || !self.plan_announced {
+            return true;
+        }
+        if !deadline && !self.ctrl.references_ready(tick, self.topology) {
+            return false; // the coordinator's plan is still arriving
+        }
+        // with the own plan in, the node starts on it (the plan is also
+        // the one to fall back on, and the one the plant applies if this
+        // first Actuation is lost); without, alone (below)
+        self.started = self.ctrl.own_ready(tick) && self.ctrl.replan_finish(tick);
+        if self.started {
+            self.last_topology = Some(self.topology);
+        } else if self.plan_wait.is_none_or(|w| w == tick) {
+            // a frame of the own plan was lost: no step this tick (the
+            // plant applies the plan's input) and the coordinator sends
+            // the window again at the next; a second miss starts alone
+            self.plan_wait = Some(tick);
+            return false;
+        }
+        true
+    }
+
+    /// Start alone: publish the local terminal-law trajectory as the plan
+    /// (plan ticks t-N..t-1).
+    fn start_alone(&mut self, tick: u32, x: &[T], tx: &mut impl FnMut(u16, &[u8])) {
+        self.started = true;
         let n = self.ctrl.plant().horizon as u32;
-        if !self.started && self.plan_announced {
-            if !deadline && !self.ctrl.references_ready(tick, self.topology) {
-                return None; // the coordinator's plan is still arriving
-            }
-            // with the own plan in, the node starts on it (the plan is also
-            // the one to fall back on, and the one the plant applies if this
-            // first Actuation is lost); without, alone (below)
-            self.started = self.ctrl.own_ready(tick) && self.ctrl.replan_finish(tick);
-            if self.started {
-                self.last_topology = Some(self.topology);
-            } else if self.plan_wait.is_none_or(|w| w == tick) {
-                // a frame of the own plan was lost: no step this tick (the
-                // plant applies the plan's input) and the coordinator sends
-                // the window again at the next; a second miss starts alone
-                self.plan_wait = Some(tick);
-                return None;
-            }
-        }
-        let x = self.measured?;
-        let nx = self.ctrl.subsystem().nx.min(NX);
-        if !self.started {
-            self.started = true;
-            let (node, dims) = (self.node, self.dims());
-            let mut buf = [0u8; MAX_PAYLOAD];
-            let (counter, dropped) = (&mut self.tx_ref, &mut self.stats.unencodable);
-            self.ctrl.start(tick, &x[..nx], &mut |t, xr, ur| {
-                let plan = t.wrapping_sub(n) as u16;
-                send_reference(node, dims, plan, counter, xr, ur, &mut buf, tx, dropped);
-            });
-        }
+        let mut stream = ReferenceStream {
+            node: self.node,
+            dims: self.dims(),
+            counter: &mut self.tx_ref,
+            unencodable: &mut self.stats.unencodable,
+        };
+        let mut buf = [0u8; MAX_PAYLOAD];
+        self.ctrl.start(tick, x, &mut |t, xr, ur| {
+            stream.send(t.wrapping_sub(n) as u16, xr, ur, &mut buf, tx);
+        });
+    }
+
+    /// The neighbours' references the step reads: true when they are in, or
+    /// at the deadline (a forced step), except at a switch tick with a
+    /// re-plan sample missing (no step; the samples come at the next tick).
+    fn references_settled(&mut self, tick: u32, deadline: bool) -> bool {
         let ready = self.ctrl.references_ready(tick, self.topology);
-        if !ready && !deadline {
-            return None;
+        if ready {
+            return true;
         }
-        if !ready {
-            if self.replan.is_some_and(|r| r.tick == tick) {
-                // a switch tick with a neighbour's re-plan sample missing:
-                // no step either (the plant applies K x; the samples come
-                // at the next tick)
-                return None;
-            }
-            self.stats.forced = self.stats.forced.saturating_add(1);
+        if !deadline || self.replan.is_some_and(|r| r.tick == tick) {
+            return false;
         }
-        let out = self.ctrl.step(tick, self.topology, &x[..nx]);
-        self.stepped = true;
-        self.last_topology = Some(self.topology);
-        self.last = Some(out);
+        self.stats.forced = self.stats.forced.saturating_add(1);
+        true
+    }
+
+    /// The step's frames: Actuation, the Reference of plan + N (unless the
+    /// step had no plan or no valid input), and the Heartbeat.
+    fn publish(&mut self, tick: u32, out: &StepOutput<T, NX, NU>, tx: &mut impl FnMut(u16, &[u8])) {
         let mut buf = [0u8; MAX_PAYLOAD];
         let mut u = [0f32; NU];
         for (d, v) in u.iter_mut().zip(out.u.iter()) {
@@ -498,17 +551,13 @@ impl<
         let act = Frame::<NX, NU>::Actuation { frame: act, dims };
         emit(&act, &mut buf, tx, &mut self.stats.unencodable);
         if !matches!(out.status, StepStatus::NoPlan | StepStatus::BadInput) {
-            send_reference(
-                self.node,
+            let mut stream = ReferenceStream {
+                node: self.node,
                 dims,
-                tick as u16,
-                &mut self.tx_ref,
-                &out.x_ref,
-                &out.u_ref,
-                &mut buf,
-                tx,
-                &mut self.stats.unencodable,
-            );
+                counter: &mut self.tx_ref,
+                unencodable: &mut self.stats.unencodable,
+            };
+            stream.send(tick as u16, &out.x_ref, &out.u_ref, &mut buf, tx);
         }
         let beat = Heartbeat {
             node: self.node,
@@ -523,6 +572,5 @@ impl<
             tx,
             &mut self.stats.unencodable,
         );
-        Some(out)
     }
 }

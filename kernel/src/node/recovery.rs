@@ -311,19 +311,14 @@ impl<
         else {
             return;
         };
+        let mut stream = ReferenceStream {
+            node: self.node,
+            dims: self.dims(),
+            counter: &mut self.tx_ref,
+            unencodable: &mut self.stats.unencodable,
+        };
         let mut buf = [0u8; MAX_PAYLOAD];
-        let dims = self.dims();
-        send_reference(
-            self.node,
-            dims,
-            plan as u16,
-            &mut self.tx_ref,
-            &x,
-            &u,
-            &mut buf,
-            tx,
-            &mut self.stats.unencodable,
-        );
+        stream.send(plan as u16, &x, &u, &mut buf, tx);
         self.stats.resent = self.stats.resent.saturating_add(1);
     }
 }

@@ -2,6 +2,7 @@
 //! and tick checks, and the frame's effect on the controller.
 
 use super::*;
+use crate::frames::{Measurement, Reference, SyncFrame};
 
 impl<
         't,
@@ -68,254 +69,289 @@ impl<
             Err(e) => return RxEvent::Rejected(e),
         };
         match frame {
-            Frame::Sync(s) if s.flags & SYNC_FLAG_END != 0 => {
-                // no tick follows: nothing of the current tick changes
-                self.ended = true;
-                RxEvent::Used
-            }
-            Frame::Sync(s) => {
-                self.ended = false;
-                let now = self.tick.map_or(s.tick, |t| t as u16);
-                let policy = RxPolicy {
-                    max_age: 0,
-                    max_lead: u16::MAX / 2,
-                };
-                if !self
-                    .rx_sync
-                    .check(s.counter, s.tick, now, policy)
-                    .accepted()
-                {
-                    return RxEvent::Stale;
-                }
-                let next = self.unwrap(s.tick);
-                let fresh = match self.tick {
-                    None => true,
-                    Some(now) => next > i64::from(now),
-                };
-                if !fresh || next < 0 || next > i64::from(u32::MAX) {
-                    return RxEvent::Stale;
-                }
-                // what a Recovery about the tick before will ask about
-                self.prev = match self.tick {
-                    Some(t) => PrevTick {
-                        seen: true,
-                        tick: t,
-                        topology: self.topology,
-                        replanned: self.replan.is_some_and(|r| r.done),
-                        replan: self.replan,
-                    },
-                    None => PrevTick::default(),
-                };
-                self.measured_before = self.tick.zip(self.measured);
-                self.tick = Some(next as u32);
-                self.topology = usize::from(s.topology);
-                let plan = s.flags & SYNC_FLAG_START_PLAN != 0;
-                if plan && self.started {
-                    // a coordinator restarts every node from a new plan (a
-                    // node rejoined without one): the windows from now on
-                    // and every reference stream's history are forgotten,
-                    // the plan's frames (plan ticks t-N..t-1) replace them
-                    self.started = false;
-                    self.ctrl.replan_forget(next as u32);
-                    self.rx_own = RxState::new();
-                    self.rx_ref = [RxState::new(); NB];
-                    self.rx_replan = [RxState::new(); NB];
-                    self.last_topology = None;
-                    self.reference_floor = None;
-                    self.stats.restarts = self.stats.restarts.saturating_add(1);
-                }
-                if !self.started {
-                    self.plan_announced = plan;
-                }
-                // a node without a plan while the others run on one (it
-                // restarted) asks to rejoin, then awaits the grant; not one
-                // whose start window comes again (it missed the plan's tick)
-                let again = s.flags & SYNC_FLAG_WINDOW_AGAIN != 0;
-                let running = s.flags & SYNC_FLAG_RUNNING != 0;
-                self.rejoin = match self.rejoin {
-                    _ if self.started || plan => Rejoin::No,
-                    Rejoin::No if running && !again && self.plan_wait.is_none() => {
-                        Rejoin::Asking { asked: false }
-                    }
-                    Rejoin::Asking { .. } => Rejoin::Awaiting,
-                    _ => Rejoin::No,
-                };
-                self.measured = None;
-                self.stepped = false;
-                self.alarm = 0;
-                self.replan = None;
-                self.resend = None;
-                self.replan_again = None;
-                self.adopt = None;
-                let tick = next as u32;
-                self.window_again = s.flags & SYNC_FLAG_WINDOW_AGAIN != 0;
-                if s.flags & SYNC_FLAG_RECOVERY != 0 {
-                    // a switch check waits for the Recovery: a replaced step
-                    // changes the plan a re-plan starts from
-                    self.recovery_pending = true;
-                } else {
-                    self.recovery_pending = false;
-                    self.switch_check(tick);
-                }
-                RxEvent::Used
-            }
+            Frame::Sync(s) => self.on_sync(s),
             Frame::Recovery(r) => self.on_recovery(r),
-            Frame::Measurement { frame, dims } => {
-                if frame.node != self.node {
-                    return RxEvent::Ignored;
-                }
-                let Some(now) = self.tick else {
-                    return RxEvent::Stale;
-                };
-                let policy = RxPolicy {
-                    max_age: 0,
-                    max_lead: 0,
-                };
-                if self.stepped
-                    || !self
-                        .rx_meas
-                        .check(frame.counter, frame.tick, now as u16, policy)
-                        .accepted()
-                {
-                    return RxEvent::Stale;
-                }
-                let mut x = [T::ZERO; NX];
-                for (d, v) in x.iter_mut().zip(frame.x.iter()).take(dims.nx) {
-                    *d = T::from_f64(f64::from(*v));
-                }
-                self.measured = Some(x);
-                RxEvent::Used
-            }
-            Frame::Reference { frame, dims } => {
-                let owner = usize::from(frame.node);
-                let own = frame.node == self.node;
-                // the own id carries the coordinator's start-up plan, and only
-                // before the node's first step (after it, the node is the sender)
-                if own && self.started {
-                    return RxEvent::Ignored;
-                }
-                let rx = if own {
-                    Some(&mut self.rx_own)
-                } else {
-                    self.ctrl
-                        .subsystem()
-                        .potential_neighbors
-                        .iter()
-                        .position(|&j| usize::from(j) == owner)
-                        .and_then(|k| self.rx_ref.get_mut(k))
-                };
-                let Some(rx) = rx else {
-                    return RxEvent::Ignored;
-                };
-                // a sample's tick is relative to the tick in force: none before the first Sync
-                let Some(now) = self.tick else {
-                    return RxEvent::Stale;
-                };
-                let n = plant.horizon as i64;
-                // start-up frames carry plan ticks t0-N..t0-1: allow N + 1 ticks of age
-                let policy = RxPolicy {
-                    max_age: (n as u16).saturating_add(1),
-                    max_lead: 0,
-                };
-                if !rx
-                    .check(frame.counter, frame.tick, now as u16, policy)
-                    .accepted()
-                {
-                    return RxEvent::Stale;
-                }
-                let plan_tick = self.unwrap(frame.tick);
-                if self
-                    .reference_floor
-                    .is_some_and(|f| plan_tick < i64::from(f))
-                {
-                    return RxEvent::Stale; // a late sample of the old topology
-                }
-                if own {
-                    // the node's own Reference stream goes on from the coordinator's counter
-                    self.tx_ref = TxCounter(frame.counter.wrapping_add(1));
-                }
-                let sample = self.unwrap(frame.tick) + n;
-                if sample < 0 || sample > i64::from(u32::MAX) {
-                    return RxEvent::Stale;
-                }
-                let mut x = [T::ZERO; NX];
-                let mut u = [T::ZERO; NU];
-                for (d, v) in x.iter_mut().zip(frame.x_ref.iter()).take(dims.nx) {
-                    *d = T::from_f64(f64::from(*v));
-                }
-                for (d, v) in u.iter_mut().zip(frame.u_ref.iter()).take(dims.nu) {
-                    *d = T::from_f64(f64::from(*v));
-                }
-                let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
-                if self
-                    .ctrl
-                    .set_reference(owner, sample as u32, &x[..nx], &u[..nu])
-                {
-                    RxEvent::Used
-                } else {
-                    RxEvent::Rejected(FrameError::NonFinite)
-                }
-            }
-            Frame::Replan { frame, dims } => {
-                let owner = usize::from(frame.node);
-                let Some(k) = self
-                    .ctrl
-                    .subsystem()
-                    .potential_neighbors
-                    .iter()
-                    .position(|&j| usize::from(j) == owner)
-                else {
-                    return RxEvent::Ignored;
-                };
-                let Some(now) = self.tick else {
-                    return RxEvent::Stale;
-                };
-                // the re-plan this node runs (of now, or of the tick before
-                // when it finishes late), or, once its own is done, the
-                // neighbours' samples of the switch at the tick before that
-                // come late (docs/notes.md, "Single faults")
-                let at = self
-                    .replan
-                    .map(|r| r.tick)
-                    .or(self.reference_floor.filter(|&f| f == now.wrapping_sub(1)));
-                let Some(at) = at else {
-                    return RxEvent::Ignored; // a re-plan this node takes no part in
-                };
-                let policy = RxPolicy {
-                    max_age: 1,
-                    max_lead: 0,
-                };
-                let of_at = self.unwrap(frame.tick) == i64::from(at);
-                let stepped = self.stepped;
-                let Some(rx) = self.rx_replan.get_mut(k) else {
-                    return RxEvent::Ignored;
-                };
-                if !of_at
-                    || stepped
-                    || usize::from(frame.round) >= plant.horizon
-                    || !rx
-                        .check(frame.counter, frame.tick, now as u16, policy)
-                        .accepted()
-                {
-                    return RxEvent::Stale;
-                }
-                let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
-                let mut x = [T::ZERO; NX];
-                let mut u = [T::ZERO; NU];
-                for (d, v) in x.iter_mut().zip(frame.x.iter()).take(nx) {
-                    *d = T::from_f64(f64::from(*v));
-                }
-                for (d, v) in u.iter_mut().zip(frame.u.iter()).take(nu) {
-                    *d = T::from_f64(f64::from(*v));
-                }
-                let sample = at.wrapping_add(u32::from(frame.round));
-                if self.ctrl.set_reference(owner, sample, &x[..nx], &u[..nu]) {
-                    RxEvent::Used
-                } else {
-                    RxEvent::Rejected(FrameError::NonFinite)
-                }
-            }
+            Frame::Measurement { frame, dims } => self.on_measurement(&frame, dims),
+            Frame::Reference { frame, dims } => self.on_reference(&frame, dims),
+            Frame::Replan { frame, dims } => self.on_replan(&frame, dims),
             Frame::Actuation { .. } | Frame::Heartbeat(_) => RxEvent::Ignored,
         }
     }
+
+    /// A Sync starts a tick: the tick checks, then what the node keeps of
+    /// the tick before, a coordinator's restart, the rejoin state, the
+    /// tick's fresh state, and the switch check.
+    fn on_sync(&mut self, s: SyncFrame) -> RxEvent {
+        if s.flags & SYNC_FLAG_END != 0 {
+            // no tick follows: nothing of the current tick changes
+            self.ended = true;
+            return RxEvent::Used;
+        }
+        self.ended = false;
+        let Some(tick) = self.sync_tick(&s) else {
+            return RxEvent::Stale;
+        };
+        self.remember_tick_before();
+        self.measured_before = self.tick.zip(self.measured);
+        self.tick = Some(tick);
+        self.topology = usize::from(s.topology);
+        let plan = s.flags & SYNC_FLAG_START_PLAN != 0;
+        if plan && self.started {
+            self.restart_on_plan(tick);
+        }
+        if !self.started {
+            self.plan_announced = plan;
+        }
+        self.rejoin = self.next_rejoin(s.flags, plan);
+        self.clear_tick_state();
+        self.window_again = s.flags & SYNC_FLAG_WINDOW_AGAIN != 0;
+        if s.flags & SYNC_FLAG_RECOVERY != 0 {
+            // a switch check waits for the Recovery: a replaced step
+            // changes the plan a re-plan starts from
+            self.recovery_pending = true;
+        } else {
+            self.recovery_pending = false;
+            self.switch_check(tick);
+        }
+        RxEvent::Used
+    }
+
+    /// The Sync's 32-bit tick, if its counter is fresh and it comes after
+    /// the current tick.
+    fn sync_tick(&mut self, s: &SyncFrame) -> Option<u32> {
+        let now = self.tick.map_or(s.tick, |t| t as u16);
+        let policy = RxPolicy {
+            max_age: 0,
+            max_lead: u16::MAX / 2,
+        };
+        if !self
+            .rx_sync
+            .check(s.counter, s.tick, now, policy)
+            .accepted()
+        {
+            return None;
+        }
+        let next = self.unwrap(s.tick);
+        let fresh = match self.tick {
+            None => true,
+            Some(now) => next > i64::from(now),
+        };
+        if !fresh {
+            return None;
+        }
+        u32::try_from(next).ok()
+    }
+
+    /// What a Recovery about the tick before will ask about.
+    fn remember_tick_before(&mut self) {
+        self.prev = match self.tick {
+            Some(t) => PrevTick {
+                seen: true,
+                tick: t,
+                topology: self.topology,
+                replanned: self.replan.is_some_and(|r| r.done),
+                replan: self.replan,
+            },
+            None => PrevTick::default(),
+        };
+    }
+
+    /// A coordinator restarts every node from a new plan (a node rejoined
+    /// without one): the windows from `tick` on and every reference stream's
+    /// history are forgotten, the plan's frames (plan ticks t-N..t-1)
+    /// replace them.
+    fn restart_on_plan(&mut self, tick: u32) {
+        self.started = false;
+        self.ctrl.replan_forget(tick);
+        self.rx_own = RxState::new();
+        self.rx_ref = [RxState::new(); NB];
+        self.rx_replan = [RxState::new(); NB];
+        self.last_topology = None;
+        self.reference_floor = None;
+        self.stats.restarts = self.stats.restarts.saturating_add(1);
+    }
+
+    /// A node without a plan while the others run on one (it restarted)
+    /// asks to rejoin, then awaits the grant; not one whose start window
+    /// comes again (it missed the plan's tick).
+    fn next_rejoin(&self, flags: u8, plan: bool) -> Rejoin {
+        let again = flags & SYNC_FLAG_WINDOW_AGAIN != 0;
+        let running = flags & SYNC_FLAG_RUNNING != 0;
+        match self.rejoin {
+            _ if self.started || plan => Rejoin::No,
+            Rejoin::No if running && !again && self.plan_wait.is_none() => {
+                Rejoin::Asking { asked: false }
+            }
+            Rejoin::Asking { .. } => Rejoin::Awaiting,
+            _ => Rejoin::No,
+        }
+    }
+
+    /// Nothing of a new tick is in yet.
+    fn clear_tick_state(&mut self) {
+        self.measured = None;
+        self.stepped = false;
+        self.alarm = 0;
+        self.replan = None;
+        self.resend = None;
+        self.replan_again = None;
+        self.adopt = None;
+    }
+
+    /// The own Measurement of the current tick, before the step.
+    fn on_measurement(&mut self, frame: &Measurement<NX>, dims: Dims) -> RxEvent {
+        if frame.node != self.node {
+            return RxEvent::Ignored;
+        }
+        let Some(now) = self.tick else {
+            return RxEvent::Stale;
+        };
+        let policy = RxPolicy {
+            max_age: 0,
+            max_lead: 0,
+        };
+        if self.stepped
+            || !self
+                .rx_meas
+                .check(frame.counter, frame.tick, now as u16, policy)
+                .accepted()
+        {
+            return RxEvent::Stale;
+        }
+        self.measured = Some(widen(&frame.x, dims.nx));
+        RxEvent::Used
+    }
+
+    /// A neighbour's Reference (its sample for plan tick + N), or, on the
+    /// own id, the coordinator's start-up plan.
+    fn on_reference(&mut self, frame: &Reference<NX, NU>, dims: Dims) -> RxEvent {
+        let owner = usize::from(frame.node);
+        let own = frame.node == self.node;
+        // the own id carries the coordinator's start-up plan, and only
+        // before the node's first step (after it, the node is the sender)
+        if own && self.started {
+            return RxEvent::Ignored;
+        }
+        let rx = if own {
+            Some(&mut self.rx_own)
+        } else {
+            self.ctrl
+                .subsystem()
+                .potential_neighbors
+                .iter()
+                .position(|&j| usize::from(j) == owner)
+                .and_then(|k| self.rx_ref.get_mut(k))
+        };
+        let Some(rx) = rx else {
+            return RxEvent::Ignored;
+        };
+        // a sample's tick is relative to the tick in force: none before the first Sync
+        let Some(now) = self.tick else {
+            return RxEvent::Stale;
+        };
+        let n = self.ctrl.plant().horizon as i64;
+        // start-up frames carry plan ticks t0-N..t0-1: allow N + 1 ticks of age
+        let policy = RxPolicy {
+            max_age: (n as u16).saturating_add(1),
+            max_lead: 0,
+        };
+        if !rx
+            .check(frame.counter, frame.tick, now as u16, policy)
+            .accepted()
+        {
+            return RxEvent::Stale;
+        }
+        let plan_tick = self.unwrap(frame.tick);
+        if self
+            .reference_floor
+            .is_some_and(|f| plan_tick < i64::from(f))
+        {
+            return RxEvent::Stale; // a late sample of the old topology
+        }
+        if own {
+            // the node's own Reference stream goes on from the coordinator's counter
+            self.tx_ref = TxCounter(frame.counter.wrapping_add(1));
+        }
+        let Ok(sample) = u32::try_from(plan_tick + n) else {
+            return RxEvent::Stale;
+        };
+        self.store_sample(owner, sample, (&frame.x_ref, &frame.u_ref), dims)
+    }
+
+    /// A new neighbour's sample of round l of the re-plan at a switch.
+    fn on_replan(&mut self, frame: &Replan<NX, NU>, dims: Dims) -> RxEvent {
+        let owner = usize::from(frame.node);
+        let Some(k) = self
+            .ctrl
+            .subsystem()
+            .potential_neighbors
+            .iter()
+            .position(|&j| usize::from(j) == owner)
+        else {
+            return RxEvent::Ignored;
+        };
+        let Some(now) = self.tick else {
+            return RxEvent::Stale;
+        };
+        // the re-plan this node runs (of now, or of the tick before
+        // when it finishes late), or, once its own is done, the
+        // neighbours' samples of the switch at the tick before that
+        // come late (docs/notes.md, "Single faults")
+        let at = self
+            .replan
+            .map(|r| r.tick)
+            .or(self.reference_floor.filter(|&f| f == now.wrapping_sub(1)));
+        let Some(at) = at else {
+            return RxEvent::Ignored; // a re-plan this node takes no part in
+        };
+        let policy = RxPolicy {
+            max_age: 1,
+            max_lead: 0,
+        };
+        let of_at = self.unwrap(frame.tick) == i64::from(at);
+        let stepped = self.stepped;
+        let horizon = self.ctrl.plant().horizon;
+        let Some(rx) = self.rx_replan.get_mut(k) else {
+            return RxEvent::Ignored;
+        };
+        if !of_at
+            || stepped
+            || usize::from(frame.round) >= horizon
+            || !rx
+                .check(frame.counter, frame.tick, now as u16, policy)
+                .accepted()
+        {
+            return RxEvent::Stale;
+        }
+        let sample = at.wrapping_add(u32::from(frame.round));
+        self.store_sample(owner, sample, (&frame.x, &frame.u), dims)
+    }
+
+    /// Store a neighbour's (or the own plan's) sample x~, u~ for `sample`,
+    /// as far as the sender's dimensions go.
+    fn store_sample(
+        &mut self,
+        owner: usize,
+        sample: u32,
+        (xs, us): (&[f32; NX], &[f32; NU]),
+        dims: Dims,
+    ) -> RxEvent {
+        let (nx, nu) = (dims.nx.min(NX), dims.nu.min(NU));
+        let x: [T; NX] = widen(xs, nx);
+        let u: [T; NU] = widen(us, nu);
+        if self.ctrl.set_reference(owner, sample, &x[..nx], &u[..nu]) {
+            RxEvent::Used
+        } else {
+            RxEvent::Rejected(FrameError::NonFinite)
+        }
+    }
+}
+
+/// The first `n` floats of a frame in the node's float type, the rest zero.
+fn widen<T: Real, const N: usize>(src: &[f32; N], n: usize) -> [T; N] {
+    let mut out = [T::ZERO; N];
+    for (d, v) in out.iter_mut().zip(src.iter()).take(n) {
+        *d = T::from_f64(f64::from(*v));
+    }
+    out
 }

@@ -4,28 +4,38 @@ use crate::frames::{Dims, Frame, Reference, TxCounter, MAX_PAYLOAD};
 use crate::linalg::to_f32;
 use crate::real::Real;
 
-/// Encode and send one Reference frame (plan tick `plan`: the samples are for plan + N).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn send_reference<T: Real, const NX: usize, const NU: usize>(
-    node: u8,
-    dims: Dims,
-    plan: u16,
-    counter: &mut TxCounter,
-    x: &[T; NX],
-    u: &[T; NU],
-    buf: &mut [u8; MAX_PAYLOAD],
-    tx: &mut impl FnMut(u16, &[u8]),
-    unencodable: &mut u32,
-) {
-    let frame = Reference::<NX, NU> {
-        node,
-        tick: plan,
-        counter: counter.next_value(),
-        x_ref: to_f32(x),
-        u_ref: to_f32(u),
-    };
-    let frame = Frame::<NX, NU>::Reference { frame, dims };
-    emit(&frame, buf, tx, unencodable);
+/// A node's Reference stream: who sends it, with which dimensions and
+/// counter, and where frames that do not encode are counted.
+pub(super) struct ReferenceStream<'a> {
+    pub node: u8,
+    pub dims: Dims,
+    pub counter: &'a mut TxCounter,
+    pub unencodable: &'a mut u32,
+}
+
+impl ReferenceStream<'_> {
+    /// Encode and send one Reference frame (plan tick `plan`: the samples are for plan + N).
+    pub fn send<T: Real, const NX: usize, const NU: usize>(
+        &mut self,
+        plan: u16,
+        x: &[T; NX],
+        u: &[T; NU],
+        buf: &mut [u8; MAX_PAYLOAD],
+        tx: &mut impl FnMut(u16, &[u8]),
+    ) {
+        let frame = Reference::<NX, NU> {
+            node: self.node,
+            tick: plan,
+            counter: self.counter.next_value(),
+            x_ref: to_f32(x),
+            u_ref: to_f32(u),
+        };
+        let frame = Frame::<NX, NU>::Reference {
+            frame,
+            dims: self.dims,
+        };
+        emit(&frame, buf, tx, self.unencodable);
+    }
 }
 
 /// Encode `frame` and hand it to `tx`; a frame that does not encode (a

@@ -1,25 +1,4 @@
-//! The protocol tools: the DBC generator (`dswmpc-sim dbc`) against the
-//! kernel's codec, the committed docs/dswmpc.dbc against the generator, and
-//! the bus-load figures (`dswmpc-sim busload`) against hand-computed frame
-//! bit counts and response times.
-
-use dswmpc_kernel::frames::*;
-use dswmpc_sim::protocol::busload::*;
-use dswmpc_sim::protocol::dbc::{dbc, dbc_command};
-use dswmpc_sim::protocol::BusPlant;
-use std::collections::BTreeMap;
-use std::fmt::Write;
-use std::path::{Path, PathBuf};
-
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-
-/// A fresh directory of this test process.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dswmpc-protocol-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use super::*;
 
 // ---------------------------------------------------------------------------
 // The DBC
@@ -38,7 +17,7 @@ fn committed_dbc_is_the_generated_one() {
 }
 
 /// `rows x cols` as a TOML matrix: `diag` on the diagonal, `off` elsewhere.
-fn matrix(rows: usize, cols: usize, diag: f64, off: f64) -> String {
+pub(crate) fn matrix(rows: usize, cols: usize, diag: f64, off: f64) -> String {
     let r: Vec<String> = (0..rows)
         .map(|i| {
             let c: Vec<String> = (0..cols)
@@ -51,11 +30,12 @@ fn matrix(rows: usize, cols: usize, diag: f64, off: f64) -> String {
 }
 
 /// Four subsystems of unequal dimensions (NX, NU) and two topologies.
-const DIMS: [(usize, usize); 4] = [(3, 1), (6, 3), (1, 1), (10, 4)];
+pub(crate) const DIMS: [(usize, usize); 4] = [(3, 1), (6, 3), (1, 1), (10, 4)];
 /// Node i's neighbours in each topology (0-based).
-const TOPOLOGIES: [[&[usize]; 4]; 2] = [[&[1], &[0, 2], &[], &[0]], [&[3], &[], &[1], &[]]];
+pub(crate) const TOPOLOGIES: [[&[usize]; 4]; 2] =
+    [[&[1], &[0, 2], &[], &[0]], [&[3], &[], &[1], &[]]];
 
-fn unequal_spec() -> String {
+pub(crate) fn unequal_spec() -> String {
     let mut s = String::from(
         "name = \"unequal\"\nhorizon = 4\ndwell_time = 2\nnext_topology = \"known\"\ntransitions = \"any\"\n\n",
     );
@@ -115,23 +95,23 @@ fn unequal_spec() -> String {
     s
 }
 
-struct Signal {
-    start: usize,
-    len: usize,
-    float: bool,
+pub(crate) struct Signal {
+    pub(crate) start: usize,
+    pub(crate) len: usize,
+    pub(crate) float: bool,
 }
 
-struct Message {
-    len: usize,
-    sender: String,
-    receivers: String,
-    signals: BTreeMap<String, Signal>,
-    format: Option<u8>,
-    brs: Option<u8>,
+pub(crate) struct Message {
+    pub(crate) len: usize,
+    pub(crate) sender: String,
+    pub(crate) receivers: String,
+    pub(crate) signals: BTreeMap<String, Signal>,
+    pub(crate) format: Option<u8>,
+    pub(crate) brs: Option<u8>,
 }
 
 /// The DBC's messages by id: what a DBC tool reads of them.
-fn read_dbc(text: &str) -> BTreeMap<u16, Message> {
+pub(crate) fn read_dbc(text: &str) -> BTreeMap<u16, Message> {
     let mut msgs: BTreeMap<u16, Message> = BTreeMap::new();
     let mut last = 0;
     for line in text.lines() {
@@ -188,7 +168,7 @@ fn read_dbc(text: &str) -> BTreeMap<u16, Message> {
 }
 
 /// A signal's raw bits, little-endian (Intel) from `start`.
-fn extract(bytes: &[u8], s: &Signal) -> u64 {
+pub(crate) fn extract(bytes: &[u8], s: &Signal) -> u64 {
     (0..s.len).fold(0u64, |acc, k| {
         let bit = s.start + k;
         acc | (u64::from((bytes[bit / 8] >> (bit % 8)) & 1) << k)
@@ -197,7 +177,11 @@ fn extract(bytes: &[u8], s: &Signal) -> u64 {
 
 /// The frame of `kind` and `node` with distinct values in every field, and
 /// the raw value every DBC signal must read (floats as f32 bits).
-fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<String, u64>) {
+pub(crate) fn sample(
+    kind: FrameKind,
+    node: u8,
+    dims: Dims,
+) -> (Frame<10, 4>, BTreeMap<String, u64>) {
     let x: [f32; 10] = std::array::from_fn(|k| 1.25 + k as f32 + 100.0 * f32::from(node));
     let u: [f32; 4] = std::array::from_fn(|k| -0.5 - k as f32 - 10.0 * f32::from(node));
     let (tick, counter) = (0xA1B2, 0x55);
@@ -244,47 +228,7 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
                 dims,
             }
         }
-        FrameKind::Recovery => {
-            want.insert("Topology".into(), 0x0302);
-            let mut replaced = NodeMask::default();
-            let mut resend = NodeMask::default();
-            let mut replan = NodeMask::default();
-            for k in 0..16 {
-                replaced.0[k] = 0x10 + k as u8;
-                resend.0[k] = 0xC0 + k as u8;
-                replan.0[k] = 0x60 + k as u8;
-                want.insert(format!("Replaced{k}"), u64::from(replaced.0[k]));
-                want.insert(format!("Resend{k}"), u64::from(resend.0[k]));
-                want.insert(format!("Replan{k}"), u64::from(replan.0[k]));
-            }
-            let rejoin = RejoinGrant {
-                node: 0x42,
-                dwell: 0x03,
-                topology: 0x0201,
-                actuation: 0x91,
-                reference: 0x92,
-                replan: 0x93,
-                heartbeat: 0x94,
-            };
-            want.extend([
-                ("RejoinNode".into(), 0x42),
-                ("RejoinDwell".into(), 0x03),
-                ("RejoinTopology".into(), 0x0201),
-                ("RejoinActuation".into(), 0x91),
-                ("RejoinReference".into(), 0x92),
-                ("RejoinReplan".into(), 0x93),
-                ("RejoinHeartbeat".into(), 0x94),
-            ]);
-            Frame::Recovery(RecoveryFrame {
-                tick,
-                topology: 0x0302,
-                counter,
-                replaced,
-                resend,
-                replan,
-                rejoin,
-            })
-        }
+        FrameKind::Recovery => sample_recovery(tick, counter, &mut want),
         FrameKind::Actuation => {
             want.extend([("Status".into(), 0x11), ("Iterations".into(), 0x22)]);
             floats(&mut want, "U", &u[..dims.nu]);
@@ -334,6 +278,50 @@ fn sample(kind: FrameKind, node: u8, dims: Dims) -> (Frame<10, 4>, BTreeMap<Stri
         }
     };
     (frame, want)
+}
+
+/// A Recovery frame with distinct values in every field (its masks and its
+/// rejoin grant), and what every DBC signal must read.
+fn sample_recovery(tick: u16, counter: u8, want: &mut BTreeMap<String, u64>) -> Frame<10, 4> {
+    want.insert("Topology".into(), 0x0302);
+    let mut replaced = NodeMask::default();
+    let mut resend = NodeMask::default();
+    let mut replan = NodeMask::default();
+    for k in 0..16 {
+        replaced.0[k] = 0x10 + k as u8;
+        resend.0[k] = 0xC0 + k as u8;
+        replan.0[k] = 0x60 + k as u8;
+        want.insert(format!("Replaced{k}"), u64::from(replaced.0[k]));
+        want.insert(format!("Resend{k}"), u64::from(resend.0[k]));
+        want.insert(format!("Replan{k}"), u64::from(replan.0[k]));
+    }
+    let rejoin = RejoinGrant {
+        node: 0x42,
+        dwell: 0x03,
+        topology: 0x0201,
+        actuation: 0x91,
+        reference: 0x92,
+        replan: 0x93,
+        heartbeat: 0x94,
+    };
+    want.extend([
+        ("RejoinNode".into(), 0x42),
+        ("RejoinDwell".into(), 0x03),
+        ("RejoinTopology".into(), 0x0201),
+        ("RejoinActuation".into(), 0x91),
+        ("RejoinReference".into(), 0x92),
+        ("RejoinReplan".into(), 0x93),
+        ("RejoinHeartbeat".into(), 0x94),
+    ]);
+    Frame::Recovery(RecoveryFrame {
+        tick,
+        topology: 0x0302,
+        counter,
+        replaced,
+        resend,
+        replan,
+        rejoin,
+    })
 }
 
 /// The generator on a spec of unequal dimensions: every frame the kernel
@@ -485,213 +473,4 @@ fn dbc_errors_name_the_file() {
     assert_eq!(e.exit_code(), 4);
     assert!(e.message().contains("x.dbc"), "{}", e.message());
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-// ---------------------------------------------------------------------------
-// Response-time analysis
-
-#[test]
-fn response_time_of_a_tiny_example() {
-    // three frames, one period of 10 us; C = 1, 2, 3 us
-    let f = |id, c| RtaFrame {
-        id,
-        c_ns: c,
-        period_ns: 10_000,
-    };
-    let frames = [f(1, 1_000), f(2, 2_000), f(3, 3_000)];
-    // lowest: no blocking, both others interfere once: 1 + 2 + 3 = 6 us
-    assert_eq!(response_time(&frames, 2, 2), Some(6_000));
-    // highest: blocked by the longest lower frame (3 us), then itself
-    assert_eq!(response_time(&frames, 0, 2), Some(4_000));
-    // middle: blocked 3, the highest once, itself 2
-    assert_eq!(response_time(&frames, 1, 2), Some(6_000));
-    // a frame of the same id queued earlier interferes
-    let same = [f(5, 1_000), f(5, 1_000)];
-    assert_eq!(response_time(&same, 1, 2), Some(2_000));
-    assert_eq!(response_time(&same, 0, 2), Some(1_000));
-    // over 100% utilisation: no bound
-    let over = [f(1, 6_000), f(2, 6_000)];
-    assert_eq!(response_time(&over, 1, 2), None);
-}
-
-#[test]
-fn response_time_of_the_refuted_example() {
-    // Davis et al. (2007), the example that refutes the original analysis:
-    // three frames of 1 ms (125 kbit/s, tau_bit = 8 us), periods 2.5, 3.5 and
-    // 3.5 ms. The lowest's busy period is 7 ms, 2 instances; the first
-    // responds in 3 ms (all the original analysis sees), the second in
-    // w = 6 ms - 3.5 ms + 1 ms = 3.5 ms.
-    let ms = 1_000_000;
-    let frames = [
-        RtaFrame {
-            id: 1,
-            c_ns: ms,
-            period_ns: 2_500_000,
-        },
-        RtaFrame {
-            id: 2,
-            c_ns: ms,
-            period_ns: 3_500_000,
-        },
-        RtaFrame {
-            id: 3,
-            c_ns: ms,
-            period_ns: 3_500_000,
-        },
-    ];
-    assert_eq!(response_time(&frames, 2, 8_000), Some(3_500_000));
-}
-
-// ---------------------------------------------------------------------------
-// Bus load of a tick
-
-#[test]
-fn busload_of_example1() {
-    let plant = BusPlant::read(&Path::new(ROOT).join("examples/paper/example1.toml"))
-        .map_err(|e| e.message().to_string())
-        .unwrap();
-    let steady = tick_frames(&plant, TickKind::Steady);
-    assert_eq!(steady.len(), 1 + 4 * 4);
-    assert_eq!(tick_frames(&plant, TickKind::Switch).len(), 17 + 4 * 5);
-    assert_eq!(tick_frames(&plant, TickKind::Start).len(), 17 + 4 * 5);
-    // the Recovery frame, the re-plan and every Reference sent again
-    assert_eq!(
-        tick_frames(&plant, TickKind::Recovery).len(),
-        1 + 17 + 4 * 5 + 4
-    );
-    let period = 10_000_000;
-    let l = tick_load(&plant, TickKind::Steady, false, period);
-    // Sync 7, and per node Measurement 16, Actuation 16, Reference 20, Heartbeat 8
-    assert_eq!(l.payload_bytes, 7 + 4 * (16 + 16 + 20 + 8));
-    let c = |len: usize| FrameBits::of(len).max_ns(BitRates::FD_500K_2M);
-    let total = c(7) + 4 * (c(16) + c(16) + c(20) + c(8));
-    assert_eq!(l.ns_max, total);
-    // the lowest frame, nothing blocks it, everything else once: the whole tick
-    assert_eq!(l.lowest_response_ns, Some(total));
-    // classic only: 16 -> 2, 16 -> 2, 20 -> 3 frames
-    let k = tick_load(&plant, TickKind::Steady, true, period);
-    assert_eq!(k.frames, 1 + 4 * (2 + 2 + 3 + 1));
-    assert_eq!(k.payload_bytes, l.payload_bytes);
-    let text = busload_command(&BusloadOptions {
-        specs: vec![],
-        rings: vec![8],
-        period_ms: None,
-    })
-    .map_err(|e| e.message().to_string())
-    .unwrap();
-    assert!(
-        text.contains("ring-8")
-            && text.contains("CAN FD 500k/2M steady")
-            && text.contains("errors"),
-        "{text}"
-    );
-}
-
-/// The error term of the response-time analysis: three frames of 1 ms, a
-/// 10 ms period, a bit time of 1 us. The lowest frame waits for the other
-/// two, so R = 3 ms, and each error adds the error frame (31 bits) and one
-/// retransmission of the longest frame: R = 3 + 1.031 k ms, so 6 errors are
-/// the most that keep R within 10 ms.
-#[test]
-fn each_bus_error_costs_an_error_frame_and_a_retransmission() {
-    let ms = 1_000_000;
-    let frames: Vec<RtaFrame> = (1..=3)
-        .map(|id| RtaFrame {
-            id,
-            c_ns: ms,
-            period_ns: 10 * ms,
-        })
-        .collect();
-    assert_eq!(response_time(&frames, 2, 1_000), Some(3 * ms));
-    for k in 0..=6 {
-        assert_eq!(
-            response_time_with_errors(&frames, 2, 1_000, k),
-            Some(3 * ms + k * (31_000 + ms)),
-            "{k} errors"
-        );
-    }
-    assert!(response_time_with_errors(&frames, 2, 1_000, 7).unwrap() > 10 * ms);
-}
-
-/// The burst that Example 1's ticks survive: every frame of the tick meets
-/// the period with that many errors, and the lowest-priority frame misses
-/// it with one more; faster rates survive more.
-#[test]
-fn the_error_burst_each_tick_survives() {
-    let plant = BusPlant::read(&Path::new(ROOT).join("examples/paper/example1.toml"))
-        .map_err(|e| e.message().to_string())
-        .unwrap();
-    let period = 10_000_000;
-    let mut seen = Vec::new();
-    for rates in [BitRates::FD_500K_2M, BitRates::FD_1M_5M] {
-        for tick in [TickKind::Steady, TickKind::Switch, TickKind::Recovery] {
-            let l = tick_load_at(&plant, tick, false, rates, period);
-            let k = l.errors_survived.expect("the tick fits without errors");
-            let rta: Vec<RtaFrame> = tick_frames(&plant, tick)
-                .iter()
-                .map(|f| RtaFrame {
-                    id: u32::from(f.id),
-                    c_ns: FrameBits::of(f.len).max_ns(rates),
-                    period_ns: period,
-                })
-                .collect();
-            let r =
-                |m: usize, e: u64| response_time_with_errors(&rta, m, rates.nominal_bit_ns(), e);
-            for m in 0..rta.len() {
-                assert!(
-                    r(m, k).is_some_and(|r| r <= period),
-                    "{rates:?} {tick:?} frame {m}"
-                );
-            }
-            let worst_next = (0..rta.len()).filter_map(|m| r(m, k + 1)).max().unwrap();
-            assert!(
-                worst_next > period,
-                "{rates:?} {tick:?}: {} errors fit too",
-                k + 1
-            );
-            seen.push(k);
-        }
-    }
-    println!(
-        "errors survived (500k/2M steady, switch, recovery; 1M/5M steady, switch, recovery): {seen:?}"
-    );
-    assert!(
-        seen[0] > seen[1] && seen[1] > seen[2] && seen[3] > seen[0] && seen[5] > seen[2],
-        "{seen:?}"
-    );
-    assert!(
-        seen[2] >= 1,
-        "the recovery tick at 500k/2M survives no error"
-    );
-}
-
-/// The tick after a restart away from a switch (the Recovery and the windows
-/// of the node with the most) is within the recovery tick in bits, on the
-/// paper's examples, so the timing plans that have the recovery tick (the
-/// board's) cover it (docs/notes.md, "A restarted node").
-#[test]
-fn the_rejoin_tick_is_within_the_recovery_tick() {
-    for e in 1..=3 {
-        let plant =
-            BusPlant::read(&Path::new(ROOT).join(format!("examples/paper/example{e}.toml")))
-                .map_err(|e| e.message().to_string())
-                .unwrap();
-        let (m, n) = (plant.dims.len(), plant.horizon);
-        let rejoin = tick_frames(&plant, TickKind::Rejoin);
-        let steady = tick_frames(&plant, TickKind::Steady).len();
-        // the Recovery, N - 1 own entries and N per potential neighbour
-        let extra = rejoin.len() - steady - 1;
-        assert!(extra >= n - 1 && extra < n * m, "example {e}: {extra}");
-        assert_eq!((extra - (n - 1)) % n, 0, "example {e}: {extra}");
-        let period = 10_000_000;
-        let r = tick_load(&plant, TickKind::Rejoin, false, period);
-        let c = tick_load(&plant, TickKind::Recovery, false, period);
-        assert!(
-            r.ns_max <= c.ns_max,
-            "example {e}: {} > {}",
-            r.ns_max,
-            c.ns_max
-        );
-        assert!(r.ns_max > tick_load(&plant, TickKind::Steady, false, period).ns_max);
-    }
 }
