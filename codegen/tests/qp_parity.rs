@@ -133,6 +133,75 @@ struct Tally {
     warm: usize,
 }
 
+impl Tally {
+    /// The f32 answer `z32` of an instance whose f64 QP (h, f, a, b) Clarabel
+    /// solved to `r`. Where the optimum is ill-conditioned (nearly parallel
+    /// active rows, a flat cost direction) the f32 rounding of the tables
+    /// moves z more than the cost: the f32 answer is judged on the f64 QP by
+    /// its cost gap and its violation.
+    fn judge_f32(&mut self, what: &str, (h, f, a, b): DenseQp, r: &[f64], z32: &[f64]) {
+        let err32 = deviation(r, z32);
+        self.worst32 = self.worst32.max(err32);
+        let n = f.len();
+        let cost = |z: &[f64]| -> f64 {
+            let mut c = 0.0;
+            for r in 0..n {
+                c += f[r] * z[r];
+                for k in 0..n {
+                    c += 0.5 * z[r] * h[r * n + k] * z[k];
+                }
+            }
+            c
+        };
+        let gap = cost(&z32[..n]) - cost(&r[..n]);
+        let viol = b
+            .iter()
+            .enumerate()
+            .map(|(row, bi)| {
+                // in the kernel's own scale of a row, |a|_1 + |b|
+                let scale = (0..n).map(|k| a[row * n + k].abs()).sum::<f64>() + bi.abs();
+                ((0..n).map(|k| a[row * n + k] * z32[k]).sum::<f64>() - bi) / scale.max(1e-12)
+            })
+            .fold(0.0, f64::max);
+        self.worst32_gap = self
+            .worst32_gap
+            .max(gap.abs() / (1.0 + cost(&r[..n]).abs()));
+        self.worst32_viol = self.worst32_viol.max(viol);
+        assert!(
+            gap.abs() <= 1e-4 * (1.0 + cost(&r[..n]).abs()) && viol <= 1e-4 && err32 < 2e-2,
+            "{what}: f32 kernel: distance {err32:.3e}, cost gap {gap:.3e}, violation {viol:.3e}"
+        );
+    }
+
+    /// The next step's warm-started QP (f64) from `x1` in topology `top`:
+    /// within the tables' bound `cap` and Clarabel's answer.
+    fn warm_step(&mut self, what: &str, c64: &mut C64, (top, x1): (usize, &[f64]), cap: u16) {
+        let o1 = c64.step(1, top, x1);
+        let Some(qp) = c64.last_qp() else {
+            return;
+        };
+        self.warm += 1;
+        self.max_iter = self.max_iter.max(o1.qp.iterations);
+        assert!(
+            o1.qp.iterations <= cap,
+            "{what}: warm start took {} iterations, over the bound {cap}",
+            o1.qp.iterations,
+        );
+        let (h, f, a, b) = dense(&qp);
+        let reference = reference_qp(&h, &f, &a, &b, qp.nz);
+        if let Some(err) = compare(what, o1.qp.status, &qp.z[..qp.nz], &reference) {
+            self.worst64 = self.worst64.max(err);
+            assert!(
+                err < 1e-6,
+                "{what}: kernel differs from Clarabel by {err:.3e}"
+            );
+        }
+    }
+}
+
+/// A dense QP: the Hessian, the linear term, the rows and their bounds.
+type DenseQp<'a> = (&'a [f64], &'a [f64], &'a [f64], &'a [f64]);
+
 fn run(name: &str, instances: usize, seed: u64) -> Tally {
     let v = design(name);
     let (d, data) = (&v.design, &v.lowered.plant);
@@ -190,43 +259,7 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
                 if o32.qp.status == QpStatus::Optimal {
                     let r = reference.as_deref().unwrap_or_default();
                     let z32: Vec<f64> = q32.z.iter().map(|v| *v as f64).collect();
-                    let err32 = deviation(r, &z32);
-                    tally.worst32 = tally.worst32.max(err32);
-                    // where the optimum is ill-conditioned (nearly parallel
-                    // active rows, a flat cost direction) the f32 rounding of
-                    // the tables moves z more than the cost: judge the f32
-                    // answer on the f64 QP by its cost gap and its violation
-                    let n = qp.nz;
-                    let cost = |z: &[f64]| -> f64 {
-                        let mut c = 0.0;
-                        for r in 0..n {
-                            c += f[r] * z[r];
-                            for k in 0..n {
-                                c += 0.5 * z[r] * h[r * n + k] * z[k];
-                            }
-                        }
-                        c
-                    };
-                    let gap = cost(&z32[..n]) - cost(&r[..n]);
-                    let viol = b
-                        .iter()
-                        .enumerate()
-                        .map(|(row, bi)| {
-                            // in the kernel's own scale of a row, |a|_1 + |b|
-                            let scale =
-                                (0..n).map(|k| a[row * n + k].abs()).sum::<f64>() + bi.abs();
-                            ((0..n).map(|k| a[row * n + k] * z32[k]).sum::<f64>() - bi)
-                                / scale.max(1e-12)
-                        })
-                        .fold(0.0, f64::max);
-                    tally.worst32_gap = tally
-                        .worst32_gap
-                        .max(gap.abs() / (1.0 + cost(&r[..n]).abs()));
-                    tally.worst32_viol = tally.worst32_viol.max(viol);
-                    assert!(
-                        gap.abs() <= 1e-4 * (1.0 + cost(&r[..n]).abs()) && viol <= 1e-4 && err32 < 2e-2,
-                        "{what}: f32 kernel: distance {err32:.3e}, cost gap {gap:.3e}, violation {viol:.3e}"
-                    );
+                    tally.judge_f32(&what, (&h, &f, &a, &b), r, &z32);
                 } else {
                     tally.status32_differs += 1;
                 }
@@ -241,27 +274,8 @@ fn run(name: &str, instances: usize, seed: u64) -> Tally {
         // the warm-started QP of the next step (f64): same answer as Clarabel's
         if o64.qp.status == QpStatus::Optimal {
             let x1 = draw.advance(&mut sampler, p64, &mut c64, &o64.u);
-            let o1 = c64.step(1, top, &x1);
-            if let Some(qp) = c64.last_qp() {
-                tally.warm += 1;
-                tally.max_iter = tally.max_iter.max(o1.qp.iterations);
-                assert!(
-                    o1.qp.iterations <= sub.max_iterations,
-                    "{name} instance {inst}: warm start took {} iterations, over the bound {}",
-                    o1.qp.iterations,
-                    sub.max_iterations
-                );
-                let (h, f, a, b) = dense(&qp);
-                let reference = reference_qp(&h, &f, &a, &b, qp.nz);
-                let what = format!("{name} instance {inst}, warm step");
-                if let Some(err) = compare(&what, o1.qp.status, &qp.z[..qp.nz], &reference) {
-                    tally.worst64 = tally.worst64.max(err);
-                    assert!(
-                        err < 1e-6,
-                        "{what}: kernel differs from Clarabel by {err:.3e}"
-                    );
-                }
-            }
+            let what = format!("{name} instance {inst}, warm step");
+            tally.warm_step(&what, &mut c64, (top, &x1), sub.max_iterations);
         }
     }
     println!("{name}: {tally:?}");

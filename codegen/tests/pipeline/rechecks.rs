@@ -130,8 +130,31 @@ pub(crate) fn independent_checks(d: &Design) -> Vec<String> {
     let m = spec.subsystems.len();
     let mut f = Failures(Vec::new(), 0);
     let k: Vec<DMatrix<f64>> = d.subsystems.iter().map(|s| s.k.clone()).collect();
-    // Assumption 1 (i), P_i > 0
-    for (i, s) in spec.subsystems.iter().enumerate() {
+    check_terminal_weights(d, &k, &mut f);
+    check_topologies(d, &k, &mut f);
+    check_deviation_sets(d, &mut f);
+    let cx = Recheck::new(d, &k, &mut f);
+    for i in 0..m {
+        for mi in 0..d.subsystems[i].modes.len() {
+            cx.check_mode_inclusions(i, mi, &mut f);
+            cx.check_mode_invariance(i, mi, &mut f);
+        }
+    }
+    // every condition was evaluated: 5 per subsystem, 2 per topology, 16 per
+    // mode, 1 per local transition
+    let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
+    let transitions: usize = d.subsystems.iter().map(|s| s.transitions.len()).sum();
+    assert_eq!(
+        f.1,
+        5 * m + 2 * spec.topologies.len() + 16 * modes + transitions,
+        "conditions evaluated"
+    );
+    f.0
+}
+
+/// Assumption 1 (i): F_i = A_i + B_i K_i Schur, P_i symmetric and > 0.
+fn check_terminal_weights(d: &Design, k: &[DMatrix<f64>], f: &mut Failures) {
+    for (i, s) in d.spec.subsystems.iter().enumerate() {
         let rho = spectral_radius(&(&s.a + &s.b * &k[i]));
         f.require(
             || format!("F_{} Schur (rho {rho})", i + 1),
@@ -148,14 +171,18 @@ pub(crate) fn independent_checks(d: &Design) -> Vec<String> {
             pmin - 1e-12,
         );
     }
-    // Assumption 1 (ii) and the Lyapunov inequality in every topology
-    let kbig = block_diag(&k);
+}
+
+/// Assumption 1 (ii) and the Lyapunov inequality in every topology.
+fn check_topologies(d: &Design, k: &[DMatrix<f64>], f: &mut Failures) {
+    let spec = &d.spec;
+    let kbig = block_diag(k);
     let pbig = block_diag(&d.subsystems.iter().map(|s| s.p.clone()).collect::<Vec<_>>());
     let qbar = block_diag(
         &spec
             .subsystems
             .iter()
-            .zip(&k)
+            .zip(k)
             .map(|(s, ki)| &s.q + ki.transpose() * &s.r * ki)
             .collect::<Vec<_>>(),
     );
@@ -187,9 +214,11 @@ pub(crate) fn independent_checks(d: &Design) -> Vec<String> {
             -lmax,
         );
     }
-    // deviation sets inside the constraint sets
-    for i in 0..m {
-        let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
+}
+
+/// The deviation sets inside the constraint sets.
+fn check_deviation_sets(d: &Design, f: &mut Failures) {
+    for (i, (s, sd)) in d.spec.subsystems.iter().zip(&d.subsystems).enumerate() {
         f.sum_inside(
             &format!("E_{} inside X", i + 1),
             &s.x,
@@ -201,175 +230,209 @@ pub(crate) fn independent_checks(d: &Design) -> Vec<String> {
             &[(&id(s.nu()), &sd.eu)],
         );
     }
-    // vertices of every terminal set and of every reference bound R
-    let xf_verts: Vec<Vec<Vec<Vec<f64>>>> = d
-        .subsystems
+}
+
+/// The support of the convex hull of `verts` in direction `a`.
+fn h_verts(verts: &[Vec<f64>], a: &[f64]) -> f64 {
+    verts
         .iter()
-        .map(|sd| sd.modes.iter().map(|md| md.xf.vertices()).collect())
-        .collect();
-    let r_verts: Vec<Vec<Vec<Vec<f64>>>> = d
-        .subsystems
-        .iter()
-        .map(|sd| sd.modes.iter().map(|md| md.law.vertices()).collect())
-        .collect();
-    for (i, sd) in d.subsystems.iter().enumerate() {
-        for (mi, v) in xf_verts[i].iter().enumerate() {
-            if v.is_empty() || r_verts[i][mi].is_empty() {
-                f.0.push(format!(
-                    "subsystem {}, mode {}: Xf or R has no vertices",
-                    i + 1,
-                    sd.modes[mi].name
-                ));
+        .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// What the per-mode checks read: the design, the terminal gains, and the
+/// vertices of every terminal set Xf and reference bound R.
+struct Recheck<'a> {
+    d: &'a Design,
+    k: &'a [DMatrix<f64>],
+    xf_verts: Vec<Vec<Vec<Vec<f64>>>>,
+    r_verts: Vec<Vec<Vec<Vec<f64>>>>,
+}
+
+impl<'a> Recheck<'a> {
+    /// The vertices; a mode whose Xf or R has none is a failure.
+    fn new(d: &'a Design, k: &'a [DMatrix<f64>], f: &mut Failures) -> Self {
+        let xf_verts: Vec<Vec<Vec<Vec<f64>>>> = d
+            .subsystems
+            .iter()
+            .map(|sd| sd.modes.iter().map(|md| md.xf.vertices()).collect())
+            .collect();
+        let r_verts: Vec<Vec<Vec<Vec<f64>>>> = d
+            .subsystems
+            .iter()
+            .map(|sd| sd.modes.iter().map(|md| md.law.vertices()).collect())
+            .collect();
+        for (i, sd) in d.subsystems.iter().enumerate() {
+            for (mi, v) in xf_verts[i].iter().enumerate() {
+                if v.is_empty() || r_verts[i][mi].is_empty() {
+                    f.0.push(format!(
+                        "subsystem {}, mode {}: Xf or R has no vertices",
+                        i + 1,
+                        sd.modes[mi].name
+                    ));
+                }
             }
         }
+        Recheck {
+            d,
+            k,
+            xf_verts,
+            r_verts,
+        }
     }
-    let h_verts = |verts: &[Vec<f64>], a: &[f64]| -> f64 {
-        verts
-            .iter()
-            .map(|v| v.iter().zip(a).map(|(p, q)| p * q).sum::<f64>())
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
-    // the reference bound of j in a direction: the union over its modes' R
-    let h_union_r = |j: usize, a: &[f64]| -> f64 {
-        r_verts[j]
+
+    /// The reference bound of j in a direction: the union over its modes' R.
+    fn h_union_r(&self, j: usize, a: &[f64]) -> f64 {
+        self.r_verts[j]
             .iter()
             .map(|v| h_verts(v, a))
             .fold(f64::NEG_INFINITY, f64::max)
-    };
-    // (A_ij + B_ij K_j): how j's nominal state enters i under the terminal law
-    let gain = |i: usize, j: usize| -> DMatrix<f64> {
+    }
+
+    /// (A_ij + B_ij K_j): how j's nominal state enters i under the terminal law.
+    fn gain(&self, i: usize, j: usize) -> DMatrix<f64> {
+        let spec = &self.d.spec;
         match spec.couplings.iter().find(|c| c.to == i && c.from == j) {
-            Some(c) => &c.a + &c.b * &k[j],
+            Some(c) => &c.a + &c.b * &self.k[j],
             None => DMatrix::zeros(spec.subsystems[i].nx(), spec.subsystems[j].nx()),
         }
-    };
-    for i in 0..m {
-        let (s, sd) = (&spec.subsystems[i], &d.subsystems[i]);
-        let (n, nu) = (s.nx(), s.nu());
-        let fi = &s.a + &s.b * &k[i];
-        for (mi, md) in sd.modes.iter().enumerate() {
-            let at = |what: &str| format!("subsystem {}, mode {}: {what}", i + 1, md.name);
-            // the vertex supports of Xf used below are exact: every vertex is in Xf
-            // and every facet of Xf is touched by a vertex
-            let xfv = &xf_verts[i][mi];
-            let vmargin = facets(&md.xf)
+    }
+
+    /// D_R^m of subsystem i in a direction: the sum over the active
+    /// neighbours of h_Rj(C_ij' a).
+    fn hd(&self, i: usize, active: &[usize], a: &[f64]) -> f64 {
+        active
+            .iter()
+            .map(|&j| self.h_union_r(j, &mta(&self.gain(i, j), a)))
+            .sum()
+    }
+
+    /// Mode mi of subsystem i: the vertices of Xf span its facets, then
+    /// every set inclusion of the construction (W, Z, the tightened sets,
+    /// Xf, T, R).
+    fn check_mode_inclusions(&self, i: usize, mi: usize, f: &mut Failures) {
+        let (s, sd) = (&self.d.spec.subsystems[i], &self.d.subsystems[i]);
+        let md = &sd.modes[mi];
+        let (n, nu, ki) = (s.nx(), s.nu(), &self.k[i]);
+        let fi = &s.a + &s.b * ki;
+        let at = |what: &str| format!("subsystem {}, mode {}: {what}", i + 1, md.name);
+        // the vertex supports of Xf used below are exact: every vertex is in Xf
+        // and every facet of Xf is touched by a vertex
+        let xfv = &self.xf_verts[i][mi];
+        let vmargin = facets(&md.xf)
+            .iter()
+            .map(|(a, b)| {
+                let hv = h_verts(xfv, a);
+                // hv <= b (inside) and hv >= b (touching): -|b - hv|
+                -(b - hv).abs()
+            })
+            .fold(f64::INFINITY, f64::min);
+        f.require(|| at("the vertices of Xf span its facets"), vmargin);
+        // W covers the coupling over the cover set
+        let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
+        for c in self
+            .d
+            .spec
+            .couplings
+            .iter()
+            .filter(|c| c.to == i && md.cover.contains(&c.from))
+        {
+            parts.push((c.a.clone(), &self.d.subsystems[c.from].e));
+            parts.push((c.b.clone(), &self.d.subsystems[c.from].eu));
+        }
+        let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
+        f.sum_inside(&at("sum_j A_ij E_j + B_ij Eu_j inside W"), &md.w, &pr);
+        f.sum_inside(
+            &at("Z RPI: F Z + W inside Z"),
+            &md.z,
+            &[(&fi, &md.z), (&id(n), &md.w)],
+        );
+        f.sum_inside(
+            &at("Z + dE inside E"),
+            &sd.e,
+            &[(&id(n), &md.z), (&id(n), &md.de)],
+        );
+        f.sum_inside(
+            &at("K Z + dU inside Eu"),
+            &sd.eu,
+            &[(ki, &md.z), (&id(nu), &md.du)],
+        );
+        f.sum_inside(
+            &at("X^ + Z inside X"),
+            &s.x,
+            &[(&id(n), &md.xhat), (&id(n), &md.z)],
+        );
+        f.sum_inside(
+            &at("U^ + K Z inside U"),
+            &s.u,
+            &[(&id(nu), &md.uhat), (ki, &md.z)],
+        );
+        f.sum_inside(&at("Xf inside X^"), &md.xhat, &[(&id(n), &md.xf)]);
+        f.sum_inside(&at("K Xf inside U^"), &md.uhat, &[(ki, &md.xf)]);
+        f.sum_inside(&at("T inside Xf"), &md.xf, &[(&id(n), &md.t)]);
+        f.sum_inside(&at("R inside X^"), &md.xhat, &[(&id(n), &md.law)]);
+        f.sum_inside(&at("K R inside U^"), &md.uhat, &[(ki, &md.law)]);
+        f.sum_inside(&at("Xf inside R"), &md.law, &[(&id(n), &md.xf)]);
+    }
+
+    /// Mode mi of subsystem i: Xf and T invariant under the terminal law
+    /// with the reference terms in D_R, the origin inside T, and from T the
+    /// terminal law of each successor mode in its R for l < d and in its T
+    /// at l = d.
+    fn check_mode_invariance(&self, i: usize, mi: usize, f: &mut Failures) {
+        let spec = &self.d.spec;
+        let (s, sd) = (&spec.subsystems[i], &self.d.subsystems[i]);
+        let md = &sd.modes[mi];
+        let n = s.nx();
+        let fi = &s.a + &s.b * &self.k[i];
+        let at = |what: &str| format!("subsystem {}, mode {}: {what}", i + 1, md.name);
+        let xfv = &self.xf_verts[i][mi];
+        let t_verts = md.t.vertices();
+        if t_verts.len() < n + 1 {
+            f.0.push(at(&format!("T has only {} vertices", t_verts.len())));
+        }
+        for (verts, set, name) in [
+            (xfv, &md.xf, "Xf invariant under the terminal law"),
+            (&t_verts, &md.t, "T invariant under the terminal law"),
+        ] {
+            let inv = facets(set)
                 .iter()
-                .map(|(a, b)| {
-                    let hv = h_verts(xfv, a);
-                    // hv <= b (inside) and hv >= b (touching): -|b - hv|
-                    -(b - hv).abs()
-                })
+                .map(|(a, b)| b - h_verts(verts, &mta(&fi, a)) - self.hd(i, &md.active, a))
                 .fold(f64::INFINITY, f64::min);
-            f.require(|| at("the vertices of Xf span its facets"), vmargin);
-            // W covers the coupling over the cover set
-            let mut parts: Vec<(DMatrix<f64>, &Polytope)> = Vec::new();
-            for c in spec
-                .couplings
-                .iter()
-                .filter(|c| c.to == i && md.cover.contains(&c.from))
-            {
-                parts.push((c.a.clone(), &d.subsystems[c.from].e));
-                parts.push((c.b.clone(), &d.subsystems[c.from].eu));
+            f.require(|| at(name), inv);
+        }
+        let origin = facets(&md.t)
+            .iter()
+            .map(|(_, b)| *b)
+            .fold(f64::INFINITY, f64::min);
+        f.require(|| at("origin interior of T"), origin - 1e-9 - TOL);
+        // simulated on the vertices: the reachable set at step l is
+        // F^l T + sum_{l'<l} F^(l-1-l') D
+        for &(from, to) in &sd.transitions {
+            if from != mi {
+                continue;
             }
-            let pr: Vec<(&DMatrix<f64>, &Polytope)> = parts.iter().map(|(m, p)| (m, *p)).collect();
-            f.sum_inside(&at("sum_j A_ij E_j + B_ij Eu_j inside W"), &md.w, &pr);
-            f.sum_inside(
-                &at("Z RPI: F Z + W inside Z"),
-                &md.z,
-                &[(&fi, &md.z), (&id(n), &md.w)],
-            );
-            f.sum_inside(
-                &at("Z + dE inside E"),
-                &sd.e,
-                &[(&id(n), &md.z), (&id(n), &md.de)],
-            );
-            f.sum_inside(
-                &at("K Z + dU inside Eu"),
-                &sd.eu,
-                &[(&k[i], &md.z), (&id(nu), &md.du)],
-            );
-            f.sum_inside(
-                &at("X^ + Z inside X"),
-                &s.x,
-                &[(&id(n), &md.xhat), (&id(n), &md.z)],
-            );
-            f.sum_inside(
-                &at("U^ + K Z inside U"),
-                &s.u,
-                &[(&id(nu), &md.uhat), (&k[i], &md.z)],
-            );
-            f.sum_inside(&at("Xf inside X^"), &md.xhat, &[(&id(n), &md.xf)]);
-            f.sum_inside(&at("K Xf inside U^"), &md.uhat, &[(&k[i], &md.xf)]);
-            f.sum_inside(&at("T inside Xf"), &md.xf, &[(&id(n), &md.t)]);
-            f.sum_inside(&at("R inside X^"), &md.xhat, &[(&id(n), &md.law)]);
-            f.sum_inside(&at("K R inside U^"), &md.uhat, &[(&k[i], &md.law)]);
-            f.sum_inside(&at("Xf inside R"), &md.law, &[(&id(n), &md.xf)]);
-            // D_R^m in a direction: sum over the active neighbours of h_Rj(C_ij' a)
-            let hd = |active: &[usize], a: &[f64]| -> f64 {
-                active
-                    .iter()
-                    .map(|&j| h_union_r(j, &mta(&gain(i, j), a)))
-                    .sum()
-            };
-            // Xf and T invariant under the terminal law with the reference terms in D_R
-            let t_verts = md.t.vertices();
-            if t_verts.len() < n + 1 {
-                f.0.push(at(&format!("T has only {} vertices", t_verts.len())));
-            }
-            for (verts, set, name) in [
-                (xfv, &md.xf, "Xf invariant under the terminal law"),
-                (&t_verts, &md.t, "T invariant under the terminal law"),
-            ] {
-                let inv = facets(set)
-                    .iter()
-                    .map(|(a, b)| b - h_verts(verts, &mta(&fi, a)) - hd(&md.active, a))
-                    .fold(f64::INFINITY, f64::min);
-                f.require(|| at(name), inv);
-            }
-            let origin = facets(&md.t)
-                .iter()
-                .map(|(_, b)| *b)
-                .fold(f64::INFINITY, f64::min);
-            f.require(|| at("origin interior of T"), origin - 1e-9 - TOL);
-            // from T of this mode, the terminal law of each successor mode stays in
-            // its R for l < d and is in its T at l = d (simulated on the vertices:
-            // the reachable set at step l is F^l T + sum_{l'<l} F^(l-1-l') D)
-            for &(from, to) in &sd.transitions {
-                if from != mi {
-                    continue;
-                }
-                let mt = &sd.modes[to];
-                let mut margin = f64::INFINITY;
-                let mut pw = vec![id(n)];
-                for l in 1..=spec.dwell_time {
-                    let next = &fi * &pw[l - 1];
-                    pw.push(next);
-                    let target = if l < spec.dwell_time { &mt.law } else { &mt.t };
-                    for (a, b) in facets(target) {
-                        let mut lhs = h_verts(&t_verts, &mta(&pw[l], &a));
-                        for lp in 0..l {
-                            lhs += hd(&mt.active, &mta(&pw[l - 1 - lp], &a));
-                        }
-                        margin = margin.min(b - lhs);
+            let mt = &sd.modes[to];
+            let mut margin = f64::INFINITY;
+            let mut pw = vec![id(n)];
+            for l in 1..=spec.dwell_time {
+                let next = &fi * &pw[l - 1];
+                pw.push(next);
+                let target = if l < spec.dwell_time { &mt.law } else { &mt.t };
+                for (a, b) in facets(target) {
+                    let mut lhs = h_verts(&t_verts, &mta(&pw[l], &a));
+                    for lp in 0..l {
+                        lhs += self.hd(i, &mt.active, &mta(&pw[l - 1 - lp], &a));
                     }
+                    margin = margin.min(b - lhs);
                 }
-                f.require(
-                    || at(&format!("T reaches T of mode {} in d steps", mt.name)),
-                    margin,
-                );
             }
+            f.require(
+                || at(&format!("T reaches T of mode {} in d steps", mt.name)),
+                margin,
+            );
         }
     }
-    // every condition was evaluated: 5 per subsystem, 2 per topology, 16 per
-    // mode, 1 per local transition
-    let modes: usize = d.subsystems.iter().map(|s| s.modes.len()).sum();
-    let transitions: usize = d.subsystems.iter().map(|s| s.transitions.len()).sum();
-    assert_eq!(
-        f.1,
-        5 * m + 2 * spec.topologies.len() + 16 * modes + transitions,
-        "conditions evaluated"
-    );
-    f.0
 }
 
 pub(crate) fn assert_independent(n: usize) {

@@ -1,7 +1,6 @@
 //! The control step of Eq. 35: the QP of the mode in force, the fallbacks,
 //! the reference entry published.
 
-use super::export::LastQpData;
 use super::rows::{Block, Eq35, RowKey};
 use super::{Controller, StepOutput, StepStatus};
 use crate::linalg::{dot_from, dot_short, matvec};
@@ -35,7 +34,13 @@ impl<
         self.shift_into_alt(tick, mode);
         // the warm-start rows are those of the last step's QP only
         let warm_len = core::mem::take(&mut self.warm_len);
-        let refs = self.horizon_references(mode, tick);
+        let mut refs = HorizonRefs {
+            x: [[T::ZERO; NX]; NK],
+            u: [[T::ZERO; NU]; NK],
+            coupling: [[T::ZERO; NX]; NK],
+            complete: true,
+        };
+        self.horizon_references(mode, tick, &mut refs);
         let psi = self.reference_part(&refs.coupling);
         if refs.complete {
             let qp = QpStep {
@@ -97,13 +102,12 @@ impl<
 
     /// The own references over the horizon and the couplings through the
     /// neighbours' (Eq. 32); `complete` is false if any is missing.
-    fn horizon_references(&self, mode: &ModeTable<'_, T>, tick: u32) -> HorizonRefs<T, NX, NU, NK> {
-        let mut refs = HorizonRefs {
-            x: [[T::ZERO; NX]; NK],
-            u: [[T::ZERO; NU]; NK],
-            coupling: [[T::ZERO; NX]; NK],
-            complete: true,
-        };
+    fn horizon_references(
+        &self,
+        mode: &ModeTable<'_, T>,
+        tick: u32,
+        refs: &mut HorizonRefs<T, NX, NU, NK>,
+    ) {
         let steps = self.plant.horizon.min(NK.saturating_sub(1));
         for (k, (xr, ur)) in refs
             .x
@@ -126,7 +130,6 @@ impl<
         {
             refs.complete = false;
         }
-        refs
     }
 
     /// Eq. 35's QP from the warm start; on Optimal the plan, the published
@@ -171,18 +174,17 @@ impl<
             }
         }
         out.qp = res;
-        self.last = LastQpData {
-            valid: true,
-            mode: qp.m,
-            delta: self.dwell,
-            x: *qp.xs,
-            psi: *qp.psi,
-            xref: qp.refs.x,
-            uref: qp.refs.u,
-            f,
-            z,
-            result: res,
-        };
+        let last = &mut self.last;
+        last.valid = true;
+        last.mode = qp.m;
+        last.delta = self.dwell;
+        last.x = *qp.xs;
+        last.psi = *qp.psi;
+        last.xref = qp.refs.x;
+        last.uref = qp.refs.u;
+        last.f = f;
+        last.z = z;
+        last.result = res;
         if res.status != QpStatus::Optimal {
             return false;
         }

@@ -49,308 +49,11 @@ const DAQP_PRIMAL_TOL_F64: f64 = 1e-10;
 /// Timed setups per DAQP workspace (the median is reported).
 const SETUP_REPS: usize = 21;
 
-mod ffi {
-    use std::os::raw::c_int;
+mod daqp;
+mod dump;
 
-    /// The shim's handle (shim.c): a DAQP problem, workspace and settings.
-    #[repr(C)]
-    pub struct Bq {
-        _private: [u8; 0],
-    }
-
-    extern "C" {
-        pub fn bq_new(
-            n: c_int,
-            m: c_int,
-            h: *const f64,
-            a: *const f64,
-            f: *const f64,
-            b: *const f64,
-            primal_tol: f64,
-            flag: *mut c_int,
-        ) -> *mut Bq;
-        pub fn bq_cold(h: *mut Bq);
-        pub fn bq_free(h: *mut Bq);
-        pub fn bq_solve(
-            h: *mut Bq,
-            f: *const f64,
-            b: *const f64,
-            x: *mut f64,
-            iter: *mut c_int,
-        ) -> c_int;
-    }
-
-    #[cfg(daqp_f32)]
-    extern "C" {
-        #[link_name = "daqp32_bq_new"]
-        pub fn bq32_new(
-            n: c_int,
-            m: c_int,
-            h: *const f32,
-            a: *const f32,
-            f: *const f32,
-            b: *const f32,
-            primal_tol: f64,
-            flag: *mut c_int,
-        ) -> *mut Bq;
-        #[link_name = "daqp32_bq_cold"]
-        pub fn bq32_cold(h: *mut Bq);
-        #[link_name = "daqp32_bq_free"]
-        pub fn bq32_free(h: *mut Bq);
-        #[link_name = "daqp32_bq_solve"]
-        pub fn bq32_solve(
-            h: *mut Bq,
-            f: *const f32,
-            b: *const f32,
-            x: *mut f32,
-            iter: *mut c_int,
-        ) -> c_int;
-    }
-}
-
-/// DAQP in one precision.
-trait Daqp {
-    type F: Real;
-    const PRIMAL_TOL: f64;
-    /// # Safety
-    /// The slices have the sizes n x n, m x n, n and m.
-    unsafe fn setup(
-        n: usize,
-        m: usize,
-        h: &[Self::F],
-        a: &[Self::F],
-        f: &[Self::F],
-        b: &[Self::F],
-    ) -> Result<*mut ffi::Bq, c_int>;
-    /// # Safety
-    /// `h` comes from `setup`.
-    unsafe fn cold(h: *mut ffi::Bq);
-    /// # Safety
-    /// `h` comes from `setup` and is not used afterwards.
-    unsafe fn free(h: *mut ffi::Bq);
-    /// # Safety
-    /// `h` comes from `setup`; f, b and x have the sizes of its QP.
-    unsafe fn solve(
-        h: *mut ffi::Bq,
-        f: &[Self::F],
-        b: &[Self::F],
-        x: &mut [Self::F],
-        iter: &mut c_int,
-    ) -> c_int;
-}
-
-struct D64;
-impl Daqp for D64 {
-    type F = f64;
-    const PRIMAL_TOL: f64 = DAQP_PRIMAL_TOL_F64;
-    unsafe fn setup(
-        n: usize,
-        m: usize,
-        h: &[f64],
-        a: &[f64],
-        f: &[f64],
-        b: &[f64],
-    ) -> Result<*mut ffi::Bq, c_int> {
-        let mut flag = 0;
-        let p = ffi::bq_new(
-            n as c_int,
-            m as c_int,
-            h.as_ptr(),
-            a.as_ptr(),
-            f.as_ptr(),
-            b.as_ptr(),
-            Self::PRIMAL_TOL,
-            &mut flag,
-        );
-        if p.is_null() {
-            Err(flag)
-        } else {
-            Ok(p)
-        }
-    }
-    unsafe fn cold(h: *mut ffi::Bq) {
-        ffi::bq_cold(h)
-    }
-    unsafe fn free(h: *mut ffi::Bq) {
-        ffi::bq_free(h)
-    }
-    unsafe fn solve(
-        h: *mut ffi::Bq,
-        f: &[f64],
-        b: &[f64],
-        x: &mut [f64],
-        iter: &mut c_int,
-    ) -> c_int {
-        ffi::bq_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
-    }
-}
-
-#[cfg(daqp_f32)]
-struct D32;
-#[cfg(daqp_f32)]
-impl Daqp for D32 {
-    type F = f32;
-    const PRIMAL_TOL: f64 = 0.0; // DAQP's default (1e-6)
-    unsafe fn setup(
-        n: usize,
-        m: usize,
-        h: &[f32],
-        a: &[f32],
-        f: &[f32],
-        b: &[f32],
-    ) -> Result<*mut ffi::Bq, c_int> {
-        let mut flag = 0;
-        let p = ffi::bq32_new(
-            n as c_int,
-            m as c_int,
-            h.as_ptr(),
-            a.as_ptr(),
-            f.as_ptr(),
-            b.as_ptr(),
-            Self::PRIMAL_TOL,
-            &mut flag,
-        );
-        if p.is_null() {
-            Err(flag)
-        } else {
-            Ok(p)
-        }
-    }
-    unsafe fn cold(h: *mut ffi::Bq) {
-        ffi::bq32_cold(h)
-    }
-    unsafe fn free(h: *mut ffi::Bq) {
-        ffi::bq32_free(h)
-    }
-    unsafe fn solve(
-        h: *mut ffi::Bq,
-        f: &[f32],
-        b: &[f32],
-        x: &mut [f32],
-        iter: &mut c_int,
-    ) -> c_int {
-        ffi::bq32_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
-    }
-}
-
-/// One dumped QP.
-struct Qp {
-    t: i64,
-    node: i64,
-    key: usize,
-    m: usize,
-    h: Vec<f64>,
-    f: Vec<f64>,
-    a: Vec<f64>,
-    b: Vec<f64>,
-    z: Vec<f64>,
-    status: String,
-    iterations: u64,
-}
-
-fn floats(v: &Value, what: &str) -> Result<Vec<f64>, String> {
-    let mut out = Vec::new();
-    let mut push = |x: &Value| {
-        x.as_f64()
-            .map(|x| out.push(x))
-            .ok_or(format!("{what}: not a number"))
-    };
-    match v {
-        Value::Array(items) => {
-            for it in items {
-                match it {
-                    Value::Array(row) => row.iter().try_for_each(&mut push)?,
-                    x => push(x)?,
-                }
-            }
-        }
-        _ => return Err(format!("{what}: not an array")),
-    }
-    Ok(out)
-}
-
-/// The QPs of a dump and the number of distinct (subsystem, mode, delta).
-fn load(path: &str) -> Result<(Vec<Qp>, usize), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-    let mut keys: HashMap<(i64, i64, i64), (usize, Vec<f64>)> = HashMap::new();
-    let mut qps = Vec::new();
-    for (i, line) in text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-    {
-        let at = |e: String| format!("{path}:{}: {e}", i + 1);
-        let v: Value = serde_json::from_str(line).map_err(|e| at(e.to_string()))?;
-        let int = |k: &str, v: &Value| {
-            v.get(k)
-                .and_then(Value::as_i64)
-                .ok_or(at(format!("no integer {k}")))
-        };
-        let extra = v.get("extra").ok_or(at("no extra".into()))?;
-        let (t, node) = (int("t", extra)?, int("subsystem", extra)?);
-        let (mode, delta) = (int("mode", &v)?, int("delta", &v)?);
-        let get = |k: &str| floats(v.get(k).unwrap_or(&Value::Null), k).map_err(at);
-        let (h, f, a, b, z) = (get("H")?, get("f")?, get("A")?, get("b")?, get("z")?);
-        let n = f.len();
-        if n == 0 || n > NZ || h.len() != n * n || a.len() != b.len() * n || z.len() != n {
-            return Err(at(format!(
-                "sizes: n {n} (at most {NZ}), H {}, A {}, b {}",
-                h.len(),
-                a.len(),
-                b.len()
-            )));
-        }
-        let next = keys.len();
-        let entry = keys
-            .entry((node, mode, delta))
-            .or_insert_with(|| (next, a.clone()));
-        if entry.1 != a {
-            return Err(at(format!(
-                "A differs within (subsystem, mode, delta) = ({node}, {mode}, {delta})"
-            )));
-        }
-        qps.push(Qp {
-            t,
-            node,
-            key: entry.0,
-            m: b.len(),
-            h,
-            f,
-            a,
-            b,
-            z,
-            status: v
-                .get("status")
-                .and_then(Value::as_str)
-                .unwrap_or("?")
-                .to_string(),
-            iterations: v.get("iterations").and_then(Value::as_u64).unwrap_or(0),
-        });
-    }
-    Ok((qps, keys.len()))
-}
-
-/// Lower Cholesky factor of H (n x n, row-major), in f64.
-fn cholesky(h: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0; n * n];
-    for r in 0..n {
-        for c in 0..=r {
-            let mut s = h[r * n + c];
-            for k in 0..c {
-                s -= l[r * n + k] * l[c * n + k];
-            }
-            if r == c {
-                if s <= 0.0 {
-                    return None;
-                }
-                l[r * n + c] = s.sqrt();
-            } else {
-                l[r * n + c] = s / l[c * n + c];
-            }
-        }
-    }
-    Some(l)
-}
+use daqp::*;
+use dump::*;
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -465,87 +168,6 @@ fn kernel<T: Real>(qps: &[Qp], reps: usize) -> Result<Timed, String> {
     Ok(out)
 }
 
-/// A QP's f and b in one precision.
-type FB<F> = (Vec<F>, Vec<F>);
-
-/// DAQP in precision D per QP: "warm" (the working set the dump's sequence
-/// leaves in the workspace) and "cold".
-fn daqp<D: Daqp>(qps: &[Qp], nkeys: usize, reps: usize) -> Result<Timed, String> {
-    let mut out = Timed::default();
-    let mut handles: Vec<Option<*mut ffi::Bq>> = vec![None; nkeys];
-    let mut prev: Vec<Option<usize>> = vec![None; qps.len()];
-    let mut last: Vec<Option<usize>> = vec![None; nkeys];
-    let data: Vec<FB<D::F>> = qps.iter().map(|q| (cast(&q.f), cast(&q.b))).collect();
-    for (j, qp) in qps.iter().enumerate() {
-        prev[j] = last[qp.key];
-        last[qp.key] = Some(j);
-        if handles[qp.key].is_none() {
-            // the setup timed SETUP_REPS times (median), the last one kept
-            let n = qp.f.len();
-            let (h, a) = (cast::<D::F>(&qp.h), cast::<D::F>(&qp.a));
-            let mut times = Vec::with_capacity(SETUP_REPS);
-            for rep in 0..SETUP_REPS {
-                let t0 = Instant::now();
-                // SAFETY: sizes n x n, m x n, n, m as the QP's
-                let p = unsafe { D::setup(n, qp.m, &h, &a, &data[j].0, &data[j].1) };
-                times.push(t0.elapsed().as_nanos() as f64);
-                let p = p.map_err(|flag| {
-                    format!("t={} node={}: DAQP setup flag {flag}", qp.t, qp.node)
-                })?;
-                if rep + 1 < SETUP_REPS {
-                    // SAFETY: from D::setup, not used again
-                    unsafe { D::free(p) };
-                } else {
-                    handles[qp.key] = Some(p);
-                }
-            }
-            out.setup_ns.push(median(&mut times));
-        }
-    }
-    for (j, qp) in qps.iter().enumerate() {
-        let h = handles[qp.key].expect("set up above");
-        let n = qp.f.len();
-        let mut x = vec![D::F::ZERO; n];
-        let mut xp = vec![D::F::ZERO; n];
-        let (mut it_c, mut it_w, mut it_p) = (0, 0, 0);
-        let (mut flag_c, mut flag_w) = (0, 0);
-        let (mut tc, mut tw) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
-        let (f, b) = (&data[j].0, &data[j].1);
-        for _ in 0..reps.max(1) {
-            // SAFETY: h from D::setup for this key; f, b, x sized as its QP
-            unsafe {
-                D::cold(h);
-                let t0 = Instant::now();
-                flag_c = D::solve(h, black_box(f), black_box(b), &mut x, &mut it_c);
-                tc.push(t0.elapsed().as_nanos() as f64);
-                D::cold(h);
-                if let Some(p) = prev[j] {
-                    D::solve(h, &data[p].0, &data[p].1, &mut xp, &mut it_p);
-                }
-                let t0 = Instant::now();
-                flag_w = D::solve(h, black_box(f), black_box(b), &mut x, &mut it_w);
-                tw.push(t0.elapsed().as_nanos() as f64);
-            }
-        }
-        out.cold_ns.push(median(&mut tc));
-        out.warm_ns.push(median(&mut tw));
-        out.cold_iter.push(it_c as u64);
-        out.warm_iter.push(it_w as u64);
-        let optimal = |fl: c_int| fl == 1 || fl == 2;
-        out.ok.push(match qp.status.as_str() {
-            "Optimal" => optimal(flag_c) && optimal(flag_w),
-            "Infeasible" => flag_c == -1 && flag_w == -1,
-            _ => true,
-        });
-        out.z.push(x.iter().map(|v| v.to_f64()).collect());
-    }
-    for h in handles.into_iter().flatten() {
-        // SAFETY: from D::setup, not used again
-        unsafe { D::free(h) };
-    }
-    Ok(out)
-}
-
 struct Row {
     label: String,
     ns: Vec<f64>,
@@ -554,6 +176,16 @@ struct Row {
 
 fn us(v: f64) -> String {
     format!("{:.3}", v / 1000.0)
+}
+
+/// One example's QPs and every solver's figures on them.
+struct Results {
+    qps: Vec<Qp>,
+    k64: Timed,
+    k32: Timed,
+    d64: Timed,
+    /// DAQP in f32, where build.rs could make it.
+    d32: Option<Timed>,
 }
 
 fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
@@ -568,25 +200,39 @@ fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
     let d32 = Some(daqp::<D32>(&qps, nkeys, reps)?);
     #[cfg(not(daqp_f32))]
     let d32: Option<Timed> = None;
-
     println!(
         "\nExample {ex}: {} QPs from {path}, {nkeys} distinct (subsystem, mode, delta) = DAQP workspaces; \
          per QP the median of {reps} timed solves",
         qps.len()
     );
+    let r = Results {
+        qps,
+        k64,
+        k32,
+        d64,
+        d32,
+    };
+    print_times(&r);
+    print_ratios(&r);
+    Ok(check_agreement(&r))
+}
+
+/// The table of times per QP (median, worst, iterations) of every variant,
+/// and DAQP's setup per workspace.
+fn print_times(r: &Results) {
     let mut rows = vec![
         Row {
             label: "DAQP f64, warm (update f, b + solve)".into(),
-            ns: d64.warm_ns.clone(),
-            iters: d64.warm_iter.clone(),
+            ns: r.d64.warm_ns.clone(),
+            iters: r.d64.warm_iter.clone(),
         },
         Row {
             label: "DAQP f64, cold".into(),
-            ns: d64.cold_ns.clone(),
-            iters: d64.cold_iter.clone(),
+            ns: r.d64.cold_ns.clone(),
+            iters: r.d64.cold_iter.clone(),
         },
     ];
-    if let Some(d) = &d32 {
+    if let Some(d) = &r.d32 {
         rows.push(Row {
             label: "DAQP f32, warm (update f, b + solve)".into(),
             ns: d.warm_ns.clone(),
@@ -600,23 +246,23 @@ fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
     }
     rows.push(Row {
         label: "kernel f64, cold (solve)".into(),
-        ns: k64.cold_ns.clone(),
-        iters: k64.cold_iter.clone(),
+        ns: r.k64.cold_ns.clone(),
+        iters: r.k64.cold_iter.clone(),
     });
     rows.push(Row {
         label: "kernel f64, ideal hint (solve_warm)".into(),
-        ns: k64.warm_ns.clone(),
-        iters: k64.warm_iter.clone(),
+        ns: r.k64.warm_ns.clone(),
+        iters: r.k64.warm_iter.clone(),
     });
     rows.push(Row {
         label: "kernel f32, cold (solve)".into(),
-        ns: k32.cold_ns.clone(),
-        iters: k32.cold_iter.clone(),
+        ns: r.k32.cold_ns.clone(),
+        iters: r.k32.cold_iter.clone(),
     });
     rows.push(Row {
         label: "kernel f32, ideal hint (solve_warm)".into(),
-        ns: k32.warm_ns.clone(),
-        iters: k32.warm_iter.clone(),
+        ns: r.k32.warm_ns.clone(),
+        iters: r.k32.warm_iter.clone(),
     });
     println!(
         "  {:40} {:>10} {:>10} {:>14}",
@@ -633,18 +279,22 @@ fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
             r.iters.iter().max().unwrap_or(&0)
         );
     }
-    let as_used = qps.iter().map(|q| q.iterations).max().unwrap_or(0);
+    let as_used = r.qps.iter().map(|q| q.iterations).max().unwrap_or(0);
     println!("  (the kernel as the controller used it, from the dump: iterations max {as_used})");
-    let mut setup = d64.setup_ns.clone();
+    let mut setup = r.d64.setup_ns.clone();
     let sw = worst(&setup);
     print!("  DAQP setup per workspace (median of {SETUP_REPS}; not in the solves): f64 median {} worst {} us", us(median(&mut setup)), us(sw));
-    if let Some(d) = &d32 {
+    if let Some(d) = &r.d32 {
         let mut s = d.setup_ns.clone();
         let w = worst(&s);
         print!("; f32 median {} worst {} us", us(median(&mut s)), us(w));
     }
     println!();
+}
 
+/// The kernel's times over DAQP's (warm): of the medians, of the worsts, and
+/// the median of the per-QP ratios.
+fn print_ratios(r: &Results) {
     let ratio = |label: &str, k: &[f64], d: &[f64]| {
         let per: Vec<f64> = k.iter().zip(d).map(|(a, b)| a / b).collect();
         println!(
@@ -659,65 +309,74 @@ fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
         "  {:40} {:>10} {:>10} {:>14}",
         "kernel / DAQP warm", "medians", "worsts", "median per QP"
     );
-    ratio("f64: kernel cold / DAQP warm", &k64.cold_ns, &d64.warm_ns);
+    ratio(
+        "f64: kernel cold / DAQP warm",
+        &r.k64.cold_ns,
+        &r.d64.warm_ns,
+    );
     ratio(
         "f64: kernel ideal hint / DAQP warm",
-        &k64.warm_ns,
-        &d64.warm_ns,
+        &r.k64.warm_ns,
+        &r.d64.warm_ns,
     );
-    if let Some(d) = &d32 {
-        ratio("f32: kernel cold / DAQP warm", &k32.cold_ns, &d.warm_ns);
+    if let Some(d) = &r.d32 {
+        ratio("f32: kernel cold / DAQP warm", &r.k32.cold_ns, &d.warm_ns);
         ratio(
             "f32: kernel ideal hint / DAQP warm",
-            &k32.warm_ns,
+            &r.k32.warm_ns,
             &d.warm_ns,
         );
     }
+}
 
+/// The solutions' largest differences, then every status and solution
+/// checked: true if all agree.
+fn check_agreement(r: &Results) -> bool {
     // agreement
     let diff = |a: &Timed, b: &[Vec<f64>]| -> f64 {
-        qps.iter()
+        r.qps
+            .iter()
             .zip(a.z.iter().zip(b))
             .filter(|(q, _)| q.status == "Optimal")
             .map(|(_, (x, y))| max_diff(x, y))
             .fold(0.0, f64::max)
     };
-    let dump: Vec<Vec<f64>> = qps.iter().map(|q| q.z.clone()).collect();
+    let dump: Vec<Vec<f64>> = r.qps.iter().map(|q| q.z.clone()).collect();
     print!(
         "  max |z difference| over the optimal QPs: DAQP f64 - kernel f64 {:.2e}; kernel f64 - dump (f32 nodes) {:.2e}; \
          kernel f32 - dump {:.2e}",
-        diff(&d64, &k64.z),
-        diff(&k64, &dump),
-        diff(&k32, &dump)
+        diff(&r.d64, &r.k64.z),
+        diff(&r.k64, &dump),
+        diff(&r.k32, &dump)
     );
-    if let Some(d) = &d32 {
+    if let Some(d) = &r.d32 {
         print!("; DAQP f32 - dump {:.2e}", diff(d, &dump));
     }
     println!();
     let tol64 = 1e-6;
     let tol32 = 1e-3;
     let mut bad = Vec::new();
-    for (j, q) in qps.iter().enumerate() {
+    for (j, q) in r.qps.iter().enumerate() {
         let scale = 1.0 + q.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut check = |what: &str, ok: bool| {
             if !ok {
                 bad.push(format!("t={} node={}: {what}", q.t, q.node));
             }
         };
-        check("kernel f64 status", k64.ok[j]);
-        check("kernel f32 status", k32.ok[j]);
-        check("DAQP f64 status", d64.ok[j]);
+        check("kernel f64 status", r.k64.ok[j]);
+        check("kernel f32 status", r.k32.ok[j]);
+        check("DAQP f64 status", r.d64.ok[j]);
         if q.status == "Optimal" {
             check(
                 "DAQP f64 z vs kernel f64",
-                max_diff(&d64.z[j], &k64.z[j]) <= tol64 * scale,
+                max_diff(&r.d64.z[j], &r.k64.z[j]) <= tol64 * scale,
             );
             check(
                 "kernel f32 z vs dump",
-                max_diff(&k32.z[j], &q.z) <= tol32 * scale,
+                max_diff(&r.k32.z[j], &q.z) <= tol32 * scale,
             );
         }
-        if let Some(d) = &d32 {
+        if let Some(d) = &r.d32 {
             check("DAQP f32 status", d.ok[j]);
             if q.status == "Optimal" {
                 check(
@@ -735,7 +394,7 @@ fn run_example(ex: &str, path: &str, reps: usize) -> Result<bool, String> {
             println!("    {b}");
         }
     }
-    Ok(bad.is_empty())
+    bad.is_empty()
 }
 
 fn main() -> ExitCode {
