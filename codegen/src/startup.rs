@@ -5,27 +5,44 @@
 pub use dswmpc_host::startup::{plan, StartPlan, MARGIN};
 use nalgebra::DVector;
 
+/// The bounding boxes of the subsystems' state sets X_i, where initial
+/// states are drawn (the share estimates' grid, the campaigns' draws).
+pub struct StateBoxes(Vec<(Vec<f64>, Vec<f64>)>);
+
+impl StateBoxes {
+    pub fn of(spec: &crate::spec::Spec) -> Self {
+        StateBoxes(spec.subsystems.iter().map(|s| s.x.bounding_box()).collect())
+    }
+
+    /// The states of the whole plant.
+    pub fn dim(&self) -> usize {
+        self.0.iter().map(|b| b.0.len()).sum()
+    }
+
+    /// The point lo + (hi - lo) c of every box, the unit coordinates c from
+    /// `coord`, taken box by box and state by state.
+    pub fn point(&self, mut coord: impl FnMut() -> f64) -> Vec<DVector<f64>> {
+        self.0
+            .iter()
+            .map(|(lo, hi)| {
+                DVector::from_iterator(
+                    lo.len(),
+                    lo.iter().zip(hi).map(|(l, h)| l + (h - l) * coord()),
+                )
+            })
+            .collect()
+    }
+}
+
 /// The points of the share estimates: `points` points of a Halton sequence
 /// in the product of the boxes around the X_i, those that lie in X.
 fn share_points(spec: &crate::spec::Spec, points: usize) -> Vec<Vec<DVector<f64>>> {
-    let boxes: Vec<(Vec<f64>, Vec<f64>)> =
-        spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
-    let dim: usize = boxes.iter().map(|b| b.0.len()).sum();
-    let primes = first_primes(dim);
+    let boxes = StateBoxes::of(spec);
+    let primes = first_primes(boxes.dim());
     (1..=points)
         .map(|k| {
             let mut coord = primes.iter().map(|&p| halton(k, p));
-            boxes
-                .iter()
-                .map(|(lo, hi)| {
-                    DVector::from_iterator(
-                        lo.len(),
-                        lo.iter()
-                            .zip(hi)
-                            .map(|(l, h)| l + (h - l) * coord.next().unwrap_or(0.5)),
-                    )
-                })
-                .collect::<Vec<_>>()
+            boxes.point(|| coord.next().unwrap_or(0.5))
         })
         .filter(|x0| {
             spec.subsystems

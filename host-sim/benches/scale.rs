@@ -95,11 +95,13 @@ fn main() {
             let t = Instant::now();
             dswmpc_sim::sim::run_nodes(
                 "dswmpc",
-                tables,
-                &plant,
-                &signal,
-                &x0,
-                Some(&start),
+                dswmpc_sim::sim::LoopSetup {
+                    tables,
+                    plant: &plant,
+                    signal: &signal,
+                    x0: &x0,
+                    start: Some(&start),
+                },
                 &mut bus,
                 None,
             )

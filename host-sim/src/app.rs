@@ -308,11 +308,13 @@ pub fn run_tables(
                     }
                     crate::sim::run_nodes(
                         kind.name(),
-                        tables,
-                        &plant,
-                        signal,
-                        x0,
-                        plan.as_ref(),
+                        crate::sim::LoopSetup {
+                            tables,
+                            plant: &plant,
+                            signal,
+                            x0,
+                            start: plan.as_ref(),
+                        },
                         &mut bus,
                         dump,
                     )?

@@ -259,19 +259,43 @@ struct Outcome {
     counterexample: Option<Counterexample>,
 }
 
-/// One start with one policy.
-#[allow(clippy::too_many_arguments)]
-fn search<'t, T: Real>(
-    spec: &Spec,
+/// What every search of a campaign shares: the spec, its tables, the
+/// plant and the options.
+#[derive(Clone, Copy)]
+struct Campaign<'a, 't, T> {
+    spec: &'a Spec,
     tables: &'t PlantTable<'t, T>,
-    plant: &Plant,
-    o: &FalsifyOptions,
-    start: usize,
-    policy: Policy,
-    x0: &[DVector<f64>],
-    plan: &dswmpc_host::startup::StartPlan,
+    plant: &'a Plant,
+    o: &'a FalsifyOptions,
+}
+
+/// One start of a campaign: its index, the initial states and start-up plan
+/// drawn for it, and the topology it starts in.
+struct Start<'a> {
+    index: usize,
+    x0: &'a [DVector<f64>],
+    plan: &'a dswmpc_host::startup::StartPlan,
     first: usize,
+}
+
+/// One start with one policy.
+fn search<T: Real>(
+    campaign: &Campaign<'_, '_, T>,
+    at: &Start<'_>,
+    policy: Policy,
 ) -> Result<Outcome, AppError> {
+    let Campaign {
+        spec,
+        tables,
+        plant,
+        o,
+    } = *campaign;
+    let Start {
+        index: start,
+        x0,
+        plan,
+        first,
+    } = *at;
     let settings = dswmpc_kernel::controller::Settings {
         max_iterations: o.max_iterations,
         ..Default::default()
@@ -383,20 +407,9 @@ fn start_state<'t, T: Real>(
     first: usize,
 ) -> Result<(Vec<DVector<f64>>, dswmpc_host::startup::StartPlan), AppError> {
     let mut rng = Pcg64::seed_from_u64(seed);
-    let boxes: Vec<(Vec<f64>, Vec<f64>)> =
-        spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
+    let boxes = dswmpc_codegen::startup::StateBoxes::of(spec);
     for _ in 0..MAX_DRAWS {
-        let x0: Vec<DVector<f64>> = boxes
-            .iter()
-            .map(|(lo, hi)| {
-                DVector::from_iterator(
-                    lo.len(),
-                    lo.iter()
-                        .zip(hi)
-                        .map(|(l, h)| l + (h - l) * rng.random::<f64>()),
-                )
-            })
-            .collect();
+        let x0 = boxes.point(|| rng.random::<f64>());
         if let Some(found) = boundary_start(tables, first, &x0) {
             return Ok(found);
         }
@@ -440,8 +453,19 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
                         let seed = o.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ r as u64;
                         let (x0, plan) = start_state(&spec, tables, seed, first)?;
                         for (k, policy) in Policy::ALL.into_iter().enumerate() {
-                            let out =
-                                search(&spec, tables, &plant, o, r, policy, &x0, &plan, first)?;
+                            let campaign = Campaign {
+                                spec: &spec,
+                                tables,
+                                plant: &plant,
+                                o,
+                            };
+                            let at = Start {
+                                index: r,
+                                x0: &x0,
+                                plan: &plan,
+                                first,
+                            };
+                            let out = search(&campaign, &at, policy)?;
                             mine.push((Policy::ALL.len() * r + k, out));
                         }
                         let k = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -511,31 +535,28 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         alarms: all.iter().map(|x| x.alarms).sum(),
         max_iterations: all.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: iteration_bound(tables),
-        stability: all.iter().fold(Stability::default(), |mut a, x| {
-            a.merge(&x.stability);
-            a
-        }),
+        stability: all.iter().map(|x| &x.stability).collect(),
         seconds: t0.elapsed().as_secs_f64(),
         counterexamples,
     };
     if let Some(out) = &o.out {
-        write_report(&report, out)?;
+        crate::output::write_campaign(&report, out)?;
     }
     Ok(report)
 }
 
-fn write_report(report: &FalsifyReport, out: &std::path::Path) -> Result<(), AppError> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| AppError::io(e.to_string()))?;
-    let cases: Vec<(String, &str, &str)> = report
-        .counterexamples
-        .iter()
-        .map(|c| {
-            (
-                format!("counterexamples/start-{}-{:?}", c.start, c.policy).to_lowercase(),
-                c.x0_csv.as_str(),
-                c.switching_csv.as_str(),
-            )
-        })
-        .collect();
-    crate::output::write_replay_report(out, "falsify.json", &text, &cases)
+impl crate::output::ReplayCases for FalsifyReport {
+    const FILE: &'static str = "falsify.json";
+    fn cases(&self) -> Vec<(String, &str, &str)> {
+        self.counterexamples
+            .iter()
+            .map(|c| {
+                (
+                    format!("counterexamples/start-{}-{:?}", c.start, c.policy).to_lowercase(),
+                    c.x0_csv.as_str(),
+                    c.switching_csv.as_str(),
+                )
+            })
+            .collect()
+    }
 }

@@ -194,11 +194,13 @@ fn one_run<'t, T: Real>(
     let mut bus = InProcessBus::new();
     let run = crate::sim::run_nodes(
         "dswmpc",
-        tables,
-        plant,
-        &signal,
-        &x0,
-        Some(&start),
+        crate::sim::LoopSetup {
+            tables,
+            plant,
+            signal: &signal,
+            x0: &x0,
+            start: Some(&start),
+        },
         &mut bus,
         None,
     )
@@ -243,20 +245,9 @@ pub fn draw_start<T: Real>(
     seed: u64,
 ) -> Result<(Vec<DVector<f64>>, StartPlan, usize), String> {
     let mut rng = Pcg64::seed_from_u64(seed);
-    let boxes: Vec<(Vec<f64>, Vec<f64>)> =
-        spec.subsystems.iter().map(|s| s.x.bounding_box()).collect();
+    let boxes = dswmpc_codegen::startup::StateBoxes::of(spec);
     for draws in 1..=MAX_DRAWS {
-        let x0: Vec<DVector<f64>> = boxes
-            .iter()
-            .map(|(lo, hi)| {
-                DVector::from_iterator(
-                    lo.len(),
-                    lo.iter()
-                        .zip(hi)
-                        .map(|(l, h)| l + (h - l) * rng.random::<f64>()),
-                )
-            })
-            .collect();
+        let x0 = boxes.point(|| rng.random::<f64>());
         if let Ok(p) = dswmpc_host::startup::plan(tables, topology, &x0, tables.dwell_time) {
             return Ok((x0, p, draws));
         }
@@ -407,31 +398,28 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
         max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: bound,
-        stability: outcomes.iter().fold(Stability::default(), |mut a, x| {
-            a.merge(&x.stability);
-            a
-        }),
+        stability: outcomes.iter().map(|x| &x.stability).collect(),
         seconds: t0.elapsed().as_secs_f64(),
         failures: outcomes.into_iter().filter_map(|x| x.failure).collect(),
     };
     if let Some(out) = &o.out {
-        write_report(&report, out)?;
+        crate::output::write_campaign(&report, out)?;
     }
     Ok(report)
 }
 
-fn write_report(report: &McReport, out: &std::path::Path) -> Result<(), AppError> {
-    let text = serde_json::to_string_pretty(report).map_err(|e| AppError::io(e.to_string()))?;
-    let cases: Vec<(String, &str, &str)> = report
-        .failures
-        .iter()
-        .map(|f| {
-            (
-                format!("failures/run-{}", f.run),
-                f.x0_csv.as_str(),
-                f.switching_csv.as_str(),
-            )
-        })
-        .collect();
-    crate::output::write_replay_report(out, "montecarlo.json", &text, &cases)
+impl crate::output::ReplayCases for McReport {
+    const FILE: &'static str = "montecarlo.json";
+    fn cases(&self) -> Vec<(String, &str, &str)> {
+        self.failures
+            .iter()
+            .map(|f| {
+                (
+                    format!("failures/run-{}", f.run),
+                    f.x0_csv.as_str(),
+                    f.switching_csv.as_str(),
+                )
+            })
+            .collect()
+    }
 }

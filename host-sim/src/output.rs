@@ -221,6 +221,21 @@ pub fn write_run(dir: &Path, run: Option<&Run>, summary: &Summary) -> Result<(),
     std::fs::write(&p, text + "\n").map_err(io_at(&p))
 }
 
+/// A campaign's report whose runs at fault can be replayed: the report's
+/// file name in the output directory, and per case its directory (relative
+/// to the output), x0 CSV and switching CSV.
+pub trait ReplayCases: serde::Serialize {
+    const FILE: &'static str;
+    fn cases(&self) -> Vec<(String, &str, &str)>;
+}
+
+/// Write `report` as pretty JSON and its cases into `out`
+/// ([`write_replay_report`]).
+pub fn write_campaign<R: ReplayCases>(report: &R, out: &Path) -> Result<(), AppError> {
+    let text = serde_json::to_string_pretty(report).map_err(|e| AppError::io(e.to_string()))?;
+    write_replay_report(out, R::FILE, &text, &report.cases())
+}
+
 /// Write a campaign's report into `out` (replacing it only when all is
 /// written): `json_name` with `json`, and per case a directory (relative to
 /// `out`) with the `x0.csv` and `switching.csv` that `dswmpc-sim run` replays.

@@ -263,6 +263,16 @@ impl Witness {
     }
 }
 
+/// The campaigns' sum of runs' counts ([`Stability::merge`] over them).
+impl<'a> FromIterator<&'a Stability> for Stability {
+    fn from_iter<I: IntoIterator<Item = &'a Stability>>(runs: I) -> Self {
+        runs.into_iter().fold(Stability::default(), |mut a, x| {
+            a.merge(x);
+            a
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -164,11 +164,13 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
     let mut bus = OneLossBus::with_fault(KINDS[k], Some(3 * m as u64 + 1), Fault::Lost);
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
-        tables,
-        &plant,
-        &signal,
-        &x0,
-        Some(&plan),
+        dswmpc_sim::sim::LoopSetup {
+            tables,
+            plant: &plant,
+            signal: &signal,
+            x0: &x0,
+            start: Some(&plan),
+        },
         &mut bus,
         None,
     )
@@ -271,11 +273,13 @@ fn a_restarted_node_rejoins_as_after_a_lost_actuation() {
     let mut bus = OneLossBus::with_fault(KINDS[k], Some(3 * m as u64 + 1), Fault::Lost);
     let lost = dswmpc_sim::sim::run_nodes(
         "dswmpc",
-        tables,
-        &plant,
-        &signal,
-        &x0,
-        Some(&plan),
+        dswmpc_sim::sim::LoopSetup {
+            tables,
+            plant: &plant,
+            signal: &signal,
+            x0: &x0,
+            start: Some(&plan),
+        },
         &mut bus,
         None,
     )

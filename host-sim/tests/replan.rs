@@ -93,11 +93,13 @@ fn run<'a>(
     };
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
-        tables,
-        &Plant::new(&p.spec),
-        signal,
-        &p.x0,
-        Some(&plan),
+        dswmpc_sim::sim::LoopSetup {
+            tables,
+            plant: &Plant::new(&p.spec),
+            signal,
+            x0: &p.x0,
+            start: Some(&plan),
+        },
         &mut bus,
         Some(&mut sink),
     )

@@ -38,11 +38,13 @@ fn a_ring_runs_the_same_on_one_and_two_threads() {
     let mut bus = InProcessBus::new();
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
-        tables,
-        &plant,
-        &signal,
-        &x0,
-        Some(&start),
+        dswmpc_sim::sim::LoopSetup {
+            tables,
+            plant: &plant,
+            signal: &signal,
+            x0: &x0,
+            start: Some(&start),
+        },
         &mut bus,
         None,
     )

@@ -56,11 +56,13 @@ fn witness_on(
         .expect("the example's x0 has a start plan");
     let run = dswmpc_sim::sim::run_nodes(
         "dswmpc",
-        tables,
-        &Plant::new(&e.spec),
-        signal,
-        &e.x0,
-        Some(&plan),
+        dswmpc_sim::sim::LoopSetup {
+            tables,
+            plant: &Plant::new(&e.spec),
+            signal,
+            x0: &e.x0,
+            start: Some(&plan),
+        },
         bus,
         None,
     )

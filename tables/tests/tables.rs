@@ -1,6 +1,7 @@
 //! The generated tables are consistent: sizes match, every set holds the origin
 //! in its interior, Hessian factor reproduces the Hessian, f32 matches f64.
 
+use dswmpc_kernel::controller::QpAt;
 use dswmpc_kernel::tables::{PlantTable, SetTable};
 use dswmpc_tables::{NODES_F32, PLANT_F32, PLANT_F64};
 
@@ -197,9 +198,17 @@ fn linear_term_is_the_cost_gradient_of_the_couplings() {
                     let x = [T::ZERO; 2];
                     let u = [[T::ZERO; 1]; NK];
                     let got = ctl
-                        .with_qp_at(mode, 0, &x, &c, &zero, &u, |qp| {
-                            qp.f.iter().map(|v| v.to_f64()).collect::<Vec<_>>()
-                        })
+                        .with_qp_at(
+                            QpAt {
+                                mode,
+                                delta: 0,
+                                x: &x,
+                                coupling: &c,
+                                xref: &zero,
+                                uref: &u,
+                            },
+                            |qp| qp.f.iter().map(|v| v.to_f64()).collect::<Vec<_>>(),
+                        )
                         .unwrap();
                     let scale = want.iter().fold(1.0f64, |a, v| a.max(v.abs()));
                     for r in 0..nz {

@@ -27,6 +27,7 @@ pub use dswmpc_host::data::{ModeData, NeighborData, PlantData, SetData, Subsyste
 pub use dswmpc_host::file;
 
 use dswmpc_kernel::controller::Controller;
+use dswmpc_kernel::controller::QpAt;
 
 use crate::design::qp::condensed;
 use crate::design::{Design, SubsystemDesign};
@@ -279,15 +280,25 @@ pub fn fill_row_norms(
             let mut per_mode = Vec::new();
             for mode in 0..sub.modes.len() {
                 let norms = ctl
-                    .with_qp_at(mode, 0, &zx, &zc, &zc, &zu, |qp| {
-                        let mut row = [0.0; HOST_CAPACITY.nz];
-                        (0..Constraints::<f64, { HOST_CAPACITY.nz }>::count(qp))
-                            .map(|r| {
-                                qp.row(r, &mut row);
-                                metric.norm(&row)
-                            })
-                            .collect::<Vec<f64>>()
-                    })
+                    .with_qp_at(
+                        QpAt {
+                            mode,
+                            delta: 0,
+                            x: &zx,
+                            coupling: &zc,
+                            xref: &zc,
+                            uref: &zu,
+                        },
+                        |qp| {
+                            let mut row = [0.0; HOST_CAPACITY.nz];
+                            (0..Constraints::<f64, { HOST_CAPACITY.nz }>::count(qp))
+                                .map(|r| {
+                                    qp.row(r, &mut row);
+                                    metric.norm(&row)
+                                })
+                                .collect::<Vec<f64>>()
+                        },
+                    )
                     .unwrap_or_default();
                 per_mode.push(norms);
             }

@@ -28,6 +28,7 @@ use crate::design::Design;
 use crate::lower::certify::support;
 use crate::lower::{HostController, PlantData};
 use crate::qpdump::dense;
+use dswmpc_kernel::controller::QpAt;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::tables::{PlantTable, SetTable};
 use nalgebra::{DMatrix, DVector};
@@ -282,9 +283,19 @@ pub fn growth(d: &Design, tables: &PlantTable<'_, f64>, i: usize) -> Result<Grow
         for delta in 0..=spec.dwell_time.min(n) {
             let probe = |th: &[f64]| {
                 let (x, c, xr, ur) = set(th);
-                ctl.with_qp_at(mode, delta, &x, &c, &xr, &ur, dense)
-                    .map(|(_, _, a, b)| (a, b))
-                    .ok_or_else(|| format!("subsystem {}: no mode {mode}", i + 1))
+                ctl.with_qp_at(
+                    QpAt {
+                        mode,
+                        delta,
+                        x: &x,
+                        coupling: &c,
+                        xref: &xr,
+                        uref: &ur,
+                    },
+                    dense,
+                )
+                .map(|(_, _, a, b)| (a, b))
+                .ok_or_else(|| format!("subsystem {}: no mode {mode}", i + 1))
             };
             let radius = unconstrained_radius(&probe, &form, np)?;
             let cost = n as f64 * largest_norm(&m_tab.xhat, &s.q)?

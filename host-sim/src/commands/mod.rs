@@ -39,6 +39,33 @@ pub fn steps_arg(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// What a closed loop runs on: the switching signal, the initial states,
+/// the steps and the seed (`run` and `plant`).
+#[derive(clap::Args)]
+pub struct LoopArgs {
+    /// Switching signal, CSV `t,mode` (default: the spec's `switching`, else random with --seed).
+    #[arg(long)]
+    switching: Option<PathBuf>,
+    /// Initial states, CSV `subsystem,x1..xn` (default: the spec's x0).
+    #[arg(long)]
+    x0: Option<PathBuf>,
+    /// Steps of the run (at most 1,000,000).
+    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
+    steps: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+impl LoopArgs {
+    /// Into the options of a run.
+    pub fn apply(self, o: &mut dswmpc_sim::app::RunOptions) {
+        o.switching = self.switching;
+        o.x0 = self.x0;
+        o.steps = self.steps;
+        o.seed = self.seed;
+    }
+}
+
 /// The plant's clocks from `--period-ms` and `--deadline-ms`.
 pub fn plant_timing(period_ms: u64, deadline_ms: Option<u64>) -> Result<PlantTiming, AppError> {
     let deadline = deadline_ms.unwrap_or(if period_ms == 0 { 1000 } else { period_ms });

@@ -1,7 +1,7 @@
 //! `dswmpc-sim plant`: the plant, the switching signal and the coordinator
 //! on a real bus.
 
-use super::{open_bus, plant_timing, print, steps_arg};
+use super::{open_bus, plant_timing, print, LoopArgs};
 use clap::Args;
 use dswmpc_sim::app::{design, iteration_bound, read_inputs, AppError, RunOptions, TablesSource};
 use dswmpc_sim::bus::BusSpec;
@@ -22,15 +22,8 @@ pub struct PlantArgs {
     /// The tables file (default: the spec designed here).
     #[arg(long)]
     tables: Option<PathBuf>,
-    #[arg(long)]
-    switching: Option<PathBuf>,
-    #[arg(long)]
-    x0: Option<PathBuf>,
-    /// Steps of the run (at most 1,000,000).
-    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
-    steps: usize,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    #[command(flatten)]
+    inputs: LoopArgs,
     /// The control period; 0: the next tick as soon as every node answered.
     #[arg(long, default_value_t = 0)]
     period_ms: u64,
@@ -52,10 +45,7 @@ pub struct PlantArgs {
 pub fn run(a: PlantArgs) -> Result<(), AppError> {
     let timing = plant_timing(a.period_ms, a.deadline_ms)?;
     let mut o = RunOptions::new(a.spec, a.out);
-    o.switching = a.switching;
-    o.x0 = a.x0;
-    o.steps = a.steps;
-    o.seed = a.seed;
+    a.inputs.apply(&mut o);
     o.candump = a.candump;
     o.plots = false;
     o.progress = true;

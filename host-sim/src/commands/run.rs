@@ -1,6 +1,6 @@
 //! `dswmpc-sim run`.
 
-use super::{plant_timing, print, steps_arg};
+use super::{plant_timing, print, LoopArgs};
 use clap::{Args, ValueEnum};
 use dswmpc_sim::app::{run_command, AppError, Kind, RealBus, RunOptions};
 use dswmpc_sim::bus::BusSpec;
@@ -23,17 +23,8 @@ pub struct RunArgs {
     spec: PathBuf,
     #[arg(long, value_enum, default_value = "dswmpc")]
     controller: ControllerArg,
-    /// Switching signal, CSV `t,mode` (default: the spec's `switching`, else random with --seed).
-    #[arg(long)]
-    switching: Option<PathBuf>,
-    /// Initial states, CSV `subsystem,x1..xn` (default: the spec's x0).
-    #[arg(long)]
-    x0: Option<PathBuf>,
-    /// Steps of the run (at most 1,000,000).
-    #[arg(long, default_value_t = 15, value_parser = steps_arg)]
-    steps: usize,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    #[command(flatten)]
+    inputs: LoopArgs,
     /// Run the nodes' kernels in f64 (default f32, as on the target).
     #[arg(long)]
     f64: bool,
@@ -99,22 +90,17 @@ impl RunArgs {
                 })
             }
         };
-        Ok(RunOptions {
-            spec: self.spec,
-            controllers,
-            switching: self.switching,
-            x0: self.x0,
-            steps: self.steps,
-            seed: self.seed,
-            f64: self.f64,
-            dump_qp: self.dump_qp,
-            candump: self.candump,
-            out: self.out,
-            plots: !self.no_plots,
-            progress: true,
-            bus,
-            tables: self.tables,
-        })
+        let mut o = RunOptions::new(self.spec, self.out);
+        self.inputs.apply(&mut o);
+        o.controllers = controllers;
+        o.f64 = self.f64;
+        o.dump_qp = self.dump_qp;
+        o.candump = self.candump;
+        o.plots = !self.no_plots;
+        o.progress = true;
+        o.bus = bus;
+        o.tables = self.tables;
+        Ok(o)
     }
 }
 

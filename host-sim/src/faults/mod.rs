@@ -274,11 +274,13 @@ fn cell<T: Real>(
         let mut bus = FaultyBus::new(target, fault, rate, campaign_seed(seed ^ 0xFA17, r));
         let run = crate::sim::run_nodes(
             "dswmpc",
-            tables,
-            plant,
-            &case.signal,
-            &case.x0,
-            Some(&case.plan),
+            crate::sim::LoopSetup {
+                tables,
+                plant,
+                signal: &case.signal,
+                x0: &case.x0,
+                start: Some(&case.plan),
+            },
             &mut bus,
             None,
         )

@@ -339,7 +339,6 @@ const LISTED: usize = 8;
 /// them), one per frame of the clean run, in parallel (`parallel::map_ordered`: the
 /// table does not depend on the threads); progress on
 /// stderr if asked.
-#[allow(clippy::too_many_arguments)]
 pub fn single_losses<T: Real + Sync>(
     spec_name: &str,
     tables: &PlantTable<'_, T>,
@@ -354,11 +353,13 @@ pub fn single_losses<T: Real + Sync>(
             let mut bus = OneLossBus::with_fault(target, index, fault);
             let run = crate::sim::run_nodes(
                 "dswmpc",
-                tables,
-                plant,
-                signal,
-                x0,
-                Some(plan),
+                crate::sim::LoopSetup {
+                    tables,
+                    plant,
+                    signal,
+                    x0,
+                    start: Some(plan),
+                },
                 &mut bus,
                 None,
             )

@@ -102,6 +102,18 @@ pub trait Tap<T: Real> {
 
 impl<T: Real> Tap<T> for () {}
 
+/// A closed loop to run: the tables, the plant, the switching signal, the
+/// initial states and the start-up plan ([`dswmpc_host::startup`]; without
+/// one every node starts alone).
+#[derive(Clone, Copy)]
+pub struct LoopSetup<'a, 't, T> {
+    pub tables: &'a PlantTable<'t, T>,
+    pub plant: &'a Plant,
+    pub signal: &'a Signal,
+    pub x0: &'a [DVector<f64>],
+    pub start: Option<&'a StartPlan>,
+}
+
 /// Each QP a node solved, for `--dump-qp` (JSON lines in the kernel issue's format).
 pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 
@@ -109,17 +121,19 @@ pub type QpSink<'a> = Option<&'a mut dyn FnMut(serde_json::Value)>;
 /// With a start-up plan ([`dswmpc_host::startup`]) the first Sync announces it and
 /// the host sends it as each node's Reference frames; without, every node
 /// starts alone.
-#[allow(clippy::too_many_arguments)]
 pub fn run_nodes<T: Real>(
     controller: &str,
-    tables: &PlantTable<'_, T>,
-    plant: &Plant,
-    signal: &Signal,
-    x0: &[DVector<f64>],
-    start: Option<&StartPlan>,
+    setup: LoopSetup<'_, '_, T>,
     bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
 ) -> Result<Run, SimError> {
+    let LoopSetup {
+        tables,
+        plant,
+        signal,
+        x0,
+        start,
+    } = setup;
     let mut lp = NodeLoop::new(controller, tables, plant, x0, start, Settings::default())?;
     for t in 0..signal.len() {
         lp.step(signal.at(t), bus, &mut dump)?;

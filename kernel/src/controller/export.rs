@@ -6,6 +6,20 @@ use super::Controller;
 use crate::qp::{Constraints, QpResult, Scan};
 use crate::real::Real;
 
+/// Where [`Controller::with_qp_at`] builds a QP: the local mode, the
+/// remaining dwell time, the measured state x, the couplings
+/// c_k = sum_j A_ij x~_j(t+k) + B_ij u~_j(t+k) and the own references
+/// x~_i(t+k), u~_i(t+k), k < N.
+#[derive(Debug, Clone, Copy)]
+pub struct QpAt<'a, T, const NX: usize, const NU: usize, const NK: usize> {
+    pub mode: usize,
+    pub delta: usize,
+    pub x: &'a [T; NX],
+    pub coupling: &'a [[T; NX]; NK],
+    pub xref: &'a [[T; NX]; NK],
+    pub uref: &'a [[T; NU]; NK],
+}
+
 #[derive(Debug, Clone, Copy)]
 pub(super) struct LastQpData<
     T: Real,
@@ -145,17 +159,19 @@ impl<
     /// as [`Controller::step`] (the offline iteration-count certificate reads
     /// the QP's data as affine functions of these parameters). `None` if the
     /// mode is not in the tables.
-    #[allow(clippy::too_many_arguments)]
     pub fn with_qp_at<R>(
         &self,
-        mode: usize,
-        delta: usize,
-        x: &[T; NX],
-        coupling: &[[T; NX]; NK],
-        xref: &[[T; NX]; NK],
-        uref: &[[T; NU]; NK],
+        at: QpAt<'_, T, NX, NU, NK>,
         visit: impl FnOnce(&LastQp<'_, T, NX, NU, NZ, NK>) -> R,
     ) -> Option<R> {
+        let QpAt {
+            mode,
+            delta,
+            x,
+            coupling,
+            xref,
+            uref,
+        } = at;
         let psi = self.reference_part(coupling);
         let l = LastQpData {
             valid: true,

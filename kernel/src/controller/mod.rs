@@ -25,8 +25,8 @@ mod step;
 mod window;
 
 pub use cost::PlanCost;
-pub use export::LastQp;
 use export::LastQpData;
+pub use export::{LastQp, QpAt};
 use rows::{Block, RowKey};
 use window::Window;
 

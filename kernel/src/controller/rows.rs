@@ -47,6 +47,21 @@ pub(super) struct RowKey {
     pub(super) r: u16,
 }
 
+/// One block's set applied at prediction step k.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    block: Block,
+    k: usize,
+}
+
+/// What a scan carries from row to row: the judge of the rows so far, a
+/// buffer for a row built whole, and the metric its norm is taken in.
+struct ScanState<'s, 'm, T: Real, const NZ: usize> {
+    judge: Judge<T>,
+    row: &'s mut [T; NZ],
+    metric: &'s RowMetric<'m, T, NZ>,
+}
+
 /// The constraint rows of Eq. 35c-g, generated from the set tables on the fly.
 pub(super) struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: usize> {
     pub(super) sub: &'a SubsystemTable<'a, T>,
@@ -214,16 +229,13 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     /// the origin costs its squared norm and one comparison: on a far state
     /// most sets of a scan are still skipped this way (all of X^'s, on the
     /// paper's first steps), so this test is the scan's most frequent path.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn scan_block<const C: usize, const NZ: usize>(
         &self,
         block: Block,
         first: &mut usize,
         norms: Option<&[T]>,
-        judge: &mut Judge<T>,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
+        st: &mut ScanState<'_, '_, T, NZ>,
         args: impl Iterator<Item = [T; C]>,
     ) -> Option<Scan> {
         let s = self.set(block);
@@ -246,59 +258,50 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
                 }
             }
             let norms = norms.and_then(|n| n.get(norm0 + j * rows..));
-            if let Some(scan) =
-                self.scan_rows(block, k, &v, start + j * rows, norms, judge, row, metric)
-            {
+            let at = Step { block, k };
+            if let Some(scan) = self.scan_rows(at, &v, start + j * rows, norms, st) {
                 return Some(scan);
             }
         }
         None
     }
 
-    /// Judge the rows of set `s` of `block` at step k applied to `v` (QP rows
-    /// `first..first + s.rows`), C = the set's width when it is the
-    /// capacity's (NX or NU, as on a node built for its own tables: the row
-    /// loop is then a few loads, multiplies and one comparison), else any
-    /// width.
-    #[allow(clippy::too_many_arguments)]
+    /// Judge the rows of the set of `at.block` at step `at.k` applied to
+    /// `v` (QP rows `first..first + s.rows`), C = the set's width when it is
+    /// the capacity's (NX or NU, as on a node built for its own tables: the
+    /// row loop is then a few loads, multiplies and one comparison), else
+    /// any width.
     #[inline(always)]
     fn scan_rows<const C: usize, const NZ: usize>(
         &self,
-        block: Block,
-        k: usize,
+        at: Step,
         v: &[T; C],
         first: usize,
         norms: Option<&[T]>,
-        judge: &mut Judge<T>,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
+        st: &mut ScanState<'_, '_, T, NZ>,
     ) -> Option<Scan> {
-        if self.set(block).cols == C {
+        if self.set(at.block).cols == C {
             let product = |hr: &[T]| match <&[T; C]>::try_from(hr) {
                 Ok(hr) => dot_fixed(hr, v),
                 Err(_) => T::ZERO,
             };
-            self.rows_with(block, k, first, norms, judge, row, metric, product)
+            self.rows_with(at, first, norms, st, product)
         } else {
-            self.scan_rows_any(block, k, v, first, norms, judge, row, metric)
+            self.scan_rows_any(at, v, first, norms, st)
         }
     }
 
     /// [`Self::scan_rows`] for a set of any width (a node built with larger
     /// capacities than its tables need): out of line, one copy for every
     /// block.
-    #[allow(clippy::too_many_arguments)]
     #[inline(never)]
     fn scan_rows_any<const NZ: usize>(
         &self,
-        block: Block,
-        k: usize,
+        at: Step,
         v: &[T],
         first: usize,
         norms: Option<&[T]>,
-        judge: &mut Judge<T>,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
+        st: &mut ScanState<'_, '_, T, NZ>,
     ) -> Option<Scan> {
         let product = |hr: &[T]| {
             let mut acc = T::ZERO;
@@ -307,28 +310,24 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
             }
             acc
         };
-        self.rows_with(block, k, first, norms, judge, row, metric, product)
+        self.rows_with(at, first, norms, st, product)
     }
 
-    /// [`rows_at`] on `block`'s set at step k, H_r v by `product`, a row
-    /// that may beat the bar judged by [`Self::judge_row`].
-    #[allow(clippy::too_many_arguments)]
+    /// [`rows_at`] on the set of `at.block` at step `at.k`, H_r v by
+    /// `product`, a row that may beat the bar judged by [`Self::judge_row`].
     #[inline(always)]
     fn rows_with<const NZ: usize>(
         &self,
-        block: Block,
-        k: usize,
+        at: Step,
         first: usize,
         norms: Option<&[T]>,
-        judge: &mut Judge<T>,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
+        st: &mut ScanState<'_, '_, T, NZ>,
         product: impl Fn(&[T]) -> T,
     ) -> Option<Scan> {
-        let s = self.set(block);
-        let bar = judge.worst();
+        let s = self.set(at.block);
+        let bar = st.judge.worst();
         let mut hit = |r: usize, excess: T| -> Result<T, Scan> {
-            self.judge_row(block, k, first + r, r, excess, norms, judge, row, metric)
+            self.judge_row(at, (first + r, r), excess, norms, st)
         };
         rows_at(s, norms.unwrap_or(&[]), bar, &mut hit, product)
     }
@@ -337,35 +336,31 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
     /// worst so far): judged with its norm, and with its right-hand side only
     /// if it is the most violated so far; answers the judge's new worst.
     /// Without precomputed norms the row is built to take its norm. Out of
-    /// line: the rare path of a scan, one copy for every block.
-    #[allow(clippy::too_many_arguments)]
+    /// line: the rare path of a scan, one copy for every block. `i` is the
+    /// row's index in the QP, `r` in its set.
     #[inline(never)]
     fn judge_row<const NZ: usize>(
         &self,
-        block: Block,
-        k: usize,
-        i: usize,
-        r: usize,
+        at: Step,
+        (i, r): (usize, usize),
         excess: T,
         norms: Option<&[T]>,
-        judge: &mut Judge<T>,
-        row: &mut [T; NZ],
-        metric: &RowMetric<'_, T, NZ>,
+        st: &mut ScanState<'_, '_, T, NZ>,
     ) -> Result<T, Scan> {
-        let s = self.set(block);
+        let s = self.set(at.block);
         let verdict = match norms.and_then(|n| n.get(r)) {
-            Some(norm) => judge.judge_with(i, excess, *norm, || {
+            Some(norm) => st.judge.judge_with(i, excess, *norm, || {
                 let h = s.h.get(r).copied().unwrap_or(T::ZERO);
-                excess_rhs(self, block, k, r, h)
+                excess_rhs(self, at.block, at.k, r, h)
             }),
             None => {
-                let b = <Self as Constraints<T, NZ>>::row(self, i, row);
-                judge.judge(i, excess, b, metric.norm(row))
+                let b = <Self as Constraints<T, NZ>>::row(self, i, st.row);
+                st.judge.judge(i, excess, b, st.metric.norm(st.row))
             }
         };
         match verdict {
             Some(scan) => Err(scan),
-            None => Ok(judge.worst()),
+            None => Ok(st.judge.worst()),
         }
     }
 }

@@ -4,7 +4,7 @@
 //! encoding of the structs in `messages.rs`; the tables here list the same
 //! fields in declaration (= wire) order, and the constants below check at
 //! compile time that they add up to the codec's body sizes. The offsets of
-//! every field are checked against `encode()` in `kernel/tests/frames.rs`
+//! every field are checked against `encode()` in `kernel/tests/frames/dbc.rs`
 //! (`field_offsets_match_the_codec`).
 
 use super::*;

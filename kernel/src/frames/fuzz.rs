@@ -56,7 +56,7 @@ pub(crate) fn fuzz_frame<const MX: usize, const MU: usize>(
 }
 
 /// The body of the fuzz target `decode` (fuzz/fuzz_targets/decode.rs), a plain
-/// function so that the property also runs on stable (kernel/tests/frames.rs).
+/// function so that the property also runs on stable (kernel/tests/frames/props.rs).
 ///
 /// `data` is a CAN id (2 bytes, little-endian) followed by the payload. Feeds it
 /// to every decoder: the typed ones for several dimensions and [`Frame`] with

@@ -35,7 +35,13 @@ pub trait Constraints<T: Real, const NZ: usize> {
         let mut judge = Judge::new();
         for i in 0..self.count() {
             let b = self.row(i, row);
-            if let Some(scan) = judge.offer(i, b, row, z, n, self.norm(i), metric) {
+            let offer = Offer {
+                i,
+                a: row,
+                b,
+                norm: self.norm(i),
+            };
+            if let Some(scan) = judge.offer(offer, z, n, metric) {
                 return scan;
             }
         }
@@ -89,6 +95,16 @@ pub enum Scan {
     BadInput,
 }
 
+/// A row offered to [`Judge::offer`]: its index in the QP, a and b of
+/// a'z <= b, and |a| in the solver's metric if known (precomputed).
+#[derive(Debug, Clone, Copy)]
+pub struct Offer<'r, T, const NZ: usize> {
+    pub i: usize,
+    pub a: &'r [T; NZ],
+    pub b: T,
+    pub norm: Option<T>,
+}
+
 /// The one rule by which a row counts as violated: (a'z - b) / |a| above
 /// TOL (1 + |b| / |a|), |a| the row's norm in the solver's [`RowMetric`].
 /// The norm is only computed for rows with a'z > b, so a scan costs one dot
@@ -117,19 +133,21 @@ impl<T: Real> Judge<T> {
         }
     }
 
-    /// Judge row `i` (a in `row`, b), its norm `known` or else computed in
-    /// `metric`; `Some` ends the scan early.
-    #[allow(clippy::too_many_arguments)]
+    /// Judge `row` at the first n entries of z, its norm the row's own or
+    /// else computed in `metric`; `Some` ends the scan early.
     pub fn offer<const NZ: usize>(
         &mut self,
-        i: usize,
-        b: T,
-        row: &[T; NZ],
+        row: Offer<'_, T, NZ>,
         z: &[T; NZ],
         n: usize,
-        known: Option<T>,
         metric: &RowMetric<'_, T, NZ>,
     ) -> Option<Scan> {
+        let Offer {
+            i,
+            a: row,
+            b,
+            norm: known,
+        } = row;
         let n = n.min(NZ);
         let mut az = T::ZERO;
         for k in 0..n {

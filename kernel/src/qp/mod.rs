@@ -24,7 +24,7 @@ use crate::real::Real;
 
 mod constraints;
 
-pub use constraints::{Constraints, DenseConstraints, Judge, RowMetric, Scan};
+pub use constraints::{Constraints, DenseConstraints, Judge, Offer, RowMetric, Scan};
 
 /// Outcome of a solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -379,15 +379,13 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 }
                 let b = cons.row(i, &mut row);
                 let mut judge = Judge::new();
-                if let Some(scan) = judge.offer(
+                let offer = Offer {
                     i,
+                    a: &row,
                     b,
-                    &row,
-                    z,
-                    n,
-                    cons.norm(i),
-                    &RowMetric::new(&self.jinv, n),
-                ) {
+                    norm: cons.norm(i),
+                };
+                if let Some(scan) = judge.offer(offer, z, n, &RowMetric::new(&self.jinv, n)) {
                     return match scan {
                         Scan::Infeasible => done(QpStatus::Infeasible, iterations, self.q),
                         _ => done(QpStatus::BadInput, iterations, self.q),

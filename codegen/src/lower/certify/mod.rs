@@ -73,6 +73,7 @@ pub use tree::{certify, estimate, Certificate, CertifyError, CertifySettings, Es
 
 use super::HostController;
 use crate::lp::{maximize, LpStatus};
+use dswmpc_kernel::controller::QpAt;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::tables::{PlantTable, SetTable};
 use nalgebra::DMatrix;
@@ -249,10 +250,20 @@ impl<'t, T: dswmpc_kernel::real::Real> KernelAt<'t, T> {
         let solver = &mut self.solver;
         let r = self
             .ctl
-            .with_qp_at(self.mode, self.delta, &xa, &ca, &xr, &ur, |qp| {
-                let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
-                solver.solve_traced(qp.f, qp, cap, &mut z, &[], &mut |e| event(e))
-            })
+            .with_qp_at(
+                QpAt {
+                    mode: self.mode,
+                    delta: self.delta,
+                    x: &xa,
+                    coupling: &ca,
+                    xref: &xr,
+                    uref: &ur,
+                },
+                |qp| {
+                    let mut z = [T::ZERO; { super::HOST_CAPACITY.nz }];
+                    solver.solve_traced(qp.f, qp, cap, &mut z, &[], &mut |e| event(e))
+                },
+            )
             .ok_or("no such mode")?;
         Ok((r.status, r.iterations))
     }

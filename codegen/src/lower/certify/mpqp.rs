@@ -5,6 +5,7 @@
 use super::{support, Layout, MpQp};
 use crate::lower::HostController;
 use crate::qpdump::dense;
+use dswmpc_kernel::controller::QpAt;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::tables::{ModeTable, PlantTable, SetTable, SubsystemTable};
 use nalgebra::DMatrix;
@@ -39,7 +40,17 @@ pub fn mpqp_of(
     let probe = |th: &[f64]| -> Result<Probe, String> {
         let (xa, ca, xr, ur) = layout.kernel_params::<f64>(sub.a, sub.b, th)?;
         let (_, f, a, b) = ctl
-            .with_qp_at(mode, delta, &xa, &ca, &xr, &ur, dense)
+            .with_qp_at(
+                QpAt {
+                    mode,
+                    delta,
+                    x: &xa,
+                    coupling: &ca,
+                    xref: &xr,
+                    uref: &ur,
+                },
+                dense,
+            )
             .ok_or("no such mode")?;
         Ok((f, a, b))
     };

@@ -53,16 +53,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
                 *uj = z.get(nx + k * nu + j).copied().unwrap_or(T::ZERO);
             }
         }
-        let mut judge = Judge::new();
+        let mut st = ScanState {
+            judge: Judge::new(),
+            row,
+            metric,
+        };
         // the norms hold every block from k = 0 (T's too: its rows start at
         // k = delta), in the layout of `norms_len`
         let norms = (self.mode.row_norms.len() == self.norms_len()).then_some(self.mode.row_norms);
         let mut first = 0;
         macro_rules! block {
             ($block:expr, $args:expr) => {
-                if let Some(scan) =
-                    self.scan_block($block, &mut first, norms, &mut judge, row, metric, $args)
-                {
+                if let Some(scan) = self.scan_block($block, &mut first, norms, &mut st, $args) {
                     return scan;
                 }
             };
@@ -90,7 +92,7 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         block!(Block::Uhat, uk.iter().copied());
         // (35g) x^(k) in T for k >= delta
         block!(Block::T, xk.iter().skip(self.delta).copied());
-        judge.verdict()
+        st.judge.verdict()
     }
 
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {

@@ -232,15 +232,11 @@ impl Search<'_> {
                 continue;
             };
             let depth = self.enter(kid.cuts, kid.basis);
-            let r = self.add(
-                act,
-                z.clone(),
-                u.clone(),
-                cand[k].0,
-                Affine::zeros(self.p() + 1),
-                iterations,
-                &trail,
-            );
+            let adding = Adding {
+                row: cand[k].0,
+                u: Affine::zeros(self.p() + 1),
+            };
+            let r = self.add(act, z.clone(), u.clone(), adding, iterations, &trail);
             self.leave(depth);
             r?;
         }
@@ -250,17 +246,19 @@ impl Search<'_> {
 
     /// The inner loop of the method for the violated row p: partial steps
     /// (drops) until p is added, or the QP is found infeasible.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn add(
         &mut self,
         act: &[usize],
         z: DMatrix<f64>,
         u: Vec<Affine>,
-        p_row: usize,
-        u_plus: Affine,
+        adding: Adding,
         iterations: u16,
         trail: &Trail,
     ) -> Result<(), CertifyError> {
+        let Adding {
+            row: p_row,
+            u: u_plus,
+        } = adding;
         self.visit()?;
         if iterations >= self.settings.max_iterations {
             return Err(CertifyError::Cap {
@@ -359,7 +357,11 @@ impl Search<'_> {
                     } else {
                         trail.clone()
                     };
-                    let r = self.add(&act2, z2, u2, p_row, &u_plus + tk, it1, &next);
+                    let adding = Adding {
+                        row: p_row,
+                        u: &u_plus + tk,
+                    };
+                    let r = self.add(&act2, z2, u2, adding, it1, &next);
                     self.path.pop();
                     r
                 }
@@ -369,4 +371,11 @@ impl Search<'_> {
         }
         Ok(())
     }
+}
+
+/// The violated row p that [`Search::add`] adds, and its multiplier u+ so
+/// far (affine in the parameter; it grows with every partial step).
+pub(super) struct Adding {
+    row: usize,
+    u: Affine,
 }
