@@ -69,8 +69,8 @@ use dswmpc_tables::{Coordinator, CAPACITY, NODES_F32, PLANT_F32, START_F32, SUBS
 
 use line::Line;
 use support::{
-    calibrate, exit, fail, init_nodes, qp_name, repaint_stack, report_stack, stack_used,
-    start_systick, status_name, ticks, Console, Ctl, StackProbe,
+    boot, exit, fail, init_nodes, qp_name, repaint_stack, report_stack, stack_used, status_name,
+    ticks, Console, Ctl, StackProbe,
 };
 
 /// The plant side of the bus, the same coordinator as the host simulator's.
@@ -191,13 +191,8 @@ fn check_sqrt(con: &mut Console) {
 
 #[entry]
 fn main() -> ! {
-    let Some(mut cp) = cortex_m::Peripherals::take() else {
-        fail("peripherals", 0, 0)
-    };
-    start_systick(&mut cp.SYST);
     // calibration: a loop of a known instruction count (subs + bne)
-    let mut con = Console(None);
-    calibrate(&mut con);
+    let (mut con, _) = boot();
     check_sqrt(&mut con);
     // the coordinator stays in main's frame: the loop borrows it (one copy on
     // the 6 KiB stack)

@@ -156,6 +156,22 @@ pub fn start_systick(syst: &mut SYST) {
     syst.enable_counter();
 }
 
+/// The start of an image: SysTick running on the core clock, the console,
+/// and the calibration line; fails if SysTick does not count. Returns the
+/// console and the calibration's ticks.
+pub fn boot() -> (Console, u32) {
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
+        fail("peripherals", 0, 0)
+    };
+    start_systick(&mut cp.SYST);
+    let mut con = Console(None);
+    let calibration = calibrate(&mut con);
+    if calibration == 0 {
+        fail("calibration: SysTick did not count", 0, 0);
+    }
+    (con, calibration)
+}
+
 /// Run the calibration loop, print `calibration instructions=<n> systick=<ticks>`
 /// and return the ticks it took.
 pub fn calibrate(con: &mut Console) -> u32 {

@@ -76,8 +76,8 @@ use dswmpc_tables::{CAPACITY, NODES_F32, PLANT_F32, SUBSYSTEMS};
 use line::Line;
 use recording::{header, step_equal, Bad, Header, Reader};
 use support::{
-    calibrate, exit, fail, init_nodes, repaint_stack, report_stack, stack_used, start_systick,
-    status_name, ticks, Console, Ctl, StackProbe, CALIBRATION_INSNS,
+    boot, exit, fail, init_nodes, repaint_stack, report_stack, stack_used, status_name, ticks,
+    Console, Ctl, StackProbe, CALIBRATION_INSNS,
 };
 
 /// The recording (firmware/build.rs: the file named by `DSWMPC_REPLAY`, or
@@ -273,15 +273,7 @@ fn replay(
 
 #[entry]
 fn main() -> ! {
-    let Some(mut cp) = cortex_m::Peripherals::take() else {
-        fail("peripherals", 0, 0)
-    };
-    start_systick(&mut cp.SYST);
-    let mut con = Console(None);
-    let calibration = calibrate(&mut con);
-    if calibration == 0 {
-        fail("calibration: SysTick did not count", 0, 0);
-    }
+    let (mut con, calibration) = boot();
 
     let mut line = Line::new();
     let mut tally = Tally {

@@ -75,21 +75,18 @@ pub fn plot_run(run: &Run, bounds: &[Bounds], dir: &Path) -> Result<Vec<PathBuf>
     let mut written = Vec::with_capacity(run.dims.len());
     for (i, &(nx, nu)) in run.dims.iter().enumerate() {
         let path = dir.join(format!("states_inputs_subsystem{}.png", i + 1));
+        // the k-th curve of a panel, in the k-th colour
+        let line = |label: String, k: usize, pts| Line {
+            label,
+            colour: colour(k),
+            pts,
+            marker: 0,
+        };
         let states: Vec<Line> = (0..nx)
-            .map(|k| Line {
-                label: format!("x{}", k + 1),
-                colour: colour(k),
-                pts: state_points(run, i, k),
-                marker: 0,
-            })
+            .map(|k| line(format!("x{}", k + 1), k, state_points(run, i, k)))
             .collect();
         let inputs: Vec<Line> = (0..nu)
-            .map(|k| Line {
-                label: format!("u{}", k + 1),
-                colour: colour(k),
-                pts: input_points(run, i, k),
-                marker: 0,
-            })
+            .map(|k| line(format!("u{}", k + 1), k, input_points(run, i, k)))
             .collect();
         let b = bounds.get(i);
         let hl = |bs: &[(f64, f64)]| -> Vec<HLine> {
