@@ -5,7 +5,9 @@
    The stack gets a fixed reserve at the bottom of SSRAM2/3, below .data and
    .bss: it grows down towards 0x2000_0000, so an overflow leaves the RAM
    instead of overwriting the statics, and the reserve counts in the RAM
-   figure. cortex-m-rt paints [_stack_end, _stack_start) with 0xCCCC_CCCC
+   figure. Below 0x2000_0000 the board has an unimplemented-device region
+   (reads zero, writes dropped): the firmware's boot puts an MPU region of no
+   access there (support::guard_stack) so that an overflow faults. cortex-m-rt paints [_stack_end, _stack_start) with 0xCCCC_CCCC
    (feature paint-stack); the firmware measures the high-water mark. */
 MEMORY
 {

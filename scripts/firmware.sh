@@ -12,7 +12,8 @@
 #  3. run both under qemu-system-arm (mps2-an386, semihosting, -icount shift=0)
 #     with a timeout: exit status, DONE line, every step Optimal, the run
 #     repeatable; instructions per controller step (min/mean/max) and the stack
-#     high-water mark;
+#     high-water mark; an image that overflows its stack on purpose
+#     (--features overflow-probe) must be stopped by the MPU guard;
 #  4. the panic-free link: the images built with `--features panic-never`
 #     (a panic handler that references an undefined symbol) must link; if not,
 #     the panicking call sites are listed (firmware/panic_sites.py);
@@ -199,6 +200,21 @@ echo "== run under qemu-system-arm (mps2-an386, -icount shift=0)"
 check_run selftest 60
 check_run node 15
 echo "logs: firmware/$images/selftest.log, firmware/$images/node.log"
+
+# the stack guard: an image that overflows its reserve on purpose must end in
+# a lockup (the MPU region below the reserve), not run on with the zeros the
+# emulated board reads there
+echo "== stack guard (--features overflow-probe)"
+build overflow overflow-probe
+probe_rc=0
+qemu "$images/overflow.elf" "$images/overflow.log" || probe_rc=$?
+if [ "$probe_rc" -eq 0 ] || ! grep -q 'Lockup' "$images/overflow.log" ||
+  grep -q '^FAIL stack overflow did not fault' "$images/overflow.log"; then
+  echo "FAIL: the overflow probe was not stopped by the guard (status $probe_rc; $images/overflow.log):" >&2
+  grep -v '^[RSsd][0-9]' "$images/overflow.log" | tail -n 5 >&2
+  exit 1
+fi
+echo "overflow probe: $(grep -m1 'Lockup' "$images/overflow.log") (status $probe_rc)"
 
 # --- 4. panic-free link ---------------------------------------------------------
 echo "== panic-free link (--features panic-never)"

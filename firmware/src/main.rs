@@ -193,6 +193,9 @@ fn check_sqrt(con: &mut Console) {
 fn main() -> ! {
     // calibration: a loop of a known instruction count (subs + bne)
     let (mut con, _) = boot();
+    if cfg!(feature = "overflow-probe") {
+        support::overflow_stack(&mut con);
+    }
     check_sqrt(&mut con);
     // the coordinator stays in main's frame: the loop borrows it (one copy on
     // the 6 KiB stack)
@@ -251,8 +254,9 @@ impl<'c> ClosedLoop<'c> {
         let mem = &raw mut NODES_MEM;
         // SAFETY: main runs once and is the only user of NODES_MEM.
         let mem = unsafe { &mut *mem };
-        let Some(nodes) = init_nodes(mem, &NODE_TABLES) else {
-            fail("controller setup", 0, 0)
+        let nodes = match init_nodes(mem, &NODE_TABLES) {
+            Ok(nodes) => nodes,
+            Err((k, why)) => fail(why, 0, k),
         };
         let setup_stack = stack_used();
         repaint_stack();

@@ -12,7 +12,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
-use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::controller::{Settings, SetupError, StepStatus};
 use dswmpc_kernel::qp::QpStatus;
 use dswmpc_kernel::tables::PlantTable;
 use dswmpc_tables::Node;
@@ -164,6 +164,13 @@ pub fn boot() -> (Console, u32) {
         fail("peripherals", 0, 0)
     };
     start_systick(&mut cp.SYST);
+    if !guard_stack(&mut cp.MPU) {
+        fail(
+            "stack guard: the reserve does not start on a 16 MiB boundary",
+            0,
+            0,
+        );
+    }
     let mut con = Console(None);
     let calibration = calibrate(&mut con);
     if calibration == 0 {
@@ -195,6 +202,69 @@ pub fn ticks(before: u32, after: u32) -> u32 {
 
 // ---------------------------------------------------------------------------
 // The stack high-water mark
+
+/// An MPU region without access for the 16 MiB below the stack reserve, so
+/// that an overflow faults. The emulated board answers that range as an
+/// unimplemented device (reads are zero, writes are dropped): without the
+/// guard an overflow would not fault but run on with zeroed spills and saved
+/// registers. A fault while the stack is gone cannot be stacked, so the core
+/// locks up and the run fails by its timeout. False if the reserve does not
+/// start on a 16 MiB boundary (memory.x).
+fn guard_stack(mpu: &mut cortex_m::peripheral::MPU) -> bool {
+    const SIZE_LOG2: u32 = 24;
+    let (lo, _) = stack_bounds();
+    let size = 1usize << SIZE_LOG2;
+    if lo % size != 0 || lo < size {
+        return false;
+    }
+    // RASR: XN (bit 28), AP = 0b000 (no access), SIZE field = log2 - 1, ENABLE
+    let rasr = (1 << 28) | ((SIZE_LOG2 - 1) << 1) | 1;
+    // SAFETY: region 0 is not used otherwise; the default map stays in force
+    // for every other address (PRIVDEFENA), and nothing runs from the guard.
+    unsafe {
+        mpu.rnr.write(0);
+        mpu.rbar.write((lo - size) as u32);
+        mpu.rasr.write(rasr);
+        mpu.ctrl.write((1 << 2) | 1); // PRIVDEFENA | ENABLE
+    }
+    cortex_m::asm::dsb();
+    cortex_m::asm::isb();
+    true
+}
+
+/// Overflow the stack on purpose (feature overflow-probe): one frame larger
+/// than the reserve, written and read back. Without the guard the writes
+/// below the reserve are dropped and the frame returns with what it read
+/// (zero); with it, the first of them faults. Returns only in the first case,
+/// and then fails.
+pub fn overflow_stack(con: &mut Console) {
+    #[inline(never)]
+    fn deep_frame() -> u32 {
+        // written word by word: an initializer would call memset, whose
+        // return address would then be pushed below the reserve too
+        let mut block = MaybeUninit::<[u32; 2048]>::uninit();
+        let words = block.as_mut_ptr() as *mut u32;
+        // SAFETY: every word of the block is in this frame; each is written
+        // before the one read back.
+        unsafe {
+            for i in 0..2048 {
+                words.add(i).write_volatile(0xA5A5_0000 | i as u32);
+            }
+            words.read_volatile()
+        }
+    }
+    let mut line = Line::new();
+    line.str("overflow-probe: a frame of 8 KiB on the 6 KiB reserve");
+    con.write(&line);
+    let read = core::hint::black_box(deep_frame());
+    line = Line::new();
+    line.str("FAIL stack overflow did not fault: read back ")
+        .u32(read)
+        .str(" for ")
+        .u32(0xA5A5_0000);
+    con.write(&line);
+    exit(false)
+}
 
 /// The stack reserve of memory.x: [_stack_end, _stack_start).
 pub fn stack_bounds() -> (usize, usize) {
@@ -288,20 +358,32 @@ pub fn report_stack(con: &mut Console, setup: usize, looped: usize, node: usize)
 // ---------------------------------------------------------------------------
 
 /// Build the nodes of subsystems 0..K in place (`Node::new_in`: no copy of a
-/// node through the 6 KiB stack).
+/// node through the 6 KiB stack); on failure, the node that failed and why.
 #[inline(never)]
 pub fn init_nodes<const K: usize>(
     mem: &'static mut MaybeUninit<[Ctl; K]>,
     tables: &[&'static PlantTable<'static, f32>; K],
-) -> Option<&'static mut [Ctl; K]> {
+) -> Result<&'static mut [Ctl; K], (usize, &'static str)> {
     // SAFETY: `[Ctl; K]` and `[MaybeUninit<Ctl>; K]` have the same layout;
     // every element is written before the array is used as initialized.
     unsafe {
         let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
         for (k, t) in tables.iter().enumerate() {
-            Ctl::new_in(&mut *base.add(k), t, k, Settings::default()).ok()?;
+            if let Err(e) = Ctl::new_in(&mut *base.add(k), t, k, Settings::default()) {
+                return Err((k, setup_error_name(&e)));
+            }
         }
-        Some(mem.assume_init_mut())
+        Ok(mem.assume_init_mut())
+    }
+}
+
+/// A node's set-up error as the FAIL line names it.
+pub fn setup_error_name(e: &SetupError) -> &'static str {
+    match e {
+        SetupError::NoSuchSubsystem => "controller setup: no such subsystem in the tables",
+        SetupError::Capacity => "controller setup: the tables exceed the node's capacities",
+        SetupError::Tables => "controller setup: inconsistent tables",
+        SetupError::Qp(_) => "controller setup: QP setup",
     }
 }
 

@@ -315,8 +315,9 @@ fn main() -> ! {
             let mem = &raw mut NODES_MEM;
             // SAFETY: main runs once and is the only user of NODES_MEM.
             let mem = unsafe { &mut *mem };
-            let Some(nodes) = init_nodes(mem, &NODES_F32) else {
-                fail("controller setup", 0, 0)
+            let nodes = match init_nodes(mem, &NODES_F32) {
+                Ok(nodes) => nodes,
+                Err((k, why)) => fail(why, 0, k),
             };
             let insns = &raw mut STEP_INSNS;
             // SAFETY: main runs once and is the only user of STEP_INSNS.
