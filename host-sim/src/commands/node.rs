@@ -5,7 +5,7 @@ use clap::Args;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_sim::app::AppError;
 use dswmpc_sim::bus::BusSpec;
-use dswmpc_sim::stations::node::{run_node, NodeSummary, NodeTiming};
+use dswmpc_sim::stations::node::{run_node, NodeIo, NodeSummary, NodeTiming};
 use dswmpc_sim::stations::{node_counts, StepRecord, READY_LINE, STATS_PREFIX};
 use std::io::Write;
 use std::path::PathBuf;
@@ -76,28 +76,16 @@ pub fn run(a: NodeArgs) -> Result<(), AppError> {
     let arena = bumpalo::Bump::new();
     let index = a.id - 1;
     let settings = Settings::default();
+    let io = NodeIo {
+        bus: bus.as_mut(),
+        timing,
+        ready: &mut ready,
+        record: &mut rec,
+    };
     let summary = if a.f64 {
-        let t = data.tables_in::<f64>(&arena);
-        run_node(
-            t,
-            index,
-            settings,
-            bus.as_mut(),
-            timing,
-            &mut ready,
-            &mut rec,
-        )
+        run_node(data.tables_in::<f64>(&arena), index, settings, io)
     } else {
-        let t = data.tables_in::<f32>(&arena);
-        run_node(
-            t,
-            index,
-            settings,
-            bus.as_mut(),
-            timing,
-            &mut ready,
-            &mut rec,
-        )
+        run_node(data.tables_in::<f32>(&arena), index, settings, io)
     }
     .map_err(|e| AppError::io(format!("node {}: {e}", a.id)))?;
     if let Some(w) = record.as_mut() {

@@ -56,17 +56,28 @@ pub enum NodeError {
     Idle(Duration),
 }
 
-/// Run node `index` of `tables` on `bus` until the end of the run; `record`
-/// gets every step.
+/// What a node process runs on: its bus, its deadline, and what it tells its
+/// parent (`ready` once the filter is set, `record` at every step).
+pub struct NodeIo<'a> {
+    pub bus: &'a mut dyn Transport,
+    pub timing: NodeTiming,
+    pub ready: &'a mut dyn FnMut(),
+    pub record: &'a mut dyn FnMut(&StepRecord),
+}
+
+/// Run node `index` of `tables` on `io.bus` until the end of the run.
 pub fn run_node<T: Real>(
     tables: &PlantTable<'_, T>,
     index: usize,
     settings: Settings,
-    bus: &mut dyn Transport,
-    timing: NodeTiming,
-    ready: &mut dyn FnMut(),
-    record: &mut dyn FnMut(&StepRecord),
+    io: NodeIo<'_>,
 ) -> Result<NodeSummary, NodeError> {
+    let NodeIo {
+        bus,
+        timing,
+        ready,
+        record,
+    } = io;
     let mut node =
         SimNode::<T>::new(tables, index, settings).map_err(|source| SimError::NodeSetup {
             subsystem: index + 1,
