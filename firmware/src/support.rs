@@ -208,7 +208,7 @@ pub fn ticks(before: u32, after: u32) -> u32 {
 /// unimplemented device (reads are zero, writes are dropped): without the
 /// guard an overflow would not fault but run on with zeroed spills and saved
 /// registers. A fault while the stack is gone cannot be stacked, so the core
-/// locks up and the run fails by its timeout. False if the reserve does not
+/// locks up, which QEMU reports as fatal, and exits. False if the reserve does not
 /// start on a 16 MiB boundary (memory.x).
 fn guard_stack(mpu: &mut cortex_m::peripheral::MPU) -> bool {
     const SIZE_LOG2: u32 = 24;

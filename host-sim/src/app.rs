@@ -92,6 +92,9 @@ pub struct RealBus {
     /// Every station on its own segment (a gateway forwards; see
     /// [`crate::bus::BusSpec::station`]).
     pub isolate: bool,
+    /// The nodes run as firmware images on the emulated core
+    /// ([`crate::stations::pil`]) in place of host processes.
+    pub pil: crate::stations::run::PilNodes,
 }
 
 /// The inputs of a run, resolved.
@@ -331,6 +334,7 @@ pub fn run_tables(
                         candump: candump.take(),
                         ready_timeout: std::time::Duration::from_secs(30),
                         isolate: real.isolate,
+                        pil: real.pil.clone(),
                     };
                     let job = crate::stations::plant::PlantJob {
                         controller: kind.name(),

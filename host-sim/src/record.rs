@@ -195,6 +195,12 @@ pub struct StationCounts {
     /// A node: ticks that ended before it stepped or reached its deadline
     /// (its deadline is past the plant's period).
     pub missed_ticks: u64,
+    /// A PIL node: the instructions of its steps on the emulated core, the
+    /// worst and the mean.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instructions_worst: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instructions_mean: Option<u64>,
 }
 
 /// The reasons of a kernel reject count, by name (the non-zero ones).

@@ -112,6 +112,7 @@ fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bo
         },
         exe: PathBuf::from(env!("CARGO_BIN_EXE_dswmpc-sim")),
         isolate: false,
+        pil: Default::default(),
     };
     let (remote, _) =
         run_tables(Kind::Dswmpc, data, i, f64_nodes, None, None, Some(&real)).expect("bus run");

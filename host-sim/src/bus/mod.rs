@@ -11,6 +11,9 @@
 //!   sockets) or python-can's UDP multicast ([`udp`]), chosen by a
 //!   [`BusSpec`] (`--bus`).
 //!
+//! A serial CAN link ([`slcan`]) joins an emulated firmware node to a real
+//! bus (`dswmpc-sim pil`).
+//!
 //! Both carry the same [`CanFrame`]s: an 11-bit id and the payload the kernel's
 //! codec wrote (`kernel::frames`; payloads over 8 bytes are CAN FD frames, sent
 //! with bit-rate switch).
@@ -18,6 +21,7 @@
 use std::io::Write;
 
 pub mod candump;
+pub mod slcan;
 #[cfg(target_os = "linux")]
 pub mod socketcan;
 mod transport;

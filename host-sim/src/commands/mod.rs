@@ -9,6 +9,7 @@ pub mod faults;
 pub mod lower;
 pub mod montecarlo;
 pub mod node;
+pub mod pil;
 pub mod plant;
 pub mod replay;
 pub mod run;

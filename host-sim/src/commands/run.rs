@@ -5,6 +5,8 @@ use clap::{Args, ValueEnum};
 use dswmpc_sim::app::{run_command, AppError, Kind, RealBus, RunOptions};
 use dswmpc_sim::bus::BusSpec;
 use dswmpc_sim::stations::node::NodeTiming;
+use dswmpc_sim::stations::run::PilNodes;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -56,6 +58,14 @@ pub struct RunArgs {
     /// forwards between them.
     #[arg(long)]
     isolate: bool,
+    /// On a real bus: node K as the firmware image IMAGE (`dswmpc-pil`, built
+    /// with this spec's tables) on the emulated Cortex-M4F in place of a host
+    /// process; repeat for more nodes, or `all=IMAGE` for every node.
+    #[arg(long, value_name = "K=IMAGE")]
+    pil: Vec<String>,
+    /// The emulator of --pil.
+    #[arg(long)]
+    qemu: Option<PathBuf>,
     /// The nodes' tables file (`dswmpc-sim lower`) instead of designing SPEC
     /// here (for a machine or VM that should not design; DSwMPC or DeSwMPC only).
     #[arg(long)]
@@ -71,6 +81,11 @@ impl RunArgs {
             ControllerArg::All => Kind::ALL.to_vec(),
         };
         let bus = match self.bus {
+            BusSpec::InProcess if !self.pil.is_empty() => {
+                return Err(AppError::input(
+                    "--pil needs a real bus (--bus udp-multicast or socketcan:IFACE)",
+                ))
+            }
             BusSpec::InProcess => None,
             spec => {
                 let plant = plant_timing(self.period_ms, self.deadline_ms)?;
@@ -87,6 +102,10 @@ impl RunArgs {
                     },
                     exe: std::env::current_exe().map_err(|e| AppError::input(e.to_string()))?,
                     isolate: self.isolate,
+                    pil: PilNodes {
+                        images: pil_images(&self.pil)?,
+                        qemu: self.qemu.clone(),
+                    },
                 })
             }
         };
@@ -102,6 +121,24 @@ impl RunArgs {
         o.tables = self.tables;
         Ok(o)
     }
+}
+
+/// `--pil K=IMAGE` (or `all=IMAGE`) as subsystem to image; `all` is kept
+/// as subsystem 0, expanded once the plant's size is known.
+fn pil_images(args: &[String]) -> Result<BTreeMap<usize, PathBuf>, AppError> {
+    let mut images = BTreeMap::new();
+    for a in args {
+        let bad = || AppError::input(format!("--pil {a}: expected K=IMAGE or all=IMAGE"));
+        let (k, image) = a.split_once('=').ok_or_else(bad)?;
+        let k = match k {
+            "all" => 0,
+            k => k.parse::<usize>().ok().filter(|&k| k > 0).ok_or_else(bad)?,
+        };
+        if images.insert(k, PathBuf::from(image)).is_some() {
+            return Err(AppError::input(format!("--pil {a}: node {k} given twice")));
+        }
+    }
+    Ok(images)
 }
 
 pub fn run(args: RunArgs) -> Result<(), AppError> {

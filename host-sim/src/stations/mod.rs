@@ -1,5 +1,6 @@
 //! The stations of a real bus, one per process: a node ([`node`]: one
-//! subsystem's kernel `Node`), the plant ([`plant`]: the plant, the switching
+//! subsystem's kernel `Node`; or [`pil`]: the firmware image on the emulated
+//! core, bridged to the bus), the plant ([`plant`]: the plant, the switching
 //! signal and the kernel's coordinator, the time master), and the run of a
 //! whole plant over a bus ([`run`]: the plant here, one process per node).
 //!
@@ -8,6 +9,7 @@
 //! ([`crate::bus::Transport`]) and the records.
 
 pub mod node;
+pub mod pil;
 pub mod plant;
 pub mod run;
 

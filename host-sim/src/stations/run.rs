@@ -34,6 +34,25 @@ pub struct BusRun {
     /// Every station on its own segment ([`BusSpec::station`]); something
     /// else (a gateway) must forward between them.
     pub isolate: bool,
+    /// The nodes that run as firmware images (`dswmpc-sim pil`).
+    pub pil: PilNodes,
+}
+
+/// The nodes of a run that are firmware images on the emulated core
+/// (`--pil K=IMAGE`), and the emulator.
+#[derive(Debug, Clone, Default)]
+pub struct PilNodes {
+    /// Subsystem (1-based) to its `dswmpc-pil` image.
+    pub images: std::collections::BTreeMap<usize, PathBuf>,
+    /// The `qemu-system-arm` executable (`None`: found on PATH).
+    pub qemu: Option<PathBuf>,
+}
+
+impl PilNodes {
+    /// The image of node `k` (1-based): its own, or the one for all (key 0).
+    pub fn image(&self, k: usize) -> Option<&PathBuf> {
+        self.images.get(&k).or_else(|| self.images.get(&0))
+    }
 }
 
 impl BusRun {
@@ -146,7 +165,8 @@ fn spawn(
     let log = o.work.join(format!("node-{}.log", i + 1));
     let err = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
     let mut cmd = Command::new(&o.exe);
-    cmd.arg("node")
+    let image = o.pil.image(i + 1);
+    cmd.arg(if image.is_some() { "pil" } else { "node" })
         .arg("--tables")
         .arg(tables)
         .args(["--id", &(i + 1).to_string()])
@@ -161,8 +181,17 @@ fn spawn(
         .stdout(Stdio::piped())
         .stderr(err)
         .stdin(Stdio::null());
-    if o.f64 {
-        cmd.arg("--f64");
+    match image {
+        Some(image) => {
+            cmd.arg("--image").arg(image);
+            if let Some(q) = &o.pil.qemu {
+                cmd.arg("--qemu").arg(q);
+            }
+        }
+        None if o.f64 => {
+            cmd.arg("--f64");
+        }
+        None => {}
     }
     let mut child = cmd
         .spawn()
@@ -201,6 +230,9 @@ pub fn run_over_bus<T: Real>(
         bus = Box::new(Logged::new(bus, log));
     }
     let m = job.tables.subsystems.len();
+    if let Some(k) = o.pil.images.keys().find(|&&k| k > m) {
+        return Err(format!("--pil {k}=...: the plant has subsystems 1..={m}"));
+    }
     let (tx, rx) = mpsc::channel();
     let mut nodes = Nodes {
         children: Vec::new(),
