@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python bus tests (tests/python/): the pinned venv (scripts/python-env.sh),
 # a release dswmpc-sim (cargo builds it if anything changed), then
-#  1. the host suites (test_protocol, test_faults, test_restart, test_identity) over python-can's
+#  1. the host suites (test_protocol, test_faults, test_restart, test_identity,
+#     test_pil with the firmware image of scripts/pil-image.sh) over python-can's
 #     UDP multicast, in a network namespace of their own (`unshare --net`, only
 #     loopback, with a multicast route): multicast never touches the machine's
 #     own network;
@@ -20,6 +21,9 @@ if [ "${1:-}" = --host-only ]; then
 fi
 py="$(scripts/python-env.sh | tail -1)"
 cargo build --release -q -p dswmpc-sim
+# the processor-in-the-loop image of Example 1 (tests/python/test_pil.py)
+DSWMPC_PIL_IMAGE="$(scripts/pil-image.sh 1 | tail -1)"
+export DSWMPC_PIL_IMAGE
 
 userns=()
 [ "$(id -u)" -ne 0 ] && userns=(--map-root-user)

@@ -45,6 +45,9 @@ done
 "$sim" run examples/paper/example1.toml --no-plots --steps 30 --out "$pre/inproc-example1-30" > "$pre/stdout.txt"
 mv "$pre/stdout.txt" "$pre/inproc-example1-30/stdout.txt"
 export DSWMPC_PREBUILT="$pre"
+# the processor-in-the-loop image (read from the host's tree in the VM)
+DSWMPC_PIL_IMAGE="$(scripts/pil-image.sh 1 | tail -1)"
+export DSWMPC_PIL_IMAGE
 # the VM is slow: longer timeouts, slower bus clocks (tests/python/dswmpc_bus/procs.py)
 export DSWMPC_TIMEOUT_SCALE="${DSWMPC_TIMEOUT_SCALE:-8}" DSWMPC_TIME_SCALE="${DSWMPC_TIME_SCALE:-10}"
 exec scripts/vcan-vm.sh --ifaces 5 --timeout "${DSWMPC_VCAN_TIMEOUT:-2400}" -- \
