@@ -24,7 +24,8 @@
 #     firmware's nodes built from that example's tables (DSWMPC_TABLES_RS,
 #     DSWMPC_REPLAY): exit status, the summary line (no mismatch, every
 #     recorded step), instructions per step; a recording with one ulp flipped
-#     must fail; the replay image links panic-free too;
+#     must fail; the replay image and the processor-in-the-loop image
+#     (src/bin/pil.rs) link panic-free too;
 #  6. footprint per example: the one-node image of each example's tables
 #     (flash, static RAM, the stack high-water mark of its run and of the
 #     replay, and a node poll's own stack), RAM within 8 KiB; the flash of a
@@ -340,6 +341,14 @@ else
   exit 1
 fi
 echo "replay: $((SECONDS - replay_started)) s (3 recordings, 7 images)"
+# the processor-in-the-loop image (src/bin/pil.rs; run by tests/python/test_pil.py)
+if with_tables 1 cargo build -q --release $nodesign --bin dswmpc-pil --features panic-never 2>"$images/pil-panic-never.err"; then
+  echo "pil: links with the panic-never handler: no panic path is reachable"
+else
+  echo "FAIL: pil: a panic path is reachable (the panic-never link failed):" >&2
+  grep -E 'ERROR|error:' "$images/pil-panic-never.err" | head -n 5 >&2 || true
+  exit 1
+fi
 
 # --- 6. footprint per example ---------------------------------------------------
 # The one-node image of each example: its node reads its own tables

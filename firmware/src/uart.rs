@@ -1,8 +1,10 @@
-//! The CMSDK APB UART of the MPS2-AN386 (Arm DDI 0479, "APB UART"), polled:
-//! a one-byte receive buffer and a one-byte transmit buffer. QEMU connects
+//! The CMSDK APB UART of the MPS2-AN386 (Arm DDI 0479, "APB UART"): a
+//! one-byte receive buffer and a one-byte transmit buffer. QEMU connects
 //! UART0 to the first `-serial` back end and holds further received bytes
-//! back until the buffer is read, so polling loses nothing there; a real
-//! part at speed would want the interrupt and a ring buffer.
+//! back until the buffer is read, so reading it loses nothing there; a real
+//! part at speed would want a ring buffer filled by the interrupt. The
+//! receive interrupt is enabled only to wake the core from `wfi` (the image
+//! keeps it masked and takes no handler).
 
 /// UART0's registers.
 pub const UART0: usize = 0x4000_4000;
@@ -10,12 +12,19 @@ pub const UART0: usize = 0x4000_4000;
 const DATA: usize = 0x000;
 const STATE: usize = 0x004;
 const CTRL: usize = 0x008;
+const INTSTATUS: usize = 0x00C;
 const BAUDDIV: usize = 0x010;
 
 const STATE_TX_FULL: u32 = 1 << 0;
 const STATE_RX_FULL: u32 = 1 << 1;
 const CTRL_TX_EN: u32 = 1 << 0;
 const CTRL_RX_EN: u32 = 1 << 1;
+const CTRL_RX_INT_EN: u32 = 1 << 3;
+const INT_RX: u32 = 1 << 1;
+
+/// UART0's receive interrupt line on the NVIC (QEMU's mps2 boards: UART n
+/// receives on IRQ 2n, transmits on 2n + 1).
+pub const UART0_RX_IRQ: u32 = 0;
 
 pub struct Uart {
     base: usize,
@@ -31,8 +40,18 @@ impl Uart {
         // the smallest divider the UART accepts (16): the baud rate is the
         // serial back end's, not the divider's, under emulation
         u.write_reg(BAUDDIV, 16);
-        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN);
+        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN | CTRL_RX_INT_EN);
         u
+    }
+
+    /// A received byte is waiting.
+    pub fn rx_ready(&self) -> bool {
+        self.read_reg(STATE) & STATE_RX_FULL != 0
+    }
+
+    /// Clear the receive interrupt (a byte that comes later sets it again).
+    pub fn clear_rx_interrupt(&mut self) {
+        self.write_reg(INTSTATUS, INT_RX);
     }
 
     fn read_reg(&self, off: usize) -> u32 {
@@ -47,7 +66,7 @@ impl Uart {
 
     /// The received byte, if one is waiting.
     pub fn read(&mut self) -> Option<u8> {
-        if self.read_reg(STATE) & STATE_RX_FULL == 0 {
+        if !self.rx_ready() {
             return None;
         }
         Some(self.read_reg(DATA) as u8)

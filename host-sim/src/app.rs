@@ -543,27 +543,7 @@ fn write_all(
                     lines.push(format!("{:8} {}", "", w.line()));
                 }
                 if let (Some(real), Some(bus)) = (&o.bus, &run.bus) {
-                    let p = &bus.plant;
-                    let nodes = |f: fn(&crate::record::StationCounts) -> u64| {
-                        bus.nodes.iter().map(f).sum::<u64>()
-                    };
-                    lines.push(format!(
-                        "{:8} on {}: tick wall time mean {:.0} us, max {} us; plant: actuations missing {} late {} duplicated {}, rejected {}, unknown ids {}, error frames {}; nodes: rejected {}, stale {}, forced steps {}, error frames {} (bus.json)",
-                        "",
-                        real.spec,
-                        s.mean_tick_us,
-                        s.max_tick_us,
-                        p.missing,
-                        p.late,
-                        p.duplicates,
-                        p.rejected,
-                        p.unknown_ids,
-                        p.error_frames,
-                        nodes(|c| u64::from(c.rejected)),
-                        nodes(|c| u64::from(c.stale)),
-                        nodes(|c| u64::from(c.forced)),
-                        nodes(|c| c.error_frames),
-                    ));
+                    lines.extend(crate::stations::run::report_lines(real, &s, bus));
                 }
                 summaries.push(s);
                 runs.push(run);

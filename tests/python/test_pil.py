@@ -75,6 +75,32 @@ def test_pil_nodes_equal_the_host_run(which, reference, transport, tmp_path):
     assert all(0 < int(r["solve_ns"]) <= images[0]["instructions_worst"] for r in node1)
 
 
+def test_a_period_too_short_for_the_image_degrades_without_stopping(transport, tmp_path):
+    """At a 10 ms period the image's serial link alone takes longer than a
+    tick (QEMU hands the UART one received byte about every 0.1 ms, and node
+    1 receives some 200 SLCAN bytes a tick): the image's deadline alarms fire
+    (forced steps on its own clock), the plant counts the Actuations missing
+    or late at its deadline and applies its fallback, and the run ends
+    cleanly with the constraints kept. The image steps at every tick to the
+    end: it neither crashes nor goes silent."""
+    image = pil.image()
+    m, _ = runs.spec_info(SPEC)
+    steps = 30
+    bus = buses.BusSpec.fresh(transport)
+    res, text = runs.run(SPEC, tmp_path / "bus", bus=bus, timeout=procs.TIMEOUT_SCALE * 300,
+                         extra=["--pil", f"1={image}", "--period-ms", procs.ms(10), "--steps", steps])
+    report = json.loads((tmp_path / "bus" / "bus.json").read_text())
+    plant = report["plant"]
+    node1 = report["nodes"][0]
+    print(f"\nperiod 10 ms: plant missing {plant['missing']} late {plant['late']}, "
+          f"image steps {node1['steps']} forced {node1['forced']}, violations {res['violations']}")
+    assert plant["missing"] + plant["late"] > 0, plant
+    assert node1["station"] == "node 1 (PIL)" and node1["steps"] == steps, node1
+    assert node1["forced"] > 0, node1
+    assert res["violations"] == 0
+    assert "% of the 10 ms period" in text
+
+
 class Bridge:
     """python-can's slcan bus (the image) joined to the test's bus: what the
     image sends is recorded and forwarded, every other station's frame goes

@@ -19,7 +19,8 @@
 //! The codec is sans-IO: the [`Decoder`] takes bytes as they come from the
 //! serial line and gives each complete line, parsed; [`encode_frame`] and
 //! [`Command::encode`] write a line into a caller's buffer. Nothing
-//! allocates and nothing panics, on any input.
+//! allocates and nothing panics, on any input: the property tests and the
+//! fuzz target `slcan` (`fuzz/`) run [`fuzz_decode`] on arbitrary bytes.
 //!
 //! ```
 //! use dswmpc_slcan::{encode_frame, Decoder, Frame, Id, Kind, Message};
@@ -38,11 +39,13 @@ mod command;
 mod decode;
 mod encode;
 mod frame;
+mod fuzz;
 
 pub use command::Command;
 pub use decode::{parse, DecodeError, Decoder, Message};
 pub use encode::{encode_frame, EncodeError, BELL, OK};
 pub use frame::{dlc_of_len, len_of_dlc, Frame, Id, Kind, MAX_DATA};
+pub use fuzz::{fuzz_decode, FuzzFailure};
 
 /// The longest line: `B`, an 8-digit id, the length code, 64 bytes in hex
 /// and the `\r`.

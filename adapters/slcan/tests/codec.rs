@@ -184,11 +184,13 @@ proptest! {
         prop_assert_eq!(decode_all(&stream), want);
     }
 
-    /// Any bytes: no panic, and one result per `\r` or BEL.
+    /// Any bytes: no panic, one result per `\r` or BEL, and what decodes
+    /// round-trips (the fuzz target's body).
     #[test]
     fn any_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
         let ends = bytes.iter().filter(|&&b| b == b'\r' || b == 0x07).count();
         prop_assert_eq!(decode_all(&bytes).len(), ends);
+        prop_assert_eq!(dswmpc_slcan::fuzz_decode(&bytes), Ok(()));
     }
 
     /// Lines made of the grammar's own characters, which reach deeper than
@@ -199,6 +201,7 @@ proptest! {
         prop::sample::select(b"tTrRdDbBx0123456789abcdefABCDEFOCLSYVN".to_vec()), 0..140)) {
         let mut bytes = body.clone();
         bytes.push(b'\r');
+        prop_assert_eq!(dswmpc_slcan::fuzz_decode(&bytes), Ok(()));
         if let [Ok(Message::Frame(f))] = decode_all(&bytes)[..] {
             let mut again = line(&f);
             again.pop();

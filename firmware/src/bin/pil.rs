@@ -7,8 +7,11 @@
 //!
 //! The node stays sans-IO, as on the board: frames from the link go to
 //! `receive`, the frames of `poll` go out on the link, and the deadline is
-//! the time since the tick's Sync on the core's own clock (SysTick; under
-//! `-icount shift=0` one instruction is one nanosecond). The command line
+//! the time since the tick's Sync on the core's own clock (SysTick). Under
+//! `-icount shift=0` one instruction is one nanosecond of that clock, and
+//! while the core sleeps in `wfi` (nothing received, nothing due) the clock
+//! follows the host's: the deadline passes in about real time, as on a
+//! board, and the step times are exact instruction counts. The command line
 //! (`-semihosting-config arg=...`) names the node (`node=K`, 1-based) and
 //! the deadline (`deadline_us=D`). Each step prints a `step` line on the
 //! semihosting console with its instructions and the nominal state's bits;
@@ -28,7 +31,7 @@ mod uart;
 
 use core::mem::MaybeUninit;
 
-use cortex_m::peripheral::SYST;
+use cortex_m::peripheral::{NVIC, SCB, SYST};
 use cortex_m_rt::entry;
 
 use dswmpc_kernel::controller::{Settings, StepOutput};
@@ -38,8 +41,7 @@ use dswmpc_tables::{CAPACITY, NODES_F32, SUBSYSTEMS};
 
 use line::Line;
 use support::{
-    boot, exit, fail, qp_name, setup_error_name, status_name, ticks, Console, Ctl,
-    CALIBRATION_INSNS,
+    boot, exit, fail, qp_name, setup_error_name, status_name, Console, Ctl, CALIBRATION_INSNS,
 };
 use uart::{Uart, UART0};
 
@@ -133,20 +135,74 @@ impl Link {
     }
 }
 
-/// Virtual time: SysTick's 24-bit down-counter accumulated, read often
-/// enough (every pass of the loop) not to wrap unseen.
+/// The core's time: SysTick counting down from `reload`, accumulated at
+/// every reading. Its period (a millisecond of the core's clock) is the
+/// longest the core sleeps in `wfi`, so no wrap goes unseen and a deadline
+/// is noticed within a period.
 struct Clock {
+    reload: u32,
     last: u32,
     ticks: u64,
 }
 
 impl Clock {
+    /// Ticks from the reading `before` to `after`, less than a period apart.
+    fn elapsed(&self, before: u32, after: u32) -> u32 {
+        if before >= after {
+            before - after
+        } else {
+            before.saturating_add(self.reload.saturating_sub(after)) + 1
+        }
+    }
+
     fn now(&mut self) -> u64 {
         let c = SYST::get_current();
-        self.ticks += u64::from(ticks(self.last, c));
+        self.ticks += u64::from(self.elapsed(self.last, c));
         self.last = c;
         self.ticks
     }
+}
+
+/// An interrupt line of the NVIC by number (the image has no device crate).
+#[derive(Clone, Copy)]
+struct Irq(u16);
+
+// SAFETY: the number is one of the mps2-an386's interrupt lines.
+unsafe impl cortex_m::interrupt::InterruptNumber for Irq {
+    fn number(self) -> u16 {
+        self.0
+    }
+}
+
+const UART0_RX: Irq = Irq(uart::UART0_RX_IRQ as u16);
+
+/// Sleep until the core has something to do: the receive interrupt and
+/// SysTick's wrap wake it from `wfi`. Both stay masked (PRIMASK): pending,
+/// they wake the core without a handler, and are cleared here before the
+/// check, so a byte that comes after it keeps `wfi` from sleeping.
+fn wait_for_work(uart: &mut Uart) {
+    uart.clear_rx_interrupt();
+    NVIC::unpend(UART0_RX);
+    SCB::clear_pendst();
+    if !uart.rx_ready() {
+        cortex_m::asm::wfi();
+    }
+}
+
+/// SysTick for the PIL image: a period of 1 ms of the core's clock (`per_tick`
+/// instructions a tick, one a nanosecond), its wrap a wake-up of `wfi`; the
+/// receive interrupt unmasked at the NVIC, everything masked by PRIMASK.
+fn start_wakeups(per_tick: u32) -> u32 {
+    cortex_m::interrupt::disable();
+    // SAFETY: boot() is done with the peripherals; this is their only user now.
+    let mut p = unsafe { cortex_m::Peripherals::steal() };
+    let reload = (1_000_000 / per_tick.max(1)).clamp(1_000, 0x00ff_ffff) - 1;
+    p.SYST.set_reload(reload);
+    p.SYST.clear_current();
+    p.SYST.enable_interrupt();
+    // SAFETY: PRIMASK is set: the line only wakes the core, no handler runs.
+    unsafe { NVIC::unmask(UART0_RX) };
+    reload
 }
 
 /// What the steps took, in instructions.
@@ -197,6 +253,7 @@ impl Pil {
         let c0 = SYST::get_current();
         let step = self.node.poll(due, &mut |id, data| out.push(id, data));
         let c1 = SYST::get_current();
+        let poll_ticks = self.clock.elapsed(c0, c1);
         for (id, data) in out.frames() {
             self.link.send(id, data);
         }
@@ -205,7 +262,7 @@ impl Pil {
         }
         if let Some(step) = step {
             self.sync_at = None;
-            let insns = ticks(c0, c1).saturating_mul(self.per_tick);
+            let insns = poll_ticks.saturating_mul(self.per_tick);
             self.report_step(&step, insns, due);
         }
     }
@@ -364,6 +421,7 @@ fn main() -> ! {
             counts: LinkCounts::default(),
         },
         clock: Clock {
+            reload: start_wakeups(per_tick),
             last: SYST::get_current(),
             ticks: 0,
         },
@@ -378,6 +436,7 @@ fn main() -> ! {
     while !pil.node.ended() {
         pil.receive();
         pil.poll();
+        wait_for_work(&mut pil.link.uart);
     }
     pil.report_end();
     exit(true)

@@ -7,7 +7,7 @@ use super::plant::{run_plant, PlantJob, PlantStats, PlantTiming};
 use super::{StepRecord, READY_LINE, STATS_PREFIX};
 use crate::bus::{candump::Logged, BusSpec, Transport};
 use crate::record::Run;
-use crate::record::{BusReport, StationCounts};
+use crate::record::{BusReport, StationCounts, Summary};
 use dswmpc_host::data::PlantData;
 use dswmpc_kernel::real::Real;
 use std::io::{BufRead, BufReader, Write};
@@ -289,4 +289,57 @@ pub fn merge(run: &mut Run, i: usize, r: &StepRecord) {
         row.iterations = r.iterations;
         row.solve_ns = r.solve_ns;
     }
+}
+
+/// The lines a run over a real bus adds to its summary: the tick times and
+/// the stations' counters, and each PIL node's worst step at the board's
+/// clock, as a share of the period.
+pub fn report_lines(real: &crate::app::RealBus, s: &Summary, bus: &BusReport) -> Vec<String> {
+    let p = &bus.plant;
+    let nodes = |f: fn(&StationCounts) -> u64| bus.nodes.iter().map(f).sum::<u64>();
+    let mut lines = vec![format!(
+        "{:8} on {}: tick wall time mean {:.0} us, max {} us; plant: actuations missing {} late {} duplicated {}, rejected {}, unknown ids {}, error frames {}; nodes: rejected {}, stale {}, forced steps {}, error frames {} (bus.json)",
+        "",
+        real.spec,
+        s.mean_tick_us,
+        s.max_tick_us,
+        p.missing,
+        p.late,
+        p.duplicates,
+        p.rejected,
+        p.unknown_ids,
+        p.error_frames,
+        nodes(|c| u64::from(c.rejected)),
+        nodes(|c| u64::from(c.stale)),
+        nodes(|c| u64::from(c.forced)),
+        nodes(|c| c.error_frames),
+    )];
+    let period = real.plant.period;
+    for (c, worst) in bus
+        .nodes
+        .iter()
+        .filter_map(|c| Some((c, c.instructions_worst?)))
+    {
+        let us = worst as f64 * 1e6 / super::pil::BOARD_HZ as f64;
+        let share = if period.is_zero() {
+            "no period".to_string()
+        } else {
+            format!(
+                "{:.2} % of the {} ms period",
+                100.0 * super::pil::share_of_period(worst, period),
+                period.as_millis()
+            )
+        };
+        lines.push(format!(
+            "{:8} {}: worst step {} instructions ({:.1} us at 170 MHz, {}), mean {}, forced steps {}",
+            "",
+            c.station,
+            worst,
+            us,
+            share,
+            c.instructions_mean.unwrap_or(0),
+            c.forced
+        ));
+    }
+    lines
 }
