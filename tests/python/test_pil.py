@@ -191,3 +191,32 @@ def test_python_can_slcan_bridges_and_decodes_the_image(reference, transport, tm
         assert not diff, f"{col} differs from the in-process run at {diff[:10]}"
     print(f"\npython-can slcan bridge: the image sent {len(sent)} frames "
           f"({ {k: len(v) for k, v in kinds.items()} }), plant {ps}")
+
+
+def _refused(args, tmp_path, name):
+    """dswmpc-sim ARGS must fail with a message; its stderr."""
+    p = procs.Proc(name, args, tmp_path, timeout=120)
+    rc = p.wait(check=False)
+    assert rc != 0, f"{name} was not refused:\n{p.describe()}"
+    return p.stderr()
+
+
+def test_bad_pil_arguments_are_refused_by_name(transport, tmp_path):
+    """The image of other tables, a node the plant has not, an image that is
+    not there, --pil without a real bus: each a clear refusal, no run."""
+    image = pil.image()
+    bus = buses.BusSpec.fresh(transport)
+    other = runs.lower(procs.example(2), tmp_path)
+    err = _refused(["pil", "--image", image, "--tables", other, "--id", 1, "--bus", bus.arg()],
+                   tmp_path, "other-tables")
+    assert "digest" in err and "DSWMPC_TABLES_RS" in err, err
+    base = ["run", SPEC, "--no-plots", "--out", tmp_path / "out"]
+    err = _refused([*base, "--bus", bus.arg(), "--pil", f"9={image}"], tmp_path, "node-9")
+    assert "--pil 9" in err and "1..=4" in err, err
+    err = _refused([*base, "--pil", f"1={image}"], tmp_path, "inproc")
+    assert "--pil needs a real bus" in err, err
+    err = _refused([*base, "--bus", bus.arg(), "--pil", "1"], tmp_path, "no-image")
+    assert "expected K=IMAGE" in err, err
+    err = _refused(["pil", "--image", tmp_path / "missing.elf", "--spec", SPEC, "--id", 1,
+                    "--bus", bus.arg()], tmp_path, "missing")
+    assert "missing.elf" in err and "no such file" in err, err
