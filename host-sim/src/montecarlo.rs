@@ -55,6 +55,9 @@ pub struct McOptions {
     pub threads: usize,
     pub out: Option<PathBuf>,
     pub progress: bool,
+    /// The nodes' QP iteration cap, below the tables' bound (`None`: the
+    /// bound): how often the cap is hit and what it costs.
+    pub max_iterations: Option<u16>,
     /// Every other run starts on the boundary of the start set.
     pub boundary: bool,
 }
@@ -101,6 +104,13 @@ pub struct McReport {
     pub max_final_norm: f64,
     pub max_iterations: u16,
     pub iteration_bound: u16,
+    /// The cap in force (the bound unless --max-iterations), and the
+    /// subsystem-steps whose QP hit it.
+    pub cap: u16,
+    pub cap_hits: usize,
+    /// The state square errors summed over every run (the closed loop's
+    /// cost, as the paper's Table 2 counts it).
+    pub sse: f64,
     /// The stability witness over every run (`crate::stability`).
     pub stability: Stability,
     pub seconds: f64,
@@ -111,6 +121,11 @@ impl McReport {
     /// True if no run violated a constraint, met an infeasible QP, fell back,
     /// raised an alarm or failed a check of the stability witness.
     pub fn guarantees_hold(&self) -> bool {
+        if self.cap < self.iteration_bound {
+            // a cap forced below the bound makes fallbacks (and what follows
+            // from them) the thing measured: only the constraints are kept
+            return self.violations == 0 && self.infeasible == 0;
+        }
         self.violations == 0
             && self.infeasible == 0
             && self.fallbacks == 0
@@ -126,7 +141,7 @@ impl McReport {
              constraint violations {}  infeasible QPs {}  fallbacks {}  alarms {}  (re-plans {})\n\
              converged (final |x|inf < {CONVERGED:e}) {} of {}, largest final |x|inf {:.2e}\n\
              {}\n\
-             max QP iterations {} (bound {}), {:.1} s",
+             max QP iterations {} (bound {}); cap {}: hit at {} of {} subsystem-steps; summed SSE {:.6}, {:.1} s",
             self.spec,
             self.runs,
             self.steps_per_run,
@@ -145,6 +160,10 @@ impl McReport {
             self.stability.line(),
             self.max_iterations,
             self.iteration_bound,
+            self.cap,
+            self.cap_hits,
+            self.subsystem_steps,
+            self.sse,
             self.seconds
         )
     }
@@ -169,6 +188,8 @@ struct Outcome {
     alarms: usize,
     final_norm: f64,
     max_iterations: u16,
+    cap_hits: usize,
+    sse: f64,
     stability: Stability,
     failure: Option<Failure>,
 }
@@ -192,7 +213,11 @@ fn one_run<'t, T: Real>(
         (x0, start)
     };
     let mut bus = InProcessBus::new();
-    let run = crate::sim::run_nodes(
+    let settings = dswmpc_kernel::controller::Settings {
+        max_iterations: o.max_iterations,
+        ..Default::default()
+    };
+    let run = crate::sim::run_nodes_with(
         "dswmpc",
         crate::sim::LoopSetup {
             tables,
@@ -203,9 +228,15 @@ fn one_run<'t, T: Real>(
         },
         &mut bus,
         None,
+        settings,
     )
     .map_err(AppError::design)?;
     let s = summarize(&run, plant, iteration_bound(tables));
+    let cap_hits = run
+        .rows
+        .iter()
+        .filter(|row| row.qp_status == crate::record::RowQp::IterationCap)
+        .count();
     let stability = run.stability.clone().unwrap_or_default();
     let stability_failed = stability.decrease_failed + stability.jumps_failed;
     let broke = s.violations + s.infeasible + s.fallbacks + s.alarms + stability_failed > 0;
@@ -231,6 +262,8 @@ fn one_run<'t, T: Real>(
         alarms: s.alarms,
         final_norm: s.final_norm,
         max_iterations: s.max_iterations,
+        cap_hits,
+        sse: s.sse.total,
         stability,
         failure,
     })
@@ -367,6 +400,9 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
     if o.runs == 0 || o.steps == 0 {
         return Err(AppError::input("--runs and --steps must be at least 1"));
     }
+    if o.max_iterations == Some(0) {
+        return Err(AppError::input("--max-iterations must be at least 1"));
+    }
     let spec =
         dswmpc_codegen::spec::read_spec(&o.spec).map_err(|e| AppError::input(e.to_string()))?;
     let data = crate::app::design(&spec, o.progress)?.lowered.plant;
@@ -398,6 +434,9 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
         max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: bound,
+        cap: o.max_iterations.map_or(bound, |c| c.min(bound)),
+        cap_hits: outcomes.iter().map(|x| x.cap_hits).sum(),
+        sse: outcomes.iter().map(|x| x.sse).sum(),
         stability: outcomes.iter().map(|x| &x.stability).collect(),
         seconds: t0.elapsed().as_secs_f64(),
         failures: outcomes.into_iter().filter_map(|x| x.failure).collect(),

@@ -23,6 +23,7 @@ fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
         out: None,
         progress: false,
         boundary,
+        max_iterations: None,
     };
     let r = montecarlo_command(&o).unwrap_or_else(|e| panic!("{name}: {}", e.message()));
     println!("{}", r.lines());
@@ -41,6 +42,7 @@ fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
     );
     assert!(r.max_final_norm < CONVERGED);
     assert!(r.max_iterations <= r.iteration_bound);
+    assert_eq!((r.cap, r.cap_hits), (r.iteration_bound, 0), "{name}");
     // the stability witness: Lemma 1 at every tick between switches, Lemma 2
     // at every switch (docs/notes.md), and no tick left unchecked
     let w = &r.stability;
@@ -88,6 +90,7 @@ fn a_campaign_is_deterministic() {
         out: None,
         progress: false,
         boundary: false,
+        max_iterations: None,
     };
     let a = montecarlo_command(&mk(1)).unwrap();
     let b = montecarlo_command(&mk(2)).unwrap();
@@ -95,4 +98,33 @@ fn a_campaign_is_deterministic() {
         (a.x0_draws, a.switches, a.max_final_norm.to_bits()),
         (b.x0_draws, b.switches, b.max_final_norm.to_bits())
     );
+}
+
+/// A cap forced below the bound is hit and costs closed-loop performance,
+/// never a constraint: the QP's dual-feasible iterate or the shifted plan is
+/// applied past it (the same runs as at the bound: the same seed).
+#[test]
+fn a_forced_cap_is_hit_and_keeps_the_constraints() {
+    let mk = |max_iterations| McOptions {
+        spec: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/paper/example1.toml"),
+        runs: 40,
+        seed: 11,
+        steps: 20,
+        f64: false,
+        threads: 2,
+        out: None,
+        progress: false,
+        boundary: false,
+        max_iterations,
+    };
+    let free = montecarlo_command(&mk(None)).unwrap();
+    let capped = montecarlo_command(&mk(Some(2))).unwrap();
+    println!("{}\n{}", free.lines(), capped.lines());
+    assert_eq!((free.cap_hits, free.fallbacks), (0, 0));
+    assert_eq!(capped.cap, 2);
+    assert!(capped.cap_hits > 0, "a cap of 2 was never hit");
+    assert!(capped.fallbacks > 0);
+    assert_eq!((capped.violations, capped.infeasible), (0, 0));
+    assert!(capped.guarantees_hold());
+    assert!(capped.sse > free.sse, "{} vs {}", capped.sse, free.sse);
 }

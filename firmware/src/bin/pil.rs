@@ -211,6 +211,8 @@ struct StepCounts {
     steps: u32,
     sum: u64,
     worst: u32,
+    /// Ticks that ended (a new Sync) before the node stepped.
+    missed: u32,
 }
 
 struct Pil {
@@ -237,6 +239,9 @@ impl Pil {
             }
             self.node.receive(id, f.data());
             if self.node.tick() != self.tick {
+                if self.sync_at.is_some() {
+                    self.steps.missed += 1;
+                }
                 self.tick = self.node.tick();
                 self.sync_at = Some(self.clock.now());
             }
@@ -308,6 +313,8 @@ impl Pil {
             .u32(c.worst)
             .str(" mean=")
             .u32(mean as u32)
+            .str(" missed=")
+            .u32(c.missed)
             .str(" sent=")
             .u32(l.sent)
             .str(" received=")

@@ -33,6 +33,11 @@ pub struct McArgs {
     /// out along its ray to within 1% of the last scaling with a plan).
     #[arg(long)]
     boundary: bool,
+    /// Cap the nodes' QP iterations below the tables' bound (the QP falls
+    /// back past it): how often the cap is hit and the cost it adds. With
+    /// it, only constraint violations and infeasible QPs fail the run.
+    #[arg(long)]
+    max_iterations: Option<u16>,
 }
 
 pub fn run(a: McArgs) -> Result<(), AppError> {
@@ -46,6 +51,7 @@ pub fn run(a: McArgs) -> Result<(), AppError> {
         out: a.out,
         progress: true,
         boundary: a.boundary,
+        max_iterations: a.max_iterations,
     })?;
     checked(r.lines(), r.guarantees_hold())
 }

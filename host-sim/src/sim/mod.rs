@@ -125,7 +125,18 @@ pub fn run_nodes<T: Real>(
     controller: &str,
     setup: LoopSetup<'_, '_, T>,
     bus: &mut dyn Bus,
+    dump: QpSink<'_>,
+) -> Result<Run, SimError> {
+    run_nodes_with(controller, setup, bus, dump, Settings::default())
+}
+
+/// [`run_nodes`] with the nodes' settings (a forced iteration cap).
+pub fn run_nodes_with<T: Real>(
+    controller: &str,
+    setup: LoopSetup<'_, '_, T>,
+    bus: &mut dyn Bus,
     mut dump: QpSink<'_>,
+    settings: Settings,
 ) -> Result<Run, SimError> {
     let LoopSetup {
         tables,
@@ -134,7 +145,7 @@ pub fn run_nodes<T: Real>(
         x0,
         start,
     } = setup;
-    let mut lp = NodeLoop::new(controller, tables, plant, x0, start, Settings::default())?;
+    let mut lp = NodeLoop::new(controller, tables, plant, x0, start, settings)?;
     for t in 0..signal.len() {
         lp.step(signal.at(t), bus, &mut dump)?;
     }

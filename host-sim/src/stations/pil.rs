@@ -74,6 +74,8 @@ pub struct ImageStats {
     /// Instructions of the node's poll that stepped: the worst and the mean.
     pub worst: u64,
     pub mean: u64,
+    /// Ticks that ended before the node stepped.
+    pub missed: u64,
     /// SLCAN lines that were no message, frames while closed, frames SLCAN
     /// cannot carry.
     pub malformed: u64,
@@ -187,7 +189,7 @@ pub fn run_pil(
             node: said.node,
             transport: bus.stats(),
             send_errors,
-            missed_ticks: 0,
+            missed_ticks: image.missed,
         },
         image,
     })
@@ -421,6 +423,7 @@ fn parse_stats(line: &str) -> Option<Result<ImageStats, PilError>> {
             steps: number(rest, "steps")?,
             worst: number(rest, "worst")?,
             mean: number(rest, "mean")?,
+            missed: number(rest, "missed")?,
             malformed: number(rest, "malformed")?,
             closed: number(rest, "closed")?,
             unsendable: number(rest, "unsendable")?,
@@ -483,9 +486,10 @@ mod tests {
 
     #[test]
     fn the_stats_line_gives_the_image_and_node_counters() {
-        let line = "pil stats steps=15 worst=28880 mean=9000 sent=40 received=90 malformed=0 closed=2 unsendable=0 rejected=1 stale=3 forced=0 replans=2 replans_late=0 restarts=0";
+        let line = "pil stats steps=15 worst=28880 mean=9000 missed=1 sent=40 received=90 malformed=0 closed=2 unsendable=0 rejected=1 stale=3 forced=0 replans=2 replans_late=0 restarts=0";
         let s = parse_stats(line).unwrap().unwrap();
         assert_eq!((s.steps, s.worst, s.mean, s.closed), (15, 28880, 9000, 2));
+        assert_eq!(s.missed, 1);
         let n = parse_node_stats(line).unwrap();
         assert_eq!((n.rejected, n.stale, n.replans), (1, 3, 2));
     }
