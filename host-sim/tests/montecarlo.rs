@@ -101,8 +101,8 @@ fn a_campaign_is_deterministic() {
 }
 
 /// A cap forced below the bound is hit and costs closed-loop performance,
-/// never a constraint: the QP's dual-feasible iterate or the shifted plan is
-/// applied past it (the same runs as at the bound: the same seed).
+/// never a constraint: past it the node applies its previous plan shifted
+/// (the same runs as at the bound: the same seed).
 #[test]
 fn a_forced_cap_is_hit_and_keeps_the_constraints() {
     let mk = |max_iterations| McOptions {
