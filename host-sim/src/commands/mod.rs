@@ -13,6 +13,7 @@ pub mod pil;
 pub mod plant;
 pub mod replay;
 pub mod run;
+pub mod station;
 pub mod tables;
 pub mod trace;
 

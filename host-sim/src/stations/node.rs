@@ -65,6 +65,19 @@ pub struct NodeIo<'a> {
     pub record: &'a mut dyn FnMut(&StepRecord),
 }
 
+/// The kernel node of subsystem `index` (0-based), its set-up error naming
+/// the subsystem.
+pub(crate) fn kernel_node<'t, T: Real>(
+    tables: &'t PlantTable<'t, T>,
+    index: usize,
+    settings: Settings,
+) -> Result<SimNode<'t, T>, SimError> {
+    SimNode::<T>::new(tables, index, settings).map_err(|source| SimError::NodeSetup {
+        subsystem: index + 1,
+        source,
+    })
+}
+
 /// Run node `index` of `tables` on `io.bus` until the end of the run.
 pub fn run_node<T: Real>(
     tables: &PlantTable<'_, T>,
@@ -78,11 +91,7 @@ pub fn run_node<T: Real>(
         ready,
         record,
     } = io;
-    let mut node =
-        SimNode::<T>::new(tables, index, settings).map_err(|source| SimError::NodeSetup {
-            subsystem: index + 1,
-            source,
-        })?;
+    let mut node = kernel_node::<T>(tables, index, settings)?;
     bus.set_filter(&|id| node.accepts(id))?;
     ready();
     let nx = tables.subsystems[index].nx;

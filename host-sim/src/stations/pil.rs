@@ -17,7 +17,7 @@ use super::StepRecord;
 use crate::bus::slcan::{from_slcan, open_channel, write_frame, LineReader};
 use crate::bus::{CanFrame, Received};
 use crate::record::{RowQp, RowStatus};
-use crate::sim::{SimError, SimNode};
+use crate::sim::SimError;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::node::NodeStats;
 use dswmpc_kernel::tables::PlantTable;
@@ -116,12 +116,7 @@ pub fn run_pil(
         record,
     } = io;
     // the acceptance filter is the kernel node's own
-    let filter = SimNode::<f32>::new(tables, index, Settings::default()).map_err(|source| {
-        SimError::NodeSetup {
-            subsystem: index + 1,
-            source,
-        }
-    })?;
+    let filter = super::node::kernel_node::<f32>(tables, index, Settings::default())?;
     bus.set_filter(&|id| filter.accepts(id))
         .map_err(PilError::Bus)?;
 
