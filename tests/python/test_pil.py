@@ -77,7 +77,7 @@ def test_pil_nodes_equal_the_host_run(which, reference, transport, tmp_path):
 
 def test_a_period_too_short_for_the_image_degrades_without_stopping(transport, tmp_path):
     """At a 10 ms period the image's serial link alone takes longer than a
-    tick (QEMU hands the UART one received byte about every 0.1 ms, and node
+    tick (QEMU hands the UART one received byte every 0.1-0.2 ms, and node
     1 receives some 200 SLCAN bytes a tick): the image's deadline alarms fire
     (forced steps on its own clock), the plant counts the Actuations missing
     or late at its deadline and applies its fallback, and the run ends
