@@ -104,8 +104,8 @@ pub struct McReport {
     pub max_final_norm: f64,
     pub max_iterations: u16,
     pub iteration_bound: u16,
-    /// The cap in force (the bound unless --max-iterations), and the
-    /// subsystem-steps whose QP hit it.
+    /// The cap in force (the bound unless --max-iterations, which may also
+    /// lie above it), and the subsystem-steps whose QP hit it.
     pub cap: u16,
     pub cap_hits: usize,
     /// The state square errors summed over every run (the closed loop's
@@ -434,7 +434,7 @@ pub fn montecarlo_command(o: &McOptions) -> Result<McReport, AppError> {
         max_final_norm: outcomes.iter().map(|x| x.final_norm).fold(0.0, f64::max),
         max_iterations: outcomes.iter().map(|x| x.max_iterations).max().unwrap_or(0),
         iteration_bound: bound,
-        cap: o.max_iterations.map_or(bound, |c| c.min(bound)),
+        cap: o.max_iterations.unwrap_or(bound),
         cap_hits: outcomes.iter().map(|x| x.cap_hits).sum(),
         sse: outcomes.iter().map(|x| x.sse).sum(),
         stability: outcomes.iter().map(|x| &x.stability).collect(),

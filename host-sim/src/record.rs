@@ -84,6 +84,19 @@ impl RowQp {
     }
 }
 
+impl RowQp {
+    /// The QP status a row shows for a step of `status`: the QP's own when
+    /// the step used the QP (optimal, or its fallback after the QP), else
+    /// `None` (the step had no QP to speak of).
+    pub fn of_step(status: RowStatus, qp: RowQp) -> RowQp {
+        if matches!(status, RowStatus::Optimal | RowStatus::FallbackQp) {
+            qp
+        } else {
+            RowQp::None
+        }
+    }
+}
+
 impl From<QpStatus> for RowQp {
     fn from(s: QpStatus) -> Self {
         match s {

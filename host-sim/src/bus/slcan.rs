@@ -7,7 +7,7 @@
 
 use super::CanFrame;
 use dswmpc_slcan::{encode_frame, Command, DecodeError, Decoder, Frame, Id, Kind, Message};
-use std::io::{self, Read, Write};
+use std::io::{self, BufRead, BufReader, Read, Write};
 
 /// The bit-rate codes sent at open: `S6` (500 kbit/s) and `Y2` (2 Mbit/s),
 /// the bus of docs/bus.md.
@@ -71,45 +71,39 @@ pub fn write_command(w: &mut impl Write, c: Command) -> io::Result<()> {
 
 /// Lines from a byte stream, decoded.
 pub struct LineReader<R> {
-    r: R,
+    r: BufReader<R>,
     dec: Decoder,
-    buf: Box<[u8; 4096]>,
-    pos: usize,
-    len: usize,
 }
 
 impl<R: Read> LineReader<R> {
     pub fn new(r: R) -> Self {
         LineReader {
-            r,
+            r: BufReader::new(r),
             dec: Decoder::new(),
-            buf: Box::new([0; 4096]),
-            pos: 0,
-            len: 0,
         }
-    }
-
-    pub fn get_ref(&self) -> &R {
-        &self.r
     }
 
     /// The next line, reading as needed; `None` at the end of the stream. A
     /// read timeout of the stream comes back as its error.
     pub fn next_line(&mut self) -> io::Result<Option<Result<Message, DecodeError>>> {
         loop {
-            while self.pos < self.len {
-                let b = self.buf[self.pos];
-                self.pos += 1;
-                if let Some(line) = self.dec.push(b) {
-                    return Ok(Some(line));
-                }
-            }
-            let n = self.r.read(&mut self.buf[..])?;
-            if n == 0 {
+            let buf = self.r.fill_buf()?;
+            if buf.is_empty() {
                 return Ok(None);
             }
-            self.pos = 0;
-            self.len = n;
+            let mut used = 0;
+            let mut line = None;
+            for &b in buf {
+                used += 1;
+                line = self.dec.push(b);
+                if line.is_some() {
+                    break;
+                }
+            }
+            self.r.consume(used);
+            if line.is_some() {
+                return Ok(line);
+            }
         }
     }
 }

@@ -17,7 +17,7 @@ use crate::signal::Signal;
 use crate::stability::{NodeTick, Witness};
 use dswmpc_host::capacity::HOST_CAPACITY;
 use dswmpc_host::startup::StartPlan;
-use dswmpc_kernel::controller::{Settings, SetupError, StepOutput, StepStatus};
+use dswmpc_kernel::controller::{Settings, SetupError, StepOutput};
 use dswmpc_kernel::coordinator::{CoordinatorError, NodeReport};
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -452,11 +452,7 @@ impl<'p, T: Real> NodeLoop<'p, T> {
             let (status, qp_status, iterations, x_nominal) = match &polled.outputs[i] {
                 Some(o) => (
                     RowStatus::from(o.status),
-                    if matches!(o.status, StepStatus::Optimal | StepStatus::FallbackQp) {
-                        RowQp::from(o.qp.status)
-                    } else {
-                        RowQp::None
-                    },
+                    RowQp::of_step(RowStatus::from(o.status), RowQp::from(o.qp.status)),
                     o.qp.iterations,
                     o.x_nominal[..self.dims[i].0]
                         .iter()

@@ -8,7 +8,7 @@ use super::StepRecord;
 use crate::bus::{CanFrame, Received, Transport, TransportStats};
 use crate::record::{RowQp, RowStatus};
 use crate::sim::{SimError, SimNode};
-use dswmpc_kernel::controller::{Settings, StepStatus};
+use dswmpc_kernel::controller::Settings;
 use dswmpc_kernel::node::NodeStats;
 use dswmpc_kernel::real::Real;
 use dswmpc_kernel::tables::PlantTable;
@@ -147,15 +147,10 @@ pub fn run_node<T: Real>(
         if let Some(out) = out {
             deadline_at = None;
             steps += 1;
-            let qp_status = if matches!(out.status, StepStatus::Optimal | StepStatus::FallbackQp) {
-                RowQp::from(out.qp.status)
-            } else {
-                RowQp::None
-            };
             record(&StepRecord {
                 t: node.tick().unwrap_or(0) as usize,
                 status: RowStatus::from(out.status),
-                qp_status,
+                qp_status: RowQp::of_step(RowStatus::from(out.status), RowQp::from(out.qp.status)),
                 iterations: out.qp.iterations,
                 solve_ns: poll_ns,
                 x_nominal: out.x_nominal[..nx].iter().map(|v| v.to_f64()).collect(),

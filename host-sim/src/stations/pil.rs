@@ -204,8 +204,9 @@ impl Said<'_> {
         if let Some(r) = parse_step(line, self.nx) {
             (self.record)(&r?);
         } else if let Some(s) = parse_stats(line) {
-            self.image = Some(s?);
-            self.node = parse_node_stats(line).unwrap_or_default();
+            let (image, node) = s?;
+            self.image = Some(image);
+            self.node = node;
         } else {
             // anything else (a FAIL line) goes to the station's log
             eprintln!("image: {line}");
@@ -316,10 +317,6 @@ fn check_banner(
             }
             continue;
         };
-        let field = |key: &str| {
-            rest.split(' ')
-                .find_map(|w| w.strip_prefix(key)?.strip_prefix('='))
-        };
         let node = rest.split(' ').next().unwrap_or("");
         if node != (index + 1).to_string() {
             return Err(PilError::Image(format!(
@@ -327,14 +324,15 @@ fn check_banner(
                 index + 1
             )));
         }
-        let d = tables.digest.0;
-        let want = format!("{:02X}{:02X}{:02X}{:02X}", 0, d[0], d[1], d[2]);
-        return match field("digest") {
-            Some(got) if got == want => Ok(()),
-            got => Err(PilError::Image(format!(
-                "the image's tables have digest {} but the run's tables {}: build the image from the run's spec (DSWMPC_TABLES_RS)",
+        // the image prints the three digest bytes as one word
+        let [a, b, c] = tables.digest.0;
+        let want = u32::from_be_bytes([0, a, b, c]);
+        let got = word(rest, "digest");
+        return match got.and_then(|h| u32::from_str_radix(h, 16).ok()) {
+            Some(g) if g == want => Ok(()),
+            _ => Err(PilError::Image(format!(
+                "the image's tables have digest {} but the run's tables {want:06X}: build the image from the run's spec (DSWMPC_TABLES_RS)",
                 got.unwrap_or("(none)"),
-                &want[2..]
             ))),
         };
     }
@@ -383,11 +381,6 @@ fn parse_step(line: &str, nx: usize) -> Option<Result<StepRecord, PilError>> {
     let record = || -> Result<StepRecord, PilError> {
         let status: RowStatus = serde_json::from_value(name("status")?).map_err(|_| bad())?;
         let qp: RowQp = serde_json::from_value(name("qp")?).map_err(|_| bad())?;
-        let qp_status = if matches!(status, RowStatus::Optimal | RowStatus::FallbackQp) {
-            qp
-        } else {
-            RowQp::None
-        };
         let x_nominal = word(rest, "xn")
             .ok_or_else(bad)?
             .split(',')
@@ -400,7 +393,7 @@ fn parse_step(line: &str, nx: usize) -> Option<Result<StepRecord, PilError>> {
         Ok(StepRecord {
             t: number(rest, "t")? as usize,
             status,
-            qp_status,
+            qp_status: RowQp::of_step(status, qp),
             iterations: u16::try_from(number(rest, "iterations")?).map_err(|_| bad())?,
             solve_ns: number(rest, "instructions")?,
             x_nominal,
@@ -410,11 +403,12 @@ fn parse_step(line: &str, nx: usize) -> Option<Result<StepRecord, PilError>> {
     Some(record())
 }
 
-/// The image's `pil stats` line.
-fn parse_stats(line: &str) -> Option<Result<ImageStats, PilError>> {
+/// The image's `pil stats` line: its own counters and the node's.
+fn parse_stats(line: &str) -> Option<Result<(ImageStats, NodeStats), PilError>> {
     let rest = line.strip_prefix("pil stats ")?;
-    let read = || -> Result<ImageStats, PilError> {
-        Ok(ImageStats {
+    let read = || -> Result<(ImageStats, NodeStats), PilError> {
+        let n = |key: &str| number(rest, key).map(|v| u32::try_from(v).unwrap_or(u32::MAX));
+        let image = ImageStats {
             steps: number(rest, "steps")?,
             worst: number(rest, "worst")?,
             mean: number(rest, "mean")?,
@@ -422,24 +416,19 @@ fn parse_stats(line: &str) -> Option<Result<ImageStats, PilError>> {
             malformed: number(rest, "malformed")?,
             closed: number(rest, "closed")?,
             unsendable: number(rest, "unsendable")?,
-        })
+        };
+        let node = NodeStats {
+            rejected: n("rejected")?,
+            stale: n("stale")?,
+            forced: n("forced")?,
+            replans: n("replans")?,
+            replans_late: n("replans_late")?,
+            restarts: n("restarts")?,
+            ..NodeStats::default()
+        };
+        Ok((image, node))
     };
     Some(read())
-}
-
-/// The node's own counters from the `pil stats` line.
-fn parse_node_stats(line: &str) -> Option<NodeStats> {
-    let rest = line.strip_prefix("pil stats ")?;
-    let n = |key: &str| number(rest, key).ok().map(|v| v as u32);
-    Some(NodeStats {
-        rejected: n("rejected")?,
-        stale: n("stale")?,
-        forced: n("forced")?,
-        replans: n("replans")?,
-        replans_late: n("replans_late")?,
-        restarts: n("restarts")?,
-        ..NodeStats::default()
-    })
 }
 
 /// A step's instructions as a share of `period` at the board's clock.
@@ -482,10 +471,9 @@ mod tests {
     #[test]
     fn the_stats_line_gives_the_image_and_node_counters() {
         let line = "pil stats steps=15 worst=28880 mean=9000 missed=1 sent=40 received=90 malformed=0 closed=2 unsendable=0 rejected=1 stale=3 forced=0 replans=2 replans_late=0 restarts=0";
-        let s = parse_stats(line).unwrap().unwrap();
+        let (s, n) = parse_stats(line).unwrap().unwrap();
         assert_eq!((s.steps, s.worst, s.mean, s.closed), (15, 28880, 9000, 2));
         assert_eq!(s.missed, 1);
-        let n = parse_node_stats(line).unwrap();
         assert_eq!((n.rejected, n.stale, n.replans), (1, 3, 2));
     }
 
