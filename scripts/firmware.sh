@@ -23,9 +23,11 @@
 #     output; with switches, a lost frame and fallbacks), replayed through the
 #     firmware's nodes built from that example's tables (DSWMPC_TABLES_RS,
 #     DSWMPC_REPLAY): exit status, the summary line (no mismatch, every
-#     recorded step), instructions per step; a recording with one ulp flipped
-#     must fail; the replay image and the processor-in-the-loop image
-#     (src/bin/pil.rs) link panic-free too;
+#     recorded step), instructions per step; each run traced by
+#     scripts/wcet.py, which times the image's worst-case probes and checks
+#     every node's polls against the bound of its step (docs/wcet.md); a
+#     recording with one ulp flipped must fail; the replay image and the
+#     processor-in-the-loop image (src/bin/pil.rs) link panic-free too;
 #  6. footprint per example: the one-node image of each example's tables
 #     (flash, static RAM, the stack high-water mark of its run and of the
 #     replay, and a node poll's own stack), RAM within 8 KiB; the flash of a
@@ -33,7 +35,8 @@
 #
 # Needs: the Debian package qemu-system-arm, the rustup target
 # thumbv7em-none-eabihf and the rustup component llvm-tools (llvm-size,
-# llvm-nm, llvm-objdump), python3 (only to list panic sites on a failure).
+# llvm-nm, llvm-objdump), python3 (scripts/wcet.py, and the panic sites on a
+# failure), grep.
 # The images are built without the tables' `design` feature: the tables of
 # Examples 1-3 are designed on the host by the main workspace's dswmpc-codegen
 # (scripts/paper-tables.sh) and read from DSWMPC_TABLES_RS, so this workspace
@@ -50,6 +53,8 @@ target=thumbv7em-none-eabihf
 missing=()
 command -v qemu-system-arm >/dev/null 2>&1 ||
   missing+=("Debian package qemu-system-arm (apt-get install qemu-system-arm)")
+command -v python3 >/dev/null 2>&1 ||
+  missing+=("python3 (apt-get install python3): scripts/wcet.py")
 if command -v rustup >/dev/null 2>&1; then
   rustup target list --installed | grep -qx "$target" ||
     missing+=("rustup target $target (rustup target add $target)")
@@ -271,7 +276,18 @@ build_replay() { # example recording image [features]
 # corrupted recording (it must exit non-zero with exactly one mismatch)
 run_replay() { # name [want_fail]
   local name=$1 log=$images/$1.log rc=0
-  qemu "$images/$name.elf" "$log" || rc=$?
+  if [ -n "${2:-}" ]; then
+    qemu "$images/$name.elf" "$log" || rc=$?
+  else
+    # traced (scripts/wcet.py): the same run, and the worst-case bound of
+    # each node's step from the image's probes, checked against its polls
+    set +e
+    timeout "$run_timeout" python3 ../scripts/wcet.py "$images/$name.elf" --name "$name" \
+      --console "$log" --json "$images/$name.wcet.json" >"$images/$name.wcet.txt"
+    rc=$?
+    set -e
+    cat "$images/$name.wcet.txt"
+  fi
   local summary recorded lines
   summary=$(grep -E '^steps=[0-9]+ mismatches=[0-9]+ worst_instructions=[0-9]+ median_instructions=[0-9]+$' "$log" || true)
   recorded=$(sed -n 's/^replay recording .* steps=\([0-9]*\) .*/\1/p' "$log")

@@ -63,6 +63,8 @@ mod recording;
 #[allow(dead_code)]
 #[path = "../support.rs"]
 mod support;
+#[path = "replay/wcet.rs"]
+mod wcet;
 
 use core::mem::MaybeUninit;
 
@@ -100,6 +102,8 @@ type Output = StepOutput<f32, NX, NU>;
 
 /// The nodes, in .bss. Written once by `main` before any use.
 static mut NODES_MEM: MaybeUninit<[Ctl; M]> = MaybeUninit::uninit();
+/// The worst-case probes' scratch (wcet.rs), in .bss.
+static mut PROBE_SCRATCH: [f32; wcet::SCRATCH] = [0.0; wcet::SCRATCH];
 /// Instructions of every step's poll, for the median.
 static mut STEP_INSNS: [u32; MAX_STEPS] = [0; MAX_STEPS];
 
@@ -131,6 +135,15 @@ struct Tally {
     kept: usize,
     /// The stack of the nodes' polls, and of the whole run.
     stack: StackProbe,
+}
+
+/// One poll of a node and the SysTick before and after it. Out of line: the
+/// poll that `scripts/wcet.py` finds in QEMU's instruction trace.
+#[inline(never)]
+fn timed_poll(node: &mut Ctl, deadline: bool, out: &mut Outbox) -> (Option<Output>, u32, u32) {
+    let t0 = SYST::get_current();
+    let step = node.poll(deadline, &mut |id, d| out.push(id, d));
+    (step, t0, SYST::get_current())
 }
 
 /// Replay the events; Err for a recording that cannot be read.
@@ -183,11 +196,7 @@ fn replay(
                 let node = nodes.get_mut(i).ok_or(Bad("node index"))?;
                 let sub = PLANT_F32.subsystems.get(i).ok_or(Bad("node index"))?;
                 let mut out = Outbox::new();
-                let (step, t0, t1) = tally.stack.measure(|| {
-                    let t0 = SYST::get_current();
-                    let step = node.poll(deadline, &mut |id, d| out.push(id, d));
-                    (step, t0, SYST::get_current())
-                });
+                let (step, t0, t1) = tally.stack.measure(|| timed_poll(node, deadline, &mut out));
                 let mut ok = true;
                 let mut what = "";
                 if out.overflow {
@@ -345,6 +354,10 @@ fn main() -> ! {
         con.write(&line);
     }
     let loop_stack = stack_used().max(tally.stack.high);
+    // the worst-case probes, after the replay (their stack is not the loop's)
+    let scratch = &raw mut PROBE_SCRATCH;
+    // SAFETY: main runs once and is the only user of PROBE_SCRATCH.
+    let probes = wcet::run(&mut con, &mut line, unsafe { &mut *scratch });
     let stack_ok = report_stack(&mut con, setup_stack, loop_stack, tally.stack.node);
 
     let insns = &raw mut STEP_INSNS;
@@ -366,7 +379,10 @@ fn main() -> ! {
         .str(" median_instructions=")
         .u32(median);
     con.write(&line);
-    let ok =
-        tally.mismatches == 0 && expected_steps == Some(tally.steps) && stack_ok && !line.truncated;
+    let ok = tally.mismatches == 0
+        && expected_steps == Some(tally.steps)
+        && stack_ok
+        && !line.truncated
+        && probes.missed == 0;
     exit(ok)
 }

@@ -22,6 +22,7 @@ mod project;
 mod references;
 mod rows;
 mod step;
+pub mod wcet;
 mod window;
 
 pub use cost::PlanCost;

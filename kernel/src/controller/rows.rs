@@ -78,7 +78,7 @@ pub(super) struct Eq35<'a, T: Real, const NX: usize, const NU: usize, const NK: 
 
 impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX, NU, NK> {
     /// The set of a block of rows.
-    fn set(&self, block: Block) -> &SetTable<'_, T> {
+    pub(super) fn set(&self, block: Block) -> &SetTable<'_, T> {
         let m = self.mode;
         match block {
             Block::Z => &m.z,

@@ -23,7 +23,7 @@ fn interval(r: &[f64; 2]) -> SetTable<'_, f64> {
 
 /// x+ = x + u, K = -0.5, z = (x^(0), u^(0), u^(1)); x^(1) = x^(0) + u^(0),
 /// x^(2) = x^(0) + u^(0) + u^(1). H = I (its own factor).
-fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
+pub(super) fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
     with_edited_tables(|_| {}, f)
 }
 

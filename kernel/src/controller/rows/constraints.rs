@@ -13,6 +13,9 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
     /// The scan of the QP, on whole predicted states: x^(k) = Phi_k z + psi_k
     /// once per scan, then each row of Eq. 35c-g is one dot product of length nx
     /// or nu (instead of building H_r Phi_k, nx nz products, for every row).
+    /// Out of line: the one copy the worst-case analysis times
+    /// (docs/wcet.md).
+    #[inline(never)]
     fn most_violated(
         &self,
         z: &[T; NZ],
@@ -95,6 +98,9 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         st.judge.verdict()
     }
 
+    /// Out of line, as the scan: the one copy the worst-case analysis
+    /// times (docs/wcet.md).
+    #[inline(never)]
     fn row(&self, i: usize, row: &mut [T; NZ]) -> T {
         let Some(key) = self.locate(i) else {
             *row = [T::ZERO; NZ];
