@@ -243,6 +243,8 @@ def main():
     ap.add_argument("--json", help="write the figures as JSON to this file")
     ap.add_argument("--name", help="the example's name in the table")
     ap.add_argument("--console", help="keep the image's console output in this file")
+    ap.add_argument("--markdown", action="store_true",
+                    help="also print the table in markdown (docs/benchmarks.md)")
     ap.add_argument("--steps", action="store_true",
                     help="also print each step's poll split into its parts")
     args = ap.parse_args()
@@ -421,6 +423,16 @@ def main():
               f"{us(r['worst']):>9.1f} {100 * r['worst'] / r['bound']:>5.1f}%")
     print(f"  replay: {sum(r['steps'] for r in table)} steps; seen at most: scan "
           f"{seen['scan']}, row {seen['row']}, inner step {seen['change']}")
+    if args.markdown:
+        print()
+        print("| node | cap K | scan S | row R | inner step C | fixed F | bound | at 170 MHz "
+              "| worst replayed | at 170 MHz | worst / bound |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in table:
+            print(f"| {r['node']} | {r['cap']} | {r['scan']:,} | {r['row']:,} | {r['change']:,} "
+                  f"| {r['fixed']:,} | {r['bound']:,} | {us(r['bound']) / 1000:.2f} ms "
+                  f"| {r['worst']:,} | {us(r['worst']):.0f} us "
+                  f"| {100 * r['worst'] / r['bound']:.1f} % |")
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"name": name, "glue": glue, "seen": seen, "nodes": table}, out, indent=1)

@@ -234,6 +234,29 @@ impl<
     fn plan_from(&mut self, z: &[T; NZ], psi: &[[T; NX]; NK]) {
         let sub = self.sub;
         let (nx, nu, n) = (sub.nx.min(NX), sub.nu.min(NU), self.plant.horizon);
+        if sub.nx == NX && sub.nz == NZ {
+            // the tables' own capacities: Phi's rows as whole arrays, one
+            // flat loop over the (N + 1) nx states (matvec's products and
+            // sums, from zero, then psi added)
+            let (rows, _) = sub.prediction.as_chunks::<NZ>();
+            let steps = n.min(NK.saturating_sub(1)) + 1;
+            for ((p, ps), phi_r) in self
+                .plan_x
+                .as_flattened_mut()
+                .iter_mut()
+                .zip(psi.as_flattened())
+                .zip(rows)
+                .take(steps * NX)
+            {
+                *p = dot_from(T::ZERO, phi_r, z) + *ps;
+            }
+            for (k, u) in self.plan_u.iter_mut().enumerate().take(n) {
+                for (i, ui) in u.iter_mut().enumerate().take(nu) {
+                    *ui = z.get(nx + k * nu + i).copied().unwrap_or(T::ZERO);
+                }
+            }
+            return;
+        }
         for k in 0..n.min(NK.saturating_sub(1)) + 1 {
             let mut xk = [T::ZERO; NX];
             matvec(

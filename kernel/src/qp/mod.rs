@@ -363,10 +363,20 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         }
         // unconstrained minimum z = -J J' f
         *z = zero();
-        for jc in self.j.iter().take(n) {
-            let jtf = dot(jc, f, n);
-            for (zr, jcr) in z.iter_mut().zip(jc).take(n) {
-                *zr -= *jcr * jtf;
+        if n == NZ {
+            // the same products and sums at a length known at compile time
+            for jc in self.j.iter() {
+                let jtf = dot_all(jc, f);
+                for (zr, jcr) in z.iter_mut().zip(jc) {
+                    *zr -= *jcr * jtf;
+                }
+            }
+        } else {
+            for jc in self.j.iter().take(n) {
+                let jtf = dot(jc, f, n);
+                for (zr, jcr) in z.iter_mut().zip(jc).take(n) {
+                    *zr -= *jcr * jtf;
+                }
             }
         }
         let mut row: [T; NZ] = zero();
@@ -457,10 +467,10 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         let q = self.q.min(n);
         let np = &toward.np;
         // d = J' np (J' and np zero from n on: full-length products)
-        let mut d: [T; NZ] = core::array::from_fn(|c| match self.j.get(c) {
-            Some(jc) if c < n => dot_all(jc, np),
-            _ => T::ZERO,
-        });
+        let mut d: [T; NZ] = zero();
+        for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
+            *dc = dot_all(jc, np);
+        }
         // primal direction zd = J2 d2, dual direction rr = R^-1 d1
         // (the columns q..n as slices: an iterator's skip and take
         // cost more per column on the target than its 7 products)

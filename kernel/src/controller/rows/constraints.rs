@@ -27,26 +27,36 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         let (nx, nu, nz) = (sub.nx.min(NX), sub.nu.min(NU), sub.nz.min(NZ));
         let horizon = self.horizon.min(NK.saturating_sub(1));
         let mut xk = [[T::ZERO; NX]; NK];
-        // x^(k) = Phi_k z + psi_k: Phi_k's rows are consecutive chunks of nz
-        for ((xr, ps), phi) in xk
-            .iter_mut()
-            .zip(self.psi)
-            .zip(sub.prediction.chunks_exact((sub.nx * sub.nz).max(1)))
-            .take(horizon + 1)
-        {
-            for ((x, p), phi_r) in xr
+        if nx == NX && nz == NZ && sub.nx == NX && sub.nz == NZ {
+            // the tables' own capacities (a node built for them): Phi's
+            // rows, stacked over k, as whole arrays of NZ entries, one flat
+            // loop over the (N + 1) nx states (the same products and sums)
+            let (rows, _) = sub.prediction.as_chunks::<NZ>();
+            for ((x, p), phi_r) in xk
+                .as_flattened_mut()
                 .iter_mut()
-                .zip(ps)
-                .zip(phi.chunks_exact(sub.nz.max(1)))
-                .take(nx)
+                .zip(self.psi.as_flattened())
+                .zip(rows)
+                .take((horizon + 1) * NX)
             {
-                // a row of exactly NZ entries (nz = NZ, as on a node built
-                // for its own tables): a product of a length known at
-                // compile time, unrolled
-                *x = match <&[T; NZ]>::try_from(phi_r) {
-                    Ok(phi_r) => dot_from(*p, phi_r, z),
-                    Err(_) => dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z),
-                };
+                *x = dot_from(*p, phi_r, z);
+            }
+        } else {
+            // x^(k) = Phi_k z + psi_k: Phi_k's rows are consecutive chunks of nz
+            for ((xr, ps), phi) in xk
+                .iter_mut()
+                .zip(self.psi)
+                .zip(sub.prediction.chunks_exact((sub.nx * sub.nz).max(1)))
+                .take(horizon + 1)
+            {
+                for ((x, p), phi_r) in xr
+                    .iter_mut()
+                    .zip(ps)
+                    .zip(phi.chunks_exact(sub.nz.max(1)))
+                    .take(nx)
+                {
+                    *x = dot_from(*p, phi_r.get(..nz).unwrap_or(phi_r), z);
+                }
             }
         }
         // u^(k), k = 0..N-1, zero from nu on
