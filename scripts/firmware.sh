@@ -25,7 +25,8 @@
 #     DSWMPC_REPLAY): exit status, the summary line (no mismatch, every
 #     recorded step), instructions per step; each run traced by
 #     scripts/wcet.py, which times the image's worst-case probes and checks
-#     every node's polls against the bound of its step (docs/wcet.md); a
+#     every node's polls against the bound of its step (docs/wcet.md), and
+#     Example 1 once more with the QP capped at 2 (its fallbacks); a
 #     recording with one ulp flipped must fail; the replay image and the
 #     processor-in-the-loop image (src/bin/pil.rs) link panic-free too;
 #  6. footprint per example: the one-node image of each example's tables
@@ -356,7 +357,17 @@ else
   grep -E 'ERROR|error:' "$images/replay-panic-never.err" | head -n 5 >&2 || true
   exit 1
 fi
-echo "replay: $((SECONDS - replay_started)) s (3 recordings, 7 images)"
+# Example 1 again with the nodes' QP capped at 2 (trace --max-iterations, the
+# image built with DSWMPC_REPLAY_CAP): the capped solves' exits and the
+# fallbacks, which the runs at the tables' caps never take, checked against
+# the bound at that cap
+"$sim" trace "$repo/examples/paper/example1.toml" --max-iterations 2 \
+  --out "$recordings/example1-cap2.bin"
+export DSWMPC_REPLAY_CAP=2
+build_replay 1 "$recordings/example1-cap2.bin" replay-example1-cap2
+unset DSWMPC_REPLAY_CAP
+run_replay replay-example1-cap2
+echo "replay: $((SECONDS - replay_started)) s (4 recordings, 8 images)"
 # the processor-in-the-loop image (src/bin/pil.rs; run by tests/python/test_pil.py)
 if with_tables 1 cargo build -q --release $nodesign --bin dswmpc-pil --features panic-never 2>"$images/pil-panic-never.err"; then
   echo "pil: links with the panic-never handler: no panic path is reachable"

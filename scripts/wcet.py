@@ -37,7 +37,9 @@ tables' `max_iterations`), is
   length's loop that replaces t1 (from add-every - add-once); at most K;
 - G0, Gs, Gr, Gc: the solve's own instructions before its first call and
   after a scan, a row build or an inner step up to the next call or its
-  return, each the largest seen in the replay (straight-line code);
+  return, each the largest seen in the replay and in the solve probes (a
+  solve capped at 0, whose exit after a row build no replay at the tables'
+  caps takes; straight-line code);
 - F: the poll without its solve (the step's set-up and finish, the frames),
   the largest seen for node i in the replay.
 
@@ -304,18 +306,22 @@ def main():
     lemma_of_poll = {}
     for k, c, f in calls:
         poll = ancestor(f, "poll")
-        if poll is None:
-            continue
-        if k in seen and ancestor(f, "lemma") is None:
-            seen[k] = max(seen[k], c)
-        if k == "solve":
-            if ancestor(f, "lemma") is not None:
-                lemma_of_poll[id(poll)] = lemma_of_poll.get(id(poll), 0) + c
-                continue
-            solve_of_poll[id(poll)] = solve_of_poll.get(id(poll), 0) + c
+        in_lemma = ancestor(f, "lemma") is not None
+        if k == "solve" and not in_lemma:
+            # the solve's own instructions, in the replay and in the solve
+            # probes (a capped solve's exit)
             segs, _ = solve_parts(f, c)
             for s, v in segs.items():
                 glue[s] = max(glue[s], v)
+        if poll is None:
+            continue
+        if k in seen and not in_lemma:
+            seen[k] = max(seen[k], c)
+        if k == "solve":
+            if in_lemma:
+                lemma_of_poll[id(poll)] = lemma_of_poll.get(id(poll), 0) + c
+                continue
+            solve_of_poll[id(poll)] = solve_of_poll.get(id(poll), 0) + c
 
     # the probes, in the order of their lines
     probe_calls = [(k, c, f) for k, c, f in calls if k.startswith("probe_")]
@@ -330,6 +336,8 @@ def main():
         node = int(p["node"])
         if p.get("ok") != "1":
             failures.append(f"probe {p} did not take its path")
+        if p["kind"] == "solve":
+            continue  # its segments are in the solves' own instructions above
         want = "probe_" + p["kind"]
         n_calls = int(p["rows"]) if p["kind"] == "row" else 1
         got = costs[ci:ci + n_calls]

@@ -59,7 +59,7 @@ use core::mem::MaybeUninit;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 
-use dswmpc_kernel::controller::{StepOutput, StepStatus};
+use dswmpc_kernel::controller::{Settings, StepOutput, StepStatus};
 use dswmpc_kernel::coordinator::plant_step;
 #[cfg(feature = "one-node")]
 use dswmpc_kernel::frames::{Dims, Frame, Reference, Replan, TxCounter, MAX_PAYLOAD};
@@ -254,7 +254,7 @@ impl<'c> ClosedLoop<'c> {
         let mem = &raw mut NODES_MEM;
         // SAFETY: main runs once and is the only user of NODES_MEM.
         let mem = unsafe { &mut *mem };
-        let nodes = match init_nodes(mem, &NODE_TABLES) {
+        let nodes = match init_nodes(mem, &NODE_TABLES, Settings::default()) {
             Ok(nodes) => nodes,
             Err((k, why)) => fail(why, 0, k),
         };

@@ -363,13 +363,14 @@ pub fn report_stack(con: &mut Console, setup: usize, looped: usize, node: usize)
 pub fn init_nodes<const K: usize>(
     mem: &'static mut MaybeUninit<[Ctl; K]>,
     tables: &[&'static PlantTable<'static, f32>; K],
+    settings: Settings,
 ) -> Result<&'static mut [Ctl; K], (usize, &'static str)> {
     // SAFETY: `[Ctl; K]` and `[MaybeUninit<Ctl>; K]` have the same layout;
     // every element is written before the array is used as initialized.
     unsafe {
         let base = mem.as_mut_ptr() as *mut MaybeUninit<Ctl>;
         for (k, t) in tables.iter().enumerate() {
-            if let Err(e) = Ctl::new_in(&mut *base.add(k), t, k, Settings::default()) {
+            if let Err(e) = Ctl::new_in(&mut *base.add(k), t, k, settings) {
                 return Err((k, setup_error_name(&e)));
             }
         }

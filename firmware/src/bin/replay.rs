@@ -71,7 +71,7 @@ use core::mem::MaybeUninit;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 
-use dswmpc_kernel::controller::StepOutput;
+use dswmpc_kernel::controller::{Settings, StepOutput};
 use dswmpc_kernel::frames::MAX_PAYLOAD;
 use dswmpc_tables::{CAPACITY, NODES_F32, PLANT_F32, SUBSYSTEMS};
 
@@ -135,6 +135,42 @@ struct Tally {
     kept: usize,
     /// The stack of the nodes' polls, and of the whole run.
     stack: StackProbe,
+}
+
+/// The nodes' QP cap, if the recording was made with one below the tables'
+/// (`dswmpc-sim trace --max-iterations K`): DSWMPC_REPLAY_CAP=K at build
+/// time. Unset or unreadable: the tables' own.
+const REPLAY_CAP: Option<u16> = match option_env!("DSWMPC_REPLAY_CAP") {
+    Some(v) => parse_u16(v.as_bytes()),
+    None => None,
+};
+
+/// A decimal u16 (None for anything else), at compile time.
+const fn parse_u16(b: &[u8]) -> Option<u16> {
+    if b.is_empty() {
+        return None;
+    }
+    let (mut i, mut v) = (0, 0u32);
+    while i < b.len() {
+        let d = b[i];
+        if d < b'0' || d > b'9' {
+            return None;
+        }
+        v = v * 10 + (d - b'0') as u32;
+        if v > u16::MAX as u32 {
+            return None;
+        }
+        i += 1;
+    }
+    Some(v as u16)
+}
+
+/// The nodes' settings: the defaults, with the replay's cap.
+pub fn settings() -> Settings {
+    Settings {
+        max_iterations: REPLAY_CAP,
+        ..Settings::default()
+    }
 }
 
 /// One poll of a node and the SysTick before and after it. Out of line: the
@@ -324,7 +360,7 @@ fn main() -> ! {
             let mem = &raw mut NODES_MEM;
             // SAFETY: main runs once and is the only user of NODES_MEM.
             let mem = unsafe { &mut *mem };
-            let nodes = match init_nodes(mem, &NODES_F32) {
+            let nodes = match init_nodes(mem, &NODES_F32, settings()) {
                 Ok(nodes) => nodes,
                 Err((k, why)) => fail(why, 0, k),
             };

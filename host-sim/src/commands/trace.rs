@@ -30,6 +30,11 @@ pub struct TraceArgs {
     /// Also write a copy with one step's u one ulp off (the replay must fail on it).
     #[arg(long, value_name = "FILE")]
     corrupt_out: Option<PathBuf>,
+    /// Cap the nodes' QP iterations below the tables' bound (the QP falls
+    /// back past it), for a replay image built with the same cap
+    /// (DSWMPC_REPLAY_CAP): the capped solves' exits and the fallbacks.
+    #[arg(long)]
+    max_iterations: Option<u16>,
 }
 
 pub fn run(a: TraceArgs) -> Result<(), AppError> {
@@ -41,5 +46,6 @@ pub fn run(a: TraceArgs) -> Result<(), AppError> {
         seed: a.seed,
         loss,
         corrupt_out: a.corrupt_out,
+        max_iterations: a.max_iterations,
     })?)
 }

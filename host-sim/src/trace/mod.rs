@@ -193,6 +193,9 @@ pub struct TraceOptions {
     /// Also write a copy with one step's recorded u[0] one ulp off (the
     /// replay image must then fail).
     pub corrupt_out: Option<PathBuf>,
+    /// The nodes' QP cap, if not the tables' (the replay image must be built
+    /// with the same: DSWMPC_REPLAY_CAP).
+    pub max_iterations: Option<u16>,
 }
 
 /// Record the run (sans-IO but for the design): the recording, checked.
@@ -241,7 +244,10 @@ fn record_on(
         plant,
         x0,
         Some(&plan),
-        Settings::default(),
+        Settings {
+            max_iterations: o.max_iterations,
+            ..Settings::default()
+        },
     )
     .map_err(|e| AppError::design(e.to_string()))?;
     let m = tables.subsystems.len();

@@ -36,7 +36,7 @@
 //! on the zeros of H (skipped), which are the tables', not the input's.
 
 use super::rows::{row_norms_len, Eq35};
-use crate::qp::{Constraints, RowMetric, Scan};
+use crate::qp::{Constraints, QpResult, QpSolver, RowMetric, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
 
@@ -272,6 +272,18 @@ impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: u
         rows.most_violated(&self.point.z, self.sub.nz.min(NZ), &mut row, &metric)
     }
 
+    /// A solve of these rows capped at `cap` by `solver` (the solver of the
+    /// subsystem's Hessian: `QpSolver::new(nz, hessian_chol)`): the step's
+    /// own `solve_warm` (the same rows' type), from z = 0 (f = 0). Every
+    /// scan finds the last row in excess and its row of H is zero, so at cap
+    /// 0 the solve exits on its cap right after the first row build: the
+    /// path of a capped solve's exit, which no run at the tables' cap takes.
+    pub fn solve_capped(&self, solver: &mut QpSolver<T, NZ>, cap: u16) -> QpResult {
+        let f = [T::ZERO; NZ];
+        let mut z = [T::ZERO; NZ];
+        solver.solve_warm(&f, &self.rows(), cap, &mut z, &[])
+    }
+
     /// Rows the scan judges (in excess, more violated than those before).
     pub fn judged(&self) -> usize {
         let rows = self.rows();
@@ -379,6 +391,20 @@ mod tests {
                     assert!(p.took_the_longest_path(scan), "{scan:?}");
                 }
             }
+        });
+    }
+
+    #[test]
+    fn the_capped_solve_exits_on_its_cap_after_one_row() {
+        crate::controller::tests::with_tables(|plant| {
+            let sub = &plant.subsystems[0];
+            let mode = &sub.modes[0];
+            let mut scratch = std::vec![0.0; Scan3::scratch_len(mode, 2)];
+            let p = Scan3::new(sub, mode, 2, 0, &mut scratch).expect("probe");
+            let mut solver = QpSolver::<f64, 3>::new(3, sub.hessian_chol).expect("solver");
+            let r = p.solve_capped(&mut solver, 0);
+            assert_eq!(r.status, crate::qp::QpStatus::IterationCap);
+            assert_eq!(r.iterations, 0);
         });
     }
 

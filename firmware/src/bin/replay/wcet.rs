@@ -8,17 +8,21 @@
 //! wcet node=<i> cap=<K> nz=<n> horizon=<N> dwell=<d> modes=<M>
 //! wcet probe kind=scan node=<i> mode=<m> delta=<delta> rows=<R> judged=<J> ok=<0|1>
 //! wcet probe kind=row node=<i> mode=<m> delta=<delta> rows=<R> ok=<0|1>
+//! wcet probe kind=solve node=<i> ok=<0|1>
 //! wcet probe kind=change node=<i> q=<q> path=<name> ok=<0|1>
 //! wcet probes=<count> missed=<count>
 //! ```
 //!
 //! A scan probe runs the scan once; a row probe (at delta = 0 only) builds
-//! every row of its QP in order (R calls); a change probe runs one inner step. `ok=0` marks a
-//! probe that did not take the path it was built for (counted as missed:
-//! the image then fails).
+//! every row of its QP in order (R calls); a solve probe runs the step's
+//! solve capped at 0 (its exit after a row build); a change probe runs one
+//! inner step. `ok=0` marks a probe that did not take the path it was built
+//! for (counted as missed: the image then fails).
 
 use dswmpc_kernel::controller::wcet::{RowProbe, ScanProbe};
 use dswmpc_kernel::qp::wcet::{ChangePath, ChangeProbe};
+use dswmpc_kernel::qp::{QpSolver, QpStatus};
+use dswmpc_kernel::tables::{ModeTable, SubsystemTable};
 use dswmpc_tables::{CAPACITY, NODES_F32, SUBSYSTEMS};
 
 use crate::line::Line;
@@ -66,7 +70,11 @@ pub fn run(con: &mut Console, line: &mut Line, scratch: &mut [f32; SCRATCH]) -> 
         line.str("wcet node=")
             .u32(i as u32 + 1)
             .str(" cap=")
-            .u32(u32::from(sub.max_iterations))
+            .u32(u32::from(
+                crate::settings()
+                    .max_iterations
+                    .unwrap_or(sub.max_iterations),
+            ))
             .str(" nz=")
             .u32(sub.nz as u32)
             .str(" horizon=")
@@ -90,29 +98,13 @@ pub fn run(con: &mut Console, line: &mut Line, scratch: &mut [f32; SCRATCH]) -> 
                         .u32(delta as u32);
                 };
                 // the scan on its longest path
-                let scan = ScanProbe::<f32, NX, NU, NK, NZ>::new(
-                    sub,
-                    mode,
-                    horizon,
-                    delta,
-                    &mut scratch[..],
-                );
                 head(line, "scan");
-                match scan {
-                    Ok(p) => {
-                        let (rows, judged) = (p.row_count(), p.judged());
-                        let verdict = p.run();
-                        line.str(" rows=")
-                            .u32(rows as u32)
-                            .str(" judged=")
-                            .u32(judged as u32);
-                        probes.report(con, line, p.took_the_longest_path(verdict));
-                    }
-                    Err(_) => {
-                        line.str(" rows=0");
-                        probes.report(con, line, false);
-                    }
-                }
+                let (ok, rows, judged) = scan_probe(sub, mode, horizon, delta, &mut scratch[..]);
+                line.str(" rows=")
+                    .u32(rows as u32)
+                    .str(" judged=")
+                    .u32(judged as u32);
+                probes.report(con, line, ok);
                 // every row of the QP, built from the real tables: at
                 // delta = 0, which has every (block, k, row) of the others
                 // (T's rows from k = delta are a part of them; the build's
@@ -121,23 +113,18 @@ pub fn run(con: &mut Console, line: &mut Line, scratch: &mut [f32; SCRATCH]) -> 
                     continue;
                 }
                 head(line, "row");
-                match RowProbe::<f32, NX, NU, NK>::new(sub, mode, horizon, delta) {
-                    Ok(p) => {
-                        let rows = p.row_count::<NZ>();
-                        let mut row = [0f32; NZ];
-                        let mut finite = true;
-                        for r in 0..rows {
-                            finite &= p.run::<NZ>(r, &mut row).is_finite();
-                        }
-                        line.str(" rows=").u32(rows as u32);
-                        probes.report(con, line, finite);
-                    }
-                    Err(_) => {
-                        line.str(" rows=0");
-                        probes.report(con, line, false);
-                    }
-                }
+                let (ok, rows) = row_probe(sub, mode, horizon);
+                line.str(" rows=").u32(rows as u32);
+                probes.report(con, line, ok);
             }
+        }
+        // a solve that exits on its cap after a row build (the step's own
+        // solve, on the first mode's probe rows)
+        if let Some(mode) = sub.modes.first() {
+            line.clear();
+            line.str("wcet probe kind=solve node=").u32(i as u32 + 1);
+            let ok = solve_probe(sub, mode, horizon, &mut scratch[..]);
+            probes.report(con, line, ok);
         }
         // the inner step at every size of the active set, on each path
         for q in 0..=sub.nz {
@@ -152,13 +139,7 @@ pub fn run(con: &mut Console, line: &mut Line, scratch: &mut [f32; SCRATCH]) -> 
                     .u32(q as u32)
                     .str(" path=")
                     .str(path.name());
-                let ok = match ChangeProbe::<f32, NZ>::new(sub.nz, sub.hessian_chol, q, path) {
-                    Ok(mut p) => {
-                        let outcome = p.run();
-                        p.took_its_path(outcome)
-                    }
-                    Err(_) => false,
-                };
+                let ok = change_probe(sub, q, path);
                 probes.report(con, line, ok);
             }
         }
@@ -170,4 +151,77 @@ pub fn run(con: &mut Console, line: &mut Line, scratch: &mut [f32; SCRATCH]) -> 
         .u32(probes.missed);
     con.write(line);
     probes
+}
+
+// Each probe in its own frame (out of line): the probes' solvers and rows
+// would otherwise share one frame on top of the replay's main.
+
+/// The scan probe of (mode, delta): whether it took the longest path, its
+/// rows and the rows it judged.
+#[inline(never)]
+fn scan_probe(
+    sub: &SubsystemTable<'_, f32>,
+    mode: &ModeTable<'_, f32>,
+    horizon: usize,
+    delta: usize,
+    scratch: &mut [f32],
+) -> (bool, usize, usize) {
+    match ScanProbe::<f32, NX, NU, NK, NZ>::new(sub, mode, horizon, delta, scratch) {
+        Ok(p) => {
+            let (rows, judged) = (p.row_count(), p.judged());
+            let verdict = p.run();
+            (p.took_the_longest_path(verdict), rows, judged)
+        }
+        Err(_) => (false, 0, 0),
+    }
+}
+
+/// The row probe of a mode: every row built (all finite), and their count.
+#[inline(never)]
+fn row_probe(
+    sub: &SubsystemTable<'_, f32>,
+    mode: &ModeTable<'_, f32>,
+    horizon: usize,
+) -> (bool, usize) {
+    match RowProbe::<f32, NX, NU, NK>::new(sub, mode, horizon, 0) {
+        Ok(p) => {
+            let rows = p.row_count::<NZ>();
+            let mut row = [0f32; NZ];
+            let mut finite = true;
+            for r in 0..rows {
+                finite &= p.run::<NZ>(r, &mut row).is_finite();
+            }
+            (finite, rows)
+        }
+        Err(_) => (false, 0),
+    }
+}
+
+/// The solve probe: the step's solve capped at 0 exits after a row build.
+#[inline(never)]
+fn solve_probe(
+    sub: &SubsystemTable<'_, f32>,
+    mode: &ModeTable<'_, f32>,
+    horizon: usize,
+    scratch: &mut [f32],
+) -> bool {
+    match (
+        ScanProbe::<f32, NX, NU, NK, NZ>::new(sub, mode, horizon, 0, scratch),
+        QpSolver::<f32, NZ>::new(sub.nz, sub.hessian_chol),
+    ) {
+        (Ok(p), Ok(mut solver)) => p.solve_capped(&mut solver, 0).status == QpStatus::IterationCap,
+        _ => false,
+    }
+}
+
+/// One inner step on `path` with q active rows.
+#[inline(never)]
+fn change_probe(sub: &SubsystemTable<'_, f32>, q: usize, path: ChangePath) -> bool {
+    match ChangeProbe::<f32, NZ>::new(sub.nz, sub.hessian_chol, q, path) {
+        Ok(mut p) => {
+            let outcome = p.run();
+            p.took_its_path(outcome)
+        }
+        Err(_) => false,
+    }
 }
