@@ -46,9 +46,12 @@ tables' `max_iterations`), is
 S, R and C are the functions' longest paths, which the probes force; the
 composition follows the solver's loop structure. F and the G terms are
 measured maxima of code without data-dependent loops: evidence, not proof.
-Checks that could fail: every probe took its path; every scan, row build and
-inner step seen in the replay is at most S, R and C; every poll is at most
-its node's B.
+Checks that could fail: every probe took its path (and a scan probe's judge
+ran once per row it announced); every scan, row build and inner step seen
+in the replay is at most S, R and C; every poll is at most its node's B.
+The last is a weak test of the bound at the tables' caps (the polls are a
+few per cent of it); the capped replay of scripts/firmware.sh (K = 2) comes
+to about a third.
 
 Figures in instructions and in microseconds at 170 MHz (one instruction per
 cycle: the STM32G474's core at its top clock; loads, divisions and square
@@ -72,6 +75,7 @@ KINDS = {
     "solve": re.compile(r"QpSolver.*10solve_warm17h"),
     "lemma": re.compile(r"11lemma_start17h"),
     "scan": re.compile(r"Eq35.*13most_violated17h"),
+    "judge": re.compile(r"Eq35.*9judge_row17h"),
     "row": re.compile(r"constraints.*Eq35.*3row17h"),
     "change": re.compile(r"QpSolver.*6change17h"),
     "probe_scan": re.compile(r"ScanProbe.*3run17h"),
@@ -110,12 +114,11 @@ def symbols(elf):
 
 
 class Frame:
-    __slots__ = ("kind", "start", "ret", "children", "marks", "parent")
+    __slots__ = ("kind", "start", "ret", "children", "parent")
 
     def __init__(self, kind, start, ret, parent):
         self.kind, self.start, self.ret, self.parent = kind, start, ret, parent
         self.children = []  # (kind, cost, start, end) of the tracked callees
-        self.marks = None
 
 
 def one_instruction_per_block():
@@ -224,19 +227,17 @@ def trace(elf, console):
 
 
 def solve_parts(frame, cost):
-    """A solve's children and its own instructions between them: the
-    segments charged to the call before each (or to the start)."""
+    """A solve's own instructions between its calls: each segment charged to
+    the call before it (or to the start)."""
     segs = {"start": 0, "scan": 0, "row": 0, "change": 0}
     last, at = "start", frame.start
-    counts = {"scan": 0, "row": 0, "change": 0}
-    for kind, c, s, e in frame.children:
+    for kind, _, s, e in frame.children:
         segs[last] = max(segs[last], s - at)
-        if kind in counts:
-            counts[kind] += 1
+        if kind in segs:
             last = kind
         at = e
     segs[last] = max(segs[last], frame.start + cost - at)
-    return segs, counts
+    return segs
 
 
 def main():
@@ -252,8 +253,10 @@ def main():
     args = ap.parse_args()
     name = args.name or os.path.basename(args.elf)
 
-    with tempfile.NamedTemporaryFile("w+", suffix=".log", delete=False) as con:
-        console_path = args.console or con.name
+    console_path = args.console
+    if console_path is None:
+        with tempfile.NamedTemporaryFile("w+", suffix=".log", delete=False) as con:
+            console_path = con.name
     with open(console_path, "w") as console:
         print(f"wcet: {name}: tracing {args.elf} under qemu-system-arm", file=sys.stderr,
               flush=True)
@@ -310,7 +313,7 @@ def main():
         if k == "solve" and not in_lemma:
             # the solve's own instructions, in the replay and in the solve
             # probes (a capped solve's exit)
-            segs, _ = solve_parts(f, c)
+            segs = solve_parts(f, c)
             for s, v in segs.items():
                 glue[s] = max(glue[s], v)
         if poll is None:
@@ -326,10 +329,17 @@ def main():
     # the probes, in the order of their lines
     probe_calls = [(k, c, f) for k, c, f in calls if k.startswith("probe_")]
     inner = {"probe_scan": "scan", "probe_row": "row", "probe_change": "change"}
+    # rows judged inside each probe's scan (the judge's calls below it)
+    judged_in = {}
+    for k, c, f in calls:
+        if k == "judge":
+            probe = ancestor(f, "probe_scan")
+            if probe is not None:
+                judged_in[id(probe)] = judged_in.get(id(probe), 0) + 1
     costs = []
     for k, c, f in probe_calls:
         sub = [ch for ch in f.children if ch[0] == inner[k]]
-        costs.append((k, sub[0][1] if sub else None))
+        costs.append((k, sub[0][1] if sub else None, judged_in.get(id(f), 0)))
     scan_worst, row_worst, change = {}, {}, {}
     ci = 0
     for p in probe_lines:
@@ -342,10 +352,16 @@ def main():
         n_calls = int(p["rows"]) if p["kind"] == "row" else 1
         got = costs[ci:ci + n_calls]
         ci += n_calls
-        if len(got) != n_calls or any(k != want or c is None for k, c in got):
+        if len(got) != n_calls or any(k != want or c is None for k, c, _ in got):
             failures.append(f"probe {p}: its calls are not in the trace")
             continue
-        worst = max(c for _, c in got)
+        worst = max(c for _, c, _ in got)
+        # the scan's longest path judges every row in excess: as many calls
+        # of the judge as the probe announced (a group skipped by its ball
+        # test, or a row not judged, would show as fewer)
+        if p["kind"] == "scan" and got[0][2] != int(p["judged"]):
+            failures.append(f"probe {p}: the scan judged {got[0][2]} rows, not "
+                            f"{p['judged']}")
         if p["kind"] == "scan":
             scan_worst[node] = max(scan_worst.get(node, 0), worst)
         elif p["kind"] == "row":
