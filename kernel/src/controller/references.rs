@@ -287,7 +287,7 @@ impl<
     /// True if the own reference window holds x~(tick..tick+N-1): the node
     /// has its start-up plan (or has stepped before).
     pub fn own_ready(&self, tick: u32) -> bool {
-        (0..self.plant.horizon as u32).all(|k| self.own.get(tick.wrapping_add(k)).is_some())
+        self.own.holds(tick, self.plant.horizon)
     }
 
     /// True if every reference the step at `tick` in `topology` reads is in
@@ -302,14 +302,12 @@ impl<
         else {
             return false;
         };
-        (0..self.plant.horizon as u32).all(|k| {
-            let t = tick.wrapping_add(k);
-            self.own.get(t).is_some()
-                && mode.neighbors.iter().all(|nb| {
-                    self.neighbor_window(nb.index)
-                        .is_some_and(|w| w.get(t).is_some())
-                })
-        })
+        let n = self.plant.horizon;
+        self.own.holds(tick, n)
+            && mode.neighbors.iter().all(|nb| {
+                self.neighbor_window(nb.index)
+                    .is_some_and(|w| w.holds(tick, n))
+            })
     }
 
     /// Store a reference entry x~_owner(tick), u~_owner(tick): the node's own

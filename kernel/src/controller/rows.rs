@@ -287,7 +287,10 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
             };
             self.rows_with(at, first, norms, st, product)
         } else {
-            self.scan_rows_any(at, v, first, norms, st)
+            // a copy of v made here, on this rare path only: v itself then
+            // stays in registers on the common one
+            let w = *v;
+            self.scan_rows_any(at, &w, first, norms, st)
         }
     }
 

@@ -63,6 +63,28 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, N
             }
         }
     }
+    /// True if the entries for `tick..tick + n` are all held (n <= NK: a
+    /// ring holds no more). One pass over the slots from `tick`'s on.
+    pub(super) fn holds(&self, tick: u32, n: usize) -> bool {
+        if NK == 0 || n > NK {
+            return n == 0;
+        }
+        let mut s = (tick as usize) % NK;
+        let mut t = tick;
+        for _ in 0..n {
+            match (self.tick.get(s), self.valid.get(s)) {
+                (Some(&held), Some(true)) if held == t => {}
+                _ => return false,
+            }
+            s += 1;
+            if s == NK {
+                s = 0;
+            }
+            t = t.wrapping_add(1);
+        }
+        true
+    }
+
     pub(super) fn get(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
         if NK == 0 {
             return None;

@@ -422,8 +422,14 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             // constraint p in >= form: np'z >= beta with np = -a_p, beta = -b_p
             let b = cons.row(p, &mut row);
             let mut np: [T; NZ] = zero();
+            let mut nonzero = 0;
+            let mut single = 0;
             for k in 0..n {
                 np[k] = -row[k];
+                if row[k] != T::ZERO {
+                    nonzero += 1;
+                    single = k;
+                }
             }
             let mut toward = Toward {
                 np,
@@ -431,6 +437,7 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 row: p,
                 u_plus: T::ZERO,
                 row_dd: T::ZERO,
+                single: (nonzero == 1).then_some(single),
             };
             loop {
                 if iterations >= max_iter {
@@ -466,10 +473,22 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
         let n = self.n.min(NZ);
         let q = self.q.min(n);
         let np = &toward.np;
-        // d = J' np (J' and np zero from n on: full-length products)
+        // d = J' np (J' and np zero from n on: full-length products); for
+        // a row with one nonzero entry k (an input's bound) the one product
+        // J'_ck np_k, from zero: the same sum, as every other product is a
+        // zero (J is finite) and adding zeros to zero leaves +0
         let mut d: [T; NZ] = zero();
-        for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
-            *dc = dot_all(jc, np);
+        match toward.single {
+            Some(k) if k < NZ => {
+                for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
+                    *dc = T::ZERO + jc[k] * np[k];
+                }
+            }
+            _ => {
+                for (dc, jc) in d.iter_mut().zip(&self.j).take(n) {
+                    *dc = dot_all(jc, np);
+                }
+            }
         }
         // primal direction zd = J2 d2, dual direction rr = R^-1 d1
         // (the columns q..n as slices: an iterator's skip and take
@@ -570,6 +589,8 @@ struct Toward<T, const NZ: usize> {
     u_plus: T,
     /// |J' np|^2, computed at the first inner step (0 before).
     row_dd: T,
+    /// The index of np's one nonzero entry, if it has exactly one.
+    single: Option<usize>,
 }
 
 /// What one inner step did.

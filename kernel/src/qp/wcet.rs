@@ -149,6 +149,8 @@ impl<T: Real, const NZ: usize> ChangeProbe<T, NZ> {
                 row: n,
                 u_plus: T::ZERO,
                 row_dd: T::ZERO,
+                // a dense row: the longer of the two products d = J' np
+                single: None,
             },
             z: [T::ZERO; NZ],
             path,
