@@ -47,6 +47,17 @@ pub(super) struct RowKey {
     pub(super) r: u16,
 }
 
+/// Where one block's rows lie, for a scan: QP row `first + k rows + r` and
+/// norm `norm_base + k rows + r` are row r of its set (of `rows` rows) at
+/// step k.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Place {
+    /// The QP row of row 0 at step 0 (wrapping: the blocks that start at a
+    /// later step k0 subtract k0 rows).
+    first: usize,
+    norm_base: usize,
+}
+
 /// One block's set applied at prediction step k.
 #[derive(Debug, Clone, Copy)]
 struct Step {
@@ -196,74 +207,58 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         s.h.get(r).copied().unwrap_or(T::ZERO)
     }
 
-    /// Offset of (block, k) in [`ModeTable::row_norms`] (steps from k = 0 for
-    /// every block, so one layout serves every remaining dwell time).
-    fn norm_offset(&self, block: Block, k: usize) -> usize {
-        let n = self.horizon;
-        let mut off = 0;
-        for b in Block::ALL {
-            let rows = self.set(b).rows;
-            if b == block {
-                return off + k * rows;
-            }
-            off += rows
-                * match b {
-                    Block::Z => 1,
-                    Block::T => n + 1,
-                    _ => n,
-                };
-        }
-        off
-    }
-
     /// Length of [`ModeTable::row_norms`] for this mode and horizon.
     pub(super) fn norms_len(&self) -> usize {
         row_norms_len(self.mode, self.horizon)
     }
 
-    /// Judge one block's rows at every step it applies to (QP rows from
-    /// `*first` on, advanced past the block): at step k the excess of row r is
-    /// H_r v_k - h_r = a_r'z - b_r, one dot product of length nx or nu, with
-    /// v_k = `arg(k)` (zero from the set's width on). The set's fields are read
-    /// once per block, and a step whose argument lies in the set's ball about
-    /// the origin costs its squared norm and one comparison: on a far state
-    /// most sets of a scan are still skipped this way (all of X^'s, on the
-    /// paper's first steps), so this test is the scan's most frequent path.
+    /// Where each block's rows lie, for a scan: in the QP and in the norms
+    /// (in [`Block::ALL`] order).
+    pub(super) fn places(&self) -> [Place; 6] {
+        let bases = norm_bases(self.mode, self.horizon);
+        let mut first = 0usize;
+        Block::ALL.map(|block| {
+            let rows = self.set(block).rows;
+            let (k0, count) = self.steps(block);
+            let place = Place {
+                first: first.wrapping_sub(k0.wrapping_mul(rows)),
+                norm_base: bases[block as usize],
+            };
+            first = first.wrapping_add(rows.wrapping_mul(count));
+            place
+        })
+    }
+
+    /// Judge the rows of one block's set at step k, applied to `v` (zero
+    /// from the set's width on): the excess of row r is H_r v - h_r =
+    /// a_r'z - b_r, one dot product of length nx or nu. A step whose argument lies
+    /// in the set's ball about the origin costs its squared norm and one
+    /// comparison: on a far state most sets of a scan are still skipped this
+    /// way (all of X^'s, on the paper's first steps), so this test is the
+    /// scan's most frequent path.
     #[inline(always)]
-    fn scan_block<const C: usize, const NZ: usize>(
+    fn scan_group<const C: usize, const NZ: usize>(
         &self,
-        block: Block,
-        first: &mut usize,
+        at: Step,
+        place: &Place,
         norms: Option<&[T]>,
         st: &mut ScanState<'_, '_, T, NZ>,
-        args: impl Iterator<Item = [T; C]>,
+        v: [T; C],
     ) -> Option<Scan> {
-        let s = self.set(block);
-        let (k0, count) = self.steps(block);
-        let rows = s.rows;
-        let ball = self.mode.origin_ball[block as usize];
-        let start = *first;
-        *first += rows * count;
-        let norm0 = self.norm_offset(block, k0);
-        for (j, v) in args.take(count).enumerate() {
-            let k = k0 + j;
-            // inside the set's ball about the origin no row can be violated
-            if ball >= T::ZERO {
-                let mut r2 = T::ZERO;
-                for x in v.iter() {
-                    r2 += *x * *x;
-                }
-                if r2 <= ball {
-                    continue;
-                }
+        // inside the set's ball about the origin no row can be violated
+        let ball = self.mode.origin_ball[at.block as usize];
+        if ball >= T::ZERO {
+            let mut r2 = T::ZERO;
+            for x in v.iter() {
+                r2 += *x * *x;
             }
-            let norms = norms.and_then(|n| n.get(norm0 + j * rows..));
-            let at = Step { block, k };
-            if let Some(scan) = self.scan_rows(at, &v, start + j * rows, norms, st) {
-                return Some(scan);
+            if r2 <= ball {
+                return None;
             }
         }
-        None
+        let offset = at.k.wrapping_mul(self.set(at.block).rows);
+        let norms = norms.and_then(|n| n.get(place.norm_base.wrapping_add(offset)..));
+        self.scan_rows(at, &v, place.first.wrapping_add(offset), norms, st)
     }
 
     /// Judge the rows of the set of `at.block` at step `at.k` applied to
@@ -377,10 +372,11 @@ fn dot_fixed<T: Real, const C: usize>(a: &[T; C], w: &[T; C]) -> T {
 
 /// False if row r's excess a'z - b cannot change the judge's verdict: the row
 /// holds (excess <= 0), or its violation excess / |a| (the judge's own
-/// quotient) is no more than `bar`, the worst so far. NaN falls through to
-/// the judge, as does a row whose norm is not known.
+/// quotient) is less than `bar`, the worst so far (a tie goes to the judge,
+/// which breaks it by the rows' indices). NaN falls through to the judge, as
+/// does a row whose norm is not known.
 #[inline(always)]
-// `!(a <= b)` on purpose: true for NaN, which the judge must see
+// `!(a < b)` on purpose: true for NaN, which the judge must see
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn may_beat<T: Real>(excess: T, norm: Option<&T>, bar: T) -> bool {
     // most rows hold by a margin: one comparison
@@ -388,7 +384,7 @@ fn may_beat<T: Real>(excess: T, norm: Option<&T>, bar: T) -> bool {
         return false;
     }
     match norm {
-        Some(norm) => !(excess / *norm <= bar),
+        Some(norm) => !(excess / *norm < bar),
         None => true,
     }
 }
@@ -450,6 +446,41 @@ fn rows_at<T: Real>(
         offer!(paired + j, product(hr) - *hh);
     }
     None
+}
+
+/// The offset in [`ModeTable::row_norms`] of each block's rows at k = 0, in
+/// [`Block::ALL`] order: the norms hold every block from k = 0 (T's too, so
+/// that one layout serves every remaining dwell time), block after block.
+pub(super) fn norm_bases<T>(mode: &ModeTable<'_, T>, n: usize) -> [usize; 6] {
+    let mut base = 0usize;
+    Block::ALL.map(|block| {
+        let here = base;
+        let (rows, steps) = match block {
+            Block::Z => (mode.z.rows, 1),
+            Block::De => (mode.de.rows, n),
+            Block::Du => (mode.du.rows, n),
+            Block::Xhat => (mode.xhat.rows, n),
+            Block::Uhat => (mode.uhat.rows, n),
+            Block::T => (mode.t.rows, n + 1),
+        };
+        base = base.wrapping_add(rows.wrapping_mul(steps));
+        here
+    })
+}
+
+/// The groups (a block's set at a step k) in the order a scan judges them:
+/// for k = 0..N, Z at k = 0, then dE, dU, X^ and U^ for k < N, then T for
+/// k >= delta (the order of [`Constraints::most_violated`]'s loop, which
+/// the worst-case probes follow).
+pub(super) fn scan_groups(horizon: usize, delta: usize) -> impl Iterator<Item = (Block, usize)> {
+    (0..=horizon).flat_map(move |k| {
+        let z = (k == 0).then_some((Block::Z, k));
+        let mid = (k < horizon).then_some([Block::De, Block::Du, Block::Xhat, Block::Uhat]);
+        let t = (k >= delta).then_some((Block::T, k));
+        z.into_iter()
+            .chain(mid.into_iter().flatten().map(move |b| (b, k)))
+            .chain(t)
+    })
 }
 
 /// Length of [`ModeTable::row_norms`] of `mode` at horizon `n` (its layout).

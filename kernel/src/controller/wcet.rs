@@ -35,7 +35,7 @@
 //! solver moves toward after a scan): its cost depends on the row's block and
 //! on the zeros of H (skipped), which are the tables', not the input's.
 
-use super::rows::{row_norms_len, Eq35};
+use super::rows::{norm_bases, row_norms_len, scan_groups, Eq35, RowKey};
 use crate::qp::{Constraints, QpResult, QpSolver, RowMetric, Scan};
 use crate::real::Real;
 use crate::tables::{ModeTable, SetTable, SubsystemTable};
@@ -93,7 +93,6 @@ pub struct ScanProbe<
     horizon: usize,
     delta: usize,
     point: Point<T, NX, NU, NK, NZ>,
-    linv: [[T; NZ]; NZ],
 }
 
 impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize>
@@ -142,11 +141,19 @@ impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: u
             rest = tail;
         }
         let norms = rest.get_mut(..norms_len).ok_or(ProbeError::Scratch)?;
-        // 1 / (i + 1): falling along the layout, which is the scan's order
+        // 1 / (i + 1) for the i-th row the scan judges: falling along the
+        // scan's order (the entries it does not read stay 1)
+        norms.fill(T::ONE);
+        let bases = norm_bases(mode, horizon);
         let mut count = T::ZERO;
-        for v in norms.iter_mut() {
-            count += T::ONE;
-            *v = T::ONE / count;
+        for (block, k) in scan_groups(horizon, delta) {
+            let b = block as usize;
+            let rows = sets.get(b).map_or(0, |s| s.rows);
+            let at = bases.get(b).copied().unwrap_or(0) + k * rows;
+            for v in norms.iter_mut().skip(at).take(rows) {
+                count += T::ONE;
+                *v = T::ONE / count;
+            }
         }
         let norms: &'a [T] = norms;
         let like = |s: &SetTable<'a, T>, h: &'a [T]| SetTable {
@@ -172,7 +179,6 @@ impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: u
             horizon,
             delta,
             point: Point::new(),
-            linv: [[T::ZERO; NZ]; NZ],
         };
         if !probe.off_the_origin() {
             return Err(ProbeError::Origin);
@@ -268,7 +274,9 @@ impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: u
     pub fn run(&self) -> Scan {
         let rows = self.rows();
         let mut row = [T::ZERO; NZ];
-        let metric = RowMetric::new(&self.linv, self.sub.nz.min(NZ));
+        // the norms are the tables' (the probe's): the metric is not read
+        let linv = [[T::ZERO; NZ]; NZ];
+        let metric = RowMetric::new(&linv, self.sub.nz.min(NZ));
         rows.most_violated(&self.point.z, self.sub.nz.min(NZ), &mut row, &metric)
     }
 
@@ -300,12 +308,23 @@ impl<'a, T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: u
     }
 
     /// Whether `scan` is the verdict of the longest path: the last row in
-    /// excess is the most violated.
+    /// excess, in the scan's order, is the most violated.
     pub fn took_the_longest_path(&self, scan: Scan) -> bool {
         let rows = self.rows();
-        let last = (0..self.row_count())
-            .rev()
-            .find(|&i| self.in_excess(&rows, i));
+        let mut last = None;
+        for (block, k) in scan_groups(self.horizon, self.delta) {
+            let set_rows = rows.set(block).rows.min(usize::from(u16::MAX));
+            for r in 0..set_rows {
+                let key = RowKey {
+                    block,
+                    k: k.min(255) as u8,
+                    r: r as u16,
+                };
+                if let Some(i) = rows.index(key).filter(|&i| self.in_excess(&rows, i)) {
+                    last = Some(i);
+                }
+            }
+        }
         last.is_some_and(|i| scan == Scan::Violated(i))
     }
 }

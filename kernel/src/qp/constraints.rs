@@ -195,8 +195,10 @@ impl<T: Real> Judge<T> {
             return (b < -T::TOL).then_some(Scan::Infeasible);
         }
         let viol = excess / norm;
-        // the same test as `viol > tol && viol > worst`, the cheap half first
-        if viol <= self.worst {
+        // the same test as `viol > tol && viol > worst`, the cheap half
+        // first; of two rows as violated the lower index wins, so that the
+        // verdict does not depend on the order the rows are offered in
+        if viol < self.worst || (viol == self.worst && i >= self.index) {
             return None;
         }
         let b = b();

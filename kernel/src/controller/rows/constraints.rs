@@ -74,10 +74,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         // the norms hold every block from k = 0 (T's too: its rows start at
         // k = delta), in the layout of `norms_len`
         let norms = (self.mode.row_norms.len() == self.norms_len()).then_some(self.mode.row_norms);
-        let mut first = 0;
-        macro_rules! block {
-            ($block:expr, $args:expr) => {
-                if let Some(scan) = self.scan_block($block, &mut first, norms, &mut st, $args) {
+        let places = self.places();
+        // one pass over the steps k, each step's sets in the order of Eq. 35
+        // (the QP's rows out of their order: the judge's verdict does not
+        // depend on the order, the lowest index winning a tie)
+        macro_rules! group {
+            ($block:expr, $k:expr, $v:expr) => {
+                let at = Step {
+                    block: $block,
+                    k: $k,
+                };
+                let place = &places[$block as usize];
+                if let Some(scan) = self.scan_group(at, place, norms, &mut st, $v) {
                     return scan;
                 }
             };
@@ -88,23 +96,29 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
         fn minus<T: Real, const C: usize>(a: &[T; C], b: &[T; C]) -> [T; C] {
             core::array::from_fn(|i| a[i] - b[i])
         }
-        // (35c) x - x^(0) in Z
-        block!(Block::Z, xk.first().map(|x0| minus(self.x, x0)).into_iter());
-        // (35d) x^(k) - x~(t+k) in dE
-        block!(
-            Block::De,
-            xk.iter().zip(self.xref).map(|(a, b)| minus(a, b))
-        );
-        // (35e) u^(k) - u~(t+k) in dU
-        block!(
-            Block::Du,
-            uk.iter().zip(self.uref).map(|(a, b)| minus(a, b))
-        );
-        // (35f) x^(k) in X^, u^(k) in U^
-        block!(Block::Xhat, xk.iter().copied());
-        block!(Block::Uhat, uk.iter().copied());
-        // (35g) x^(k) in T for k >= delta
-        block!(Block::T, xk.iter().skip(self.delta).copied());
+        let steps = xk
+            .iter()
+            .zip(uk.iter().zip(self.xref.iter().zip(self.uref)))
+            .enumerate()
+            .take(horizon + 1);
+        for (k, (x, (u, (xr, ur)))) in steps {
+            // (35c) x - x^(0) in Z
+            if k == 0 {
+                group!(Block::Z, 0, minus(self.x, x));
+            }
+            if k < horizon {
+                // (35d) x^(k) - x~(t+k) in dE, (35e) u^(k) - u~(t+k) in dU
+                group!(Block::De, k, minus(x, xr));
+                group!(Block::Du, k, minus(u, ur));
+                // (35f) x^(k) in X^, u^(k) in U^
+                group!(Block::Xhat, k, *x);
+                group!(Block::Uhat, k, *u);
+            }
+            // (35g) x^(k) in T for k >= delta
+            if k >= self.delta {
+                group!(Block::T, k, *x);
+            }
+        }
         st.judge.verdict()
     }
 
