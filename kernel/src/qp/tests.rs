@@ -2,7 +2,9 @@
 //! by their KKT conditions; no reference solver needed (the cross-crate
 //! parity tests compare with Clarabel).
 
+extern crate std;
 use super::*;
+use std::vec::Vec;
 
 const N: usize = 4;
 
@@ -225,5 +227,57 @@ fn the_row_metric_is_the_norm_of_h_inverse() {
         // and not the Euclidean norm (the metric does its work)
         let euclid = a.iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!((got - euclid).abs() > 1e-3 * euclid);
+    }
+}
+
+proptest::proptest! {
+    /// The judge's verdict does not depend on the order the rows are offered
+    /// in (the scan of Eq. 35 offers them step by step, not in the QP's
+    /// order): the most violated row counts, the lowest index among rows as
+    /// violated. Violations are drawn from a few values so that ties occur.
+    #[test]
+    fn the_verdict_does_not_depend_on_the_order(
+        rows in proptest::collection::vec((0u8..6, 1u8..4, 0u8..3), 1..24),
+        seed in proptest::prelude::any::<u64>(),
+    ) {
+        // (excess, norm, b) with excess in {-1, 0, .., 4} / 4, norm in {1, 2, 3}
+        let rows: Vec<(f64, f64, f64)> = rows
+            .iter()
+            .map(|&(e, n, b)| (f64::from(e) / 4.0 - 0.25, f64::from(n), f64::from(b)))
+            .collect();
+        let verdict = |order: &[usize]| {
+            let mut judge = Judge::<f64>::new();
+            for &i in order {
+                let (excess, norm, b) = rows[i];
+                if let Some(scan) = judge.judge(i, excess, b, norm) {
+                    return scan;
+                }
+            }
+            judge.verdict()
+        };
+        let forward: Vec<usize> = (0..rows.len()).collect();
+        let mut shuffled = forward.clone();
+        let mut s = seed | 1;
+        for i in (1..shuffled.len()).rev() {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            shuffled.swap(i, (s % (i as u64 + 1)) as usize);
+        }
+        let backward: Vec<usize> = forward.iter().rev().copied().collect();
+        let want = verdict(&forward);
+        proptest::prop_assert_eq!(verdict(&shuffled), want);
+        proptest::prop_assert_eq!(verdict(&backward), want);
+        // and it is the lowest-indexed of the most violated rows that count
+        let counts = |&(excess, norm, b): &(f64, f64, f64)| {
+            excess / norm > f64::TOL * (1.0 + b.abs() / norm)
+        };
+        let best = rows
+            .iter()
+            .filter(|r| counts(r))
+            .map(|&(e, n, _)| e / n)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let first = rows.iter().position(|r| counts(r) && r.0 / r.1 == best);
+        proptest::prop_assert_eq!(want, first.map_or(Scan::Satisfied, Scan::Violated));
     }
 }
