@@ -353,7 +353,7 @@ impl<
         *out = [T::ZERO; NX];
         for nb in mode.neighbors {
             let (xj, uj) = self.neighbor_window(nb.index)?.get(tick)?;
-            self.add_coupling(nb, xj, uj, out);
+            add_coupling(coupling_rows(nb), xj, uj, out);
         }
         Some(())
     }
@@ -371,34 +371,38 @@ impl<
     ) -> Option<()> {
         for nb in mode.neighbors {
             let w = self.neighbor_window(nb.index)?;
-            for (k, o) in out.iter_mut().enumerate().take(n) {
-                let (xj, uj) = w.get(tick.wrapping_add(k as u32))?;
-                self.add_coupling(nb, xj, uj, o);
+            let rows = coupling_rows(nb);
+            for (o, (xj, uj)) in out.iter_mut().zip(w.run(tick, n)?) {
+                add_coupling(rows.clone(), xj, uj, o);
             }
         }
         Some(())
     }
+}
 
-    /// out += A_ij x~_j + B_ij u~_j, the two products added one after the other
-    /// (row by row: each row's two sums are formed from 0 and added in turn).
-    /// Rows of A_ij and B_ij in pairs: `validate` has checked that both have
-    /// the subsystem's nx rows and that nb.nx, nb.nu > 0.
-    #[inline]
-    fn add_coupling(
-        &self,
-        nb: &NeighborTable<'_, T>,
-        xj: &[T; NX],
-        uj: &[T; NU],
-        out: &mut [T; NX],
-    ) {
-        let rows =
-            nb.a.chunks_exact(nb.nx.max(1))
-                .zip(nb.b.chunks_exact(nb.nu.max(1)));
-        for (o, (ar, br)) in out.iter_mut().zip(rows) {
-            let sa = dot_short(ar, xj);
-            let sb = dot_short(br, uj);
-            *o += sa;
-            *o += sb;
-        }
+/// The rows of A_ij and B_ij in pairs: `validate` has checked that both
+/// have the subsystem's nx rows and that nb.nx, nb.nu > 0.
+fn coupling_rows<'n, T>(
+    nb: &'n NeighborTable<'_, T>,
+) -> core::iter::Zip<core::slice::ChunksExact<'n, T>, core::slice::ChunksExact<'n, T>> {
+    nb.a.chunks_exact(nb.nx.max(1))
+        .zip(nb.b.chunks_exact(nb.nu.max(1)))
+}
+
+/// out += A_ij x~_j + B_ij u~_j, the two products added one after the other
+/// (row by row: each row's two sums are formed from 0 and added in turn),
+/// the rows of [`coupling_rows`].
+#[inline]
+fn add_coupling<'n, T: Real, const NX: usize, const NU: usize>(
+    rows: impl Iterator<Item = (&'n [T], &'n [T])>,
+    xj: &[T; NX],
+    uj: &[T; NU],
+    out: &mut [T; NX],
+) {
+    for (o, (ar, br)) in out.iter_mut().zip(rows) {
+        let sa = dot_short(ar, xj);
+        let sb = dot_short(br, uj);
+        *o += sa;
+        *o += sb;
     }
 }

@@ -85,6 +85,22 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Window<T, NX, N
         true
     }
 
+    /// The entries for `tick..tick + n`, in order, if they are all held:
+    /// the ring's slots from `tick`'s on, without a slot computed for each.
+    pub(super) fn run(
+        &self,
+        tick: u32,
+        n: usize,
+    ) -> Option<impl Iterator<Item = (&[T; NX], &[T; NU])> + '_> {
+        if NK == 0 || !self.holds(tick, n) {
+            return None;
+        }
+        let s = (tick as usize) % NK;
+        let (xa, xb) = self.x.split_at_checked(s)?;
+        let (ua, ub) = self.u.split_at_checked(s)?;
+        Some(xb.iter().chain(xa).zip(ub.iter().chain(ua)).take(n))
+    }
+
     pub(super) fn get(&self, tick: u32) -> Option<(&[T; NX], &[T; NU])> {
         if NK == 0 {
             return None;
