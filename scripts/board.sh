@@ -67,6 +67,27 @@ sizes() { # elf -> "flash ram tables node"
   "$bin/llvm-nm" -S -C --radix=d "$1" | awk '$3 ~ /^[bB]$/ && $4 ~ /__cortex_m_rt_main/ { n += $2 } END { printf " %d\n", n }'
 }
 
+# the stack guard's layout (memory.x, dswmpc-stack-guard): the reserve at the
+# bottom of SRAM, on a 32 KiB boundary, the statics above it; empty if so,
+# else what is wrong
+layout() { # elf
+  local lo=0 hi=0 data=0 bss=0 addr kind name
+  while read -r addr kind name; do
+    case $name in
+      _stack_end) lo=$((16#$addr)) ;;
+      _stack_start) hi=$((16#$addr)) ;;
+      __sdata) data=$((16#$addr)) ;;
+      __sbss) bss=$((16#$addr)) ;;
+    esac
+  done < <("$bin/llvm-nm" "$1")
+  if [ "$lo" -ne $((0x20000000)) ]; then
+    printf 'the stack reserve starts at 0x%x, not 0x20000000 ' "$lo"
+  fi
+  if [ "$hi" -le "$lo" ] || [ "$data" -lt "$hi" ] || [ "$bss" -lt "$hi" ]; then
+    printf 'the statics (0x%x, 0x%x) are not above the reserve [0x%x, 0x%x)' "$data" "$bss" "$lo" "$hi"
+  fi
+}
+
 echo "== board image: NUCLEO-G474RE ($target, --locked; built, not run)"
 start=$SECONDS
 (cd "$board" && cargo fmt --check)
@@ -82,6 +103,11 @@ for e in 1 2 3; do # Example 1's tables first: scripts/firmware.sh left them bui
     last="Example $e, node $((n + 1))"
     read -r flash ram rodata node <<<"$(sizes "$elf")"
     printf '%-9s %5d %8d %8d %10d %8d\n' "example$e" "$((n + 1))" "$flash" "$rodata" "$ram" "$node"
+    wrong=$(layout "$elf")
+    if [ -n "$wrong" ]; then
+      echo "FAIL: example$e node $((n + 1)): $wrong (memory.x)" >&2
+      fail=1
+    fi
     if [ "$flash" -gt "$limit_flash" ]; then
       echo "FAIL: example$e node $((n + 1)): the board image needs $flash bytes of flash (limit $limit_flash)" >&2
       fail=1
@@ -103,7 +129,8 @@ if [ "$larger" = 1 ]; then
   last="the generated plant, node 1"
 fi
 echo "board image: $elf ($last); $images images built in $((SECONDS - start)) s"
-echo "(flash = vector_table + text + rodata + data; static_ram = data + bss + uninit, of the"
-echo " STM32G474RE's 96 KiB, the rest is stack; node_ram = the controller; rodata = the node's tables"
-echo " and constants; the node's stack high-water is scripts/firmware.sh's 'node=' figure)"
+echo "(flash = vector_table + text + rodata + data; static_ram = data + bss + uninit, above the"
+echo " 16 KiB stack reserve at the bottom of the STM32G474RE's 96 KiB, the 32 KiB below the reserve"
+echo " an MPU guard; node_ram = the controller; rodata = the node's tables and constants; the"
+echo " node's stack high-water is scripts/firmware.sh's 'node=' figure)"
 [ "$fail" -eq 0 ] || exit 1

@@ -22,12 +22,6 @@ use crate::line::Line;
 /// The kernel's node at the capacities the tables were generated for.
 pub type Ctl = Node<'static, f32>;
 
-// Bounds of the stack reserve (memory.x), painted with 0xCCCC_CCCC by cortex-m-rt.
-extern "C" {
-    static _stack_end: u32;
-    static _stack_start: u32;
-}
-
 // ---------------------------------------------------------------------------
 // Output and exit
 
@@ -164,7 +158,12 @@ pub fn boot() -> (Console, u32) {
         fail("peripherals", 0, 0)
     };
     start_systick(&mut cp.SYST);
-    if !guard_stack(&mut cp.MPU) {
+    // 16 MiB below the reserve: the emulated board answers that range as an
+    // unimplemented device (reads are zero, writes are dropped), so without
+    // the guard an overflow would not fault but run on with zeroed spills and
+    // saved registers. A fault while the stack is gone locks the core up,
+    // which QEMU reports as fatal, and exits.
+    if dswmpc_stack_guard::guard_below(&mut cp.MPU, 24).is_err() {
         fail(
             "stack guard: the reserve does not start on a 16 MiB boundary",
             0,
@@ -203,35 +202,6 @@ pub fn ticks(before: u32, after: u32) -> u32 {
 // ---------------------------------------------------------------------------
 // The stack high-water mark
 
-/// An MPU region without access for the 16 MiB below the stack reserve, so
-/// that an overflow faults. The emulated board answers that range as an
-/// unimplemented device (reads are zero, writes are dropped): without the
-/// guard an overflow would not fault but run on with zeroed spills and saved
-/// registers. A fault while the stack is gone cannot be stacked, so the core
-/// locks up, which QEMU reports as fatal, and exits. False if the reserve does not
-/// start on a 16 MiB boundary (memory.x).
-fn guard_stack(mpu: &mut cortex_m::peripheral::MPU) -> bool {
-    const SIZE_LOG2: u32 = 24;
-    let (lo, _) = stack_bounds();
-    let size = 1usize << SIZE_LOG2;
-    if lo % size != 0 || lo < size {
-        return false;
-    }
-    // RASR: XN (bit 28), AP = 0b000 (no access), SIZE field = log2 - 1, ENABLE
-    let rasr = (1 << 28) | ((SIZE_LOG2 - 1) << 1) | 1;
-    // SAFETY: region 0 is not used otherwise; the default map stays in force
-    // for every other address (PRIVDEFENA), and nothing runs from the guard.
-    unsafe {
-        mpu.rnr.write(0);
-        mpu.rbar.write((lo - size) as u32);
-        mpu.rasr.write(rasr);
-        mpu.ctrl.write((1 << 2) | 1); // PRIVDEFENA | ENABLE
-    }
-    cortex_m::asm::dsb();
-    cortex_m::asm::isb();
-    true
-}
-
 /// Overflow the stack on purpose (feature overflow-probe): one frame larger
 /// than the reserve, written and read back. Without the guard the writes
 /// below the reserve are dropped and the frame returns with what it read
@@ -266,12 +236,10 @@ pub fn overflow_stack(con: &mut Console) {
     exit(false)
 }
 
-/// The stack reserve of memory.x: [_stack_end, _stack_start).
+/// The stack reserve of memory.x: [_stack_end, _stack_start), painted
+/// with 0xCCCC_CCCC by cortex-m-rt.
 pub fn stack_bounds() -> (usize, usize) {
-    (
-        &raw const _stack_end as usize,
-        &raw const _stack_start as usize,
-    )
+    dswmpc_stack_guard::reserve()
 }
 
 /// Bytes of the stack reserve that were ever used: from the top down to the

@@ -137,9 +137,14 @@ fn main() -> ! {
     let Some(dp) = Peripherals::take() else {
         panic!("peripherals taken")
     };
-    let Some(cp) = cortex_m::Peripherals::take() else {
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
         panic!("core peripherals taken")
     };
+    // the 32 KiB below the stack reserve (memory.x) without access: an
+    // overflow faults instead of running on into the statics
+    if dswmpc_stack_guard::guard_below(&mut cp.MPU, 15).is_err() {
+        panic!("stack guard: the reserve is not on a 32 KiB boundary")
+    }
 
     // 24 MHz HSE / 6 * 80 = 320 MHz; R / 2 = 160 MHz system, Q / 4 = 80 MHz FDCAN
     let pwr = dp
