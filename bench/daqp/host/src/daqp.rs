@@ -93,99 +93,81 @@ pub(crate) trait Daqp {
     ) -> c_int;
 }
 
-pub(crate) struct D64;
-impl Daqp for D64 {
-    type F = f64;
-    const PRIMAL_TOL: f64 = DAQP_PRIMAL_TOL_F64;
-    unsafe fn setup(
-        n: usize,
-        m: usize,
-        h: &[f64],
-        a: &[f64],
-        f: &[f64],
-        b: &[f64],
-    ) -> Result<*mut ffi::Bq, c_int> {
-        let mut flag = 0;
-        let p = ffi::bq_new(
-            n as c_int,
-            m as c_int,
-            h.as_ptr(),
-            a.as_ptr(),
-            f.as_ptr(),
-            b.as_ptr(),
-            Self::PRIMAL_TOL,
-            &mut flag,
-        );
-        if p.is_null() {
-            Err(flag)
-        } else {
-            Ok(p)
+/// The [`Daqp`] of one precision: the shim's four functions of that
+/// precision behind the trait (one body for both, so that f64 and f32 are
+/// called alike).
+macro_rules! precision {
+    ($(#[$attr:meta])* $name:ident, $f:ty, $tol:expr, $new:ident, $cold:ident, $free:ident, $solve:ident) => {
+        $(#[$attr])*
+        pub(crate) struct $name;
+        $(#[$attr])*
+        impl Daqp for $name {
+            type F = $f;
+            const PRIMAL_TOL: f64 = $tol;
+            unsafe fn setup(
+                n: usize,
+                m: usize,
+                h: &[$f],
+                a: &[$f],
+                f: &[$f],
+                b: &[$f],
+            ) -> Result<*mut ffi::Bq, c_int> {
+                let mut flag = 0;
+                let p = ffi::$new(
+                    n as c_int,
+                    m as c_int,
+                    h.as_ptr(),
+                    a.as_ptr(),
+                    f.as_ptr(),
+                    b.as_ptr(),
+                    Self::PRIMAL_TOL,
+                    &mut flag,
+                );
+                if p.is_null() {
+                    Err(flag)
+                } else {
+                    Ok(p)
+                }
+            }
+            unsafe fn cold(h: *mut ffi::Bq) {
+                ffi::$cold(h)
+            }
+            unsafe fn free(h: *mut ffi::Bq) {
+                ffi::$free(h)
+            }
+            unsafe fn solve(
+                h: *mut ffi::Bq,
+                f: &[$f],
+                b: &[$f],
+                x: &mut [$f],
+                iter: &mut c_int,
+            ) -> c_int {
+                ffi::$solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
+            }
         }
-    }
-    unsafe fn cold(h: *mut ffi::Bq) {
-        ffi::bq_cold(h)
-    }
-    unsafe fn free(h: *mut ffi::Bq) {
-        ffi::bq_free(h)
-    }
-    unsafe fn solve(
-        h: *mut ffi::Bq,
-        f: &[f64],
-        b: &[f64],
-        x: &mut [f64],
-        iter: &mut c_int,
-    ) -> c_int {
-        ffi::bq_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
-    }
+    };
 }
 
-#[cfg(daqp_f32)]
-pub(crate) struct D32;
-#[cfg(daqp_f32)]
-impl Daqp for D32 {
-    type F = f32;
-    const PRIMAL_TOL: f64 = 0.0; // DAQP's default (1e-6)
-    unsafe fn setup(
-        n: usize,
-        m: usize,
-        h: &[f32],
-        a: &[f32],
-        f: &[f32],
-        b: &[f32],
-    ) -> Result<*mut ffi::Bq, c_int> {
-        let mut flag = 0;
-        let p = ffi::bq32_new(
-            n as c_int,
-            m as c_int,
-            h.as_ptr(),
-            a.as_ptr(),
-            f.as_ptr(),
-            b.as_ptr(),
-            Self::PRIMAL_TOL,
-            &mut flag,
-        );
-        if p.is_null() {
-            Err(flag)
-        } else {
-            Ok(p)
-        }
-    }
-    unsafe fn cold(h: *mut ffi::Bq) {
-        ffi::bq32_cold(h)
-    }
-    unsafe fn free(h: *mut ffi::Bq) {
-        ffi::bq32_free(h)
-    }
-    unsafe fn solve(
-        h: *mut ffi::Bq,
-        f: &[f32],
-        b: &[f32],
-        x: &mut [f32],
-        iter: &mut c_int,
-    ) -> c_int {
-        ffi::bq32_solve(h, f.as_ptr(), b.as_ptr(), x.as_mut_ptr(), iter)
-    }
-}
+precision!(
+    D64,
+    f64,
+    DAQP_PRIMAL_TOL_F64,
+    bq_new,
+    bq_cold,
+    bq_free,
+    bq_solve
+);
+// DAQP's default primal tolerance (1e-6) in f32
+precision!(
+    #[cfg(daqp_f32)]
+    D32,
+    f32,
+    0.0,
+    bq32_new,
+    bq32_cold,
+    bq32_free,
+    bq32_solve
+);
 
 /// A QP's f and b in one precision.
 pub(crate) type FB<F> = (Vec<F>, Vec<F>);
