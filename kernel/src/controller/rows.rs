@@ -36,6 +36,29 @@ impl Block {
         Block::Uhat,
         Block::T,
     ];
+
+    /// The prediction steps the block's rows apply to at horizon `n` and
+    /// remaining dwell time `delta`: (first, count). Z only at k = 0, T
+    /// from k = delta to N, the others k = 0..N-1 (Eq. 35c-g).
+    pub(super) const fn steps(self, n: usize, delta: usize) -> (usize, usize) {
+        match self {
+            Block::Z => (0, 1),
+            Block::T => (delta, (n + 1).saturating_sub(delta)),
+            _ => (0, n),
+        }
+    }
+
+    /// Whether the block's rows apply at step k <= n: k in [`Block::steps`]
+    /// (written out for the scan's loop; `applies_at_its_steps` checks that
+    /// the two agree).
+    #[inline(always)]
+    pub(super) const fn applies(self, k: usize, n: usize, delta: usize) -> bool {
+        match self {
+            Block::Z => k == 0,
+            Block::T => k >= delta && k <= n,
+            _ => k < n,
+        }
+    }
 }
 
 /// Where a row of Eq. 35 comes from: its block, its prediction step k and its
@@ -101,15 +124,9 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize> Eq35<'_, T, NX,
         }
     }
 
-    /// The prediction steps a block's rows apply to: (first, count). Z only at
-    /// k = 0, T from k = delta to N, the others k = 0..N-1.
+    /// The prediction steps a block's rows apply to: (first, count).
     fn steps(&self, block: Block) -> (usize, usize) {
-        let n = self.horizon;
-        match block {
-            Block::Z => (0, 1),
-            Block::T => (self.delta, (n + 1).saturating_sub(self.delta)),
-            _ => (0, n),
-        }
+        block.steps(self.horizon, self.delta)
     }
 
     /// Number of rows of a block.
@@ -469,17 +486,18 @@ pub(super) fn norm_bases<T>(mode: &ModeTable<'_, T>, n: usize) -> [usize; 6] {
 }
 
 /// The groups (a block's set at a step k) in the order a scan judges them:
-/// for k = 0..N, Z at k = 0, then dE, dU, X^ and U^ for k < N, then T for
-/// k >= delta (the order of [`Constraints::most_violated`]'s loop, which
-/// the worst-case probes follow).
+/// for k = 0..N, the blocks that apply at k ([`Block::applies`]) in
+/// [`Block::ALL`] order, as [`Constraints::most_violated`]'s loop takes
+/// them (written out there, one block at a time, for their arguments'
+/// types); the worst-case probes follow this order, and the firmware's
+/// check that the probe's scan judges every row it announces fails if the
+/// two differ.
 pub(super) fn scan_groups(horizon: usize, delta: usize) -> impl Iterator<Item = (Block, usize)> {
     (0..=horizon).flat_map(move |k| {
-        let z = (k == 0).then_some((Block::Z, k));
-        let mid = (k < horizon).then_some([Block::De, Block::Du, Block::Xhat, Block::Uhat]);
-        let t = (k >= delta).then_some((Block::T, k));
-        z.into_iter()
-            .chain(mid.into_iter().flatten().map(move |b| (b, k)))
-            .chain(t)
+        Block::ALL
+            .into_iter()
+            .filter(move |b| b.applies(k, horizon, delta))
+            .map(move |b| (b, k))
     })
 }
 
@@ -541,6 +559,26 @@ mod tests {
             }
         });
         (seen, verdict.unwrap_or(judge.verdict()))
+    }
+
+    /// [`Block::applies`] holds exactly at the steps of [`Block::steps`].
+    #[test]
+    fn applies_at_its_steps() {
+        for n in 0..6 {
+            for delta in 0..=n + 1 {
+                for block in Block::ALL {
+                    let (first, count) = block.steps(n, delta);
+                    for k in 0..=n {
+                        let inside = k >= first && k < first + count;
+                        assert_eq!(
+                            block.applies(k, n, delta),
+                            inside,
+                            "{block:?} k {k} n {n} delta {delta}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     proptest! {

@@ -101,21 +101,30 @@ impl<T: Real, const NX: usize, const NU: usize, const NK: usize, const NZ: usize
             .zip(uk.iter().zip(self.xref.iter().zip(self.uref)))
             .enumerate()
             .take(horizon + 1);
+        // the blocks in `Block::ALL` order at each step, where they apply
+        // (`Block::applies`, as `scan_groups` lists them for the probes)
+        let (n, delta) = (horizon, self.delta);
         for (k, (x, (u, (xr, ur)))) in steps {
-            // (35c) x - x^(0) in Z
-            if k == 0 {
-                group!(Block::Z, 0, minus(self.x, x));
+            // (35c) x - x^(0) in Z, at k = 0
+            if Block::Z.applies(k, n, delta) {
+                group!(Block::Z, k, minus(self.x, x));
             }
-            if k < horizon {
-                // (35d) x^(k) - x~(t+k) in dE, (35e) u^(k) - u~(t+k) in dU
+            // (35d) x^(k) - x~(t+k) in dE, (35e) u^(k) - u~(t+k) in dU
+            if Block::De.applies(k, n, delta) {
                 group!(Block::De, k, minus(x, xr));
+            }
+            if Block::Du.applies(k, n, delta) {
                 group!(Block::Du, k, minus(u, ur));
-                // (35f) x^(k) in X^, u^(k) in U^
+            }
+            // (35f) x^(k) in X^, u^(k) in U^
+            if Block::Xhat.applies(k, n, delta) {
                 group!(Block::Xhat, k, *x);
+            }
+            if Block::Uhat.applies(k, n, delta) {
                 group!(Block::Uhat, k, *u);
             }
             // (35g) x^(k) in T for k >= delta
-            if k >= self.delta {
+            if Block::T.applies(k, n, delta) {
                 group!(Block::T, k, *x);
             }
         }
