@@ -189,6 +189,9 @@ pub struct StationCounts {
     pub error_frames: u64,
     /// Datagrams or frames below the codec (remote frames, not python-can messages).
     pub malformed: u64,
+    /// Frames lost in the station's full receive queue (the kernel's count).
+    #[serde(default)]
+    pub dropped: u64,
     pub send_errors: u64,
     /// The plant: Actuations missing at the deadline (input 0 applied), late,
     /// duplicated; ticks that ended on the deadline.

@@ -90,6 +90,28 @@ fn assert_same(a: &Run, b: &Run, what: &str) {
     assert_eq!(bits(&a.final_x), bits(&b.final_x), "{what}: final state");
 }
 
+/// The bus run lost no frame and passed no deadline: what bit equality
+/// presumes, checked first so that a failure names its cause.
+fn assert_clean(run: &Run, what: &str) {
+    let report = run.bus.as_ref().expect("a bus run has a bus report");
+    let stations = std::iter::once(&report.plant).chain(&report.nodes);
+    for c in stations {
+        let lost = (
+            c.dropped,
+            c.send_errors,
+            c.forced,
+            c.missing,
+            c.deadline_ticks,
+        );
+        assert_eq!(
+            lost,
+            (0, 0, 0, 0, 0),
+            "{what}: {} (dropped, send errors, forced steps, missing actuations, ticks on the deadline); {c:?}",
+            c.station
+        );
+    }
+}
+
 /// Example k in-process and over `bus`, from the tables in `data`.
 fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bool) {
     let mut o = RunOptions::new(example(k), "/nonexistent");
@@ -120,10 +142,17 @@ fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bo
         "example {k} over {bus} ({})",
         if f64_nodes { "f64" } else { "f32" }
     );
+    assert_clean(&remote, &what);
     assert_same(&local, &remote, &what);
     let replans = local.rows.iter().filter(|r| r.replanned).count();
+    let stale: Vec<u32> = remote
+        .bus
+        .iter()
+        .flat_map(|b| &b.nodes)
+        .map(|c| c.stale)
+        .collect();
     println!(
-        "{what}: {} rows identical, {replans} re-plans",
+        "{what}: {} rows identical, {replans} re-plans; stale frames per node {stale:?}",
         local.rows.len()
     );
 }

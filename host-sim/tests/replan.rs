@@ -343,3 +343,169 @@ fn a_switch_inside_the_dwell_time_raises_the_inadmissible_alarm() {
         assert!(r.replanned == (r.t == 1));
     }
 }
+
+/// What one node was handed and did, in the loop's order.
+#[derive(Debug, Clone)]
+enum Seen {
+    Rx(u32, Vec<u8>),
+    Poll(bool),
+}
+
+/// A tap on one node: its frames in, its polls, and per poll what it sent
+/// and stepped.
+struct Watch {
+    node: usize,
+    seen: Vec<Seen>,
+    did: Vec<Did>,
+}
+
+/// A poll's frames, and its step bit for bit (`{:?}` of an f32 is exact).
+type Did = (Vec<CanFrame>, Option<String>);
+
+impl dswmpc_sim::sim::Tap<f32> for Watch {
+    fn received(&mut self, node: usize, id: u32, data: &[u8]) {
+        if node == self.node {
+            self.seen.push(Seen::Rx(id, data.to_vec()));
+        }
+    }
+    fn polled(
+        &mut self,
+        node: usize,
+        deadline: bool,
+        sent: &[CanFrame],
+        out: Option<&dswmpc_sim::sim::SimStep<f32>>,
+    ) {
+        if node == self.node {
+            self.seen.push(Seen::Poll(deadline));
+            self.did.push(did(sent, out));
+        }
+    }
+}
+
+fn did(sent: &[CanFrame], out: Option<&dswmpc_sim::sim::SimStep<f32>>) -> Did {
+    (sent.to_vec(), out.map(|o| format!("{o:?}")))
+}
+
+/// The tick a neighbour's Reference or Replan frame is of (None for others).
+fn neighbour_tick(id: u32, data: &[u8], tables: &PlantTable<f32>, node: usize) -> Option<u16> {
+    match Frame::<6, 3>::decode(id, data, tables).ok()? {
+        Frame::Reference { frame, .. } if usize::from(frame.node) != node => Some(frame.tick),
+        Frame::Replan { frame, .. } => Some(frame.tick),
+        _ => None,
+    }
+}
+
+/// A bus that is not one medium (vcan or UDP multicast on several CPUs)
+/// can hand a node a neighbour's answer to a Sync before the Sync itself:
+/// the node holds it and uses it once the Sync is in, so that its frames
+/// and steps are those of the run in one order. Checked by replaying what
+/// node 1 of Example 1 was handed with, at every tick, the first
+/// neighbour's frame of that tick moved before the tick's Sync (at a switch,
+/// a Replan of round 0; else a Reference).
+#[test]
+fn frames_that_overtake_their_sync_are_held_until_it() {
+    use dswmpc_kernel::frames::SYNC_ID;
+    let p = example("example1.toml");
+    let arena = bumpalo::Bump::new();
+    let tables: &PlantTable<f32> = p.lowered.plant.tables_in(&arena);
+    let plan = dswmpc_host::startup::plan(tables, p.signal.at(0), &p.x0, tables.dwell_time)
+        .expect("a start plan");
+    let plant = Plant::new(&p.spec);
+    let settings = dswmpc_kernel::controller::Settings::default();
+    let mut lp =
+        dswmpc_sim::sim::NodeLoop::new("dswmpc", tables, &plant, &p.x0, Some(&plan), settings)
+            .unwrap();
+    let node = 0;
+    let mut watch = Watch {
+        node,
+        seen: Vec::new(),
+        did: Vec::new(),
+    };
+    let mut bus = InProcessBus::new();
+    for t in 0..p.signal.len() {
+        lp.step_tapped(p.signal.at(t), &mut bus, &mut None, &mut watch)
+            .unwrap();
+    }
+    // the reordering: at each Sync (after the first), the first neighbour's
+    // frame of the Sync's tick that follows it goes before it
+    let mut seen = watch.seen.clone();
+    let syncs: Vec<usize> = (0..seen.len())
+        .filter(|&k| matches!(&seen[k], Seen::Rx(id, _) if *id == u32::from(SYNC_ID)))
+        .collect();
+    let mut moved = (0, 0); // (Replan, Reference)
+    for &s in syncs.iter().skip(1).rev() {
+        let Seen::Rx(_, sync) = &seen[s] else {
+            unreachable!()
+        };
+        let tick = u16::from_le_bytes([sync[0], sync[1]]);
+        let next_sync = (s + 1..seen.len())
+            .find(|&k| matches!(&seen[k], Seen::Rx(id, _) if *id == u32::from(SYNC_ID)))
+            .unwrap_or(seen.len());
+        let first = (s + 1..next_sync).find(|&k| match &seen[k] {
+            Seen::Rx(id, d) => neighbour_tick(*id, d, tables, node) == Some(tick),
+            Seen::Poll(_) => false,
+        });
+        if let Some(k) = first {
+            let f = seen.remove(k);
+            if let Seen::Rx(id, _) = &f {
+                if dswmpc_kernel::frames::FrameKind::classify(*id).map(|c| c.0)
+                    == Ok(dswmpc_kernel::frames::FrameKind::Replan)
+                {
+                    moved.0 += 1;
+                } else {
+                    moved.1 += 1;
+                }
+            }
+            seen.insert(s, f);
+        }
+    }
+    assert!(moved.0 >= 2 && moved.1 >= 5, "frames moved: {moved:?}");
+    // the replay: a fresh node handed the reordered frames, polled as before
+    let mut fresh = dswmpc_sim::sim::SimNode::<f32>::new(tables, node, settings).unwrap();
+    let mut did_now = Vec::new();
+    for e in &seen {
+        match e {
+            Seen::Rx(id, d) => {
+                fresh.receive(*id, d);
+            }
+            Seen::Poll(deadline) => {
+                let mut sent = Vec::new();
+                let out = fresh.poll(*deadline, &mut |id, d| {
+                    sent.push(CanFrame {
+                        id: u32::from(id),
+                        data: d.to_vec(),
+                    })
+                });
+                did_now.push(did(&sent, out.as_ref()));
+            }
+        }
+    }
+    // per tick, the same frames and steps (a held frame may let the node
+    // send in an earlier poll of the tick than in the recorded order)
+    let joined = |did: &[Did], seen: &[Seen]| -> Vec<Did> {
+        let mut ticks: Vec<Did> = vec![Default::default()];
+        let mut polls = did.iter();
+        for e in seen {
+            match e {
+                Seen::Rx(id, _) if *id == u32::from(SYNC_ID) => ticks.push(Default::default()),
+                Seen::Rx(..) => {}
+                Seen::Poll(_) => {
+                    let (sent, step) = polls.next().unwrap();
+                    let tick = ticks.last_mut().unwrap();
+                    tick.0.extend(sent.iter().cloned());
+                    if let Some(s) = step {
+                        assert!(tick.1.replace(s.clone()).is_none(), "two steps in a tick");
+                    }
+                }
+            }
+        }
+        ticks
+    };
+    let want = joined(&watch.did, &watch.seen);
+    let got = joined(&did_now, &seen);
+    assert_eq!(want.len(), got.len());
+    for (t, (w, g)) in want.iter().zip(&got).enumerate() {
+        assert_eq!(w, g, "tick {}: node {} differs", t as i64 - 1, node + 1);
+    }
+    assert!(fresh.stats().early >= (moved.0 + moved.1) as u32);
+}

@@ -21,6 +21,8 @@
 use std::io::Write;
 
 pub mod candump;
+#[cfg(target_os = "linux")]
+mod queue;
 pub mod slcan;
 #[cfg(target_os = "linux")]
 pub mod socketcan;

@@ -1,7 +1,8 @@
 //! A SocketCAN station (`socketcan:vcan0`, `socketcan:can0`) through the
 //! `socketcan` crate: a CAN FD raw socket (classic frames for payloads of up
 //! to 8 bytes, FD frames with bit-rate switch above), the node's acceptance
-//! filter as kernel filters, every error class enabled and counted.
+//! filter as kernel filters, every error class enabled and counted, a
+//! receive queue of [`super::queue`]'s size.
 
 use super::transport::{accepted_ids, Received, Transport, TransportStats, EXTENDED_ID_FLAG};
 use super::CanFrame;
@@ -10,6 +11,7 @@ use socketcan::{
     ShouldRetry, Socket, SocketOptions, StandardId,
 };
 use std::io;
+use std::os::fd::AsFd;
 use std::time::Duration;
 
 /// A station on a SocketCAN interface.
@@ -29,6 +31,7 @@ impl SocketCan {
             )
         })?;
         socket.set_error_filter_accept_all()?;
+        super::queue::grow(socket.as_fd())?;
         Ok(SocketCan {
             socket,
             iface: iface.to_string(),
@@ -101,7 +104,10 @@ impl Transport for SocketCan {
     }
 
     fn stats(&self) -> TransportStats {
-        self.stats
+        TransportStats {
+            dropped: super::queue::dropped(self.socket.as_fd()),
+            ..self.stats
+        }
     }
 
     fn iface(&self) -> String {

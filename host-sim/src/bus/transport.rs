@@ -32,6 +32,10 @@ pub struct TransportStats {
     /// Received frames dropped before the kernel's codec: remote frames,
     /// datagrams that are not a python-can message.
     pub malformed: u64,
+    /// Frames the kernel dropped from this station's full receive queue
+    /// (its drop count, read where the stats are taken); a run with any
+    /// cannot be the in-process one.
+    pub dropped: u64,
 }
 
 /// A real bus, as one station sees it.

@@ -121,6 +121,8 @@ impl UdpMulticast {
             IpAddr::V6(_) => (Ipv6Addr::UNSPECIFIED, port).into(),
         };
         rx.bind(&any.into())?;
+        #[cfg(target_os = "linux")]
+        super::queue::grow(std::os::fd::AsFd::as_fd(&rx))?;
         let tx = Socket::new(domain, Type::DGRAM, Some(Protocol::UDP))?;
         match group {
             IpAddr::V4(g) => {
@@ -211,7 +213,14 @@ impl Transport for UdpMulticast {
     }
 
     fn stats(&self) -> TransportStats {
-        self.stats
+        #[cfg(target_os = "linux")]
+        let dropped = super::queue::dropped(std::os::fd::AsFd::as_fd(&self.rx));
+        #[cfg(not(target_os = "linux"))]
+        let dropped = 0;
+        TransportStats {
+            dropped,
+            ..self.stats
+        }
     }
 
     fn iface(&self) -> String {

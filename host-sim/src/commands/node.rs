@@ -44,7 +44,7 @@ pub fn run(a: NodeArgs) -> Result<(), AppError> {
 fn report(id: usize, summary: &NodeSummary) -> String {
     let s = summary.node;
     format!(
-        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} rejected {} ({}), re-plans {} ({} late), error frames {}, send errors {}, rejoins {}",
+        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} rejected {} ({}), re-plans {} ({} late), error frames {}, dropped {}, send errors {}, rejoins {}",
         id,
         summary.steps,
         s.forced,
@@ -56,6 +56,7 @@ fn report(id: usize, summary: &NodeSummary) -> String {
         s.replans,
         s.replans_late,
         summary.transport.error_frames,
+        summary.transport.dropped,
         summary.send_errors,
         s.rejoins
     )

@@ -91,7 +91,7 @@ pub fn run(a: PlantArgs) -> Result<(), AppError> {
 fn report(stats: &PlantStats, s: &dswmpc_sim::record::Summary, out: &std::path::Path) -> String {
     let c = stats.coordinator;
     format!(
-        "plant: {} ticks, SSE {:.4}, violations {}, actuations missing {} late {} duplicated {}, frames rejected {} ({}), unknown ids {}, restarts {} ({} without a plan), ticks on the deadline {}, error frames {}, rejoins {} ({} refused), tick wall time mean {:.0} us max {} us\noutputs in {}",
+        "plant: {} ticks, SSE {:.4}, violations {}, actuations missing {} late {} duplicated {}, frames rejected {} ({}), unknown ids {}, restarts {} ({} without a plan), ticks on the deadline {}, error frames {}, frames dropped {}, rejoins {} ({} refused), tick wall time mean {:.0} us max {} us\noutputs in {}",
         c.ticks,
         s.sse.total,
         s.violations,
@@ -105,6 +105,7 @@ fn report(stats: &PlantStats, s: &dswmpc_sim::record::Summary, out: &std::path::
         stats.restarts_failed,
         stats.deadline_ticks,
         stats.transport.error_frames,
+        stats.transport.dropped,
         c.rejoins,
         c.rejoins_refused,
         s.mean_tick_us,

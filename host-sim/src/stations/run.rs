@@ -298,7 +298,7 @@ pub fn report_lines(real: &crate::app::RealBus, s: &Summary, bus: &BusReport) ->
     let p = &bus.plant;
     let nodes = |f: fn(&StationCounts) -> u64| bus.nodes.iter().map(f).sum::<u64>();
     let mut lines = vec![format!(
-        "{:8} on {}: tick wall time mean {:.0} us, max {} us; plant: actuations missing {} late {} duplicated {}, rejected {}, unknown ids {}, error frames {}; nodes: rejected {}, stale {}, forced steps {}, error frames {} (bus.json)",
+        "{:8} on {}: tick wall time mean {:.0} us, max {} us; plant: actuations missing {} late {} duplicated {}, rejected {}, unknown ids {}, error frames {}, dropped {}; nodes: rejected {}, stale {}, forced steps {}, error frames {}, dropped {} (bus.json)",
         "",
         real.spec,
         s.mean_tick_us,
@@ -309,10 +309,12 @@ pub fn report_lines(real: &crate::app::RealBus, s: &Summary, bus: &BusReport) ->
         p.rejected,
         p.unknown_ids,
         p.error_frames,
+        p.dropped,
         nodes(|c| u64::from(c.rejected)),
         nodes(|c| u64::from(c.stale)),
         nodes(|c| u64::from(c.forced)),
         nodes(|c| c.error_frames),
+        nodes(|c| c.dropped),
     )];
     let period = real.plant.period;
     for (c, worst) in bus

@@ -46,6 +46,8 @@ use crate::real::Real;
 use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
 
+mod early;
+pub use early::EARLY_FRAMES;
 mod recovery;
 mod replan;
 mod rx;
@@ -130,6 +132,9 @@ pub enum RxEvent {
     Ignored,
     /// Valid, but a repetition or out of date (counter or tick verdict).
     Stale,
+    /// Of the next tick, before its Sync: held, and used once the Sync is in
+    /// ([`EARLY_FRAMES`]).
+    Early,
     /// Malformed: the codec's reason.
     Rejected(FrameError),
 }
@@ -140,6 +145,9 @@ pub struct NodeStats {
     pub used: u32,
     pub ignored: u32,
     pub stale: u32,
+    /// Frames of the next tick held until its Sync came (a bus that does
+    /// not keep one order for every station; [`EARLY_FRAMES`]).
+    pub early: u32,
     pub rejected: u32,
     /// The rejected frames by the codec's reason.
     pub rejects: RejectCounts,
@@ -213,6 +221,8 @@ pub struct Node<
     replan: Option<ReplanState>,
     /// References of plan ticks before this one belong to an old topology.
     reference_floor: Option<u32>,
+    /// Frames of the next tick that came before its Sync.
+    early: early::Early,
     /// Alarm bits of the current tick (ALARM_*).
     alarm: u8,
     /// The Sync of this tick announced a Recovery frame, not yet read: the
@@ -320,6 +330,7 @@ impl<
             last_topology: None,
             replan: None,
             reference_floor: None,
+            early: early::Early::new(),
             alarm: 0,
             recovery_pending: false,
             rejoin: Rejoin::No,

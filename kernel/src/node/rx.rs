@@ -22,11 +22,12 @@ impl<
         }
     }
 
-    fn count(&mut self, e: RxEvent) -> RxEvent {
+    pub(super) fn count(&mut self, e: RxEvent) -> RxEvent {
         match e {
             RxEvent::Used => self.stats.used = self.stats.used.saturating_add(1),
             RxEvent::Ignored => self.stats.ignored = self.stats.ignored.saturating_add(1),
             RxEvent::Stale => self.stats.stale = self.stats.stale.saturating_add(1),
+            RxEvent::Early => {} // counted when held, and again when used
             RxEvent::Rejected(err) => {
                 self.stats.rejected = self.stats.rejected.saturating_add(1);
                 self.stats.rejects.count(err);
@@ -58,8 +59,13 @@ impl<
 
     /// Hand a received frame to the node. Never panics.
     pub fn receive(&mut self, id: u32, data: &[u8]) -> RxEvent {
+        let tick = self.tick;
         let e = self.receive_inner(id, data);
-        self.count(e)
+        let e = self.count(e);
+        if self.tick != tick {
+            self.release_early();
+        }
+        e
     }
 
     fn receive_inner(&mut self, id: u32, data: &[u8]) -> RxEvent {
@@ -68,6 +74,14 @@ impl<
             Ok(f) => f,
             Err(e) => return RxEvent::Rejected(e),
         };
+        if self.hold_early(&frame, id, data) {
+            return RxEvent::Early;
+        }
+        self.dispatch(frame)
+    }
+
+    /// A decoded frame's effect.
+    pub(super) fn dispatch(&mut self, frame: Frame<NX, NU>) -> RxEvent {
         match frame {
             Frame::Sync(s) => self.on_sync(s),
             Frame::Recovery(r) => self.on_recovery(r),
