@@ -11,70 +11,40 @@
 //! the node waits for it until the deadline, and the run differs from the
 //! same run on one bus.
 //!
-//! So a frame whose tick is the one after the current tick, of a kind the
-//! node uses, is held (up to [`EARLY_FRAMES`]) and handed to the node once
-//! the next Sync has started that tick (a Sync of a later tick, after a lost
-//! one, hands them on as well, to be judged then).
-//! With the frames in one order nothing is ever held. A frame beyond the
-//! capacity is refused as before (the deadline path, with its alarms).
+//! So the first frame of the next tick from each potential neighbour (a
+//! Reference or a Replan), and the node's own Measurement of it, are held and
+//! handed to the node once the next Sync has started that tick (a Sync of a
+//! later tick, after a lost one, hands them on as well, to be judged then).
+//! A second early frame of one neighbour is refused as before (the deadline
+//! path, with its alarms): a neighbour's later rounds of a re-plan wait for
+//! the round-0 samples of its own neighbours, and this node's is not sent
+//! yet. The Recovery is not held: it comes from the Sync's own sender, right
+//! after it. With the frames in one order nothing is ever held.
 
 use super::*;
-use crate::frames::Frame;
+use crate::frames::{Frame, Measurement, Reference, Replan};
 
-/// Frames of the next tick a node holds: more than a node's neighbours send
-/// before their first frame needs this node's own (a Replan of round 0 or a
-/// Reference each, the node's Measurement, the Recovery).
-pub const EARLY_FRAMES: usize = 8;
-
-/// One held frame, as received.
+/// A neighbour's held frame, decoded.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct EarlyFrame {
-    id: u16,
-    len: u8,
-    data: [u8; MAX_PAYLOAD],
+enum Held<const NX: usize, const NU: usize> {
+    Reference(Reference<NX, NU>, Dims),
+    Replan(Replan<NX, NU>, Dims),
 }
 
-impl EarlyFrame {
-    fn bytes(&self) -> &[u8] {
-        self.data.get(..usize::from(self.len)).unwrap_or(&[])
-    }
-}
-
-/// The held frames, in the order they came.
+/// The held frames: one per potential neighbour (in the order of
+/// `potential_neighbors`) and the own Measurement.
 #[derive(Debug, Clone)]
-pub(super) struct Early {
-    frames: [EarlyFrame; EARLY_FRAMES],
-    len: usize,
+pub(super) struct Early<const NX: usize, const NU: usize, const NB: usize> {
+    from: [Option<Held<NX, NU>>; NB],
+    measurement: Option<(Measurement<NX>, Dims)>,
 }
 
-impl Early {
+impl<const NX: usize, const NU: usize, const NB: usize> Early<NX, NU, NB> {
     pub const fn new() -> Self {
         Early {
-            frames: [EarlyFrame {
-                id: 0,
-                len: 0,
-                data: [0; MAX_PAYLOAD],
-            }; EARLY_FRAMES],
-            len: 0,
+            from: [None; NB],
+            measurement: None,
         }
-    }
-
-    /// Hold a frame; false if there is no room (or it is no bus frame).
-    fn hold(&mut self, id: u32, data: &[u8]) -> bool {
-        let (Ok(id), Ok(len)) = (u16::try_from(id), u8::try_from(data.len())) else {
-            return false;
-        };
-        let Some(slot) = self.frames.get_mut(self.len) else {
-            return false;
-        };
-        let Some(dst) = slot.data.get_mut(..data.len()) else {
-            return false;
-        };
-        dst.copy_from_slice(data);
-        slot.id = id;
-        slot.len = len;
-        self.len += 1;
-        true
     }
 }
 
@@ -88,42 +58,67 @@ impl<
         const NK: usize,
     > Node<'t, T, NX, NU, NB, NZ, NK>
 {
-    /// Hold `frame` if it belongs to the tick after the current one; true
-    /// if it was held.
-    pub(super) fn hold_early(&mut self, frame: &Frame<NX, NU>, id: u32, data: &[u8]) -> bool {
+    /// Hold `frame` if it belongs to the tick after the current one and its
+    /// slot is free; true if it was held.
+    pub(super) fn hold_early(&mut self, frame: &Frame<NX, NU>) -> bool {
         let Some(now) = self.tick else {
             return false; // before the first Sync there is no order to keep
         };
-        let tick = match frame {
-            Frame::Recovery(r) => r.tick,
-            Frame::Measurement { frame, .. } if frame.node == self.node => frame.tick,
-            Frame::Reference { frame, .. } => frame.tick,
-            Frame::Replan { frame, .. } => frame.tick,
-            _ => return false,
+        let next = now.wrapping_add(1) as u16;
+        let slot = |node: &Self, owner: u8| {
+            node.ctrl
+                .subsystem()
+                .potential_neighbors
+                .iter()
+                .position(|&j| j == owner)
         };
-        if tick != now.wrapping_add(1) as u16 || !self.accepts(id) {
-            return false;
-        }
-        let held = self.early.hold(id, data);
+        let held = match *frame {
+            Frame::Measurement { frame, dims } if frame.node == self.node && frame.tick == next => {
+                self.early.measurement.is_none() && {
+                    self.early.measurement = Some((frame, dims));
+                    true
+                }
+            }
+            Frame::Reference { frame, dims } if frame.tick == next => {
+                self.hold_from(slot(self, frame.node), Held::Reference(frame, dims))
+            }
+            Frame::Replan { frame, dims } if frame.tick == next => {
+                self.hold_from(slot(self, frame.node), Held::Replan(frame, dims))
+            }
+            _ => false,
+        };
         if held {
             self.stats.early = self.stats.early.saturating_add(1);
         }
         held
     }
 
-    /// Hand the held frames to the node, in the order they came (after a
-    /// Sync); they are judged as if they came now.
+    fn hold_from(&mut self, k: Option<usize>, frame: Held<NX, NU>) -> bool {
+        match k.and_then(|k| self.early.from.get_mut(k)) {
+            Some(slot @ None) => {
+                *slot = Some(frame);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Hand the held frames to the node (after a Sync), the Measurement
+    /// first; they are judged as if they came now.
     pub(super) fn release_early(&mut self) {
-        let n = self.early.len;
-        self.early.len = 0;
-        for k in 0..n {
-            let Some(f) = self.early.frames.get(k).copied() else {
-                break;
+        if let Some((frame, dims)) = self.early.measurement.take() {
+            let e = self.dispatch(Frame::Measurement { frame, dims });
+            self.count(e);
+        }
+        for k in 0..NB {
+            let Some(held) = self.early.from.get_mut(k).and_then(Option::take) else {
+                continue;
             };
-            let e = match Frame::<NX, NU>::decode(u32::from(f.id), f.bytes(), self.ctrl.plant()) {
-                Ok(frame) => self.dispatch(frame),
-                Err(e) => RxEvent::Rejected(e),
+            let frame = match held {
+                Held::Reference(frame, dims) => Frame::Reference { frame, dims },
+                Held::Replan(frame, dims) => Frame::Replan { frame, dims },
             };
+            let e = self.dispatch(frame);
             self.count(e);
         }
     }

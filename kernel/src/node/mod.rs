@@ -47,7 +47,6 @@ use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
 
 mod early;
-pub use early::EARLY_FRAMES;
 mod recovery;
 mod replan;
 mod rx;
@@ -133,7 +132,7 @@ pub enum RxEvent {
     /// Valid, but a repetition or out of date (counter or tick verdict).
     Stale,
     /// Of the next tick, before its Sync: held, and used once the Sync is in
-    /// ([`EARLY_FRAMES`]).
+    /// (the first such frame of each neighbour, and the own Measurement).
     Early,
     /// Malformed: the codec's reason.
     Rejected(FrameError),
@@ -146,7 +145,7 @@ pub struct NodeStats {
     pub ignored: u32,
     pub stale: u32,
     /// Frames of the next tick held until its Sync came (a bus that does
-    /// not keep one order for every station; [`EARLY_FRAMES`]).
+    /// not keep one order for every station).
     pub early: u32,
     pub rejected: u32,
     /// The rejected frames by the codec's reason.
@@ -222,7 +221,7 @@ pub struct Node<
     /// References of plan ticks before this one belong to an old topology.
     reference_floor: Option<u32>,
     /// Frames of the next tick that came before its Sync.
-    early: early::Early,
+    early: early::Early<NX, NU, NB>,
     /// Alarm bits of the current tick (ALARM_*).
     alarm: u8,
     /// The Sync of this tick announced a Recovery frame, not yet read: the

@@ -74,7 +74,7 @@ impl<
             Ok(f) => f,
             Err(e) => return RxEvent::Rejected(e),
         };
-        if self.hold_early(&frame, id, data) {
+        if self.hold_early(&frame) {
             return RxEvent::Early;
         }
         self.dispatch(frame)
