@@ -435,6 +435,50 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let t0 = Instant::now();
+    let all = search_starts(&spec, tables, o, t0)?;
+    let (min_depth, min_depth_at) = deepest(&all);
+    let mut counterexamples: Vec<Counterexample> = all
+        .iter()
+        .filter_map(|x| x.counterexample.clone())
+        .collect();
+    counterexamples.sort_by_key(|c| (c.start, c.policy as u8));
+    let report = FalsifyReport {
+        spec: spec.name.clone(),
+        seed: o.seed,
+        starts: o.starts,
+        runs: all.len(),
+        steps_per_run: o.steps,
+        lookahead: o.lookahead,
+        max_choices: o.max_choices,
+        switches: all.iter().map(|x| x.switches).sum(),
+        branches: all.iter().map(|x| x.branches).sum(),
+        qps_judged: all.iter().map(|x| x.qps).sum(),
+        min_depth,
+        min_depth_at,
+        violations: all.iter().map(|x| x.violations).sum(),
+        infeasible: all.iter().map(|x| x.infeasible).sum(),
+        fallbacks: all.iter().map(|x| x.fallbacks).sum(),
+        alarms: all.iter().map(|x| x.alarms).sum(),
+        max_iterations: all.iter().map(|x| x.max_iterations).max().unwrap_or(0),
+        iteration_bound: iteration_bound(tables),
+        stability: all.iter().map(|x| &x.stability).collect(),
+        seconds: t0.elapsed().as_secs_f64(),
+        counterexamples,
+    };
+    if let Some(out) = &o.out {
+        crate::output::write_campaign(&report, out)?;
+    }
+    Ok(report)
+}
+
+/// Every start searched under every policy, on `o.threads` threads; the
+/// outcomes in the order of (start, policy), whatever the thread count.
+fn search_starts(
+    spec: &Spec,
+    tables: &PlantTable<'_, f32>,
+    o: &FalsifyOptions,
+    t0: Instant,
+) -> Result<Vec<Outcome>, AppError> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let every = (o.starts / 10).max(1);
@@ -442,7 +486,7 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         let handles: Vec<_> = (0..o.threads.max(1))
             .map(|_| {
                 scope.spawn(|| {
-                    let plant = Plant::new(&spec);
+                    let plant = Plant::new(spec);
                     let mut mine = Vec::new();
                     loop {
                         let r = next.fetch_add(1, Ordering::Relaxed);
@@ -451,10 +495,10 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
                         }
                         let first = r % spec.topologies.len();
                         let seed = o.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ r as u64;
-                        let (x0, plan) = start_state(&spec, tables, seed, first)?;
+                        let (x0, plan) = start_state(spec, tables, seed, first)?;
                         for (k, policy) in Policy::ALL.into_iter().enumerate() {
                             let campaign = Campaign {
-                                spec: &spec,
+                                spec,
                                 tables,
                                 plant: &plant,
                                 o,
@@ -497,7 +541,11 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
         all.extend(r?);
     }
     all.sort_by_key(|(k, _)| *k);
-    let all: Vec<Outcome> = all.into_iter().map(|(_, o)| o).collect();
+    Ok(all.into_iter().map(|(_, o)| o).collect())
+}
+
+/// The smallest depth any run reached, and where.
+fn deepest(all: &[Outcome]) -> (f64, Option<DepthAt>) {
     let mut min_depth = f64::INFINITY;
     let mut min_depth_at = None;
     for (k, x) in all.iter().enumerate() {
@@ -511,38 +559,7 @@ pub fn falsify_command(o: &FalsifyOptions) -> Result<FalsifyReport, AppError> {
             });
         }
     }
-    let mut counterexamples: Vec<Counterexample> = all
-        .iter()
-        .filter_map(|x| x.counterexample.clone())
-        .collect();
-    counterexamples.sort_by_key(|c| (c.start, c.policy as u8));
-    let report = FalsifyReport {
-        spec: spec.name.clone(),
-        seed: o.seed,
-        starts: o.starts,
-        runs: all.len(),
-        steps_per_run: o.steps,
-        lookahead: o.lookahead,
-        max_choices: o.max_choices,
-        switches: all.iter().map(|x| x.switches).sum(),
-        branches: all.iter().map(|x| x.branches).sum(),
-        qps_judged: all.iter().map(|x| x.qps).sum(),
-        min_depth,
-        min_depth_at,
-        violations: all.iter().map(|x| x.violations).sum(),
-        infeasible: all.iter().map(|x| x.infeasible).sum(),
-        fallbacks: all.iter().map(|x| x.fallbacks).sum(),
-        alarms: all.iter().map(|x| x.alarms).sum(),
-        max_iterations: all.iter().map(|x| x.max_iterations).max().unwrap_or(0),
-        iteration_bound: iteration_bound(tables),
-        stability: all.iter().map(|x| &x.stability).collect(),
-        seconds: t0.elapsed().as_secs_f64(),
-        counterexamples,
-    };
-    if let Some(out) = &o.out {
-        crate::output::write_campaign(&report, out)?;
-    }
-    Ok(report)
+    (min_depth, min_depth_at)
 }
 
 impl crate::output::ReplayCases for FalsifyReport {

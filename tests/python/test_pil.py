@@ -82,7 +82,10 @@ def test_a_period_too_short_for_the_image_degrades_without_stopping(transport, t
     (forced steps on its own clock), the plant counts the Actuations missing
     or late at its deadline and applies its fallback, and the run ends
     cleanly with the constraints kept. The image steps to the end: it
-    neither crashes nor goes silent."""
+    neither crashes nor goes silent. Once a tick ended before it stepped, it
+    is behind its link and steps as soon as its Measurement is in, until a
+    step has its references again (without that rule it stepped at 3 of 30
+    ticks here, the first three)."""
     image = pil.image()
     m, _ = runs.spec_info(SPEC)
     steps = 30
@@ -96,12 +99,16 @@ def test_a_period_too_short_for_the_image_degrades_without_stopping(transport, t
           f"image steps {node1['steps']} forced {node1['forced']} missed {node1['missed_ticks']}, violations {res['violations']}")
     assert plant["missing"] + plant["late"] > 0, plant
     # every tick is a step of the image or counted as missed (a Sync that
-    # came, through the backlog of the link, before its deadline did), and
-    # it stepped at most of them
+    # came, through the backlog of the link, before its deadline did), but
+    # the last, which the end of the run may cut short
     assert node1["station"] == "node 1 (PIL)", node1
-    assert node1["steps"] + node1["missed_ticks"] == steps, node1
-    assert node1["steps"] > steps // 2, node1
-    assert node1["forced"] > 0, node1
+    assert steps - 1 <= node1["steps"] + node1["missed_ticks"] <= steps, node1
+    assert node1["forced"] + node1["missed_ticks"] > 0, node1
+    # not silent: the image's steps reach into the run's second half
+    rows = trajectory.rows(tmp_path / "bus")
+    stepped = [int(r["t"]) for r in rows if r["subsystem"] == "1" and int(r["solve_ns"]) > 0]
+    assert len(stepped) == node1["steps"], (stepped, node1)
+    assert stepped and max(stepped) >= steps // 2, stepped
     assert res["violations"] == 0
     assert "% of the 10 ms period" in text
 

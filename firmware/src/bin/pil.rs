@@ -34,7 +34,7 @@ use core::mem::MaybeUninit;
 use cortex_m::peripheral::{NVIC, SCB, SYST};
 use cortex_m_rt::entry;
 
-use dswmpc_kernel::controller::{Settings, StepOutput};
+use dswmpc_kernel::controller::{Settings, StepOutput, StepStatus};
 use dswmpc_kernel::frames::MAX_PAYLOAD;
 use dswmpc_slcan::{encode_frame, Command, Decoder, Frame, Id, Kind, Message, BELL, MAX_LINE, OK};
 use dswmpc_tables::{CAPACITY, NODES_F32, SUBSYSTEMS};
@@ -225,6 +225,11 @@ struct Pil {
     deadline_ticks: u64,
     tick: Option<u32>,
     sync_at: Option<u64>,
+    /// A tick ended before the node stepped, and no step since had its
+    /// references in: the node is behind its link, and steps as soon as it
+    /// can (with what is in) instead of waiting for a deadline that the next
+    /// Sync would pass first, tick after tick.
+    late: bool,
     steps: StepCounts,
 }
 
@@ -241,6 +246,7 @@ impl Pil {
             if self.node.tick() != self.tick {
                 if self.sync_at.is_some() {
                     self.steps.missed += 1;
+                    self.late = true;
                 }
                 self.tick = self.node.tick();
                 self.sync_at = Some(self.clock.now());
@@ -251,9 +257,10 @@ impl Pil {
     /// The node's poll, timed; its frames go out after it.
     fn poll(&mut self) {
         let now = self.clock.now();
-        let due = self
-            .sync_at
-            .is_some_and(|s| now.saturating_sub(s) >= self.deadline_ticks);
+        let due = self.late
+            || self
+                .sync_at
+                .is_some_and(|s| now.saturating_sub(s) >= self.deadline_ticks);
         let mut out = Outbox::new();
         let c0 = SYST::get_current();
         let step = self.node.poll(due, &mut |id, data| out.push(id, data));
@@ -267,6 +274,7 @@ impl Pil {
         }
         if let Some(step) = step {
             self.sync_at = None;
+            self.late &= step.status == StepStatus::FallbackReference;
             let insns = poll_ticks.saturating_mul(self.per_tick);
             self.report_step(&step, insns, due);
         }
@@ -438,6 +446,7 @@ fn main() -> ! {
         deadline_ticks: u64::from(deadline_us) * 1000 / u64::from(per_tick),
         tick: None,
         sync_at: None,
+        late: false,
         steps: StepCounts::default(),
     };
     while !pil.node.ended() {

@@ -73,6 +73,7 @@ use cortex_m_rt::entry;
 
 use dswmpc_kernel::controller::{Settings, StepOutput};
 use dswmpc_kernel::frames::MAX_PAYLOAD;
+use dswmpc_kernel::tables::SubsystemTable;
 use dswmpc_tables::{CAPACITY, NODES_F32, PLANT_F32, SUBSYSTEMS};
 
 use line::Line;
@@ -182,6 +183,50 @@ fn timed_poll(node: &mut Ctl, deadline: bool, out: &mut Outbox) -> (Option<Outpu
     (step, t0, SYST::get_current())
 }
 
+/// The recorded frames and step of a poll against what the node did: whether
+/// the host stepped, and the first difference, if any.
+fn judge_poll(
+    r: &mut Reader,
+    out: &Outbox,
+    step: Option<&Output>,
+    sub: &SubsystemTable<'_, f32>,
+    tally: &mut Tally,
+) -> Result<(bool, Option<&'static str>), Bad> {
+    let mut wrong = None;
+    if out.overflow {
+        wrong = Some("more frames than the outbox holds");
+    }
+    let sent = r.varint()? as usize;
+    if sent != out.n && wrong.is_none() {
+        wrong = Some("number of frames sent");
+    }
+    for k in 0..sent {
+        let id = r.u16()?;
+        let data = r.bytes()?;
+        if out.frame(k) != Some((id, data)) && wrong.is_none() {
+            wrong = Some("a frame sent (id or bytes)");
+        }
+    }
+    let recorded = match r.u8()? {
+        0 => false,
+        1 => true,
+        _ => return Err(Bad("bad option tag")),
+    };
+    if recorded {
+        tally.steps += 1;
+        if !step_equal(r, step, sub.nx, sub.nu)? && wrong.is_none() {
+            wrong = Some(if step.is_some() {
+                "the step's output (status, QP, bits of u, x_ref, u_ref, x_nominal, tick, mode, dwell)"
+            } else {
+                "no step where the host stepped"
+            });
+        }
+    } else if step.is_some() && wrong.is_none() {
+        wrong = Some("a step where the host did not step");
+    }
+    Ok((recorded, wrong))
+}
+
 /// Replay the events; Err for a recording that cannot be read.
 fn replay(
     r: &mut Reader,
@@ -233,44 +278,9 @@ fn replay(
                 let sub = PLANT_F32.subsystems.get(i).ok_or(Bad("node index"))?;
                 let mut out = Outbox::new();
                 let (step, t0, t1) = tally.stack.measure(|| timed_poll(node, deadline, &mut out));
-                let mut ok = true;
-                let mut what = "";
-                if out.overflow {
-                    ok = false;
-                    what = "more frames than the outbox holds";
-                }
-                let sent = r.varint()? as usize;
-                if sent != out.n && ok {
-                    ok = false;
-                    what = "number of frames sent";
-                }
-                for k in 0..sent {
-                    let id = r.u16()?;
-                    let data = r.bytes()?;
-                    if out.frame(k) != Some((id, data)) && ok {
-                        ok = false;
-                        what = "a frame sent (id or bytes)";
-                    }
-                }
-                let recorded = match r.u8()? {
-                    0 => false,
-                    1 => true,
-                    _ => return Err(Bad("bad option tag")),
-                };
-                if recorded {
-                    tally.steps += 1;
-                    if !step_equal(r, step.as_ref(), sub.nx, sub.nu)? && ok {
-                        ok = false;
-                        what = if step.is_some() {
-                            "the step's output (status, QP, bits of u, x_ref, u_ref, x_nominal, tick, mode, dwell)"
-                        } else {
-                            "no step where the host stepped"
-                        };
-                    }
-                } else if step.is_some() && ok {
-                    ok = false;
-                    what = "a step where the host did not step";
-                }
+                let (recorded, wrong) = judge_poll(r, &out, step.as_ref(), sub, tally)?;
+                let ok = wrong.is_none();
+                let what = wrong.unwrap_or("");
                 let flag = dirty.get_mut(i).ok_or(Bad("node index"))?;
                 if !ok {
                     tally.mismatches += 1;

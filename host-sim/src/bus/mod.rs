@@ -35,22 +35,39 @@ pub use transport::{BusSpec, Received, Transport, TransportStats};
 /// Open the bus of `spec` for one station. It lives here, beside the
 /// modules of the transports, so that `transport.rs` (the trait and the
 /// spec) imports neither of them.
-pub fn open(spec: &BusSpec) -> std::io::Result<Box<dyn Transport>> {
+pub fn open(spec: &BusSpec, queue: Queue) -> std::io::Result<Box<dyn Transport>> {
     use std::io::{Error, ErrorKind};
     match spec {
         BusSpec::InProcess => Err(Error::new(
             ErrorKind::Unsupported,
             "the in-process bus has no stations in other processes: choose socketcan:IFACE or udp-multicast",
         )),
-        BusSpec::UdpMulticast { group, port } => Ok(Box::new(udp::UdpMulticast::open(*group, *port)?)),
+        BusSpec::UdpMulticast { group, port } => {
+            Ok(Box::new(udp::UdpMulticast::open(*group, *port, queue)?))
+        }
         #[cfg(target_os = "linux")]
-        BusSpec::SocketCan { iface } => Ok(Box::new(socketcan::SocketCan::open(iface)?)),
+        BusSpec::SocketCan { iface } => Ok(Box::new(socketcan::SocketCan::open(iface, queue)?)),
         #[cfg(not(target_os = "linux"))]
         BusSpec::SocketCan { .. } => Err(Error::new(
             ErrorKind::Unsupported,
             "SocketCAN exists only on Linux",
         )),
     }
+}
+
+/// How deep a station's receive queue in the kernel is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Queue {
+    /// Deep enough for many ticks of frames (4 MiB): a host station that is
+    /// not scheduled for a while (a loaded machine, an emulated VM) loses
+    /// nothing, and passes over what is out of date by its tick.
+    Deep,
+    /// The kernel's default size: for a station behind a slower link (the
+    /// processor-in-the-loop bridge, whose serial line carries a tick's
+    /// frames in about a tick), which should lose what it cannot pass on in
+    /// time, as a CAN controller's receive FIFO would, rather than queue
+    /// seconds of old frames for the image.
+    Kernel,
 }
 
 /// A CAN (FD) frame: an 11-bit id and up to 64 payload bytes.

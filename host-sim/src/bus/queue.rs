@@ -2,9 +2,10 @@
 //! for a while (a loaded machine, a node in an emulated VM) finds its
 //! neighbours' frames queued in its socket; when the queue is full the kernel
 //! drops the next frame, and the run then differs from the in-process one
-//! without an error anywhere. So every station asks for a queue far beyond
-//! the frames of any tick, and reads the kernel's drop count back into its
-//! counters ([`TransportStats::dropped`](super::TransportStats)).
+//! without an error anywhere. So a host station asks for a queue far beyond
+//! the frames of any tick ([`super::Queue::Deep`]), and every station reads
+//! the kernel's drop count back into its counters
+//! ([`TransportStats::dropped`](super::TransportStats)).
 //!
 //! Both go through `setsockopt`/`getsockopt` of `SOL_SOCKET`, the safe
 //! wrappers of the `socketcan` crate's [`SocketOptions`], which work on any

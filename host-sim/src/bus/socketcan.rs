@@ -1,8 +1,8 @@
 //! A SocketCAN station (`socketcan:vcan0`, `socketcan:can0`) through the
 //! `socketcan` crate: a CAN FD raw socket (classic frames for payloads of up
 //! to 8 bytes, FD frames with bit-rate switch above), the node's acceptance
-//! filter as kernel filters, every error class enabled and counted, a
-//! receive queue of [`super::queue`]'s size.
+//! filter as kernel filters, every error class enabled and counted, the
+//! receive queue of its [`super::Queue`].
 
 use super::transport::{accepted_ids, Received, Transport, TransportStats, EXTENDED_ID_FLAG};
 use super::CanFrame;
@@ -23,7 +23,7 @@ pub struct SocketCan {
 
 impl SocketCan {
     /// Open `iface` (it must exist and be up; for CAN FD its MTU is 72).
-    pub fn open(iface: &str) -> io::Result<Self> {
+    pub fn open(iface: &str, queue: super::Queue) -> io::Result<Self> {
         let socket = CanFdSocket::open(iface).map_err(|e| {
             io::Error::new(
                 e.kind(),
@@ -31,7 +31,9 @@ impl SocketCan {
             )
         })?;
         socket.set_error_filter_accept_all()?;
-        super::queue::grow(socket.as_fd())?;
+        if queue == super::Queue::Deep {
+            super::queue::grow(socket.as_fd())?;
+        }
         Ok(SocketCan {
             socket,
             iface: iface.to_string(),

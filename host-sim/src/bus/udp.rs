@@ -108,7 +108,7 @@ pub struct UdpMulticast {
 
 impl UdpMulticast {
     /// Join `group` on `port` (IPv4 or IPv6).
-    pub fn open(group: IpAddr, port: u16) -> io::Result<Self> {
+    pub fn open(group: IpAddr, port: u16, queue: super::Queue) -> io::Result<Self> {
         let domain = match group {
             IpAddr::V4(_) => Domain::IPV4,
             IpAddr::V6(_) => Domain::IPV6,
@@ -122,7 +122,11 @@ impl UdpMulticast {
         };
         rx.bind(&any.into())?;
         #[cfg(target_os = "linux")]
-        super::queue::grow(std::os::fd::AsFd::as_fd(&rx))?;
+        if queue == super::Queue::Deep {
+            super::queue::grow(std::os::fd::AsFd::as_fd(&rx))?;
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = queue;
         let tx = Socket::new(domain, Type::DGRAM, Some(Protocol::UDP))?;
         match group {
             IpAddr::V4(g) => {

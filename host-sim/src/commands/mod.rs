@@ -18,7 +18,7 @@ pub mod tables;
 pub mod trace;
 
 use dswmpc_sim::app::{AppError, TablesSource};
-use dswmpc_sim::bus::{candump::Logged, BusSpec, Transport};
+use dswmpc_sim::bus::{candump::Logged, BusSpec, Queue, Transport};
 use dswmpc_sim::stations::plant::PlantTiming;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -117,9 +117,15 @@ pub fn print(report: String) -> Result<(), AppError> {
     Ok(())
 }
 
-/// A station's bus, its traffic logged to `candump` (candump -L) if given.
-pub fn open_bus(spec: &BusSpec, candump: Option<&PathBuf>) -> Result<Box<dyn Transport>, AppError> {
-    let bus = dswmpc_sim::bus::open(spec).map_err(|e| AppError::io(format!("{spec}: {e}")))?;
+/// A station's bus with its receive queue, its traffic logged to `candump`
+/// (candump -L) if given.
+pub fn open_bus(
+    spec: &BusSpec,
+    candump: Option<&PathBuf>,
+    queue: Queue,
+) -> Result<Box<dyn Transport>, AppError> {
+    let bus =
+        dswmpc_sim::bus::open(spec, queue).map_err(|e| AppError::io(format!("{spec}: {e}")))?;
     Ok(match candump {
         Some(path) => {
             let f = std::fs::File::create(path)

@@ -5,6 +5,7 @@ use super::station::{Station, StationArgs};
 use clap::Args;
 use dswmpc_kernel::controller::Settings;
 use dswmpc_sim::app::AppError;
+use dswmpc_sim::bus::Queue;
 use dswmpc_sim::stations::node::{run_node, NodeSummary};
 use dswmpc_sim::stations::node_counts;
 
@@ -23,7 +24,7 @@ pub struct NodeArgs {
 pub fn run(a: NodeArgs) -> Result<(), AppError> {
     let timing = a.station.timing();
     let id = a.station.id;
-    let mut station = Station::open(&a.station)?;
+    let mut station = Station::open(&a.station, Queue::Deep)?;
     let arena = bumpalo::Bump::new();
     let index = id - 1;
     let settings = Settings::default();
@@ -44,13 +45,14 @@ pub fn run(a: NodeArgs) -> Result<(), AppError> {
 fn report(id: usize, summary: &NodeSummary) -> String {
     let s = summary.node;
     format!(
-        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} rejected {} ({}), re-plans {} ({} late), error frames {}, dropped {}, send errors {}, rejoins {}",
+        "node {}: {} steps ({} forced), frames used {} ignored {} stale {} early {} rejected {} ({}), re-plans {} ({} late), error frames {}, frames dropped {}, send errors {}, rejoins {}",
         id,
         summary.steps,
         s.forced,
         s.used,
         s.ignored,
         s.stale,
+        s.early,
         s.rejected,
         s.rejects,
         s.replans,

@@ -5,6 +5,7 @@ use super::print;
 use super::station::{Station, StationArgs};
 use clap::Args;
 use dswmpc_sim::app::AppError;
+use dswmpc_sim::bus::Queue;
 use dswmpc_sim::stations::node_counts;
 use dswmpc_sim::stations::pil::{run_pil, PilJob, PilSummary, BOARD_HZ};
 use std::path::PathBuf;
@@ -39,7 +40,7 @@ pub fn run(a: PilArgs) -> Result<(), AppError> {
             a.image.display()
         )));
     }
-    let mut station = Station::open(&a.station)?;
+    let mut station = Station::open(&a.station, Queue::Kernel)?;
     let arena = bumpalo::Bump::new();
     let job = PilJob {
         image: a.image,

@@ -61,7 +61,7 @@ pub fn run(a: PlantArgs) -> Result<(), AppError> {
     let arena = bumpalo::Bump::new();
     let tables = data.tables_in::<f32>(&arena);
     let plan = dswmpc_host::startup::plan(tables, p.signal.at(0), &p.x0, tables.dwell_time).ok();
-    let mut bus = open_bus(&a.bus, o.candump.as_ref())?;
+    let mut bus = open_bus(&a.bus, o.candump.as_ref(), dswmpc_sim::bus::Queue::Deep)?;
     std::thread::sleep(Duration::from_millis(a.wait_ms));
     let plant = Plant::new(&p.spec);
     let steps = p.signal.len();

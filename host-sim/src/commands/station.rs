@@ -7,7 +7,7 @@ use super::{open_bus, tables_source};
 use clap::Args;
 use dswmpc_host::data::PlantData;
 use dswmpc_sim::app::AppError;
-use dswmpc_sim::bus::{BusSpec, Transport};
+use dswmpc_sim::bus::{BusSpec, Queue, Transport};
 use dswmpc_sim::record::StationCounts;
 use dswmpc_sim::stations::node::{NodeIo, NodeTiming};
 use dswmpc_sim::stations::{StepRecord, READY_LINE, STATS_PREFIX};
@@ -64,8 +64,8 @@ pub struct Station {
 
 impl Station {
     /// Load the tables (refusing an id the plant has not), create the record
-    /// file and open the bus.
-    pub fn open(a: &StationArgs) -> Result<Station, AppError> {
+    /// file and open the bus with `queue`.
+    pub fn open(a: &StationArgs, queue: Queue) -> Result<Station, AppError> {
         let data = tables_source(a.tables.clone(), a.spec.clone()).load()?;
         let m = data.subsystems.len();
         if a.id == 0 || a.id > m {
@@ -82,7 +82,7 @@ impl Station {
             }
             None => None,
         };
-        let bus = open_bus(&a.bus, a.candump.as_ref())?;
+        let bus = open_bus(&a.bus, a.candump.as_ref(), queue)?;
         Ok(Station { data, bus, record })
     }
 

@@ -224,8 +224,8 @@ pub fn run_over_bus<T: Real>(
     dswmpc_host::file::write(&file, data).map_err(|e| e.to_string())?;
     // the plant joins the bus first: nothing a node sends is lost
     let plant_bus = o.station(0)?;
-    let mut bus: Box<dyn Transport> =
-        crate::bus::open(&plant_bus).map_err(|e| format!("{plant_bus}: {e}"))?;
+    let mut bus: Box<dyn Transport> = crate::bus::open(&plant_bus, crate::bus::Queue::Deep)
+        .map_err(|e| format!("{plant_bus}: {e}"))?;
     if let Some(log) = o.candump.take() {
         bus = Box::new(Logged::new(bus, log));
     }

@@ -137,6 +137,32 @@ pub(super) struct Toward<T, const NZ: usize> {
     pub(super) single: Option<usize>,
 }
 
+impl<T: Real, const NZ: usize> Toward<T, NZ> {
+    /// Row `p` of the QP, a'z <= b, in >= form: np'z >= beta with np = -a,
+    /// beta = -b, over the first `n` columns.
+    #[inline(always)]
+    pub(super) fn new(a: &[T; NZ], b: T, p: usize, n: usize) -> Self {
+        let mut np: [T; NZ] = zero();
+        let mut nonzero = 0;
+        let mut single = 0;
+        for k in 0..n {
+            np[k] = -a[k];
+            if a[k] != T::ZERO {
+                nonzero += 1;
+                single = k;
+            }
+        }
+        Toward {
+            np,
+            beta: -b,
+            row: p,
+            u_plus: T::ZERO,
+            row_dd: T::ZERO,
+            single: (nonzero == 1).then_some(single),
+        }
+    }
+}
+
 /// What one inner step did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Change {

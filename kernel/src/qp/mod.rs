@@ -364,57 +364,16 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
             *z = zero();
             return done(QpStatus::BadInput, 0, 0);
         }
-        // unconstrained minimum z = -J J' f
-        *z = zero();
-        if n == NZ {
-            // the same products and sums at a length known at compile time
-            for jc in self.j.iter() {
-                let jtf = dot_all(jc, f);
-                for (zr, jcr) in z.iter_mut().zip(jc) {
-                    *zr -= *jcr * jtf;
-                }
-            }
-        } else {
-            for jc in self.j.iter().take(n) {
-                let jtf = dot(jc, f, n);
-                for (zr, jcr) in z.iter_mut().zip(jc).take(n) {
-                    *zr -= *jcr * jtf;
-                }
-            }
-        }
+        self.unconstrained_minimum(f, z, n);
         let mut row: [T; NZ] = zero();
         let mut next_hint = 0;
         loop {
             // a hinted row that is violated, if any; else the most violated row,
             // with the slack b - a'z scaled by |a|
-            let mut hinted = None;
-            while let Some(&i) = hint.get(next_hint) {
-                next_hint += 1;
-                if i >= cons.count() || self.active_set().contains(&i) {
-                    continue;
-                }
-                let b = cons.row(i, &mut row);
-                let mut judge = Judge::new();
-                let offer = Offer {
-                    i,
-                    a: &row,
-                    b,
-                    norm: cons.norm(i),
-                };
-                if let Some(scan) = judge.offer(offer, z, n, &RowMetric::new(&self.jinv, n)) {
-                    return match scan {
-                        Scan::Infeasible => done(QpStatus::Infeasible, iterations, self.q),
-                        _ => done(QpStatus::BadInput, iterations, self.q),
-                    };
-                }
-                if let Scan::Violated(i) = judge.verdict() {
-                    hinted = Some(i);
-                    break;
-                }
-            }
-            let scan = match hinted {
-                Some(i) => Scan::Violated(i),
-                None => cons.most_violated(z, n, &mut row, &RowMetric::new(&self.jinv, n)),
+            let scan = match self.hinted_row(cons, hint, &mut next_hint, z, &mut row) {
+                Ok(Some(i)) => Scan::Violated(i),
+                Ok(None) => cons.most_violated(z, n, &mut row, &RowMetric::new(&self.jinv, n)),
+                Err(status) => return done(status, iterations, self.q),
             };
             let p = match scan {
                 Scan::Satisfied => return done(QpStatus::Optimal, iterations, self.q),
@@ -422,26 +381,8 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 Scan::Infeasible => return done(QpStatus::Infeasible, iterations, self.q),
                 Scan::BadInput => return done(QpStatus::BadInput, iterations, self.q),
             };
-            // constraint p in >= form: np'z >= beta with np = -a_p, beta = -b_p
             let b = cons.row(p, &mut row);
-            let mut np: [T; NZ] = zero();
-            let mut nonzero = 0;
-            let mut single = 0;
-            for k in 0..n {
-                np[k] = -row[k];
-                if row[k] != T::ZERO {
-                    nonzero += 1;
-                    single = k;
-                }
-            }
-            let mut toward = Toward {
-                np,
-                beta: -b,
-                row: p,
-                u_plus: T::ZERO,
-                row_dd: T::ZERO,
-                single: (nonzero == 1).then_some(single),
-            };
+            let mut toward = Toward::new(&row, b, p, n);
             loop {
                 if iterations >= max_iter {
                     return done(QpStatus::IterationCap, iterations, self.q);
@@ -462,6 +403,66 @@ impl<T: Real, const NZ: usize> QpSolver<T, NZ> {
                 }
             }
         }
+    }
+    /// Phase 1: the unconstrained minimum z = -J J' f.
+    #[inline(always)]
+    fn unconstrained_minimum(&self, f: &[T; NZ], z: &mut [T; NZ], n: usize) {
+        *z = zero();
+        if n == NZ {
+            // the same products and sums at a length known at compile time
+            for jc in self.j.iter() {
+                let jtf = dot_all(jc, f);
+                for (zr, jcr) in z.iter_mut().zip(jc) {
+                    *zr -= *jcr * jtf;
+                }
+            }
+        } else {
+            for jc in self.j.iter().take(n) {
+                let jtf = dot(jc, f, n);
+                for (zr, jcr) in z.iter_mut().zip(jc).take(n) {
+                    *zr -= *jcr * jtf;
+                }
+            }
+        }
+    }
+
+    /// Phase 2 with hints: the next hinted row (from `hint[*next..]`) that
+    /// is violated at z, if any; the QP's status if a hinted row says the
+    /// QP is infeasible or its input bad.
+    #[inline(always)]
+    fn hinted_row<C: Constraints<T, NZ>>(
+        &self,
+        cons: &C,
+        hint: &[usize],
+        next: &mut usize,
+        z: &[T; NZ],
+        row: &mut [T; NZ],
+    ) -> Result<Option<usize>, QpStatus> {
+        let n = self.n.min(NZ);
+        while let Some(&i) = hint.get(*next) {
+            *next += 1;
+            if i >= cons.count() || self.active_set().contains(&i) {
+                continue;
+            }
+            let b = cons.row(i, row);
+            let mut judge = Judge::new();
+            let offer = Offer {
+                i,
+                a: row,
+                b,
+                norm: cons.norm(i),
+            };
+            if let Some(scan) = judge.offer(offer, z, n, &RowMetric::new(&self.jinv, n)) {
+                return Err(match scan {
+                    Scan::Infeasible => QpStatus::Infeasible,
+                    _ => QpStatus::BadInput,
+                });
+            }
+            if let Scan::Violated(i) = judge.verdict() {
+                return Ok(Some(i));
+            }
+        }
+        Ok(None)
     }
 }
 

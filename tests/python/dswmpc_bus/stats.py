@@ -24,13 +24,15 @@ PLANT_RE = re.compile(
     r"frames rejected (?P<rejected>\d+) \([^)]*\), unknown ids (?P<unknown_ids>\d+), "
     r"restarts (?P<restarts>\d+) \((?P<restarts_failed>\d+) without a plan\), "
     r"ticks on the deadline (?P<deadline_ticks>\d+), "
-    r"error frames (?P<error_frames>\d+), rejoins (?P<rejoins>\d+) \((?P<rejoins_refused>\d+) refused\)"
+    r"error frames (?P<error_frames>\d+), frames dropped (?P<dropped>\d+), "
+    r"rejoins (?P<rejoins>\d+) \((?P<rejoins_refused>\d+) refused\)"
 )
 
 NODE_RE = re.compile(
     r"node (?P<id>\d+): (?P<steps>\d+) steps \((?P<forced>\d+) forced\), frames used (?P<used>\d+) "
-    r"ignored (?P<ignored>\d+) stale (?P<stale>\d+) rejected (?P<rejected>\d+) \([^)]*\), re-plans (?P<replans>\d+) "
-    r"\((?P<replans_late>\d+) late\), error frames (?P<error_frames>\d+), send errors (?P<send_errors>\d+), rejoins (?P<rejoins>\d+)"
+    r"ignored (?P<ignored>\d+) stale (?P<stale>\d+) early (?P<early>\d+) rejected (?P<rejected>\d+) \([^)]*\), re-plans (?P<replans>\d+) "
+    r"\((?P<replans_late>\d+) late\), error frames (?P<error_frames>\d+), frames dropped (?P<dropped>\d+), "
+    r"send errors (?P<send_errors>\d+), rejoins (?P<rejoins>\d+)"
 )
 
 

@@ -265,27 +265,14 @@ impl Search<'_> {
                 iterations: self.settings.max_iterations,
             });
         }
-        let n = self.qp.n();
         let q = act.len();
-        // >= normals n_i = -a_i of the active rows and of p
-        let np: DVector<f64> = -self.qp.a.row(p_row).transpose();
-        let mut nmat = DMatrix::zeros(n, q);
-        for (c, &i) in act.iter().enumerate() {
-            nmat.set_column(c, &(-self.qp.a.row(i).transpose()));
-        }
-        let hn = &self.hinv * &nmat;
-        let rr: DVector<f64> = if q > 0 {
-            let m = nmat.transpose() * &hn;
-            let rhs = hn.transpose() * &np;
-            m.cholesky().ok_or(CertifyError::Lp)?.solve(&rhs)
-        } else {
-            DVector::zeros(0)
-        };
-        let zd: DVector<f64> = &self.hinv * &np - &hn * &rr;
-        let zn = zd.dot(&np);
-        let scale = np.norm_squared() * self.hinv.norm();
-        let primal = zd.norm() > 1e-12 * np.norm() && zn > 1e-12 * scale;
-        let drops: Vec<usize> = (0..q).filter(|&k| rr[k] > 1e-12).collect();
+        let Direction {
+            zd,
+            zn,
+            rr,
+            primal,
+            drops,
+        } = self.direction(act, p_row)?;
         // t_k = u_k / rr_k, affine
         let t: Vec<Affine> = drops.iter().map(|&k| &u[k] / rr[k]).collect();
         let it1 = iterations.saturating_add(1);
@@ -295,35 +282,7 @@ impl Search<'_> {
             self.leaf(iterations, Ending::Infeasible);
             return Ok(());
         }
-        // the children: the full step where t2 <= every t_k (the kernel: t2
-        // <= t1), kid `drops.len()`; the partial step of drop a where t_a is
-        // the smallest step (and below t2 if primal), kid a
-        let mut kids: Vec<Kid> = Vec::new();
-        if let Some(t2) = &t2 {
-            let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(t2 - tk)).collect();
-            if self.nonempty(&cuts) {
-                kids.push(self.kid(cuts, drops.len()));
-            }
-        }
-        for a in 0..drops.len() {
-            // t_a < t2, t_a < t_b for drops b before a (the kernel keeps the
-            // first of equal step lengths), t_a <= t_b after it
-            let mut cuts: Vec<Cut> = Vec::new();
-            if let Some(t2) = &t2 {
-                cuts.push(Cut::open(&t[a] - t2));
-            }
-            for b in 0..drops.len() {
-                if b < a {
-                    cuts.push(Cut::open(&t[a] - &t[b]));
-                } else if b > a {
-                    cuts.push(Cut::closed(&t[a] - &t[b]));
-                }
-            }
-            // a step of zero length is still a step (t_k >= 0 holds: u >= 0)
-            if self.nonempty(&cuts) {
-                kids.push(self.kid(cuts, a));
-            }
-        }
+        let kids = self.step_kids(t2.as_ref(), &t);
         for kid in self.explore(kids) {
             let Some(a) = kid.which else { continue };
             let depth = self.enter(kid.cuts, kid.basis);
@@ -371,6 +330,81 @@ impl Search<'_> {
         }
         Ok(())
     }
+    /// The step direction of the method for the violated row p with the
+    /// active rows `act`: z moves along zd (zn = zd'np), the active
+    /// multipliers by -rr per unit of step; the rows that may drop.
+    fn direction(&self, act: &[usize], p_row: usize) -> Result<Direction, CertifyError> {
+        let n = self.qp.n();
+        let q = act.len();
+        // >= normals n_i = -a_i of the active rows and of p
+        let np: DVector<f64> = -self.qp.a.row(p_row).transpose();
+        let mut nmat = DMatrix::zeros(n, q);
+        for (c, &i) in act.iter().enumerate() {
+            nmat.set_column(c, &(-self.qp.a.row(i).transpose()));
+        }
+        let hn = &self.hinv * &nmat;
+        let rr: DVector<f64> = if q > 0 {
+            let m = nmat.transpose() * &hn;
+            let rhs = hn.transpose() * &np;
+            m.cholesky().ok_or(CertifyError::Lp)?.solve(&rhs)
+        } else {
+            DVector::zeros(0)
+        };
+        let zd: DVector<f64> = &self.hinv * &np - &hn * &rr;
+        let zn = zd.dot(&np);
+        let scale = np.norm_squared() * self.hinv.norm();
+        let primal = zd.norm() > 1e-12 * np.norm() && zn > 1e-12 * scale;
+        let drops: Vec<usize> = (0..q).filter(|&k| rr[k] > 1e-12).collect();
+        Ok(Direction {
+            zd,
+            zn,
+            rr,
+            primal,
+            drops,
+        })
+    }
+
+    /// The children of a step: the full step where t2 <= every t_k (the
+    /// kernel: t2 <= t1), kid `t.len()`; the partial step of drop a where
+    /// t_a is the smallest step (and below t2 if primal), kid a.
+    fn step_kids(&mut self, t2: Option<&Affine>, t: &[Affine]) -> Vec<Kid> {
+        let mut kids: Vec<Kid> = Vec::new();
+        if let Some(t2) = t2 {
+            let cuts: Vec<Cut> = t.iter().map(|tk| Cut::closed(t2 - tk)).collect();
+            if self.nonempty(&cuts) {
+                kids.push(self.kid(cuts, t.len()));
+            }
+        }
+        for a in 0..t.len() {
+            // t_a < t2, t_a < t_b for drops b before a (the kernel keeps the
+            // first of equal step lengths), t_a <= t_b after it
+            let mut cuts: Vec<Cut> = Vec::new();
+            if let Some(t2) = t2 {
+                cuts.push(Cut::open(&t[a] - t2));
+            }
+            for b in 0..t.len() {
+                if b < a {
+                    cuts.push(Cut::open(&t[a] - &t[b]));
+                } else if b > a {
+                    cuts.push(Cut::closed(&t[a] - &t[b]));
+                }
+            }
+            // a step of zero length is still a step (t_k >= 0 holds: u >= 0)
+            if self.nonempty(&cuts) {
+                kids.push(self.kid(cuts, a));
+            }
+        }
+        kids
+    }
+}
+
+/// A step's direction ([`Search::direction`]).
+struct Direction {
+    zd: DVector<f64>,
+    zn: f64,
+    rr: DVector<f64>,
+    primal: bool,
+    drops: Vec<usize>,
 }
 
 /// The violated row p that [`Search::add`] adds, and its multiplier u+ so
