@@ -17,9 +17,11 @@
 //! later tick, after a lost one, hands them on as well, to be judged then).
 //! A second early frame of one neighbour is refused as before (the deadline
 //! path, with its alarms): a neighbour's later rounds of a re-plan wait for
-//! the round-0 samples of its own neighbours, and this node's is not sent
-//! yet. The Recovery is not held: it comes from the Sync's own sender, right
-//! after it. With the frames in one order nothing is ever held.
+//! the round-0 samples of its own new neighbours, so they rarely overtake a
+//! Sync as well (never when this node is among those neighbours: its own
+//! round 0 is not sent yet). The Recovery is not held: it comes from the
+//! Sync's own sender, right after it. With the frames in one order nothing
+//! is ever held.
 
 use super::*;
 use crate::frames::{Frame, Measurement, Reference, Replan};
