@@ -399,13 +399,22 @@ fn neighbour_tick(id: u32, data: &[u8], tables: &PlantTable<f32>, node: usize) -
 /// can hand a node a neighbour's answer to a Sync before the Sync itself:
 /// the node holds it and uses it once the Sync is in, so that its frames
 /// and steps are those of the run in one order. Checked by replaying what
-/// node 1 of Example 1 was handed with, at every tick, the first
-/// neighbour's frame of that tick moved before the tick's Sync (at a switch,
-/// a Replan of round 0; else a Reference).
+/// every node of Examples 1 and 3 was handed with, at every tick, the
+/// first neighbour's frame of that tick moved before the tick's Sync (at a
+/// switch, a Replan of round 0; else a Reference).
 #[test]
 fn frames_that_overtake_their_sync_are_held_until_it() {
+    for name in ["example1.toml", "example3.toml"] {
+        let p = example(name);
+        for node in 0..p.spec.subsystems.len() {
+            overtaken(&p, node, &format!("{name} node {}", node + 1));
+        }
+    }
+}
+
+/// [`frames_that_overtake_their_sync_are_held_until_it`] for one node.
+fn overtaken(p: &Prepared, node: usize, what: &str) {
     use dswmpc_kernel::frames::SYNC_ID;
-    let p = example("example1.toml");
     let arena = bumpalo::Bump::new();
     let tables: &PlantTable<f32> = p.lowered.plant.tables_in(&arena);
     let plan = dswmpc_host::startup::plan(tables, p.signal.at(0), &p.x0, tables.dwell_time)
@@ -415,7 +424,6 @@ fn frames_that_overtake_their_sync_are_held_until_it() {
     let mut lp =
         dswmpc_sim::sim::NodeLoop::new("dswmpc", tables, &plant, &p.x0, Some(&plan), settings)
             .unwrap();
-    let node = 0;
     let mut watch = Watch {
         node,
         seen: Vec::new(),
@@ -459,7 +467,10 @@ fn frames_that_overtake_their_sync_are_held_until_it() {
             seen.insert(s, f);
         }
     }
-    assert!(moved.0 >= 2 && moved.1 >= 5, "frames moved: {moved:?}");
+    assert!(
+        moved.0 >= 2 && moved.1 >= 5,
+        "{what}: frames moved {moved:?}"
+    );
     // the replay: a fresh node handed the reordered frames, polled as before
     let mut fresh = dswmpc_sim::sim::SimNode::<f32>::new(tables, node, settings).unwrap();
     let mut did_now = Vec::new();
@@ -505,7 +516,7 @@ fn frames_that_overtake_their_sync_are_held_until_it() {
     let got = joined(&did_now, &seen);
     assert_eq!(want.len(), got.len());
     for (t, (w, g)) in want.iter().zip(&got).enumerate() {
-        assert_eq!(w, g, "tick {}: node {} differs", t as i64 - 1, node + 1);
+        assert_eq!(w, g, "{what}: tick {} differs", t as i64 - 1);
     }
-    assert!(fresh.stats().early >= (moved.0 + moved.1) as u32);
+    assert!(fresh.stats().early >= (moved.0 + moved.1) as u32, "{what}");
 }
