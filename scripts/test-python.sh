@@ -35,7 +35,7 @@ unshare --net "${userns[@]}" sh -c '
   ip link set lo multicast on
   ip route add 224.0.0.0/4 dev lo
   py="$1"; shift
-  exec "$py" -m pytest -q -s -rfEsx --ignore=tests/python/vcan tests/python "$@"
+  exec "$py" -m pytest -q -s -rfEsx --durations=8 --ignore=tests/python/vcan tests/python "$@"
 ' sh "$py" "$@" || host=$?
 
 vcan=0

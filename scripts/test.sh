@@ -13,8 +13,9 @@ log=target/test-timing
 : >"$log.stages"
 tck=$(getconf CLK_TCK)
 start=$SECONDS
-# CPU ticks of this shell's finished children (user + system, /proc/PID/stat fields 16-17)
-cpu() { awk '{print $16 + $17}' "/proc/$$/stat"; }
+# CPU ticks of this shell's finished children (user + system, /proc/PID/stat
+# fields 16-17; $BASHPID: a lane's subshell counts its own)
+cpu() { awk '{print $16 + $17}' "/proc/$BASHPID/stat"; }
 current="" w0=0 c0=0
 record() { printf '%6d %6d  %s\n' $((SECONDS - w0)) $((($(cpu) - c0) / tck)) "$1" >>"$log.stages"; }
 stage() { # NAME CMD...: run CMD as the stage NAME and record its times
@@ -36,6 +37,28 @@ summary() {
   fi
 }
 trap summary EXIT
+# Two lanes side by side, each a function of stages, its output kept in a
+# file and printed whole when both have ended (the first lane's first): for
+# stages with no wall-clock deadline (emulation under -icount, builds,
+# designs), which share no target directory's files but through cargo's lock.
+lanes() { # LANE1 LANE2 (function names)
+  local pids=() rc=0 f
+  for f in "$@"; do
+    (
+      current=""
+      trap '[ -n "$current" ] && record "$current (FAILED)"' EXIT
+      "$f"
+    ) >"$log.$f" 2>&1 &
+    pids+=($!)
+  done
+  for f in "${pids[@]}"; do
+    wait "$f" || rc=1
+  done
+  for f in "$@"; do
+    cat "$log.$f"
+  done
+  return $rc
+}
 # The workspace's binaries, with the features the test stage built them with
 # (the Cargo.toml files keep `--workspace --bins` and the tests' units the
 # same), so nothing is compiled again.
@@ -63,14 +86,25 @@ stage "cargo test (release; the test binaries side by side, scripts/run-tests.py
 stage "python-can bus tests over udp-multicast, in a fresh network namespace" scripts/test-python.sh --host-only
 # The vcan suites in the emulated VM, in the foreground: their deadlines are
 # wall-clock ones, which CPU-heavy stages beside them would make pass.
-stage "python-can bus tests over vcan, in the VM" scripts/test-vcan.sh
-stage "firmware cross-build (thumbv7em-none-eabihf)" \
-  cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
-stage "firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
-stage "board image: NUCLEO-G474RE, every node of Examples 1-3 (built, not run)" scripts/board.sh
-stage "build.rs regeneration" scripts/check-regeneration.sh
-stage "the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)" \
-  scripts/check-determinism.sh
-stage "paper examples through the CLI" paper_examples
-stage "Example 1 closed loop through the simulator CLI (the main job)" main_job
+stage "python-can bus tests over vcan, in the VM" scripts/test-vcan.sh --suites
+# the firmware's lane (firmware/target) beside the host's (target/) and the
+# VM's design (its own copy of the binary)
+firmware_lane() {
+  stage "[lane 1] firmware cross-build (thumbv7em-none-eabihf)" \
+    cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
+  stage "[lane 1] firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
+  stage "[lane 1] board image: NUCLEO-G474RE, every node of Examples 1-3 (built, not run)" scripts/board.sh
+}
+host_lane() {
+  stage "[lane 2] build.rs regeneration" scripts/check-regeneration.sh
+  stage "[lane 2] the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)" \
+    scripts/check-determinism.sh
+  stage "[lane 2] paper examples through the CLI" paper_examples
+  stage "[lane 2] Example 1 closed loop through the simulator CLI (the main job)" main_job
+}
+vm_lane() {
+  stage "[lane 3] example 1 designed in the VM: the host's tables, byte for byte" \
+    scripts/test-vcan.sh --design-check
+}
+stage "the firmware, host and VM lanes, side by side" lanes firmware_lane host_lane vm_lane
 echo "all tests passed"

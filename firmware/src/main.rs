@@ -69,8 +69,8 @@ use dswmpc_tables::{Coordinator, CAPACITY, NODES_F32, PLANT_F32, START_F32, SUBS
 
 use line::Line;
 use support::{
-    boot, exit, fail, init_nodes, qp_name, repaint_stack, report_stack, stack_used, status_name,
-    ticks, Console, Ctl, StackProbe,
+    boot, exit, fail, init_nodes, outcome, repaint_stack, report_stack, stack_used, ticks, Console,
+    Ctl, StackProbe,
 };
 
 /// The plant side of the bus, the same coordinator as the host simulator's.
@@ -433,13 +433,8 @@ impl<'c> ClosedLoop<'c> {
             .str(" x=")
             .f32s(&xi)
             .str(" u=")
-            .f32s(&ui)
-            .str(" status=")
-            .str(status_name(step.status))
-            .str(" qp=")
-            .str(qp_name(step.qp.status))
-            .str(" iterations=")
-            .u32(u32::from(step.qp.iterations))
+            .f32s(&ui);
+        outcome(line, step.status, step.qp)
             .str(" systick=")
             .u32(took.poll)
             .str(" codec=")

@@ -13,7 +13,7 @@ use cortex_m_rt::{exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dswmpc_kernel::controller::{Settings, SetupError, StepStatus};
-use dswmpc_kernel::qp::QpStatus;
+use dswmpc_kernel::qp::{QpResult, QpStatus};
 use dswmpc_kernel::tables::PlantTable;
 use dswmpc_tables::Node;
 
@@ -108,6 +108,17 @@ pub fn status_name(s: StepStatus) -> &'static str {
         StepStatus::NoPlan => "NoPlan",
         StepStatus::BadInput => "BadInput",
     }
+}
+
+/// A step's outcome as the step lines write it:
+/// ` status=S qp=Q iterations=N`.
+pub fn outcome(line: &mut Line, status: StepStatus, qp: QpResult) -> &mut Line {
+    line.str(" status=")
+        .str(status_name(status))
+        .str(" qp=")
+        .str(qp_name(qp.status))
+        .str(" iterations=")
+        .u32(u32::from(qp.iterations))
 }
 
 pub fn qp_name(s: QpStatus) -> &'static str {

@@ -232,26 +232,24 @@ impl TablesSource {
     }
 }
 
+/// Where a run's side outputs go and which bus its nodes use; the default:
+/// none, on the in-process bus.
+#[derive(Default)]
+pub struct RunSinks<'a> {
+    /// Every QP, as JSON (`--dump-qp`).
+    pub dump: crate::sim::QpSink<'a>,
+    /// The bus's frames, as a candump log (`--candump`).
+    pub candump: Option<Box<dyn Write + Send>>,
+    /// A real bus for the nodes (CSwMPC reads the whole state: it has none).
+    pub bus: Option<&'a RealBus>,
+}
+
 /// One controller's run, or why its design is infeasible.
 pub fn run_one(
     p: &Prepared,
     kind: Kind,
     f64_nodes: bool,
-    dump: crate::sim::QpSink<'_>,
-    candump: Option<Box<dyn Write + Send>>,
-) -> Result<(Run, u16), String> {
-    run_one_on(p, kind, f64_nodes, dump, candump, None)
-}
-
-/// [`run_one`], the nodes on `real` if given (CSwMPC reads the whole state:
-/// it has no bus).
-pub fn run_one_on(
-    p: &Prepared,
-    kind: Kind,
-    f64_nodes: bool,
-    dump: crate::sim::QpSink<'_>,
-    candump: Option<Box<dyn Write + Send>>,
-    real: Option<&RealBus>,
+    sinks: RunSinks<'_>,
 ) -> Result<(Run, u16), String> {
     let plant = Plant::new(&p.spec);
     let dims: Vec<(usize, usize)> = p.spec.subsystems.iter().map(|s| (s.nx(), s.nu())).collect();
@@ -263,7 +261,7 @@ pub fn run_one_on(
             }
             .map_err(|e| e.to_string())?;
             let inputs = (&p.spec, &p.signal, &p.x0[..]);
-            run_tables(kind, &data, inputs, f64_nodes, dump, candump, real)
+            run_tables(kind, &data, inputs, f64_nodes, sinks)
         }
         Kind::Cswmpc => {
             let mut c = Centralized::new(&p.design).map_err(|e| e.to_string())?;
@@ -284,16 +282,19 @@ pub fn run_one_on(
 
 /// The node controllers of `data` (DSwMPC's or DeSwMPC's tables) in closed
 /// loop on the spec's plant from x0 under the signal, on the in-process bus or
-/// on `real`; the run and the tables' iteration bound.
+/// on `sinks.bus`; the run and the tables' iteration bound.
 pub fn run_tables(
     kind: Kind,
     data: &PlantData,
     (spec, signal, x0): (&Spec, &Signal, &[DVector<f64>]),
     f64_nodes: bool,
-    dump: crate::sim::QpSink<'_>,
-    mut candump: Option<Box<dyn Write + Send>>,
-    real: Option<&RealBus>,
+    sinks: RunSinks<'_>,
 ) -> Result<(Run, u16), String> {
+    let RunSinks {
+        dump,
+        mut candump,
+        bus: real,
+    } = sinks;
     let plant = Plant::new(spec);
     macro_rules! go {
         ($t:ty) => {{
@@ -409,7 +410,12 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
             tmp = staging(&o.out)?;
             let mut runner: Box<Runner<'_>> = Box::new(|kind, dump, candump| {
                 let i = (&inputs.spec, &inputs.signal, &inputs.x0[..]);
-                run_tables(kind, &data, i, o.f64, dump, candump, o.bus.as_ref())
+                let sinks = RunSinks {
+                    dump: dump.map(|d| -> &mut dyn FnMut(serde_json::Value) { d }),
+                    candump,
+                    bus: o.bus.as_ref(),
+                };
+                run_tables(kind, &data, i, o.f64, sinks)
             });
             write_all(o, &inputs.spec, runner.as_mut(), &tmp)
         }
@@ -417,7 +423,12 @@ pub fn run_command(o: &RunOptions) -> Result<String, AppError> {
             let p = prepare(o)?;
             tmp = staging(&o.out)?;
             let mut runner: Box<Runner<'_>> = Box::new(|kind, dump, candump| {
-                run_one_on(&p, kind, o.f64, dump, candump, o.bus.as_ref())
+                let sinks = RunSinks {
+                    dump: dump.map(|d| -> &mut dyn FnMut(serde_json::Value) { d }),
+                    candump,
+                    bus: o.bus.as_ref(),
+                };
+                run_one(&p, kind, o.f64, sinks)
             });
             write_all(o, &p.spec, runner.as_mut(), &tmp)
         }

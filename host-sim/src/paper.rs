@@ -8,7 +8,7 @@
 //! controller that is not applicable to an example, or whose design is
 //! infeasible, gets "-" and a footnote with the reason.
 
-use crate::app::{prepare, run_one, AppError, Kind, Prepared, RunOptions};
+use crate::app::{prepare, run_one, AppError, Kind, Prepared, RunOptions, RunSinks};
 use crate::output::summarize;
 use crate::plant::Plant;
 use crate::record::Summary;
@@ -169,7 +169,7 @@ fn run_example(number: usize, p: &Prepared, o: &TablesOptions) -> ExampleRuns {
             if o.progress {
                 eprintln!("tables: example {number}: {}", kind.name());
             }
-            let outcome = match run_one(p, kind, o.f64, None, None) {
+            let outcome = match run_one(p, kind, o.f64, RunSinks::default()) {
                 Ok((run, bound)) => Outcome::Ran(Box::new(summarize(&run, &plant, bound))),
                 Err(e) => Outcome::Unavailable(e),
             };

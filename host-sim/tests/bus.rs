@@ -13,7 +13,7 @@
 //! If the namespace or the VM cannot be made, the test fails; it never skips.
 
 use dswmpc_host::data::PlantData;
-use dswmpc_sim::app::{read_inputs, run_tables, Kind, RealBus, RunOptions};
+use dswmpc_sim::app::{read_inputs, run_tables, Kind, RealBus, RunOptions, RunSinks};
 use dswmpc_sim::bus::BusSpec;
 use dswmpc_sim::record::Run;
 use dswmpc_sim::stations::{node::NodeTiming, plant::PlantTiming};
@@ -120,7 +120,7 @@ fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bo
     let inputs = read_inputs(&o).expect("inputs");
     let i = (&inputs.spec, &inputs.signal, &inputs.x0[..]);
     let (local, _) =
-        run_tables(Kind::Dswmpc, data, i, f64_nodes, None, None, None).expect("in-process");
+        run_tables(Kind::Dswmpc, data, i, f64_nodes, RunSinks::default()).expect("in-process");
     let real = RealBus {
         spec: bus.clone(),
         plant: PlantTiming {
@@ -136,8 +136,17 @@ fn compare(k: usize, steps: usize, data: &PlantData, bus: BusSpec, f64_nodes: bo
         isolate: false,
         pil: Default::default(),
     };
-    let (remote, _) =
-        run_tables(Kind::Dswmpc, data, i, f64_nodes, None, None, Some(&real)).expect("bus run");
+    let (remote, _) = run_tables(
+        Kind::Dswmpc,
+        data,
+        i,
+        f64_nodes,
+        RunSinks {
+            bus: Some(&real),
+            ..RunSinks::default()
+        },
+    )
+    .expect("bus run");
     let what = format!(
         "example {k} over {bus} ({})",
         if f64_nodes { "f64" } else { "f32" }

@@ -2,7 +2,7 @@
 //! only through frames on the in-process bus; constraints hold, every QP is
 //! solved within the tables' iteration bound, and the state converges.
 
-use dswmpc_sim::app::{prepare, run_one, Kind, Prepared, RunOptions};
+use dswmpc_sim::app::{prepare, run_one, Kind, Prepared, RunOptions, RunSinks};
 use dswmpc_sim::output::summarize;
 use dswmpc_sim::plant::Plant;
 use std::path::PathBuf;
@@ -36,7 +36,7 @@ fn example1_all_controllers_hold_constraints_and_converge() {
     let plant = Plant::new(&p.spec);
     for kind in Kind::ALL {
         for f64_nodes in [false, true] {
-            let (run, bound) = run_one(&p, kind, f64_nodes, None, None)
+            let (run, bound) = run_one(&p, kind, f64_nodes, RunSinks::default())
                 .unwrap_or_else(|e| panic!("{}: {e}", kind.name()));
             let s = summarize(&run, &plant, bound);
             println!(
@@ -68,7 +68,7 @@ fn examples_2_and_3_dswmpc_holds_constraints_and_converges() {
         let p = example(name, 15);
         let plant = Plant::new(&p.spec);
         for f64_nodes in [false, true] {
-            let (run, bound) = run_one(&p, Kind::Dswmpc, f64_nodes, None, None)
+            let (run, bound) = run_one(&p, Kind::Dswmpc, f64_nodes, RunSinks::default())
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let s = summarize(&run, &plant, bound);
             println!(
@@ -89,7 +89,7 @@ fn examples_2_and_3_dswmpc_holds_constraints_and_converges() {
 fn deswmpc_is_infeasible_on_example_3_and_cswmpc_needs_a_known_next_topology() {
     for (name, deswmpc_ok) in [("example2.toml", true), ("example3.toml", false)] {
         let p = example(name, 15);
-        let de = run_one(&p, Kind::Deswmpc, false, None, None);
+        let de = run_one(&p, Kind::Deswmpc, false, RunSinks::default());
         assert_eq!(de.is_ok(), deswmpc_ok, "{name}: DeSwMPC");
         match de {
             Err(e) => assert!(e.contains("subsystem") && e.contains("infeasible"), "{e}"),
@@ -103,7 +103,7 @@ fn deswmpc_is_infeasible_on_example_3_and_cswmpc_needs_a_known_next_topology() {
                 assert_eq!(s.violations, 0, "{name}: DeSwMPC violations");
             }
         }
-        let ce = run_one(&p, Kind::Cswmpc, false, None, None);
+        let ce = run_one(&p, Kind::Cswmpc, false, RunSinks::default());
         assert!(ce.is_err(), "{name}: CSwMPC must be refused");
     }
 }
@@ -122,15 +122,12 @@ fn the_bus_carries_every_frame_and_the_run_is_deterministic() {
             Ok(())
         }
     }
-    let (a, _) = run_one(
-        &p,
-        Kind::Dswmpc,
-        false,
-        None,
-        Some(Box::new(Shared(log.clone()))),
-    )
-    .expect("run");
-    let (b, _) = run_one(&p, Kind::Dswmpc, false, None, None).expect("run");
+    let sinks = RunSinks {
+        candump: Some(Box::new(Shared(log.clone()))),
+        ..RunSinks::default()
+    };
+    let (a, _) = run_one(&p, Kind::Dswmpc, false, sinks).expect("run");
+    let (b, _) = run_one(&p, Kind::Dswmpc, false, RunSinks::default()).expect("run");
     assert_eq!(
         a.rows.iter().map(|r| r.x.clone()).collect::<Vec<_>>(),
         b.rows.iter().map(|r| r.x.clone()).collect::<Vec<_>>()

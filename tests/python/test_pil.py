@@ -98,12 +98,12 @@ def test_a_period_too_short_for_the_image_degrades_without_stopping(transport, t
     print(f"\nperiod 10 ms: plant missing {plant['missing']} late {plant['late']}, "
           f"image steps {node1['steps']} forced {node1['forced']} missed {node1['missed_ticks']}, violations {res['violations']}")
     assert plant["missing"] + plant["late"] > 0, plant
-    # every tick is a step of the image or counted as missed (a Sync that
-    # came, through the backlog of the link, before its deadline did), but
-    # the last, which the end of the run may cut short
+    # every tick is a step of the image or counted as missed: a Sync (or
+    # the end of the run) came, through the backlog of the link, before the
+    # image stepped
     assert node1["station"] == "node 1 (PIL)", node1
-    assert steps - 1 <= node1["steps"] + node1["missed_ticks"] <= steps, node1
-    assert node1["forced"] + node1["missed_ticks"] > 0, node1
+    assert node1["steps"] + node1["missed_ticks"] == steps, node1
+    assert node1["forced"] > 0, node1
     # not silent: the image's steps reach into the run's second half
     rows = trajectory.rows(tmp_path / "bus")
     stepped = [int(r["t"]) for r in rows if r["subsystem"] == "1" and int(r["solve_ns"]) > 0]

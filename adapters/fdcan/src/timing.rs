@@ -433,7 +433,14 @@ mod tests {
     /// points within tolerance, every value inside the registers' fields.
     #[test]
     fn the_ladder_from_usual_clocks() {
-        for clock in [40_000_000, 80_000_000, 160_000_000, 24_000_000, 48_000_000] {
+        for clock in [
+            40_000_000,
+            80_000_000,
+            160_000_000,
+            170_000_000,
+            24_000_000,
+            48_000_000,
+        ] {
             for nominal in NOMINAL_RATES {
                 let rates = BitRates {
                     nominal,
@@ -453,6 +460,19 @@ mod tests {
         let t = bus_timing(24_000_000, R500).unwrap();
         assert_eq!(t.data.quanta(), 12);
         assert_eq!(t.nominal.prescaler, 1);
+    }
+
+    /// 170 MHz (the board's PCLK1): 2 Mbit/s needs prescaler 5 (85 tq at 1
+    /// is more than the data phase's 49), 17 tq at 76.5 %, its sample point
+    /// after the transceiver's loop; the nominal phase takes the same
+    /// prescaler (CiA 601-3).
+    #[test]
+    fn one_hundred_seventy_megahertz() {
+        let t = bus_timing(170_000_000, R500).unwrap();
+        assert_eq!((t.data.prescaler, t.data.quanta()), (5, 17));
+        assert_eq!((t.nominal.prescaler, t.nominal.quanta()), (5, 68));
+        assert!(t.data.sample_ns(170_000_000) >= u64::from(LOOP_DELAY_NS));
+        assert!(t.fdcan().is_ok());
     }
 
     /// The HAL example's setting (24 MHz, 125 kbit/s: prescaler 12, 13 + 2

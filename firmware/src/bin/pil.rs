@@ -40,9 +40,7 @@ use dswmpc_slcan::{encode_frame, Command, Decoder, Frame, Id, Kind, Message, BEL
 use dswmpc_tables::{CAPACITY, NODES_F32, SUBSYSTEMS};
 
 use line::Line;
-use support::{
-    boot, exit, fail, qp_name, setup_error_name, status_name, Console, Ctl, CALIBRATION_INSNS,
-};
+use support::{boot, exit, fail, outcome, setup_error_name, Console, Ctl, CALIBRATION_INSNS};
 use uart::{Uart, UART0};
 
 /// Frames one poll may send (as the replay image's).
@@ -243,6 +241,13 @@ impl Pil {
                 continue;
             }
             self.node.receive(id, f.data());
+            if self.node.ended() {
+                // the end-of-run Sync cut this tick before the node stepped
+                if self.sync_at.take().is_some() {
+                    self.steps.missed += 1;
+                }
+                continue;
+            }
             if self.node.tick() != self.tick {
                 if self.sync_at.is_some() {
                     self.steps.missed += 1;
@@ -287,14 +292,8 @@ impl Pil {
         c.worst = c.worst.max(insns);
         let nx = self.node.controller().subsystem().nx;
         let mut line = Line::new();
-        line.str("step t=")
-            .u32(self.tick.unwrap_or(0))
-            .str(" status=")
-            .str(status_name(s.status))
-            .str(" qp=")
-            .str(qp_name(s.qp.status))
-            .str(" iterations=")
-            .u32(u32::from(s.qp.iterations))
+        line.str("step t=").u32(self.tick.unwrap_or(0));
+        outcome(&mut line, s.status, s.qp)
             .str(" instructions=")
             .u32(insns)
             .str(" forced=")

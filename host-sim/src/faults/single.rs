@@ -25,11 +25,8 @@ use crate::bus::{Bus, CanFrame, InProcessBus};
 use crate::output::summarize;
 use crate::plant::Plant;
 use crate::record::{RowQp, RowStatus, Run};
-use crate::signal::Signal;
-use dswmpc_host::startup::StartPlan;
+use crate::sim::LoopSetup;
 use dswmpc_kernel::real::Real;
-use dswmpc_kernel::tables::PlantTable;
-use nalgebra::DVector;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -341,29 +338,20 @@ const LISTED: usize = 8;
 /// stderr if asked.
 pub fn single_losses<T: Real + Sync>(
     spec_name: &str,
-    tables: &PlantTable<'_, T>,
-    plant: &Plant,
-    signal: &Signal,
-    x0: &[DVector<f64>],
-    plan: &StartPlan,
+    setup: LoopSetup<'_, '_, T>,
     progress: bool,
 ) -> Result<SingleReport, AppError> {
+    let LoopSetup {
+        tables,
+        plant,
+        signal,
+        ..
+    } = setup;
     let run_with =
         |target: Target, index: Option<u64>, fault: Fault| -> Result<(Run, OneLossBus), AppError> {
             let mut bus = OneLossBus::with_fault(target, index, fault);
-            let run = crate::sim::run_nodes(
-                "dswmpc",
-                crate::sim::LoopSetup {
-                    tables,
-                    plant,
-                    signal,
-                    x0,
-                    start: Some(plan),
-                },
-                &mut bus,
-                None,
-            )
-            .map_err(|e| AppError::design(e.to_string()))?;
+            let run = crate::sim::run_nodes("dswmpc", setup, &mut bus, None)
+                .map_err(|e| AppError::design(e.to_string()))?;
             Ok((run, bus))
         };
     let (_, clean) = run_with(Target::All, None, Fault::Lost)?;
@@ -396,8 +384,7 @@ pub fn single_losses<T: Real + Sync>(
         let (outcome, lost) = r?;
         rows[k].add(outcome, (i, lost.unwrap_or(0)));
     }
-    let (restarts, rejoin_due, rejoined, replanned_all) =
-        restart_runs(tables, plant, signal, x0, plan, bound)?;
+    let (restarts, rejoin_due, rejoined, replanned_all) = restart_runs(setup, bound)?;
     Ok(SingleReport {
         spec: spec_name.to_string(),
         steps: signal.len(),
@@ -414,13 +401,16 @@ pub fn single_losses<T: Real + Sync>(
 /// had a tick to rejoin at and rejoined, and how many runs restarted every
 /// node from a new plan.
 fn restart_runs<T: Real + Sync>(
-    tables: &PlantTable<'_, T>,
-    plant: &Plant,
-    signal: &Signal,
-    x0: &[DVector<f64>],
-    plan: &StartPlan,
+    setup: LoopSetup<'_, '_, T>,
     bound: u16,
 ) -> Result<(Vec<KindRow>, usize, usize, usize), AppError> {
+    let LoopSetup {
+        tables,
+        plant,
+        signal,
+        x0,
+        start,
+    } = setup;
     let m = tables.subsystems.len();
     let jobs: Vec<(usize, usize)> = (1..signal.len())
         .flat_map(|t| (0..m).map(move |i| (t, i)))
@@ -431,7 +421,7 @@ fn restart_runs<T: Real + Sync>(
             tables,
             plant,
             x0,
-            Some(plan),
+            start,
             dswmpc_kernel::controller::Settings::default(),
         )
         .map_err(|e| AppError::design(e.to_string()))?;
@@ -493,5 +483,12 @@ pub fn single_command(
             ))
         })?;
     let plant = Plant::new(&spec);
-    single_losses(&spec.name, tables, &plant, &signal, &x0, &plan, progress)
+    let setup = LoopSetup {
+        tables,
+        plant: &plant,
+        signal: &signal,
+        x0: &x0,
+        start: Some(&plan),
+    };
+    single_losses(&spec.name, setup, progress)
 }

@@ -67,13 +67,6 @@ impl<
             return false; // before the first Sync there is no order to keep
         };
         let next = now.wrapping_add(1) as u16;
-        let slot = |node: &Self, owner: u8| {
-            node.ctrl
-                .subsystem()
-                .potential_neighbors
-                .iter()
-                .position(|&j| j == owner)
-        };
         let held = match *frame {
             Frame::Measurement { frame, dims } if frame.node == self.node && frame.tick == next => {
                 self.early.measurement.is_none() && {
@@ -81,12 +74,14 @@ impl<
                     true
                 }
             }
-            Frame::Reference { frame, dims } if frame.tick == next => {
-                self.hold_from(slot(self, frame.node), Held::Reference(frame, dims))
-            }
-            Frame::Replan { frame, dims } if frame.tick == next => {
-                self.hold_from(slot(self, frame.node), Held::Replan(frame, dims))
-            }
+            Frame::Reference { frame, dims } if frame.tick == next => self.hold_from(
+                self.neighbour_slot(usize::from(frame.node)),
+                Held::Reference(frame, dims),
+            ),
+            Frame::Replan { frame, dims } if frame.tick == next => self.hold_from(
+                self.neighbour_slot(usize::from(frame.node)),
+                Held::Replan(frame, dims),
+            ),
             _ => false,
         };
         if held {

@@ -381,6 +381,17 @@ impl<
         self.stepped
     }
 
+    /// The slot of node `owner` among the subsystem's potential neighbours
+    /// (the index of its reference stream, `rx_ref`, and of its held early
+    /// frame); `None` if it is not one.
+    fn neighbour_slot(&self, owner: usize) -> Option<usize> {
+        self.ctrl
+            .subsystem()
+            .potential_neighbors
+            .iter()
+            .position(|&j| usize::from(j) == owner)
+    }
+
     /// The subsystem's dimensions (the layout of its frames).
     fn dims(&self) -> Dims {
         let sub = self.ctrl.subsystem();

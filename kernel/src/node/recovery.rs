@@ -59,13 +59,7 @@ impl<
             {
                 if i == me {
                     self.rx_own = RxState::new();
-                } else if let Some(k) = self
-                    .ctrl
-                    .subsystem()
-                    .potential_neighbors
-                    .iter()
-                    .position(|&j| usize::from(j) == i)
-                {
+                } else if let Some(k) = self.neighbour_slot(i) {
                     if let Some(rx) = self.rx_ref.get_mut(k) {
                         *rx = RxState::new();
                     }

@@ -249,11 +249,7 @@ impl<
         let rx = if own {
             Some(&mut self.rx_own)
         } else {
-            self.ctrl
-                .subsystem()
-                .potential_neighbors
-                .iter()
-                .position(|&j| usize::from(j) == owner)
+            self.neighbour_slot(owner)
                 .and_then(|k| self.rx_ref.get_mut(k))
         };
         let Some(rx) = rx else {
@@ -295,13 +291,7 @@ impl<
     /// A new neighbour's sample of round l of the re-plan at a switch.
     fn on_replan(&mut self, frame: &Replan<NX, NU>, dims: Dims) -> RxEvent {
         let owner = usize::from(frame.node);
-        let Some(k) = self
-            .ctrl
-            .subsystem()
-            .potential_neighbors
-            .iter()
-            .position(|&j| usize::from(j) == owner)
-        else {
+        let Some(k) = self.neighbour_slot(owner) else {
             return RxEvent::Ignored;
         };
         let Some(now) = self.tick else {

@@ -1,12 +1,14 @@
-//! One DSwMPC node on a NUCLEO-G474RE (STM32G474RE, Cortex-M4F at 160 MHz):
+//! One DSwMPC node on a NUCLEO-G474RE (STM32G474RE, Cortex-M4F at 170 MHz):
 //! the node of subsystem `DSWMPC_NODE` (0-based, a build-time variable,
 //! default 0) of the tables crate's plant, on FDCAN1 through the
 //! `dswmpc-fdcan` adapter. Built in the test command (scripts/board.sh),
 //! never run there: nothing here has been on a board yet.
 //!
-//! - **Clocks:** the NUCLEO's 24 MHz HSE crystal into the PLL (/6 x80 = 320
-//!   MHz), R /2 = 160 MHz system clock (voltage range 1 boost), Q /4 = 80
-//!   MHz FDCAN kernel clock (CCIPR.FDCANSEL = PLL Q).
+//! - **Clocks:** the NUCLEO's 24 MHz HSE crystal into the PLL (/6 x85 = 340
+//!   MHz), R /2 = 170 MHz system clock (the part's top, voltage range 1
+//!   boost), APB1 undivided: a 170 MHz FDCAN kernel clock (CCIPR.FDCANSEL =
+//!   PCLK1; PLL Q's 85 MHz has no exact 2 Mbit/s timing, 170 MHz has: 17 tq
+//!   at prescaler 5).
 //! - **FDCAN1 on PA11 (RX) and PA12 (TX), AF9**, to a CAN FD transceiver
 //!   (the NUCLEO has none; not PB8/PB9: PB8 is BOOT0, and a transceiver's
 //!   recessive RXD would hold it high at reset). The bit rates, the bit
@@ -18,7 +20,7 @@
 //!   take longer than three frames take on the bus; the main loop hands them
 //!   to the node. **Frames out:** the node's frames into a 32-frame queue,
 //!   and from it into the controller's 3-slot TX queue (priority by id).
-//! - **Time:** the core's cycle counter (DWT CYCCNT, 160 MHz, through the
+//! - **Time:** the core's cycle counter (DWT CYCCNT, 170 MHz, through the
 //!   HAL's `MonoTimer`); the node steps with what it has `DEADLINE_US` after
 //!   its tick's Sync. LD2 toggles at every step.
 #![no_std]
@@ -37,9 +39,7 @@ use stm32g4xx_hal as hal;
 use hal::can::{Can, CanExt};
 use hal::gpio::{GpioExt, Speed};
 use hal::pwr::{PwrExt, VoltageScale};
-use hal::rcc::{
-    Config, FdCanClockSource, PllConfig, PllMDiv, PllNMul, PllQDiv, PllRDiv, PllSrc, RccExt,
-};
+use hal::rcc::{Config, FdCanClockSource, PllConfig, PllMDiv, PllNMul, PllRDiv, PllSrc, RccExt};
 use hal::stm32::{interrupt, Interrupt, Peripherals, FDCAN1};
 use hal::time::RateExtU32;
 use hal::timer::MonoTimer;
@@ -128,7 +128,7 @@ fn halt(led: &mut impl FnMut(), why: &dyn core::fmt::Debug) -> ! {
     let _ = why;
     loop {
         led();
-        cortex_m::asm::delay(8_000_000); // 50 ms at 160 MHz
+        cortex_m::asm::delay(8_500_000); // 50 ms at 170 MHz
     }
 }
 
@@ -146,7 +146,7 @@ fn main() -> ! {
         panic!("stack guard: the reserve is not on a 32 KiB boundary")
     }
 
-    // 24 MHz HSE / 6 * 80 = 320 MHz; R / 2 = 160 MHz system, Q / 4 = 80 MHz FDCAN
+    // 24 MHz HSE / 6 * 85 = 340 MHz; R / 2 = 170 MHz system and PCLK1, the FDCAN clock
     let pwr = dp
         .PWR
         .constrain()
@@ -155,17 +155,17 @@ fn main() -> ! {
     let pll = PllConfig {
         mux: PllSrc::HSE(24.MHz()),
         m: PllMDiv::DIV_6,
-        n: PllNMul::MUL_80,
+        n: PllNMul::MUL_85,
         r: Some(PllRDiv::DIV_2),
-        q: Some(PllQDiv::DIV_4),
+        q: None,
         p: None,
     };
     let config = Config::pll()
         .pll_cfg(pll)
         .boost(true)
-        .fdcan_src(FdCanClockSource::PLLQ);
+        .fdcan_src(FdCanClockSource::PCLK);
     let mut rcc = dp.RCC.constrain().freeze(config, pwr);
-    let fdcan_hz = rcc.clocks.pll_clk.q.map_or(0, |f| f.raw());
+    let fdcan_hz = rcc.clocks.apb1_clk.raw();
     let cycles_per_us = rcc.clocks.ahb_clk.raw() / 1_000_000;
     let _timer = MonoTimer::new(cp.DWT, cp.DCB, &rcc.clocks);
 
