@@ -1,18 +1,17 @@
 #!/usr/bin/env bash
 # The same spec gives the same tables on every machine: Example 1 and a
 # generated plant (seed 2: 3 subsystems, nx 2-4, nu 1-2, input
-# couplings, next topology unknown) are designed in four environments that
+# couplings, next topology unknown) are designed in three environments that
 # change what a machine can change, and their tables.rs and tables file
 # (`dswmpc-sim lower`) must be byte-identical:
 #   1. as is;
 #   2. on one core (taskset: the design's threads, parallel::map_ordered);
 #   3. glibc told the CPU has no AVX, AVX2 or FMA (GLIBC_TUNABLES: other
 #      variants of its libm and string functions, as on an older CPU;
-#      checked to take effect by ld.so's diagnostics);
-#   4. OPENBLAS_CORETYPE=Prescott and OPENBLAS_NUM_THREADS=1, which changed
-#      the tables while Clarabel's SDP ran on OpenBLAS. Nothing reads them
-#      now, so this step holds trivially: it is the regression, and
-#      the ldd check below is what keeps a CPU-chosen BLAS out.
+#      checked to take effect by ld.so's diagnostics).
+# (OPENBLAS_CORETYPE once changed the tables, while Clarabel's SDP ran on
+# OpenBLAS; no BLAS is linked now, which the ldd check below keeps so, and
+# that environment, which could no longer fail, is gone.)
 # It also checks that the design binary links no BLAS or LAPACK library (the
 # SDP's routines are dswmpc-lapack's, in Rust) and that glibc saw the tunable
 # (else step 3 would prove nothing). The VM's own design of Example 1 is
@@ -71,14 +70,14 @@ both() { # two "name prefix..." words, split on spaces
   for p in "${pids[@]}"; do wait "$p"; done
 }
 both "plain env" "one-core taskset -c 0"
-both "no-avx-fma env GLIBC_TUNABLES=$tunables" "openblas env OPENBLAS_CORETYPE=Prescott OPENBLAS_NUM_THREADS=1"
+both "no-avx-fma env GLIBC_TUNABLES=$tunables"
 
 status=0
 for spec in "${specs[@]}"; do
   base=$(basename "$spec" .toml)
   ref_rs=$(sha256sum "$work/plain/$base/tables.rs" | cut -d' ' -f1)
   ref_bin=$(sha256sum "$work/plain/$base.bin" | cut -d' ' -f1)
-  for env in one-core no-avx-fma openblas; do
+  for env in one-core no-avx-fma; do
     rs=$(sha256sum "$work/$env/$base/tables.rs" | cut -d' ' -f1)
     bin=$(sha256sum "$work/$env/$base.bin" | cut -d' ' -f1)
     if [ "$rs" != "$ref_rs" ] || [ "$bin" != "$ref_bin" ]; then
@@ -86,6 +85,6 @@ for spec in "${specs[@]}"; do
       status=1
     fi
   done
-  echo "determinism: $base: tables.rs ${ref_rs:0:16}, tables file ${ref_bin:0:16}, the same in 4 environments"
+  echo "determinism: $base: tables.rs ${ref_rs:0:16}, tables file ${ref_bin:0:16}, the same in 3 environments"
 done
 exit $status

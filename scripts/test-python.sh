@@ -11,6 +11,10 @@
 #     itself, beside other stages).
 # Both always run; the exit status is non-zero if either failed. Extra
 # arguments go to the host's pytest (e.g. -k loss).
+#
+# The paper examples' tables files are made once first (`dswmpc-sim lower`,
+# in target/python-tables/, DSWMPC_TABLES_DIR): the suites' runs read them
+# (`run --tables`) instead of designing the spec again in every run.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 start=$(date +%s)
@@ -24,6 +28,17 @@ cargo build --release -q -p dswmpc-sim
 # the processor-in-the-loop image of Example 1 (tests/python/test_pil.py)
 DSWMPC_PIL_IMAGE="$(scripts/pil-image.sh 1 | tail -1)"
 export DSWMPC_PIL_IMAGE
+tables="$PWD/target/python-tables"
+rm -rf "$tables"
+mkdir -p "$tables"
+pids=()
+for e in 1 2 3; do
+  target/release/dswmpc-sim lower "examples/paper/example$e.toml" \
+    --out "$tables/example$e-tables.bin" >/dev/null &
+  pids+=($!)
+done
+for p in "${pids[@]}"; do wait "$p"; done
+export DSWMPC_TABLES_DIR="$tables"
 
 userns=()
 [ "$(id -u)" -ne 0 ] && userns=(--map-root-user)

@@ -6,16 +6,27 @@
 # regeneration check, and the design of the three paper examples through the CLI.
 # At the end (also after a failure) it prints each stage's wall time and CPU
 # time, and the slowest test binaries: where the time goes.
+#
+#   scripts/test.sh          every kind of test
+#   scripts/test.sh --long   the same with the campaigns at their full size
+#                            (DSWMPC_TEST_LONG=1: 1,000 Monte Carlo runs per
+#                            paper example instead of 400)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [ "${1:-}" = --long ]; then
+  export DSWMPC_TEST_LONG=1
+  shift
+fi
 mkdir -p target
 log=target/test-timing
 : >"$log.stages"
 tck=$(getconf CLK_TCK)
 start=$SECONDS
 # CPU ticks of this shell's finished children (user + system, /proc/PID/stat
-# fields 16-17; $BASHPID: a lane's subshell counts its own)
-cpu() { awk '{print $16 + $17}' "/proc/$BASHPID/stat"; }
+# fields 16-17); `me` is the shell (a lane's subshell counts its own), read
+# here because $(cpu) runs in a subshell of its own
+me=$$
+cpu() { awk '{print $16 + $17}' "/proc/$me/stat"; }
 current="" w0=0 c0=0
 record() { printf '%6d %6d  %s\n' $((SECONDS - w0)) $((($(cpu) - c0) / tck)) "$1" >>"$log.stages"; }
 stage() { # NAME CMD...: run CMD as the stage NAME and record its times
@@ -45,7 +56,7 @@ lanes() { # LANE1 LANE2 (function names)
   local pids=() rc=0 f
   for f in "$@"; do
     (
-      current=""
+      me=$BASHPID current=""
       trap '[ -n "$current" ] && record "$current (FAILED)"' EXIT
       "$f"
     ) >"$log.$f" 2>&1 &
@@ -89,18 +100,20 @@ stage "python-can bus tests over udp-multicast, in a fresh network namespace" sc
 stage "python-can bus tests over vcan, in the VM" scripts/test-vcan.sh --suites
 # the firmware's lane (firmware/target) beside the host's (target/) and the
 # VM's design (its own copy of the binary)
+# (the board's images after the host's stages: firmware.sh is the longest,
+# and the two share firmware/target's lock only while they build)
 firmware_lane() {
   stage "[lane 1] firmware cross-build (thumbv7em-none-eabihf)" \
     cargo build -q --release -p dswmpc-kernel -p dswmpc-tables --target thumbv7em-none-eabihf
   stage "[lane 1] firmware image: footprint, Cortex-M4 emulation, panic-free link" scripts/firmware.sh
-  stage "[lane 1] board image: NUCLEO-G474RE, every node of Examples 1-3 (built, not run)" scripts/board.sh
 }
 host_lane() {
   stage "[lane 2] build.rs regeneration" scripts/check-regeneration.sh
-  stage "[lane 2] the same tables in every environment (threads, glibc's CPU level, OpenBLAS's variables)" \
+  stage "[lane 2] the same tables in every environment (threads, glibc's CPU level)" \
     scripts/check-determinism.sh
   stage "[lane 2] paper examples through the CLI" paper_examples
   stage "[lane 2] Example 1 closed loop through the simulator CLI (the main job)" main_job
+  stage "[lane 2] board image: NUCLEO-G474RE, every node of Examples 1-3 (built, not run)" scripts/board.sh
 }
 vm_lane() {
   stage "[lane 3] example 1 designed in the VM: the host's tables, byte for byte" \

@@ -32,6 +32,7 @@ enum Command {
     Faults(faults::FaultsArgs),
     Dbc(dbc::DbcArgs),
     Busload(busload::BusloadArgs),
+    Busplan(busplan::BusplanArgs),
     Replay(replay::ReplayArgs),
     Trace(trace::TraceArgs),
 }
@@ -62,6 +63,7 @@ fn main() -> ExitCode {
         Command::Faults(a) => faults::run(a),
         Command::Dbc(a) => dbc::run(a),
         Command::Busload(a) => busload::run(a),
+        Command::Busplan(a) => busplan::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Trace(a) => trace::run(a),
     };

@@ -3,6 +3,7 @@
 //! failed (the error's kind gives the exit code).
 
 pub mod busload;
+pub mod busplan;
 pub mod dbc;
 pub mod falsify;
 pub mod faults;

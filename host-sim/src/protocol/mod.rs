@@ -1,12 +1,14 @@
 //! Protocol tools: the bus of a spec described for others ([`dbc`], a DBC file
-//! for cantools, SavvyCAN, Wireshark) and measured ([`busload`], frames, bits
-//! and bus time per control period, and the worst-case response time).
+//! for cantools, SavvyCAN, Wireshark), measured ([`busload`], frames, bits
+//! and bus time per control period, and the worst-case response time), and
+//! split over several buses joined by gateways ([`busplan`]).
 //!
 //! Both read only the spec (the subsystems' dimensions, the neighbour sets,
 //! the horizon), never a design, and take every frame's layout from the
 //! kernel's codec (`FrameKind::layout`, `FrameKind::wire_fields`).
 
 pub mod busload;
+pub mod busplan;
 pub mod dbc;
 
 use crate::app::AppError;

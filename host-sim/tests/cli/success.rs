@@ -262,3 +262,42 @@ fn a_corrupt_or_truncated_tables_file_is_refused() {
     let out_dir = scratch.path("out-good");
     assert_ok("run --tables, intact", &run_with(&good, &out_dir));
 }
+
+/// `busplan`: a ring that needs several buses is planned (its rules on the
+/// named interfaces); a plan that cannot keep the limit exits 3 naming the
+/// node and the tick, a bad flag 2 naming the flag; nothing on stdout then.
+#[test]
+fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
+    let out = sim([
+        "busplan",
+        "--ring",
+        "12",
+        "--period-ms",
+        "20",
+        "--iface-prefix",
+        "vcan",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(
+        s.contains("busplan of ring-12") && s.contains("cangw -A -s vcan0 -d vcan1 -X -f "),
+        "{s}"
+    );
+    let no = sim(["busplan", EXAMPLE1, "--period-ms", "10"]);
+    assert_eq!(no.status.code(), Some(3), "{}", text(&no.stderr));
+    assert!(no.stdout.is_empty());
+    let e = text(&no.stderr);
+    assert!(
+        e.contains(EXAMPLE1) && e.contains("node 1 alone") && e.contains("recovery tick"),
+        "{e}"
+    );
+    let bad = sim(["busplan", "--ring", "12", "--rates", "3M/8M"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        text(&bad.stderr).contains("--rates 3M/8M"),
+        "{}",
+        text(&bad.stderr)
+    );
+    let none = sim(["busplan"]);
+    assert_eq!(none.status.code(), Some(2));
+}

@@ -12,6 +12,7 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 mod busload;
+mod busplan;
 mod dbc;
 mod response_time;
 

@@ -43,18 +43,21 @@ def inproc(spec, out, steps=15):
     return res
 
 
-def vm_tables(spec):
-    """The tables file of spec that the VM designed before the suite
-    (scripts/test-vcan.sh sets DSWMPC_TABLES_DIR, after checking it has the
-    host's bytes), or None (on the host, or another spec)."""
+def carried_tables(spec):
+    """The tables file of spec made before the suite, or None (another
+    spec): scripts/test-python.sh lowers the paper examples once, and
+    scripts/test-vcan.sh gives the VM's own design (or, with --suites, the
+    host's file, the bytes its design check compares with); both set
+    DSWMPC_TABLES_DIR."""
     d = os.environ.get("DSWMPC_TABLES_DIR")
     p = pathlib.Path(d or ".") / (pathlib.Path(spec).stem + "-tables.bin")
     return p if d and p.exists() else None
 
 
 def lower(spec, tmp):
-    """The tables file of spec: the VM's (vm_tables), else made now."""
-    pre = vm_tables(spec)
+    """The tables file of spec: the one carried in (carried_tables), else
+    made now."""
+    pre = carried_tables(spec)
     if pre is not None:
         return pre
     out = pathlib.Path(tmp) / (pathlib.Path(spec).stem + "-tables.bin")
@@ -70,10 +73,10 @@ def run(spec, out, bus=None, extra=(), timeout=120, name=None):
     if bus is not None:
         args += ["--bus", bus.arg()]
     args += list(extra)
-    # in the VM, the tables it designed once, not a design per run (minutes
-    # under TCG); the tests still compare the run with the host's in-process
-    # run of the designed spec
-    pre = vm_tables(spec)
+    # the tables made once before the suite, not a design per run (minutes
+    # in the VM under TCG, seconds on the host); the tests still compare the
+    # run with an in-process run of the same tables
+    pre = carried_tables(spec)
     if pre is not None and "--controller" not in args:
         args += ["--tables", pre]
     text = sim(args, out.parent, name or f"run-{out.name}", timeout=timeout)
