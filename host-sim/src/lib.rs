@@ -17,9 +17,9 @@
 //!   lower bound of the SSE), [`plot`];
 //! - campaigns: [`montecarlo`], [`falsify`], [`faults`] (random and single
 //!   faults), [`scale`] (many subsystems on several cores);
-//! - the bus described and checked for others: [`protocol`] (DBC, bus load),
-//!   [`trace`] and [`replay`] (recorded runs, logs re-run through fresh
-//!   nodes);
+//! - the bus described and checked for others: [`protocol`] (DBC, bus load,
+//!   the plan over several buses), [`trace`] and [`replay`] (recorded runs,
+//!   logs re-run through fresh nodes);
 //! - [`app`] (`run` and the shared plumbing of the commands), [`error`]
 //!   (the commands' error and its exit codes) and [`paper`] (the paper's
 //!   tables and figures).

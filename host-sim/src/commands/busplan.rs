@@ -36,6 +36,9 @@ pub struct BusplanArgs {
     /// The buses' interface names are PREFIX0, PREFIX1, ...
     #[arg(long, default_value = "can")]
     iface_prefix: String,
+    /// Also write the plan as JSON to FILE (only if it holds).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 pub fn run(a: BusplanArgs) -> Result<(), AppError> {
@@ -91,5 +94,6 @@ pub fn run(a: BusplanArgs) -> Result<(), AppError> {
             rates,
         },
         prefix: a.iface_prefix,
+        json: a.json,
     })?)
 }

@@ -250,13 +250,14 @@ impl BusPlan {
 }
 
 /// The can-gw rules (can-utils' `cangw`) for the crossings, the buses named
-/// `{prefix}{b}`: CAN FD frames (`-X`), the exact 11-bit id.
+/// `{prefix}{b}`: CAN FD rules (`-X`), the exact 11-bit id (the mask takes
+/// in the extended-frame and remote flags, so that neither matches).
 pub fn cangw_rules(crossings: &[Crossing], prefix: &str) -> Vec<String> {
     crossings
         .iter()
         .map(|c| {
             format!(
-                "cangw -A -s {prefix}{} -d {prefix}{} -X -f {:03X}:7FF",
+                "cangw -A -s {prefix}{} -d {prefix}{} -X -f {:03X}:C00007FF",
                 c.from, c.to, c.id
             )
         })
@@ -352,6 +353,49 @@ pub struct BusplanOptions {
     pub limits: PlanLimits,
     /// Interface names: `{prefix}0`, `{prefix}1`, ...
     pub prefix: String,
+    /// Also the plan as JSON in this file ([`plan_json`]), written only if
+    /// the plan holds.
+    pub json: Option<std::path::PathBuf>,
+}
+
+/// The plan as JSON: the buses of the nodes (1-based), each bus's figures
+/// per tick kind, the crossings, the end-to-end bounds and the rules.
+pub fn plan_json(o: &BusplanOptions, p: &BusPlan) -> serde_json::Value {
+    let (l, plant) = (&o.limits, &o.plant);
+    let (buses, worst) = analyse(plant, p, l);
+    let crossings = p.crossings(plant);
+    let kind = |k: FrameKind| format!("{k:?}");
+    serde_json::json!({
+        "plant": plant.name,
+        "source": o.source,
+        "period_ns": l.period_ns,
+        "limit": l.utilisation,
+        "gateway_ns": l.gateway_ns,
+        "rates": { "nominal": l.rates.nominal, "data": l.rates.data },
+        "interfaces": (0..p.buses).map(|b| format!("{}{b}", o.prefix)).collect::<Vec<_>>(),
+        "bus_of_node": p.bus_of,
+        "buses": buses.iter().map(|ticks| {
+            TickKind::ALL.iter().zip(ticks).map(|(k, t)| serde_json::json!({
+                "tick": k.name(),
+                "frames": t.frames,
+                "utilisation": t.utilisation,
+                "lowest_response_ns": t.lowest_response_ns,
+            })).collect::<Vec<_>>()
+        }).collect::<Vec<_>>(),
+        "crossings": crossings.iter().map(|c| serde_json::json!({
+            "from": c.from, "to": c.to, "id": c.id, "kind": kind(c.kind),
+        })).collect::<Vec<_>>(),
+        "end_to_end": worst.iter().flatten().map(|w| serde_json::json!({
+            "tick": w.tick.name(),
+            "id": w.crossing.id,
+            "from": w.crossing.from,
+            "to": w.crossing.to,
+            "home_ns": w.home_ns,
+            "destination_ns": w.destination_ns,
+            "total_ns": w.total_ns,
+        })).collect::<Vec<_>>(),
+        "cangw": cangw_rules(&crossings, &o.prefix),
+    })
 }
 
 /// Node indices (1-based) as ranges: "1-4, 9".
@@ -452,7 +496,10 @@ pub fn busplan_command(o: &BusplanOptions) -> Result<String, AppError> {
             late.push(w.tick.name());
         }
     }
-    let _ = writeln!(s, "cangw rules (can-gw's default of one hop):");
+    let _ = writeln!(
+        s,
+        "can-gw rules (with can-gw's default of one hop; `grep ^cangw` gives them):"
+    );
     for r in cangw_rules(&crossings, &o.prefix) {
         let _ = writeln!(s, "{r}");
     }
@@ -462,6 +509,12 @@ pub fn busplan_command(o: &BusplanOptions) -> Result<String, AppError> {
             o.source,
             late.join(", ")
         )));
+    }
+    if let Some(path) = &o.json {
+        let text = serde_json::to_string_pretty(&plan_json(o, &p))
+            .map_err(|e| AppError::io(format!("{}: {e}", path.display())))?;
+        crate::paper::write_atomic(path, &(text + "\n"))?;
+        let _ = writeln!(s, "plan written to {}", path.display());
     }
     Ok(s.trim_end().to_string())
 }

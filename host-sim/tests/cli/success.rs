@@ -268,6 +268,9 @@ fn a_corrupt_or_truncated_tables_file_is_refused() {
 /// node and the tick, a bad flag 2 naming the flag; nothing on stdout then.
 #[test]
 fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
+    let dir = Scratch::new("busplan");
+    let json = dir.path("plan.json");
+    let json_arg = json.to_string_lossy().to_string();
     let out = sim([
         "busplan",
         "--ring",
@@ -276,6 +279,8 @@ fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
         "20",
         "--iface-prefix",
         "vcan",
+        "--json",
+        json_arg.as_str(),
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let s = text(&out.stdout);
@@ -283,6 +288,29 @@ fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
         s.contains("busplan of ring-12") && s.contains("cangw -A -s vcan0 -d vcan1 -X -f "),
         "{s}"
     );
+    // the JSON: every node on a bus, the rules those printed
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let buses = v["interfaces"].as_array().unwrap().len();
+    assert!(buses > 1);
+    let of = v["bus_of_node"].as_array().unwrap();
+    assert_eq!(of.len(), 12);
+    assert!(of.iter().all(|b| (b.as_u64().unwrap() as usize) < buses));
+    let rules: Vec<&str> = v["cangw"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_str().unwrap())
+        .collect();
+    let printed: Vec<&str> = s.lines().filter(|l| l.starts_with("cangw ")).collect();
+    assert_eq!(rules, printed);
+    assert_eq!(rules.len(), v["crossings"].as_array().unwrap().len());
+    // a refused plan writes no file
+    let none = dir.path("none.json");
+    let none_arg = none.to_string_lossy().to_string();
+    let refused = sim(["busplan", "--ring", "12", "--json", none_arg.as_str()]);
+    assert_eq!(refused.status.code(), Some(3));
+    assert!(!none.exists());
     let no = sim(["busplan", EXAMPLE1, "--period-ms", "10"]);
     assert_eq!(no.status.code(), Some(3), "{}", text(&no.stderr));
     assert!(no.stdout.is_empty());

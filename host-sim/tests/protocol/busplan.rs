@@ -107,7 +107,7 @@ fn a_ring_falls_into_arcs_within_the_limit_and_exactly_its_crossings_cross() {
     let (from, to, id) = got[0];
     assert_eq!(
         rules[0],
-        format!("cangw -A -s vcan{from} -d vcan{to} -X -f {id:03X}:7FF")
+        format!("cangw -A -s vcan{from} -d vcan{to} -X -f {id:03X}:C00007FF")
     );
     // each crossing kind has an end-to-end bound within the period
     for w in worst.iter().flatten() {
