@@ -6,17 +6,8 @@
 # regeneration check, and the design of the three paper examples through the CLI.
 # At the end (also after a failure) it prints each stage's wall time and CPU
 # time, and the slowest test binaries: where the time goes.
-#
-#   scripts/test.sh          every kind of test
-#   scripts/test.sh --long   the same with the campaigns at their full size
-#                            (DSWMPC_TEST_LONG=1: 1,000 Monte Carlo runs per
-#                            paper example instead of 400)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ "${1:-}" = --long ]; then
-  export DSWMPC_TEST_LONG=1
-  shift
-fi
 mkdir -p target
 log=target/test-timing
 : >"$log.stages"

@@ -1,5 +1,4 @@
-//! Guarantee runs in the test suite: 400 closed loops per paper example (1,000
-//! in the long mode, `scripts/test.sh --long`, [`runs`]) with
+//! Guarantee runs in the test suite: 1,000 closed loops per paper example with
 //! random admissible switching signals (switching as often as the dwell time
 //! allows in a third of them) and random initial states from the start set
 //! (on Examples 1 and 3 and in the f64 run, every other one pushed out to the
@@ -10,14 +9,6 @@
 
 use dswmpc_sim::montecarlo::{montecarlo_command, McOptions, CONVERGED};
 use std::path::PathBuf;
-
-/// `normal` runs, or `long` with DSWMPC_TEST_LONG=1 (`scripts/test.sh --long`).
-fn runs(normal: usize, long: usize) -> usize {
-    match std::env::var("DSWMPC_TEST_LONG").as_deref() {
-        Ok("1") => long,
-        _ => normal,
-    }
-}
 
 fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
     let o = McOptions {
@@ -68,22 +59,22 @@ fn campaign(name: &str, runs: usize, f64: bool, boundary: bool) {
 
 #[test]
 fn example1_guarantee_runs() {
-    campaign("example1.toml", runs(400, 1000), false, true);
+    campaign("example1.toml", 1000, false, true);
 }
 
 #[test]
 fn example2_guarantee_runs() {
-    campaign("example2.toml", runs(400, 1000), false, false);
+    campaign("example2.toml", 1000, false, false);
 }
 
 #[test]
 fn example3_guarantee_runs() {
-    campaign("example3.toml", runs(400, 1000), false, true);
+    campaign("example3.toml", 1000, false, true);
 }
 
 #[test]
 fn example2_guarantee_runs_f64() {
-    campaign("example2.toml", runs(150, 300), true, true);
+    campaign("example2.toml", 300, true, true);
 }
 
 /// The report does not depend on the number of threads.

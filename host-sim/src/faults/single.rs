@@ -408,20 +408,16 @@ fn restart_runs<T: Real + Sync>(
         tables,
         plant,
         signal,
-        x0,
-        start,
+        ..
     } = setup;
     let m = tables.subsystems.len();
     let jobs: Vec<(usize, usize)> = (1..signal.len())
         .flat_map(|t| (0..m).map(move |i| (t, i)))
         .collect();
     let results = dswmpc_host::parallel::map_ordered(&jobs, &|&(tick, node)| {
-        let mut lp = crate::sim::NodeLoop::new(
+        let mut lp = crate::sim::NodeLoop::of(
             "dswmpc",
-            tables,
-            plant,
-            x0,
-            start,
+            setup,
             dswmpc_kernel::controller::Settings::default(),
         )
         .map_err(|e| AppError::design(e.to_string()))?;

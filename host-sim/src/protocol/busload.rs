@@ -148,6 +148,18 @@ fn wire_frames(frames: &[TxFrame], classic_only: bool) -> Vec<(u16, FrameBits)> 
     out
 }
 
+/// The frames on the wire as the response-time analysis takes them: each
+/// once per `period_ns`, its worst-case transmission time at `rates`.
+pub fn rta_frames(wire: &[(u16, FrameBits)], rates: BitRates, period_ns: u64) -> Vec<RtaFrame> {
+    wire.iter()
+        .map(|(id, b)| RtaFrame {
+            id: u32::from(*id),
+            c_ns: b.max_ns(rates),
+            period_ns,
+        })
+        .collect()
+}
+
 /// The figures of one tick on one bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TickLoad {
@@ -184,14 +196,7 @@ pub fn tick_load_at(
 ) -> TickLoad {
     let frames = tick_frames(plant, tick);
     let wire = wire_frames(&frames, classic_only);
-    let rta: Vec<RtaFrame> = wire
-        .iter()
-        .map(|(id, b)| RtaFrame {
-            id: u32::from(*id),
-            c_ns: b.max_ns(rates),
-            period_ns,
-        })
-        .collect();
+    let rta = rta_frames(&wire, rates, period_ns);
     // the lowest priority: the highest id, the last queued of it
     let lowest = (0..rta.len()).max_by_key(|&k| (rta[k].id, k));
     let tau = rates.nominal_bit_ns();

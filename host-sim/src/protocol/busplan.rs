@@ -22,7 +22,7 @@
 //! its home bus, the gateway's forwarding delay and its response on the
 //! destination bus, all frames of the tick queued there at once.
 
-use super::busload::{rates_name, response_time, tick_frames, RtaFrame};
+use super::busload::{rates_name, response_time, rta_frames, tick_frames};
 use super::BusPlant;
 use crate::app::AppError;
 use dswmpc_kernel::frames::wire::{BitRates, FrameBits, TickKind, TxFrame};
@@ -68,26 +68,19 @@ fn node_of(f: &TxFrame) -> Option<usize> {
     }
 }
 
-/// The buses a frame is on under `bus_of` (`None` entries: nodes not yet
-/// placed, whose frames are on no bus).
-fn carriers(plant: &BusPlant, bus_of: &[Option<usize>], buses: usize, f: &TxFrame) -> Vec<bool> {
-    let mut on = vec![false; buses];
-    match node_of(f) {
-        None => on.iter_mut().for_each(|b| *b = true),
-        Some(n) => {
-            if let Some(&Some(home)) = bus_of.get(n) {
-                on[home] = true;
-            }
-            if matches!(f.kind, FrameKind::Reference | FrameKind::Replan) {
-                for &s in plant.subscribers.get(n).into_iter().flatten() {
-                    if let Some(&Some(b)) = bus_of.get(s) {
-                        on[b] = true;
-                    }
-                }
-            }
-        }
-    }
-    on
+/// Whether a frame is on bus `b` under `bus_of` (`None` entries: nodes not
+/// yet placed, whose own frames are on no bus).
+fn on_bus(plant: &BusPlant, bus_of: &[Option<usize>], b: usize, f: &TxFrame) -> bool {
+    let Some(n) = node_of(f) else {
+        return true; // the Sync and the Recovery frame: on every bus
+    };
+    let at = |i: usize| bus_of.get(i).copied().flatten() == Some(b);
+    at(n)
+        || (matches!(f.kind, FrameKind::Reference | FrameKind::Replan)
+            && plant
+                .subscribers
+                .get(n)
+                .is_some_and(|subs| subs.iter().any(|&s| at(s))))
 }
 
 /// Each bus's frames of one tick, in queue order.
@@ -97,15 +90,14 @@ fn per_bus(
     buses: usize,
     tick: &[TxFrame],
 ) -> Vec<Vec<TxFrame>> {
-    let mut out = vec![Vec::new(); buses];
-    for f in tick {
-        for (b, on) in carriers(plant, bus_of, buses, f).into_iter().enumerate() {
-            if on {
-                out[b].push(*f);
-            }
-        }
-    }
-    out
+    (0..buses)
+        .map(|b| {
+            tick.iter()
+                .filter(|f| on_bus(plant, bus_of, b, f))
+                .copied()
+                .collect()
+        })
+        .collect()
 }
 
 /// Worst-case utilisation of a tick's frames in one period.
@@ -135,7 +127,6 @@ fn linked(plant: &BusPlant, a: usize, b: usize) -> bool {
 fn worst_on(
     plant: &BusPlant,
     bus_of: &[Option<usize>],
-    buses: usize,
     b: usize,
     ticks: &[(TickKind, Vec<TxFrame>)],
     l: &PlanLimits,
@@ -144,7 +135,7 @@ fn worst_on(
     for (kind, frames) in ticks {
         let on: Vec<TxFrame> = frames
             .iter()
-            .filter(|f| carriers(plant, bus_of, buses, f)[b])
+            .filter(|f| on_bus(plant, bus_of, b, f))
             .copied()
             .collect();
         let u = utilisation(&on, l.rates, l.period_ns);
@@ -172,9 +163,8 @@ pub fn plan(plant: &BusPlant, l: &PlanLimits) -> Result<BusPlan, String> {
                 l.period_ns as f64 / 1e6
             ));
         }
-        let buses = b + 1;
         bus_of[first] = Some(b);
-        let (u, kind) = worst_on(plant, &bus_of, buses, b, &ticks, l);
+        let (u, kind) = worst_on(plant, &bus_of, b, &ticks, l);
         if u > l.utilisation {
             return Err(format!(
                 "node {} alone takes {:.1} % of bus time at its {} tick (limit {:.0} %): a longer period or faster bit rates",
@@ -195,7 +185,7 @@ pub fn plan(plant: &BusPlant, l: &PlanLimits) -> Result<BusPlan, String> {
             });
             let Some(next) = best else { break };
             bus_of[next] = Some(b);
-            if worst_on(plant, &bus_of, buses, b, &ticks, l).0 > l.utilisation {
+            if worst_on(plant, &bus_of, b, &ticks, l).0 > l.utilisation {
                 bus_of[next] = None;
                 break;
             }
@@ -285,14 +275,11 @@ pub struct EndToEnd {
 
 /// The response time of the last queued frame with `id` on a bus.
 fn response_of(frames: &[TxFrame], id: u16, l: &PlanLimits) -> Option<u64> {
-    let rta: Vec<RtaFrame> = frames
+    let wire: Vec<(u16, FrameBits)> = frames
         .iter()
-        .map(|f| RtaFrame {
-            id: u32::from(f.id),
-            c_ns: FrameBits::of(f.len).max_ns(l.rates),
-            period_ns: l.period_ns,
-        })
+        .map(|f| (f.id, FrameBits::of(f.len)))
         .collect();
+    let rta = rta_frames(&wire, l.rates, l.period_ns);
     let m = frames.iter().rposition(|f| f.id == id)?;
     response_time(&rta, m, l.rates.nominal_bit_ns())
 }

@@ -138,16 +138,9 @@ pub fn run_nodes_with<T: Real>(
     mut dump: QpSink<'_>,
     settings: Settings,
 ) -> Result<Run, SimError> {
-    let LoopSetup {
-        tables,
-        plant,
-        signal,
-        x0,
-        start,
-    } = setup;
-    let mut lp = NodeLoop::new(controller, tables, plant, x0, start, settings)?;
-    for t in 0..signal.len() {
-        lp.step(signal.at(t), bus, &mut dump)?;
+    let mut lp = NodeLoop::of(controller, setup, settings)?;
+    for t in 0..setup.signal.len() {
+        lp.step(setup.signal.at(t), bus, &mut dump)?;
     }
     Ok(lp.finish())
 }
@@ -181,6 +174,23 @@ pub struct NodeLoop<'p, T: Real> {
 }
 
 impl<'p, T: Real> NodeLoop<'p, T> {
+    /// [`NodeLoop::new`] of a [`LoopSetup`]'s tables, plant, x0 and start
+    /// plan (its signal is the caller's to step through).
+    pub fn of(
+        controller: &str,
+        setup: LoopSetup<'p, 'p, T>,
+        settings: Settings,
+    ) -> Result<Self, SimError> {
+        let LoopSetup {
+            tables,
+            plant,
+            x0,
+            start,
+            ..
+        } = setup;
+        Self::new(controller, tables, plant, x0, start, settings)
+    }
+
     /// The nodes of `tables` at t = 0 in state `x0`, with the host's start-up
     /// plan if given, every node with `settings`.
     pub fn new(
