@@ -2,7 +2,7 @@
 //! qemu-system-arm emulates it.
 //!
 //! The self-test: the paper's Example 1 closed loop on the target. The four
-//! subsystems' nodes (`dswmpc_kernel::node::Node<f32, 2, 1, 3, 7, 8>`, the same
+//! subsystems' nodes (`dswmpc_kernel::node::Node<f32, 2, 1, 3, 7, 8, 4>`, the same
 //! sans-IO node as the host simulator's) run one after the other on the one
 //! core, as four nodes would in parallel, on a loopback bus: the plant (Eqs.
 //! 10-11, the true coupled dynamics, simulated here too) sends Sync and
@@ -98,8 +98,8 @@ const STEPS: u32 = 15;
 /// Tolerance on the constraint checks (f32 arithmetic).
 const TOL: f32 = 1e-4;
 
-/// Delivery rounds per tick beyond the horizon's N re-plan rounds at a
-/// switch; the last round is the deadline.
+/// Delivery rounds per tick beyond the horizon N (a re-plan at a switch
+/// needs one); the last round is the deadline.
 const EXTRA_ROUNDS: usize = 3;
 /// Largest payload of this plant's frames (a Reference of 2 states and 1 input is 20 bytes).
 const FRAME_BYTES: usize = 24;
@@ -512,40 +512,35 @@ impl SimCounters {
 
 #[cfg(feature = "one-node")]
 impl ClosedLoop<'_> {
-    /// At a switch the simulated neighbours send their re-plan at once: the
-    /// coupled terminal-law trajectory of the new topology from the measured
-    /// states (they take x for x^).
+    /// At a switch the simulated neighbours send their re-plan's y(0), their
+    /// measured state (they take x for x^); the node runs the re-plan from
+    /// them (`dswmpc_kernel::replan`).
     fn simulated_replan(&mut self, t: u32, top: usize) {
         let plant = self.plant;
         if t == 0 || top == plant.scheduled_topology(t - 1) {
             return;
         }
         let mut out = Outbox::new();
-        let mut p = self.x;
-        for l in 0..plant.horizon {
-            for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
-                let Some(yj) = p.get(j) else { continue };
-                out.send(&Frame::Replan {
-                    frame: Replan {
-                        node: j as u8,
-                        tick: t as u16,
-                        round: l as u8,
-                        counter: self
-                            .sims
-                            .replan
-                            .get_mut(j)
-                            .map(|c| c.next_value())
-                            .unwrap_or(0),
-                        x: *yj,
-                        u: terminal_law(s, yj),
-                    },
-                    dims: DIMS,
-                });
-            }
-            deliver(&out, self.nodes, self.coord);
-            out = Outbox::new();
-            p = nominal_step(plant, top, &p);
+        for (j, s) in plant.subsystems.iter().enumerate().skip(NODES) {
+            let Some(yj) = self.x.get(j) else { continue };
+            out.send(&Frame::Replan {
+                frame: Replan {
+                    node: j as u8,
+                    tick: t as u16,
+                    round: 0,
+                    counter: self
+                        .sims
+                        .replan
+                        .get_mut(j)
+                        .map(|c| c.next_value())
+                        .unwrap_or(0),
+                    x: *yj,
+                    u: terminal_law(s, yj),
+                },
+                dims: DIMS,
+            });
         }
+        deliver(&out, self.nodes, self.coord);
     }
 
     /// The simulated neighbours publish their references x~_j(t+N) (plan

@@ -136,19 +136,19 @@ fn the_bus_carries_every_frame_and_the_run_is_deterministic() {
     let lines: Vec<&str> = text.lines().collect();
     // per tick: sync, 4 measurements, 4 actuations, 4 references, 4 heartbeats;
     // at t = 0 also the host's start-up plan, 4 x N references, and at each
-    // switch the nodes' re-plan, 4 x N Replan frames
+    // switch the nodes' re-plan, one Replan frame each (its y(0))
     let n = p.spec.horizon;
     let switches = p.signal.switches().len() - 1;
     assert_eq!(switches, 1, "Example 1 switches once in 8 steps");
     assert_eq!(
         lines.len(),
-        8 * 17 + 4 * n + 4 * n * switches,
+        8 * 17 + 4 * n + 4 * switches,
         "{}",
         lines.len()
     );
     assert_eq!(
         lines.iter().filter(|l| l.contains(" vcan0 28")).count(),
-        4 * n
+        4 * switches
     );
     assert!(lines.iter().all(|l| l.contains(" vcan0 ")));
     assert_eq!(lines.iter().filter(|l| l.contains(" 080#")).count(), 8);

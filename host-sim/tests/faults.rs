@@ -117,7 +117,7 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
         m * steps,
         m * steps,
         m * steps + m * n,
-        m * n * switches,
+        m * switches,
     ];
     let runs: Vec<usize> = r.rows.iter().map(|k| k.runs).collect();
     let want: Vec<usize> = per_kind.iter().flat_map(|&c| [c, c]).collect();

@@ -2,9 +2,14 @@
 //! docs/frames.md, "Re-plan at a switch"), checked on the bus with matrices
 //! read from the spec, not from the kernel's tables:
 //!
-//! - every node sends y_i(0..N-1) at each switch tick, and the samples obey
-//!   y_i(l+1) = A_ii y_i(l) + B_ii u_i(l) + sum_j (A_ij y_j(l) + B_ij u_j(l))
-//!   over the new topology's neighbours, with u_i(l) = K_i y_i(l);
+//! - every node sends one Replan frame at each switch tick, its y_i(0) and
+//!   u_i(0) = K_i y_i(0);
+//! - from those the test runs y_i(l+1) = A_ii y_i(l) + B_ii u_i(l) +
+//!   sum_j (A_ij y_j(l) + B_ij u_j(l)) over the new topology's neighbours,
+//!   u_i(l) = K_i y_i(l), in f64 over the whole plant, and the linear term of
+//!   node i's first QP in the new topology is G (c_0; ..; c_{N-1}) of that y
+//!   (c_k = sum_j A_ij y_j(k) + B_ij u_j(k)): the neighbours' windows the
+//!   node ran for itself are the coupled terminal law;
 //! - the lemma's candidate z = (y_i(0), u_i(0..N-1)) satisfies every row of
 //!   node i's first QP in the new topology (A z <= b of the dumped QP);
 //! - a lost re-plan frame and a switch inside the dwell time raise the alarms.
@@ -114,31 +119,58 @@ fn run<'a>(
     )
 }
 
-/// One re-plan sample (x, u) as sent, None if it never was.
-type Sample = Option<(Vec<f64>, Vec<f64>)>;
+/// One re-plan sample (x, u), None if it never was sent.
+type Sample = Option<(DVector<f64>, DVector<f64>)>;
 
-/// The Replan samples of tick `tick`: per node, per round.
-fn replans(
-    frames: &[CanFrame],
-    tables: &PlantTable<f32>,
-    tick: usize,
-    m: usize,
-    n: usize,
-) -> Vec<Vec<Sample>> {
-    let mut out = vec![vec![None; n]; m];
+/// The Replan samples y_i(0), u_i(0) of tick `tick` as sent, per node
+/// (each node sends one, round 0).
+fn replans(frames: &[CanFrame], tables: &PlantTable<f32>, tick: usize, m: usize) -> Vec<Sample> {
+    let mut out = vec![None; m];
     for f in frames {
         if let Ok(Frame::<6, 3>::Replan { frame, dims }) = Frame::decode(f.id, &f.data, tables) {
             if usize::from(frame.tick) == tick {
-                let slot = &mut out[usize::from(frame.node)][usize::from(frame.round)];
-                assert!(slot.is_none(), "a round sent twice");
+                assert_eq!(frame.round, 0, "a Replan of round {}", frame.round);
+                let slot = &mut out[usize::from(frame.node)];
+                assert!(slot.is_none(), "a Replan sent twice");
                 *slot = Some((
-                    frame.x[..dims.nx].iter().map(|&v| f64::from(v)).collect(),
-                    frame.u[..dims.nu].iter().map(|&v| f64::from(v)).collect(),
+                    DVector::from_iterator(dims.nx, frame.x[..dims.nx].iter().map(|&v| f64::from(v))),
+                    DVector::from_iterator(dims.nu, frame.u[..dims.nu].iter().map(|&v| f64::from(v))),
                 ));
             }
         }
     }
     out
+}
+
+/// The coupled terminal-law trajectory y(0..N-1), u = K y, of topology `top`
+/// from every node's y(0), in f64 with the spec's matrices and the design's
+/// gains (not the kernel's tables): per node, per step.
+fn coupled_law(
+    p: &Prepared,
+    top: &dswmpc_codegen::spec::Topology,
+    y0: &[DVector<f64>],
+) -> Vec<Vec<(DVector<f64>, DVector<f64>)>> {
+    let spec = &p.spec;
+    let (m, n) = (spec.subsystems.len(), spec.horizon);
+    let k = |i: usize| &p.design.subsystems[i].k;
+    let mut y: Vec<Vec<(DVector<f64>, DVector<f64>)>> = (0..m)
+        .map(|i| vec![(y0[i].clone(), k(i) * &y0[i])])
+        .collect();
+    for l in 0..n.saturating_sub(1) {
+        for i in 0..m {
+            let sub = &spec.subsystems[i];
+            let (yi, ui) = &y[i][l];
+            let mut next = &sub.a * yi + &sub.b * ui;
+            for &j in &top.neighbors[i] {
+                let (a, b) = coupling(spec, i, j);
+                let (yj, uj) = &y[j][l];
+                next += a * yj + b * uj;
+            }
+            let u = k(i) * &next;
+            y[i].push((next, u));
+        }
+    }
+    y
 }
 
 fn coupling(spec: &Spec, to: usize, from: usize) -> (DMatrix<f64>, DMatrix<f64>) {
@@ -169,47 +201,55 @@ fn check_replans(p: &Prepared, signal: &Signal, what: &str) -> usize {
     let switches: Vec<usize> = signal.switches().iter().skip(1).map(|s| s.0).collect();
     for &tau in &switches {
         let top = &spec.topologies[signal.at(tau)];
-        let y = replans(&o.frames, tables, tau, m, n);
-        for i in 0..m {
-            let k = &p.design.subsystems[i].k;
-            let sub = &spec.subsystems[i];
-            let sample = |j: usize, l: usize| -> (DVector<f64>, DVector<f64>) {
-                let (x, u) = y[j][l]
+        let sent = replans(&o.frames, tables, tau, m);
+        let y0: Vec<DVector<f64>> = (0..m)
+            .map(|j| {
+                let (y, u) = sent[j]
                     .clone()
-                    .unwrap_or_else(|| panic!("{what}: t {tau}: S{} sent no round {l}", j + 1));
-                (DVector::from_vec(x), DVector::from_vec(u))
-            };
-            for l in 0..n {
-                let (yi, ui) = sample(i, l);
-                let err = (&ui - k * &yi).amax();
-                assert!(
-                    err < 1e-5,
-                    "{what}: t {tau} S{} round {l}: u != K y ({err:e})",
-                    i + 1
-                );
-                if l + 1 < n {
-                    let mut next = &sub.a * &yi + &sub.b * &ui;
-                    for &j in &top.neighbors[i] {
-                        let (a, b) = coupling(spec, i, j);
-                        let (yj, uj) = sample(j, l);
-                        next += a * yj + b * uj;
-                    }
-                    let (yn, _) = sample(i, l + 1);
-                    let err = (&yn - next).amax();
-                    assert!(
-                        err < 1e-5,
-                        "{what}: t {tau} S{} round {}: not the coupled terminal law ({err:e})",
-                        i + 1,
-                        l + 1
-                    );
-                }
-            }
-            // the lemma's candidate is a feasible point of the first QP
+                    .unwrap_or_else(|| panic!("{what}: t {tau}: S{} sent no Replan", j + 1));
+                let err = (&u - &p.design.subsystems[j].k * &y).amax();
+                assert!(err < 1e-5, "{what}: t {tau} S{}: u != K y ({err:e})", j + 1);
+                y
+            })
+            .collect();
+        let y = coupled_law(p, top, &y0);
+        let sample = |j: usize, l: usize| -> (DVector<f64>, DVector<f64>) { y[j][l].clone() };
+        for i in 0..m {
             let (_, _, qp) = o
                 .qps
                 .iter()
                 .find(|(t, s, _)| *t == tau && *s == i)
                 .unwrap_or_else(|| panic!("{what}: t {tau}: no QP of S{}", i + 1));
+            // the linear term from the neighbours' windows: f = G (c_0; ..)
+            let sub = &p.lowered.plant.subsystems[i];
+            let nx = sub.nx;
+            let mut c = vec![0.0; n * nx];
+            for &j in &top.neighbors[i] {
+                let (a, b) = coupling(spec, i, j);
+                for l in 0..n {
+                    let (yj, uj) = sample(j, l);
+                    let cl = &a * yj + &b * uj;
+                    for r in 0..nx {
+                        c[l * nx + r] += cl[r];
+                    }
+                }
+            }
+            let f: Vec<f64> = qp["f"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            for (r, fr) in f.iter().enumerate() {
+                let want: f64 = (0..n * nx).map(|q| sub.f_map[r * n * nx + q] * c[q]).sum();
+                let err = (fr - want).abs();
+                assert!(
+                    err < 1e-4 * (1.0 + want.abs()),
+                    "{what}: t {tau} S{}: f[{r}] = {fr}, the coupled terminal law gives {want}",
+                    i + 1
+                );
+            }
+            // the lemma's candidate is a feasible point of the first QP
             let mut z: Vec<f64> = sample(i, 0).0.iter().copied().collect();
             for l in 0..n {
                 z.extend(sample(i, l).1.iter());
@@ -263,16 +303,15 @@ fn a_lost_replan_frame_is_recovered_at_the_next_tick() {
     use dswmpc_sim::record::RowStatus;
     let p = example("example1.toml");
     let tau = p.signal.switches()[1].0;
-    // node 1's round-1 sample at the first switch never reaches the bus (the
-    // first one: the one sent again at the next tick does)
+    // node 1's Replan at the first switch never reaches the bus (the first
+    // one: the one sent again at the next tick does)
     let arena = bumpalo::Bump::new();
     let mut lost = false;
     let (o, _) = run(&p, &p.signal, &arena, |f| {
         let hit = !lost
             && f.id == 0x281
             && f.data.len() > 2
-            && usize::from(u16::from_le_bytes([f.data[0], f.data[1]])) == tau
-            && f.data[2] == 1;
+            && usize::from(u16::from_le_bytes([f.data[0], f.data[1]])) == tau;
         lost |= hit;
         hit
     });

@@ -16,6 +16,8 @@ pub const HOST_CAPACITY: Capacity = Capacity {
     nb: 12,
     nz: 48,
     nk: 24,
+    // a re-plan's sources can be the whole plant
+    nh: HOST_SUBSYSTEMS,
 };
 
 /// A kernel controller at [`HOST_CAPACITY`].
@@ -38,6 +40,7 @@ pub type HostNode<'t, T> = Node<
     { HOST_CAPACITY.nb },
     { HOST_CAPACITY.nz },
     { HOST_CAPACITY.nk },
+    { HOST_CAPACITY.nh },
 >;
 
 /// The most subsystems a host tool runs: every node id of the frame format

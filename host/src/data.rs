@@ -92,3 +92,50 @@ pub struct PlantData {
     /// The spec's switching signal: (t, topology index), empty if it has none.
     pub switching: Vec<(u32, u16)>,
 }
+
+impl PlantData {
+    /// The re-plan's sources of subsystem i (`SubsystemTable::replan_hood`):
+    /// every subsystem within N hops of i in the graph of potential
+    /// neighbours, i included, ascending. Derived, not stored: the tables
+    /// file and its digest do not hold it.
+    pub fn replan_hood(&self, i: usize) -> Vec<u8> {
+        within_hops(self.subsystems.len(), self.horizon, i, |j| {
+            self.subsystems
+                .get(j)
+                .map_or(Vec::new(), |s| s.potential_neighbors.iter().map(|&k| usize::from(k)).collect())
+        })
+        .into_iter()
+        .map(|k| k as u8)
+        .collect()
+    }
+}
+
+/// The vertices within `hops` hops of `i` in a graph of `m` vertices given by
+/// each vertex's `neighbors`, `i` included, ascending (a breadth-first
+/// search): a re-plan's sources with `hops` = N.
+pub fn within_hops(
+    m: usize,
+    hops: usize,
+    i: usize,
+    neighbors: impl Fn(usize) -> Vec<usize>,
+) -> Vec<usize> {
+    let mut seen = vec![false; m];
+    let Some(s) = seen.get_mut(i) else {
+        return Vec::new();
+    };
+    *s = true;
+    let mut frontier = vec![i];
+    for _ in 0..hops {
+        let mut next = Vec::new();
+        for &j in &frontier {
+            for k in neighbors(j) {
+                if let Some(s) = seen.get_mut(k).filter(|s| !**s) {
+                    *s = true;
+                    next.push(k);
+                }
+            }
+        }
+        frontier = next;
+    }
+    (0..m).filter(|&k| seen[k]).collect()
+}

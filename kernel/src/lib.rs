@@ -23,6 +23,7 @@ pub mod frames;
 pub mod linalg;
 pub mod node;
 pub mod qp;
+pub mod replan;
 pub mod real;
 pub mod tables;
 

@@ -92,3 +92,12 @@ pub fn to_f32<T: Real, const N: usize>(v: &[T; N]) -> [f32; N] {
     }
     out
 }
+
+/// The first `n` floats of a frame in a station's float type, the rest zero.
+pub fn widen<T: Real, const N: usize>(src: &[f32; N], n: usize) -> [T; N] {
+    let mut out = [T::ZERO; N];
+    for (d, v) in out.iter_mut().zip(src.iter()).take(n) {
+        *d = T::from_f64(f64::from(*v));
+    }
+    out
+}

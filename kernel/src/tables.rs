@@ -67,11 +67,14 @@ pub struct ModeTable<'t, T> {
 /// One subsystem: model, gains, weights, modes and the condensed QP data.
 ///
 /// In a node's tables (`NODES_F32[i]` of the generated tables) only subsystem
-/// i is full; every other subsystem is its index and dimensions alone (no
-/// model, no modes, empty slices): what node i needs of it to decode its
-/// frames and check the capacities. [`SubsystemTable::is_full`] tells them
-/// apart, and the coordinator, which simulates every subsystem, refuses tables
-/// that are not full.
+/// i is full. Its re-plan's sources ([`SubsystemTable::replan_hood`]) carry
+/// their model (A, B, K, the modes' neighbours, the mode of every topology,
+/// the potential neighbours; no sets, no QP): what node i runs the re-plan
+/// by. Every other subsystem is its index and dimensions alone (empty
+/// slices): what node i needs of it to decode its frames and check the
+/// capacities. [`SubsystemTable::is_full`] and [`SubsystemTable::has_model`]
+/// tell them apart, and the coordinator, which simulates every subsystem,
+/// refuses tables that are not full.
 #[derive(Debug, Clone, Copy)]
 pub struct SubsystemTable<'t, T> {
     /// 0-based index i.
@@ -99,6 +102,15 @@ pub struct SubsystemTable<'t, T> {
     /// Every subsystem this one may be coupled to (union over modes): the windows
     /// of references the node must keep.
     pub potential_neighbors: &'t [u8],
+    /// The re-plan's sources: every subsystem within N hops of this one in
+    /// the graph of potential neighbours, this one included, ascending. At
+    /// a switch each node sends y(0) alone (one Replan frame), and node i
+    /// runs the coupled terminal-law system of the new topology over these
+    /// subsystems for itself (`controller::replan`): y_j(l), l < N, of i and
+    /// its neighbours depends on the y_k(0) of k within N hops of i only.
+    /// In a node's tables each of them carries its model
+    /// ([`SubsystemTable::has_model`]).
+    pub replan_hood: &'t [u8],
     /// Size of the decision vector z = (x^(0), u^(0), ..., u^(N-1)): nx + N nu.
     pub nz: usize,
     /// Prediction matrices Phi_k, k = 0..N, stacked: x^(k) = Phi_k z + (known
@@ -181,7 +193,8 @@ pub struct StartTable<'t, T> {
 /// The sizes a node's storage is built for (the const generics of
 /// [`crate::node::Node`] and [`crate::controller::Controller`] as one value):
 /// the largest state and input dimension of any subsystem, the potential
-/// neighbours, the QP variables nx + N nu and the reference window (N + 1).
+/// neighbours, the QP variables nx + N nu, the reference window (N + 1) and
+/// the re-plan's sources ([`SubsystemTable::replan_hood`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Capacity {
     pub nx: usize,
@@ -189,6 +202,7 @@ pub struct Capacity {
     pub nb: usize,
     pub nz: usize,
     pub nk: usize,
+    pub nh: usize,
 }
 
 impl<T: crate::real::Real> SetTable<'_, T> {
@@ -223,10 +237,20 @@ impl<T: crate::real::Real> SetTable<'_, T> {
 }
 
 impl<T> SubsystemTable<'_, T> {
-    /// False for a subsystem given by its dimensions alone (another node's
-    /// subsystem in a node's tables): no modes, no model.
+    /// False for another node's subsystem in a node's tables: given by its
+    /// dimensions alone, or by its model alone (a re-plan source).
     pub fn is_full(&self) -> bool {
-        !self.modes.is_empty() && self.a.len() == self.nx * self.nx
+        self.has_model() && self.nz > 0 && !self.hessian.is_empty()
+    }
+
+    /// True when the subsystem carries what the re-plan runs it by: A_ii,
+    /// B_ii, K_i, its modes' neighbours and the mode of every topology (a
+    /// full subsystem, or a re-plan source in a node's tables).
+    pub fn has_model(&self) -> bool {
+        !self.modes.is_empty()
+            && self.a.len() == self.nx * self.nx
+            && self.b.len() == self.nx * self.nu
+            && self.k.len() == self.nu * self.nx
     }
 }
 
@@ -284,6 +308,7 @@ impl<T> PlantTable<'_, T> {
             nb: 0,
             nz: 0,
             nk: self.horizon + 1,
+            nh: 0,
         };
         let mut i = 0;
         while i < self.subsystems.len() {
@@ -292,6 +317,7 @@ impl<T> PlantTable<'_, T> {
             c.nu = max(c.nu, s.nu);
             c.nb = max(c.nb, s.potential_neighbors.len());
             c.nz = max(c.nz, s.nz);
+            c.nh = max(c.nh, s.replan_hood.len());
             i += 1;
         }
         c
@@ -306,6 +332,7 @@ impl<T> PlantTable<'_, T> {
             && need.nb <= cap.nb
             && need.nz <= cap.nz
             && need.nk <= cap.nk
+            && need.nh <= cap.nh
     }
 }
 

@@ -54,6 +54,7 @@ fn with_tables<R>(f: impl FnOnce(&PlantTable<'_, f64>) -> R) -> R {
         mode_of_topology: &[0u8],
         transitions: &[],
         potential_neighbors: &[1u8, 2, 3],
+        replan_hood: &[0u8, 1, 2, 3],
         nz: NZ,
         prediction: &zeros,
         hessian: &zeros[..NZ * NZ],
@@ -86,7 +87,8 @@ fn large_capacity_controllers_accept_small_tables() {
                 nu: 1,
                 nb: 3,
                 nz: 7,
-                nk: 6
+                nk: 6,
+                nh: 4
             }
         );
         for i in 0..4 {
@@ -102,7 +104,7 @@ fn large_capacity_controllers_accept_small_tables() {
                 "large capacities, subsystem {i}: {:?}",
                 big.err()
             );
-            let host = Node::<'_, f64, 6, 3, 12, 48, 24>::new(plant, i, Settings::default());
+            let host = Node::<'_, f64, 6, 3, 12, 48, 24, 128>::new(plant, i, Settings::default());
             assert!(
                 host.is_ok(),
                 "host node capacities, subsystem {i}: {:?}",
@@ -120,7 +122,8 @@ fn large_capacity_controllers_accept_small_tables() {
             nu: 1,
             nb: 2,
             nz: 7,
-            nk: 8
+            nk: 8,
+            nh: 4
         }));
     });
 }

@@ -106,15 +106,15 @@ fn each_tick_has_its_frames_in_queue_order() {
     );
     let ids: Vec<u16> = steady[1..4].iter().map(|f| f.id).collect();
     assert_eq!(ids, [0x180, 0x181, 0x182]);
-    // N = 3 rounds of Replan at a switch, N start References per node
+    // one Replan per node at a switch, N = 3 start References per node
     let switch = frames(TickKind::Switch);
-    assert_eq!((switch.len(), count(&switch, Replan)), (13 + 9, 9));
+    assert_eq!((switch.len(), count(&switch, Replan)), (13 + 3, 3));
     let start = frames(TickKind::Start);
     assert_eq!((start.len(), count(&start, Reference)), (13 + 9, 12));
     // the recovery tick: the Recovery frame, the re-plan, every Reference again
     let recovery = frames(TickKind::Recovery);
     assert_eq!(recovery[1].kind, Recovery);
-    assert_eq!(recovery.len(), 1 + 13 + 9 + 3);
+    assert_eq!(recovery.len(), 1 + 13 + 3 + 3);
     // the rejoin tick: node 2 (index 1) listens to both others and has the
     // most bytes of windows: its own 2 entries, 3 of each neighbour
     let rejoin = frames(TickKind::Rejoin);

@@ -8,7 +8,7 @@ use dswmpc_kernel::node::{Node, RxEvent, ALARM_REPLAN_LATE};
 use dswmpc_tables::PLANT_F32;
 use proptest::prelude::*;
 
-type N<'t> = Node<'t, f32, 2, 1, 3, 7, 8>;
+type N<'t> = Node<'t, f32, 2, 1, 3, 7, 8, 4>;
 
 fn sync(tick: u16, counter: u8) -> (u32, Vec<u8>) {
     sync_in(tick, counter, 0)
@@ -301,7 +301,7 @@ fn setup_errors_display_what_is_wrong() {
     assert_eq!(e, SetupError::NoSuchSubsystem);
     assert_eq!(e.to_string(), "no such subsystem in the tables");
     // a node with a capacity below Example 1's (NB = 0 potential neighbours)
-    let e = Node::<'_, f32, 2, 1, 0, 7, 8>::new(&PLANT_F32, 0, Settings::default()).unwrap_err();
+    let e = Node::<'_, f32, 2, 1, 0, 7, 8, 4>::new(&PLANT_F32, 0, Settings::default()).unwrap_err();
     assert!(e.to_string().contains("capacities"), "{e}");
     let q = SetupError::Qp(QpSetupError::NotPositiveDefinite).to_string();
     assert!(q.starts_with("QP setup: ") && q.contains("diagonal"), "{q}");

@@ -267,11 +267,11 @@ fn a_lost_sync_of_a_switch_tick_is_re_planned_at_the_next_tick() {
     let rc = recovery_at(&r, tau + 1).expect("a Recovery");
     assert_eq!(usize::from(rc.topology), PLANT_F32.scheduled_topology(tau));
     assert!((0..SUBSYSTEMS).all(|i| rc.replaced.contains(i) && rc.replan.contains(i)));
-    // the re-plan of tau runs at tau + 1: N rounds of every node, tick tau
-    let rounds = frames_at(&r, tau + 1)
+    // the re-plan of tau runs at tau + 1: every node's y(0), tick tau
+    let replans = frames_at(&r, tau + 1)
         .filter(|f| matches!(f, Frame::Replan { frame, .. } if u32::from(frame.tick) == tau))
         .count();
-    assert_eq!(rounds, SUBSYSTEMS * PLANT_F32.horizon);
+    assert_eq!(replans, SUBSYSTEMS);
     for nd in &r.nodes {
         assert_eq!(nd.stats().replaced, 1);
         assert_eq!(nd.stats().forced, 0);

@@ -130,7 +130,21 @@ fn node_tables_hold_their_own_subsystem_and_the_others_dimensions() {
             );
             if i != j {
                 assert!(!a.is_full(), "node {i} holds subsystem {j}");
-                assert!(a.modes.is_empty() && a.mode_of_topology.is_empty());
+                let source = p.subsystems[i].replan_hood.contains(&(j as u8));
+                if source {
+                    // a re-plan source: its model, the same numbers, no sets
+                    assert!(a.has_model(), "node {i}, source {j}");
+                    assert_eq!((a.a, a.b, a.k), (b.a, b.b, b.k));
+                    assert_eq!(a.mode_of_topology, b.mode_of_topology);
+                    assert_eq!(a.potential_neighbors, b.potential_neighbors);
+                    for (ma, mb) in a.modes.iter().zip(b.modes) {
+                        assert_eq!(format!("{:?}", ma.neighbors), format!("{:?}", mb.neighbors));
+                        assert_eq!(ma.z.rows, 0);
+                    }
+                    assert_eq!((a.nz, a.hessian.len(), a.x_set.rows), (0, 0, 0));
+                } else {
+                    assert!(a.modes.is_empty() && a.mode_of_topology.is_empty());
+                }
                 continue;
             }
             assert!(a.is_full());

@@ -86,9 +86,9 @@ def test_gateway_passthrough_run_isolate(transport, tmp_path, inproc):
         res, _ = runs.run(SPEC, tmp_path / "out", bus=base, extra=["--isolate", "--steps", STEPS])
     finally:
         counts = gw.stop()
-    # 17 frames per tick, 20 start-up References, 20 Replans per switch, 3 end Syncs
+    # 17 frames per tick, 20 start-up References, 4 Replans per switch, 3 end Syncs
     switches = trajectory.switch_ticks(trajectory.rows(tmp_path / "out"))
-    assert counts.received == STEPS * 17 + 20 + len(switches) * 20 + 3, counts.received
+    assert counts.received == STEPS * 17 + 20 + len(switches) * 4 + 3, counts.received
     assert res["violations"] == 0
     d = trajectory.diff(inproc, tmp_path / "out")
     assert not d, "\n".join(d[:20])

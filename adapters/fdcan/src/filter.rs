@@ -24,12 +24,13 @@
 //! dual-id elements, larger cubes become mask elements. The cover is exact:
 //! every cube lies inside the accepted set. If plain pairs of ids need fewer
 //! elements (ceil(n / 2) for n ids), they are taken instead, so n ids never
-//! need more than that. For a node, the accepted set is Sync, its
-//! Measurement and Reference ids, and the Reference and Replan ids of each
-//! potential neighbour j (`0x200 + j` and `0x280 + j`), 3 + 2 P ids for P
-//! potential neighbours: at most P + 2 elements plus the reject, so up to 25
-//! neighbours always fit, and neighbours with adjacent indices share
-//! elements.
+//! need more than that. For a node, the accepted set is Sync, Recovery, its
+//! Measurement and Reference ids, the Reference id of each potential
+//! neighbour j (`0x200 + j`) and the Replan id of each other re-plan source
+//! k (`0x280 + k`, `SubsystemTable::replan_hood`), 4 + P + S ids for P
+//! potential neighbours and S sources besides the node: at most
+//! ceil((4 + P + S) / 2) elements plus the reject, so 54 ids always fit,
+//! and ids of adjacent indices share elements.
 //!
 //! [`Node::accepts`]: dswmpc_kernel::node::Node::accepts
 

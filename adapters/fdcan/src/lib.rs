@@ -259,9 +259,10 @@ impl<const TX: usize> Station<TX> {
         const NB: usize,
         const NZ: usize,
         const NK: usize,
+        const NH: usize,
     >(
         &mut self,
-        node: &mut Node<'_, T, NX, NU, NB, NZ, NK>,
+        node: &mut Node<'_, T, NX, NU, NB, NZ, NK, NH>,
         frame: &Frame,
         now: u32,
     ) -> RxEvent {
@@ -283,9 +284,10 @@ impl<const TX: usize> Station<TX> {
         const NB: usize,
         const NZ: usize,
         const NK: usize,
+        const NH: usize,
     >(
         &mut self,
-        node: &mut Node<'_, T, NX, NU, NB, NZ, NK>,
+        node: &mut Node<'_, T, NX, NU, NB, NZ, NK, NH>,
         now: u32,
     ) -> Option<StepOutput<T, NX, NU>> {
         let late = self
@@ -373,8 +375,9 @@ pub fn bus_setup<
     const NB: usize,
     const NZ: usize,
     const NK: usize,
+    const NH: usize,
 >(
-    node: &Node<'_, T, NX, NU, NB, NZ, NK>,
+    node: &Node<'_, T, NX, NU, NB, NZ, NK, NH>,
     plant: &PlantTable<'_, T>,
     clock_hz: u32,
     budget_us: u32,

@@ -44,13 +44,12 @@ fn check_node<'t>(node: &HostNode<'t, f32>, plant: &PlantTable<'t, f32>, what: &
         // never by the global filter: the last element rejects the rest
         assert!(!matches!(v, Verdict::Stored { element: None, .. }));
     }
-    // Sync, Recovery, Measurement, own Reference, and two ids per potential
-    // neighbour
-    let p = plant.subsystems[usize::from(node.index())]
-        .potential_neighbors
-        .len();
-    assert_eq!(accepted, 4 + 2 * p, "{what}");
-    assert!(setup.filters.elements().len() <= p + 2, "{what}");
+    // Sync, Recovery, Measurement, own Reference, the Reference of each
+    // potential neighbour and the Replan of each other re-plan source
+    let sub = &plant.subsystems[usize::from(node.index())];
+    let (p, s) = (sub.potential_neighbors.len(), sub.replan_hood.len() - 1);
+    assert_eq!(accepted, 4 + p + s, "{what}");
+    assert!(setup.filters.elements().len() <= (4 + p + s).div_ceil(2), "{what}");
     setup
 }
 
@@ -76,8 +75,8 @@ fn example(n: usize) -> (String, Vec<BusSetup>) {
 }
 
 /// The rule of `choose_rates` on Example 1, with the kernel's tick counts:
-/// the worst tick is over the 8 ms budget at 500 kbit/s and within it at
-/// 1 Mbit/s, so 1 Mbit/s is chosen, with that tick as the plan's worst.
+/// the worst tick is over the 8 ms budget at 250 kbit/s and within it at
+/// 500 kbit/s, so 500 kbit/s is chosen, with that tick as the plan's worst.
 fn example1_rates(plant: &PlantTable<f32>) {
     let at = |nominal| BitRates {
         nominal,
@@ -91,29 +90,29 @@ fn example1_rates(plant: &PlantTable<f32>) {
             .unwrap()
     };
     let budget_ns = u64::from(BUDGET_US) * 1000;
-    assert!(worst(at(500_000)).ns_max(at(500_000)) > budget_ns);
-    let w = worst(at(1_000_000));
-    assert!(w.ns_max(at(1_000_000)) <= budget_ns, "{w:?}");
+    assert!(worst(at(250_000)).ns_max(at(250_000)) > budget_ns);
+    let w = worst(at(500_000));
+    assert!(w.ns_max(at(500_000)) <= budget_ns, "{w:?}");
     let plan = choose_rates(plant, BUDGET_US).unwrap();
-    assert_eq!((plan.rates, plan.worst), (at(1_000_000), w));
+    assert_eq!((plan.rates, plan.worst), (at(500_000), w));
 }
 
 #[test]
 fn example1() {
     let (_, setups) = example(1);
     let s = &setups[0];
-    // the recovery tick after a lost Sync of a switch (8.24 ms at 500
-    // kbit/s) is over the 8 ms budget: 1 Mbit/s
-    assert_eq!(s.plan.rates.nominal, 1_000_000);
-    assert_eq!(s.plan.worst.kind, TickKind::Recovery);
+    // the worst tick, the rejoin after a restart (7.31 ms at 500 kbit/s),
+    // is within the 8 ms budget: 500 kbit/s
+    assert_eq!(s.plan.rates.nominal, 500_000);
+    assert_eq!(s.plan.worst.kind, TickKind::Rejoin);
     assert_eq!(
         (s.timing.nominal, s.timing.data),
         (
             BitTiming {
                 prescaler: 1,
-                seg1: 63,
-                seg2: 16,
-                sjw: 16
+                seg1: 127,
+                seg2: 32,
+                sjw: 32
             },
             BitTiming {
                 prescaler: 1,
@@ -161,7 +160,7 @@ fn the_tables_crate() {
     let plant: &'static PlantTable<'static, f32> = &PLANT_F32;
     example1_rates(plant);
     let plan = choose_rates(plant, BUDGET_US).unwrap();
-    assert_eq!(plan.rates.nominal, 1_000_000);
+    assert_eq!(plan.rates.nominal, 500_000);
     for i in 0..SUBSYSTEMS {
         let node = Node::<f32>::new(plant, i, Settings::default()).unwrap();
         let s = bus_setup(&node, plant, CLOCK_HZ, BUDGET_US).unwrap();

@@ -60,8 +60,9 @@ enum View {
     /// The whole plant (`PLANT_F32`, `PLANT_F64`): the coordinator, the
     /// simulators and the self-tests.
     Whole,
-    /// Node i's tables (`NODE_<i>_F32`): subsystem i in full, the others by
-    /// their index and dimensions, no topology names. A node's image links only
+    /// Node i's tables (`NODE_<i>_F32`): subsystem i in full, its re-plan's
+    /// sources by their model, the others by their index and dimensions, no
+    /// topology names. A node's image links only
     /// its own table, which keeps a plant of many modes or topologies
     /// (Example 3: 2401) within a node's flash.
     Node(usize),
@@ -84,7 +85,7 @@ fn stub(w: &mut String, index: usize, nx: usize, nu: usize) {
         w,
         "        SubsystemTable {{ index: {index}, nx: {nx}, nu: {nu}, a: &[], b: &[], k: &[], q: &[], r: &[], p: &[], \
 x_set: {empty}, u_set: {empty}, modes: &[], mode_of_topology: &[], transitions: &[], potential_neighbors: &[], \
-nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], f_map: &[], max_iterations: 0 }},"
+replan_hood: &[], nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], f_map: &[], max_iterations: 0 }},"
     );
 }
 
@@ -93,9 +94,15 @@ fn plant(p: &PlantData, f: Float, view: View) -> String {
     let w = &mut s;
     plant_header(w, p, f, view);
     let _ = writeln!(w, "    subsystems: &[");
+    let hood = match view {
+        View::Whole => Vec::new(),
+        View::Node(i) => p.replan_hood(i),
+    };
     for sub in &p.subsystems {
         if view.holds(sub.index) {
-            subsystem(w, sub, f);
+            subsystem(w, p, sub, f, Part::Full);
+        } else if hood.contains(&(sub.index as u8)) {
+            subsystem(w, p, sub, f, Part::Model);
         } else {
             stub(w, sub.index, sub.nx, sub.nu);
         }
@@ -122,7 +129,7 @@ fn plant_header(w: &mut String, p: &PlantData, f: Float, view: View) {
     if let View::Node(i) = view {
         let _ = writeln!(
             w,
-            "/// Node {i}'s tables: subsystem {i} in full, the others by their dimensions."
+            "/// Node {i}'s tables: subsystem {i} in full, its re-plan's sources by their model, the others by their dimensions."
         );
     }
     let _ = writeln!(
@@ -147,28 +154,47 @@ fn plant_header(w: &mut String, p: &PlantData, f: Float, view: View) {
     let _ = writeln!(w, "    topology_names: &[{}],", names.join(", "));
 }
 
-/// One subsystem in full: its model and weights, sets, modes (Eq. 35's
-/// tables of each), and its QP's fixed matrices.
-fn subsystem(w: &mut String, sub: &SubsystemData, f: Float) {
+/// How much of a subsystem a view holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// Everything: the node's own subsystem, or any in the whole view.
+    Full,
+    /// A re-plan source of the node (`SubsystemTable::replan_hood`): the
+    /// model it runs the re-plan by (A, B, K, the modes' neighbours, the mode
+    /// of every topology, the potential neighbours); no sets, no QP.
+    Model,
+}
+
+/// One subsystem: its model and weights, sets, modes (Eq. 35's tables of
+/// each), and its QP's fixed matrices; or its model alone ([`Part::Model`]).
+fn subsystem(w: &mut String, p: &PlantData, sub: &SubsystemData, f: Float, part: Part) {
+    let full = part == Part::Full;
+    let none: &[f64] = &[];
     let _ = writeln!(w, "        SubsystemTable {{");
     let _ = writeln!(w, "            index: {},", sub.index);
     let _ = writeln!(w, "            nx: {},", sub.nx);
     let _ = writeln!(w, "            nu: {},", sub.nu);
     for (name, m) in [
-        ("a", &sub.a),
-        ("b", &sub.b),
-        ("k", &sub.k),
-        ("q", &sub.q),
-        ("r", &sub.r),
-        ("p", &sub.p),
+        ("a", &sub.a[..]),
+        ("b", &sub.b[..]),
+        ("k", &sub.k[..]),
+        ("q", if full { &sub.q[..] } else { none }),
+        ("r", if full { &sub.r[..] } else { none }),
+        ("p", if full { &sub.p[..] } else { none }),
     ] {
         let _ = writeln!(w, "            {name}: {},", f.slice(m));
     }
-    let _ = writeln!(w, "            x_set: {},", f.set(&sub.x_set));
-    let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
+    let empty = "SetTable { rows: 0, cols: 0, h_mat: &[], h: &[], pairs: 0 }";
+    if full {
+        let _ = writeln!(w, "            x_set: {},", f.set(&sub.x_set));
+        let _ = writeln!(w, "            u_set: {},", f.set(&sub.u_set));
+    } else {
+        let _ = writeln!(w, "            x_set: {empty},");
+        let _ = writeln!(w, "            u_set: {empty},");
+    }
     let _ = writeln!(w, "            modes: &[");
     for m in &sub.modes {
-        mode(w, m, f);
+        mode(w, m, f, part);
     }
     let _ = writeln!(w, "            ],");
     let _ = writeln!(
@@ -181,12 +207,27 @@ fn subsystem(w: &mut String, sub: &SubsystemData, f: Float) {
         .iter()
         .map(|(a, b)| format!("({a}, {b})"))
         .collect();
-    let _ = writeln!(w, "            transitions: &[{}],", tr.join(", "));
+    let tr = if full { tr.join(", ") } else { String::new() };
+    let _ = writeln!(w, "            transitions: &[{tr}],");
     let _ = writeln!(
         w,
         "            potential_neighbors: &[{}],",
         join(&sub.potential_neighbors)
     );
+    let hood = if full {
+        p.replan_hood(sub.index)
+    } else {
+        Vec::new()
+    };
+    let _ = writeln!(w, "            replan_hood: &[{}],", join(&hood));
+    if !full {
+        let _ = writeln!(
+            w,
+            "            nz: 0, prediction: &[], hessian: &[], hessian_chol: &[], f_map: &[], max_iterations: 0,"
+        );
+        let _ = writeln!(w, "        }},");
+        return;
+    }
     let _ = writeln!(w, "            nz: {},", sub.nz);
     let _ = writeln!(w, "            prediction: {},", f.slice(&sub.prediction));
     let _ = writeln!(w, "            hessian: {},", f.slice(&sub.hessian));
@@ -200,8 +241,9 @@ fn subsystem(w: &mut String, sub: &SubsystemData, f: Float) {
     let _ = writeln!(w, "        }},");
 }
 
-/// One local mode: its neighbours' models and its sets.
-fn mode(w: &mut String, m: &ModeData, f: Float) {
+/// One local mode: its neighbours' models and its sets (none for a
+/// [`Part::Model`]).
+fn mode(w: &mut String, m: &ModeData, f: Float, part: Part) {
     let _ = writeln!(w, "                ModeTable {{");
     let _ = writeln!(w, "                    name: {:?},", m.name);
     let _ = writeln!(w, "                    neighbors: &[");
@@ -217,6 +259,16 @@ fn mode(w: &mut String, m: &ModeData, f: Float) {
         );
     }
     let _ = writeln!(w, "                    ],");
+    if part == Part::Model {
+        let empty = "SetTable { rows: 0, cols: 0, h_mat: &[], h: &[], pairs: 0 }";
+        for name in ["z", "de", "du", "xhat", "uhat", "t"] {
+            let _ = writeln!(w, "                    {name}: {empty},");
+        }
+        let _ = writeln!(w, "                    row_norms: &[],");
+        let _ = writeln!(w, "                    origin_ball: [0.0; 6],");
+        let _ = writeln!(w, "                }},");
+        return;
+    }
     for (name, set) in [
         ("z", &m.z),
         ("de", &m.de),
@@ -313,9 +365,9 @@ fn capacity(p: &PlantData) -> String {
     let c = p.tables_in::<f64>(&arena).capacity();
     format!(
         "/// The least node capacities that hold every subsystem of this plant.
-pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk} }};
+pub const CAPACITY: Capacity = Capacity {{ nx: {nx}, nu: {nu}, nb: {nb}, nz: {nz}, nk: {nk}, nh: {nh} }};
 /// A node of this plant (`dswmpc_kernel::node::Node` at [`CAPACITY`]).
-pub type Node<'t, T> = dswmpc_kernel::node::Node<'t, T, {nx}, {nu}, {nb}, {nz}, {nk}>;
+pub type Node<'t, T> = dswmpc_kernel::node::Node<'t, T, {nx}, {nu}, {nb}, {nz}, {nk}, {nh}>;
 /// The plant side of the bus for this plant (`dswmpc_kernel::coordinator`).
 pub type Coordinator<'t, T> = dswmpc_kernel::coordinator::Coordinator<'t, T, {nx}, {nu}, {m}, {nk}>;
 /// The frames of this plant.
@@ -330,6 +382,7 @@ const _: () = assert!(PLANT_F32.subsystems.len() == SUBSYSTEMS);
         nb = c.nb,
         nz = c.nz,
         nk = c.nk,
+        nh = c.nh,
         m = p.subsystems.len(),
     )
 }

@@ -3,7 +3,7 @@
 //! response time of its lowest-priority frame.
 //!
 //! One tick: Sync, M Measurements, M Actuations, M References, M Heartbeats.
-//! A switch tick adds N rounds of M Replan frames, the start tick the
+//! A switch tick adds M Replan frames (one per node), the start tick the
 //! coordinator's M N start-plan References. Payload lengths come from the
 //! kernel's codec (`FrameKind::layout`); the frames of each tick and their
 //! bit counts with worst-case bit stuffing from `dswmpc_kernel::frames::wire`

@@ -6,8 +6,10 @@
 //! - the plant station (the coordinator) has an interface on every bus: it
 //!   sends the Sync (and a Recovery) on each, and a node's start-up plan and
 //!   rejoin windows on that node's bus;
-//! - a gateway forwards every Reference and Replan frame of node j from j's
-//!   bus to each other bus that holds a node listening to j (the kernel's
+//! - a gateway forwards every Reference frame of node j from j's bus to each
+//!   other bus that holds a node with j as a potential neighbour, and its
+//!   Replan frame to each that holds a node with j among its re-plan's
+//!   sources (within N hops: `SubsystemTable::replan_hood`; the kernel's
 //!   can-gw, one rule per id and pair of buses, its default of one hop, so
 //!   that a forwarded frame is never forwarded again).
 //!
@@ -75,12 +77,12 @@ fn on_bus(plant: &BusPlant, bus_of: &[Option<usize>], b: usize, f: &TxFrame) -> 
         return true; // the Sync and the Recovery frame: on every bus
     };
     let at = |i: usize| bus_of.get(i).copied().flatten() == Some(b);
-    at(n)
-        || (matches!(f.kind, FrameKind::Reference | FrameKind::Replan)
-            && plant
-                .subscribers
-                .get(n)
-                .is_some_and(|subs| subs.iter().any(|&s| at(s))))
+    let listeners = match f.kind {
+        FrameKind::Reference => plant.subscribers.get(n),
+        FrameKind::Replan => plant.replan_listeners.get(n),
+        _ => None,
+    };
+    at(n) || listeners.is_some_and(|subs| subs.iter().any(|&s| at(s)))
 }
 
 /// Each bus's frames of one tick, in queue order.
@@ -213,16 +215,19 @@ impl BusPlan {
     /// The frames the gateways forward: each id once per pair of buses.
     pub fn crossings(&self, plant: &BusPlant) -> Vec<Crossing> {
         let mut out = Vec::new();
-        for (j, subs) in plant.subscribers.iter().enumerate() {
+        for j in 0..plant.dims.len() {
             let from = self.bus_of[j];
-            let mut to: Vec<usize> = subs
-                .iter()
-                .map(|&s| self.bus_of[s])
-                .filter(|&b| b != from)
-                .collect();
-            to.sort_unstable();
-            to.dedup();
-            for kind in [FrameKind::Reference, FrameKind::Replan] {
+            for (kind, subs) in [
+                (FrameKind::Reference, &plant.subscribers[j]),
+                (FrameKind::Replan, &plant.replan_listeners[j]),
+            ] {
+                let mut to: Vec<usize> = subs
+                    .iter()
+                    .map(|&s| self.bus_of[s])
+                    .filter(|&b| b != from)
+                    .collect();
+                to.sort_unstable();
+                to.dedup();
                 let Ok(id) = kind.id(j as u8) else { continue };
                 for &t in &to {
                     out.push(Crossing {

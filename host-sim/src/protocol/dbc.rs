@@ -96,10 +96,18 @@ fn messages(plant: &BusPlant) -> Vec<Message> {
                     "PLANT".into(),
                     vec![node_name(i)],
                 ),
-                FrameKind::Reference | FrameKind::Replan => (
+                FrameKind::Reference => (
                     format!("{}_{i}", kind_upper(kind)),
                     node_name(i),
                     plant.subscribers[i].iter().map(|&j| node_name(j)).collect(),
+                ),
+                FrameKind::Replan => (
+                    format!("{}_{i}", kind_upper(kind)),
+                    node_name(i),
+                    plant.replan_listeners[i]
+                        .iter()
+                        .map(|&j| node_name(j))
+                        .collect(),
                 ),
                 FrameKind::Heartbeat => (
                     format!("HEARTBEAT_{i}"),
@@ -182,7 +190,7 @@ fn message_comment(m: &Message) -> String {
             "Reference: node {i} to its neighbours (at start-up also the coordinator, PLANT, sends node {i}'s plan on this id)."
         ),
         FrameKind::Replan => format!(
-            "Replan: node {i} to its neighbours, one round of the re-plan at a topology switch."
+            "Replan: node {i} to the nodes within N hops, its y(0) of the re-plan at a topology switch."
         ),
         FrameKind::Heartbeat => format!("Heartbeat of node {i}."),
     }
@@ -212,10 +220,10 @@ fn field_comment(kind: FrameKind, i: usize, f: &WireField) -> String {
         (FrameKind::Reference, "x_ref") => format!("Reference state sample x~_{i}(t+N), state {k}."),
         (FrameKind::Reference, "u_ref") => format!("Reference input sample u~_{i}(t+N), input {k}."),
         (FrameKind::Replan, "tick") => "The switch tick tau.".into(),
-        (FrameKind::Replan, "round") => format!("Round l (0..N-1): the sample is x~_{i}(tau+l)."),
-        (FrameKind::Replan, "x") if k == 0 => format!("y_{i}(l), the coupled terminal-law trajectory of the new topology, state 0."),
-        (FrameKind::Replan, "x") => format!("y_{i}(l), state {k}."),
-        (FrameKind::Replan, "u") => format!("K_{i} y_{i}(l), input {k}."),
+        (FrameKind::Replan, "round") => "Always 0: the sample is y(0), for tau.".into(),
+        (FrameKind::Replan, "x") if k == 0 => format!("y_{i}(0) = x^_{i}(1|tau-1), where the coupled terminal-law trajectory of the new topology starts, state 0."),
+        (FrameKind::Replan, "x") => format!("y_{i}(0), state {k}."),
+        (FrameKind::Replan, "u") => format!("K_{i} y_{i}(0), input {k}."),
         (FrameKind::Heartbeat, "tick") => "Sender's latest tick.".into(),
         (FrameKind::Heartbeat, "digest") => format!("Tables identity, byte {k}: the first 3 bytes of the SHA-256 of the design's tables file body; the plant refuses a node whose digest is not its own."),
         (FrameKind::Heartbeat, "state") => "Bits 0..3: the step status (as in Actuation); bit 4 (0x10) re-plan incomplete at the deadline; bit 5 (0x20) switch inside the dwell time; bit 6 (0x40) re-plan from the measured state (no plan); bit 7 (0x80) a fault the single-fault rules do not cover (Recovery missing, replaced plan not taken, a missed switch).".into(),

@@ -26,9 +26,13 @@ pub struct BusPlant {
     pub horizon: usize,
     /// Node i's dimensions (subsystem i + 1 of the spec).
     pub dims: Vec<Dims>,
-    /// Who receives node i's Reference and Replan frames: the nodes that have
-    /// i as a potential neighbour in some topology (sorted).
+    /// Who receives node i's Reference frames: the nodes that have i as a
+    /// potential neighbour in some topology (sorted).
     pub subscribers: Vec<Vec<usize>>,
+    /// Who receives node i's Replan frame: the other nodes that have i among
+    /// their re-plan's sources (within N hops in the graph of potential
+    /// neighbours; `SubsystemTable::replan_hood`), sorted.
+    pub replan_listeners: Vec<Vec<usize>>,
 }
 
 impl BusPlant {
@@ -77,11 +81,21 @@ impl BusPlant {
             s.sort_unstable();
             s.dedup();
         }
+        let mut replan_listeners = vec![Vec::new(); m];
+        for i in 0..m {
+            let hood = dswmpc_host::data::within_hops(m, spec.horizon, i, |j| {
+                spec.possible_neighbors.get(j).cloned().unwrap_or_default()
+            });
+            for j in hood.into_iter().filter(|&j| j != i) {
+                replan_listeners[j].push(i);
+            }
+        }
         Ok(BusPlant {
             name: spec.name.clone(),
             horizon: spec.horizon,
             dims,
             subscribers,
+            replan_listeners,
         })
     }
 

@@ -37,8 +37,8 @@ pub type SimNode<'t, T> = dswmpc_host::capacity::HostNode<'t, T>;
 /// capacities, for every node id of the frame format.
 pub type SimCoordinator<'t, T> = dswmpc_host::capacity::HostCoordinator<'t, T>;
 
-/// Rounds of delivery per tick before the deadline, beyond the N rounds of a
-/// re-plan at a switch (start plan, steps, actuations, and slack).
+/// Rounds of delivery per tick before the deadline beyond N (a re-plan at a
+/// switch, the start plan, steps, actuations, and slack).
 const EXTRA_ROUNDS: usize = 6;
 
 /// Why a closed loop of nodes cannot run.

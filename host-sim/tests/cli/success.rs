@@ -308,7 +308,15 @@ fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
     // a refused plan writes no file
     let none = dir.path("none.json");
     let none_arg = none.to_string_lossy().to_string();
-    let refused = sim(["busplan", "--ring", "12", "--json", none_arg.as_str()]);
+    let refused = sim([
+        "busplan",
+        "--ring",
+        "12",
+        "--buses",
+        "1",
+        "--json",
+        none_arg.as_str(),
+    ]);
     assert_eq!(refused.status.code(), Some(3));
     assert!(!none.exists());
     let no = sim(["busplan", EXAMPLE1, "--period-ms", "10"]);
@@ -316,7 +324,7 @@ fn busplan_plans_a_ring_and_refuses_what_does_not_fit() {
     assert!(no.stdout.is_empty());
     let e = text(&no.stderr);
     assert!(
-        e.contains(EXAMPLE1) && e.contains("node 1 alone") && e.contains("recovery tick"),
+        e.contains(EXAMPLE1) && e.contains("node 1 alone") && e.contains("rejoin tick"),
         "{e}"
     );
     let bad = sim(["busplan", "--ring", "12", "--rates", "3M/8M"]);

@@ -10,12 +10,13 @@ fn busload_of_example1() {
         .unwrap();
     let steady = tick_frames(&plant, TickKind::Steady);
     assert_eq!(steady.len(), 1 + 4 * 4);
-    assert_eq!(tick_frames(&plant, TickKind::Switch).len(), 17 + 4 * 5);
+    // one Replan per node at a switch, N = 5 start References per node
+    assert_eq!(tick_frames(&plant, TickKind::Switch).len(), 17 + 4);
     assert_eq!(tick_frames(&plant, TickKind::Start).len(), 17 + 4 * 5);
     // the Recovery frame, the re-plan and every Reference sent again
     assert_eq!(
         tick_frames(&plant, TickKind::Recovery).len(),
-        1 + 17 + 4 * 5 + 4
+        1 + 17 + 4 + 4
     );
     let period = 10_000_000;
     let l = tick_load(&plant, TickKind::Steady, false, period);
@@ -128,7 +129,7 @@ fn the_error_burst_each_tick_survives() {
 /// paper's examples, so the timing plans that have the recovery tick (the
 /// board's) cover it (docs/notes.md, "A restarted node").
 #[test]
-fn the_rejoin_tick_is_within_the_recovery_tick() {
+fn the_rejoin_tick_carries_the_windows_of_the_node_with_the_most() {
     for e in 1..=3 {
         let plant =
             BusPlant::read(&Path::new(ROOT).join(format!("examples/paper/example{e}.toml")))
@@ -143,13 +144,10 @@ fn the_rejoin_tick_is_within_the_recovery_tick() {
         assert_eq!((extra - (n - 1)) % n, 0, "example {e}: {extra}");
         let period = 10_000_000;
         let r = tick_load(&plant, TickKind::Rejoin, false, period);
-        let c = tick_load(&plant, TickKind::Recovery, false, period);
-        assert!(
-            r.ns_max <= c.ns_max,
-            "example {e}: {} > {}",
-            r.ns_max,
-            c.ns_max
-        );
         assert!(r.ns_max > tick_load(&plant, TickKind::Steady, false, period).ns_max);
+        // the windows cost more than a re-plan sent again: the rejoin is the
+        // worst tick after a single fault (one Replan per node)
+        let c = tick_load(&plant, TickKind::Recovery, false, period);
+        assert!(r.ns_max > c.ns_max, "example {e}: {} <= {}", r.ns_max, c.ns_max);
     }
 }

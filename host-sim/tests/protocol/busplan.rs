@@ -76,17 +76,24 @@ fn a_ring_falls_into_arcs_within_the_limit_and_exactly_its_crossings_cross() {
     for i in 1..m {
         assert!(p.bus_of[i] == p.bus_of[i - 1] || p.bus_of[i] == p.bus_of[i - 1] + 1);
     }
-    // the crossings, brute force: node j's Reference and Replan go from j's
-    // bus to every other bus with a node that listens to j, and nothing else
+    // the crossings, brute force: node j's Reference goes from j's bus to
+    // every other bus with a ring neighbour of j, its Replan to every other
+    // bus with a node within N ring hops of j (j among its re-plan's
+    // sources), and nothing else
+    let n = plant.horizon;
+    let hops = |i: usize, j: usize| {
+        let d = (i + m - j) % m;
+        d.min(m - d)
+    };
     let mut expected = Vec::new();
     for j in 0..m {
-        let mut to: Vec<usize> = (0..m)
-            .filter(|&i| plant.subscribers[j].contains(&i) && p.bus_of[i] != p.bus_of[j])
-            .map(|i| p.bus_of[i])
-            .collect();
-        to.sort_unstable();
-        to.dedup();
-        for kind in [FrameKind::Reference, FrameKind::Replan] {
+        for (kind, reach) in [(FrameKind::Reference, 1), (FrameKind::Replan, n)] {
+            let mut to: Vec<usize> = (0..m)
+                .filter(|&i| i != j && hops(i, j) <= reach && p.bus_of[i] != p.bus_of[j])
+                .map(|i| p.bus_of[i])
+                .collect();
+            to.sort_unstable();
+            to.dedup();
             for &t in &to {
                 expected.push((p.bus_of[j], t, kind.id(j as u8).unwrap()));
             }

@@ -28,6 +28,7 @@ impl PlantData {
     /// tools and tests that run the kernel on any spec without a build step.
     pub fn tables_in<'a, T: Real>(&self, arena: &'a Bump) -> &'a PlantTable<'a, T> {
         let subsystems = arena.alloc_slice_fill_iter(self.subsystems.iter().map(|s| {
+            let replan_hood = arena.alloc_slice_copy(&self.replan_hood(s.index));
             let modes = arena.alloc_slice_fill_iter(s.modes.iter().map(|m| ModeTable {
                 name: arena.alloc_str(&m.name),
                 neighbors: arena.alloc_slice_fill_iter(m.neighbors.iter().map(|n| NeighborTable {
@@ -62,6 +63,7 @@ impl PlantData {
                 mode_of_topology: arena.alloc_slice_copy(&s.mode_of_topology),
                 transitions: arena.alloc_slice_copy(&s.transitions),
                 potential_neighbors: arena.alloc_slice_copy(&s.potential_neighbors),
+                replan_hood,
                 nz: s.nz,
                 prediction: slice_in(arena, &s.prediction),
                 hessian: slice_in(arena, &s.hessian),

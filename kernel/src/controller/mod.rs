@@ -29,6 +29,7 @@ pub use cost::PlanCost;
 use export::LastQpData;
 pub use export::{LastQp, QpAt};
 use rows::{Block, RowKey};
+pub(crate) use references::{add_coupling, coupling_rows};
 use window::Window;
 
 /// Settings of a controller (plain data, with defaults: every field's own).

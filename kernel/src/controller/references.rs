@@ -3,6 +3,7 @@
 
 use super::window::Window;
 use super::{Controller, ReplanOrigin};
+use crate::replan::Sources;
 use crate::linalg::{dot_short, matvec};
 use crate::real::Real;
 use crate::tables::{ModeTable, NeighborTable};
@@ -107,40 +108,31 @@ impl<
         })
     }
 
-    /// Re-plan part 3: y(l+1) = (A_ii + B_ii K_i) y(l) + sum_j A_ij y_j(l) +
-    /// B_ij u_j(l) over the neighbours of `topology`'s local mode, from the own
-    /// sample and the neighbours' samples at tick + l (set by
-    /// [`Controller::set_reference`]); stored as x~(tick+l+1), u~ = K y. False
-    /// (nothing stored) while a sample is missing.
-    pub fn replan_advance(&mut self, tick: u32, topology: usize, l: usize) -> bool {
-        let sub = self.sub;
-        let (nx, nu) = (sub.nx.min(NX), sub.nu.min(NU));
-        let Some(mode) = sub
-            .mode_of_topology
-            .get(topology)
-            .and_then(|&m| sub.modes.get(m as usize))
-        else {
-            return false;
-        };
-        let t = tick.wrapping_add(l as u32);
-        let Some((y, u)) = self.own.get(t).map(|(y, u)| (*y, *u)) else {
-            return false;
-        };
-        let mut c = [T::ZERO; NX];
-        if self.coupling(mode, t, &mut c).is_none() {
-            return false;
-        }
-        let mut next = [T::ZERO; NX];
-        matvec(sub.a, nx, nx, &y, &mut next);
-        let mut bu = [T::ZERO; NX];
-        matvec(sub.b, nx, nu, &u, &mut bu);
-        for i in 0..nx {
-            next[i] += bu[i] + c[i];
-        }
-        let mut un = [T::ZERO; NU];
-        matvec(sub.k, nu, nx, &next, &mut un);
-        self.own.set(t.wrapping_add(1), &next[..nx], &un[..nu]);
-        true
+    /// Re-plan part 3: the samples y(0..N-1) of the own subsystem and of
+    /// every potential neighbour from the sources' y(0) of the switch at
+    /// `tick` in `topology` ([`Sources::run`]), stored as x~(tick + l),
+    /// u~(tick + l) = K y(l) (the own y(0) again: the wire's value, which
+    /// every station's run starts from). False while the own y(0..N-1) are
+    /// not all known (a source's sample is missing).
+    pub fn replan_run<const NH: usize>(
+        &mut self,
+        tick: u32,
+        topology: usize,
+        sources: &Sources<T, NX, NU, NH>,
+    ) -> bool {
+        let plant = self.plant;
+        let me = self.sub.index;
+        let (nx, nu) = (self.sub.nx.min(NX), self.sub.nu.min(NU));
+        sources.run(plant, topology, |j, l, y, u| {
+            let t = tick.wrapping_add(l as u32);
+            if j == me {
+                self.own.set(t, &y[..nx], &u[..nu]);
+            } else if let Some(sub) = plant.subsystems.get(j) {
+                let (nxj, nuj) = (sub.nx.min(NX), sub.nu.min(NU));
+                self.set_reference(j, t, &y[..nxj], &u[..nuj]);
+            }
+        });
+        self.own_ready(tick)
     }
 
     /// The own window's entry x~(tick), u~(tick) (a re-plan sample to send).
@@ -382,7 +374,7 @@ impl<
 
 /// The rows of A_ij and B_ij in pairs: `validate` has checked that both
 /// have the subsystem's nx rows and that nb.nx, nb.nu > 0.
-fn coupling_rows<'n, T>(
+pub(crate) fn coupling_rows<'n, T>(
     nb: &'n NeighborTable<'_, T>,
 ) -> core::iter::Zip<core::slice::ChunksExact<'n, T>, core::slice::ChunksExact<'n, T>> {
     nb.a.chunks_exact(nb.nx.max(1))
@@ -393,7 +385,7 @@ fn coupling_rows<'n, T>(
 /// (row by row: each row's two sums are formed from 0 and added in turn),
 /// the rows of [`coupling_rows`].
 #[inline]
-fn add_coupling<'n, T: Real, const NX: usize, const NU: usize>(
+pub(crate) fn add_coupling<'n, T: Real, const NX: usize, const NU: usize>(
     rows: impl Iterator<Item = (&'n [T], &'n [T])>,
     xj: &[T; NX],
     uj: &[T; NU],

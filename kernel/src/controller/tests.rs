@@ -78,6 +78,7 @@ fn with_edited_tables<R>(
         mode_of_topology: &[0],
         transitions: &[],
         potential_neighbors: &[],
+        replan_hood: &[0],
         nz: 3,
         prediction: &prediction,
         hessian: &eye,

@@ -25,7 +25,7 @@ pub(super) struct HeldEntry<const NX: usize, const NU: usize> {
 pub(super) enum HeldAs {
     /// Reference frames, plan tick s - N.
     Reference,
-    /// Replan frames of the re-plan at this tick, round s - tick.
+    /// Replan frames of the re-plan at this tick (its y(0), s = tick).
     Replan(u16),
 }
 
@@ -125,12 +125,13 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         }
     }
 
-    /// The neighbours' part of a rejoin after a switch at the tick before
-    /// (this tick t): the samples of their re-plans of t - 1, as Replan
-    /// frames of that tick, and their References of t - 1 (x~(t - 1 + N)),
-    /// of the neighbours that finished that re-plan (not in `replanning`:
-    /// the others send their samples again themselves). Those have no
-    /// reason to send them again, and the node ignored them while it asked.
+    /// The sources' part of a rejoin after a switch at the tick before (this
+    /// tick t): their y(0) of the re-plan of t - 1, as Replan frames of that
+    /// tick, from which the node runs the re-plan itself, and the
+    /// neighbours' References of t - 1 (x~(t - 1 + N)); of the sources whose
+    /// Replan the plant saw (not in `replanning`: the others send theirs
+    /// again themselves). Those have no reason to send them again, and the
+    /// node ignored them while it asked.
     pub(super) fn send_rejoin_replans(
         &mut self,
         i: usize,
@@ -142,13 +143,17 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         };
         let n = self.plant.horizon as u16;
         let before = self.tick.wrapping_sub(1);
+        for &j in sub.replan_hood {
+            let j = usize::from(j);
+            if j != i && !replanning.contains(j) {
+                self.send_held(j, before, 1, HeldAs::Replan(before), tx);
+            }
+        }
         for &j in sub.potential_neighbors {
             let j = usize::from(j);
-            if replanning.contains(j) {
-                continue;
+            if !replanning.contains(j) {
+                self.send_held(j, before.wrapping_add(n), 1, HeldAs::Reference, tx);
             }
-            self.send_held(j, before, n, HeldAs::Replan(before), tx);
-            self.send_held(j, before.wrapping_add(n), 1, HeldAs::Reference, tx);
         }
     }
 

@@ -37,6 +37,7 @@ use crate::frames::{
     SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::real::Real;
+use crate::replan::Sources;
 use crate::tables::PlantTable;
 
 mod held;
@@ -119,10 +120,8 @@ pub struct NodeReport<const NU: usize> {
     pub iterations: u8,
     /// The alarm bits of the node's Heartbeat of this tick (0 if none came).
     pub alarm: u8,
-    /// True if the node sent a Replan frame during this tick.
+    /// True if the node sent its Replan frame (its y(0)) during this tick.
     pub replanned: bool,
-    /// The re-plan rounds of this tick seen from the node, one bit per round.
-    pub rounds: u64,
     /// True once the node's Heartbeat of this tick arrived (its last frame
     /// of the tick: its Actuation and Reference were sent before it).
     pub heartbeat: bool,
@@ -146,7 +145,6 @@ impl<const NU: usize> NodeReport<NU> {
         iterations: 0,
         alarm: 0,
         replanned: false,
-        rounds: 0,
         heartbeat: false,
         foreign: None,
         offset: [0.0; NU],
@@ -206,6 +204,9 @@ pub struct Coordinator<
     /// The same after the tick before.
     dwell_before: [u8; M],
     counters: [StreamCounters; M],
+    /// Every node's y(0) of the last re-plan (the coordinator runs it as the
+    /// nodes do, for the windows it holds).
+    sources: Sources<T, NX, NU, M>,
 }
 
 /// Why a coordinator cannot be built for some tables.
@@ -272,6 +273,8 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
             mode: [0; M],
             dwell_before: [0; M],
             counters: [StreamCounters::default(); M],
+            sources: Sources::all(plant.subsystems.len())
+                .map_err(|_| CoordinatorError::Capacity)?,
         })
     }
 
@@ -432,15 +435,13 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         let mut replaced = NodeMask::default();
         let mut resend = NodeMask::default();
         let mut replan = NodeMask::default();
-        // at a topology switch every node sends the N rounds of its re-plan
+        // at a topology switch every node sends its re-plan's y(0)
         let switch = self.topology_before.is_some_and(|b| b != self.topology);
-        let n = self.plant.horizon.min(64);
-        let all_rounds = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
         for (i, r) in self.reports.iter().enumerate().take(m) {
             if self.simulated.contains(i) {
                 continue;
             }
-            if switch && r.rounds & all_rounds != all_rounds {
+            if switch && !r.replanned {
                 replan.insert(i);
             }
             let planless = r.status == crate::controller::StepStatus::NoPlan as u8

@@ -3,7 +3,8 @@
 //! of a rejoin).
 
 use super::Coordinator;
-use crate::frames::{tick_diff, Frame, FrameError};
+use crate::frames::{tick_diff, Dims, Frame, FrameError};
+use crate::linalg::{to_f32, widen};
 use crate::node::{STATE_REJOIN, STATE_STATUS_MASK};
 use crate::real::Real;
 
@@ -83,30 +84,55 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
                     }
                 }
             }
-            Frame::Replan { frame, .. } => {
+            Frame::Replan { frame, dims } => {
                 let i = usize::from(frame.node);
                 if let Some(c) = self.counters.get_mut(i) {
                     c.replan = frame.counter.wrapping_add(1);
                 }
                 // a re-plan of this tick (or finished at the next): its
-                // sample y_i(round) is x~_i(tick + round) at every station
+                // y_i(0) is x~_i(tick) at every station, and with the other
+                // sources' it determines the rest of every window
                 let of = frame.tick;
                 if i < self.plant.subsystems.len()
                     && (0..=1).contains(&tick_diff(tick, of))
-                    && usize::from(frame.round) < self.plant.horizon
+                    && frame.round == 0
                 {
-                    let sample = of.wrapping_add(u16::from(frame.round));
                     let (x, u) = (frame.x, frame.u);
-                    self.hold(i, sample, Some(frame.counter), true, &x, &u);
+                    self.hold(i, of, Some(frame.counter), true, &x, &u);
+                    self.replan_source(i, of, dims, (&x, &u));
                 }
-                if frame.tick == tick {
+                if frame.tick == tick && frame.round == 0 {
                     if let Some(r) = self.reports.get_mut(i) {
                         r.replanned = true;
-                        r.rounds |= 1u64.checked_shl(u32::from(frame.round)).unwrap_or(0);
                     }
                 }
             }
             _ => {}
         }
+    }
+
+    /// Source i's y(0) of the re-plan at `of`: the coordinator runs the
+    /// re-plan as the nodes do ([`crate::replan`]) and holds every
+    /// y_j(1..N-1) it determines, as the stations hold them.
+    fn replan_source(&mut self, i: usize, of: u16, dims: Dims, (x, u): (&[f32; NX], &[f32; NU])) {
+        let at = u32::from(of);
+        if self.sources.tick() != Some(at) {
+            self.sources.begin(at);
+        }
+        if !self.sources.set(i, &widen(x, dims.nx), &widen(u, dims.nu)) {
+            return;
+        }
+        let topology = if of == self.tick {
+            self.topology
+        } else {
+            self.topology_before.unwrap_or(self.topology)
+        };
+        let sources = self.sources;
+        sources.run(self.plant, topology, |j, l, y, u| {
+            if l > 0 {
+                let sample = of.wrapping_add(l as u16);
+                self.hold(j, sample, None, true, &to_f32(y), &to_f32(u));
+            }
+        });
     }
 }

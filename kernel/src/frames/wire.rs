@@ -189,13 +189,13 @@ impl FrameBits {
 pub enum TickKind {
     /// Sync, and per subsystem Measurement, Actuation, Reference, Heartbeat.
     Steady,
-    /// A steady tick and N rounds of Replan per subsystem.
+    /// A steady tick and one Replan per subsystem (its re-plan's y(0)).
     Switch,
     /// A steady tick and the coordinator's N start-up References per subsystem.
     Start,
     /// The worst tick after a single fault (docs/notes.md, "Single faults"):
     /// the tick after a lost Sync of a switch, which carries the Recovery
-    /// frame, the whole re-plan (N rounds of Replan, finished late) and every
+    /// frame, the whole re-plan (every Replan, finished late) and every
     /// subsystem's Reference sent again besides a steady tick.
     Recovery,
     /// The tick after a node restarted away from a switch (docs/notes.md,
@@ -232,7 +232,7 @@ pub trait WirePlant {
     fn nodes(&self) -> usize;
     /// Node `i`'s dimensions (`i < nodes()`).
     fn dims(&self, i: usize) -> Dims;
-    /// The horizon N (Replan rounds per switch, start-up References per node).
+    /// The horizon N (start-up References per node).
     fn horizon(&self) -> usize;
     /// Node `i` receives node `j`'s Reference and Replan frames (`j` is a
     /// potential neighbour of `i`).
@@ -365,7 +365,7 @@ const fn per_node_frames(tick: TickKind) -> &'static [(FrameKind, Rounds)] {
         ],
         TickKind::Switch => &[
             (Measurement, One),
-            (Replan, Horizon),
+            (Replan, One),
             (Actuation, One),
             (Reference, One),
             (Heartbeat, One),
@@ -379,7 +379,7 @@ const fn per_node_frames(tick: TickKind) -> &'static [(FrameKind, Rounds)] {
         ],
         TickKind::Recovery => &[
             (Measurement, One),
-            (Replan, Horizon),
+            (Replan, One),
             (Reference, One),
             (Actuation, One),
             (Reference, One),

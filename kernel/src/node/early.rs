@@ -58,7 +58,8 @@ impl<
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<'t, T, NX, NU, NB, NZ, NK>
+        const NH: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK, NH>
 {
     /// Hold `frame` if it belongs to the tick after the current one and its
     /// slot is free; true if it was held.

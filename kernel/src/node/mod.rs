@@ -27,10 +27,11 @@
 //! from the one of the node's last step) the node re-plans before it steps
 //! (docs/notes.md, "The re-plan lemma"; docs/frames.md, "Re-plan at a
 //! switch"): it forgets the references for tau and later, sends
-//! Replan_i(tau, 0) with y_i(0) = x^_i(1|tau-1), and for l = 0..N-2, once
-//! every new neighbour's Replan_j(tau, l) is in, computes and sends
-//! y_i(l+1). The samples become the windows x~(tau..tau+N-1); the step then
-//! runs as usual, and the re-plan is its fallback plan. A re-plan still
+//! Replan_i(tau) with y_i(0) = x^_i(1|tau-1), and once the Replan frames of
+//! its sources are in ([`crate::replan`]), runs the coupled terminal-law
+//! system of the new topology for y(0..N-1) of itself and its neighbours.
+//! The samples become the windows x~(tau..tau+N-1); the step then runs as
+//! usual, and the re-plan is its fallback plan. A re-plan still
 //! incomplete at the deadline, a switch inside the dwell time, and a re-plan
 //! without a plan to start from are alarms ([`ALARM_REPLAN_LATE`],
 //! [`ALARM_INADMISSIBLE`], [`ALARM_NO_PLAN`]), sent in the Heartbeat's state.
@@ -43,6 +44,7 @@ use crate::frames::{
 };
 use crate::qp::QpSolver;
 use crate::real::Real;
+use crate::replan::Sources;
 use crate::tables::{PlantTable, SubsystemTable};
 use core::mem::MaybeUninit;
 
@@ -103,8 +105,8 @@ enum Rejoin {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct ReplanState {
     tick: u32,
-    /// Samples y(0..sent-1) sent so far (0: not begun).
-    sent: usize,
+    /// The own y(0) is sent.
+    sent: bool,
     done: bool,
 }
 
@@ -182,6 +184,7 @@ pub struct Node<
     const NB: usize,
     const NZ: usize,
     const NK: usize,
+    const NH: usize,
 > {
     ctrl: Controller<'t, T, NX, NU, NB, NZ, NK>,
     node: u8,
@@ -208,7 +211,10 @@ pub struct Node<
     /// The coordinator's start-up plan on the node's own Reference id.
     rx_own: RxState,
     rx_ref: [RxState; NB],
-    rx_replan: [RxState; NB],
+    /// The Replan streams of the re-plan's sources, by source.
+    rx_replan: [RxState; NH],
+    /// The re-plan's sources and their samples y(0) (`crate::replan`).
+    sources: Sources<T, NX, NU, NH>,
     tx_act: TxCounter,
     tx_ref: TxCounter,
     tx_replan: TxCounter,
@@ -247,6 +253,13 @@ pub struct Node<
     ended: bool,
 }
 
+/// What [`Node::new`] checked and [`Node::build`] builds from.
+struct Prepared<'t, T: Real, const NX: usize, const NU: usize, const NZ: usize, const NH: usize> {
+    sub: &'t SubsystemTable<'t, T>,
+    qp: QpSolver<T, NZ>,
+    sources: Sources<T, NX, NU, NH>,
+}
+
 /// `b - a` as a signed tick difference of 16-bit ticks.
 fn diff16(b: u16, a: u16) -> i32 {
     i32::from(b.wrapping_sub(a) as i16)
@@ -260,7 +273,8 @@ impl<
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<'t, T, NX, NU, NB, NZ, NK>
+        const NH: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK, NH>
 {
     /// The node of subsystem `index` (0-based; node id = index).
     pub fn new(
@@ -268,8 +282,8 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
-        let (sub, qp) = Self::prepare(plant, index)?;
-        Ok(Self::build(plant, index, sub, settings, qp))
+        let ready = Self::prepare(plant, index)?;
+        Ok(Self::build(plant, index, settings, ready))
     }
 
     /// [`Node::new`] into `slot`, built in place (see [`Controller::new_in`]).
@@ -279,19 +293,29 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<&'s mut Self, SetupError> {
-        let (sub, qp) = Self::prepare(plant, index)?;
-        Ok(slot.write(Self::build(plant, index, sub, settings, qp)))
+        let ready = Self::prepare(plant, index)?;
+        Ok(slot.write(Self::build(plant, index, settings, ready)))
     }
 
-    #[allow(clippy::type_complexity)]
+    /// The checks of [`Node::new`]: the controller's, and the re-plan's
+    /// sources, which hold the node and every potential neighbour and fit NH.
     fn prepare(
         plant: &'t PlantTable<'t, T>,
         index: usize,
-    ) -> Result<(&'t SubsystemTable<'t, T>, QpSolver<T, NZ>), SetupError> {
+    ) -> Result<Prepared<'t, T, NX, NU, NZ, NH>, SetupError> {
         if index > usize::from(crate::frames::MAX_NODE) {
             return Err(SetupError::Capacity);
         }
-        Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)
+        let (sub, qp) = Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)?;
+        let sources =
+            Sources::new(sub.replan_hood).map_err(|_| SetupError::Capacity)?;
+        let covered = core::iter::once(index)
+            .chain(sub.potential_neighbors.iter().map(|&j| usize::from(j)))
+            .all(|j| sources.contains(j));
+        if !covered {
+            return Err(SetupError::Tables);
+        }
+        Ok(Prepared { sub, qp, sources })
     }
 
     /// The construction proper, without early exits (see `Controller::build`).
@@ -299,9 +323,8 @@ impl<
     fn build(
         plant: &'t PlantTable<'t, T>,
         index: usize,
-        sub: &'t SubsystemTable<'t, T>,
         settings: Settings,
-        qp: QpSolver<T, NZ>,
+        Prepared { sub, qp, sources }: Prepared<'t, T, NX, NU, NZ, NH>,
     ) -> Self {
         Node {
             ctrl: Controller::build(plant, sub, settings, qp),
@@ -320,7 +343,8 @@ impl<
             rx_meas: RxState::new(),
             rx_own: RxState::new(),
             rx_ref: [RxState::new(); NB],
-            rx_replan: [RxState::new(); NB],
+            rx_replan: [RxState::new(); NH],
+            sources,
             tx_act: TxCounter::default(),
             tx_ref: TxCounter::default(),
             tx_replan: TxCounter::default(),
@@ -390,6 +414,17 @@ impl<
             .potential_neighbors
             .iter()
             .position(|&j| usize::from(j) == owner)
+    }
+
+    /// Where the Replan stream of source `owner` is kept (not the own).
+    fn source_slot(&self, owner: usize) -> Option<usize> {
+        if owner == usize::from(self.node) {
+            return None;
+        }
+        let hood = self.ctrl.subsystem().replan_hood;
+        hood.iter()
+            .position(|&j| usize::from(j) == owner)
+            .filter(|&k| k < NH)
     }
 
     /// The subsystem's dimensions (the layout of its frames).

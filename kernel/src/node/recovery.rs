@@ -15,7 +15,8 @@ impl<
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<'t, T, NX, NU, NB, NZ, NK>
+        const NH: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK, NH>
 {
     /// The Recovery frame about tick `now - 1`:
     /// - replaced: the plant applied the packet of this node's Actuation of
@@ -72,7 +73,7 @@ impl<
             // while it asked; they start afresh
             self.rx_own = RxState::new();
             self.rx_ref = [RxState::new(); NB];
-            self.rx_replan = [RxState::new(); NB];
+            self.rx_replan = [RxState::new(); NH];
             self.rejoin = Rejoin::Granted {
                 before,
                 topology,
@@ -114,7 +115,7 @@ impl<
                     self.reference_floor = Some(before);
                     ReplanState {
                         tick: before,
-                        sent: 0,
+                        sent: false,
                         done: false,
                     }
                 }));
@@ -199,7 +200,7 @@ impl<
             self.reference_floor = Some(tick);
             self.replan = Some(ReplanState {
                 tick,
-                sent: 0,
+                sent: false,
                 done: false,
             });
         }
@@ -279,7 +280,7 @@ impl<
             self.reference_floor = Some(before);
             self.replan = Some(ReplanState {
                 tick: before,
-                sent: 0,
+                sent: false,
                 done: false,
             });
             self.adopt = Some((before, topology));

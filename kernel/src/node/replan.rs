@@ -2,6 +2,7 @@
 //! a switch").
 
 use super::*;
+use crate::linalg::widen;
 use crate::linalg::to_f32;
 
 /// Where a re-plan stands ([`Node::replan_rounds`]).
@@ -25,11 +26,13 @@ impl<
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<'t, T, NX, NU, NB, NZ, NK>
+        const NH: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK, NH>
 {
-    /// The re-plan rounds of the switch at `tick` (the current tick, or the
-    /// tick before for a re-plan finished late) in `topology`, as far as the
-    /// neighbours' samples allow.
+    /// The re-plan of the switch at `tick` (the current tick, or the tick
+    /// before for a re-plan finished late) in `topology`: the own y(0) sent,
+    /// then, once every source's y(0) is in (or at the deadline, with what is
+    /// in), the run of [`crate::replan`] and the fallback plan.
     pub(super) fn replan_rounds(
         &mut self,
         tick: u32,
@@ -43,44 +46,19 @@ impl<
         if rp.done {
             return ReplanProgress::Done;
         }
-        let n = self.ctrl.plant().horizon;
-        let nx = self.ctrl.subsystem().nx.min(NX);
-        if rp.sent == 0 {
-            // the measurement of the re-plan's tick (it is the tick before
-            // when the re-plan finishes late)
-            let x = if self.tick == Some(tick) {
-                self.measured
-            } else {
-                self.measured_before
-                    .filter(|(t, _)| *t == tick)
-                    .map(|(_, x)| x)
-            };
-            match self.ctrl.replan_begin(tick, x.as_ref().map(|x| &x[..nx])) {
-                Some(origin) => {
-                    self.stats.replans = self.stats.replans.saturating_add(1);
-                    if !origin.admissible {
-                        self.alarm |= ALARM_INADMISSIBLE;
-                        self.stats.inadmissible = self.stats.inadmissible.saturating_add(1);
-                    }
-                    if !origin.from_plan && !origin.projected {
-                        self.alarm |= ALARM_NO_PLAN;
-                    }
-                    self.send_replan(tick, 0, tx);
-                    rp.sent = 1;
-                }
+        if !rp.sent {
+            match self.replan_origin(tick, tx) {
+                Some(()) => rp.sent = true,
                 // no plan and no measurement yet: wait for the measurement
                 None if !deadline => return ReplanProgress::Waiting,
                 None => {}
             }
         }
-        while rp.sent > 0 && rp.sent < n {
-            if !self.ctrl.replan_advance(tick, topology, rp.sent - 1) {
-                break;
-            }
-            self.send_replan(tick, rp.sent, tx);
-            rp.sent += 1;
-        }
-        if rp.sent >= n && self.ctrl.replan_finish(tick) {
+        if rp.sent
+            && (deadline || self.sources.complete())
+            && self.ctrl.replan_run(tick, topology, &self.sources)
+            && self.ctrl.replan_finish(tick)
+        {
             rp.done = true;
         }
         self.replan = Some(rp);
@@ -93,30 +71,66 @@ impl<
         }
     }
 
-    /// Send the own samples of the re-plan at `tick` again (a Recovery
-    /// asked: the plant did not see them all): the rounds sent so far.
+    /// The own y(0) of the re-plan at `tick` (`Controller::replan_begin`,
+    /// from the plan of the tick before or the measurement), kept as the
+    /// wire's value among the sources and sent. None while there is neither.
+    fn replan_origin(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) -> Option<()> {
+        let nx = self.ctrl.subsystem().nx.min(NX);
+        // the measurement of the re-plan's tick (it is the tick before
+        // when the re-plan finishes late)
+        let x = if self.tick == Some(tick) {
+            self.measured
+        } else {
+            self.measured_before
+                .filter(|(t, _)| *t == tick)
+                .map(|(_, x)| x)
+        };
+        let origin = self.ctrl.replan_begin(tick, x.as_ref().map(|x| &x[..nx]))?;
+        self.stats.replans = self.stats.replans.saturating_add(1);
+        if !origin.admissible {
+            self.alarm |= ALARM_INADMISSIBLE;
+            self.stats.inadmissible = self.stats.inadmissible.saturating_add(1);
+        }
+        if !origin.from_plan && !origin.projected {
+            self.alarm |= ALARM_NO_PLAN;
+        }
+        if let Some((x, u)) = self.ctrl.own_reference(tick) {
+            let (x, u) = (to_f32(x), to_f32(u));
+            let dims = self.dims();
+            let me = usize::from(self.node);
+            self.sources_of(tick)
+                .set(me, &widen(&x, dims.nx), &widen(&u, dims.nu));
+        }
+        self.send_replan(tick, tx);
+        Some(())
+    }
+    /// The sources of the re-plan at `tick`: their samples of an earlier
+    /// re-plan are forgotten.
+    pub(super) fn sources_of(&mut self, tick: u32) -> &mut Sources<T, NX, NU, NH> {
+        if self.sources.tick() != Some(tick) {
+            self.sources.begin(tick);
+        }
+        &mut self.sources
+    }
+
+    /// Send the own y(0) of the re-plan at `tick` again (a Recovery asked:
+    /// the plant did not see it), if it was sent.
     #[inline(never)]
     pub(super) fn send_replan_again(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) {
-        let n = self.ctrl.plant().horizon;
-        let sent = match self.replan.filter(|r| r.tick == tick) {
-            Some(r) if r.done => n,
-            Some(r) => r.sent,
-            None => 0,
-        };
-        for l in 0..sent {
-            self.send_replan(tick, l, tx);
+        if self.replan.is_some_and(|r| r.tick == tick && r.sent) {
+            self.send_replan(tick, tx);
         }
     }
 
-    /// Send the own re-plan sample y(l) (x~(tick + l) in the own window).
-    fn send_replan(&mut self, tick: u32, l: usize, tx: &mut impl FnMut(u16, &[u8])) {
-        let Some((x, u)) = self.ctrl.own_reference(tick.wrapping_add(l as u32)) else {
+    /// Send the own re-plan sample y(0) (x~(tick) in the own window).
+    fn send_replan(&mut self, tick: u32, tx: &mut impl FnMut(u16, &[u8])) {
+        let Some((x, u)) = self.ctrl.own_reference(tick) else {
             return;
         };
         let frame = Replan::<NX, NU> {
             node: self.node,
             tick: tick as u16,
-            round: l.min(255) as u8,
+            round: 0,
             counter: self.tx_replan.next_value(),
             x: to_f32(x),
             u: to_f32(u),

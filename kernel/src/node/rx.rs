@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::frames::{Measurement, Reference, SyncFrame};
+use crate::linalg::widen;
 
 impl<
         't,
@@ -12,7 +13,8 @@ impl<
         const NB: usize,
         const NZ: usize,
         const NK: usize,
-    > Node<'t, T, NX, NU, NB, NZ, NK>
+        const NH: usize,
+    > Node<'t, T, NX, NU, NB, NZ, NK, NH>
 {
     /// The 32-bit tick of a 16-bit frame tick, nearest to the current tick.
     fn unwrap(&self, t16: u16) -> i64 {
@@ -39,9 +41,9 @@ impl<
 
     /// The acceptance filter of the node, as a CAN controller's hardware
     /// filters would hold it: true for the ids whose frames the node uses
-    /// (Sync, Recovery, its own Measurement, the Reference and Replan of every potential
-    /// neighbour, and its own Reference id, which carries a coordinator's
-    /// start-up plan).
+    /// (Sync, Recovery, its own Measurement, the Reference of every potential
+    /// neighbour, the Replan of every other re-plan source, and its own
+    /// Reference id, which carries a coordinator's start-up plan).
     /// A transport may drop every other frame before [`Node::receive`]; the
     /// node would ignore them anyway.
     pub fn accepts(&self, id: u32) -> bool {
@@ -51,10 +53,15 @@ impl<
             || id == u32::from(RECOVERY_ID)
             || id == u32::from(MEASUREMENT_BASE) + node
             || id == u32::from(REFERENCE_BASE) + node
-            || self.ctrl.subsystem().potential_neighbors.iter().any(|&j| {
-                id == u32::from(REFERENCE_BASE) + u32::from(j)
-                    || id == u32::from(REPLAN_BASE) + u32::from(j)
-            })
+            || self
+                .ctrl
+                .subsystem()
+                .potential_neighbors
+                .iter()
+                .any(|&j| id == u32::from(REFERENCE_BASE) + u32::from(j))
+            || id
+                .checked_sub(u32::from(REPLAN_BASE))
+                .is_some_and(|j| j != node && self.sources.contains(j as usize))
     }
 
     /// Hand a received frame to the node. Never panics.
@@ -179,7 +186,7 @@ impl<
         self.ctrl.replan_forget(tick);
         self.rx_own = RxState::new();
         self.rx_ref = [RxState::new(); NB];
-        self.rx_replan = [RxState::new(); NB];
+        self.rx_replan = [RxState::new(); NH];
         self.last_topology = None;
         self.reference_floor = None;
         self.stats.restarts = self.stats.restarts.saturating_add(1);
@@ -288,10 +295,10 @@ impl<
         self.store_sample(owner, sample, (&frame.x_ref, &frame.u_ref), dims)
     }
 
-    /// A new neighbour's sample of round l of the re-plan at a switch.
+    /// A source's y(0) of the re-plan at a switch (its only round, 0).
     fn on_replan(&mut self, frame: &Replan<NX, NU>, dims: Dims) -> RxEvent {
         let owner = usize::from(frame.node);
-        let Some(k) = self.neighbour_slot(owner) else {
+        let Some(k) = self.source_slot(owner) else {
             return RxEvent::Ignored;
         };
         let Some(now) = self.tick else {
@@ -299,7 +306,7 @@ impl<
         };
         // the re-plan this node runs (of now, or of the tick before
         // when it finishes late), or, once its own is done, the
-        // neighbours' samples of the switch at the tick before that
+        // sources' samples of the switch at the tick before that
         // come late (docs/notes.md, "Single faults")
         let at = self
             .replan
@@ -314,21 +321,33 @@ impl<
         };
         let of_at = self.unwrap(frame.tick) == i64::from(at);
         let stepped = self.stepped;
-        let horizon = self.ctrl.plant().horizon;
         let Some(rx) = self.rx_replan.get_mut(k) else {
             return RxEvent::Ignored;
         };
         if !of_at
             || stepped
-            || usize::from(frame.round) >= horizon
+            || frame.round != 0
             || !rx
                 .check(frame.counter, frame.tick, now as u16, policy)
                 .accepted()
         {
             return RxEvent::Stale;
         }
-        let sample = at.wrapping_add(u32::from(frame.round));
-        self.store_sample(owner, sample, (&frame.x, &frame.u), dims)
+        let (x, u) = (widen(&frame.x, dims.nx), widen(&frame.u, dims.nu));
+        if !self.sources_of(at).set(owner, &x, &u) {
+            return RxEvent::Rejected(FrameError::NonFinite);
+        }
+        if self.replan.is_none_or(|r| r.done) {
+            // a late sample of a re-plan already done: what it determines
+            // goes into the windows now
+            let topology = if at == now {
+                self.topology
+            } else {
+                self.prev.topology
+            };
+            self.ctrl.replan_run(at, topology, &self.sources);
+        }
+        RxEvent::Used
     }
 
     /// Store a neighbour's (or the own plan's) sample x~, u~ for `sample`,
@@ -349,13 +368,4 @@ impl<
             RxEvent::Rejected(FrameError::NonFinite)
         }
     }
-}
-
-/// The first `n` floats of a frame in the node's float type, the rest zero.
-fn widen<T: Real, const N: usize>(src: &[f32; N], n: usize) -> [T; N] {
-    let mut out = [T::ZERO; N];
-    for (d, v) in out.iter_mut().zip(src.iter()).take(n) {
-        *d = T::from_f64(f64::from(*v));
-    }
-    out
 }

@@ -185,6 +185,7 @@ pub(crate) fn subsystem(index: usize, nx: usize, nu: usize) -> SubsystemTable<'s
         mode_of_topology: &[],
         transitions: &[],
         potential_neighbors: &[],
+        replan_hood: &[],
         nz: 0,
         prediction: &EMPTY,
         hessian: &EMPTY,

@@ -183,8 +183,8 @@ def check_capture(msgs, db, m, horizon, steps, switches):
     for t in switches:
         for i in range(m):
             rounds = replans.get(t, {}).get(i, [])
-            if rounds != list(range(horizon)):
-                bad(f"switch tick {t}: node {i} sent Replan rounds {rounds}, expected 0..{horizon - 1}")
+            if rounds != [0]:
+                bad(f"switch tick {t}: node {i} sent Replan rounds {rounds}, expected one, its y(0)")
     for i in range(m):
         want = [(wrap16(-horizon + k), k) for k in range(horizon)]
         if startup_refs[i] != want:
@@ -202,12 +202,12 @@ def check_capture(msgs, db, m, horizon, steps, switches):
 def predicted_counts(m, horizon, steps, n_switches, end_syncs=3):
     """The frames of a clean run: per tick a Sync, and per node a
     Measurement, an Actuation, a Reference and a Heartbeat; the start-up plan
-    (N References per node); N Replans per node per switch; the end Syncs."""
+    (N References per node); one Replan per node per switch; the end Syncs."""
     return {
         "sync": steps + end_syncs,
         "measurement": m * steps,
         "actuation": m * steps,
         "reference": m * steps + m * horizon,
         "heartbeat": m * steps,
-        "replan": m * horizon * n_switches,
+        "replan": m * n_switches,
     }
