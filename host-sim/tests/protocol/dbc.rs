@@ -385,10 +385,26 @@ fn dbc_of_unequal_dims_decodes_every_frame() {
         assert_eq!(extract(bytes, crc), raw);
         // who sends and receives
         let name = |i: usize| format!("NODE{i}");
+        // j takes `node`'s Reference if `node` is a potential neighbour of
+        // j, its Replan if `node` is within N = 4 hops of j along them
+        let potential = |j: usize, k: usize| TOPOLOGIES.iter().any(|t| t[j].contains(&k));
+        let within = |j: usize, hops: usize| {
+            let mut reach = vec![j];
+            for _ in 0..hops {
+                let next: Vec<usize> = (0..DIMS.len())
+                    .filter(|&k| reach.iter().any(|&r| r == k || potential(r, k)))
+                    .collect();
+                reach = next;
+            }
+            reach.contains(&usize::from(node))
+        };
         let expect_rx = match kind {
             FrameKind::Reference | FrameKind::Replan => {
                 let subs: Vec<String> = (0..DIMS.len())
-                    .filter(|&j| TOPOLOGIES.iter().any(|t| t[j].contains(&usize::from(node))))
+                    .filter(|&j| match kind {
+                        FrameKind::Reference => potential(j, usize::from(node)),
+                        _ => j != usize::from(node) && within(j, 4),
+                    })
                     .map(name)
                     .collect();
                 if subs.is_empty() {

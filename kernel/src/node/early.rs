@@ -11,40 +11,33 @@
 //! the node waits for it until the deadline, and the run differs from the
 //! same run on one bus.
 //!
-//! So the first frame of the next tick from each potential neighbour (a
-//! Reference or a Replan), and the node's own Measurement of it, are held and
-//! handed to the node once the next Sync has started that tick (a Sync of a
-//! later tick, after a lost one, hands them on as well, to be judged then).
-//! A second early frame of one neighbour is refused as before (the deadline
-//! path, with its alarms): a neighbour's later rounds of a re-plan wait for
-//! the round-0 samples of its own new neighbours, so they rarely overtake a
-//! Sync as well (never when this node is among those neighbours: its own
-//! round 0 is not sent yet). The Recovery is not held: it comes from the
-//! Sync's own sender, right after it. With the frames in one order nothing
-//! is ever held.
+//! So the first Reference of the next tick from each potential neighbour,
+//! the first Replan of it from each re-plan source, and the node's own
+//! Measurement of it are held and handed to the node once the next Sync has
+//! started that tick (a Sync of a later tick, after a lost one, hands them on
+//! as well, to be judged then). A second early frame of one stream is
+//! refused as before (the deadline path, with its alarms). The Recovery is
+//! not held: it comes from the Sync's own sender, right after it. With the
+//! frames in one order nothing is ever held.
 
 use super::*;
 use crate::frames::{Frame, Measurement, Reference, Replan};
 
-/// A neighbour's held frame, decoded.
-#[derive(Debug, Clone, Copy)]
-enum Held<const NX: usize, const NU: usize> {
-    Reference(Reference<NX, NU>, Dims),
-    Replan(Replan<NX, NU>, Dims),
-}
-
-/// The held frames: one per potential neighbour (in the order of
-/// `potential_neighbors`) and the own Measurement.
+/// The held frames: a Reference per potential neighbour (in the order of
+/// `potential_neighbors`), a Replan per re-plan source (in the order of
+/// `replan_hood`) and the own Measurement.
 #[derive(Debug, Clone)]
-pub(super) struct Early<const NX: usize, const NU: usize, const NB: usize> {
-    from: [Option<Held<NX, NU>>; NB],
+pub(super) struct Early<const NX: usize, const NU: usize, const NB: usize, const NH: usize> {
+    references: [Option<(Reference<NX, NU>, Dims)>; NB],
+    replans: [Option<(Replan<NX, NU>, Dims)>; NH],
     measurement: Option<(Measurement<NX>, Dims)>,
 }
 
-impl<const NX: usize, const NU: usize, const NB: usize> Early<NX, NU, NB> {
+impl<const NX: usize, const NU: usize, const NB: usize, const NH: usize> Early<NX, NU, NB, NH> {
     pub const fn new() -> Self {
         Early {
-            from: [None; NB],
+            references: [None; NB],
+            replans: [None; NH],
             measurement: None,
         }
     }
@@ -75,13 +68,15 @@ impl<
                     true
                 }
             }
-            Frame::Reference { frame, dims } if frame.tick == next => self.hold_from(
-                self.neighbour_slot(usize::from(frame.node)),
-                Held::Reference(frame, dims),
+            Frame::Reference { frame, dims } if frame.tick == next => hold(
+                self.neighbour_slot(usize::from(frame.node))
+                    .and_then(|k| self.early.references.get_mut(k)),
+                (frame, dims),
             ),
-            Frame::Replan { frame, dims } if frame.tick == next => self.hold_from(
-                self.neighbour_slot(usize::from(frame.node)),
-                Held::Replan(frame, dims),
+            Frame::Replan { frame, dims } if frame.tick == next => hold(
+                self.source_slot(usize::from(frame.node))
+                    .and_then(|k| self.early.replans.get_mut(k)),
+                (frame, dims),
             ),
             _ => false,
         };
@@ -89,16 +84,6 @@ impl<
             self.stats.early = self.stats.early.saturating_add(1);
         }
         held
-    }
-
-    fn hold_from(&mut self, k: Option<usize>, frame: Held<NX, NU>) -> bool {
-        match k.and_then(|k| self.early.from.get_mut(k)) {
-            Some(slot @ None) => {
-                *slot = Some(frame);
-                true
-            }
-            _ => false,
-        }
     }
 
     /// Hand the held frames to the node (after a Sync), the Measurement
@@ -109,15 +94,27 @@ impl<
             self.count(e);
         }
         for k in 0..NB {
-            let Some(held) = self.early.from.get_mut(k).and_then(Option::take) else {
-                continue;
-            };
-            let frame = match held {
-                Held::Reference(frame, dims) => Frame::Reference { frame, dims },
-                Held::Replan(frame, dims) => Frame::Replan { frame, dims },
-            };
-            let e = self.dispatch(frame);
-            self.count(e);
+            if let Some((frame, dims)) = self.early.references.get_mut(k).and_then(Option::take) {
+                let e = self.dispatch(Frame::Reference { frame, dims });
+                self.count(e);
+            }
         }
+        for k in 0..NH {
+            if let Some((frame, dims)) = self.early.replans.get_mut(k).and_then(Option::take) {
+                let e = self.dispatch(Frame::Replan { frame, dims });
+                self.count(e);
+            }
+        }
+    }
+}
+
+/// Put `frame` into a free `slot`; true if it was held.
+fn hold<F>(slot: Option<&mut Option<F>>, frame: F) -> bool {
+    match slot {
+        Some(slot @ None) => {
+            *slot = Some(frame);
+            true
+        }
+        _ => false,
     }
 }
