@@ -37,7 +37,6 @@ use crate::frames::{
     SYNC_FLAG_START_PLAN, SYNC_FLAG_WINDOW_AGAIN,
 };
 use crate::real::Real;
-use crate::replan::Sources;
 use crate::tables::PlantTable;
 
 mod held;
@@ -204,9 +203,6 @@ pub struct Coordinator<
     /// The same after the tick before.
     dwell_before: [u8; M],
     counters: [StreamCounters; M],
-    /// Every node's y(0) of the last re-plan (the coordinator runs it as the
-    /// nodes do, for the windows it holds).
-    sources: Sources<T, NX, NU, M>,
 }
 
 /// Why a coordinator cannot be built for some tables.
@@ -273,8 +269,6 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
             mode: [0; M],
             dwell_before: [0; M],
             counters: [StreamCounters::default(); M],
-            sources: Sources::all(plant.subsystems.len())
-                .map_err(|_| CoordinatorError::Capacity)?,
         })
     }
 

@@ -3,7 +3,8 @@
 //! of a rejoin).
 
 use super::Coordinator;
-use crate::frames::{tick_diff, Dims, Frame, FrameError};
+use crate::frames::{tick_diff, Frame, FrameError};
+use crate::replan::Sources;
 use crate::linalg::{to_f32, widen};
 use crate::node::{STATE_REJOIN, STATE_STATUS_MASK};
 use crate::real::Real;
@@ -84,7 +85,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
                     }
                 }
             }
-            Frame::Replan { frame, dims } => {
+            Frame::Replan { frame, .. } => {
                 let i = usize::from(frame.node);
                 if let Some(c) = self.counters.get_mut(i) {
                     c.replan = frame.counter.wrapping_add(1);
@@ -99,7 +100,7 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
                 {
                     let (x, u) = (frame.x, frame.u);
                     self.hold(i, of, Some(frame.counter), true, &x, &u);
-                    self.replan_source(i, of, dims, (&x, &u));
+                    self.replan_source(of);
                 }
                 if frame.tick == tick && frame.round == 0 {
                     if let Some(r) = self.reports.get_mut(i) {
@@ -111,23 +112,27 @@ impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: us
         }
     }
 
-    /// Source i's y(0) of the re-plan at `of`: the coordinator runs the
-    /// re-plan as the nodes do ([`crate::replan`]) and holds every
-    /// y_j(1..N-1) it determines, as the stations hold them.
-    fn replan_source(&mut self, i: usize, of: u16, dims: Dims, (x, u): (&[f32; NX], &[f32; NU])) {
-        let at = u32::from(of);
-        if self.sources.tick() != Some(at) {
-            self.sources.begin(at);
-        }
-        if !self.sources.set(i, &widen(x, dims.nx), &widen(u, dims.nu)) {
+    /// Source i's y(0) of the re-plan at `of` came: the coordinator runs the
+    /// re-plan as the nodes do ([`crate::replan`]) from the y(0) it holds of
+    /// every node for `of`, and holds every y_j(1..N-1) it determines, as the
+    /// stations hold them.
+    fn replan_source(&mut self, of: u16) {
+        let Ok(mut sources) = Sources::<T, NX, NU, M>::all(self.plant.subsystems.len()) else {
             return;
+        };
+        sources.begin(u32::from(of));
+        for j in 0..self.plant.subsystems.len() {
+            let Some(e) = self.held(j, of).filter(|e| e.replan && e.counter.is_some()) else {
+                continue;
+            };
+            let dims = self.dims(j);
+            sources.set(j, &widen(&e.x, dims.nx), &widen(&e.u, dims.nu));
         }
         let topology = if of == self.tick {
             self.topology
         } else {
             self.topology_before.unwrap_or(self.topology)
         };
-        let sources = self.sources;
         sources.run(self.plant, topology, |j, l, y, u| {
             if l > 0 {
                 let sample = of.wrapping_add(l as u16);

@@ -11,33 +11,41 @@
 //! the node waits for it until the deadline, and the run differs from the
 //! same run on one bus.
 //!
-//! So the first Reference of the next tick from each potential neighbour,
-//! the first Replan of it from each re-plan source, and the node's own
-//! Measurement of it are held and handed to the node once the next Sync has
-//! started that tick (a Sync of a later tick, after a lost one, hands them on
-//! as well, to be judged then). A second early frame of one stream is
-//! refused as before (the deadline path, with its alarms). The Recovery is
-//! not held: it comes from the Sync's own sender, right after it. With the
-//! frames in one order nothing is ever held.
+//! So the first frame of the next tick from each re-plan source (a
+//! Reference of a potential neighbour, every one of which is a source, or a
+//! Replan), and the node's own Measurement of it, are held and handed to the
+//! node once the next Sync has started that tick (a Sync of a later tick,
+//! after a lost one, hands them on as well, to be judged then). A second
+//! early frame of one source is refused as before (the deadline path, with
+//! its alarms): a neighbour's Reference of a tick follows its step, which
+//! waits for this node's own Replan at a switch. The Recovery is not held:
+//! it comes from the Sync's own sender, right after it. With the frames in
+//! one order nothing is ever held.
 
 use super::*;
-use crate::frames::{Frame, Measurement, Reference, Replan};
+use crate::frames::{Frame, Measurement, Reference, Replan, SenderDims};
 
-/// The held frames: a Reference per potential neighbour (in the order of
-/// `potential_neighbors`), a Replan per re-plan source (in the order of
-/// `replan_hood`) and the own Measurement.
-#[derive(Debug, Clone)]
-pub(super) struct Early<const NX: usize, const NU: usize, const NB: usize, const NH: usize> {
-    references: [Option<(Reference<NX, NU>, Dims)>; NB],
-    replans: [Option<(Replan<NX, NU>, Dims)>; NH],
-    measurement: Option<(Measurement<NX>, Dims)>,
+/// A source's held frame.
+#[derive(Debug, Clone, Copy)]
+enum Held<const NX: usize, const NU: usize> {
+    Reference(Reference<NX, NU>),
+    Replan(Replan<NX, NU>),
 }
 
-impl<const NX: usize, const NU: usize, const NB: usize, const NH: usize> Early<NX, NU, NB, NH> {
+/// The held frames: one per re-plan source (in the order of `replan_hood`)
+/// and the own Measurement. (Their dimensions are their senders', from the
+/// tables, again on release: not kept, so that a node's RAM does not hold
+/// them twice.)
+#[derive(Debug, Clone)]
+pub(super) struct Early<const NX: usize, const NU: usize, const NH: usize> {
+    from: [Option<Held<NX, NU>>; NH],
+    measurement: Option<Measurement<NX>>,
+}
+
+impl<const NX: usize, const NU: usize, const NH: usize> Early<NX, NU, NH> {
     pub const fn new() -> Self {
         Early {
-            references: [None; NB],
-            replans: [None; NH],
+            from: [None; NH],
             measurement: None,
         }
     }
@@ -62,22 +70,20 @@ impl<
         };
         let next = now.wrapping_add(1) as u16;
         let held = match *frame {
-            Frame::Measurement { frame, dims } if frame.node == self.node && frame.tick == next => {
+            Frame::Measurement { frame, .. } if frame.node == self.node && frame.tick == next => {
                 self.early.measurement.is_none() && {
-                    self.early.measurement = Some((frame, dims));
+                    self.early.measurement = Some(frame);
                     true
                 }
             }
-            Frame::Reference { frame, dims } if frame.tick == next => hold(
-                self.neighbour_slot(usize::from(frame.node))
-                    .and_then(|k| self.early.references.get_mut(k)),
-                (frame, dims),
-            ),
-            Frame::Replan { frame, dims } if frame.tick == next => hold(
-                self.source_slot(usize::from(frame.node))
-                    .and_then(|k| self.early.replans.get_mut(k)),
-                (frame, dims),
-            ),
+            Frame::Reference { frame, .. }
+                if frame.tick == next && self.neighbour_slot(usize::from(frame.node)).is_some() =>
+            {
+                self.hold_from(frame.node, Held::Reference(frame))
+            }
+            Frame::Replan { frame, .. } if frame.tick == next => {
+                self.hold_from(frame.node, Held::Replan(frame))
+            }
             _ => false,
         };
         if held {
@@ -89,32 +95,38 @@ impl<
     /// Hand the held frames to the node (after a Sync), the Measurement
     /// first; they are judged as if they came now.
     pub(super) fn release_early(&mut self) {
-        if let Some((frame, dims)) = self.early.measurement.take() {
-            let e = self.dispatch(Frame::Measurement { frame, dims });
-            self.count(e);
-        }
-        for k in 0..NB {
-            if let Some((frame, dims)) = self.early.references.get_mut(k).and_then(Option::take) {
-                let e = self.dispatch(Frame::Reference { frame, dims });
+        let plant = self.ctrl.plant();
+        let dims = |node: u8| SenderDims::dims(plant, node);
+        if let Some(frame) = self.early.measurement.take() {
+            if let Some(dims) = dims(frame.node) {
+                let e = self.dispatch(Frame::Measurement { frame, dims });
                 self.count(e);
             }
         }
         for k in 0..NH {
-            if let Some((frame, dims)) = self.early.replans.get_mut(k).and_then(Option::take) {
-                let e = self.dispatch(Frame::Replan { frame, dims });
+            let Some(held) = self.early.from.get_mut(k).and_then(Option::take) else {
+                continue;
+            };
+            let frame = match held {
+                Held::Reference(frame) => dims(frame.node).map(|dims| Frame::Reference { frame, dims }),
+                Held::Replan(frame) => dims(frame.node).map(|dims| Frame::Replan { frame, dims }),
+            };
+            if let Some(frame) = frame {
+                let e = self.dispatch(frame);
                 self.count(e);
             }
         }
     }
-}
 
-/// Put `frame` into a free `slot`; true if it was held.
-fn hold<F>(slot: Option<&mut Option<F>>, frame: F) -> bool {
-    match slot {
-        Some(slot @ None) => {
-            *slot = Some(frame);
-            true
+    /// Hold `frame` of `node` in its source's slot if that is free.
+    fn hold_from(&mut self, node: u8, frame: Held<NX, NU>) -> bool {
+        let k = self.source_slot(usize::from(node));
+        match k.and_then(|k| self.early.from.get_mut(k)) {
+            Some(slot @ None) => {
+                *slot = Some(frame);
+                true
+            }
+            _ => false,
         }
-        _ => false,
     }
 }

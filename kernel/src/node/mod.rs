@@ -227,7 +227,7 @@ pub struct Node<
     /// References of plan ticks before this one belong to an old topology.
     reference_floor: Option<u32>,
     /// Frames of the next tick that came before its Sync.
-    early: early::Early<NX, NU, NB, NH>,
+    early: early::Early<NX, NU, NH>,
     /// Alarm bits of the current tick (ALARM_*).
     alarm: u8,
     /// The Sync of this tick announced a Recovery frame, not yet read: the
