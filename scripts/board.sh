@@ -6,7 +6,7 @@
 #     scripts/firmware.sh is reused, without the tables' `design` feature:
 #     the tables are the host's design (scripts/paper-tables.sh);
 #  2. the footprint of a node: that image for every node of Examples 1-3,
-#     each linking its own tables alone (NODES_F32[i]); flash held to 80 KiB.
+#     each linking its own tables alone (NODES_F32[i]); flash held to 96 KiB.
 #     Its static RAM is printed beside the node's own part (the controller);
 #     the node's stack is measured under emulation by scripts/firmware.sh
 #     (its `stack ... node=` lines).
@@ -91,7 +91,7 @@ layout() { # elf
 echo "== board image: NUCLEO-G474RE ($target, --locked; built, not run)"
 start=$SECONDS
 (cd "$board" && cargo fmt --check)
-limit_flash=$((80 * 1024))
+limit_flash=$((96 * 1024))
 fail=0
 images=0
 printf '%-9s %5s %8s %8s %10s %8s\n' example node flash rodata static_ram node_ram

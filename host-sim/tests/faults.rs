@@ -112,13 +112,7 @@ fn no_single_lost_or_late_frame_breaks_a_constraint() {
     let switches = signal.switches().len() - 1;
     // Sync, Measurement, Actuation, Reference (with the start plan), Replan;
     // each lost, then late
-    let per_kind = [
-        steps,
-        m * steps,
-        m * steps,
-        m * steps + m * n,
-        m * switches,
-    ];
+    let per_kind = [steps, m * steps, m * steps, m * steps + m * n, m * switches];
     let runs: Vec<usize> = r.rows.iter().map(|k| k.runs).collect();
     let want: Vec<usize> = per_kind.iter().flat_map(|&c| [c, c]).collect();
     assert_eq!(runs, want);

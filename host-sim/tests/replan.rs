@@ -133,8 +133,14 @@ fn replans(frames: &[CanFrame], tables: &PlantTable<f32>, tick: usize, m: usize)
                 let slot = &mut out[usize::from(frame.node)];
                 assert!(slot.is_none(), "a Replan sent twice");
                 *slot = Some((
-                    DVector::from_iterator(dims.nx, frame.x[..dims.nx].iter().map(|&v| f64::from(v))),
-                    DVector::from_iterator(dims.nu, frame.u[..dims.nu].iter().map(|&v| f64::from(v))),
+                    DVector::from_iterator(
+                        dims.nx,
+                        frame.x[..dims.nx].iter().map(|&v| f64::from(v)),
+                    ),
+                    DVector::from_iterator(
+                        dims.nu,
+                        frame.u[..dims.nu].iter().map(|&v| f64::from(v)),
+                    ),
                 ));
             }
         }

@@ -100,9 +100,12 @@ impl PlantData {
     /// file and its digest do not hold it.
     pub fn replan_hood(&self, i: usize) -> Vec<u8> {
         within_hops(self.subsystems.len(), self.horizon, i, |j| {
-            self.subsystems
-                .get(j)
-                .map_or(Vec::new(), |s| s.potential_neighbors.iter().map(|&k| usize::from(k)).collect())
+            self.subsystems.get(j).map_or(Vec::new(), |s| {
+                s.potential_neighbors
+                    .iter()
+                    .map(|&k| usize::from(k))
+                    .collect()
+            })
         })
         .into_iter()
         .map(|k| k as u8)

@@ -23,8 +23,8 @@ pub mod frames;
 pub mod linalg;
 pub mod node;
 pub mod qp;
-pub mod replan;
 pub mod real;
+pub mod replan;
 pub mod tables;
 
 pub use controller::{Settings, SetupError, StepOutput, StepStatus};

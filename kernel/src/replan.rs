@@ -59,6 +59,18 @@ impl<T: Real, const NX: usize, const NU: usize, const NH: usize> Sources<T, NX, 
         })
     }
 
+    /// No sources.
+    pub const fn none() -> Self {
+        Sources {
+            tick: None,
+            members: [0; NH],
+            len: 0,
+            y: [[T::ZERO; NX]; NH],
+            u: [[T::ZERO; NU]; NH],
+            have: [false; NH],
+        }
+    }
+
     /// Every subsystem `0..count` (the coordinator's sources).
     pub fn all(count: usize) -> Result<Self, TooManySources> {
         if count > NH || count > 256 {

@@ -169,7 +169,14 @@ def test_forgeries_are_rejected_and_change_nothing(transport, tmp_path, tables, 
     exist with a valid CRC, a replay of an old frame) are rejected or judged
     stale: the run is the clean one."""
     kinds = ("actuation", "reference", "heartbeat", "measurement", "replan")
-    faults = [Fault("forge_crc", kinds, 0.08), Fault("forge_node", kinds, 0.08), Fault("replay", kinds, 0.08, age=3)]
+    # none in the last tick: a forged copy goes out after its original, and
+    # after the last one the plant may have ended its run before it comes
+    last = int(STEPS) - 1
+    faults = [
+        Fault("forge_crc", kinds, 0.08, before_tick=last),
+        Fault("forge_node", kinds, 0.08, before_tick=last),
+        Fault("replay", kinds, 0.08, age=3, before_tick=last),
+    ]
     ps, ns, counts, s, out = isolated(tables, tmp_path, transport, faults)
     assert counts.n("forge_crc") > 0 and counts.n("forge_node") > 0 and counts.n("replay") > 0
     node_kinds = ("actuation", "reference", "heartbeat", "replan")

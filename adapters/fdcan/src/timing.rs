@@ -472,7 +472,10 @@ mod tests {
         assert_eq!((t.data.prescaler, t.data.quanta()), (5, 17));
         assert_eq!((t.nominal.prescaler, t.nominal.quanta()), (5, 68));
         // the board's nominal 500 kbit/s for Examples 1-3: 1 + 53 + 14 tq, 79.4 %
-        assert_eq!((t.nominal.seg1, t.nominal.seg2, t.nominal.sjw), (53, 14, 14));
+        assert_eq!(
+            (t.nominal.seg1, t.nominal.seg2, t.nominal.sjw),
+            (53, 14, 14)
+        );
         assert!(t.data.sample_ns(170_000_000) >= u64::from(LOOP_DELAY_NS));
         assert!(t.fdcan().is_ok());
     }

@@ -49,7 +49,10 @@ fn check_node<'t>(node: &HostNode<'t, f32>, plant: &PlantTable<'t, f32>, what: &
     let sub = &plant.subsystems[usize::from(node.index())];
     let (p, s) = (sub.potential_neighbors.len(), sub.replan_hood.len() - 1);
     assert_eq!(accepted, 4 + p + s, "{what}");
-    assert!(setup.filters.elements().len() <= (4 + p + s).div_ceil(2), "{what}");
+    assert!(
+        setup.filters.elements().len() <= (4 + p + s).div_ceil(2),
+        "{what}"
+    );
     setup
 }
 

@@ -148,6 +148,11 @@ fn the_rejoin_tick_carries_the_windows_of_the_node_with_the_most() {
         // the windows cost more than a re-plan sent again: the rejoin is the
         // worst tick after a single fault (one Replan per node)
         let c = tick_load(&plant, TickKind::Recovery, false, period);
-        assert!(r.ns_max > c.ns_max, "example {e}: {} <= {}", r.ns_max, c.ns_max);
+        assert!(
+            r.ns_max > c.ns_max,
+            "example {e}: {} <= {}",
+            r.ns_max,
+            c.ns_max
+        );
     }
 }

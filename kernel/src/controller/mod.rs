@@ -28,8 +28,8 @@ mod window;
 pub use cost::PlanCost;
 use export::LastQpData;
 pub use export::{LastQp, QpAt};
-use rows::{Block, RowKey};
 pub(crate) use references::{add_coupling, coupling_rows};
+use rows::{Block, RowKey};
 use window::Window;
 
 /// Settings of a controller (plain data, with defaults: every field's own).

@@ -3,9 +3,9 @@
 
 use super::window::Window;
 use super::{Controller, ReplanOrigin};
-use crate::replan::Sources;
 use crate::linalg::{dot_short, matvec};
 use crate::real::Real;
+use crate::replan::Sources;
 use crate::tables::{ModeTable, NeighborTable};
 
 impl<
@@ -114,6 +114,7 @@ impl<
     /// u~(tick + l) = K y(l) (the own y(0) again: the wire's value, which
     /// every station's run starts from). False while the own y(0..N-1) are
     /// not all known (a source's sample is missing).
+    #[inline(never)]
     pub fn replan_run<const NH: usize>(
         &mut self,
         tick: u32,

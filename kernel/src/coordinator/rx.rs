@@ -4,10 +4,10 @@
 
 use super::Coordinator;
 use crate::frames::{tick_diff, Frame, FrameError};
-use crate::replan::Sources;
 use crate::linalg::{to_f32, widen};
 use crate::node::{STATE_REJOIN, STATE_STATUS_MASK};
 use crate::real::Real;
+use crate::replan::Sources;
 
 impl<'t, T: Real, const NX: usize, const NU: usize, const M: usize, const NK: usize>
     Coordinator<'t, T, NX, NU, M, NK>

@@ -196,13 +196,14 @@ pub struct Replan<const NX: usize, const NU: usize> {
     /// The switch tick tau.
     #[serde(with = "postcard::fixint::le")]
     pub tick: u16,
-    /// The round l (0..N-1): the sample is for tick tau + l.
+    /// Always 0 (the sample is y_i(0), for tau); a frame of another round
+    /// is stale.
     pub round: u8,
     pub counter: u8,
-    /// y_i(l).
+    /// y_i(0).
     #[serde(with = "f32_array")]
     pub x: [f32; NX],
-    /// K_i y_i(l).
+    /// K_i y_i(0).
     #[serde(with = "f32_array")]
     pub u: [f32; NU],
 }

@@ -25,11 +25,21 @@
 use super::*;
 use crate::frames::{Frame, Measurement, Reference, Replan, SenderDims};
 
-/// A source's held frame.
+/// A source's held frame: its kind and payload (the sender is the slot's
+/// source, and a Replan's round 0).
 #[derive(Debug, Clone, Copy)]
-enum Held<const NX: usize, const NU: usize> {
-    Reference(Reference<NX, NU>),
-    Replan(Replan<NX, NU>),
+struct Held<const NX: usize, const NU: usize> {
+    kind: HeldKind,
+    tick: u16,
+    counter: u8,
+    x: [f32; NX],
+    u: [f32; NU],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum HeldKind {
+    Reference,
+    Replan,
 }
 
 /// The held frames: one per re-plan source (in the order of `replan_hood`)
@@ -79,10 +89,24 @@ impl<
             Frame::Reference { frame, .. }
                 if frame.tick == next && self.neighbour_slot(usize::from(frame.node)).is_some() =>
             {
-                self.hold_from(frame.node, Held::Reference(frame))
+                let held = Held {
+                    kind: HeldKind::Reference,
+                    tick: frame.tick,
+                    counter: frame.counter,
+                    x: frame.x_ref,
+                    u: frame.u_ref,
+                };
+                self.hold_from(frame.node, held)
             }
-            Frame::Replan { frame, .. } if frame.tick == next => {
-                self.hold_from(frame.node, Held::Replan(frame))
+            Frame::Replan { frame, .. } if frame.tick == next && frame.round == 0 => {
+                let held = Held {
+                    kind: HeldKind::Replan,
+                    tick: frame.tick,
+                    counter: frame.counter,
+                    x: frame.x,
+                    u: frame.u,
+                };
+                self.hold_from(frame.node, held)
             }
             _ => false,
         };
@@ -103,18 +127,39 @@ impl<
                 self.count(e);
             }
         }
+        let hood = self.ctrl.subsystem().replan_hood;
         for k in 0..NH {
-            let Some(held) = self.early.from.get_mut(k).and_then(Option::take) else {
+            let Some(h) = self.early.from.get_mut(k).and_then(Option::take) else {
                 continue;
             };
-            let frame = match held {
-                Held::Reference(frame) => dims(frame.node).map(|dims| Frame::Reference { frame, dims }),
-                Held::Replan(frame) => dims(frame.node).map(|dims| Frame::Replan { frame, dims }),
+            let Some((node, dims)) = hood.get(k).and_then(|&n| Some((n, dims(n)?))) else {
+                continue;
             };
-            if let Some(frame) = frame {
-                let e = self.dispatch(frame);
-                self.count(e);
-            }
+            let frame = match h.kind {
+                HeldKind::Reference => Frame::Reference {
+                    frame: Reference {
+                        node,
+                        tick: h.tick,
+                        counter: h.counter,
+                        x_ref: h.x,
+                        u_ref: h.u,
+                    },
+                    dims,
+                },
+                HeldKind::Replan => Frame::Replan {
+                    frame: Replan {
+                        node,
+                        tick: h.tick,
+                        round: 0,
+                        counter: h.counter,
+                        x: h.x,
+                        u: h.u,
+                    },
+                    dims,
+                },
+            };
+            let e = self.dispatch(frame);
+            self.count(e);
         }
     }
 

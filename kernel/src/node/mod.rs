@@ -253,13 +253,6 @@ pub struct Node<
     ended: bool,
 }
 
-/// What [`Node::new`] checked and [`Node::build`] builds from.
-struct Prepared<'t, T: Real, const NX: usize, const NU: usize, const NZ: usize, const NH: usize> {
-    sub: &'t SubsystemTable<'t, T>,
-    qp: QpSolver<T, NZ>,
-    sources: Sources<T, NX, NU, NH>,
-}
-
 /// `b - a` as a signed tick difference of 16-bit ticks.
 fn diff16(b: u16, a: u16) -> i32 {
     i32::from(b.wrapping_sub(a) as i16)
@@ -282,8 +275,8 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<Self, SetupError> {
-        let ready = Self::prepare(plant, index)?;
-        Ok(Self::build(plant, index, settings, ready))
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(Self::build(plant, index, sub, settings, qp))
     }
 
     /// [`Node::new`] into `slot`, built in place (see [`Controller::new_in`]).
@@ -293,29 +286,35 @@ impl<
         index: usize,
         settings: Settings,
     ) -> Result<&'s mut Self, SetupError> {
-        let ready = Self::prepare(plant, index)?;
-        Ok(slot.write(Self::build(plant, index, settings, ready)))
+        let (sub, qp) = Self::prepare(plant, index)?;
+        Ok(slot.write(Self::build(plant, index, sub, settings, qp)))
     }
 
     /// The checks of [`Node::new`]: the controller's, and the re-plan's
     /// sources, which hold the node and every potential neighbour and fit NH.
+    #[allow(clippy::type_complexity)]
     fn prepare(
         plant: &'t PlantTable<'t, T>,
         index: usize,
-    ) -> Result<Prepared<'t, T, NX, NU, NZ, NH>, SetupError> {
+    ) -> Result<(&'t SubsystemTable<'t, T>, QpSolver<T, NZ>), SetupError> {
         if index > usize::from(crate::frames::MAX_NODE) {
             return Err(SetupError::Capacity);
         }
-        let (sub, qp) = Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)?;
+        // the sources first, so that the controller's QP set-up is returned
+        // as it is made (a QP solver moved once more is a KiB of stack)
+        let sub = plant
+            .subsystems
+            .get(index)
+            .ok_or(SetupError::NoSuchSubsystem)?;
         let sources =
-            Sources::new(sub.replan_hood).map_err(|_| SetupError::Capacity)?;
+            Sources::<T, NX, NU, NH>::new(sub.replan_hood).map_err(|_| SetupError::Capacity)?;
         let covered = core::iter::once(index)
             .chain(sub.potential_neighbors.iter().map(|&j| usize::from(j)))
             .all(|j| sources.contains(j));
         if !covered {
             return Err(SetupError::Tables);
         }
-        Ok(Prepared { sub, qp, sources })
+        Controller::<T, NX, NU, NB, NZ, NK>::prepare(plant, index)
     }
 
     /// The construction proper, without early exits (see `Controller::build`).
@@ -323,9 +322,13 @@ impl<
     fn build(
         plant: &'t PlantTable<'t, T>,
         index: usize,
+        sub: &'t SubsystemTable<'t, T>,
         settings: Settings,
-        Prepared { sub, qp, sources }: Prepared<'t, T, NX, NU, NZ, NH>,
+        qp: QpSolver<T, NZ>,
     ) -> Self {
+        // `prepare` checked the sources (built again here, not moved: a
+        // node is built in place, and its parts are best not copied)
+        let sources = Sources::new(sub.replan_hood).unwrap_or_else(|_| Sources::none());
         Node {
             ctrl: Controller::build(plant, sub, settings, qp),
             node: index as u8,

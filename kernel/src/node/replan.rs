@@ -2,8 +2,8 @@
 //! a switch").
 
 use super::*;
-use crate::linalg::widen;
 use crate::linalg::to_f32;
+use crate::linalg::widen;
 
 /// Where a re-plan stands ([`Node::replan_rounds`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,20 +54,29 @@ impl<
                 None => {}
             }
         }
-        if rp.sent
-            && (deadline || self.sources.complete())
-            && self.ctrl.replan_run(tick, topology, &self.sources)
-            && self.ctrl.replan_finish(tick)
-        {
-            rp.done = true;
-        }
         self.replan = Some(rp);
-        if rp.done {
+        if rp.sent && (deadline || self.sources.complete()) {
+            self.replan_run(tick, topology);
+        }
+        if self.replan.is_some_and(|r| r.done) {
             ReplanProgress::Done
         } else if deadline {
             ReplanProgress::Late
         } else {
             ReplanProgress::Waiting
+        }
+    }
+
+    /// Run the re-plan of `tick` in `topology` from the sources' samples in
+    /// ([`Controller::replan_run`]): every window entry they determine is
+    /// set, and once the own y(0..N-1) are, the re-plan is the plan to fall
+    /// back on and done.
+    #[inline(never)]
+    pub(super) fn replan_run(&mut self, tick: u32, topology: usize) {
+        if self.ctrl.replan_run(tick, topology, &self.sources) && self.ctrl.replan_finish(tick) {
+            if let Some(r) = self.replan.as_mut().filter(|r| r.tick == tick) {
+                r.done = true;
+            }
         }
     }
 

@@ -337,15 +337,24 @@ impl<
         if !self.sources_of(at).set(owner, &x, &u) {
             return RxEvent::Rejected(FrameError::NonFinite);
         }
-        if self.replan.is_none_or(|r| r.done) {
+        let topology = if at == now {
+            self.topology
+        } else {
+            self.prev.topology
+        };
+        match self.replan {
+            // the last sample of a re-plan begun: it runs now, on the
+            // frame that completes it (the step's poll then only steps)
+            Some(r) if r.tick == at && r.sent && !r.done && self.sources.complete() => {
+                self.replan_run(at, topology);
+            }
+            // still waiting: it runs once complete, or at the deadline
+            Some(r) if !r.done => {}
             // a late sample of a re-plan already done: what it determines
             // goes into the windows now
-            let topology = if at == now {
-                self.topology
-            } else {
-                self.prev.topology
-            };
-            self.ctrl.replan_run(at, topology, &self.sources);
+            _ => {
+                self.ctrl.replan_run(at, topology, &self.sources);
+            }
         }
         RxEvent::Used
     }

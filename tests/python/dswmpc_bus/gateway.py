@@ -39,6 +39,7 @@ class Fault:
     ms: float = 0.0
     age: int = 3
     after_tick: int = 0  # only once the plant's Sync tick reached this
+    before_tick: int = 1 << 30  # and only while it is below this
     fired: int = 0
 
 
@@ -167,7 +168,11 @@ class Gateway:
                 self.tick = int.from_bytes(data[0:2], "little")
             hist = self.history[cid]
             for f in self.faults:
-                if kind in f.kinds and self.tick >= f.after_tick and self.rng.random() < f.rate:
+                if (
+                    kind in f.kinds
+                    and f.after_tick <= self.tick < f.before_tick
+                    and self.rng.random() < f.rate
+                ):
                     action = f.action
                     f.fired += 1
                     break
