@@ -9,12 +9,14 @@
 //! needs y runs the system itself over the sources it heard: a node over its
 //! [`SubsystemTable::replan_hood`] (its own and its neighbours' y(0..N-1)
 //! need every y(0) within N hops), the coordinator over the whole plant.
-//! One frame per node instead of N rounds, and one round of latency.
+//! So a re-plan costs one frame per node and one round of latency: the
+//! steps l > 0 of y are computed where they are needed, not sent.
 //!
 //! Every station computes each y_j(l) by the same operations in the same
 //! order from the same wire values (the sources' f32 samples, the own one
 //! included) and the same tables, so the stations hold the same y bit for bit
-//! (in f32 as in f64), as they did when each y_j(l) came on the wire.
+//! (in f32 as in f64): what one node holds of its neighbour's y is what the
+//! neighbour holds, which is what the lemma's feasible candidate needs.
 
 use crate::controller::{add_coupling, coupling_rows};
 use crate::linalg::matvec;
