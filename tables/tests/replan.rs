@@ -62,11 +62,11 @@ fn every_station_holds_the_same_replan_to_the_bit() {
             let want = run(&PLANT_F32, &whole, topology);
             // with every y(0) in, the whole plant's y(0..N-1) is determined
             assert_eq!(want.len(), m * n, "topology {topology}");
-            for i in 0..m {
-                let own = &NODES_F32[i].subsystems[i];
+            for (i, tables) in NODES_F32.iter().enumerate() {
+                let own = &tables.subsystems[i];
                 let mut mine = Sources::<f32, 2, 1, 4>::new(own.replan_hood).unwrap();
                 fill(&mut mine, &y0, None);
-                let got = run(NODES_F32[i], &mine, topology);
+                let got = run(tables, &mine, topology);
                 for j in std::iter::once(i).chain(own.potential_neighbors.iter().map(|&j| j.into()))
                 {
                     for l in 0..n {
