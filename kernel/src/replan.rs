@@ -112,14 +112,6 @@ impl<T: Real, const NX: usize, const NU: usize, const NH: usize> Sources<T, NX, 
         self.tick
     }
 
-    /// True if source `j`'s sample of the current re-plan is in.
-    pub fn has(&self, j: usize) -> bool {
-        self.slot(j)
-            .and_then(|k| self.have.get(k))
-            .copied()
-            .unwrap_or(false)
-    }
-
     /// True if every source's sample is in.
     pub fn complete(&self) -> bool {
         self.have.iter().take(self.len).all(|&h| h)
